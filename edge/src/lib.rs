@@ -1,0 +1,1 @@
+//! Edge agents (see issue: edge agents). Sources land here.

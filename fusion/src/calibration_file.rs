@@ -1,0 +1,266 @@
+//! The calibration file: TOML, every key optional with `MODELS.md`'s
+//! defaults, unknown keys rejected. Parsed from a string (this library does
+//! no I/O) into the raw [`CalibrationFile`], then validated into a
+//! [`ModelCalibration`]. `deploy/calibration.toml` documents every key.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+
+use crate::model::{
+    ActuatorCalibration, ChainGeometry, FingerCalibration, GripperGeometry, JointGeometry,
+    JointWorkspace, ModelCalibration, ModelError, SegmentCalibration,
+};
+
+/// Why a calibration file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationFileError {
+    /// Not TOML, or a key that does not exist, or a value of the wrong type.
+    #[error("calibration file is not valid: {0}")]
+    Syntax(#[from] toml::de::Error),
+    /// Well-formed, but a value is outside its physical range.
+    #[error(transparent)]
+    Range(#[from] ModelError),
+    /// A value could not be written back out.
+    #[error("calibration could not be written: {0}")]
+    Write(#[from] toml::ser::Error),
+}
+
+/// The file as written: every key optional.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finger: Option<RawFinger>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper: Option<RawGripper>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<RawJoint>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator: Option<RawActuator>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chain: Option<RawChain>,
+}
+
+/// `[finger]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFinger {
+    pub length_m: Option<f64>,
+    pub constraint_thickness_m: Option<f64>,
+    pub centreline_offset_m: Option<f64>,
+    pub c10_pa: Option<f64>,
+    pub c01_pa: Option<f64>,
+    pub max_pressure_pa: Option<f64>,
+    pub contact_threshold_fraction: Option<f64>,
+    /// Number of segments when `segment` tables are not given.
+    pub segments: Option<usize>,
+    /// Defaults for every segment.
+    pub r0_ohm: Option<f64>,
+    pub lead_ohm: Option<f64>,
+    pub gamma: Option<f64>,
+    /// Per-segment values, base to tip; missing keys take the defaults above.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segment: Vec<RawSegment>,
+}
+
+/// `[[finger.segment]]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSegment {
+    pub r0_ohm: Option<f64>,
+    pub lead_ohm: Option<f64>,
+    pub gamma: Option<f64>,
+}
+
+/// `[gripper]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGripper {
+    pub palm_gap_m: Option<f64>,
+    pub inclination_rad: Option<f64>,
+    pub pad_thickness_m: Option<f64>,
+}
+
+/// `[joint]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawJoint {
+    pub actuators: Option<usize>,
+    pub pitch_diameter_m: Option<f64>,
+    pub max_bend_rad: Option<f64>,
+    pub workspace_max_bend_rad: Option<f64>,
+    pub axial_travel_m: Option<f64>,
+}
+
+/// `[actuator]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawActuator {
+    pub short_edge_m: Option<f64>,
+    pub long_edge_m: Option<f64>,
+    pub rest_length_m: Option<f64>,
+    pub diameter_m: Option<f64>,
+    pub stiffness_n_per_mm: Option<[f64; 3]>,
+    pub attenuation_per_deg: Option<[f64; 2]>,
+}
+
+/// `[chain]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawChain {
+    /// Number of stacked joints when `plate` tables are not given.
+    pub joints: Option<usize>,
+    /// Plate thickness along z between joints when `plate` tables are not given.
+    pub plate_thickness_m: Option<f64>,
+    /// Explicit plate offsets, one per joint, base to tip.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub plate: Vec<RawPlate>,
+}
+
+/// `[[chain.plate]]`: translation then roll-pitch-yaw (fixed axes x, y, z).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlate {
+    pub translation_m: [f64; 3],
+    #[serde(default)]
+    pub rpy_rad: [f64; 3],
+}
+
+impl CalibrationFile {
+    /// Parses TOML text, rejecting unknown keys.
+    pub fn from_toml_str(text: &str) -> Result<Self, CalibrationFileError> {
+        Ok(toml::from_str(text)?)
+    }
+
+    /// Writes the file back as TOML.
+    pub fn to_toml_string(&self) -> Result<String, CalibrationFileError> {
+        Ok(toml::to_string_pretty(self)?)
+    }
+
+    /// Fills defaults and checks every value.
+    pub fn resolve(&self) -> Result<ModelCalibration, CalibrationFileError> {
+        let defaults = ModelCalibration::default();
+        let joint = self.joint.clone().unwrap_or_default();
+        let resolved = ModelCalibration {
+            finger: resolve_finger(self.finger.clone().unwrap_or_default())?,
+            gripper: resolve_gripper(self.gripper.clone().unwrap_or_default()),
+            joint: JointGeometry {
+                actuators: joint.actuators.unwrap_or(defaults.joint.actuators),
+                pitch_diameter_m: joint
+                    .pitch_diameter_m
+                    .unwrap_or(defaults.joint.pitch_diameter_m),
+                max_bend_rad: joint.max_bend_rad.unwrap_or(defaults.joint.max_bend_rad),
+            },
+            workspace: JointWorkspace {
+                max_bend_rad: joint
+                    .workspace_max_bend_rad
+                    .unwrap_or(defaults.workspace.max_bend_rad),
+                axial_travel_m: joint
+                    .axial_travel_m
+                    .unwrap_or(defaults.workspace.axial_travel_m),
+            },
+            actuator: resolve_actuator(self.actuator.clone().unwrap_or_default()),
+            chain: resolve_chain(self.chain.clone().unwrap_or_default())?,
+        };
+        resolved.validate()?;
+        Ok(resolved)
+    }
+}
+
+/// Parses and resolves in one step.
+pub fn parse_calibration(text: &str) -> Result<ModelCalibration, CalibrationFileError> {
+    CalibrationFile::from_toml_str(text)?.resolve()
+}
+
+fn resolve_finger(raw: RawFinger) -> Result<FingerCalibration, ModelError> {
+    let d = FingerCalibration::default();
+    let base = SegmentCalibration {
+        r0_ohm: raw.r0_ohm.unwrap_or(d.segments[0].r0_ohm),
+        lead_ohm: raw.lead_ohm.unwrap_or(d.segments[0].lead_ohm),
+        gamma: raw.gamma.unwrap_or(d.segments[0].gamma),
+    };
+    let segments = if raw.segment.is_empty() {
+        vec![base; raw.segments.unwrap_or(d.segments.len())]
+    } else {
+        if let Some(count) = raw.segments.filter(|&c| c != raw.segment.len()) {
+            return Err(ModelError::InvalidCalibration(format!(
+                "finger.segments = {count} but {} [[finger.segment]] tables are given",
+                raw.segment.len()
+            )));
+        }
+        raw.segment
+            .iter()
+            .map(|s| SegmentCalibration {
+                r0_ohm: s.r0_ohm.unwrap_or(base.r0_ohm),
+                lead_ohm: s.lead_ohm.unwrap_or(base.lead_ohm),
+                gamma: s.gamma.unwrap_or(base.gamma),
+            })
+            .collect()
+    };
+    Ok(FingerCalibration {
+        length_m: raw.length_m.unwrap_or(d.length_m),
+        constraint_thickness_m: raw.constraint_thickness_m.unwrap_or(d.constraint_thickness_m),
+        centreline_offset_m: raw.centreline_offset_m.unwrap_or(d.centreline_offset_m),
+        c10_pa: raw.c10_pa.unwrap_or(d.c10_pa),
+        c01_pa: raw.c01_pa.unwrap_or(d.c01_pa),
+        max_pressure_pa: raw.max_pressure_pa.unwrap_or(d.max_pressure_pa),
+        contact_threshold_fraction: raw
+            .contact_threshold_fraction
+            .unwrap_or(d.contact_threshold_fraction),
+        segments,
+    })
+}
+
+fn resolve_gripper(raw: RawGripper) -> GripperGeometry {
+    let d = GripperGeometry::default();
+    GripperGeometry {
+        palm_gap_m: raw.palm_gap_m.unwrap_or(d.palm_gap_m),
+        inclination_rad: raw.inclination_rad.unwrap_or(d.inclination_rad),
+        pad_thickness_m: raw.pad_thickness_m.unwrap_or(d.pad_thickness_m),
+    }
+}
+
+fn resolve_actuator(raw: RawActuator) -> ActuatorCalibration {
+    let d = ActuatorCalibration::default();
+    ActuatorCalibration {
+        short_edge_m: raw.short_edge_m.unwrap_or(d.short_edge_m),
+        long_edge_m: raw.long_edge_m.unwrap_or(d.long_edge_m),
+        rest_length_m: raw.rest_length_m.unwrap_or(d.rest_length_m),
+        diameter_m: raw.diameter_m.unwrap_or(d.diameter_m),
+        stiffness_n_per_mm: raw.stiffness_n_per_mm.unwrap_or(d.stiffness_n_per_mm),
+        attenuation_per_deg: raw.attenuation_per_deg.unwrap_or(d.attenuation_per_deg),
+    }
+}
+
+fn resolve_chain(raw: RawChain) -> Result<ChainGeometry, ModelError> {
+    if raw.plate.is_empty() {
+        let d = ChainGeometry::default();
+        let thickness = raw
+            .plate_thickness_m
+            .unwrap_or(d.plate_offsets[0].translation.z);
+        return Ok(ChainGeometry::uniform(
+            raw.joints.unwrap_or(d.joint_count()),
+            thickness,
+        ));
+    }
+    if let Some(count) = raw.joints.filter(|&c| c != raw.plate.len()) {
+        return Err(ModelError::InvalidCalibration(format!(
+            "chain.joints = {count} but {} [[chain.plate]] tables are given",
+            raw.plate.len()
+        )));
+    }
+    Ok(ChainGeometry {
+        plate_offsets: raw
+            .plate
+            .iter()
+            .map(|p| {
+                let [x, y, z] = p.translation_m;
+                let [r, pi, ya] = p.rpy_rad;
+                Isometry3::from_parts(
+                    Translation3::new(x, y, z),
+                    UnitQuaternion::from_euler_angles(r, pi, ya),
+                )
+            })
+            .collect(),
+    })
+}

@@ -1,0 +1,309 @@
+//! Calibration values of the models, with `MODELS.md`'s values as defaults.
+//!
+//! All fields are SI. The two degree- and millimetre-calibrated constants of
+//! the actuator (stiffness polynomial and attenuation) say so in their names.
+
+use super::ModelError;
+
+/// Calibration of one liquid-metal sensing segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentCalibration {
+    /// Unstretched segment resistance R0 [Ω]. The papers give none; 2 Ω is a
+    /// placeholder of the right order for a Ga–In–Sn serpentine. Calibrate it.
+    pub r0_ohm: f64,
+    /// Lead (wire) resistance R_lead in series with the segment [Ω]. Default 0.
+    pub lead_ohm: f64,
+    /// Share γ of the serpentine channel parallel to the stretch. Default 0.9.
+    pub gamma: f64,
+}
+
+impl Default for SegmentCalibration {
+    fn default() -> Self {
+        Self {
+            r0_ohm: 2.0,
+            lead_ohm: 0.0,
+            gamma: 0.9,
+        }
+    }
+}
+
+/// Calibration of one soft finger (paper 4.1 values by default).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerCalibration {
+    /// Finger length L [m]. Default 0.100.
+    pub length_m: f64,
+    /// Constraint-layer thickness H0 [m]: the sensing layer lies H0 above the
+    /// inextensible bottom arc. Default 0.004.
+    pub constraint_thickness_m: f64,
+    /// Distance H1 from the sensing layer to the centreline [m]. Default 0.011.
+    pub centreline_offset_m: f64,
+    /// Mooney–Rivlin C10 [Pa]. Default 120 000 (the papers' "0.12 mPa" is a typo).
+    pub c10_pa: f64,
+    /// Mooney–Rivlin C01 [Pa]. Default 0.
+    pub c01_pa: f64,
+    /// Maximum working pressure [Pa]; sets κ_max for the contact threshold.
+    /// Default 30 000.
+    pub max_pressure_pa: f64,
+    /// Contact threshold τ as a fraction of κ_max. Default 0.05.
+    pub contact_threshold_fraction: f64,
+    /// One entry per sensing segment, base to tip. Default three segments.
+    pub segments: Vec<SegmentCalibration>,
+}
+
+impl Default for FingerCalibration {
+    fn default() -> Self {
+        Self {
+            length_m: 0.100,
+            constraint_thickness_m: 0.004,
+            centreline_offset_m: 0.011,
+            c10_pa: 120_000.0,
+            c01_pa: 0.0,
+            max_pressure_pa: 30_000.0,
+            contact_threshold_fraction: 0.05,
+            segments: vec![SegmentCalibration::default(); 3],
+        }
+    }
+}
+
+impl FingerCalibration {
+    /// Number of sensing segments N.
+    pub fn segment_count(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// Rest length l0 = L / N of one segment [m].
+    pub fn segment_rest_length_m(&self) -> f64 {
+        self.length_m / self.segments.len() as f64
+    }
+
+    /// Checks every value is in its physical range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        positive("finger.length_m", self.length_m)?;
+        positive("finger.constraint_thickness_m", self.constraint_thickness_m)?;
+        positive("finger.centreline_offset_m", self.centreline_offset_m)?;
+        positive("finger.c10_pa", self.c10_pa)?;
+        non_negative("finger.c01_pa", self.c01_pa)?;
+        positive("finger.max_pressure_pa", self.max_pressure_pa)?;
+        positive(
+            "finger.contact_threshold_fraction",
+            self.contact_threshold_fraction,
+        )?;
+        if self.segments.is_empty() || self.segments.len() > 16 {
+            return Err(ModelError::InvalidCalibration(format!(
+                "a finger needs 1 to 16 segments, got {}",
+                self.segments.len()
+            )));
+        }
+        for segment in &self.segments {
+            positive("segment.r0_ohm", segment.r0_ohm)?;
+            non_negative("segment.lead_ohm", segment.lead_ohm)?;
+            if !(segment.gamma > 1.0 / 3.0 && segment.gamma <= 1.0) {
+                return Err(ModelError::InvalidCalibration(format!(
+                    "segment.gamma must lie in (1/3, 1], got {}",
+                    segment.gamma
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where the two fingers of a gripper sit on the palm.
+///
+/// Finger a's base is at x = −q/2, finger b's at x = +q/2, both at y = 0.
+/// Each finger's base heading is tilted by `inclination_rad` away from the
+/// other finger, and each bends toward the other.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GripperGeometry {
+    /// Bottom opening q between the finger bases [m]. Default 0.070.
+    pub palm_gap_m: f64,
+    /// Outward inclination β of each finger base [rad]. Default 0.
+    pub inclination_rad: f64,
+    /// Pad thickness subtracted from the fingertip separation [m]. Default 0.
+    pub pad_thickness_m: f64,
+}
+
+impl Default for GripperGeometry {
+    fn default() -> Self {
+        Self {
+            palm_gap_m: 0.070,
+            inclination_rad: 0.0,
+            pad_thickness_m: 0.0,
+        }
+    }
+}
+
+impl GripperGeometry {
+    /// Checks every value is in its physical range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        positive("gripper.palm_gap_m", self.palm_gap_m)?;
+        finite("gripper.inclination_rad", self.inclination_rad)?;
+        non_negative("gripper.pad_thickness_m", self.pad_thickness_m)
+    }
+}
+
+/// One origami actuator (paper Table I and the force-model fits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorCalibration {
+    /// Minimum cross-section length a [m]. Default 0.00935.
+    pub short_edge_m: f64,
+    /// Maximum cross-section length b [m]. Default 0.03127.
+    pub long_edge_m: f64,
+    /// Initial height l0 [m]. Default 0.050.
+    pub rest_length_m: f64,
+    /// Equivalent diameter d_a [m]. Default 0.041.
+    pub diameter_m: f64,
+    /// Stiffness k(Δl) = c0 + c1·Δl + c2·Δl² with Δl in mm and k in N/mm:
+    /// `[c0, c1, c2]`. Default `[2.7148, 0.0511, 0.0005]`.
+    pub stiffness_n_per_mm: [f64; 3],
+    /// Attenuation f(α) = f0 + f1·α with α in degrees: `[f0, f1]`.
+    /// Default `[0.971, -0.0188]`.
+    pub attenuation_per_deg: [f64; 2],
+}
+
+impl Default for ActuatorCalibration {
+    fn default() -> Self {
+        Self {
+            short_edge_m: 0.00935,
+            long_edge_m: 0.03127,
+            rest_length_m: 0.050,
+            diameter_m: 0.041,
+            stiffness_n_per_mm: [2.7148, 0.0511, 0.0005],
+            attenuation_per_deg: [0.971, -0.0188],
+        }
+    }
+}
+
+impl ActuatorCalibration {
+    /// Checks every value is in its physical range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        positive("actuator.short_edge_m", self.short_edge_m)?;
+        positive("actuator.long_edge_m", self.long_edge_m)?;
+        positive("actuator.rest_length_m", self.rest_length_m)?;
+        positive("actuator.diameter_m", self.diameter_m)?;
+        for c in self.stiffness_n_per_mm {
+            finite("actuator.stiffness_n_per_mm", c)?;
+        }
+        for c in self.attenuation_per_deg {
+            finite("actuator.attenuation_per_deg", c)?;
+        }
+        Ok(())
+    }
+}
+
+/// Layout of an origami soft parallel joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointGeometry {
+    /// Number of actuators n ≥ 3, at ψ_i = 2π(i − 1)/n. Default 4.
+    pub actuators: usize,
+    /// Diameter d_s of the circle the actuators sit on [m]. Default
+    /// √2 · 41 mm, the tightest layout of four 41 mm actuators.
+    pub pitch_diameter_m: f64,
+    /// Largest bend the kinematic model accepts [rad]. Default π/2 (the
+    /// laser chord correction diverges there).
+    pub max_bend_rad: f64,
+}
+
+impl Default for JointGeometry {
+    fn default() -> Self {
+        Self {
+            actuators: 4,
+            pitch_diameter_m: std::f64::consts::SQRT_2 * 0.041,
+            max_bend_rad: std::f64::consts::FRAC_PI_2,
+        }
+    }
+}
+
+impl JointGeometry {
+    /// Checks every value is in its physical range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if !(3..=16).contains(&self.actuators) {
+            return Err(ModelError::InvalidCalibration(format!(
+                "joint.actuators must be 3 to 16, got {}",
+                self.actuators
+            )));
+        }
+        positive("joint.pitch_diameter_m", self.pitch_diameter_m)?;
+        positive("joint.max_bend_rad", self.max_bend_rad)?;
+        if self.max_bend_rad > std::f64::consts::FRAC_PI_2 {
+            return Err(ModelError::InvalidCalibration(format!(
+                "joint.max_bend_rad must be at most pi/2, got {}",
+                self.max_bend_rad
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The calibrated working range of a joint (paper: ±25 mm axial, β ≤ 30°).
+/// Outside it the model still answers, but fused outputs are flagged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointWorkspace {
+    /// Largest calibrated bend [rad]. Default 30°.
+    pub max_bend_rad: f64,
+    /// Axial travel around the actuator rest length [m]. Default 0.025.
+    pub axial_travel_m: f64,
+}
+
+impl Default for JointWorkspace {
+    fn default() -> Self {
+        Self {
+            max_bend_rad: 30f64.to_radians(),
+            axial_travel_m: 0.025,
+        }
+    }
+}
+
+/// Everything the models need, as one value.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModelCalibration {
+    pub finger: FingerCalibration,
+    pub gripper: GripperGeometry,
+    pub joint: JointGeometry,
+    pub actuator: ActuatorCalibration,
+    pub workspace: JointWorkspace,
+    pub chain: super::ChainGeometry,
+}
+
+impl ModelCalibration {
+    /// Checks every part.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.finger.validate()?;
+        self.gripper.validate()?;
+        self.joint.validate()?;
+        self.actuator.validate()?;
+        self.chain.validate()
+    }
+}
+
+fn finite(name: &str, value: f64) -> Result<(), ModelError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidCalibration(format!(
+            "{name} must be finite, got {value}"
+        )))
+    }
+}
+
+fn positive(name: &str, value: f64) -> Result<(), ModelError> {
+    finite(name, value)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidCalibration(format!(
+            "{name} must be positive, got {value}"
+        )))
+    }
+}
+
+fn non_negative(name: &str, value: f64) -> Result<(), ModelError> {
+    finite(name, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidCalibration(format!(
+            "{name} must not be negative, got {value}"
+        )))
+    }
+}

@@ -1,0 +1,394 @@
+//! Finger model: piecewise variable curvature (PVC) from pressure and from
+//! segment resistances, contact per segment and the two-finger size estimate.
+//!
+//! Frame: the finger base is at the origin heading +y and bends toward +x.
+//! A [`PlanarPose`]'s heading is measured from +y toward +x.
+
+use super::{ensure_finite, FingerCalibration, GripperGeometry, ModelError};
+
+/// Relative pressure of absolute vacuum [Pa]: no pneumatic finger goes below it.
+pub const VACUUM_PA: f64 = -101_325.0;
+
+/// One segment bent into a circular arc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentArc {
+    /// Bending angle θ of the segment [rad].
+    pub bend_rad: f64,
+    /// Centreline arc length of the segment [m].
+    pub length_m: f64,
+    /// Centreline curvature κ = θ / L [1/m]; positive bends toward +x.
+    pub curvature_per_m: f64,
+}
+
+/// A point and heading in the finger (or palm) plane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlanarPose {
+    pub x_m: f64,
+    pub y_m: f64,
+    /// Heading from +y toward +x [rad].
+    pub heading_rad: f64,
+}
+
+/// Both curvature branches of one segment and the contact decision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentEstimate {
+    /// Free-bending arc predicted from pressure (wrong under contact).
+    pub pressure: SegmentArc,
+    /// Arc measured by the strain sensor (right under contact).
+    pub resistance: SegmentArc,
+    /// Δκ = κ_p − κ_r [1/m]: how much contact holds the segment back.
+    pub delta_curvature_per_m: f64,
+    /// Δκ above the contact threshold τ.
+    pub contact: bool,
+}
+
+/// The state of one finger from one pressure and one resistance per segment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerEstimate {
+    /// Base to tip.
+    pub segments: Vec<SegmentEstimate>,
+    /// Fingertip of the measured (resistance-branch) shape, finger frame.
+    pub tip: PlanarPose,
+}
+
+impl FingerEstimate {
+    /// Whether any segment is in contact.
+    pub fn in_contact(&self) -> bool {
+        self.segments.iter().any(|s| s.contact)
+    }
+
+    /// The measured arcs (resistance branch), base to tip.
+    pub fn measured_arcs(&self) -> Vec<SegmentArc> {
+        self.segments.iter().map(|s| s.resistance).collect()
+    }
+}
+
+/// Which finger of a two-finger gripper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FingerSide {
+    /// Base at x = −q/2.
+    A,
+    /// Base at x = +q/2, mirrored.
+    B,
+}
+
+/// Centreline stretch λ' of the inflated finger at relative pressure `p`.
+///
+/// Solves 2·C10·(1 − λ⁻³) + 2·C01·(λ⁻¹ − λ⁻⁴) = p; closed form for C01 = 0.
+pub fn centreline_stretch(pressure_pa: f64, cal: &FingerCalibration) -> Result<f64, ModelError> {
+    let p = ensure_finite("finger pressure", pressure_pa)?;
+    let (c10, c01) = (cal.c10_pa, cal.c01_pa);
+    let peak = if c01 == 0.0 {
+        None
+    } else {
+        Some(peak_stretch(c10, c01))
+    };
+    let max_pa = peak.map_or(2.0 * c10, |l| hyperelastic_pressure(l, c10, c01));
+    if !(p > VACUUM_PA && p < max_pa) {
+        return Err(ModelError::PressureOutOfRange {
+            pressure_pa: p,
+            min_pa: VACUUM_PA,
+            max_pa,
+            c10_pa: c10,
+            c01_pa: c01,
+        });
+    }
+    match peak {
+        None => Ok((2.0 * c10 / (2.0 * c10 - p)).cbrt()),
+        Some(peak) => Ok(solve_increasing(
+            |l| hyperelastic_pressure(l, c10, c01) - p,
+            lower_bracket(p, c10, c01),
+            peak,
+        )),
+    }
+}
+
+/// Pressure that holds the centreline at stretch λ (the forward model).
+pub fn hyperelastic_pressure(stretch: f64, c10_pa: f64, c01_pa: f64) -> f64 {
+    let inv = 1.0 / stretch;
+    2.0 * c10_pa * (1.0 - inv.powi(3)) + 2.0 * c01_pa * (inv - inv.powi(4))
+}
+
+/// Stretch at which the C01 > 0 pressure curve peaks: root of
+/// 2·C01·λ³ − 6·C10·λ − 8·C01 = 0 (the curve rises monotonically below it).
+fn peak_stretch(c10: f64, c01: f64) -> f64 {
+    let g = |l: f64| 2.0 * c01 * l.powi(3) - 6.0 * c10 * l - 8.0 * c01;
+    let mut hi = 2.0;
+    while g(hi) < 0.0 {
+        hi *= 2.0;
+    }
+    solve_increasing(g, 1.0, hi)
+}
+
+fn lower_bracket(p: f64, c10: f64, c01: f64) -> f64 {
+    let mut lo = 0.5;
+    while hyperelastic_pressure(lo, c10, c01) > p {
+        lo *= 0.5;
+    }
+    lo
+}
+
+/// Root of a function increasing on [lo, hi] with f(lo) ≤ 0 ≤ f(hi), by bisection
+/// to the last bit (64 halvings of a bracket inside (0, 2^64) are enough).
+fn solve_increasing(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if f(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Free-bending arc of one segment at relative pressure `p` (pressure branch).
+///
+/// θ_p = l0·(λ' − 1)/(H1 + H0), L_p = l0·λ', κ_p = θ_p / L_p.
+pub fn pressure_arc(pressure_pa: f64, cal: &FingerCalibration) -> Result<SegmentArc, ModelError> {
+    let stretch = centreline_stretch(pressure_pa, cal)?;
+    let l0 = cal.segment_rest_length_m();
+    let bend_rad = l0 * (stretch - 1.0) / (cal.centreline_offset_m + cal.constraint_thickness_m);
+    let length_m = l0 * stretch;
+    Ok(SegmentArc {
+        bend_rad,
+        length_m,
+        curvature_per_m: bend_rad / length_m,
+    })
+}
+
+/// Normalised resistance R̂ = (R − R_lead) / R0 of segment `segment`.
+pub fn normalised_resistance(
+    resistance_ohm: f64,
+    segment: usize,
+    cal: &FingerCalibration,
+) -> Result<f64, ModelError> {
+    let r = ensure_finite("segment resistance", resistance_ohm)?;
+    let seg = segment_calibration(segment, cal)?;
+    Ok((r - seg.lead_ohm) / seg.r0_ohm)
+}
+
+/// Forward resistance model (eq 15): R̂ = γ·λ² + (1 − γ)/λ.
+pub fn resistance_ratio_from_stretch(stretch: f64, gamma: f64) -> f64 {
+    gamma * stretch * stretch + (1.0 - gamma) / stretch
+}
+
+/// Smallest sensor stretch the model accepts for a finger: above the minimum
+/// of the resistance curve and where the centreline arc stays positive.
+fn min_sensor_stretch(gamma: f64, cal: &FingerCalibration) -> f64 {
+    let curve_min = ((1.0 - gamma) / (2.0 * gamma)).cbrt();
+    let arc_min = 1.0 - cal.constraint_thickness_m / (cal.centreline_offset_m + cal.constraint_thickness_m);
+    curve_min.max(arc_min)
+}
+
+/// Sensor stretch λ_s of segment `segment` from its normalised resistance:
+/// the root near 1 of γ·λ³ − R̂·λ + (1 − γ) = 0, solved exactly (the
+/// trigonometric form of the cubic, polished by one Newton step).
+pub fn sensor_stretch(
+    ratio: f64,
+    segment: usize,
+    cal: &FingerCalibration,
+) -> Result<f64, ModelError> {
+    let ratio = ensure_finite("normalised resistance", ratio)?;
+    let gamma = segment_calibration(segment, cal)?.gamma;
+    let min_ratio = resistance_ratio_from_stretch(min_sensor_stretch(gamma, cal), gamma);
+    if !(ratio > min_ratio) {
+        return Err(ModelError::ResistanceOutOfRange {
+            segment,
+            ratio,
+            gamma,
+            min_ratio,
+        });
+    }
+    Ok(largest_cubic_root(gamma, ratio))
+}
+
+/// Largest real root of γ·λ³ − R̂·λ + (1 − γ) = 0, for R̂ above the curve's
+/// minimum (so three real roots exist, or a double one).
+fn largest_cubic_root(gamma: f64, ratio: f64) -> f64 {
+    // Depressed cubic λ³ + pλ + q = 0.
+    let p = -ratio / gamma;
+    let q = (1.0 - gamma) / gamma;
+    let m = 2.0 * (-p / 3.0).sqrt();
+    let arg = (3.0 * q / (p * m)).clamp(-1.0, 1.0);
+    let root = m * (arg.acos() / 3.0).cos();
+    // One Newton step removes the rounding of acos/cos near the double root.
+    let f = gamma * root.powi(3) - ratio * root + (1.0 - gamma);
+    let df = 3.0 * gamma * root * root - ratio;
+    if df > f64::EPSILON * ratio {
+        root - f / df
+    } else {
+        root
+    }
+}
+
+/// Measured arc of one segment from its normalised resistance (resistance branch).
+///
+/// θ_r = l0·(λ_s − 1)/H0, L_r = l0 + θ_r·(H1 + H0), κ_r = θ_r / L_r.
+pub fn resistance_arc(
+    ratio: f64,
+    segment: usize,
+    cal: &FingerCalibration,
+) -> Result<SegmentArc, ModelError> {
+    let stretch = sensor_stretch(ratio, segment, cal)?;
+    let l0 = cal.segment_rest_length_m();
+    let bend_rad = l0 * (stretch - 1.0) / cal.constraint_thickness_m;
+    let length_m = l0 + bend_rad * (cal.centreline_offset_m + cal.constraint_thickness_m);
+    Ok(SegmentArc {
+        bend_rad,
+        length_m,
+        curvature_per_m: bend_rad / length_m,
+    })
+}
+
+/// κ_max: the free-bending curvature at the maximum working pressure.
+pub fn max_curvature(cal: &FingerCalibration) -> Result<f64, ModelError> {
+    Ok(pressure_arc(cal.max_pressure_pa, cal)?.curvature_per_m)
+}
+
+/// Contact threshold τ = fraction · κ_max [1/m].
+pub fn contact_threshold(cal: &FingerCalibration) -> Result<f64, ModelError> {
+    Ok(cal.contact_threshold_fraction * max_curvature(cal)?)
+}
+
+/// Moves along one arc of curvature `curvature` and length `length`.
+///
+/// Closed form of x += (cos a − cos(a + κs))/κ, y += (sin(a + κs) − sin a)/κ,
+/// written with sinc so it is exact and smooth through κ = 0.
+pub fn advance_along_arc(start: PlanarPose, curvature: f64, length: f64) -> PlanarPose {
+    let half = 0.5 * curvature * length;
+    let chord = length * sinc(half);
+    let mid_heading = start.heading_rad + half;
+    PlanarPose {
+        x_m: start.x_m + chord * mid_heading.sin(),
+        y_m: start.y_m + chord * mid_heading.cos(),
+        heading_rad: start.heading_rad + 2.0 * half,
+    }
+}
+
+fn sinc(t: f64) -> f64 {
+    if t.abs() < 1e-4 {
+        1.0 - t * t / 6.0
+    } else {
+        t.sin() / t
+    }
+}
+
+/// End pose after the arcs, base to tip, starting at `base`.
+pub fn finger_tip(base: PlanarPose, arcs: &[SegmentArc]) -> PlanarPose {
+    arcs.iter().fold(base, |pose, arc| {
+        advance_along_arc(pose, arc.curvature_per_m, arc.length_m)
+    })
+}
+
+/// Centreline points: the base, then `points_per_segment` evenly spaced
+/// points along each arc (the last of each is the segment's end).
+pub fn sample_centreline(
+    base: PlanarPose,
+    arcs: &[SegmentArc],
+    points_per_segment: usize,
+) -> Vec<[f64; 2]> {
+    let per = points_per_segment.max(1);
+    let mut points = Vec::with_capacity(arcs.len() * per + 1);
+    points.push([base.x_m, base.y_m]);
+    let mut start = base;
+    for arc in arcs {
+        for k in 1..=per {
+            let s = arc.length_m * k as f64 / per as f64;
+            let p = advance_along_arc(start, arc.curvature_per_m, s);
+            points.push([p.x_m, p.y_m]);
+        }
+        start = advance_along_arc(start, arc.curvature_per_m, arc.length_m);
+    }
+    points
+}
+
+/// Both branches, Δκ and contact for every segment of one finger, and the
+/// measured fingertip. `ratios` holds R̂ per segment, base to tip.
+pub fn estimate_finger(
+    pressure_pa: f64,
+    ratios: &[f64],
+    cal: &FingerCalibration,
+) -> Result<FingerEstimate, ModelError> {
+    if ratios.len() != cal.segment_count() {
+        return Err(ModelError::CountMismatch {
+            what: "segment resistance ratios",
+            expected: cal.segment_count(),
+            got: ratios.len(),
+        });
+    }
+    let pressure = pressure_arc(pressure_pa, cal)?;
+    let threshold = contact_threshold(cal)?;
+    let segments = ratios
+        .iter()
+        .enumerate()
+        .map(|(i, &ratio)| {
+            let resistance = resistance_arc(ratio, i, cal)?;
+            let delta = pressure.curvature_per_m - resistance.curvature_per_m;
+            Ok(SegmentEstimate {
+                pressure,
+                resistance,
+                delta_curvature_per_m: delta,
+                contact: delta > threshold,
+            })
+        })
+        .collect::<Result<Vec<_>, ModelError>>()?;
+    let arcs: Vec<SegmentArc> = segments.iter().map(|s| s.resistance).collect();
+    Ok(FingerEstimate {
+        tip: finger_tip(PlanarPose::default(), &arcs),
+        segments,
+    })
+}
+
+/// Pose of a finger-frame pose in the palm frame (finger bases on the x axis,
+/// fingers bending toward each other, each tilted outward by β).
+pub fn finger_to_palm(side: FingerSide, local: PlanarPose, geometry: &GripperGeometry) -> PlanarPose {
+    // Tilt outward: finger a turns toward −x, which lowers its heading.
+    let c = geometry.inclination_rad.cos();
+    let s = geometry.inclination_rad.sin();
+    let x = local.x_m * c - local.y_m * s;
+    let y = local.x_m * s + local.y_m * c;
+    let heading = local.heading_rad - geometry.inclination_rad;
+    let half = 0.5 * geometry.palm_gap_m;
+    match side {
+        FingerSide::A => PlanarPose {
+            x_m: -half + x,
+            y_m: y,
+            heading_rad: heading,
+        },
+        FingerSide::B => PlanarPose {
+            x_m: half - x,
+            y_m: y,
+            heading_rad: -heading,
+        },
+    }
+}
+
+/// Object size from the two fingertips (eq 32): |x_b − x_a| minus the pad
+/// thickness, while both fingers touch the object; `None` otherwise.
+pub fn grasp_size(
+    a: &FingerEstimate,
+    b: &FingerEstimate,
+    geometry: &GripperGeometry,
+) -> Option<f64> {
+    if !(a.in_contact() && b.in_contact()) {
+        return None;
+    }
+    let tip_a = finger_to_palm(FingerSide::A, a.tip, geometry);
+    let tip_b = finger_to_palm(FingerSide::B, b.tip, geometry);
+    Some((tip_b.x_m - tip_a.x_m).abs() - geometry.pad_thickness_m)
+}
+
+fn segment_calibration(
+    segment: usize,
+    cal: &FingerCalibration,
+) -> Result<&super::SegmentCalibration, ModelError> {
+    cal.segments.get(segment).ok_or(ModelError::CountMismatch {
+        what: "finger segments",
+        expected: cal.segment_count(),
+        got: segment + 1,
+    })
+}

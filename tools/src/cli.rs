@@ -1,0 +1,111 @@
+//! Command-line definition of `softmesh`.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// softmesh: a sensor mesh for soft robots.
+///
+/// Edge agents publish raw pressure, range and resistance samples; the fusion
+/// process turns them into joint pose and wrench, finger shape, contact and
+/// grasp state. This command evaluates the models offline and works with a
+/// running mesh.
+#[derive(Debug, Parser)]
+#[command(name = "softmesh", version, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate the finger and joint models offline (SI in, JSON out).
+    ///
+    /// For people calibrating hardware and for scripts: every input is in SI
+    /// units (m, Pa relative to ambient), every output is one JSON object on
+    /// stdout. Bad input exits with code 2 and a message on stderr.
+    #[command(subcommand)]
+    Model(ModelCommand),
+}
+
+/// `softmesh model ...`
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Joint pose (and wrench) from actuator arc lengths or laser chords.
+    ///
+    /// Example: softmesh model joint --lengths 0.055,0.05,0.045,0.05
+    /// prints length_m, curvature_per_m, bend_rad, direction_rad, position_m,
+    /// rotation (row-major 3x3) and arc_lengths_m; with --pressures also
+    /// wrench {force_z_n, torque_x_nm, torque_y_nm}.
+    Joint(JointArgs),
+    /// Actuator arc lengths that put the joint's top plate at a position.
+    ///
+    /// Example: softmesh model ik --position -0.0043,0,0.04975
+    Ik(IkArgs),
+    /// Finger shape, curvature per segment and contact from pressure and
+    /// normalised segment resistances.
+    ///
+    /// Example: softmesh model finger --pressure 20000 --resistance-ratios 1.05,1.02,1.05
+    Finger(FingerArgs),
+}
+
+/// Options shared by the model subcommands.
+#[derive(Debug, Args)]
+pub struct ConfigArg {
+    /// Calibration file (TOML, see deploy/calibration.toml); every key is
+    /// optional and defaults to MODELS.md's values.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+/// `softmesh model joint`
+#[derive(Debug, Args)]
+pub struct JointArgs {
+    /// Actuator lengths in metres, one per actuator (n >= 3), in actuator
+    /// order (actuator i sits at angle 360°·(i-1)/n from +x).
+    #[arg(long, value_name = "L1,L2,...", value_delimiter = ',', required = true, allow_hyphen_values = true)]
+    pub lengths: Vec<f64>,
+    /// The lengths are laser chords (range + offset), not arc lengths.
+    #[arg(long)]
+    pub chords: bool,
+    /// Actuator relative pressures in Pa, one per actuator; adds the wrench.
+    #[arg(long, value_name = "P1,P2,...", value_delimiter = ',', allow_hyphen_values = true)]
+    pub pressures: Option<Vec<f64>>,
+    /// Diameter d_s of the actuator circle in metres [default: √2·0.041].
+    #[arg(long, value_name = "D")]
+    pub ds: Option<f64>,
+    #[command(flatten)]
+    pub config: ConfigArg,
+}
+
+/// `softmesh model ik`
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    /// Top-plate centre in metres, in the joint base frame (z along the axis).
+    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', num_args = 1, required = true, allow_hyphen_values = true)]
+    pub position: Vec<f64>,
+    /// Diameter d_s of the actuator circle in metres [default: √2·0.041].
+    #[arg(long, value_name = "D")]
+    pub ds: Option<f64>,
+    /// Number of actuators [default: from the config, else 4].
+    #[arg(long, value_name = "N")]
+    pub actuators: Option<usize>,
+    #[command(flatten)]
+    pub config: ConfigArg,
+}
+
+/// `softmesh model finger`
+#[derive(Debug, Args)]
+pub struct FingerArgs {
+    /// Finger chamber pressure in Pa, relative to ambient.
+    #[arg(long, value_name = "P", allow_hyphen_values = true)]
+    pub pressure: f64,
+    /// Normalised segment resistances R̂ = (R − R_lead)/R0, base to tip, one
+    /// per configured segment (default 3). Without them only the pressure
+    /// branch is evaluated and the resistance fields are null.
+    #[arg(long, value_name = "R1,R2,...", value_delimiter = ',', allow_hyphen_values = true)]
+    pub resistance_ratios: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub config: ConfigArg,
+}

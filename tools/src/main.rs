@@ -1,0 +1,18 @@
+//! `softmesh`: thin entry point. Parses the command line, runs it, maps the
+//! outcome to an exit code (0 ok, 1 failure, 2 bad input).
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = softmesh_tools::cli::Cli::parse();
+    match softmesh_tools::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            let err = anyhow::Error::from(err);
+            eprintln!("softmesh: error: {err:#}");
+            ExitCode::from(softmesh_tools::exit_code(&err))
+        }
+    }
+}
