@@ -21,8 +21,9 @@ pub enum ModelError {
     },
     /// No stretch reproduces this normalised resistance.
     #[error(
-        "normalised resistance {ratio} of segment {segment} has no stretch solution for \
-         gamma = {gamma}: it must be at least {min_ratio}"
+        "normalised resistance {ratio} of segment {segment} is out of the model's range for \
+         gamma = {gamma}: it must be above {min_ratio} (below it the sensor would be \
+         compressed past the point where the finger's centreline length stays positive)"
     )]
     ResistanceOutOfRange {
         segment: usize,

@@ -1,0 +1,30 @@
+//! softmesh transport: how samples move between processes.
+//!
+//! One small trait, [`Transport`], with two implementations:
+//! [`zenoh_bus::ZenohTransport`] across machines (and between processes on
+//! one host when shared memory is not wanted) and [`shm::IceoryxTransport`]
+//! for co-located processes over iceoryx2 shared memory. Both carry opaque
+//! payloads (the schema codec's bytes) on exact keys
+//! (`softmesh/<site>/raw/<device>/<sensor>`); Zenoh also accepts wildcard
+//! subscriptions. The conformance suite in `tests/conformance.rs` runs the
+//! same checks against both.
+//!
+//! Zenoh-only features (liveliness tokens, queryables, `get`) are used by the
+//! processes directly through [`zenoh_bus::ZenohTransport::session`].
+
+mod api;
+mod error;
+pub mod shm;
+pub mod zenoh_bus;
+
+pub use api::{Envelope, Publisher, Subscriber, Transport};
+pub use error::TransportError;
+pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport};
+
+/// Nanoseconds since the Unix epoch, now.
+pub fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}

@@ -1,0 +1,244 @@
+//! The Zenoh implementation of [`Transport`], and the Zenoh settings every
+//! softmesh process shares.
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use softmesh_schema::KeyExpr;
+use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::Sample;
+use zenoh::Wait;
+
+use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
+
+const NAME: &str = "zenoh";
+/// Messages a subscriber buffers before the oldest are dropped.
+pub const SUBSCRIBER_QUEUE: usize = 4096;
+
+/// Zenoh role of a process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ZenohMode {
+    /// Talks to other peers directly (and to routers it connects to).
+    #[default]
+    Peer,
+    /// Talks only through the router it connects to.
+    Client,
+    /// Routes for others (what `zenohd` is).
+    Router,
+}
+
+impl ZenohMode {
+    fn as_str(self) -> &'static str {
+        match self {
+            ZenohMode::Peer => "peer",
+            ZenohMode::Client => "client",
+            ZenohMode::Router => "router",
+        }
+    }
+}
+
+/// The `[zenoh]` section of every softmesh config, passed through to Zenoh.
+///
+/// Defaults: peer mode, no endpoints, multicast scouting OFF. With scouting
+/// off a process only meets the endpoints it is told about, which keeps
+/// robots on a shared LAN from finding each other by accident; set
+/// `multicast_scouting = true` for zero-configuration discovery.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZenohSettings {
+    /// `peer` (default), `client` or `router`.
+    #[serde(default)]
+    pub mode: ZenohMode,
+    /// Endpoints to connect to, e.g. `tcp/192.168.1.10:7447`.
+    #[serde(default)]
+    pub connect: Vec<String>,
+    /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447`.
+    #[serde(default)]
+    pub listen: Vec<String>,
+    /// UDP multicast scouting. Default false.
+    #[serde(default)]
+    pub multicast_scouting: bool,
+    /// A Zenoh JSON5 config file for everything else; the keys above
+    /// override it.
+    #[serde(default)]
+    pub config_file: Option<std::path::PathBuf>,
+}
+
+impl ZenohSettings {
+    /// Peer settings that listen on `listen` and connect to `connect`, with
+    /// scouting off: what tests and the demo use.
+    pub fn loopback(listen: Vec<String>, connect: Vec<String>) -> Self {
+        Self {
+            listen,
+            connect,
+            ..Self::default()
+        }
+    }
+
+    /// The Zenoh config these settings describe.
+    pub fn to_config(&self) -> Result<zenoh::Config, TransportError> {
+        let open_err = |detail: String| TransportError::Open {
+            transport: NAME,
+            detail,
+        };
+        let mut config = match &self.config_file {
+            Some(path) => zenoh::Config::from_file(path)
+                .map_err(|e| open_err(format!("zenoh config file {}: {e}", path.display())))?,
+            None => zenoh::Config::default(),
+        };
+        let entries = [
+            ("mode", json(&self.mode.as_str())),
+            ("connect/endpoints", json(&self.connect)),
+            ("listen/endpoints", json(&self.listen)),
+            ("scouting/multicast/enabled", json(&self.multicast_scouting)),
+        ];
+        for (key, value) in entries {
+            config
+                .insert_json5(key, &value)
+                .map_err(|e| open_err(format!("zenoh setting {key} = {value}: {e}")))?;
+        }
+        Ok(config)
+    }
+}
+
+/// A setting value as JSON for `insert_json5` (these types always serialise).
+fn json(value: &impl Serialize) -> String {
+    serde_json::to_string(value).unwrap_or_default()
+}
+
+/// A Zenoh session used as a [`Transport`].
+#[derive(Clone)]
+pub struct ZenohTransport {
+    session: zenoh::Session,
+}
+
+impl ZenohTransport {
+    /// Opens a session with these settings.
+    pub fn open(settings: &ZenohSettings) -> Result<Self, TransportError> {
+        let config = settings.to_config()?;
+        let session = zenoh::open(config).wait().map_err(|e| TransportError::Open {
+            transport: NAME,
+            detail: e.to_string(),
+        })?;
+        Ok(Self { session })
+    }
+
+    /// The underlying session, for liveliness, queryables and queries.
+    pub fn session(&self) -> &zenoh::Session {
+        &self.session
+    }
+}
+
+/// Publishes on one key through Zenoh.
+pub struct ZenohPublisher {
+    key: String,
+    publisher: zenoh::pubsub::Publisher<'static>,
+}
+
+/// Receives through Zenoh into a bounded ring (oldest dropped when full).
+pub struct ZenohSubscriber {
+    key: String,
+    subscriber: zenoh::pubsub::Subscriber<RingChannelHandler<Sample>>,
+}
+
+impl Transport for ZenohTransport {
+    type Publisher = ZenohPublisher;
+    type Subscriber = ZenohSubscriber;
+
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn publisher(&self, key: &KeyExpr, encoding: &str) -> Result<ZenohPublisher, TransportError> {
+        let publisher = self
+            .session
+            .declare_publisher(key.as_str().to_owned())
+            .encoding(encoding)
+            .congestion_control(CongestionControl::Drop)
+            .wait()
+            .map_err(|e| declare_err("publisher", key, e))?;
+        Ok(ZenohPublisher {
+            key: key.as_str().to_owned(),
+            publisher,
+        })
+    }
+
+    fn subscriber(&self, key: &KeyExpr) -> Result<ZenohSubscriber, TransportError> {
+        let subscriber = self
+            .session
+            .declare_subscriber(key.as_str().to_owned())
+            .with(RingChannel::new(SUBSCRIBER_QUEUE))
+            .wait()
+            .map_err(|e| declare_err("subscriber", key, e))?;
+        Ok(ZenohSubscriber {
+            key: key.as_str().to_owned(),
+            subscriber,
+        })
+    }
+
+    fn supports_wildcards(&self) -> bool {
+        true
+    }
+}
+
+fn declare_err(role: &'static str, key: &KeyExpr, e: impl std::fmt::Display) -> TransportError {
+    TransportError::Declare {
+        transport: NAME,
+        role,
+        key: key.as_str().to_owned(),
+        detail: e.to_string(),
+    }
+}
+
+impl Publisher for ZenohPublisher {
+    fn publish(&self, payload: &[u8]) -> Result<(), TransportError> {
+        self.publisher
+            .put(payload.to_vec())
+            .wait()
+            .map_err(|e| TransportError::Publish {
+                transport: NAME,
+                key: self.key.clone(),
+                detail: e.to_string(),
+            })
+    }
+
+    fn key(&self) -> &str {
+        &self.key
+    }
+}
+
+impl ZenohSubscriber {
+    fn envelope(sample: Sample) -> Envelope {
+        Envelope {
+            key: sample.key_expr().as_str().to_owned(),
+            payload: sample.payload().to_bytes().into_owned(),
+            received_ns: now_ns(),
+        }
+    }
+
+    fn receive_err(&self, e: impl std::fmt::Display) -> TransportError {
+        TransportError::Receive {
+            transport: NAME,
+            key: self.key.clone(),
+            detail: e.to_string(),
+        }
+    }
+}
+
+impl Subscriber for ZenohSubscriber {
+    fn try_recv(&mut self) -> Result<Option<Envelope>, TransportError> {
+        match self.subscriber.handler().try_recv() {
+            Ok(sample) => Ok(sample.map(Self::envelope)),
+            Err(e) => Err(self.receive_err(e)),
+        }
+    }
+
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Envelope>, TransportError> {
+        match self.subscriber.handler().recv_timeout(timeout) {
+            Ok(sample) => Ok(sample.map(Self::envelope)),
+            Err(e) => Err(self.receive_err(e)),
+        }
+    }
+}

@@ -1,0 +1,233 @@
+//! One conformance suite, run against every transport.
+//!
+//! Each case opens two endpoints (as two processes would), on keys unique to
+//! the case, and checks one promise of the [`Transport`] trait.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use softmesh_schema::keys;
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::{Publisher, Subscriber, Transport, ZenohSettings, ZenohTransport};
+
+/// Opens a connected (publisher side, subscriber side) pair.
+trait Harness {
+    type T: Transport;
+    fn pair() -> (Self::T, Self::T);
+}
+
+struct Zenoh;
+struct Iceoryx;
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free loopback port")
+}
+
+impl Harness for Zenoh {
+    type T = ZenohTransport;
+    fn pair() -> (ZenohTransport, ZenohTransport) {
+        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+        let a = ZenohTransport::open(&ZenohSettings::loopback(vec![endpoint.clone()], vec![]))
+            .expect("listening session");
+        let b = ZenohTransport::open(&ZenohSettings::loopback(vec![], vec![endpoint]))
+            .expect("connecting session");
+        (a, b)
+    }
+}
+
+impl Harness for Iceoryx {
+    type T = IceoryxTransport;
+    fn pair() -> (IceoryxTransport, IceoryxTransport) {
+        let open = || IceoryxTransport::open(ShmLimits::default()).expect("iceoryx2 node");
+        (open(), open())
+    }
+}
+
+/// A key no other test uses (per process id, transport and counter).
+fn unique_key(case: &str) -> softmesh_schema::KeyExpr {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let site = format!("conf{}x{n}", std::process::id());
+    keys::raw(site, case, "s").expect("valid key")
+}
+
+/// Publishes probes until the subscriber sees one, so declarations have
+/// propagated (Zenoh routes asynchronously). Drains the probes.
+fn wait_until_connected(publisher: &impl Publisher, subscriber: &mut impl Subscriber) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        publisher.publish(b"probe").expect("probe");
+        if subscriber
+            .recv_timeout(Duration::from_millis(50))
+            .expect("recv")
+            .is_some()
+        {
+            std::thread::sleep(Duration::from_millis(50));
+            while subscriber.try_recv().expect("drain").is_some() {}
+            return;
+        }
+    }
+    panic!("publisher and subscriber never connected");
+}
+
+fn message(i: u32) -> Vec<u8> {
+    let mut m = b"msg".to_vec();
+    m.extend_from_slice(&i.to_le_bytes());
+    m
+}
+
+fn collect(subscriber: &mut impl Subscriber, count: usize) -> Vec<softmesh_transport::Envelope> {
+    let mut got = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while got.len() < count && Instant::now() < deadline {
+        if let Some(e) = subscriber.recv_timeout(Duration::from_millis(100)).expect("recv") {
+            got.push(e);
+        }
+    }
+    got
+}
+
+fn delivers_every_message_in_order_with_identical_bytes<H: Harness>() {
+    let (a, b) = H::pair();
+    let key = unique_key("order");
+    let publisher = a.publisher(&key, "test").unwrap();
+    let mut subscriber = b.subscriber(&key).unwrap();
+    wait_until_connected(&publisher, &mut subscriber);
+    for i in 0..500 {
+        publisher.publish(&message(i)).unwrap();
+        if i % 100 == 99 {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    let got = collect(&mut subscriber, 500);
+    assert_eq!(got.len(), 500, "{} lost", a.name());
+    for (i, e) in got.iter().enumerate() {
+        assert_eq!(e.payload, message(i as u32));
+        assert_eq!(e.key, key.as_str());
+        assert!(e.received_ns > 0);
+    }
+}
+
+fn subscriber_sees_only_its_own_key<H: Harness>() {
+    let (a, b) = H::pair();
+    let (mine, other) = (unique_key("mine"), unique_key("other"));
+    let p_mine = a.publisher(&mine, "test").unwrap();
+    let p_other = a.publisher(&other, "test").unwrap();
+    let mut subscriber = b.subscriber(&mine).unwrap();
+    wait_until_connected(&p_mine, &mut subscriber);
+    p_other.publish(b"not for you").unwrap();
+    p_mine.publish(b"for you").unwrap();
+    let got = collect(&mut subscriber, 1);
+    assert_eq!(got[0].payload, b"for you");
+    assert!(subscriber
+        .recv_timeout(Duration::from_millis(200))
+        .unwrap()
+        .is_none());
+}
+
+fn empty_subscriber_returns_none_without_blocking_and_after_timeout<H: Harness>() {
+    let (_a, b) = H::pair();
+    let mut subscriber = b.subscriber(&unique_key("empty")).unwrap();
+    let t = Instant::now();
+    assert!(subscriber.try_recv().unwrap().is_none());
+    assert!(subscriber
+        .recv_timeout(Duration::from_millis(100))
+        .unwrap()
+        .is_none());
+    assert!(t.elapsed() >= Duration::from_millis(90));
+}
+
+fn every_subscriber_gets_every_message<H: Harness>() {
+    let (a, b) = H::pair();
+    let key = unique_key("fanout");
+    let publisher = a.publisher(&key, "test").unwrap();
+    let mut s1 = b.subscriber(&key).unwrap();
+    let mut s2 = b.subscriber(&key).unwrap();
+    wait_until_connected(&publisher, &mut s1);
+    wait_until_connected(&publisher, &mut s2);
+    while s1.try_recv().unwrap().is_some() {}
+    for i in 0..50 {
+        publisher.publish(&message(i)).unwrap();
+    }
+    for s in [&mut s1, &mut s2] {
+        let got: Vec<_> = collect(s, 50).into_iter().map(|e| e.payload).collect();
+        assert_eq!(got, (0..50).map(message).collect::<Vec<_>>());
+    }
+}
+
+fn carries_payloads_from_empty_to_eight_kib<H: Harness>() {
+    let (a, b) = H::pair();
+    let key = unique_key("sizes");
+    let publisher = a.publisher(&key, "test").unwrap();
+    let mut subscriber = b.subscriber(&key).unwrap();
+    wait_until_connected(&publisher, &mut subscriber);
+    let sizes = [1usize, 7, 31, 32, 33, 255, 1024, 4096, 8192];
+    for &n in &sizes {
+        let payload: Vec<u8> = (0..n).map(|i| (i * 31 % 251) as u8).collect();
+        publisher.publish(&payload).unwrap();
+    }
+    let got = collect(&mut subscriber, sizes.len());
+    let lens: Vec<usize> = got.iter().map(|e| e.payload.len()).collect();
+    assert_eq!(lens, sizes);
+}
+
+macro_rules! conformance {
+    ($module:ident, $harness:ty) => {
+        mod $module {
+            use super::*;
+            #[test]
+            fn delivers_every_message_in_order_with_identical_bytes() {
+                super::delivers_every_message_in_order_with_identical_bytes::<$harness>();
+            }
+            #[test]
+            fn subscriber_sees_only_its_own_key() {
+                super::subscriber_sees_only_its_own_key::<$harness>();
+            }
+            #[test]
+            fn empty_subscriber_returns_none_without_blocking_and_after_timeout() {
+                super::empty_subscriber_returns_none_without_blocking_and_after_timeout::<$harness>(
+                );
+            }
+            #[test]
+            fn every_subscriber_gets_every_message() {
+                super::every_subscriber_gets_every_message::<$harness>();
+            }
+            #[test]
+            fn carries_payloads_from_empty_to_eight_kib() {
+                super::carries_payloads_from_empty_to_eight_kib::<$harness>();
+            }
+        }
+    };
+}
+
+conformance!(zenoh, Zenoh);
+conformance!(iceoryx2, Iceoryx);
+
+#[test]
+fn iceoryx2_refuses_wildcards_and_zenoh_accepts_them() {
+    let iox = Iceoryx::pair().0;
+    let wildcard = keys::raw_all("confwild").unwrap();
+    assert!(!iox.supports_wildcards());
+    assert!(iox.subscriber(&wildcard).is_err());
+    let (z, _) = Zenoh::pair();
+    assert!(z.supports_wildcards());
+    assert!(z.subscriber(&wildcard).is_ok());
+}
+
+#[test]
+fn iceoryx2_refuses_payloads_over_its_limit() {
+    let iox = IceoryxTransport::open(ShmLimits {
+        max_payload: 64,
+        ..ShmLimits::default()
+    })
+    .unwrap();
+    let publisher = iox.publisher(&unique_key("limit"), "test").unwrap();
+    assert!(publisher.publish(&[0u8; 64]).is_ok());
+    assert!(matches!(
+        publisher.publish(&[0u8; 65]),
+        Err(softmesh_transport::TransportError::TooLarge { len: 65, max: 64, .. })
+    ));
+}

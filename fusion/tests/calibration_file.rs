@@ -1,0 +1,51 @@
+//! The documented calibration file and the strictness of its parser.
+
+use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFileError};
+use softmesh_fusion::model::ModelCalibration;
+
+const EXAMPLE: &str = include_str!("../../deploy/calibration.toml");
+
+#[test]
+fn documented_example_parses_to_the_defaults() {
+    let parsed = parse_calibration(EXAMPLE).expect("deploy/calibration.toml must parse");
+    assert_eq!(parsed, ModelCalibration::default());
+}
+
+#[test]
+fn empty_file_means_all_defaults() {
+    assert_eq!(parse_calibration("").unwrap(), ModelCalibration::default());
+}
+
+#[test]
+fn unknown_key_is_rejected_with_its_name() {
+    let err = parse_calibration("[finger]\nlenght_m = 0.1\n").unwrap_err();
+    assert!(matches!(err, CalibrationFileError::Syntax(_)));
+    assert!(err.to_string().contains("lenght_m"), "{err}");
+}
+
+#[test]
+fn out_of_range_value_is_rejected_with_its_key() {
+    let err = parse_calibration("[finger]\ngamma = 0.2\n").unwrap_err();
+    assert!(matches!(err, CalibrationFileError::Range(_)));
+    assert!(err.to_string().contains("gamma"), "{err}");
+    let err = parse_calibration("[joint]\nactuators = 2\n").unwrap_err();
+    assert!(err.to_string().contains("actuators"), "{err}");
+}
+
+#[test]
+fn per_segment_tables_set_the_segment_count_and_override_defaults() {
+    let text = "[finger]\ngamma = 0.8\n[[finger.segment]]\nr0_ohm = 3.0\n[[finger.segment]]\ngamma = 0.95\n";
+    let cal = parse_calibration(text).unwrap();
+    assert_eq!(cal.finger.segment_count(), 2);
+    assert_eq!((cal.finger.segments[0].r0_ohm, cal.finger.segments[0].gamma), (3.0, 0.8));
+    assert_eq!(cal.finger.segments[1].gamma, 0.95);
+    assert!(parse_calibration("[finger]\nsegments = 3\n[[finger.segment]]\n").is_err());
+}
+
+#[test]
+fn written_calibration_reads_back_identically() {
+    use softmesh_fusion::calibration_file::CalibrationFile;
+    let file = CalibrationFile::from_toml_str(EXAMPLE).unwrap();
+    let text = file.to_toml_string().unwrap();
+    assert_eq!(CalibrationFile::from_toml_str(&text).unwrap(), file);
+}
