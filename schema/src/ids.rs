@@ -1,0 +1,197 @@
+//! Identity and time stamp carried by every message.
+
+use std::fmt;
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::error::{NameViolation, SchemaError};
+use crate::validate::de_error;
+
+/// Checks the shared name rule: `1..=max` bytes of `[A-Za-z0-9_.-]`.
+pub(crate) fn check_name(value: &str, max: usize) -> Result<(), NameViolation> {
+    if value.is_empty() {
+        return Err(NameViolation::Empty);
+    }
+    if value.len() > max {
+        return Err(NameViolation::TooLong {
+            max,
+            actual: value.len(),
+        });
+    }
+    match value
+        .char_indices()
+        .find(|(_, c)| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-')))
+    {
+        Some((index, ch)) => Err(NameViolation::BadChar { ch, index }),
+        None => Ok(()),
+    }
+}
+
+/// Name of the sensor, node or estimator that produced a message, for
+/// example `"j1.a1"` (joint 1, actuator 1) or `"finger-left"`.
+///
+/// Always 1..=64 bytes of `[A-Za-z0-9_.-]`; the only constructor validates,
+/// and so does deserialization.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct SourceId(String);
+
+impl SourceId {
+    /// Longest allowed source id, in bytes.
+    pub const MAX_LEN: usize = 64;
+
+    /// Validates and wraps `value`.
+    pub fn new(value: &str) -> Result<Self, SchemaError> {
+        Self::try_from(value.to_owned())
+    }
+
+    /// The id as text.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// Unwraps into the inner string.
+    pub fn into_string(self) -> String {
+        self.0
+    }
+}
+
+impl TryFrom<String> for SourceId {
+    type Error = SchemaError;
+
+    fn try_from(value: String) -> Result<Self, SchemaError> {
+        match check_name(&value, Self::MAX_LEN) {
+            Ok(()) => Ok(Self(value)),
+            Err(reason) => Err(SchemaError::InvalidSourceId { value, reason }),
+        }
+    }
+}
+
+impl TryFrom<&str> for SourceId {
+    type Error = SchemaError;
+
+    fn try_from(value: &str) -> Result<Self, SchemaError> {
+        Self::new(value)
+    }
+}
+
+impl std::str::FromStr for SourceId {
+    type Err = SchemaError;
+
+    fn from_str(s: &str) -> Result<Self, SchemaError> {
+        Self::new(s)
+    }
+}
+
+impl From<SourceId> for String {
+    fn from(id: SourceId) -> String {
+        id.0
+    }
+}
+
+impl AsRef<str> for SourceId {
+    fn as_ref(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for SourceId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl Serialize for SourceId {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for SourceId {
+    /// Decodes a string and validates it exactly like [`SourceId::new`].
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let raw = String::deserialize(deserializer)?;
+        Self::try_from(raw).map_err(de_error)
+    }
+}
+
+/// Who produced a message, when, and in which order.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stamp {
+    /// Producer of the message.
+    pub source: SourceId,
+    /// Wall time of the measurement or estimate, ns since the Unix epoch.
+    pub timestamp_ns: u64,
+    /// The producer's own monotonically increasing counter.
+    pub sequence: u64,
+}
+
+impl Stamp {
+    /// Builds a stamp.
+    pub fn new(source: SourceId, timestamp_ns: u64, sequence: u64) -> Self {
+        Self {
+            source,
+            timestamp_ns,
+            sequence,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn source_id_accepts_allowed_characters_up_to_64_bytes() {
+        assert!(SourceId::new("j1.a1").is_ok());
+        assert!(SourceId::new("Finger_left-2.v3").is_ok());
+        assert!(SourceId::new(&"a".repeat(64)).is_ok());
+    }
+
+    #[test]
+    fn source_id_rejects_empty_long_and_bad_characters() {
+        assert!(matches!(
+            SourceId::new(""),
+            Err(SchemaError::InvalidSourceId {
+                reason: NameViolation::Empty,
+                ..
+            })
+        ));
+        assert!(matches!(
+            SourceId::new(&"a".repeat(65)),
+            Err(SchemaError::InvalidSourceId {
+                reason: NameViolation::TooLong {
+                    max: 64,
+                    actual: 65
+                },
+                ..
+            })
+        ));
+        for bad in ["a/b", "a b", "a*", "x$", "q?", "#", "é"] {
+            assert!(
+                matches!(
+                    SourceId::new(bad),
+                    Err(SchemaError::InvalidSourceId {
+                        reason: NameViolation::BadChar { .. },
+                        ..
+                    })
+                ),
+                "{bad:?} should be rejected"
+            );
+        }
+    }
+
+    #[test]
+    fn source_id_deserialization_validates() {
+        assert!(serde_json::from_str::<SourceId>(r#""j1.a1""#).is_ok());
+        assert!(serde_json::from_str::<SourceId>(r#""j1/a1""#).is_err());
+        assert!(serde_json::from_str::<SourceId>(r#""""#).is_err());
+    }
+
+    #[test]
+    fn source_id_serializes_as_plain_string() {
+        let id = SourceId::new("j1.a1").unwrap();
+        assert_eq!(serde_json::to_string(&id).unwrap(), r#""j1.a1""#);
+        assert_eq!(String::from(id), "j1.a1");
+    }
+}

@@ -1,0 +1,237 @@
+//! Raw sensor samples as produced by the edge nodes.
+
+use std::fmt;
+use std::ops::{BitOr, BitOrAssign};
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::error::SchemaError;
+use crate::ids::Stamp;
+use crate::validate::{bounded_field, de_error, finite, finite_each, len_within, Validate};
+
+/// Per-sample status flags (one byte on the wire).
+///
+/// `VALID` (no bits set) means every reading in the sample can be used.
+/// Undefined bits are rejected by [`SampleStatus::from_bits`] and on decode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct SampleStatus(u8);
+
+impl SampleStatus {
+    /// All readings are good.
+    pub const VALID: Self = Self(0);
+    /// The pressure reading is unusable.
+    pub const INVALID_PRESSURE: Self = Self(1);
+    /// The range (laser distance) or resistance reading is unusable.
+    pub const INVALID_RANGE: Self = Self(2);
+    /// The sensor reported a fault.
+    pub const SENSOR_FAULT: Self = Self(4);
+    /// Every defined bit.
+    pub const ALL: Self = Self(1 | 2 | 4);
+
+    /// Wraps a raw status byte, rejecting undefined bits.
+    pub fn from_bits(bits: u8) -> Result<Self, SchemaError> {
+        let unknown = bits & !Self::ALL.0;
+        if unknown == 0 {
+            Ok(Self(bits))
+        } else {
+            Err(SchemaError::UnknownStatusBits { bits, unknown })
+        }
+    }
+
+    /// The raw status byte.
+    pub const fn bits(self) -> u8 {
+        self.0
+    }
+
+    /// `true` when no flag is set.
+    pub const fn is_valid(self) -> bool {
+        self.0 == 0
+    }
+
+    /// `true` when every flag in `other` is set in `self`
+    /// (always `true` for `other == VALID`).
+    pub const fn contains(self, other: Self) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    /// Both sets of flags.
+    #[must_use]
+    pub const fn union(self, other: Self) -> Self {
+        Self(self.0 | other.0)
+    }
+}
+
+impl BitOr for SampleStatus {
+    type Output = Self;
+
+    fn bitor(self, rhs: Self) -> Self {
+        self.union(rhs)
+    }
+}
+
+impl BitOrAssign for SampleStatus {
+    fn bitor_assign(&mut self, rhs: Self) {
+        *self = self.union(rhs);
+    }
+}
+
+impl TryFrom<u8> for SampleStatus {
+    type Error = SchemaError;
+
+    fn try_from(bits: u8) -> Result<Self, SchemaError> {
+        Self::from_bits(bits)
+    }
+}
+
+impl From<SampleStatus> for u8 {
+    fn from(status: SampleStatus) -> u8 {
+        status.0
+    }
+}
+
+impl fmt::Display for SampleStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.is_valid() {
+            return f.write_str("VALID");
+        }
+        let names = [
+            (Self::INVALID_PRESSURE, "INVALID_PRESSURE"),
+            (Self::INVALID_RANGE, "INVALID_RANGE"),
+            (Self::SENSOR_FAULT, "SENSOR_FAULT"),
+        ];
+        let mut first = true;
+        for (flag, name) in names {
+            if self.contains(flag) {
+                if !first {
+                    f.write_str("|")?;
+                }
+                f.write_str(name)?;
+                first = false;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Serialize for SampleStatus {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_u8(self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for SampleStatus {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        Self::from_bits(u8::deserialize(deserializer)?).map_err(de_error)
+    }
+}
+
+/// One reading of a joint actuator: chamber pressure and laser range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSample {
+    /// Source, time and sequence of the reading.
+    pub stamp: Stamp,
+    /// Chamber pressure relative to ambient [Pa].
+    pub pressure_pa: f32,
+    /// Laser range reading (without the mounting offset) [m].
+    pub range_m: f32,
+    /// Which readings are usable.
+    pub status: SampleStatus,
+}
+
+impl Validate for ActuatorSample {
+    fn validate(&self) -> Result<(), SchemaError> {
+        finite("pressure_pa", self.pressure_pa.into())?;
+        finite("range_m", self.range_m.into())
+    }
+}
+
+/// One reading of a finger: segment resistances and finger pressure.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResistanceSample {
+    /// Source, time and sequence of the reading.
+    pub stamp: Stamp,
+    /// Resistance of each sensing segment, base to tip [Ω]; 1..=16 entries.
+    #[serde(deserialize_with = "resistances_ohm")]
+    pub resistances_ohm: Vec<f32>,
+    /// Finger chamber pressure relative to ambient [Pa].
+    pub pressure_pa: f32,
+    /// Which readings are usable.
+    pub status: SampleStatus,
+}
+
+impl ResistanceSample {
+    /// Largest number of segments.
+    pub const MAX_SEGMENTS: usize = 16;
+}
+
+bounded_field!(
+    resistances_ohm,
+    "resistances_ohm",
+    ResistanceSample::MAX_SEGMENTS
+);
+
+impl Validate for ResistanceSample {
+    fn validate(&self) -> Result<(), SchemaError> {
+        len_within(
+            "resistances_ohm",
+            self.resistances_ohm.len(),
+            1,
+            Self::MAX_SEGMENTS,
+        )?;
+        finite_each(
+            "resistances_ohm",
+            self.resistances_ohm.iter().map(|&r| f64::from(r)),
+        )?;
+        finite("pressure_pa", self.pressure_pa.into())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_valid_is_zero_and_contains_nothing_else() {
+        assert!(SampleStatus::VALID.is_valid());
+        assert_eq!(SampleStatus::VALID.bits(), 0);
+        assert!(!SampleStatus::VALID.contains(SampleStatus::SENSOR_FAULT));
+        assert!(SampleStatus::SENSOR_FAULT.contains(SampleStatus::VALID));
+    }
+
+    #[test]
+    fn status_union_combines_flags() {
+        let s = SampleStatus::INVALID_PRESSURE.union(SampleStatus::SENSOR_FAULT);
+        assert_eq!(s.bits(), 5);
+        assert!(s.contains(SampleStatus::INVALID_PRESSURE));
+        assert!(s.contains(SampleStatus::SENSOR_FAULT));
+        assert!(!s.contains(SampleStatus::INVALID_RANGE));
+        assert!(!s.is_valid());
+        assert_eq!(
+            s,
+            SampleStatus::INVALID_PRESSURE | SampleStatus::SENSOR_FAULT
+        );
+        assert_eq!(s.to_string(), "INVALID_PRESSURE|SENSOR_FAULT");
+    }
+
+    #[test]
+    fn status_rejects_unknown_bits() {
+        for bits in 0..=u8::MAX {
+            let ok = SampleStatus::from_bits(bits).is_ok();
+            assert_eq!(ok, bits <= 7, "bits {bits:#x}");
+        }
+        assert_eq!(
+            SampleStatus::from_bits(0x18),
+            Err(SchemaError::UnknownStatusBits {
+                bits: 0x18,
+                unknown: 0x18
+            })
+        );
+        assert!(serde_json::from_str::<SampleStatus>("8").is_err());
+        assert_eq!(
+            serde_json::from_str::<SampleStatus>("6").unwrap(),
+            SampleStatus::INVALID_RANGE | SampleStatus::SENSOR_FAULT
+        );
+    }
+}
