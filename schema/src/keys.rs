@@ -29,6 +29,7 @@ const RAW: &str = "raw";
 const FUSED: &str = "fused";
 const HEALTH: &str = "health";
 const TRUTH: &str = "truth";
+const ALIVE: &str = "alive";
 
 /// Checks one key segment; `role` names it in the error (`"site"`, ...).
 pub fn validate_segment(role: &'static str, value: &str) -> Result<(), SchemaError> {
@@ -409,6 +410,77 @@ pub fn truth_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     )))
 }
 
+/// Liveliness token of an agent publishing one device:
+/// `softmesh/<site>/alive/<host>/<node>/<device>`. A token carries no
+/// payload, so the host and device live in the key.
+pub fn alive(
+    site: impl AsRef<str>,
+    host: impl AsRef<str>,
+    node: impl AsRef<str>,
+    device: impl AsRef<str>,
+) -> Result<KeyExpr, SchemaError> {
+    let (host, node, device) = (host.as_ref(), node.as_ref(), device.as_ref());
+    let prefix = site_prefix(site.as_ref(), ALIVE)?;
+    validate_segment("host", host)?;
+    validate_segment("node", node)?;
+    validate_segment("device", device)?;
+    Ok(KeyExpr(format!("{prefix}/{host}/{node}/{device}")))
+}
+
+/// Every liveliness token at a site: `softmesh/<site>/alive/**`.
+pub fn alive_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!(
+        "{}/**",
+        site_prefix(site.as_ref(), ALIVE)?
+    )))
+}
+
+/// A parsed liveliness token key.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AliveToken {
+    pub site: String,
+    pub host: String,
+    pub node: String,
+    pub device: String,
+}
+
+/// Parses `softmesh/<site>/alive/<host>/<node>/<device>`.
+pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
+    let invalid = |reason: &'static str| SchemaError::InvalidKey {
+        key: key.to_owned(),
+        reason,
+    };
+    let parts: Vec<&str> = key.split('/').collect();
+    match parts.as_slice() {
+        [root, site, category, host, node, device] if *root == ROOT && *category == ALIVE => {
+            for (role, value) in [("site", site), ("host", host), ("node", node), ("device", device)] {
+                validate_segment(role, value)?;
+            }
+            Ok(AliveToken {
+                site: (*site).to_owned(),
+                host: (*host).to_owned(),
+                node: (*node).to_owned(),
+                device: (*device).to_owned(),
+            })
+        }
+        _ => Err(invalid("expected softmesh/<site>/alive/<host>/<node>/<device>")),
+    }
+}
+
+/// Makes any text (a host name, a file name) a valid key segment: invalid
+/// characters become `_`, empty becomes `_`, long text is cut.
+pub fn to_segment(text: &str) -> String {
+    let mut out: String = text
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || "_.-".contains(c) { c } else { '_' })
+        .take(MAX_SEGMENT_LEN)
+        .collect();
+    if out.is_empty() {
+        out.push('_');
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -553,5 +625,28 @@ mod tests {
         ] {
             assert!(KeyExpr::parse(bad).is_err(), "{bad:?} should not parse");
         }
+    }
+}
+
+#[cfg(test)]
+mod alive_tests {
+    use super::*;
+
+    #[test]
+    fn alive_token_round_trips_through_parse() {
+        let key = alive("lab", "host-1", "edge", "j1").unwrap();
+        assert_eq!(key.as_str(), "softmesh/lab/alive/host-1/edge/j1");
+        let token = parse_alive(key.as_str()).unwrap();
+        assert_eq!((token.host.as_str(), token.device.as_str()), ("host-1", "j1"));
+        assert!(parse_alive("softmesh/lab/raw/j1/a1").is_err());
+        assert!(alive("lab", "bad/host", "edge", "j1").is_err());
+    }
+
+    #[test]
+    fn to_segment_makes_any_text_a_valid_segment() {
+        for text in ["my host.local", "", "a/b*c", &"x".repeat(100)] {
+            assert!(validate_segment("host", &to_segment(text)).is_ok(), "{text}");
+        }
+        assert_eq!(to_segment("robot-01.lab"), "robot-01.lab");
     }
 }
