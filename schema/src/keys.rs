@@ -375,6 +375,17 @@ pub fn raw_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     Ok(KeyExpr(format!("{}/**", site_prefix(site.as_ref(), RAW)?)))
 }
 
+/// Every raw sample of one device: `softmesh/<site>/raw/<device>/*`.
+pub fn raw_device_all(
+    site: impl AsRef<str>,
+    device: impl AsRef<str>,
+) -> Result<KeyExpr, SchemaError> {
+    let device = device.as_ref();
+    let prefix = site_prefix(site.as_ref(), RAW)?;
+    validate_segment("device", device)?;
+    Ok(KeyExpr(format!("{prefix}/{device}/*")))
+}
+
 /// Every fused output at a site: `softmesh/<site>/fused/**`.
 pub fn fused_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     Ok(KeyExpr(format!(

@@ -125,7 +125,7 @@ impl<'de> Deserialize<'de> for SampleStatus {
     }
 }
 
-/// One reading of a joint actuator: chamber pressure and laser range.
+/// One reading of a joint actuator: chamber pressure and laser chord.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSample {
@@ -133,7 +133,9 @@ pub struct ActuatorSample {
     pub stamp: Stamp,
     /// Chamber pressure relative to ambient [Pa].
     pub pressure_pa: f32,
-    /// Laser range reading (without the mounting offset) [m].
+    /// Laser chord l_m [m]: the range reading plus the actuator's mounting
+    /// offset, calibrated by the edge agent (`range_offset_mm`), so fusion
+    /// uses it directly as the chord of MODELS.md.
     pub range_m: f32,
     /// Which readings are usable.
     pub status: SampleStatus,

@@ -14,11 +14,13 @@
 
 mod api;
 mod error;
+pub mod mesh;
 pub mod shm;
 pub mod zenoh_bus;
 
 pub use api::{Envelope, Publisher, Subscriber, Transport};
 pub use error::TransportError;
+pub use mesh::{Fanout, MeshError, MeshOutput};
 pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport};
 
 /// Nanoseconds since the Unix epoch, now.
@@ -27,4 +29,13 @@ pub fn now_ns() -> u64 {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0)
+}
+
+/// This machine's host name as a key segment: what liveliness tokens
+/// announce, so a consumer can tell a co-located agent from a remote one.
+pub fn local_host() -> String {
+    let name = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_else(|_| "localhost".to_owned());
+    softmesh_schema::keys::to_segment(name.trim())
 }

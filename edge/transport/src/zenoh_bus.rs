@@ -29,8 +29,22 @@ pub enum ZenohMode {
     Router,
 }
 
+impl std::str::FromStr for ZenohMode {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "peer" => Ok(ZenohMode::Peer),
+            "client" => Ok(ZenohMode::Client),
+            "router" => Ok(ZenohMode::Router),
+            other => Err(format!("unknown zenoh mode {other:?}: use peer, client or router")),
+        }
+    }
+}
+
 impl ZenohMode {
-    fn as_str(self) -> &'static str {
+    /// The name Zenoh uses.
+    pub fn as_str(self) -> &'static str {
         match self {
             ZenohMode::Peer => "peer",
             ZenohMode::Client => "client",

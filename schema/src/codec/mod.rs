@@ -140,17 +140,27 @@ pub enum CodecError {
 /// Media type tag for transports, e.g.
 /// `application/postcard; schema=softmesh.ActuatorSample; version=1`.
 pub fn encoding_name<M: WireMessage>() -> String {
+    encoding_name_of(M::KIND)
+}
+
+/// [`encoding_name`] for a kind known only at run time.
+pub fn encoding_name_of(kind: MessageKind) -> String {
     format!(
         "{POSTCARD_ENCODING}; schema={}; version={SCHEMA_VERSION}",
-        M::SCHEMA_NAME
+        kind.schema_name()
     )
 }
 
 /// Like [`encoding_name`] for the JSON form.
 pub fn json_encoding_name<M: WireMessage>() -> String {
+    json_encoding_name_of(M::KIND)
+}
+
+/// [`json_encoding_name`] for a kind known only at run time.
+pub fn json_encoding_name_of(kind: MessageKind) -> String {
     format!(
         "{JSON_ENCODING}; schema={}; version={SCHEMA_VERSION}",
-        M::SCHEMA_NAME
+        kind.schema_name()
     )
 }
 

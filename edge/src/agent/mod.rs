@@ -1,0 +1,371 @@
+//! The edge agent: runs its sources, publishes every sample on the mesh,
+//! announces itself with liveliness tokens and publishes its health.
+//!
+//! Sources run as tasks on the caller's tokio runtime; publishing runs on a
+//! dedicated thread (the transports' send calls are synchronous), fed by a
+//! bounded channel.
+
+mod health;
+
+use std::collections::BTreeSet;
+use std::future::Future;
+use std::time::Duration;
+
+use softmesh_schema::{keys, SchemaError};
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::{
+    now_ns, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
+};
+use tokio::sync::mpsc;
+use tracing::{debug, error, info, warn};
+
+pub use health::HealthTracker;
+
+use crate::source::{Fault, FaultKind, Source, SourceError, SourceEvent, SourceInfo, TruthMessage};
+
+/// Why an agent stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    /// A source could not run (e.g. no SocketCAN on this machine).
+    #[error("source {name}: {source}")]
+    Source {
+        name: String,
+        #[source]
+        source: SourceError,
+    },
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error("invalid name for a key: {0}")]
+    Key(#[from] SchemaError),
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error("the publishing thread stopped unexpectedly")]
+    PublisherGone,
+}
+
+/// Who the agent is and how it talks to the mesh.
+#[derive(Debug, Clone)]
+pub struct AgentOptions {
+    /// Site segment of every key (default `lab`).
+    pub site: String,
+    /// Node name: the health key and liveliness tokens.
+    pub node: String,
+    /// Host name announced in the liveliness tokens (co-located consumers
+    /// compare it with their own to choose shared memory).
+    pub host: String,
+    /// How often health is published.
+    pub health_period: Duration,
+    /// Zenoh settings, or `None` to publish on shared memory only.
+    pub zenoh: Option<ZenohSettings>,
+    /// Also publish raw samples on iceoryx2 shared memory.
+    pub iceoryx2: bool,
+    /// Publish raw samples on Zenoh (health and truth always go there).
+    /// Off keeps raw samples on this host's shared memory only.
+    pub raw_on_zenoh: bool,
+}
+
+impl AgentOptions {
+    /// Options with the documented defaults for a node name.
+    pub fn new(node: &str) -> Self {
+        Self {
+            site: keys::DEFAULT_SITE.to_owned(),
+            node: node.to_owned(),
+            host: softmesh_transport::local_host(),
+            health_period: Duration::from_secs(1),
+            zenoh: Some(ZenohSettings::default()),
+            iceoryx2: true,
+            raw_on_zenoh: true,
+        }
+    }
+}
+
+type Spawner = Box<dyn FnOnce(mpsc::Sender<AgentEvent>) -> tokio::task::JoinHandle<()> + Send>;
+
+/// The sources an agent runs.
+#[derive(Default)]
+pub struct SourceSet {
+    spawners: Vec<Spawner>,
+    infos: Vec<SourceInfo>,
+}
+
+impl SourceSet {
+    /// Adds a source.
+    pub fn add<S: Source + 'static>(&mut self, source: S) {
+        self.infos.push(source.info());
+        self.spawners
+            .push(Box::new(move |tx| tokio::spawn(drive_source(source, tx))));
+    }
+
+    /// What the sources are.
+    pub fn infos(&self) -> &[SourceInfo] {
+        &self.infos
+    }
+
+    fn devices(&self) -> BTreeSet<String> {
+        self.infos
+            .iter()
+            .flat_map(|i| i.streams.iter().map(|(d, _)| d.clone()))
+            .collect()
+    }
+}
+
+enum AgentEvent {
+    Source(SourceEvent),
+    Ended(String),
+    Failed(String, SourceError),
+    /// Time to publish health.
+    HealthTick,
+}
+
+async fn drive_source<S: Source>(mut source: S, tx: mpsc::Sender<AgentEvent>) {
+    let name = source.info().name;
+    let mut batch = Vec::new();
+    loop {
+        let more = source.next_events(&mut batch).await;
+        for event in batch.drain(..) {
+            if tx.send(AgentEvent::Source(event)).await.is_err() {
+                return;
+            }
+        }
+        let outcome = match more {
+            Ok(true) => continue,
+            Ok(false) => AgentEvent::Ended(name),
+            Err(e) => AgentEvent::Failed(name, e),
+        };
+        let _ = tx.send(outcome).await;
+        return;
+    }
+}
+
+/// What an agent did, for its final log line and for tests.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AgentSummary {
+    /// Raw samples published.
+    pub samples: u64,
+    /// Truth messages published.
+    pub truth: u64,
+    /// Skipped bad input, by kind.
+    pub faults: Vec<(FaultKind, u64)>,
+    /// Health messages published.
+    pub health_reports: u64,
+}
+
+/// Runs an agent until every source has ended, one fails, or `shutdown`
+/// completes. Must be called on a multi-threaded tokio runtime.
+pub async fn run_agent(
+    options: AgentOptions,
+    sources: SourceSet,
+    shutdown: impl Future<Output = ()> + Send,
+) -> Result<AgentSummary, AgentError> {
+    let zenoh = match &options.zenoh {
+        Some(settings) => Some(ZenohTransport::open(settings)?),
+        None => None,
+    };
+    let shm = if options.iceoryx2 {
+        Some(IceoryxTransport::open(ShmLimits::default())?)
+    } else {
+        None
+    };
+    let output = MeshOutput::new(&options.site, zenoh, shm);
+    let tokens = declare_liveliness(&output, &options, &sources.devices())?;
+    let raw_fanout = Fanout {
+        zenoh: options.raw_on_zenoh,
+        shm: options.iceoryx2,
+    };
+    for info in sources.infos() {
+        info!(source = %info.name, streams = info.streams.len(), "source ready");
+    }
+    let (tx, rx) = mpsc::channel::<AgentEvent>(16 * 1024);
+    let source_count = sources.spawners.len();
+    let mut tasks: Vec<_> = sources.spawners.into_iter().map(|s| s(tx.clone())).collect();
+    let period = options.health_period;
+    tasks.push(tokio::spawn(async move {
+        let mut tick = tokio::time::interval(period);
+        tick.tick().await;
+        loop {
+            tick.tick().await;
+            if tx.send(AgentEvent::HealthTick).await.is_err() {
+                return;
+            }
+        }
+    }));
+    let node = options.node.clone();
+    let publisher = std::thread::Builder::new()
+        .name("softmesh-publish".into())
+        .spawn(move || publish_loop(output, raw_fanout, &node, rx, source_count))
+        .map_err(|_| AgentError::PublisherGone)?;
+    let join = tokio::task::spawn_blocking(move || publisher.join());
+    tokio::pin!(join);
+    let result = tokio::select! {
+        joined = &mut join => joined,
+        () = shutdown => {
+            info!("shutting down");
+            for task in &tasks { task.abort(); }
+            join.await
+        }
+    };
+    for task in &tasks {
+        task.abort();
+    }
+    drop(tokens);
+    match result {
+        Ok(Ok(outcome)) => outcome,
+        _ => Err(AgentError::PublisherGone),
+    }
+}
+
+fn declare_liveliness(
+    output: &MeshOutput,
+    options: &AgentOptions,
+    devices: &BTreeSet<String>,
+) -> Result<Vec<zenoh::liveliness::LivelinessToken>, AgentError> {
+    use zenoh::Wait;
+    let Some(zenoh) = output.zenoh() else {
+        return Ok(Vec::new());
+    };
+    let mut tokens = Vec::new();
+    for device in devices {
+        let key = keys::alive(&options.site, &options.host, &options.node, device)?;
+        let token = zenoh
+            .session()
+            .liveliness()
+            .declare_token(key.as_str().to_owned())
+            .wait()
+            .map_err(|e| TransportError::Declare {
+                transport: "zenoh",
+                role: "liveliness token",
+                key: key.as_str().to_owned(),
+                detail: e.to_string(),
+            })?;
+        debug!(%key, "liveliness token declared");
+        tokens.push(token);
+    }
+    Ok(tokens)
+}
+
+/// Faults logged in full before the log is thinned to one in a hundred.
+const FAULT_LOG_BURST: u64 = 20;
+
+fn publish_loop(
+    mut output: MeshOutput,
+    raw: Fanout,
+    node: &str,
+    mut rx: mpsc::Receiver<AgentEvent>,
+    mut sources_left: usize,
+) -> Result<AgentSummary, AgentError> {
+    let mut tracker = HealthTracker::new(node, now_ns());
+    let health_key = keys::health(output.site(), keys::to_segment(node))?;
+    let mut summary = AgentSummary::default();
+    let mut outcome = Ok(());
+    while sources_left > 0 {
+        let Some(event) = rx.blocking_recv() else {
+            break;
+        };
+        match event {
+            AgentEvent::Source(event) => {
+                handle_event(&mut output, raw, &mut tracker, &mut summary, event)?
+            }
+            AgentEvent::Ended(name) => {
+                info!(source = %name, "source ended");
+                sources_left -= 1;
+            }
+            AgentEvent::Failed(name, source) => {
+                error!(source = %name, error = %source, "source failed");
+                outcome = Err(AgentError::Source { name, source });
+                break;
+            }
+            AgentEvent::HealthTick => {
+                output.publish(&health_key, &tracker.snapshot(now_ns()), Fanout::ZENOH)?;
+                summary.health_reports += 1;
+            }
+        }
+    }
+    output.publish(&health_key, &tracker.snapshot(now_ns()), Fanout::ZENOH)?;
+    summary.health_reports += 1;
+    summary.faults = FaultKind::ALL
+        .iter()
+        .map(|&k| (k, tracker.faults(k)))
+        .filter(|&(_, n)| n > 0)
+        .collect();
+    info!(samples = summary.samples, truth = summary.truth, faults = ?summary.faults, "agent stopped");
+    outcome.map(|()| summary)
+}
+
+fn handle_event(
+    output: &mut MeshOutput,
+    raw: Fanout,
+    tracker: &mut HealthTracker,
+    summary: &mut AgentSummary,
+    event: SourceEvent,
+) -> Result<(), AgentError> {
+    match event {
+        SourceEvent::Actuator { device, sensor, sample } => {
+            let key = keys::raw(output.site(), &device, &sensor)?;
+            publish_sample(output, raw, tracker, summary, &key, &sample, &device, &sensor);
+        }
+        SourceEvent::Resistance { device, sensor, sample } => {
+            let key = keys::raw(output.site(), &device, &sensor)?;
+            publish_sample(output, raw, tracker, summary, &key, &sample, &device, &sensor);
+        }
+        SourceEvent::Truth(truth) => {
+            let key = keys::truth(output.site(), &truth.device, truth.message.kind().as_str())?;
+            let published = match &truth.message {
+                TruthMessage::Pose(m) => output.publish(&key, m, Fanout::ZENOH),
+                TruthMessage::Wrench(m) => output.publish(&key, m, Fanout::ZENOH),
+                TruthMessage::Shape(m) => output.publish(&key, m, Fanout::ZENOH),
+                TruthMessage::Grasp(m) => output.publish(&key, m, Fanout::ZENOH),
+                TruthMessage::Chain(m) => output.publish(&key, m, Fanout::ZENOH),
+            };
+            match published {
+                Ok(()) => summary.truth += 1,
+                Err(e) => warn!(%key, error = %e, "truth not published"),
+            }
+        }
+        SourceEvent::Fault(fault) => {
+            tracker.record_fault(&fault);
+            log_fault(&fault, tracker.faults(fault.kind));
+        }
+        SourceEvent::Bus(event) => {
+            warn!(?event, "CAN bus event");
+            tracker.record_bus(&event);
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn publish_sample<M: softmesh_schema::codec::WireMessage>(
+    output: &mut MeshOutput,
+    fanout: Fanout,
+    tracker: &mut HealthTracker,
+    summary: &mut AgentSummary,
+    key: &softmesh_schema::KeyExpr,
+    sample: &M,
+    device: &str,
+    sensor: &str,
+) {
+    let stream = format!("{device}/{sensor}");
+    match output.publish(key, sample, fanout) {
+        Ok(()) => {
+            tracker.record_sample(&stream);
+            summary.samples += 1;
+        }
+        Err(e) => {
+            tracker.record_unpublished(&stream);
+            warn!(%key, error = %e, "sample not published");
+        }
+    }
+}
+
+fn log_fault(fault: &Fault, count: u64) {
+    if count <= FAULT_LOG_BURST || count.is_multiple_of(100) {
+        let line = fault.line.map(|l| format!(" line {l}")).unwrap_or_default();
+        warn!(
+            stream = %fault.stream,
+            kind = fault.kind.as_str(),
+            count,
+            "skipped bad input{line}: {}",
+            fault.detail
+        );
+    }
+}

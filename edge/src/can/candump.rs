@@ -1,0 +1,542 @@
+//! candump log files (`candump -L`, python-can's `CanutilsLogWriter`) and
+//! their replay as a [`Source`].
+//!
+//! One frame per line: `(<seconds>.<fraction>) <interface> <frame> [R|T]`
+//! where `<frame>` is
+//!
+//! * `ID#DATA` — data frame, `ID` of up to 3 hex digits for 11-bit ids or
+//!   4..=8 digits for 29-bit ids, `DATA` 0..=8 bytes as pairs of hex digits
+//!   (optionally `_D` after 8 bytes, candump's raw DLC 9..=F, ignored);
+//! * `ID#R` or `ID#R<dlc>` — remote frame;
+//! * an 8-digit `ID` with `CAN_ERR_FLAG` (0x20000000) set — error frame;
+//! * `ID##<flags><data>` — CAN FD, which the OSPJ bus does not use:
+//!   reported as a [`FaultKind::BadFrame`] fault.
+//!
+//! The trailing `R`/`T` (received/transmitted) is what python-can writes.
+//! Malformed lines become [`FaultKind::MalformedLine`] faults with their
+//! line number and are skipped; blank lines are ignored.
+
+use std::path::Path;
+use std::time::Duration;
+
+use tokio::time::Instant;
+
+use super::bus_error::{CAN_ERR_FLAG, CAN_ERR_MASK};
+use super::decoder::CanDecoder;
+use super::protocol::{CanFrame, FrameError, MAX_CLASSIC_LEN, MAX_EXTENDED_ID};
+use crate::source::{FaultKind, Source, SourceError, SourceEvent, SourceInfo};
+
+/// Most hex digits of a timestamp's fraction (ns resolution).
+const MAX_FRACTION_DIGITS: usize = 9;
+/// Most hex digits of an 11-bit id in candump's notation.
+const STANDARD_ID_DIGITS: usize = 3;
+/// Most hex digits of a 29-bit id.
+const EXTENDED_ID_DIGITS: usize = 8;
+
+/// One parsed log line.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CandumpRecord {
+    /// The interface column (e.g. `can0`).
+    pub interface: String,
+    /// The frame, stamped with the log's timestamp.
+    pub frame: CanFrame,
+}
+
+/// Why a candump line does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CandumpError {
+    #[error("line does not start with a '(' timestamp")]
+    MissingOpenParen,
+    #[error("timestamp has no closing ')'")]
+    MissingCloseParen,
+    #[error("timestamp is empty")]
+    EmptyTimestamp,
+    #[error("timestamp {0:?} is not <seconds>.<fraction>")]
+    BadTimestamp(String),
+    #[error("no interface name after the timestamp")]
+    MissingInterface,
+    #[error("no frame after the interface name")]
+    MissingFrame,
+    #[error("frame {0:?} has no '#' between id and data")]
+    MissingHash(String),
+    #[error("id {0:?} is not 1..=8 hex digits")]
+    BadId(String),
+    #[error("id {id:#x} is out of range for a {} id", if *extended { "29-bit" } else { "11-bit" })]
+    IdOutOfRange { id: u32, extended: bool },
+    #[error("data {0:?} is not hexadecimal")]
+    BadHex(String),
+    #[error("data {0:?} has an odd number of hex digits")]
+    OddHexLength(String),
+    #[error("{0} data bytes, a classic CAN frame has at most 8")]
+    TooManyBytes(usize),
+    #[error("remote frame length {0:?} is not one digit 0..=8")]
+    BadRemoteLength(String),
+    #[error("raw DLC suffix {0:?} is not _9.._F after 8 data bytes")]
+    BadRawDlc(String),
+    #[error("unexpected text {0:?} after the frame")]
+    TrailingText(String),
+    #[error("line is not valid UTF-8")]
+    NotUtf8,
+    #[error("CAN FD frame {0:?} is not supported (OSPJ boards send classic CAN)")]
+    CanFdUnsupported(String),
+}
+
+impl CandumpError {
+    /// The fault kind this error is counted as.
+    pub fn fault_kind(&self) -> FaultKind {
+        match self {
+            CandumpError::CanFdUnsupported(_) => FaultKind::BadFrame,
+            _ => FaultKind::MalformedLine,
+        }
+    }
+}
+
+/// Parses one line; `Ok(None)` for a blank line.
+pub fn parse_candump_line(line: &str) -> Result<Option<CandumpRecord>, CandumpError> {
+    let line = line.trim();
+    if line.is_empty() {
+        return Ok(None);
+    }
+    let (timestamp_ns, rest) = parse_timestamp(line)?;
+    let mut fields = rest.split_whitespace();
+    let interface = fields.next().ok_or(CandumpError::MissingInterface)?;
+    let frame_text = fields.next().ok_or(CandumpError::MissingFrame)?;
+    match fields.next() {
+        None | Some("R") | Some("T") => {}
+        Some(other) => return Err(CandumpError::TrailingText(other.to_owned())),
+    }
+    if let Some(extra) = fields.next() {
+        return Err(CandumpError::TrailingText(extra.to_owned()));
+    }
+    let frame = parse_frame(timestamp_ns, frame_text)?;
+    Ok(Some(CandumpRecord {
+        interface: interface.to_owned(),
+        frame,
+    }))
+}
+
+/// Parses a whole log: every non-blank line with its 1-based number.
+pub fn parse_candump_log(bytes: &[u8]) -> Vec<(u64, Result<CandumpRecord, CandumpError>)> {
+    bytes
+        .split(|&b| b == b'\n')
+        .zip(1u64..)
+        .filter_map(|(raw, number)| {
+            let parsed = match std::str::from_utf8(raw) {
+                Ok(text) => parse_candump_line(text).transpose(),
+                Err(_) => Some(Err(CandumpError::NotUtf8)),
+            };
+            parsed.map(|result| (number, result))
+        })
+        .collect()
+}
+
+/// `(<seconds>.<fraction>)` → ns since the epoch, and the rest of the line.
+fn parse_timestamp(line: &str) -> Result<(u64, &str), CandumpError> {
+    let inner = line
+        .strip_prefix('(')
+        .ok_or(CandumpError::MissingOpenParen)?;
+    let (stamp, rest) = inner
+        .split_once(')')
+        .ok_or(CandumpError::MissingCloseParen)?;
+    if stamp.trim().is_empty() {
+        return Err(CandumpError::EmptyTimestamp);
+    }
+    let bad = || CandumpError::BadTimestamp(stamp.to_owned());
+    let (seconds, fraction) = stamp.split_once('.').unwrap_or((stamp, ""));
+    let all_digits = |s: &str| s.bytes().all(|b| b.is_ascii_digit());
+    if seconds.is_empty()
+        || !all_digits(seconds)
+        || !all_digits(fraction)
+        || fraction.len() > MAX_FRACTION_DIGITS
+    {
+        return Err(bad());
+    }
+    let seconds: u64 = seconds.parse().map_err(|_| bad())?;
+    let nanos: u64 = if fraction.is_empty() {
+        0
+    } else {
+        let scale = 10u64.pow((MAX_FRACTION_DIGITS - fraction.len()) as u32);
+        fraction.parse::<u64>().map_err(|_| bad())? * scale
+    };
+    let ns = seconds
+        .checked_mul(1_000_000_000)
+        .and_then(|s| s.checked_add(nanos))
+        .ok_or_else(bad)?;
+    Ok((ns, rest))
+}
+
+/// `ID#DATA`, `ID#R[len]`, error frames; CAN FD is refused.
+fn parse_frame(timestamp_ns: u64, text: &str) -> Result<CanFrame, CandumpError> {
+    let (id_text, payload) = text
+        .split_once('#')
+        .ok_or_else(|| CandumpError::MissingHash(text.to_owned()))?;
+    if payload.starts_with('#') {
+        return Err(CandumpError::CanFdUnsupported(text.to_owned()));
+    }
+    let (id, extended) = parse_id(id_text)?;
+    if extended && id & CAN_ERR_FLAG != 0 {
+        let data = parse_data(payload)?;
+        return CanFrame::error_frame(timestamp_ns, id & CAN_ERR_MASK, &data).map_err(frame_error);
+    }
+    if let Some(len) = payload.strip_prefix(['R', 'r']) {
+        let len = parse_remote_len(len)?;
+        return CanFrame::remote_frame(timestamp_ns, id, extended, len).map_err(frame_error);
+    }
+    let data = parse_data(payload)?;
+    CanFrame::data_frame(timestamp_ns, id, extended, &data).map_err(frame_error)
+}
+
+/// Up to 3 hex digits: 11-bit id; 4..=8: 29-bit id (or an error frame).
+fn parse_id(text: &str) -> Result<(u32, bool), CandumpError> {
+    let bad = || CandumpError::BadId(text.to_owned());
+    if text.is_empty() || text.len() > EXTENDED_ID_DIGITS {
+        return Err(bad());
+    }
+    if !text.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err(bad());
+    }
+    let id = u32::from_str_radix(text, 16).map_err(|_| bad())?;
+    let extended = text.len() > STANDARD_ID_DIGITS;
+    let limit = if extended {
+        MAX_EXTENDED_ID
+    } else {
+        super::protocol::MAX_STANDARD_ID
+    };
+    if id > limit && !(extended && id & !CAN_ERR_MASK == CAN_ERR_FLAG) {
+        return Err(CandumpError::IdOutOfRange { id, extended });
+    }
+    Ok((id, extended))
+}
+
+fn parse_remote_len(text: &str) -> Result<u8, CandumpError> {
+    if text.is_empty() {
+        return Ok(0);
+    }
+    match text.parse::<u8>() {
+        Ok(len) if text.len() == 1 && usize::from(len) <= MAX_CLASSIC_LEN => Ok(len),
+        _ => Err(CandumpError::BadRemoteLength(text.to_owned())),
+    }
+}
+
+/// Hex pairs, optionally followed by candump's `_<raw dlc>` suffix.
+fn parse_data(text: &str) -> Result<Vec<u8>, CandumpError> {
+    let (hex, raw_dlc) = match text.split_once('_') {
+        Some((hex, dlc)) => (hex, Some(dlc)),
+        None => (text, None),
+    };
+    if !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err(CandumpError::BadHex(text.to_owned()));
+    }
+    if hex.len() % 2 != 0 {
+        return Err(CandumpError::OddHexLength(text.to_owned()));
+    }
+    let len = hex.len() / 2;
+    if len > MAX_CLASSIC_LEN {
+        return Err(CandumpError::TooManyBytes(len));
+    }
+    if let Some(dlc) = raw_dlc {
+        check_raw_dlc(dlc, len)?;
+    }
+    Ok((0..len)
+        .map(|i| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).expect("checked hex digits"))
+        .collect())
+}
+
+fn check_raw_dlc(dlc: &str, len: usize) -> Result<(), CandumpError> {
+    let ok = len == MAX_CLASSIC_LEN
+        && dlc.len() == 1
+        && matches!(u8::from_str_radix(dlc, 16), Ok(9..=15));
+    if ok {
+        Ok(())
+    } else {
+        Err(CandumpError::BadRawDlc(dlc.to_owned()))
+    }
+}
+
+/// Frame construction errors left after the checks above.
+fn frame_error(error: FrameError) -> CandumpError {
+    match error {
+        FrameError::IdOutOfRange { id, extended } => CandumpError::IdOutOfRange { id, extended },
+        FrameError::TooMuchData { len } => CandumpError::TooManyBytes(len),
+        other => unreachable!("frame constructors only fail on id or length: {other}"),
+    }
+}
+
+/// How fast a replay runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReplayPace {
+    /// Sleep by the log's time deltas divided by `speed` (1.0 = real time).
+    Recorded { speed: f64 },
+    /// No sleeping.
+    AsFastAsPossible,
+}
+
+/// One log line to replay.
+#[derive(Debug, Clone)]
+enum ReplayEntry {
+    Frame { line: u64, frame: CanFrame },
+    Bad { line: u64, error: CandumpError },
+}
+
+/// Replays a candump log through a [`CanDecoder`].
+///
+/// The whole file is read and parsed when opened. Samples carry the log's
+/// timestamps; faults name the decoder's stream (the file name unless the
+/// caller chose another). Returns `Ok(false)` after the last line.
+#[derive(Debug)]
+pub struct CandumpReplay {
+    name: String,
+    entries: Vec<ReplayEntry>,
+    next: usize,
+    decoder: CanDecoder,
+    pace: ReplayPace,
+    /// Wall-clock start and the log time it corresponds to.
+    clock: Option<(Instant, u64)>,
+}
+
+impl CandumpReplay {
+    /// Reads and parses `path`; the decoder's stream is renamed to the file
+    /// name.
+    pub fn open(
+        path: impl AsRef<Path>,
+        mut decoder: CanDecoder,
+        pace: ReplayPace,
+    ) -> Result<Self, SourceError> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|source| SourceError::Io {
+            what: format!("reading candump log {}", path.display()),
+            source,
+        })?;
+        let file_name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        decoder.set_stream(file_name);
+        Self::from_bytes(
+            format!("candump replay of {}", path.display()),
+            &bytes,
+            decoder,
+            pace,
+        )
+    }
+
+    /// Replays log text already in memory.
+    pub fn from_bytes(
+        name: impl Into<String>,
+        bytes: &[u8],
+        decoder: CanDecoder,
+        pace: ReplayPace,
+    ) -> Result<Self, SourceError> {
+        check_pace(pace)?;
+        let entries = parse_candump_log(bytes)
+            .into_iter()
+            .map(|(line, parsed)| match parsed {
+                Ok(record) => ReplayEntry::Frame {
+                    line,
+                    frame: record.frame,
+                },
+                Err(error) => ReplayEntry::Bad { line, error },
+            })
+            .collect();
+        Ok(Self {
+            name: name.into(),
+            entries,
+            next: 0,
+            decoder,
+            pace,
+            clock: None,
+        })
+    }
+
+    /// Lines still to replay (frames and malformed lines).
+    pub fn remaining(&self) -> usize {
+        self.entries.len() - self.next
+    }
+
+    /// The decoder (bus state, mapping).
+    pub fn decoder(&self) -> &CanDecoder {
+        &self.decoder
+    }
+
+    /// Sleeps until the frame logged at `timestamp_ns` is due.
+    async fn wait_for(&mut self, timestamp_ns: u64) {
+        let ReplayPace::Recorded { speed } = self.pace else {
+            return;
+        };
+        let (start, first_ns) = *self
+            .clock
+            .get_or_insert_with(|| (Instant::now(), timestamp_ns));
+        let log_elapsed = timestamp_ns.saturating_sub(first_ns);
+        let wall = Duration::from_secs_f64(log_elapsed as f64 / 1e9 / speed);
+        tokio::time::sleep_until(start + wall).await;
+    }
+
+    /// Replays one entry into `out`.
+    async fn replay_entry(&mut self, entry: ReplayEntry, out: &mut Vec<SourceEvent>) {
+        match entry {
+            ReplayEntry::Frame { line, frame } => {
+                self.wait_for(frame.timestamp_ns).await;
+                self.decoder.decode(&frame, Some(line), out);
+            }
+            ReplayEntry::Bad { line, error } => {
+                out.push(
+                    self.decoder
+                        .fault(error.fault_kind(), Some(line), error.to_string()),
+                );
+            }
+        }
+    }
+}
+
+fn check_pace(pace: ReplayPace) -> Result<(), SourceError> {
+    match pace {
+        ReplayPace::Recorded { speed } if !(speed.is_finite() && speed > 0.0) => Err(
+            SourceError::Config(format!("replay speed must be finite and > 0, got {speed}")),
+        ),
+        _ => Ok(()),
+    }
+}
+
+impl Source for CandumpReplay {
+    fn info(&self) -> SourceInfo {
+        SourceInfo {
+            name: self.name.clone(),
+            streams: self.decoder.streams(),
+        }
+    }
+
+    async fn next_events(&mut self, out: &mut Vec<SourceEvent>) -> Result<bool, SourceError> {
+        let start_len = out.len();
+        while out.len() == start_len {
+            let Some(entry) = self.entries.get(self.next).cloned() else {
+                return Ok(false);
+            };
+            self.next += 1;
+            self.replay_entry(entry, out).await;
+        }
+        Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::can::protocol::FrameKind;
+
+    fn parse(line: &str) -> Result<Option<CandumpRecord>, CandumpError> {
+        parse_candump_line(line)
+    }
+
+    fn frame(line: &str) -> CanFrame {
+        parse(line).unwrap().unwrap().frame
+    }
+
+    #[test]
+    fn data_line_parses_with_nanosecond_timestamp() {
+        let rec = parse("(1702468800.123456) can0 101#0A1B2C3D0400")
+            .unwrap()
+            .unwrap();
+        assert_eq!(rec.interface, "can0");
+        let f = rec.frame;
+        assert_eq!(f.timestamp_ns, 1_702_468_800_123_456_000);
+        assert_eq!((f.id, f.extended, f.kind), (0x101, false, FrameKind::Data));
+        assert_eq!(f.payload(), &[0x0A, 0x1B, 0x2C, 0x3D, 0x04, 0x00]);
+    }
+
+    #[test]
+    fn python_can_direction_suffix_and_other_forms_parse() {
+        assert_eq!(frame("(1.5) vcan0 101#00 R").payload(), &[0]);
+        assert_eq!(frame("(2) can0 7FF# T").len, 0);
+        let ext = frame("(0.000001) can1 1ABCDEF0#DEADBEEF");
+        assert_eq!((ext.id, ext.extended), (0x1ABC_DEF0, true));
+        assert_eq!(ext.timestamp_ns, 1_000);
+        let remote = frame("(3.0) can0 101#R");
+        assert_eq!((remote.kind, remote.len), (FrameKind::Remote, 0));
+        assert_eq!(frame("(3.0) can0 101#R6 R").len, 6);
+        let err = frame("(4.0) can0 20000040#0000000000000000");
+        assert_eq!((err.kind, err.id), (FrameKind::Error, 0x40));
+        assert_eq!(frame("(5.0) can0 123#1122334455667788_C").len, 8);
+        assert_eq!(parse("   ").unwrap(), None);
+    }
+
+    #[test]
+    fn every_malformed_variety_is_a_typed_error() {
+        use CandumpError::*;
+        type Expect = fn(&CandumpError) -> bool;
+        let cases: &[(&str, Expect)] = &[
+            ("1702468800.1) can0 101#00", |e| {
+                matches!(e, MissingOpenParen)
+            }),
+            ("(1702468800.1 can0 101#00", |e| {
+                matches!(e, MissingCloseParen)
+            }),
+            ("() can0 101#00", |e| matches!(e, EmptyTimestamp)),
+            ("(12a.5) can0 101#00", |e| matches!(e, BadTimestamp(_))),
+            ("(1.5)", |e| matches!(e, MissingInterface)),
+            ("(1.5) can0", |e| matches!(e, MissingFrame)),
+            ("(1.5) can0 10100", |e| matches!(e, MissingHash(_))),
+            ("(1.5) can0 1G1#00", |e| matches!(e, BadId(_))),
+            ("(1.5) can0 #00", |e| matches!(e, BadId(_))),
+            ("(1.5) can0 800#00", |e| {
+                matches!(
+                    e,
+                    IdOutOfRange {
+                        extended: false,
+                        ..
+                    }
+                )
+            }),
+            ("(1.5) can0 40000000#00", |e| {
+                matches!(e, IdOutOfRange { extended: true, .. })
+            }),
+            ("(1.5) can0 101#0G", |e| matches!(e, BadHex(_))),
+            ("(1.5) can0 101#ABC", |e| matches!(e, OddHexLength(_))),
+            ("(1.5) can0 101#001122334455667788", |e| {
+                matches!(e, TooManyBytes(9))
+            }),
+            ("(1.5) can0 101#R9", |e| matches!(e, BadRemoteLength(_))),
+            ("(1.5) can0 101#00_C", |e| matches!(e, BadRawDlc(_))),
+            ("(1.5) can0 101#00 X", |e| matches!(e, TrailingText(_))),
+            ("(1.5) can0 101##100", |e| matches!(e, CanFdUnsupported(_))),
+            ("garbage", |e| matches!(e, MissingOpenParen)),
+        ];
+        for (line, expected) in cases {
+            let error = parse(line).expect_err(line);
+            assert!(expected(&error), "{line:?} gave {error:?}");
+        }
+        assert_eq!(
+            parse("(1.5) can0 101##100").unwrap_err().fault_kind(),
+            FaultKind::BadFrame
+        );
+        assert_eq!(
+            parse("garbage").unwrap_err().fault_kind(),
+            FaultKind::MalformedLine
+        );
+    }
+
+    #[test]
+    fn log_keeps_line_numbers_and_skips_blank_lines() {
+        let log = b"(1.0) can0 101#00\n\n(2.0) can0 xyz\n\xff\xfe\n(3.0) can0 102#01\n";
+        let parsed = parse_candump_log(log);
+        let numbers: Vec<u64> = parsed.iter().map(|(n, _)| *n).collect();
+        assert_eq!(numbers, vec![1, 3, 4, 5]);
+        assert!(parsed[0].1.is_ok());
+        assert!(matches!(parsed[1].1, Err(CandumpError::MissingHash(_))));
+        assert_eq!(parsed[2].1, Err(CandumpError::NotUtf8));
+        assert!(parsed[3].1.is_ok());
+    }
+
+    #[test]
+    fn replay_rejects_a_non_positive_speed() {
+        let decoder = CanDecoder::new("t", Default::default());
+        for speed in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let r = CandumpReplay::from_bytes(
+                "t",
+                b"",
+                decoder.clone(),
+                ReplayPace::Recorded { speed },
+            );
+            assert!(matches!(r, Err(SourceError::Config(_))), "{speed}");
+        }
+    }
+}

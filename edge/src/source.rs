@@ -1,0 +1,199 @@
+//! The one abstraction every input implements.
+
+use std::future::Future;
+
+use softmesh_schema::{ActuatorSample, BusState, ResistanceSample};
+
+/// A device name in a key expression (`softmesh/<site>/raw/<device>/<sensor>`),
+/// e.g. a joint `j1` or the gripper `gripper`.
+pub type DeviceName = String;
+/// A sensor name within a device, e.g. actuator `a1` or finger `finger_a`.
+pub type SensorName = String;
+
+/// Something a source observed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SourceEvent {
+    /// One decoded actuator sample (pressure + laser range).
+    Actuator {
+        device: DeviceName,
+        sensor: SensorName,
+        sample: ActuatorSample,
+    },
+    /// One decoded finger sample (segment resistances + finger pressure).
+    Resistance {
+        device: DeviceName,
+        sensor: SensorName,
+        sample: ResistanceSample,
+    },
+    /// Ground truth from the simulated robot.
+    Truth(TruthEvent),
+    /// Bad input that was skipped: counted and reported, never fatal.
+    Fault(Fault),
+    /// CAN controller state or an error frame.
+    Bus(BusEvent),
+}
+
+/// Ground truth published by the simulator on `softmesh/<site>/truth/<device>/<what>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TruthEvent {
+    pub device: DeviceName,
+    pub message: TruthMessage,
+}
+
+/// The true state, in the same message types the fusion process publishes,
+/// so estimates and truth compare field by field.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TruthMessage {
+    Pose(softmesh_schema::JointPose),
+    Wrench(softmesh_schema::JointWrench),
+    Shape(softmesh_schema::FingerShape),
+    Grasp(softmesh_schema::GraspState),
+    Chain(softmesh_schema::ChainPose),
+}
+
+impl TruthMessage {
+    /// The `<what>` part of the truth key (same names as the fused kinds).
+    pub fn kind(&self) -> softmesh_schema::FusedKind {
+        use softmesh_schema::FusedKind;
+        match self {
+            TruthMessage::Pose(_) => FusedKind::Pose,
+            TruthMessage::Wrench(_) => FusedKind::Wrench,
+            TruthMessage::Shape(_) => FusedKind::Shape,
+            TruthMessage::Grasp(_) => FusedKind::Grasp,
+            TruthMessage::Chain(_) => FusedKind::Chain,
+        }
+    }
+}
+
+/// Bad input a source skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    /// The stream it came from (interface, port or file name).
+    pub stream: String,
+    pub kind: FaultKind,
+    /// Line number in a log file or serial stream (1-based), where known.
+    pub line: Option<u64>,
+    /// What was wrong, for the log.
+    pub detail: String,
+}
+
+/// Kinds of bad input, each counted separately in health.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FaultKind {
+    /// A line that is not in the expected format.
+    MalformedLine,
+    /// A CAN frame whose id maps to no configured node.
+    UnknownFrameId,
+    /// A CAN frame of the wrong length or type.
+    BadFrame,
+    /// A field that does not parse or is outside its range.
+    InvalidValue,
+    /// A row with the wrong number of columns.
+    ColumnCount,
+    /// A new header row in the middle of a stream.
+    HeaderChange,
+    /// A row before any header was seen.
+    MissingHeader,
+    /// The device went away (the source keeps trying).
+    Disconnected,
+    /// The device came back.
+    Reconnected,
+    /// A gap in the board's sequence counter (frames lost on the way).
+    SequenceGap,
+}
+
+impl FaultKind {
+    /// Every kind, in a stable order.
+    pub const ALL: [FaultKind; 10] = [
+        FaultKind::MalformedLine,
+        FaultKind::UnknownFrameId,
+        FaultKind::BadFrame,
+        FaultKind::InvalidValue,
+        FaultKind::ColumnCount,
+        FaultKind::HeaderChange,
+        FaultKind::MissingHeader,
+        FaultKind::Disconnected,
+        FaultKind::Reconnected,
+        FaultKind::SequenceGap,
+    ];
+
+    /// Stable snake_case name, used in logs and health stream names.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::MalformedLine => "malformed_line",
+            FaultKind::UnknownFrameId => "unknown_frame_id",
+            FaultKind::BadFrame => "bad_frame",
+            FaultKind::InvalidValue => "invalid_value",
+            FaultKind::ColumnCount => "column_count",
+            FaultKind::HeaderChange => "header_change",
+            FaultKind::MissingHeader => "missing_header",
+            FaultKind::Disconnected => "disconnected",
+            FaultKind::Reconnected => "reconnected",
+            FaultKind::SequenceGap => "sequence_gap",
+        }
+    }
+}
+
+/// Events of a CAN bus.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BusEvent {
+    /// The controller changed state (error-active, error-passive, bus-off).
+    State { interface: String, state: BusState },
+    /// An error frame of the given kind was received.
+    ErrorFrame { interface: String, kind: CanErrorKind },
+}
+
+/// Error-frame classes counted in health.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CanErrorKind {
+    BusOff,
+    ErrorPassive,
+    LostArbitration,
+    ControllerOverflow,
+    Other,
+}
+
+/// What a source is, for logs and the liveliness token.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceInfo {
+    /// Human-readable, e.g. `candump replay of run1.log` or `serial /dev/ttyACM0`.
+    pub name: String,
+    /// The (device, sensor) pairs it produces samples for.
+    pub streams: Vec<(DeviceName, SensorName)>,
+}
+
+/// Why a source stopped. Bad input is never a `SourceError` (it is a
+/// [`Fault`] event); this is for sources that cannot run at all.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    /// The platform lacks what the source needs (e.g. no SocketCAN).
+    #[error("{0}")]
+    Unsupported(String),
+    /// Opening or reading the device or file failed for good.
+    #[error("{what}: {source}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The source's configuration is unusable.
+    #[error("invalid source configuration: {0}")]
+    Config(String),
+}
+
+/// One input of an edge agent.
+///
+/// A source is polled for events; it waits (asynchronously) until it has at
+/// least one, appends them to `out` and returns `Ok(true)`, or returns
+/// `Ok(false)` once it has ended for good (a replay at the end of its file).
+/// Bad input is reported as [`SourceEvent::Fault`] and the source goes on.
+pub trait Source: Send {
+    /// What this source is.
+    fn info(&self) -> SourceInfo;
+
+    /// Waits for the next events and appends them to `out`.
+    fn next_events(
+        &mut self,
+        out: &mut Vec<SourceEvent>,
+    ) -> impl Future<Output = Result<bool, SourceError>> + Send;
+}

@@ -1,0 +1,165 @@
+//! The `softmesh-fusion` config file: process settings around the engine's.
+//! `deploy/fusion.toml` documents every key.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFileError};
+use softmesh_fusion::classify::{ClassifyError, ShapeClassifier};
+use softmesh_fusion::engine_config::{EngineConfig, EngineConfigError, ResolvedEngineConfig};
+use softmesh_fusion::model::ModelCalibration;
+use softmesh_transport::ZenohSettings;
+
+/// Which transport raw samples come in on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IngestTransport {
+    /// iceoryx2 for devices whose agent runs on this host (its liveliness
+    /// token names this host), Zenoh for the others. Default.
+    #[default]
+    Auto,
+    /// Zenoh for every device.
+    Zenoh,
+    /// iceoryx2 for every device (agents must be on this host).
+    Iceoryx2,
+}
+
+impl std::str::FromStr for IngestTransport {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(IngestTransport::Auto),
+            "zenoh" => Ok(IngestTransport::Zenoh),
+            "iceoryx2" => Ok(IngestTransport::Iceoryx2),
+            other => Err(format!("unknown transport {other:?}: use auto, zenoh or iceoryx2")),
+        }
+    }
+}
+
+/// The file as written.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawServiceConfig {
+    /// Node name: health key and liveliness tokens. Default `fusion`.
+    pub node: Option<String>,
+    /// Calibration file (TOML), relative to this file. Default: built-in
+    /// MODELS.md values.
+    pub calibration_file: Option<PathBuf>,
+    /// KNN shape-classifier model (from `softmesh classify train`),
+    /// relative to this file. Default: none, and the grasp class is absent.
+    pub classifier_file: Option<PathBuf>,
+    /// Health period [ms]. Default 1000.
+    pub health_period_ms: Option<u64>,
+    /// Transport choice for raw samples. Default `auto`.
+    pub ingest: Option<IngestTransport>,
+    /// Publish fused outputs on iceoryx2 too. Default true.
+    pub publish_iceoryx2: Option<bool>,
+    /// Zenoh settings (mode, endpoints, scouting).
+    #[serde(default)]
+    pub zenoh: ZenohSettings,
+    /// The engine: devices, skew, staleness, lag, history.
+    #[serde(default)]
+    pub engine: EngineConfig,
+}
+
+/// Everything resolved and loaded.
+#[derive(Debug, Clone)]
+pub struct ServiceConfig {
+    pub node: String,
+    pub health_period: Duration,
+    pub ingest: IngestTransport,
+    pub publish_iceoryx2: bool,
+    pub zenoh: ZenohSettings,
+    pub engine: ResolvedEngineConfig,
+    pub calibration: ModelCalibration,
+    pub classifier: Option<ShapeClassifier>,
+}
+
+/// Why a config was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Syntax {
+        path: PathBuf,
+        source: toml::de::Error,
+    },
+    #[error("calibration {path}: {source}")]
+    Calibration {
+        path: PathBuf,
+        source: CalibrationFileError,
+    },
+    #[error("classifier {path}: {source}")]
+    Classifier {
+        path: PathBuf,
+        source: ClassifyError,
+    },
+    #[error("engine: {0}")]
+    Engine(#[from] EngineConfigError),
+    #[error("node name {0:?} is not a valid key segment (letters, digits, _ . -)")]
+    Node(String),
+}
+
+fn read(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+impl RawServiceConfig {
+    /// Parses TOML text, rejecting unknown keys.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|source| ConfigError::Syntax {
+            path: path.to_owned(),
+            source,
+        })
+    }
+
+    /// Reads and parses a file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        Self::from_toml_str(&read(path)?, path)
+    }
+
+    /// Loads the referenced files (relative to `base`) and resolves.
+    pub fn resolve(&self, base: &Path) -> Result<ServiceConfig, ConfigError> {
+        let node = self.node.clone().unwrap_or_else(|| "fusion".to_owned());
+        if softmesh_schema::keys::validate_segment("node", &node).is_err() {
+            return Err(ConfigError::Node(node));
+        }
+        let calibration = match &self.calibration_file {
+            Some(file) => {
+                let path = base.join(file);
+                parse_calibration(&read(&path)?)
+                    .map_err(|source| ConfigError::Calibration { path, source })?
+            }
+            None => ModelCalibration::default(),
+        };
+        let classifier = match &self.classifier_file {
+            Some(file) => {
+                let path = base.join(file);
+                Some(
+                    ShapeClassifier::from_json(&read(&path)?)
+                        .map_err(|source| ConfigError::Classifier { path, source })?,
+                )
+            }
+            None => None,
+        };
+        Ok(ServiceConfig {
+            node,
+            health_period: Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1)),
+            ingest: self.ingest.unwrap_or_default(),
+            publish_iceoryx2: self.publish_iceoryx2.unwrap_or(true),
+            zenoh: self.zenoh.clone(),
+            engine: self.engine.resolve(&calibration)?,
+            calibration,
+            classifier,
+        })
+    }
+}

@@ -1,0 +1,105 @@
+//! The fusion process's own health: input rates per stream and per
+//! transport, fused rates, drops, stale joints.
+
+use std::collections::BTreeMap;
+
+use softmesh_fusion::stats::EngineStats;
+use softmesh_schema::{Health, SourceId, Stamp, StreamHealth};
+
+use crate::ingest::Route;
+
+/// Counts between two health reports.
+#[derive(Debug)]
+pub struct ServiceHealth {
+    node: String,
+    started_ns: u64,
+    last_ns: u64,
+    sequence: u64,
+    last_counts: BTreeMap<String, u64>,
+    /// Payloads received, by route.
+    pub received: BTreeMap<Route, u64>,
+    /// Payloads that did not decode or had an unexpected key.
+    pub undecodable: u64,
+    /// Fused messages that could not be published.
+    pub unpublished: u64,
+}
+
+impl ServiceHealth {
+    pub fn new(node: &str, now_ns: u64) -> Self {
+        Self {
+            node: node.to_owned(),
+            started_ns: now_ns,
+            last_ns: now_ns,
+            sequence: 0,
+            last_counts: BTreeMap::new(),
+            received: BTreeMap::new(),
+            undecodable: 0,
+            unpublished: 0,
+        }
+    }
+
+    fn entry(&mut self, name: String, good: u64, bad: u64, dt_s: f64) -> StreamHealth {
+        let before = self.last_counts.insert(name.clone(), good).unwrap_or(0);
+        let rate_hz = if dt_s > 0.0 {
+            good.saturating_sub(before) as f64 / dt_s
+        } else {
+            0.0
+        };
+        StreamHealth {
+            name,
+            rate_hz,
+            good,
+            bad,
+        }
+    }
+
+    /// The health message now.
+    pub fn snapshot(&mut self, stats: &EngineStats, now_ns: u64) -> Health {
+        let dt_s = now_ns.saturating_sub(self.last_ns) as f64 * 1e-9;
+        self.last_ns = now_ns;
+        self.sequence += 1;
+        let mut streams = Vec::new();
+        for (route, count) in self.received.clone() {
+            streams.push(self.entry(format!("ingest.{}", route.as_str()), count, 0, dt_s));
+        }
+        let undecodable = self.undecodable;
+        streams.push(self.entry("ingest.undecodable".into(), 0, undecodable, dt_s));
+        for s in &stats.streams {
+            let bad = s.bad + s.duplicates + s.out_of_order;
+            streams.push(self.entry(format!("in.{}/{}", s.device, s.sensor), s.good, bad, dt_s));
+        }
+        let f = &stats.fused;
+        for (kind, count) in [
+            ("pose", f.pose),
+            ("wrench", f.wrench),
+            ("shape", f.shape),
+            ("contact", f.contact),
+            ("grasp", f.grasp),
+            ("chain", f.chain),
+        ] {
+            streams.push(self.entry(format!("fused.{kind}"), count, 0, dt_s));
+        }
+        let duplicates = stats.streams.iter().map(|s| s.duplicates).sum();
+        let out_of_order = stats.streams.iter().map(|s| s.out_of_order).sum();
+        streams.push(self.entry("drop.duplicate".into(), 0, duplicates, dt_s));
+        streams.push(self.entry("drop.out_of_order".into(), 0, out_of_order, dt_s));
+        let unpublished = self.unpublished;
+        streams.push(self.entry("drop.unpublished".into(), 0, unpublished, dt_s));
+        for joint in &stats.stale_joints {
+            streams.push(self.entry(format!("stale.{}", joint.device), 0, 1, dt_s));
+        }
+        streams.truncate(softmesh_schema::health::MAX_STREAMS);
+        Health {
+            stamp: Stamp {
+                source: SourceId::new(&softmesh_schema::keys::to_segment(&self.node))
+                    .unwrap_or_else(|_| SourceId::new("fusion").expect("valid literal id")),
+                timestamp_ns: now_ns,
+                sequence: self.sequence,
+            },
+            node: self.node.chars().take(64).collect(),
+            uptime_s: now_ns.saturating_sub(self.started_ns) as f64 * 1e-9,
+            streams,
+            buses: Vec::new(),
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! The `softmesh-fusion` process: subscribes to raw samples (iceoryx2 for
+//! co-located agents, Zenoh for the rest), runs the sans-I/O
+//! [`softmesh_fusion::engine::FusionEngine`], publishes the fused keys on
+//! Zenoh and iceoryx2, answers state queries and reports its health.
+
+pub mod cli;
+pub mod config;
+mod health;
+mod ingest;
+mod queryable;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{sync_channel, RecvTimeoutError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use softmesh_fusion::engine::{EngineError, FusionEngine};
+use softmesh_fusion::output::FusedOutput;
+use softmesh_schema::codec::{self, MessageKind};
+use softmesh_schema::keys::{self, ParsedKey};
+use softmesh_schema::{ActuatorSample, FusedKind, KeyExpr, ResistanceSample};
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError, ZenohTransport};
+use tracing::{debug, info, warn};
+use zenoh::Wait;
+
+pub use config::{RawServiceConfig, ServiceConfig};
+pub use ingest::Route;
+
+use health::ServiceHealth;
+use ingest::{DeviceStreams, Inbound, IngestRouter};
+use queryable::{declare_state_queryable, to_any, Answerable};
+
+/// Why the process stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("invalid key: {0}")]
+    Key(#[from] softmesh_schema::SchemaError),
+}
+
+/// What the process did.
+#[derive(Debug, Clone, Default)]
+pub struct ServiceSummary {
+    pub received: u64,
+    pub published: u64,
+    pub undecodable: u64,
+}
+
+/// How often the ingest routes are re-decided from liveliness.
+const RECONCILE_PERIOD: Duration = Duration::from_secs(1);
+
+/// Runs until `shutdown` is set.
+pub fn run(config: ServiceConfig, shutdown: Arc<AtomicBool>) -> Result<ServiceSummary, ServiceError> {
+    let site = config.engine.site.clone();
+    let host = local_host();
+    let zenoh = ZenohTransport::open(&config.zenoh)?;
+    let shm = Some(Arc::new(IceoryxTransport::open(ShmLimits::default())?));
+    let mut engine = FusionEngine::new(config.engine.clone(), config.calibration.clone())?;
+    engine.set_classifier(config.classifier.clone());
+    let engine = Arc::new(Mutex::new(engine));
+    let outputs = answerable_outputs(&config)?;
+    let _queryable = declare_state_queryable(zenoh.session(), &site, engine.clone(), outputs.clone())
+        .map_err(|e| ServiceError::Zenoh(e.to_string()))?;
+    let _tokens = declare_tokens(&zenoh, &site, &host, &config.node, &outputs)?;
+    let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
+    let mut router = IngestRouter::new(
+        &site,
+        &host,
+        config.ingest,
+        zenoh.clone(),
+        shm.clone(),
+        input_streams(&config),
+        tx,
+    );
+    router.reconcile()?;
+    let shm_output = if config.publish_iceoryx2 {
+        IceoryxTransport::open(ShmLimits::default()).ok()
+    } else {
+        None
+    };
+    let mut output = MeshOutput::new(&site, Some(zenoh.clone()), shm_output);
+    let health_key = keys::health(&site, &config.node)?;
+    let mut health = ServiceHealth::new(&config.node, now_ns());
+    let mut summary = ServiceSummary::default();
+    let mut fused = Vec::new();
+    let (mut next_health, mut next_reconcile) = (Instant::now() + config.health_period, Instant::now() + RECONCILE_PERIOD);
+    info!(node = %config.node, %site, host = %host, "fusion running");
+    while !shutdown.load(Ordering::Relaxed) {
+        let first = match rx.recv_timeout(Duration::from_millis(5)) {
+            Ok(inbound) => Some(inbound),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        {
+            let mut engine = lock(&engine);
+            for inbound in first.into_iter().chain(rx.try_iter().take(4096)) {
+                summary.received += 1;
+                *health.received.entry(inbound.route).or_default() += 1;
+                if let Err(reason) = ingest(&mut engine, &inbound) {
+                    health.undecodable += 1;
+                    summary.undecodable += 1;
+                    debug!(key = %inbound.envelope.key, %reason, "undecodable payload");
+                }
+            }
+            engine.poll(now_ns(), &mut fused);
+        }
+        for out in fused.drain(..) {
+            match publish(&mut output, &site, &out, config.publish_iceoryx2) {
+                Ok(()) => summary.published += 1,
+                Err(e) => {
+                    health.unpublished += 1;
+                    warn!(device = %out.device, error = %e, "fused output not published");
+                }
+            }
+        }
+        let now = Instant::now();
+        if now >= next_health {
+            let stats = lock(&engine).stats();
+            let report = health.snapshot(&stats, now_ns());
+            if let Err(e) = output.publish(&health_key, &report, Fanout::ZENOH) {
+                warn!(error = %e, "health not published");
+            }
+            next_health = now + config.health_period;
+        }
+        if now >= next_reconcile {
+            if let Err(e) = router.reconcile() {
+                warn!(error = %e, "could not update ingest routes");
+            }
+            next_reconcile = now + RECONCILE_PERIOD;
+        }
+    }
+    router.stop();
+    info!(received = summary.received, published = summary.published, undecodable = summary.undecodable, "fusion stopped");
+    Ok(summary)
+}
+
+fn lock(engine: &Mutex<FusionEngine>) -> std::sync::MutexGuard<'_, FusionEngine> {
+    match engine.lock() {
+        Ok(guard) => guard,
+        Err(poisoned) => poisoned.into_inner(),
+    }
+}
+
+/// Decodes one raw payload by its key and hands it to the engine.
+fn ingest(engine: &mut FusionEngine, inbound: &Inbound) -> Result<(), String> {
+    let envelope = &inbound.envelope;
+    let (device, sensor) = match KeyExpr::parse(&envelope.key).map_err(|e| e.to_string())? {
+        ParsedKey::Raw { device, sensor, .. } => (device, sensor),
+        other => return Err(format!("not a raw key: {other:?}")),
+    };
+    match codec::peek_kind(&envelope.payload).map_err(|e| e.to_string())? {
+        MessageKind::ActuatorSample => {
+            let sample: ActuatorSample = codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            engine.ingest_actuator(&device, &sensor, &sample);
+        }
+        MessageKind::ResistanceSample => {
+            let sample: ResistanceSample = codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            engine.ingest_resistance(&device, &sensor, &sample);
+        }
+        other => return Err(format!("{other:?} is not a raw sample")),
+    }
+    Ok(())
+}
+
+fn publish(output: &mut MeshOutput, site: &str, out: &FusedOutput, shm: bool) -> Result<(), String> {
+    let key = keys::fused(site, &out.device, out.message.kind()).map_err(|e| e.to_string())?;
+    let fanout = Fanout { zenoh: true, shm };
+    output
+        .publish_any(&key, &to_any(&out.message), fanout)
+        .map_err(|e| e.to_string())
+}
+
+/// Every (device, kind) the configured devices produce.
+fn answerable_outputs(config: &ServiceConfig) -> Result<Vec<Answerable>, ServiceError> {
+    let site = &config.engine.site;
+    let mut list = Vec::new();
+    let mut add = |device: &str, kind: FusedKind| -> Result<(), ServiceError> {
+        list.push(Answerable {
+            device: device.to_owned(),
+            kind,
+            key: keys::fused(site, device, kind)?,
+        });
+        Ok(())
+    };
+    for joint in &config.engine.joints {
+        add(&joint.device, FusedKind::Pose)?;
+        add(&joint.device, FusedKind::Wrench)?;
+    }
+    for gripper in &config.engine.grippers {
+        add(&gripper.device, FusedKind::Grasp)?;
+        for finger in 0..gripper.fingers.len() {
+            let device = gripper.finger_device(finger);
+            add(&device, FusedKind::Shape)?;
+            add(&device, FusedKind::Contact)?;
+        }
+    }
+    for chain in &config.engine.chains {
+        add(&chain.device, FusedKind::Chain)?;
+    }
+    Ok(list)
+}
+
+/// The raw streams the engine wants, per device.
+fn input_streams(config: &ServiceConfig) -> Vec<DeviceStreams> {
+    let joints = config.engine.joints.iter().map(|j| DeviceStreams {
+        device: j.device.clone(),
+        sensors: j.actuators.clone(),
+    });
+    let grippers = config.engine.grippers.iter().map(|g| DeviceStreams {
+        device: g.device.clone(),
+        sensors: g.fingers.to_vec(),
+    });
+    joints.chain(grippers).collect()
+}
+
+fn declare_tokens(
+    zenoh: &ZenohTransport,
+    site: &str,
+    host: &str,
+    node: &str,
+    outputs: &[Answerable],
+) -> Result<Vec<zenoh::liveliness::LivelinessToken>, ServiceError> {
+    let devices: std::collections::BTreeSet<&str> = outputs.iter().map(|o| o.device.as_str()).collect();
+    devices
+        .into_iter()
+        .map(|device| {
+            let key = keys::alive(site, host, node, device)?;
+            zenoh
+                .session()
+                .liveliness()
+                .declare_token(key.as_str().to_owned())
+                .wait()
+                .map_err(|e| ServiceError::Zenoh(e.to_string()))
+        })
+        .collect()
+}
