@@ -8,6 +8,33 @@
 //! - [`model`]: the pure finger, joint and chain models of `MODELS.md`.
 //! - [`calibration_file`]: the TOML calibration file read by agents, fusion and
 //!   `softmesh model --config`, validated into [`model::ModelCalibration`].
+//! - [`engine`]: the [`FusionEngine`] — samples and `now_ns` in,
+//!   [`FusedOutput`]s out — configured by [`engine_config`].
+//! - [`lag`], [`assembly`], [`classify`], [`history`]: its parts, usable alone
+//!   (pressure lag compensation, duplicate filtering and set alignment, the
+//!   KNN shape classifier and Wilson interval, time-indexed history).
 
+pub mod assembly;
 pub mod calibration_file;
+mod chain_channel;
+pub mod classify;
+mod emitter;
+pub mod engine;
+pub mod engine_config;
+mod gripper_channel;
+pub mod history;
+pub mod interpolate;
+mod joint_channel;
+pub mod lag;
 pub mod model;
+pub mod output;
+pub mod query;
+pub mod stats;
+
+pub use classify::{cross_validate, features_from_ratios, wilson_interval, ShapeClassifier};
+pub use engine::{EngineError, FusionEngine};
+pub use engine_config::{EngineConfig, ResolvedEngineConfig};
+pub use history::{History, HistoryError};
+pub use lag::PressureLagCompensator;
+pub use output::{FusedMessage, FusedOutput, Ingest};
+pub use stats::EngineStats;

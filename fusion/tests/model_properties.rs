@@ -14,7 +14,7 @@ use softmesh_fusion::model::{ActuatorCalibration, FingerCalibration, JointGeomet
 
 /// A configuration in the paper's workspace: ±25 mm axial, β ≤ 30°.
 fn workspace_config() -> impl Strategy<Value = JointConfiguration> {
-    (0.025f64..0.075, 0.0f64..30f64.to_radians(), -3.14159f64..3.14159).prop_map(
+    (0.025f64..0.075, 0.0f64..30f64.to_radians(), (1e-5 - std::f64::consts::PI)..(std::f64::consts::PI - 1e-5)).prop_map(
         |(length_m, bend_rad, direction_rad)| JointConfiguration {
             length_m,
             curvature_per_m: bend_rad / length_m,

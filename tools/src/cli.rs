@@ -27,6 +27,41 @@ pub enum Command {
     /// stdout. Bad input exits with code 2 and a message on stderr.
     #[command(subcommand)]
     Model(ModelCommand),
+    /// Run the whole mesh on a simulated robot and report its accuracy.
+    ///
+    /// In one command, with no hardware and no router: the simulated robot
+    /// (a two-joint manipulator and a two-finger gripper grasping circles,
+    /// squares and triangles), the edge agent and the fusion process, over
+    /// the real transports. Shows a live view, then an accuracy summary
+    /// measured against the simulator's ground truth. Ctrl-C ends it early.
+    Demo(crate::demo::DemoArgs),
+    /// Print every message published on a key expression, as it arrives.
+    ///
+    /// Example: softmesh watch 'softmesh/lab/fused/**' --zenoh-connect tcp/127.0.0.1:7447
+    Watch(crate::watch::WatchArgs),
+    /// Ask the fusion process for the latest state, or the state at a time.
+    ///
+    /// Example: softmesh query softmesh/lab/fused/j1/pose --at -0.5 --json
+    Query(crate::watch::QueryArgs),
+    /// Record the mesh to an MCAP file (Foxglove and rosbag2 read it).
+    Record(crate::record::RecordArgs),
+    /// Play an MCAP recording back onto the mesh.
+    Replay(crate::record::ReplayArgs),
+    /// Fit calibration from recordings and write a calibration file.
+    Calibrate(crate::calibrate::CalibrateArgs),
+    /// Train or evaluate the KNN shape classifier.
+    #[command(subcommand)]
+    Classify(crate::classify::ClassifyCommand),
+    /// Statistics of labelled feature vectors.
+    #[command(subcommand)]
+    Stats(crate::stats::StatsCommand),
+    /// Draw PNG pictures: finger centrelines, joint and chain pose, time series.
+    #[command(subcommand)]
+    Plot(crate::plot::PlotCommand),
+    /// Run a Zenoh router (what zenohd is) for a multi-host site.
+    ///
+    /// Example: softmesh router --config deploy/router.json5
+    Router(crate::watch::RouterArgs),
 }
 
 /// `softmesh model ...`

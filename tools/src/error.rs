@@ -32,6 +32,15 @@ pub enum ToolError {
     /// Output could not be serialised.
     #[error("cannot encode output: {0}")]
     Encode(#[from] serde_json::Error),
+    /// The mesh could not be reached or used.
+    #[error(transparent)]
+    Transport(#[from] softmesh_transport::TransportError),
+    /// A file given on the command line could not be read or written.
+    #[error("{path}: {detail}")]
+    File { path: PathBuf, detail: String },
+    /// Something failed while running.
+    #[error("{0}")]
+    Failed(String),
 }
 
 impl ToolError {
@@ -43,6 +52,7 @@ impl ToolError {
                 | ToolError::ReadConfig { .. }
                 | ToolError::Config { .. }
                 | ToolError::Usage(_)
+                | ToolError::File { .. }
         )
     }
 }

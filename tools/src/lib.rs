@@ -1,8 +1,18 @@
 //! The `softmesh` command, as a library: `main` only parses and calls [`run`].
 
+pub mod calibrate;
+pub mod classify;
 pub mod cli;
+pub mod demo;
 mod error;
+mod feature_table;
+pub mod mesh_args;
 mod model_cmd;
+pub mod plot;
+pub mod record;
+mod render;
+pub mod stats;
+pub mod watch;
 
 pub use error::ToolError;
 
@@ -10,6 +20,16 @@ pub use error::ToolError;
 pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
     match cli.command {
         cli::Command::Model(model) => model_cmd::run(model, &mut std::io::stdout().lock()),
+        cli::Command::Demo(args) => demo::run(args),
+        cli::Command::Watch(args) => watch::run_watch(args),
+        cli::Command::Query(args) => watch::run_query(args),
+        cli::Command::Router(args) => watch::run_router(args),
+        cli::Command::Record(args) => record::run_record(args),
+        cli::Command::Replay(args) => record::run_replay(args),
+        cli::Command::Calibrate(args) => calibrate::run(args),
+        cli::Command::Classify(command) => classify::run(command),
+        cli::Command::Stats(command) => stats::run(command),
+        cli::Command::Plot(command) => plot::run(command),
     }
 }
 

@@ -51,6 +51,8 @@ pub struct IceoryxTransport {
 impl IceoryxTransport {
     /// Creates a node. It installs no signal handlers (the process owns Ctrl-C).
     pub fn open(limits: ShmLimits) -> Result<Self, TransportError> {
+        // iceoryx2 warns on stdout when it runs on its built-in defaults.
+        set_log_level(LogLevel::Error);
         let node = NodeBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()

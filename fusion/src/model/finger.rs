@@ -195,7 +195,7 @@ pub fn sensor_stretch(
     let ratio = ensure_finite("normalised resistance", ratio)?;
     let gamma = segment_calibration(segment, cal)?.gamma;
     let min_ratio = resistance_ratio_from_stretch(min_sensor_stretch(gamma, cal), gamma);
-    if !(ratio > min_ratio) {
+    if ratio <= min_ratio {
         return Err(ModelError::ResistanceOutOfRange {
             segment,
             ratio,

@@ -47,7 +47,7 @@ pub fn actuator_angle(index: usize, count: usize) -> f64 {
 /// round-off bending vector (cos 90° is 6e-17 in floating point).
 pub fn actuator_direction(index: usize, count: usize) -> (f64, f64) {
     let quarter_turns = 4 * index;
-    if quarter_turns % count == 0 {
+    if quarter_turns.is_multiple_of(count) {
         match (quarter_turns / count) % 4 {
             0 => (1.0, 0.0),
             1 => (0.0, 1.0),

@@ -1,0 +1,157 @@
+//! Command line of `softmesh-edge`.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Parser;
+use softmesh_transport::ZenohMode;
+
+use crate::agent::{run_agent, AgentError, AgentSummary};
+use crate::can::candump::CandumpReplay;
+use crate::can::decoder::CanDecoder;
+use crate::config::{mapping, pace, ConfigError, RawAgentConfig, RawSim};
+
+/// softmesh-edge: the agent beside the hardware.
+///
+/// Reads CAN sensor boards (live SocketCAN or a candump log), serial finger
+/// boards or the simulated robot, and publishes every sample on
+/// `softmesh/<site>/raw/<device>/<sensor>` over Zenoh and iceoryx2 shared
+/// memory, with a liveliness token per device and health once a second.
+///
+/// Examples:
+///   softmesh-edge --sim demo                      # simulated manipulator + gripper
+///   softmesh-edge --replay-candump run1.log --speed 0
+///   softmesh-edge --config deploy/examples/joint-can.toml
+#[derive(Debug, Parser)]
+#[command(name = "softmesh-edge", version, verbatim_doc_comment)]
+pub struct EdgeArgs {
+    /// Agent config (TOML); see deploy/examples/ for documented examples.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Replay a candump log (candump -L or python-can format) instead of
+    /// live CAN; uses the config's board mapping, else nodes 1-4 = j1 a1-a4, ...
+    #[arg(long, value_name = "FILE")]
+    pub replay_candump: Option<PathBuf>,
+    /// Replay pace: 1 = as recorded, 10 = ten times faster, 0 = as fast as possible.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    pub speed: f64,
+    /// Run the simulated robot with a built-in preset (demo, joint, gripper).
+    #[arg(long, value_name = "PRESET")]
+    pub sim: Option<String>,
+    /// Site segment of every key [default: from the config, else lab].
+    #[arg(long)]
+    pub site: Option<String>,
+    /// Node name [default: from the config, else edge].
+    #[arg(long)]
+    pub node: Option<String>,
+    /// Zenoh mode: peer, client or router.
+    #[arg(long, value_name = "MODE")]
+    pub zenoh_mode: Option<ZenohMode>,
+    /// Zenoh endpoint to connect to (repeatable), e.g. tcp/10.0.0.2:7447.
+    #[arg(long = "zenoh-connect", value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
+    /// Zenoh endpoint to listen on (repeatable), e.g. tcp/0.0.0.0:7447.
+    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// Enable Zenoh multicast scouting (off by default).
+    #[arg(long)]
+    pub zenoh_scouting: bool,
+    /// Do not publish on iceoryx2 shared memory.
+    #[arg(long)]
+    pub no_iceoryx2: bool,
+    /// Publish raw samples on shared memory only (health and truth still go to Zenoh).
+    #[arg(long)]
+    pub no_zenoh_raw: bool,
+    /// Stop after this many seconds [default: run until the sources end or Ctrl-C].
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+}
+
+/// Errors of the command, with their exit codes.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Agent(#[from] AgentError),
+}
+
+impl CliError {
+    /// 2 for bad config or arguments, 1 for a failure while running.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Config(_) => 2,
+            CliError::Agent(_) => 1,
+        }
+    }
+}
+
+/// Builds the agent from the arguments and runs it on the current runtime.
+pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
+    let (mut raw, base) = match &args.config {
+        Some(path) => (
+            RawAgentConfig::from_file(path)?,
+            path.parent().map(PathBuf::from).unwrap_or_default(),
+        ),
+        None => (RawAgentConfig::default(), PathBuf::from(".")),
+    };
+    apply_overrides(&mut raw, &args);
+    let options = raw.options()?;
+    let mut sources = if raw.can.is_empty()
+        && raw.candump.is_empty()
+        && raw.serial.is_empty()
+        && raw.sim.is_none()
+        && (args.replay_candump.is_some() || args.sim.is_some())
+    {
+        crate::agent::SourceSet::default()
+    } else {
+        raw.sources(&base)?
+    };
+    if let Some(log) = &args.replay_candump {
+        let boards = raw.can.first().map(|c| c.board.clone()).unwrap_or_default();
+        let decoder = CanDecoder::new(log.display().to_string(), mapping(&boards)?);
+        sources.add(CandumpReplay::open(log, decoder, pace(args.speed)?).map_err(ConfigError::from)?);
+    }
+    if let Some(preset) = &args.sim {
+        sources.add(RawSim::preset(preset).robot(&base)?);
+    }
+    let shutdown = shutdown_signal(args.duration);
+    Ok(run_agent(options, sources, shutdown).await?)
+}
+
+fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
+    if let Some(site) = &args.site {
+        raw.site = Some(site.clone());
+    }
+    if let Some(node) = &args.node {
+        raw.node = Some(node.clone());
+    }
+    if let Some(mode) = args.zenoh_mode {
+        raw.zenoh.mode = mode;
+    }
+    raw.zenoh.connect.extend(args.zenoh_connect.iter().cloned());
+    raw.zenoh.listen.extend(args.zenoh_listen.iter().cloned());
+    if args.zenoh_scouting {
+        raw.zenoh.multicast_scouting = true;
+    }
+    if args.no_iceoryx2 {
+        raw.iceoryx2 = Some(false);
+    }
+    if args.no_zenoh_raw {
+        raw.raw_on_zenoh = Some(false);
+    }
+}
+
+/// Completes on Ctrl-C, or after `duration` seconds when given.
+async fn shutdown_signal(duration: Option<f64>) {
+    let timer = async {
+        match duration {
+            Some(s) if s.is_finite() && s >= 0.0 => tokio::time::sleep(Duration::from_secs_f64(s)).await,
+            _ => std::future::pending().await,
+        }
+    };
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        () = timer => {}
+    }
+}

@@ -1,0 +1,264 @@
+//! The edge agent's config file: who it is, how it talks to the mesh and
+//! which sources it runs. `deploy/examples/*.toml` document every key.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::Deserialize;
+use softmesh_schema::keys;
+use softmesh_transport::ZenohSettings;
+
+use crate::agent::{AgentOptions, SourceSet};
+use crate::can::candump::{CandumpReplay, ReplayPace};
+use crate::can::decoder::CanDecoder;
+use crate::can::live::LiveCan;
+use crate::can::mapping::{CanMapping, MappingError, RawBoardMapping, RawCanMapping};
+use crate::serial::config::{SerialConfig, SerialConfigError, SerialSettings};
+use crate::serial::port::SerialBoard;
+use crate::sim::scenario::{Scenario, ScenarioError};
+use crate::sim::{Pacing, SimError, SimOptions, SimRobot};
+use crate::source::SourceError;
+
+/// The file as written: every key optional except the sources themselves.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAgentConfig {
+    /// Site segment of every key. Default `lab`.
+    pub site: Option<String>,
+    /// Node name (health key, liveliness tokens). Default `edge`.
+    pub node: Option<String>,
+    /// Host name announced to consumers. Default: this machine's.
+    pub host: Option<String>,
+    /// Health period [ms]. Default 1000.
+    pub health_period_ms: Option<u64>,
+    /// Publish raw samples on Zenoh. Default true.
+    pub raw_on_zenoh: Option<bool>,
+    /// Publish raw samples on iceoryx2 for co-located consumers. Default true.
+    pub iceoryx2: Option<bool>,
+    /// Zenoh settings (mode, endpoints, scouting).
+    #[serde(default)]
+    pub zenoh: ZenohSettings,
+    /// Live SocketCAN buses.
+    #[serde(default)]
+    pub can: Vec<RawCanBus>,
+    /// Recorded candump logs to replay.
+    #[serde(default)]
+    pub candump: Vec<RawCandump>,
+    /// Serial boards.
+    #[serde(default)]
+    pub serial: Vec<SerialConfig>,
+    /// The simulated robot.
+    #[serde(default)]
+    pub sim: Option<RawSim>,
+}
+
+/// `[sim]`: the simulated robot.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSim {
+    /// A built-in scenario: `demo` (two-joint manipulator + gripper),
+    /// `joint` or `gripper`. Default `demo` unless `scenario_file` is given.
+    pub preset: Option<String>,
+    /// A scenario file (TOML, see `deploy/examples/scenario.toml`), relative
+    /// to the config file.
+    pub scenario_file: Option<PathBuf>,
+    /// Overrides the scenario's seed.
+    pub seed: Option<u64>,
+    /// Overrides the scenario's duration [s].
+    pub duration_s: Option<f64>,
+    /// Run at wall-clock pace (default true) or as fast as possible.
+    pub realtime: Option<bool>,
+}
+
+impl RawSim {
+    /// A preset at real-time pace.
+    pub fn preset(name: &str) -> Self {
+        Self {
+            preset: Some(name.to_owned()),
+            ..Self::default()
+        }
+    }
+
+    /// The scenario this section describes.
+    pub fn scenario(&self, base: &Path) -> Result<Scenario, ConfigError> {
+        let mut scenario = match (&self.scenario_file, &self.preset) {
+            (Some(file), _) => Scenario::from_file(&base.join(file))?,
+            (None, preset) => crate::sim::presets::preset(preset.as_deref().unwrap_or("demo"))?,
+        };
+        if let Some(seed) = self.seed {
+            scenario.seed = seed;
+        }
+        if let Some(duration) = self.duration_s {
+            scenario.duration_s = Some(duration);
+        }
+        Ok(scenario)
+    }
+
+    /// The robot, ready to run.
+    pub fn robot(&self, base: &Path) -> Result<SimRobot, ConfigError> {
+        let options = SimOptions {
+            start_ns: None,
+            pacing: if self.realtime.unwrap_or(true) {
+                Pacing::RealTime
+            } else {
+                Pacing::AsFastAsPossible
+            },
+        };
+        Ok(SimRobot::new(self.scenario(base)?, options)?)
+    }
+}
+
+/// `[[can]]`: one live bus and its boards.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCanBus {
+    /// Interface name, e.g. `can0`.
+    pub interface: String,
+    /// `[[can.board]]`: node → (device, actuator) and calibration. Default:
+    /// nodes 1–4 are j1 a1–a4, 5–8 are j2, and so on.
+    #[serde(default)]
+    pub board: Vec<RawBoardMapping>,
+}
+
+/// `[[candump]]`: one log to replay.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCandump {
+    /// The log (candump -L / python-can format), relative to the config file.
+    pub file: PathBuf,
+    /// Pace: 1.0 = as recorded, 10 = ten times faster, 0 = as fast as possible. Default 1.
+    pub speed: Option<f64>,
+    /// `[[candump.board]]`, as for `[[can]]`.
+    #[serde(default)]
+    pub board: Vec<RawBoardMapping>,
+}
+
+/// Why a config was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Syntax {
+        path: PathBuf,
+        source: toml::de::Error,
+    },
+    #[error("{what} {value:?} is not a valid key segment (letters, digits, _ . -, at most 64)")]
+    Name { what: &'static str, value: String },
+    #[error("CAN board mapping: {0}")]
+    Mapping(#[from] MappingError),
+    #[error("serial board: {0}")]
+    Serial(#[from] SerialConfigError),
+    #[error("sim scenario: {0}")]
+    Scenario(#[from] ScenarioError),
+    #[error("sim: {0}")]
+    Sim(#[from] SimError),
+    #[error("candump speed must be 0 (as fast as possible) or positive, got {0}")]
+    Speed(f64),
+    #[error("the config names no source: add [[can]], [[candump]], [[serial]] or [sim], or pass --replay-candump / --sim")]
+    NoSource,
+    #[error(transparent)]
+    Source(#[from] SourceError),
+}
+
+impl RawAgentConfig {
+    /// Parses TOML text, rejecting unknown keys.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|source| ConfigError::Syntax {
+            path: path.to_owned(),
+            source,
+        })
+    }
+
+    /// Reads and parses a file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Identity and transport options.
+    pub fn options(&self) -> Result<AgentOptions, ConfigError> {
+        let node = self.node.clone().unwrap_or_else(|| "edge".to_owned());
+        let mut options = AgentOptions::new(&node);
+        if let Some(site) = &self.site {
+            options.site = site.clone();
+        }
+        if let Some(host) = &self.host {
+            options.host = host.clone();
+        }
+        for (what, value) in [("site", &options.site), ("node", &options.node), ("host", &options.host)] {
+            if keys::validate_segment(what, value).is_err() {
+                return Err(ConfigError::Name {
+                    what,
+                    value: value.clone(),
+                });
+            }
+        }
+        options.health_period = Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1));
+        options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
+        options.iceoryx2 = self.iceoryx2.unwrap_or(true);
+        options.zenoh = Some(self.zenoh.clone());
+        Ok(options)
+    }
+
+    /// Opens every configured source; `base` resolves relative file names.
+    pub fn sources(&self, base: &Path) -> Result<SourceSet, ConfigError> {
+        let mut set = SourceSet::default();
+        for bus in &self.can {
+            let decoder = CanDecoder::new(bus.interface.clone(), mapping(&bus.board)?);
+            set.add(LiveCan::open(&bus.interface, decoder)?);
+        }
+        for log in &self.candump {
+            let path = base.join(&log.file);
+            let decoder = CanDecoder::new(path.display().to_string(), mapping(&log.board)?);
+            set.add(CandumpReplay::open(&path, decoder, pace(log.speed.unwrap_or(1.0))?)?);
+        }
+        for board in &self.serial {
+            set.add(SerialBoard::new(SerialSettings::try_from(board.clone())?));
+        }
+        if let Some(sim) = &self.sim {
+            set.add(sim.robot(base)?);
+        }
+        if set.infos().is_empty() {
+            return Err(ConfigError::NoSource);
+        }
+        Ok(set)
+    }
+}
+
+/// A validated mapping, or the default one when `boards` is empty.
+pub fn mapping(boards: &[RawBoardMapping]) -> Result<CanMapping, ConfigError> {
+    if boards.is_empty() {
+        return Ok(default_mapping()?);
+    }
+    Ok(CanMapping::try_from(RawCanMapping {
+        board: boards.to_vec(),
+    })?)
+}
+
+/// Nodes 1–4 → j1 a1–a4, 5–8 → j2 a1–a4, … up to 36 nodes (nine joints).
+pub fn default_mapping() -> Result<CanMapping, MappingError> {
+    let mut boards = Vec::new();
+    for joint in 0..9u8 {
+        let nodes: Vec<u8> = (1..=4).map(|a| joint * 4 + a).collect();
+        boards.extend(CanMapping::joint(&format!("j{}", joint + 1), &nodes)?.boards().cloned());
+    }
+    CanMapping::new(boards)
+}
+
+/// Replay pace from a speed (0 = as fast as possible).
+pub fn pace(speed: f64) -> Result<ReplayPace, ConfigError> {
+    if speed == 0.0 {
+        Ok(ReplayPace::AsFastAsPossible)
+    } else if speed.is_finite() && speed > 0.0 {
+        Ok(ReplayPace::Recorded { speed })
+    } else {
+        Err(ConfigError::Speed(speed))
+    }
+}

@@ -1,0 +1,96 @@
+//! One chain of stacked joints inside the engine: a chain pose each time
+//! every joint has a new pose.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
+use softmesh_schema::{ChainPose, InputRef, JointFrame, JointPose, Quality, Stamp};
+
+use crate::engine_config::ChainDevice;
+use crate::model::{chain_pose, ChainGeometry, ModelError};
+use crate::output::worst_quality;
+
+#[derive(Debug, Clone)]
+pub(crate) struct ChainChannel {
+    pub device: ChainDevice,
+    /// Index of each joint in the engine's joint list, base to tip.
+    joints: Vec<usize>,
+    /// Newest pose of each joint not yet used in a chain pose.
+    pending: Vec<Option<JointPose>>,
+}
+
+/// The pose of a joint as a rigid transform.
+pub fn pose_isometry(pose: &JointPose) -> Isometry3<f64> {
+    let m = Matrix3::from_fn(|i, j| pose.rotation[i][j]);
+    let [x, y, z] = pose.position_m;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
+    )
+}
+
+fn frame(iso: &Isometry3<f64>) -> JointFrame {
+    let m = iso.rotation.to_rotation_matrix();
+    JointFrame {
+        position_m: iso.translation.vector.into(),
+        rotation: std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])),
+    }
+}
+
+impl ChainChannel {
+    pub fn new(device: ChainDevice, joints: Vec<usize>) -> Self {
+        Self {
+            pending: vec![None; joints.len()],
+            device,
+            joints,
+        }
+    }
+
+    /// Takes a pose of the engine's joint `joint`; returns the chain pose
+    /// once every joint of the chain has a new one.
+    pub fn offer(
+        &mut self,
+        joint: usize,
+        pose: &JointPose,
+        geometry: &ChainGeometry,
+        stamp: impl FnOnce(u64) -> Stamp,
+    ) -> Option<Result<ChainPose, ModelError>> {
+        let mut used = false;
+        for (slot, _) in self
+            .pending
+            .iter_mut()
+            .zip(&self.joints)
+            .filter(|(_, &j)| j == joint)
+        {
+            *slot = Some(pose.clone());
+            used = true;
+        }
+        if !used || self.pending.iter().any(Option::is_none) {
+            return None;
+        }
+        let poses: Vec<JointPose> = self.pending.iter_mut().filter_map(Option::take).collect();
+        Some(chain_message(&poses, geometry, stamp))
+    }
+}
+
+fn chain_message(
+    poses: &[JointPose],
+    geometry: &ChainGeometry,
+    stamp: impl FnOnce(u64) -> Stamp,
+) -> Result<ChainPose, ModelError> {
+    let isometries: Vec<Isometry3<f64>> = poses.iter().map(pose_isometry).collect();
+    let frames = chain_pose(&isometries, geometry)?;
+    let newest = poses
+        .iter()
+        .map(|p| p.stamp.timestamp_ns)
+        .max()
+        .unwrap_or(0);
+    let quality = poses
+        .iter()
+        .fold(Quality::Ok, |q, p| worst_quality(q, p.quality));
+    Ok(ChainPose {
+        stamp: stamp(newest),
+        inputs: poses.iter().map(|p| InputRef::from(&p.stamp)).collect(),
+        quality,
+        joints: frames.joints.iter().map(frame).collect(),
+        tip: frame(&frames.tip),
+    })
+}

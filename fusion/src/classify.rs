@@ -1,0 +1,431 @@
+//! Object shape classification: k-nearest neighbours on the 2N segment
+//! features of a two-finger grasp, with per-feature standardisation; its
+//! cross-validation, a JSON model file, and the Wilson score interval used
+//! to report accuracy.
+
+use serde::{Deserialize, Serialize};
+use softmesh_schema::{ShapeClass, ShapeEstimate};
+
+/// `format` of a model file.
+pub const MODEL_FORMAT: &str = "softmesh-knn";
+/// `version` of a model file this code reads and writes.
+pub const MODEL_VERSION: u32 = 1;
+/// Most features per sample (2 fingers × 16 segments, with room to spare).
+pub const MAX_FEATURES: usize = 64;
+/// Most training samples in a model.
+pub const MAX_SAMPLES: usize = 100_000;
+/// Longest model file accepted [bytes].
+pub const MAX_MODEL_JSON_BYTES: usize = 32 * 1024 * 1024;
+
+/// Why a classifier could not be trained, loaded or asked.
+#[derive(Debug, thiserror::Error)]
+pub enum ClassifyError {
+    #[error("no training samples")]
+    NoSamples,
+    #[error("k must be 1 to the number of training samples ({samples}), got {k}")]
+    BadK { k: usize, samples: usize },
+    #[error("feature vectors need 1 to {MAX_FEATURES} values, got {got}")]
+    FeatureCount { got: usize },
+    #[error("sample {index} has {got} features, expected {expected}")]
+    FeatureMismatch {
+        index: usize,
+        expected: usize,
+        got: usize,
+    },
+    #[error("feature {index} is not a finite number")]
+    NonFinite { index: usize },
+    #[error("too many training samples: {got}, at most {MAX_SAMPLES}")]
+    TooManySamples { got: usize },
+    #[error("cross-validation needs 2 to {samples} folds, got {folds}")]
+    BadFolds { folds: usize, samples: usize },
+    #[error("no k values to cross-validate")]
+    NoKs,
+    #[error("model file is {got} bytes, at most {MAX_MODEL_JSON_BYTES} accepted")]
+    ModelTooLarge { got: usize },
+    #[error("model file is not valid JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error("model file has format {format:?} version {version}, expected {MODEL_FORMAT:?} version {MODEL_VERSION}")]
+    WrongFormat { format: String, version: u32 },
+    #[error("model file is inconsistent: {0}")]
+    Inconsistent(&'static str),
+}
+
+/// A trained k-nearest-neighbour shape classifier.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeClassifier {
+    k: usize,
+    mean: Vec<f64>,
+    scale: Vec<f64>,
+    /// Standardised training features and their classes.
+    points: Vec<(Vec<f64>, ShapeClass)>,
+    /// Raw training features, kept for the model file.
+    raw: Vec<Vec<f64>>,
+}
+
+/// Accuracy of each k tried and the best k.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrossValidation {
+    /// Highest accuracy; the smallest such k on a tie.
+    pub best_k: usize,
+    /// (k, fraction of held-out samples classified correctly), in the order given.
+    pub accuracy: Vec<(usize, f64)>,
+}
+
+/// The model file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    format: String,
+    version: u32,
+    k: usize,
+    mean: Vec<f64>,
+    std: Vec<f64>,
+    samples: Vec<ModelSample>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelSample {
+    features: Vec<f64>,
+    class: ShapeClass,
+}
+
+/// The 2N features of a grasp: finger a's R̂ per segment, then finger b's.
+pub fn features_from_ratios(finger_a_ratios: &[f64], finger_b_ratios: &[f64]) -> Vec<f64> {
+    finger_a_ratios
+        .iter()
+        .chain(finger_b_ratios)
+        .copied()
+        .collect()
+}
+
+/// Wilson score interval of a binomial proportion `successes / n` at normal
+/// quantile `z` (1.96 for 95 %). `n = 0` gives the uninformative (0, 1).
+pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let n_f = n as f64;
+    let p = successes.min(n) as f64 / n_f;
+    let z2 = z * z;
+    let denominator = 1.0 + z2 / n_f;
+    let centre = (p + z2 / (2.0 * n_f)) / denominator;
+    let half = z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denominator;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+fn check_samples(samples: &[(Vec<f64>, ShapeClass)]) -> Result<usize, ClassifyError> {
+    let first = samples.first().ok_or(ClassifyError::NoSamples)?;
+    if samples.len() > MAX_SAMPLES {
+        return Err(ClassifyError::TooManySamples { got: samples.len() });
+    }
+    let dims = first.0.len();
+    if dims == 0 || dims > MAX_FEATURES {
+        return Err(ClassifyError::FeatureCount { got: dims });
+    }
+    for (index, (features, _)) in samples.iter().enumerate() {
+        if features.len() != dims {
+            return Err(ClassifyError::FeatureMismatch {
+                index,
+                expected: dims,
+                got: features.len(),
+            });
+        }
+        if let Some(i) = features.iter().position(|v| !v.is_finite()) {
+            return Err(ClassifyError::NonFinite { index: i });
+        }
+    }
+    Ok(dims)
+}
+
+/// Per-feature mean and population standard deviation (0 replaced by 1).
+fn standardisation(samples: &[(Vec<f64>, ShapeClass)], dims: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = samples.len() as f64;
+    let mean: Vec<f64> = (0..dims)
+        .map(|d| samples.iter().map(|(f, _)| f[d]).sum::<f64>() / n)
+        .collect();
+    let scale = (0..dims)
+        .map(|d| {
+            let var = samples
+                .iter()
+                .map(|(f, _)| (f[d] - mean[d]).powi(2))
+                .sum::<f64>()
+                / n;
+            let std = var.sqrt();
+            if std > 0.0 && std.is_finite() {
+                std
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    (mean, scale)
+}
+
+impl ShapeClassifier {
+    /// Trains on labelled feature vectors (all of one length) with `k` neighbours.
+    pub fn train(samples: &[(Vec<f64>, ShapeClass)], k: usize) -> Result<Self, ClassifyError> {
+        let dims = check_samples(samples)?;
+        if k == 0 || k > samples.len() {
+            return Err(ClassifyError::BadK {
+                k,
+                samples: samples.len(),
+            });
+        }
+        let (mean, scale) = standardisation(samples, dims);
+        Ok(Self::from_parts(k, mean, scale, samples))
+    }
+
+    fn from_parts(
+        k: usize,
+        mean: Vec<f64>,
+        scale: Vec<f64>,
+        samples: &[(Vec<f64>, ShapeClass)],
+    ) -> Self {
+        let standardise = |f: &[f64]| -> Vec<f64> {
+            f.iter()
+                .zip(mean.iter().zip(&scale))
+                .map(|(v, (m, s))| (v - m) / s)
+                .collect()
+        };
+        let points = samples.iter().map(|(f, c)| (standardise(f), *c)).collect();
+        let raw = samples.iter().map(|(f, _)| f.clone()).collect();
+        Self {
+            k,
+            mean,
+            scale,
+            points,
+            raw,
+        }
+    }
+
+    /// Number of neighbours voting.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// Length of the feature vectors it expects.
+    pub fn feature_count(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// Majority class of the k nearest training samples (Euclidean distance
+    /// in standardised space); a tie goes to the tied class with the nearest
+    /// member. Confidence = votes / k.
+    pub fn predict(&self, features: &[f64]) -> Result<ShapeEstimate, ClassifyError> {
+        if features.len() != self.feature_count() {
+            return Err(ClassifyError::FeatureMismatch {
+                index: 0,
+                expected: self.feature_count(),
+                got: features.len(),
+            });
+        }
+        if let Some(index) = features.iter().position(|v| !v.is_finite()) {
+            return Err(ClassifyError::NonFinite { index });
+        }
+        let query: Vec<f64> = features
+            .iter()
+            .zip(self.mean.iter().zip(&self.scale))
+            .map(|(v, (m, s))| (v - m) / s)
+            .collect();
+        let neighbours = self.nearest(&query);
+        Ok(vote(&neighbours, self.k))
+    }
+
+    /// Classes of the k nearest points, nearest first (index breaks ties).
+    fn nearest(&self, query: &[f64]) -> Vec<ShapeClass> {
+        let mut ranked: Vec<(f64, usize)> = self
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, (p, _))| (squared_distance(p, query), i))
+            .collect();
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        ranked
+            .iter()
+            .take(self.k)
+            .map(|&(_, i)| self.points[i].1)
+            .collect()
+    }
+
+    /// Writes the model file.
+    pub fn to_json(&self) -> Result<String, ClassifyError> {
+        let file = ModelFile {
+            format: MODEL_FORMAT.to_owned(),
+            version: MODEL_VERSION,
+            k: self.k,
+            mean: self.mean.clone(),
+            std: self.scale.clone(),
+            samples: self
+                .raw
+                .iter()
+                .zip(&self.points)
+                .map(|(f, (_, c))| ModelSample {
+                    features: f.clone(),
+                    class: *c,
+                })
+                .collect(),
+        };
+        Ok(serde_json::to_string_pretty(&file)?)
+    }
+
+    /// Reads a model file, checking its header, sizes and values.
+    pub fn from_json(text: &str) -> Result<Self, ClassifyError> {
+        if text.len() > MAX_MODEL_JSON_BYTES {
+            return Err(ClassifyError::ModelTooLarge { got: text.len() });
+        }
+        let file: ModelFile = serde_json::from_str(text)?;
+        if file.format != MODEL_FORMAT || file.version != MODEL_VERSION {
+            return Err(ClassifyError::WrongFormat {
+                format: file.format,
+                version: file.version,
+            });
+        }
+        let samples: Vec<(Vec<f64>, ShapeClass)> = file
+            .samples
+            .into_iter()
+            .map(|s| (s.features, s.class))
+            .collect();
+        let dims = check_samples(&samples)?;
+        if file.k == 0 || file.k > samples.len() {
+            return Err(ClassifyError::BadK {
+                k: file.k,
+                samples: samples.len(),
+            });
+        }
+        if file.mean.len() != dims || file.std.len() != dims {
+            return Err(ClassifyError::Inconsistent(
+                "mean and std need one value per feature",
+            ));
+        }
+        if !file.mean.iter().all(|v| v.is_finite())
+            || !file.std.iter().all(|v| v.is_finite() && *v > 0.0)
+        {
+            return Err(ClassifyError::Inconsistent(
+                "mean must be finite and std finite and positive",
+            ));
+        }
+        Ok(Self::from_parts(file.k, file.mean, file.std, &samples))
+    }
+}
+
+fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum()
+}
+
+/// Majority vote over neighbours (nearest first); ties go to the tied class
+/// that appears first, i.e. has the nearest member.
+fn vote(neighbours: &[ShapeClass], k: usize) -> ShapeEstimate {
+    let mut tally: Vec<(ShapeClass, usize, usize)> = Vec::new(); // class, votes, first rank
+    for (rank, class) in neighbours.iter().enumerate() {
+        match tally.iter_mut().find(|(c, _, _)| c == class) {
+            Some(entry) => entry.1 += 1,
+            None => tally.push((*class, 1, rank)),
+        }
+    }
+    let (class, votes, _) = tally
+        .into_iter()
+        .max_by(|a, b| a.1.cmp(&b.1).then(b.2.cmp(&a.2)))
+        .expect("k ≥ 1 neighbours");
+    ShapeEstimate {
+        class,
+        confidence: votes as f64 / k as f64,
+    }
+}
+
+/// Accuracy of each k under `folds`-fold cross-validation. Sample i is held
+/// out in fold i mod `folds` (deterministic, and stratified when the
+/// samples are listed class by class or interleaved).
+pub fn cross_validate(
+    samples: &[(Vec<f64>, ShapeClass)],
+    ks: &[usize],
+    folds: usize,
+) -> Result<CrossValidation, ClassifyError> {
+    check_samples(samples)?;
+    if ks.is_empty() {
+        return Err(ClassifyError::NoKs);
+    }
+    if folds < 2 || folds > samples.len() {
+        return Err(ClassifyError::BadFolds {
+            folds,
+            samples: samples.len(),
+        });
+    }
+    let accuracy = ks
+        .iter()
+        .map(|&k| Ok((k, fold_accuracy(samples, k, folds)?)))
+        .collect::<Result<Vec<_>, ClassifyError>>()?;
+    let best_k = accuracy
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+        .map(|&(k, _)| k)
+        .expect("ks is not empty");
+    Ok(CrossValidation { best_k, accuracy })
+}
+
+fn fold_accuracy(
+    samples: &[(Vec<f64>, ShapeClass)],
+    k: usize,
+    folds: usize,
+) -> Result<f64, ClassifyError> {
+    let mut correct = 0usize;
+    for fold in 0..folds {
+        let (held, train): (Vec<_>, Vec<_>) = samples
+            .iter()
+            .enumerate()
+            .partition(|(i, _)| i % folds == fold);
+        let train: Vec<(Vec<f64>, ShapeClass)> =
+            train.into_iter().map(|(_, s)| s.clone()).collect();
+        let model = ShapeClassifier::train(&train, k)?;
+        for (_, (features, class)) in held {
+            if model.predict(features)?.class == *class {
+                correct += 1;
+            }
+        }
+    }
+    Ok(correct as f64 / samples.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_the_papers_interval() {
+        let (lo, hi) = wilson_interval(42, 45, 1.96);
+        assert!((lo - 0.8215).abs() < 5e-4, "lo = {lo}");
+        assert!((hi - 0.9771).abs() < 5e-4, "hi = {hi}");
+        assert_eq!(wilson_interval(0, 0, 1.96), (0.0, 1.0));
+        let (lo, hi) = wilson_interval(10, 10, 1.96);
+        assert!(lo > 0.69 && (hi - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tie_goes_to_the_class_of_the_nearest_neighbour() {
+        use ShapeClass::*;
+        let est = vote(&[Square, Circle, Circle, Square], 4);
+        assert_eq!(est.class, Square);
+        assert_eq!(est.confidence, 0.5);
+        let est = vote(&[Triangle, Circle, Circle], 3);
+        assert_eq!(est.class, Circle);
+    }
+
+    #[test]
+    fn constant_feature_gets_unit_scale() {
+        let samples = vec![
+            (vec![1.0, 5.0], ShapeClass::Circle),
+            (vec![3.0, 5.0], ShapeClass::Square),
+        ];
+        let c = ShapeClassifier::train(&samples, 1).unwrap();
+        assert_eq!(c.scale, vec![1.0, 1.0]);
+        assert_eq!(c.predict(&[2.9, 100.0]).unwrap().class, ShapeClass::Square);
+    }
+
+    #[test]
+    fn features_concatenate_finger_a_then_b() {
+        assert_eq!(
+            features_from_ratios(&[1.0, 2.0], &[3.0]),
+            vec![1.0, 2.0, 3.0]
+        );
+    }
+}

@@ -1,0 +1,114 @@
+//! Where every fused message leaves the engine: sequence numbers, history,
+//! counters, and the queue `poll` drains.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use softmesh_schema::{FusedKind, Quality, SourceId, Stamp};
+
+use crate::history::{History, HistoryError, MAX_HISTORY_ENTRIES};
+use crate::output::{FusedMessage, FusedOutput};
+use crate::stats::FusedCounts;
+
+/// Most outputs queued between two polls; older ones are dropped beyond it.
+pub const MAX_PENDING_OUTPUTS: usize = 65_536;
+
+/// Stamps, records and queues fused messages.
+#[derive(Debug)]
+pub(crate) struct Emitter {
+    source: SourceId,
+    history_ns: u64,
+    sequences: BTreeMap<(String, FusedKind), u64>,
+    histories: BTreeMap<(String, FusedKind), History>,
+    pending: VecDeque<FusedOutput>,
+    pub counts: FusedCounts,
+}
+
+impl Emitter {
+    pub fn new(source: SourceId, history_ns: u64) -> Self {
+        Self {
+            source,
+            history_ns,
+            sequences: BTreeMap::new(),
+            histories: BTreeMap::new(),
+            pending: VecDeque::new(),
+            counts: FusedCounts::default(),
+        }
+    }
+
+    /// A stamp from this engine at `timestamp_ns`; `emit` sets the sequence.
+    pub fn stamp(&self, timestamp_ns: u64) -> Stamp {
+        Stamp::new(self.source.clone(), timestamp_ns, 0)
+    }
+
+    /// Gives `message` the next sequence of its (device, kind), records it in
+    /// the history, counts it and queues it. Returns the stamped message.
+    pub fn emit(&mut self, device: &str, mut message: FusedMessage) -> FusedMessage {
+        let key = (device.to_owned(), message.kind());
+        let sequence = self.sequences.entry(key.clone()).or_insert(0);
+        *sequence += 1;
+        message.stamp_mut().sequence = *sequence;
+        message.stamp_mut().source = self.source.clone();
+        self.count(&message);
+        let window = self.history_ns;
+        self.histories
+            .entry(key)
+            .or_insert_with(|| {
+                History::new(device, message.kind().as_str(), window, MAX_HISTORY_ENTRIES)
+            })
+            .record(message.clone());
+        if self.pending.len() == MAX_PENDING_OUTPUTS {
+            self.pending.pop_front();
+            self.counts.dropped += 1;
+        }
+        self.pending.push_back(FusedOutput {
+            device: device.to_owned(),
+            message: message.clone(),
+        });
+        message
+    }
+
+    fn count(&mut self, message: &FusedMessage) {
+        let c = &mut self.counts;
+        match message.kind() {
+            FusedKind::Pose => c.pose += 1,
+            FusedKind::Wrench => c.wrench += 1,
+            FusedKind::Shape => c.shape += 1,
+            FusedKind::Contact => c.contact += 1,
+            FusedKind::Grasp => c.grasp += 1,
+            FusedKind::Chain => c.chain += 1,
+        }
+        match message.quality() {
+            Quality::Ok => {}
+            Quality::Degraded => c.degraded += 1,
+            Quality::Invalid => c.invalid += 1,
+        }
+    }
+
+    /// Moves every queued output to `out`; returns how many.
+    pub fn drain_into(&mut self, out: &mut Vec<FusedOutput>) -> usize {
+        let n = self.pending.len();
+        out.extend(self.pending.drain(..));
+        n
+    }
+
+    pub fn latest(&self, device: &str, kind: FusedKind) -> Option<&FusedMessage> {
+        self.histories
+            .get(&(device.to_owned(), kind))
+            .and_then(History::latest)
+    }
+
+    pub fn at(
+        &self,
+        device: &str,
+        kind: FusedKind,
+        t_ns: u64,
+    ) -> Result<(FusedMessage, u64), HistoryError> {
+        match self.histories.get(&(device.to_owned(), kind)) {
+            Some(history) => history.at(t_ns),
+            None => Err(HistoryError::Empty {
+                device: device.to_owned(),
+                kind: kind.as_str().to_owned(),
+            }),
+        }
+    }
+}

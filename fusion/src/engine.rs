@@ -1,0 +1,481 @@
+//! The sans-I/O fusion engine: samples and the current time in, fused
+//! messages out. It never reads a clock, a socket or a file.
+//!
+//! Each ingested sample is checked (configured stream, duplicate, order,
+//! status, validity) and, when it completes something, fused at once; the
+//! results wait in a queue until [`FusionEngine::poll`], which also turns
+//! time into staleness: a joint that has not fused a fresh set for
+//! `stale_after` re-emits its last pose and wrench as Degraded (at most
+//! every `degraded_repeat`) and never fuses old samples with new ones.
+
+use std::collections::HashMap;
+
+use softmesh_schema::{
+    ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, Validate,
+};
+
+use crate::assembly::Pending;
+use crate::chain_channel::ChainChannel;
+use crate::classify::ShapeClassifier;
+use crate::emitter::Emitter;
+use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
+use crate::gripper_channel::{FingerUpdate, GripperChannel};
+use crate::history::HistoryError;
+use crate::joint_channel::{ActuatorInput, JointChannel, JointHealth};
+use crate::model::{ModelCalibration, ModelError};
+use crate::output::{FusedMessage, FusedOutput, Ingest};
+use crate::stats::{EngineStats, StaleJoint, StreamState};
+
+/// Why an engine could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The calibration is out of range.
+    #[error("fusion engine: {0}")]
+    Calibration(#[from] ModelError),
+    /// The configuration does not fit the calibration.
+    #[error(transparent)]
+    Config(#[from] EngineConfigError),
+}
+
+/// Which device part a stream feeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Route {
+    Actuator { joint: usize, index: usize },
+    Finger { gripper: usize, side: usize },
+}
+
+/// The fusion engine. See the module documentation.
+#[derive(Debug)]
+pub struct FusionEngine {
+    config: ResolvedEngineConfig,
+    calibration: ModelCalibration,
+    joints: Vec<JointChannel>,
+    grippers: Vec<GripperChannel>,
+    chains: Vec<ChainChannel>,
+    /// device → sensor → index into `streams`.
+    routes: HashMap<String, HashMap<String, usize>>,
+    streams: Vec<(Route, StreamState)>,
+    /// Stream indices of each joint, in actuator order.
+    joint_streams: Vec<Vec<usize>>,
+    emitter: Emitter,
+    classifier: Option<ShapeClassifier>,
+    inputs: u64,
+    unknown_stream: u64,
+    outputs: u64,
+    stale_joints: Vec<StaleJoint>,
+}
+
+impl FusionEngine {
+    /// An engine for the configured devices with this calibration.
+    pub fn new(
+        config: ResolvedEngineConfig,
+        calibration: ModelCalibration,
+    ) -> Result<Self, EngineError> {
+        calibration.validate()?;
+        check_against_calibration(&config, &calibration)?;
+        let mut engine = Self {
+            joints: config
+                .joints
+                .iter()
+                .map(|j| JointChannel::new(j.clone(), &config))
+                .collect(),
+            grippers: config
+                .grippers
+                .iter()
+                .map(|g| GripperChannel::new(g.clone(), &config))
+                .collect(),
+            chains: Vec::new(),
+            routes: HashMap::new(),
+            streams: Vec::new(),
+            joint_streams: Vec::new(),
+            emitter: Emitter::new(config.source.clone(), config.history_ns),
+            classifier: None,
+            inputs: 0,
+            unknown_stream: 0,
+            outputs: 0,
+            stale_joints: Vec::new(),
+            calibration,
+            config,
+        };
+        engine.build_routes()?;
+        engine.build_chains();
+        Ok(engine)
+    }
+
+    fn add_stream(
+        &mut self,
+        device: &str,
+        sensor: &str,
+        route: Route,
+    ) -> Result<usize, EngineError> {
+        let index = self.streams.len();
+        let sensors = self.routes.entry(device.to_owned()).or_default();
+        if sensors.insert(sensor.to_owned(), index).is_some() {
+            return Err(EngineConfigError::DuplicateSensor {
+                device: device.to_owned(),
+                sensor: sensor.to_owned(),
+            }
+            .into());
+        }
+        self.streams.push((route, StreamState::new(device, sensor)));
+        Ok(index)
+    }
+
+    fn build_routes(&mut self) -> Result<(), EngineError> {
+        let joints = self.config.joints.clone();
+        for (joint, device) in joints.iter().enumerate() {
+            let streams = device
+                .actuators
+                .iter()
+                .enumerate()
+                .map(|(index, sensor)| {
+                    self.add_stream(&device.device, sensor, Route::Actuator { joint, index })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            self.joint_streams.push(streams);
+        }
+        let grippers = self.config.grippers.clone();
+        for (gripper, device) in grippers.iter().enumerate() {
+            for (side, sensor) in device.fingers.iter().enumerate() {
+                self.add_stream(&device.device, sensor, Route::Finger { gripper, side })?;
+            }
+        }
+        Ok(())
+    }
+
+    fn build_chains(&mut self) {
+        self.chains = self
+            .config
+            .chains
+            .iter()
+            .map(|chain| {
+                let joints = chain
+                    .joints
+                    .iter()
+                    .filter_map(|name| self.config.joints.iter().position(|j| &j.device == name))
+                    .collect();
+                ChainChannel::new(chain.clone(), joints)
+            })
+            .collect();
+    }
+
+    /// The configuration in force.
+    pub fn config(&self) -> &ResolvedEngineConfig {
+        &self.config
+    }
+
+    /// The calibration in force.
+    pub fn calibration(&self) -> &ModelCalibration {
+        &self.calibration
+    }
+
+    /// Installs (or removes) the grasp shape classifier.
+    pub fn set_classifier(&mut self, classifier: Option<ShapeClassifier>) {
+        self.classifier = classifier;
+    }
+
+    /// The grasp shape classifier, if one is installed.
+    pub fn classifier(&self) -> Option<&ShapeClassifier> {
+        self.classifier.as_ref()
+    }
+
+    fn route(&mut self, device: &str, sensor: &str) -> Option<usize> {
+        self.inputs += 1;
+        let found = self.routes.get(device).and_then(|s| s.get(sensor)).copied();
+        if found.is_none() {
+            self.unknown_stream += 1;
+        }
+        found
+    }
+
+    /// Ingests one actuator sample of `<device>/<sensor>`. Its `range_m` is
+    /// the laser chord (range + offset, calibrated by the edge).
+    pub fn ingest_actuator(
+        &mut self,
+        device: &str,
+        sensor: &str,
+        sample: &ActuatorSample,
+    ) -> Ingest {
+        let Some(stream) = self.route(device, sensor) else {
+            return Ingest::UnknownStream;
+        };
+        let (route, state) = &mut self.streams[stream];
+        let Route::Actuator { joint, index } = *route else {
+            state.stats.bad += 1;
+            return Ingest::Invalid(format!(
+                "{device}/{sensor} is a finger stream, not an actuator"
+            ));
+        };
+        let malformed = sample.validate().err().map(|e| e.to_string());
+        let stamp = &sample.stamp;
+        let verdict = state.admit(
+            &stamp.source,
+            stamp.sequence,
+            stamp.timestamp_ns,
+            sample.status,
+            malformed,
+        );
+        if verdict != Ingest::Accepted {
+            return verdict;
+        }
+        state.record_good(stamp.timestamp_ns);
+        let set = self.joints[joint].accept(
+            index,
+            InputRef::from(stamp),
+            f64::from(sample.pressure_pa),
+            f64::from(sample.range_m),
+        );
+        if let Some(set) = set {
+            self.fuse_joint(joint, &set);
+        }
+        Ingest::Accepted
+    }
+
+    /// Ingests one finger sample of `<gripper>/<finger>`.
+    pub fn ingest_resistance(
+        &mut self,
+        device: &str,
+        sensor: &str,
+        sample: &ResistanceSample,
+    ) -> Ingest {
+        let Some(stream) = self.route(device, sensor) else {
+            return Ingest::UnknownStream;
+        };
+        let segments = self.calibration.finger.segment_count();
+        let (route, state) = &mut self.streams[stream];
+        let Route::Finger { gripper, side } = *route else {
+            state.stats.bad += 1;
+            return Ingest::Invalid(format!(
+                "{device}/{sensor} is an actuator stream, not a finger"
+            ));
+        };
+        let malformed = match sample.validate() {
+            Err(e) => Some(e.to_string()),
+            Ok(()) if sample.resistances_ohm.len() != segments => Some(format!(
+                "{} segment resistances, the calibration has {segments} segments",
+                sample.resistances_ohm.len()
+            )),
+            Ok(()) => None,
+        };
+        let stamp = &sample.stamp;
+        let verdict = state.admit(
+            &stamp.source,
+            stamp.sequence,
+            stamp.timestamp_ns,
+            sample.status,
+            malformed,
+        );
+        if verdict != Ingest::Accepted {
+            return verdict;
+        }
+        state.record_good(stamp.timestamp_ns);
+        self.fuse_finger(gripper, side, sample);
+        Ingest::Accepted
+    }
+
+    fn joint_faulted(&self, joint: usize) -> bool {
+        self.joint_streams[joint]
+            .iter()
+            .any(|&s| self.streams[s].1.faulted)
+    }
+
+    fn fuse_joint(&mut self, joint: usize, set: &[Pending<ActuatorInput>]) {
+        let newest = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
+        let stamp = self.emitter.stamp(newest);
+        let faulted = self.joint_faulted(joint);
+        let update = match self.joints[joint].fuse(set, &self.calibration, stamp, faulted) {
+            Ok(update) => update,
+            Err(_) => {
+                self.emitter.counts.model_errors += 1;
+                return;
+            }
+        };
+        let (pose, wrench) = self.emit_joint(joint, update.pose, update.wrench.ok());
+        if wrench.is_none() {
+            self.emitter.counts.model_errors += 1;
+        }
+        self.joints[joint].record_fresh(&pose, wrench.as_ref());
+    }
+
+    /// Emits a joint's pose (and wrench) and offers the pose to its chains.
+    fn emit_joint(
+        &mut self,
+        joint: usize,
+        pose: JointPose,
+        wrench: Option<JointWrench>,
+    ) -> (JointPose, Option<JointWrench>) {
+        let device = self.joints[joint].device.device.clone();
+        let pose = match self.emitter.emit(&device, FusedMessage::Pose(pose)) {
+            FusedMessage::Pose(p) => p,
+            _ => unreachable!("emit keeps the message kind"),
+        };
+        let wrench = wrench.map(
+            |w| match self.emitter.emit(&device, FusedMessage::Wrench(w)) {
+                FusedMessage::Wrench(w) => w,
+                _ => unreachable!("emit keeps the message kind"),
+            },
+        );
+        self.offer_to_chains(joint, &pose);
+        (pose, wrench)
+    }
+
+    fn offer_to_chains(&mut self, joint: usize, pose: &JointPose) {
+        let emitter = &mut self.emitter;
+        for chain in &mut self.chains {
+            let source = emitter.stamp(0);
+            let result = chain.offer(joint, pose, &self.calibration.chain, |t| {
+                let mut stamp = source;
+                stamp.timestamp_ns = t;
+                stamp
+            });
+            match result {
+                None => {}
+                Some(Ok(message)) => {
+                    emitter.emit(&chain.device.device, FusedMessage::Chain(message));
+                }
+                Some(Err(_)) => emitter.counts.model_errors += 1,
+            }
+        }
+    }
+
+    fn fuse_finger(&mut self, gripper: usize, side: usize, sample: &ResistanceSample) {
+        let stamp = self.emitter.stamp(sample.stamp.timestamp_ns);
+        let channel = &mut self.grippers[gripper];
+        let FingerUpdate { shape, contact } =
+            match channel.fuse_finger(side, sample, &self.calibration, stamp) {
+                Ok(update) => update,
+                Err(_) => {
+                    self.emitter.counts.model_errors += 1;
+                    return;
+                }
+            };
+        let device = channel.finger_devices[side].clone();
+        self.emitter.emit(&device, FusedMessage::Shape(shape));
+        self.emitter.emit(&device, FusedMessage::Contact(contact));
+        let emitter = &mut self.emitter;
+        let template = emitter.stamp(0);
+        let grasp = channel.take_grasp(&self.calibration, self.classifier.as_ref(), |t| {
+            let mut stamp = template;
+            stamp.timestamp_ns = t;
+            stamp
+        });
+        if let Some(update) = grasp {
+            if update.classify_error.is_some() {
+                emitter.counts.classify_errors += 1;
+            }
+            emitter.emit(&channel.device.device, FusedMessage::Grasp(update.grasp));
+        }
+    }
+
+    /// Hands out everything fused since the last poll, after applying the
+    /// time `now_ns`: stale or faulted joints re-emit their last pose and
+    /// wrench as Degraded (at most every `degraded_repeat`).
+    pub fn poll(&mut self, now_ns: u64, out: &mut Vec<FusedOutput>) {
+        let stale_after = self.config.stale_after_ns;
+        for (_, state) in &mut self.streams {
+            state.stats.stale = state.is_silent(now_ns, stale_after);
+        }
+        self.stale_joints.clear();
+        for joint in 0..self.joints.len() {
+            self.poll_joint(joint, now_ns);
+        }
+        self.outputs += self.emitter.drain_into(out) as u64;
+    }
+
+    fn joint_health(&self, joint: usize, now_ns: u64) -> JointHealth {
+        let streams = &self.joint_streams[joint];
+        let which = |pred: &dyn Fn(&StreamState) -> bool| -> Vec<usize> {
+            (0..streams.len())
+                .filter(|&i| pred(&self.streams[streams[i]].1))
+                .collect()
+        };
+        let stale_after = self.config.stale_after_ns;
+        let silent = which(&|s| s.is_silent(now_ns, stale_after));
+        let faulted = which(&|s| s.faulted);
+        self.joints[joint].health(now_ns, stale_after, silent, faulted)
+    }
+
+    fn poll_joint(&mut self, joint: usize, now_ns: u64) {
+        let health = self.joint_health(joint, now_ns);
+        if self.joints[joint].enter_health(&health) {
+            self.emitter.counts.stale_transitions += 1;
+        }
+        if health.degraded() {
+            let names = &self.joints[joint].device.actuators;
+            self.stale_joints.push(StaleJoint {
+                device: self.joints[joint].device.device.clone(),
+                silent_actuators: health.silent.iter().map(|&i| names[i].clone()).collect(),
+                faulted_actuators: health.faulted.iter().map(|&i| names[i].clone()).collect(),
+            });
+        }
+        let repeat = self.config.degraded_repeat_ns;
+        if let Some((pose, wrench)) = self.joints[joint].degraded_repeat(now_ns, repeat) {
+            self.emitter.counts.degraded_repeats += 1 + u64::from(wrench.is_some());
+            self.emit_joint(joint, pose, wrench);
+        }
+    }
+
+    /// Counters for health reports (staleness as of the last poll).
+    pub fn stats(&self) -> EngineStats {
+        EngineStats {
+            inputs: self.inputs,
+            unknown_stream: self.unknown_stream,
+            outputs: self.outputs,
+            streams: self.streams.iter().map(|(_, s)| s.stats.clone()).collect(),
+            fused: self.emitter.counts.clone(),
+            stale_joints: self.stale_joints.clone(),
+        }
+    }
+
+    /// The newest fused message of (device, kind).
+    pub fn latest(&self, device: &str, kind: FusedKind) -> Option<&FusedMessage> {
+        self.emitter.latest(device, kind)
+    }
+
+    /// The fused message of (device, kind) at `t_ns` and its age (see
+    /// [`crate::history::History::at`]).
+    pub fn at(
+        &self,
+        device: &str,
+        kind: FusedKind,
+        t_ns: u64,
+    ) -> Result<(FusedMessage, u64), HistoryError> {
+        self.emitter.at(device, kind, t_ns)
+    }
+}
+
+/// The checks of `EngineConfig::resolve` that depend on the calibration,
+/// repeated for configurations built by hand.
+fn check_against_calibration(
+    config: &ResolvedEngineConfig,
+    calibration: &ModelCalibration,
+) -> Result<(), EngineConfigError> {
+    let expected = calibration.joint.actuators;
+    if let Some(joint) = config.joints.iter().find(|j| j.actuators.len() != expected) {
+        return Err(EngineConfigError::ActuatorCount {
+            device: joint.device.clone(),
+            expected,
+            got: joint.actuators.len(),
+        });
+    }
+    for chain in &config.chains {
+        if let Some(missing) = chain
+            .joints
+            .iter()
+            .find(|name| !config.joints.iter().any(|j| &&j.device == name))
+        {
+            return Err(EngineConfigError::UnknownChainJoint {
+                chain: chain.device.clone(),
+                joint: missing.clone(),
+            });
+        }
+        if chain.joints.len() != calibration.chain.joint_count() {
+            return Err(EngineConfigError::ChainLength {
+                chain: chain.device.clone(),
+                expected: calibration.chain.joint_count(),
+                got: chain.joints.len(),
+            });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,234 @@
+//! One joint inside the engine: lag compensation of its pressures, alignment
+//! of its actuator samples, the pose and wrench of each complete set, and
+//! its stale/faulted state.
+
+use softmesh_schema::{InputRef, JointPose, JointWrench, Quality, Stamp};
+
+use crate::assembly::{ActuatorAligner, Pending};
+use crate::engine_config::{JointDevice, ResolvedEngineConfig};
+use crate::lag::PressureLagCompensator;
+use crate::model::joint::{
+    configuration_from_chords, joint_wrench, plate_position, plate_rotation, within_workspace,
+    JointConfiguration,
+};
+use crate::model::{ModelCalibration, ModelError};
+
+/// One actuator reading ready for fusion.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ActuatorInput {
+    pub input: InputRef,
+    /// Laser chord l_m = range + offset [m] (the edge applies the offset).
+    pub chord_m: f64,
+    /// Lag-compensated pressure [Pa].
+    pub pressure_pa: f64,
+}
+
+/// The pose and wrench of one complete set.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct JointUpdate {
+    pub pose: JointPose,
+    /// `Err` when the force model refused the set (the pose is still good).
+    pub wrench: Result<JointWrench, ModelError>,
+}
+
+/// Why a joint is not fresh, as of a poll.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub(crate) struct JointHealth {
+    /// Actuator indices with no good sample for `stale_after`.
+    pub silent: Vec<usize>,
+    /// Actuator indices whose newest sample had status bits.
+    pub faulted: Vec<usize>,
+    /// No set fused for `stale_after` (covers silent and misaligned streams).
+    pub stale: bool,
+}
+
+impl JointHealth {
+    pub fn degraded(&self) -> bool {
+        self.stale || !self.faulted.is_empty()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct JointChannel {
+    pub device: JointDevice,
+    aligner: ActuatorAligner<ActuatorInput>,
+    compensators: Vec<PressureLagCompensator>,
+    first_seen_ns: Option<u64>,
+    last_pose: Option<JointPose>,
+    last_wrench: Option<JointWrench>,
+    degraded: bool,
+    last_repeat_ns: Option<u64>,
+}
+
+/// A `JointPose` of a configuration (the emitter sets source and sequence).
+fn pose_message(
+    config: &JointConfiguration,
+    arcs: Vec<f64>,
+    stamp: Stamp,
+    inputs: Vec<InputRef>,
+    quality: Quality,
+) -> JointPose {
+    let rotation = plate_rotation(config);
+    let m = rotation.matrix();
+    JointPose {
+        stamp,
+        inputs,
+        quality,
+        length_m: config.length_m,
+        curvature_per_m: config.curvature_per_m,
+        bend_rad: config.bend_rad,
+        direction_rad: config.direction_rad,
+        position_m: plate_position(config).into(),
+        rotation: std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])),
+        arc_lengths_m: arcs,
+    }
+}
+
+impl JointChannel {
+    pub fn new(device: JointDevice, config: &ResolvedEngineConfig) -> Self {
+        let n = device.actuators.len();
+        Self {
+            aligner: ActuatorAligner::new(n, config.max_skew_ns),
+            compensators: vec![
+                PressureLagCompensator::new(
+                    config.pressure_lag_s,
+                    config.pressure_lag_filter_s
+                );
+                n
+            ],
+            device,
+            first_seen_ns: None,
+            last_pose: None,
+            last_wrench: None,
+            degraded: false,
+            last_repeat_ns: None,
+        }
+    }
+
+    /// Takes a good sample of actuator `index`; returns the set it completes.
+    pub fn accept(
+        &mut self,
+        index: usize,
+        input: InputRef,
+        pressure_pa: f64,
+        chord_m: f64,
+    ) -> Option<Vec<Pending<ActuatorInput>>> {
+        let t = input.timestamp_ns;
+        self.first_seen_ns.get_or_insert(t);
+        let pressure_pa = self.compensators[index].update(t, pressure_pa);
+        let reading = ActuatorInput {
+            input,
+            chord_m,
+            pressure_pa,
+        };
+        self.aligner.push(index, t, reading)
+    }
+
+    /// Pose and wrench of a complete set, stamped at its newest timestamp.
+    /// `faulted`: some stream of the joint currently has status bits.
+    pub fn fuse(
+        &mut self,
+        set: &[Pending<ActuatorInput>],
+        calibration: &ModelCalibration,
+        stamp: Stamp,
+        faulted: bool,
+    ) -> Result<JointUpdate, ModelError> {
+        let chords: Vec<f64> = set.iter().map(|p| p.sample.chord_m).collect();
+        let pressures: Vec<f64> = set.iter().map(|p| p.sample.pressure_pa).collect();
+        let inputs: Vec<InputRef> = set.iter().map(|p| p.sample.input.clone()).collect();
+        let (config, arcs) = configuration_from_chords(&chords, &calibration.joint)?;
+        let quality = if !within_workspace(&config, &calibration.actuator, &calibration.workspace) {
+            Quality::Invalid
+        } else if faulted {
+            Quality::Degraded
+        } else {
+            Quality::Ok
+        };
+        let wrench = joint_wrench(
+            &config,
+            &arcs,
+            &pressures,
+            &calibration.joint,
+            &calibration.actuator,
+        )
+        .map(|w| JointWrench {
+            stamp: stamp.clone(),
+            inputs: inputs.clone(),
+            quality,
+            force_z_n: w.force_z_n,
+            torque_x_nm: w.torque_x_nm,
+            torque_y_nm: w.torque_y_nm,
+        });
+        let pose = pose_message(&config, arcs, stamp, inputs, quality);
+        Ok(JointUpdate { pose, wrench })
+    }
+
+    /// Remembers what was emitted for a fresh set; the joint is fresh again.
+    pub fn record_fresh(&mut self, pose: &JointPose, wrench: Option<&JointWrench>) {
+        self.last_pose = Some(pose.clone());
+        self.last_wrench = wrench.cloned();
+        self.degraded = false;
+        self.last_repeat_ns = None;
+    }
+
+    /// Staleness as of `now_ns`, given which streams are silent or faulted.
+    pub fn health(
+        &self,
+        now_ns: u64,
+        stale_after_ns: u64,
+        silent: Vec<usize>,
+        faulted: Vec<usize>,
+    ) -> JointHealth {
+        let reference = self.aligner.last_set_ns().or(self.first_seen_ns);
+        let stale = reference.is_some_and(|t| now_ns.saturating_sub(t) > stale_after_ns);
+        JointHealth {
+            silent,
+            faulted,
+            stale,
+        }
+    }
+
+    /// Records the health of a poll. Returns `true` on a fresh → degraded
+    /// transition.
+    pub fn enter_health(&mut self, health: &JointHealth) -> bool {
+        let entered = health.degraded() && !self.degraded;
+        if health.degraded() {
+            self.degraded = true;
+        }
+        entered
+    }
+
+    /// The last pose and wrench, marked Degraded, if the joint is degraded
+    /// and the last repeat was at least `repeat_ns` ago. Never fuses anything.
+    pub fn degraded_repeat(
+        &mut self,
+        now_ns: u64,
+        repeat_ns: u64,
+    ) -> Option<(JointPose, Option<JointWrench>)> {
+        if !self.degraded {
+            return None;
+        }
+        if self
+            .last_repeat_ns
+            .is_some_and(|t| now_ns.saturating_sub(t) < repeat_ns)
+        {
+            return None;
+        }
+        let mut pose = self.last_pose.clone()?;
+        self.last_repeat_ns = Some(now_ns);
+        pose.quality = degrade(pose.quality);
+        let wrench = self.last_wrench.clone().map(|mut w| {
+            w.quality = degrade(w.quality);
+            w
+        });
+        Some((pose, wrench))
+    }
+}
+
+/// Ok becomes Degraded; Invalid stays Invalid.
+fn degrade(quality: Quality) -> Quality {
+    match quality {
+        Quality::Ok => Quality::Degraded,
+        q => q,
+    }
+}

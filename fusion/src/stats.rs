@@ -1,0 +1,154 @@
+//! Health counters of the engine, and the per-stream state behind them.
+
+use softmesh_schema::{SampleStatus, SourceId};
+
+use crate::assembly::{SequenceVerdict, StreamDedup};
+use crate::output::Ingest;
+
+/// Counters of one input stream (`<device>/<sensor>`).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct StreamStats {
+    pub device: String,
+    pub sensor: String,
+    /// Samples accepted for fusion.
+    pub good: u64,
+    /// Samples refused: status bits set, non-finite or malformed.
+    pub bad: u64,
+    /// Samples seen before (same source and sequence).
+    pub duplicates: u64,
+    /// Samples older than their source's newest.
+    pub out_of_order: u64,
+    /// Times the source's sequence counter restarted (accepted).
+    pub restarts: u64,
+    /// Timestamp of the newest good sample.
+    pub last_good_ns: Option<u64>,
+    /// No good sample for `stale_after`, as of the last poll.
+    pub stale: bool,
+}
+
+/// Counters of fused outputs. The per-kind counts include Degraded
+/// re-emissions (`degraded_repeats` says how many).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct FusedCounts {
+    pub pose: u64,
+    pub wrench: u64,
+    pub shape: u64,
+    pub contact: u64,
+    pub grasp: u64,
+    pub chain: u64,
+    /// Outputs emitted with quality Degraded (including repeats).
+    pub degraded: u64,
+    /// Outputs emitted with quality Invalid (outside the workspace).
+    pub invalid: u64,
+    /// Re-emissions of a stale joint's last pose or wrench.
+    pub degraded_repeats: u64,
+    /// Computations the model refused (nothing emitted).
+    pub model_errors: u64,
+    /// Grasp classifications that failed (shape left empty).
+    pub classify_errors: u64,
+    /// Joints that went from fresh to stale or faulted.
+    pub stale_transitions: u64,
+    /// Outputs dropped because nobody polled.
+    pub dropped: u64,
+}
+
+/// A stale joint and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StaleJoint {
+    pub device: String,
+    /// Actuator sensors with no good sample for `stale_after` (empty when
+    /// every stream is alive but their samples never align within skew).
+    pub silent_actuators: Vec<String>,
+    /// Actuator sensors whose newest sample had status bits set.
+    pub faulted_actuators: Vec<String>,
+}
+
+/// Everything the engine counts, for health reports.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct EngineStats {
+    /// Samples offered to `ingest_*`.
+    pub inputs: u64,
+    /// Samples for a (device, sensor) that is not configured.
+    pub unknown_stream: u64,
+    /// Outputs handed out by `poll`.
+    pub outputs: u64,
+    pub streams: Vec<StreamStats>,
+    pub fused: FusedCounts,
+    /// Joints stale or faulted as of the last poll.
+    pub stale_joints: Vec<StaleJoint>,
+}
+
+/// One configured input stream: its duplicate filter and counters.
+#[derive(Debug, Clone)]
+pub(crate) struct StreamState {
+    dedup: StreamDedup,
+    pub stats: StreamStats,
+    /// The newest sample had status bits set.
+    pub faulted: bool,
+}
+
+impl StreamState {
+    pub fn new(device: &str, sensor: &str) -> Self {
+        Self {
+            dedup: StreamDedup::default(),
+            stats: StreamStats {
+                device: device.to_owned(),
+                sensor: sensor.to_owned(),
+                ..StreamStats::default()
+            },
+            faulted: false,
+        }
+    }
+
+    /// Duplicate and order check, then status and validity; `Accepted`
+    /// means the caller may fuse the sample.
+    pub fn admit(
+        &mut self,
+        source: &SourceId,
+        sequence: u64,
+        timestamp_ns: u64,
+        status: SampleStatus,
+        malformed: Option<String>,
+    ) -> Ingest {
+        match self.dedup.observe(source, sequence, timestamp_ns) {
+            SequenceVerdict::Duplicate => {
+                self.stats.duplicates += 1;
+                return Ingest::Duplicate;
+            }
+            SequenceVerdict::OutOfOrder => {
+                self.stats.out_of_order += 1;
+                return Ingest::OutOfOrder;
+            }
+            SequenceVerdict::Restarted => self.stats.restarts += 1,
+            SequenceVerdict::Fresh => {}
+        }
+        if !status.is_valid() {
+            self.stats.bad += 1;
+            self.faulted = true;
+            return Ingest::Invalid(format!("status flags {status}"));
+        }
+        if let Some(reason) = malformed {
+            self.stats.bad += 1;
+            return Ingest::Invalid(reason);
+        }
+        Ingest::Accepted
+    }
+
+    /// Records a good sample at `timestamp_ns`.
+    pub fn record_good(&mut self, timestamp_ns: u64) {
+        self.stats.good += 1;
+        self.faulted = false;
+        self.stats.last_good_ns = Some(
+            self.stats
+                .last_good_ns
+                .map_or(timestamp_ns, |t| t.max(timestamp_ns)),
+        );
+    }
+
+    /// Whether no good sample arrived within `stale_after_ns` of `now_ns`.
+    pub fn is_silent(&self, now_ns: u64, stale_after_ns: u64) -> bool {
+        self.stats
+            .last_good_ns
+            .is_none_or(|t| now_ns.saturating_sub(t) > stale_after_ns)
+    }
+}

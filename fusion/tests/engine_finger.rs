@@ -1,0 +1,250 @@
+//! Fingers and grasps: shape and contact per finger sample, grasp size only
+//! while both fingers touch, class only from a classifier.
+
+mod support;
+
+use softmesh_fusion::classify::ShapeClassifier;
+use softmesh_fusion::model::finger::{estimate_finger, grasp_size, normalised_resistance};
+use softmesh_fusion::model::ModelCalibration;
+use softmesh_fusion::{FusedMessage, FusedOutput, FusionEngine, Ingest};
+use softmesh_schema::{FusedKind, GraspState, SampleStatus, ShapeClass};
+use support::*;
+
+const P: f32 = 20_000.0;
+
+fn feed_fingers(
+    e: &mut FusionEngine,
+    t_ns: u64,
+    seq: u64,
+    share_a: f64,
+    share_b: f64,
+) -> Vec<FusedOutput> {
+    let a = finger(
+        "gripper.finger_a",
+        t_ns,
+        seq,
+        P,
+        finger_resistances(P.into(), share_a),
+    );
+    let b = finger(
+        "gripper.finger_b",
+        t_ns + 2 * MS,
+        seq,
+        P,
+        finger_resistances(P.into(), share_b),
+    );
+    assert_eq!(
+        e.ingest_resistance("gripper", "finger_a", &a),
+        Ingest::Accepted
+    );
+    assert_eq!(
+        e.ingest_resistance("gripper", "finger_b", &b),
+        Ingest::Accepted
+    );
+    poll(e, t_ns + 2 * MS)
+}
+
+fn grasps(out: &[FusedOutput]) -> Vec<GraspState> {
+    of_kind(out, "gripper", FusedKind::Grasp)
+        .into_iter()
+        .map(|m| match m {
+            FusedMessage::Grasp(g) => g.clone(),
+            _ => unreachable!(),
+        })
+        .collect()
+}
+
+#[test]
+fn a_finger_sample_yields_shape_and_contact_under_gripper_dot_finger() {
+    let mut e = engine(GRIPPER);
+    let sample = finger(
+        "gripper.finger_a",
+        T0,
+        1,
+        P,
+        finger_resistances(P.into(), 0.4),
+    );
+    e.ingest_resistance("gripper", "finger_a", &sample);
+    let out = poll(&mut e, T0);
+    let shapes = of_kind(&out, "gripper.finger_a", FusedKind::Shape);
+    let contacts = of_kind(&out, "gripper.finger_a", FusedKind::Contact);
+    assert_eq!((shapes.len(), contacts.len()), (1, 1));
+    let (FusedMessage::Shape(shape), FusedMessage::Contact(contact)) = (shapes[0], contacts[0])
+    else {
+        unreachable!()
+    };
+    let cal = ModelCalibration::default();
+    let ratios: Vec<f64> = sample
+        .resistances_ohm
+        .iter()
+        .enumerate()
+        .map(|(i, &r)| normalised_resistance(r.into(), i, &cal.finger).unwrap())
+        .collect();
+    let model = estimate_finger(P.into(), &ratios, &cal.finger).unwrap();
+    assert_eq!(shape.segments.len(), 3);
+    for (s, m) in shape.segments.iter().zip(&model.segments) {
+        assert!((s.resistance_curvature_per_m - m.resistance.curvature_per_m).abs() < 1e-12);
+        assert!((s.delta_curvature_per_m - m.delta_curvature_per_m).abs() < 1e-12);
+        assert!(s.contact);
+    }
+    assert_eq!(shape.centreline_m.len(), 3 * 8 + 1);
+    assert!((shape.tip_m[0] - model.tip.x_m).abs() < 1e-12);
+    let last = shape.centreline_m.last().unwrap();
+    assert!((last[0] - shape.tip_m[0]).abs() < 1e-12 && (last[1] - shape.tip_m[1]).abs() < 1e-12);
+    assert_eq!(contact.segments_in_contact, [true, true, true]);
+    assert!(softmesh_schema::keys::validate_segment("device", "gripper.finger_a").is_ok());
+}
+
+#[test]
+fn a_freely_bending_finger_reports_no_contact() {
+    let mut e = engine(GRIPPER);
+    let sample = finger(
+        "gripper.finger_b",
+        T0,
+        1,
+        P,
+        finger_resistances(P.into(), 1.0),
+    );
+    e.ingest_resistance("gripper", "finger_b", &sample);
+    let out = poll(&mut e, T0);
+    let FusedMessage::Contact(c) = of_kind(&out, "gripper.finger_b", FusedKind::Contact)[0] else {
+        unreachable!()
+    };
+    assert_eq!(c.segments_in_contact, [false, false, false]);
+    assert!(c.delta_curvature_per_m.iter().all(|d| d.abs() < 1e-3));
+}
+
+#[test]
+fn gripper_size_is_reported_only_while_both_fingers_touch() {
+    let mut e = engine(GRIPPER);
+    let both = grasps(&feed_fingers(&mut e, T0, 1, 0.4, 0.4));
+    assert_eq!(both.len(), 1);
+    assert!(both[0].contact);
+    assert_eq!(both[0].fingers_in_contact, [true, true]);
+    let cal = ModelCalibration::default();
+    let est = |share: f64| {
+        let r: Vec<f64> = finger_resistances(P.into(), share)
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| normalised_resistance(r.into(), i, &cal.finger).unwrap())
+            .collect();
+        estimate_finger(P.into(), &r, &cal.finger).unwrap()
+    };
+    let expected = grasp_size(&est(0.4), &est(0.4), &cal.gripper).unwrap();
+    assert!((both[0].size_m.unwrap() - expected).abs() < 1e-12);
+
+    let one = grasps(&feed_fingers(&mut e, T0 + 20 * MS, 2, 0.4, 1.0));
+    assert_eq!(one.len(), 1);
+    assert!(!one[0].contact);
+    assert_eq!(one[0].fingers_in_contact, [true, false]);
+    assert_eq!(one[0].size_m, None);
+}
+
+#[test]
+fn the_grasp_class_is_absent_without_a_classifier() {
+    let mut e = engine(GRIPPER);
+    let g = grasps(&feed_fingers(&mut e, T0, 1, 0.4, 0.4));
+    assert!(g[0].contact);
+    assert_eq!(g[0].shape, None);
+}
+
+#[test]
+fn the_grasp_class_comes_from_the_classifier_when_both_fingers_touch() {
+    let mut e = engine(GRIPPER);
+    let cal = ModelCalibration::default();
+    let features = |share: f64| -> Vec<f64> {
+        let r: Vec<f64> = finger_resistances(P.into(), share)
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| normalised_resistance(r.into(), i, &cal.finger).unwrap())
+            .collect();
+        [r.clone(), r].concat()
+    };
+    let train = vec![
+        (features(0.4), ShapeClass::Square),
+        (features(0.45), ShapeClass::Square),
+        (features(0.8), ShapeClass::Circle),
+        (features(0.85), ShapeClass::Circle),
+    ];
+    e.set_classifier(Some(ShapeClassifier::train(&train, 1).unwrap()));
+    let g = grasps(&feed_fingers(&mut e, T0, 1, 0.41, 0.41));
+    let shape = g[0].shape.expect("classified");
+    assert_eq!(shape.class, ShapeClass::Square);
+    assert_eq!(shape.confidence, 1.0);
+    // Not both in contact: no class, not guessed.
+    let g = grasps(&feed_fingers(&mut e, T0 + 20 * MS, 2, 0.41, 1.0));
+    assert_eq!(g[0].shape, None);
+}
+
+#[test]
+fn fingers_beyond_max_skew_do_not_form_a_grasp() {
+    let mut e = engine(GRIPPER);
+    let a = finger(
+        "gripper.finger_a",
+        T0,
+        1,
+        P,
+        finger_resistances(P.into(), 0.4),
+    );
+    let b = finger(
+        "gripper.finger_b",
+        T0 + 25 * MS,
+        1,
+        P,
+        finger_resistances(P.into(), 0.4),
+    );
+    e.ingest_resistance("gripper", "finger_a", &a);
+    e.ingest_resistance("gripper", "finger_b", &b);
+    assert!(grasps(&poll(&mut e, T0 + 25 * MS)).is_empty());
+}
+
+#[test]
+fn one_grasp_per_pair_of_new_finger_samples() {
+    let mut e = engine(GRIPPER);
+    feed_fingers(&mut e, T0, 1, 0.4, 0.4);
+    // A second finger_a sample alone does not repeat the grasp.
+    let a = finger(
+        "gripper.finger_a",
+        T0 + 5 * MS,
+        2,
+        P,
+        finger_resistances(P.into(), 0.4),
+    );
+    e.ingest_resistance("gripper", "finger_a", &a);
+    assert!(grasps(&poll(&mut e, T0 + 5 * MS)).is_empty());
+    assert_eq!(e.stats().fused.grasp, 1);
+}
+
+#[test]
+fn a_wrong_segment_count_or_flagged_sample_is_invalid() {
+    let mut e = engine(GRIPPER);
+    let short = finger("gripper.finger_a", T0, 1, P, vec![2.0, 2.0]);
+    assert!(matches!(
+        e.ingest_resistance("gripper", "finger_a", &short),
+        Ingest::Invalid(_)
+    ));
+    let mut flagged = finger(
+        "gripper.finger_a",
+        T0,
+        2,
+        P,
+        finger_resistances(P.into(), 0.4),
+    );
+    flagged.status = SampleStatus::SENSOR_FAULT;
+    assert!(matches!(
+        e.ingest_resistance("gripper", "finger_a", &flagged),
+        Ingest::Invalid(_)
+    ));
+    assert!(poll(&mut e, T0).is_empty());
+    assert_eq!(e.stats().streams[0].bad, 2);
+}
+
+#[test]
+fn an_actuator_sample_on_a_finger_stream_is_refused() {
+    let mut e = engine(GRIPPER);
+    let s = actuator("gripper.finger_a", T0, 1, 0.0, 0.05);
+    assert!(matches!(
+        e.ingest_actuator("gripper", "finger_a", &s),
+        Ingest::Invalid(_)
+    ));
+}

@@ -1,0 +1,139 @@
+//! Staleness: a silent or misaligned joint re-emits its last outputs as
+//! Degraded, never fuses old samples with new ones, and recovers.
+
+mod support;
+
+use softmesh_fusion::{FusedMessage, FusionEngine};
+use softmesh_schema::{FusedKind, JointPose, Quality};
+use support::*;
+
+const CHORDS: [f32; 4] = [0.055, 0.050, 0.045, 0.050];
+const MOVED: [f32; 4] = [0.050, 0.055, 0.050, 0.045];
+
+/// Feeds only a1..a3 at `t_ns`.
+fn feed_three(e: &mut FusionEngine, t_ns: u64, sequence: u64) {
+    for (i, &chord) in MOVED.iter().take(3).enumerate() {
+        let s = actuator(&format!("j1.a{}", i + 1), t_ns, sequence, 0.0, chord);
+        e.ingest_actuator("j1", &format!("a{}", i + 1), &s);
+    }
+}
+
+/// A joint fused once at T0, then a4 silent while a1..a3 keep streaming at
+/// 100 Hz up to `until_ms`; polls every 10 ms. Returns every pose seen.
+fn run_with_silent_a4(e: &mut FusionEngine, until_ms: u64) -> Vec<JointPose> {
+    feed_set(e, "j1", T0, 1, CHORDS, [0.0; 4]);
+    let mut seen = poses(&poll(e, T0), "j1");
+    for k in 1..=until_ms / 10 {
+        let t = T0 + k * 10 * MS;
+        feed_three(e, t, k + 1);
+        seen.extend(poses(&poll(e, t), "j1"));
+    }
+    seen
+}
+
+#[test]
+fn a_silent_actuator_past_stale_after_degrades_the_joint_without_fusing_old_data() {
+    let mut e = engine(ONE_JOINT);
+    let seen = run_with_silent_a4(&mut e, 600);
+    let first = &seen[0];
+    assert_eq!(first.quality, Quality::Ok);
+    let degraded: Vec<&JointPose> = seen
+        .iter()
+        .filter(|p| p.quality == Quality::Degraded)
+        .collect();
+    assert!(!degraded.is_empty(), "a stale joint is reported");
+    assert!(
+        seen.iter().skip(1).all(|p| p.quality == Quality::Degraded),
+        "no fresh fusion"
+    );
+    for p in &degraded {
+        // The last pose, re-emitted: same data, same inputs, same time.
+        assert_eq!(p.position_m, first.position_m);
+        assert_eq!(p.inputs, first.inputs);
+        assert_eq!(p.stamp.timestamp_ns, first.stamp.timestamp_ns);
+        assert!(p.stamp.sequence > first.stamp.sequence);
+    }
+    // The first Degraded appears in the first poll past stale_after (300 ms).
+    let stats = e.stats();
+    assert_eq!(stats.fused.stale_transitions, 1);
+    assert_eq!(stats.stale_joints.len(), 1);
+    assert_eq!(stats.stale_joints[0].silent_actuators, ["a4"]);
+    assert!(stats.streams[3].stale && !stats.streams[0].stale);
+    // Wrenches are re-emitted too.
+    match e.latest("j1", FusedKind::Wrench) {
+        Some(FusedMessage::Wrench(w)) => assert_eq!(w.quality, Quality::Degraded),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_first_degraded_pose_follows_stale_after_and_repeats_at_most_every_100_ms() {
+    let mut e = engine(ONE_JOINT);
+    feed_set(&mut e, "j1", T0, 1, CHORDS, [0.0; 4]);
+    poll(&mut e, T0);
+    assert!(
+        poses(&poll(&mut e, T0 + 300 * MS), "j1").is_empty(),
+        "not yet stale at 300 ms"
+    );
+    let mut times = Vec::new();
+    for ms in (301..=700).step_by(7) {
+        if !poses(&poll(&mut e, T0 + ms * MS), "j1").is_empty() {
+            times.push(ms);
+        }
+    }
+    assert_eq!(times[0], 301);
+    assert!(times.windows(2).all(|w| w[1] - w[0] >= 100), "{times:?}");
+    assert!(times.len() >= 3, "{times:?}");
+}
+
+#[test]
+fn resuming_fresh_sets_returns_quality_to_ok() {
+    let mut e = engine(ONE_JOINT);
+    run_with_silent_a4(&mut e, 500);
+    // a4 comes back at 510 ms alongside the others.
+    let t = T0 + 510 * MS;
+    feed_set(&mut e, "j1", t, 100, MOVED, [0.0; 4]);
+    let out = poll(&mut e, t);
+    let fresh = poses(&out, "j1");
+    assert_eq!(fresh.len(), 1);
+    assert_eq!(fresh[0].quality, Quality::Ok);
+    assert_eq!(
+        fresh[0].stamp.timestamp_ns, t,
+        "fused from the new samples only"
+    );
+    assert!(fresh[0].inputs.iter().all(|i| i.timestamp_ns == t));
+    assert!(e.stats().stale_joints.is_empty());
+    // And no Degraded repeats follow while it stays fresh.
+    feed_set(&mut e, "j1", t + 10 * MS, 101, MOVED, [0.0; 4]);
+    let next = poses(&poll(&mut e, t + 10 * MS), "j1");
+    assert!(next.iter().all(|p| p.quality == Quality::Ok));
+}
+
+#[test]
+fn an_actuator_whose_clock_lags_far_behind_never_fuses_and_the_joint_goes_stale() {
+    let mut e = engine(ONE_JOINT);
+    feed_set(&mut e, "j1", T0 + 1_000 * MS, 1, CHORDS, [0.0; 4]);
+    poll(&mut e, T0 + 1_000 * MS);
+    // a4 keeps streaming, but its timestamps are a second behind the others.
+    for k in 1..=40u64 {
+        let t = T0 + 1_000 * MS + k * 10 * MS;
+        feed_three(&mut e, t, k + 1);
+        let s = actuator("j1.a4", t - 1_000 * MS, k + 1, 0.0, MOVED[3]);
+        e.ingest_actuator("j1", "a4", &s);
+        let out = poll(&mut e, t);
+        assert!(
+            poses(&out, "j1").iter().all(|p| p.quality != Quality::Ok),
+            "never fused across skew"
+        );
+    }
+    let stats = e.stats();
+    assert_eq!(
+        stats.fused.pose - stats.fused.degraded_repeats / 2,
+        1,
+        "only the first set fused"
+    );
+    assert!(stats.fused.degraded_repeats > 0);
+    assert_eq!(stats.stale_joints.len(), 1);
+    // a4 is behind rather than silent: its newest good sample is a second old.
+    assert_eq!(stats.stale_joints[0].silent_actuators, ["a4"]);
+}

@@ -1,0 +1,239 @@
+//! `softmesh demo`: the whole mesh on the embedded default. The simulated
+//! robot behind a real edge agent, the real fusion process and a viewer, in
+//! one process, talking over the real transports (iceoryx2 shared memory
+//! for raw samples, Zenoh on loopback for everything else); no router.
+
+mod accuracy;
+mod training;
+mod view;
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use softmesh_edge::agent::{run_agent, SourceSet};
+use softmesh_edge::config::{RawAgentConfig, RawSim};
+use softmesh_fusion::model::FingerCalibration;
+use softmesh_fusion_service::RawServiceConfig;
+use softmesh_schema::codec::decode_any;
+use softmesh_schema::keys::{self, ParsedKey};
+use softmesh_schema::KeyExpr;
+use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
+
+pub use accuracy::{Accuracy, ErrorSeries, Proportion};
+use view::LiveView;
+
+use crate::watch::interrupt_flag;
+use crate::ToolError;
+
+/// `softmesh demo`
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// How long the robot runs [s].
+    #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]
+    pub duration: f64,
+    /// Seed of the simulated robot (its build spread and noise).
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Simulated seconds of gripper grasps the shape classifier trains on
+    /// (a different seed; as fast as possible, before the run).
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    pub train: f64,
+    /// Site segment of the keys.
+    #[arg(long, default_value = "lab")]
+    pub site: String,
+    /// Zenoh port on 127.0.0.1 the fusion process listens on (0: any free port).
+    #[arg(long, default_value_t = 0)]
+    pub port: u16,
+    /// No live view: progress lines only (the default when stdout is not a terminal).
+    #[arg(long)]
+    pub no_live: bool,
+    /// Print the final summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn failed(what: &str) -> impl Fn(String) -> ToolError + '_ {
+    move |e| ToolError::Failed(format!("{what}: {e}"))
+}
+
+pub fn run(args: DemoArgs) -> Result<(), ToolError> {
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        return Err(ToolError::Usage(format!("--duration must be positive, got {}", args.duration)));
+    }
+    keys::validate_segment("site", &args.site).map_err(|e| ToolError::Usage(e.to_string()))?;
+    let port = match args.port {
+        0 => free_port()?,
+        p => p,
+    };
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    eprintln!("softmesh demo: training the shape classifier on {:.0} s of simulated grasps ...", args.train);
+    let trained = training::train_classifier(args.seed + 1000, args.train, &FingerCalibration::default())?;
+    eprintln!(
+        "  {} labelled grasps, k = {} (5-fold cross-validation accuracy {:.1} %)",
+        trained.samples,
+        trained.best_k,
+        trained.cv_accuracy * 100.0
+    );
+    let stop = interrupt_flag();
+    let fusion_stop = Arc::new(AtomicBool::new(false));
+    let fusion = start_fusion(&args.site, &endpoint, trained.model, fusion_stop.clone())?;
+    let viewer = ZenohTransport::open(&peer_of(&endpoint))?;
+    let mut fused = viewer.subscriber(&keys::fused_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
+    let mut truth = viewer.subscriber(&keys::truth_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
+    let edge = start_edge(&args, &endpoint, fusion_stop.clone())?;
+    eprintln!("  edge agent (simulated robot, seed {}) and fusion process running; Zenoh on {endpoint}", args.seed);
+    let live = !args.no_live && std::io::IsTerminal::is_terminal(&std::io::stdout());
+    let mut view = LiveView::new(live, args.duration);
+    let mut accuracy = Accuracy::default();
+    let start = Instant::now();
+    let end = start + Duration::from_secs_f64(args.duration);
+    while Instant::now() < end && !stop.load(Ordering::Relaxed) && !edge.is_finished() {
+        drain(&mut truth, &mut accuracy, &mut view, true)?;
+        drain(&mut fused, &mut accuracy, &mut view, false)?;
+        view.maybe_draw(start.elapsed(), &accuracy);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let interrupted = stop.load(Ordering::Relaxed);
+    // Stops the edge agent (its shutdown watches this flag) and fusion.
+    fusion_stop.store(true, Ordering::Relaxed);
+    let edge_result = edge.join().map_err(|_| ToolError::Failed("the edge agent panicked".into()))?;
+    let _ = fusion.join();
+    view.finish();
+    if let Err(e) = edge_result {
+        return Err(ToolError::Failed(format!("edge agent: {e}")));
+    }
+    let elapsed = start.elapsed().as_secs_f64().min(args.duration);
+    view::print_summary(&accuracy, elapsed, interrupted, args.json);
+    Ok(())
+}
+
+/// A peer that connects to the fusion process and listens on an ephemeral
+/// loopback port, so Zenoh's gossip connects every peer of the demo to
+/// every other (peers do not route for each other).
+fn peer_of(endpoint: &str) -> ZenohSettings {
+    ZenohSettings::loopback(vec!["tcp/127.0.0.1:0".into()], vec![endpoint.to_owned()])
+}
+
+fn free_port() -> Result<u16, ToolError> {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| ToolError::Failed(format!("no free loopback port: {e}")))
+}
+
+/// Feeds every waiting message of one subscription into the accuracy and view.
+fn drain(
+    subscriber: &mut impl Subscriber,
+    accuracy: &mut Accuracy,
+    view: &mut LiveView,
+    is_truth: bool,
+) -> Result<(), ToolError> {
+    for _ in 0..10_000 {
+        let Some(envelope) = subscriber.try_recv()? else {
+            return Ok(());
+        };
+        let Ok(message) = decode_any(&envelope.payload) else {
+            view.undecodable += 1;
+            continue;
+        };
+        let (device, kind) = match KeyExpr::parse(&envelope.key) {
+            Ok(ParsedKey::Fused { device, kind, .. }) => (device, kind),
+            Ok(ParsedKey::Truth { device, what, .. }) => match what.parse() {
+                Ok(kind) => (device, kind),
+                Err(_) => continue,
+            },
+            _ => continue,
+        };
+        if is_truth {
+            accuracy.add_truth(&device, kind, message.clone());
+        } else {
+            accuracy.add_estimate(&device, kind, &message);
+        }
+        view.record(&device, kind, is_truth, message);
+    }
+    Ok(())
+}
+
+fn start_fusion(
+    site: &str,
+    endpoint: &str,
+    classifier: softmesh_fusion::classify::ShapeClassifier,
+    stop: Arc<AtomicBool>,
+) -> Result<std::thread::JoinHandle<()>, ToolError> {
+    let text = format!(
+        r#"
+node = "fusion"
+ingest = "auto"
+[zenoh]
+listen = ["{endpoint}"]
+[engine]
+site = "{site}"
+[[engine.joints]]
+device = "j1"
+[[engine.joints]]
+device = "j2"
+[[engine.chains]]
+device = "arm"
+joints = ["j1", "j2"]
+[[engine.grippers]]
+device = "gripper"
+"#
+    );
+    let raw = RawServiceConfig::from_toml_str(&text, Path::new("demo")).map_err(|e| failed("fusion config")(e.to_string()))?;
+    let mut config = raw.resolve(Path::new(".")).map_err(|e| failed("fusion config")(e.to_string()))?;
+    config.classifier = Some(classifier);
+    Ok(std::thread::Builder::new()
+        .name("fusion".into())
+        .spawn(move || {
+            if let Err(e) = softmesh_fusion_service::run(config, stop) {
+                eprintln!("softmesh demo: fusion process failed: {e}");
+            }
+        })
+        .map_err(|e| failed("fusion thread")(e.to_string()))?)
+}
+
+type EdgeHandle = std::thread::JoinHandle<Result<(), String>>;
+
+fn start_edge(args: &DemoArgs, endpoint: &str, stop: Arc<AtomicBool>) -> Result<EdgeHandle, ToolError> {
+    let raw = RawAgentConfig {
+        site: Some(args.site.clone()),
+        node: Some("edge-sim".into()),
+        zenoh: peer_of(endpoint),
+        sim: Some(RawSim {
+            preset: Some("demo".into()),
+            seed: Some(args.seed),
+            duration_s: Some(args.duration + 1.0),
+            realtime: Some(true),
+            scenario_file: None,
+        }),
+        ..RawAgentConfig::default()
+    };
+    let options = raw.options().map_err(|e| failed("edge config")(e.to_string()))?;
+    let sources: SourceSet = raw
+        .sources(Path::new("."))
+        .map_err(|e| failed("edge sources")(e.to_string()))?;
+    let duration = Duration::from_secs_f64(args.duration);
+    std::thread::Builder::new()
+        .name("edge".into())
+        .spawn(move || {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .enable_all()
+                .build()
+                .map_err(|e| e.to_string())?;
+            let deadline = Instant::now() + duration;
+            let shutdown = async move {
+                while Instant::now() < deadline && !stop.load(Ordering::Relaxed) {
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                }
+            };
+            runtime
+                .block_on(async move { run_agent(options, sources, shutdown).await })
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        })
+        .map_err(|e| failed("edge thread")(e.to_string()))
+}

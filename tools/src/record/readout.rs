@@ -1,0 +1,196 @@
+//! [`read_recording`]: reads every message back out of an MCAP recording,
+//! also from a file cut off mid-write.
+//!
+//! The reader walks the data section record by record (the MCAP library
+//! parses each record; this module only frames them) and stops cleanly at
+//! the first record that does not fit in the bytes left, which is where a
+//! cut-off file ends. A chunk is used only when the whole chunk reads back
+//! (its CRC included); a damaged chunk or message is counted in
+//! [`RecordingReadout::bad`] and skipped. The summary section is only framed
+//! (to tell a whole file from a cut one), never needed, so files without one
+//! (cut off before `finish`) read the same way.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use mcap::records::{op, Channel, MessageHeader, Record};
+use softmesh_schema::{from_json_any, AnyMessage};
+
+use super::RecordingError;
+
+/// Opcode and length before every record body.
+const RECORD_PREFIX_LEN: usize = 1 + 8;
+
+/// One message read back from a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedMessage {
+    /// The key it was recorded on.
+    pub topic: String,
+    /// When the recorder received it, ns since the Unix epoch.
+    pub log_time_ns: u64,
+    /// The message stamp's time, ns since the Unix epoch.
+    pub publish_time_ns: u64,
+    /// The message.
+    pub message: AnyMessage,
+}
+
+/// Everything a recording gave back.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RecordingReadout {
+    /// Messages in file order.
+    pub messages: Vec<RecordedMessage>,
+    /// The file ends before its footer and closing magic (it was cut off
+    /// mid-write); `messages` holds everything before the cut.
+    pub truncated: bool,
+    /// Records that could not be used: damaged chunks or records, messages
+    /// on unknown channels, payloads that are not a softmesh message.
+    pub bad: usize,
+}
+
+/// Reads the recording in `path`.
+pub fn read_recording_file(path: &Path) -> Result<RecordingReadout, RecordingError> {
+    read_recording(&std::fs::read(path)?)
+}
+
+/// Reads every message out of the MCAP bytes `file`. Fails only when the
+/// bytes are not an MCAP file at all.
+pub fn read_recording(file: &[u8]) -> Result<RecordingReadout, RecordingError> {
+    let body = file
+        .strip_prefix(mcap::MAGIC)
+        .ok_or(RecordingError::NotMcap("no MCAP magic at the start"))?;
+    let mut walker = Walker::default();
+    let mut rest = body;
+    loop {
+        match split_record(rest) {
+            Framed::Record {
+                opcode: op::FOOTER,
+                rest: after,
+                ..
+            } => {
+                walker.readout.truncated = after != mcap::MAGIC;
+                return Ok(walker.readout);
+            }
+            Framed::Record {
+                opcode,
+                body,
+                rest: after,
+            } => {
+                walker.top_level(opcode, body);
+                rest = after;
+            }
+            Framed::Cut => {
+                walker.readout.truncated = true;
+                return Ok(walker.readout);
+            }
+        }
+    }
+}
+
+/// One framed record, or the end of the usable bytes.
+enum Framed<'a> {
+    Record {
+        opcode: u8,
+        body: &'a [u8],
+        rest: &'a [u8],
+    },
+    /// Fewer bytes left than the next record needs.
+    Cut,
+}
+
+/// Frames the record at the start of `bytes`.
+fn split_record(bytes: &[u8]) -> Framed<'_> {
+    let Some((prefix, after_prefix)) = bytes.split_at_checked(RECORD_PREFIX_LEN) else {
+        return Framed::Cut;
+    };
+    let opcode = prefix[0];
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&prefix[1..]);
+    let len = u64::from_le_bytes(len);
+    match usize::try_from(len)
+        .ok()
+        .and_then(|len| after_prefix.split_at_checked(len))
+    {
+        Some((body, rest)) => Framed::Record { opcode, body, rest },
+        None => Framed::Cut,
+    }
+}
+
+/// Channels and schema names seen so far, and what was read.
+#[derive(Default)]
+struct Walker {
+    /// The data end record was read: what follows is the summary section,
+    /// which repeats what the data section said.
+    data_ended: bool,
+    schema_names: HashMap<u16, String>,
+    channels: HashMap<u16, Channel>,
+    readout: RecordingReadout,
+}
+
+impl Walker {
+    /// Handles one record of the data section.
+    fn top_level(&mut self, opcode: u8, body: &[u8]) {
+        if opcode == op::DATA_END {
+            self.data_ended = true;
+        }
+        if self.data_ended {
+            return;
+        }
+        match mcap::parse_record(opcode, body) {
+            Ok(Record::Chunk { header, data }) => self.chunk(header, &data),
+            Ok(record) => self.inner(record),
+            Err(_) => self.readout.bad += 1,
+        }
+    }
+
+    /// Uses a chunk's records only when the whole chunk reads back.
+    fn chunk(&mut self, header: mcap::records::ChunkHeader, data: &[u8]) {
+        let records: Result<Vec<Record<'_>>, mcap::McapError> =
+            match mcap::read::ChunkReader::new(header, data) {
+                Ok(reader) => reader.collect(),
+                Err(e) => Err(e),
+            };
+        match records {
+            Ok(records) => records.into_iter().for_each(|r| self.inner(r)),
+            Err(_) => self.readout.bad += 1,
+        }
+    }
+
+    /// Handles a schema, channel or message record; ignores the rest.
+    fn inner(&mut self, record: Record<'_>) {
+        match record {
+            Record::Schema { header, .. } => {
+                self.schema_names.insert(header.id, header.name);
+            }
+            Record::Channel(channel) => {
+                self.channels.insert(channel.id, channel);
+            }
+            Record::Message { header, data } => self.message(&header, &data),
+            _ => {}
+        }
+    }
+
+    fn message(&mut self, header: &MessageHeader, data: &[u8]) {
+        match self.decode(header, data) {
+            Some(message) => self.readout.messages.push(message),
+            None => self.readout.bad += 1,
+        }
+    }
+
+    /// The softmesh message in `data`, when its channel and schema are known
+    /// and the payload is the JSON form of a message of that schema.
+    fn decode(&self, header: &MessageHeader, data: &[u8]) -> Option<RecordedMessage> {
+        let channel = self.channels.get(&header.channel_id)?;
+        let json = std::str::from_utf8(data).ok()?;
+        let message = from_json_any(json).ok()?;
+        let schema_name = self.schema_names.get(&channel.schema_id)?;
+        if schema_name != message.kind().schema_name() {
+            return None;
+        }
+        Some(RecordedMessage {
+            topic: channel.topic.clone(),
+            log_time_ns: header.log_time,
+            publish_time_ns: header.publish_time,
+            message,
+        })
+    }
+}

@@ -1,0 +1,191 @@
+//! `softmesh watch`, `softmesh query` and `softmesh router`: the mesh seen
+//! from any host reachable over Zenoh.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use softmesh_schema::codec::{self, AnyMessage};
+use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
+use zenoh::Wait;
+
+use crate::mesh_args::MeshArgs;
+use crate::render::describe;
+use crate::ToolError;
+
+/// `softmesh watch`
+#[derive(Debug, Args)]
+pub struct WatchArgs {
+    /// Key expression, e.g. 'softmesh/lab/fused/**' or softmesh/lab/raw/j1/a1.
+    pub key_expr: String,
+    /// Print each message as one line of JSON (the schema's JSON form).
+    #[arg(long)]
+    pub json: bool,
+    /// Stop after this many messages.
+    #[arg(long, value_name = "N")]
+    pub count: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+}
+
+/// `softmesh query`
+#[derive(Debug, Args)]
+pub struct QueryArgs {
+    /// Key expression of fused state, e.g. softmesh/lab/fused/j1/pose or 'softmesh/lab/fused/**'.
+    pub key_expr: String,
+    /// The time asked for: ns or s since the Unix epoch, or negative seconds
+    /// before now (-0.5). Default: the latest state.
+    #[arg(long, value_name = "TIME", allow_hyphen_values = true)]
+    pub at: Option<String>,
+    /// Print each reply as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to wait for replies [s].
+    #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
+    pub timeout: f64,
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+}
+
+/// `softmesh router`
+#[derive(Debug, Args)]
+pub struct RouterArgs {
+    /// Zenoh JSON5 config (deploy/router.json5); default: listen on tcp/0.0.0.0:7447.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Listen endpoint (repeatable), overriding the config's.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Stop after this many seconds (default: until Ctrl-C).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+}
+
+fn key_arg(text: &str) -> Result<softmesh_schema::KeyExpr, ToolError> {
+    softmesh_schema::KeyExpr::from_user(text)
+        .map_err(|e| ToolError::Usage(format!("bad key expression {text:?}: {e}")))
+}
+
+/// A flag set by Ctrl-C.
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let set = flag.clone();
+    // A second handler (tests, embedding) is not an error worth failing for.
+    let _ = ctrlc::set_handler(move || set.store(true, Ordering::Relaxed));
+    flag
+}
+
+/// Renders one payload as a line.
+fn render(payload: &[u8], json: bool) -> String {
+    match codec::decode_any(payload) {
+        Ok(message) if json => message.to_json().unwrap_or_else(|e| format!("(cannot render: {e})")),
+        Ok(message) => format!("{:<16} {}", kind_name(&message), describe(&message)),
+        Err(e) => format!("(undecodable, {} bytes: {e})", payload.len()),
+    }
+}
+
+fn kind_name(message: &AnyMessage) -> &'static str {
+    message.kind().schema_name().trim_start_matches("softmesh.")
+}
+
+pub fn run_watch(args: WatchArgs) -> Result<(), ToolError> {
+    let key = key_arg(&args.key_expr)?;
+    let zenoh = args.mesh.open()?;
+    let mut subscriber = zenoh.subscriber(&key)?;
+    let stop = interrupt_flag();
+    let deadline = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let mut seen = 0u64;
+    eprintln!("watching {key} (Ctrl-C to stop)");
+    while !stop.load(Ordering::Relaxed) {
+        if deadline.is_some_and(|d| Instant::now() >= d) || args.count.is_some_and(|n| seen >= n) {
+            break;
+        }
+        if let Some(envelope) = subscriber.recv_timeout(Duration::from_millis(100))? {
+            seen += 1;
+            let line = render(&envelope.payload, args.json);
+            if args.json {
+                println!("{line}");
+            } else {
+                println!("{}  {line}", envelope.key);
+            }
+        }
+    }
+    eprintln!("{seen} messages");
+    Ok(())
+}
+
+pub fn run_query(args: QueryArgs) -> Result<(), ToolError> {
+    let key = key_arg(&args.key_expr)?;
+    let zenoh = args.mesh.open()?;
+    let selector = match &args.at {
+        Some(at) => format!("{key}?at={at}"),
+        None => key.to_string(),
+    };
+    let replies = zenoh
+        .session()
+        .get(selector.clone())
+        .timeout(Duration::from_secs_f64(args.timeout.max(0.01)))
+        .wait()
+        .map_err(|e| ToolError::Failed(format!("query {selector}: {e}")))?;
+    let (mut answered, mut errors) = (0, Vec::new());
+    while let Ok(reply) = replies.recv() {
+        match reply.result() {
+            Ok(sample) => {
+                answered += 1;
+                let payload = sample.payload().to_bytes();
+                let age = sample
+                    .attachment()
+                    .map(|a| String::from_utf8_lossy(&a.to_bytes()).into_owned())
+                    .unwrap_or_default();
+                if args.json {
+                    println!("{}", render(&payload, true));
+                } else {
+                    println!("{}  {}  ({age})", sample.key_expr(), render(&payload, false));
+                }
+            }
+            Err(e) => errors.push(String::from_utf8_lossy(&e.payload().to_bytes()).into_owned()),
+        }
+    }
+    for e in &errors {
+        eprintln!("softmesh: {e}");
+    }
+    if answered == 0 {
+        let why = errors.first().cloned().unwrap_or_else(|| {
+            "no reply: is softmesh-fusion running and reachable with these --zenoh-* options?".into()
+        });
+        return Err(ToolError::Failed(format!("{selector}: {why}")));
+    }
+    Ok(())
+}
+
+pub fn run_router(args: RouterArgs) -> Result<(), ToolError> {
+    let listen = if args.listen.is_empty() && args.config.is_none() {
+        vec!["tcp/0.0.0.0:7447".to_owned()]
+    } else {
+        args.listen.clone()
+    };
+    let settings = ZenohSettings {
+        mode: softmesh_transport::ZenohMode::Router,
+        listen,
+        config_file: args.config.clone(),
+        ..ZenohSettings::default()
+    };
+    let router = ZenohTransport::open(&settings)?;
+    let endpoints = if settings.listen.is_empty() {
+        "the endpoints of its config file".to_owned()
+    } else {
+        settings.listen.join(", ")
+    };
+    eprintln!("zenoh router {} listening on {endpoints}", router.session().zid());
+    let stop = interrupt_flag();
+    let deadline = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    while !stop.load(Ordering::Relaxed) && deadline.is_none_or(|d| Instant::now() < d) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Ok(())
+}

@@ -1,0 +1,177 @@
+//! Shared fixtures of the `record_*` tests: one valid message of every kind
+//! and small helpers to write recordings in memory.
+
+#![allow(dead_code)]
+
+use std::io::Cursor;
+
+use softmesh_schema::{
+    keys, ActuatorSample, AnyMessage, BusHealth, BusState, ChainPose, ContactState, FingerShape,
+    FusedKind, GraspState, Health, InputRef, JointFrame, JointPose, JointWrench, MessageKind,
+    Quality, ResistanceSample, SampleStatus, SegmentState, ShapeClass, ShapeEstimate, SourceId,
+    Stamp, StreamHealth,
+};
+use softmesh_tools::record::Recorder;
+
+pub const SITE: &str = "lab";
+/// Receive time of the first fixture message, ns since the Unix epoch.
+pub const T0_NS: u64 = 1_700_000_000_000_000_000;
+
+pub fn stamp(source: &str, timestamp_ns: u64, sequence: u64) -> Stamp {
+    Stamp::new(SourceId::new(source).unwrap(), timestamp_ns, sequence)
+}
+
+fn input(source: &str) -> InputRef {
+    InputRef::from(&stamp(source, T0_NS - 1_000, 7))
+}
+
+/// One message of `kind`, stamped at `t_ns` with sequence `seq`.
+pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
+    match kind {
+        MessageKind::ActuatorSample => ActuatorSample {
+            stamp: stamp("j1.a1", t_ns, seq),
+            pressure_pa: 20_000.0 + seq as f32,
+            range_m: 0.0485,
+            status: SampleStatus::INVALID_RANGE,
+        }
+        .into(),
+        MessageKind::ResistanceSample => ResistanceSample {
+            stamp: stamp("finger-left", t_ns, seq),
+            resistances_ohm: vec![120.5, 121.0, 119.75],
+            pressure_pa: 15_000.0,
+            status: SampleStatus::VALID,
+        }
+        .into(),
+        MessageKind::JointPose => JointPose {
+            stamp: stamp("j1", t_ns, seq),
+            inputs: vec![input("j1.a1"), input("j1.a2")],
+            quality: Quality::Ok,
+            length_m: 0.05,
+            curvature_per_m: 3.4493,
+            bend_rad: 0.17246,
+            direction_rad: std::f64::consts::PI,
+            position_m: [-0.004301, 0.0, 0.0497525],
+            rotation: JointFrame::IDENTITY.rotation,
+            arc_lengths_m: vec![0.055, 0.05, 0.045, 0.05],
+        }
+        .into(),
+        MessageKind::JointWrench => JointWrench {
+            stamp: stamp("j1", t_ns, seq),
+            inputs: vec![input("j1.a1")],
+            quality: Quality::Degraded,
+            force_z_n: -3.5,
+            torque_x_nm: 0.01,
+            torque_y_nm: -0.02,
+        }
+        .into(),
+        MessageKind::FingerShape => FingerShape {
+            stamp: stamp("finger-left", t_ns, seq),
+            inputs: vec![input("finger-left")],
+            quality: Quality::Ok,
+            segments: vec![
+                SegmentState {
+                    pressure_curvature_per_m: 10.0,
+                    resistance_curvature_per_m: 9.5,
+                    delta_curvature_per_m: 0.5,
+                    contact: false,
+                };
+                3
+            ],
+            centreline_m: vec![[0.0, 0.0], [0.001, 0.02], [0.004, 0.04]],
+            tip_m: [0.004, 0.04],
+        }
+        .into(),
+        MessageKind::ContactState => ContactState {
+            stamp: stamp("finger-left", t_ns, seq),
+            inputs: vec![],
+            quality: Quality::Invalid,
+            segments_in_contact: vec![false, true, true],
+            delta_curvature_per_m: vec![0.1, 4.0, 5.5],
+        }
+        .into(),
+        MessageKind::GraspState => GraspState {
+            stamp: stamp("gripper", t_ns, seq),
+            inputs: vec![input("finger-left"), input("finger-right")],
+            quality: Quality::Ok,
+            contact: true,
+            fingers_in_contact: vec![true, true],
+            size_m: if seq % 2 == 0 { Some(0.042) } else { None },
+            shape: (seq % 2 == 0).then_some(ShapeEstimate {
+                class: ShapeClass::Square,
+                confidence: 0.8,
+            }),
+        }
+        .into(),
+        MessageKind::ChainPose => ChainPose {
+            stamp: stamp("arm", t_ns, seq),
+            inputs: vec![input("j1"), input("j2")],
+            quality: Quality::Ok,
+            joints: vec![JointFrame::IDENTITY, JointFrame::IDENTITY],
+            tip: JointFrame {
+                position_m: [0.0, 0.01, 0.1],
+                rotation: JointFrame::IDENTITY.rotation,
+            },
+        }
+        .into(),
+        MessageKind::Health => Health {
+            stamp: stamp("edge-1", t_ns, seq),
+            node: "edge-1".into(),
+            uptime_s: 12.5,
+            streams: vec![StreamHealth {
+                name: "j1.a1".into(),
+                rate_hz: 100.0,
+                good: 1250,
+                bad: 2,
+            }],
+            buses: vec![BusHealth {
+                interface: "can0".into(),
+                state: BusState::ErrorActive,
+                error_frames: 1,
+                bus_off: 0,
+                error_passive: 0,
+                arbitration_lost: 3,
+                controller_overflow: 0,
+            }],
+        }
+        .into(),
+    }
+}
+
+/// The key a message of `kind` is published on.
+pub fn topic(kind: MessageKind) -> String {
+    let key = match kind {
+        MessageKind::ActuatorSample => keys::raw(SITE, "j1", "a1"),
+        MessageKind::ResistanceSample => keys::raw(SITE, "finger-left", "strain"),
+        MessageKind::JointPose => keys::fused(SITE, "j1", FusedKind::Pose),
+        MessageKind::JointWrench => keys::fused(SITE, "j1", FusedKind::Wrench),
+        MessageKind::FingerShape => keys::fused(SITE, "finger-left", FusedKind::Shape),
+        MessageKind::ContactState => keys::fused(SITE, "finger-left", FusedKind::Contact),
+        MessageKind::GraspState => keys::fused(SITE, "gripper", FusedKind::Grasp),
+        MessageKind::ChainPose => keys::fused(SITE, "arm", FusedKind::Chain),
+        MessageKind::Health => keys::health(SITE, "edge-1"),
+    };
+    key.unwrap().into_string()
+}
+
+/// `(topic, receive time, message)` for `rounds` rounds of every kind,
+/// 1 ms apart.
+pub fn every_kind(rounds: u64) -> Vec<(String, u64, AnyMessage)> {
+    let mut out = Vec::new();
+    for round in 0..rounds {
+        for (i, kind) in MessageKind::ALL.into_iter().enumerate() {
+            let n = round * MessageKind::ALL.len() as u64 + i as u64;
+            let received = T0_NS + n * 1_000_000;
+            out.push((topic(kind), received, message(kind, received - 500, round)));
+        }
+    }
+    out
+}
+
+/// Records `messages` into an in-memory MCAP file and finishes it.
+pub fn record_in_memory(messages: &[(String, u64, AnyMessage)]) -> Vec<u8> {
+    let mut recorder = Recorder::new(Cursor::new(Vec::new())).unwrap();
+    for (topic, received, message) in messages {
+        recorder.record(topic, *received, message).unwrap();
+    }
+    recorder.finish().unwrap().0.into_inner()
+}
