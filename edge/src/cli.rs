@@ -110,7 +110,8 @@ pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
     if let Some(log) = &args.replay_candump {
         let boards = raw.can.first().map(|c| c.board.clone()).unwrap_or_default();
         let decoder = CanDecoder::new(log.display().to_string(), mapping(&boards)?);
-        sources.add(CandumpReplay::open(log, decoder, pace(args.speed)?).map_err(ConfigError::from)?);
+        sources
+            .add(CandumpReplay::open(log, decoder, pace(args.speed)?).map_err(ConfigError::from)?);
     }
     if let Some(preset) = &args.sim {
         sources.add(RawSim::preset(preset).robot(&base)?);
@@ -146,7 +147,9 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
 async fn shutdown_signal(duration: Option<f64>) {
     let timer = async {
         match duration {
-            Some(s) if s.is_finite() && s >= 0.0 => tokio::time::sleep(Duration::from_secs_f64(s)).await,
+            Some(s) if s.is_finite() && s >= 0.0 => {
+                tokio::time::sleep(Duration::from_secs_f64(s)).await
+            }
             _ => std::future::pending().await,
         }
     };

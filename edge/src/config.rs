@@ -62,8 +62,11 @@ pub struct RawSim {
     /// A scenario file (TOML, see `deploy/examples/scenario.toml`), relative
     /// to the config file.
     pub scenario_file: Option<PathBuf>,
-    /// Overrides the scenario's seed.
+    /// Overrides the scenario's seed (the robot's build spread, and by
+    /// default its noise).
     pub seed: Option<u64>,
+    /// Overrides the seed of this run's noise and jitter only.
+    pub run_seed: Option<u64>,
     /// Overrides the scenario's duration [s].
     pub duration_s: Option<f64>,
     /// Run at wall-clock pace (default true) or as fast as possible.
@@ -87,6 +90,9 @@ impl RawSim {
         };
         if let Some(seed) = self.seed {
             scenario.seed = seed;
+        }
+        if let Some(run_seed) = self.run_seed {
+            scenario.run_seed = Some(run_seed);
         }
         if let Some(duration) = self.duration_s {
             scenario.duration_s = Some(duration);
@@ -192,7 +198,11 @@ impl RawAgentConfig {
         if let Some(host) = &self.host {
             options.host = host.clone();
         }
-        for (what, value) in [("site", &options.site), ("node", &options.node), ("host", &options.host)] {
+        for (what, value) in [
+            ("site", &options.site),
+            ("node", &options.node),
+            ("host", &options.host),
+        ] {
             if keys::validate_segment(what, value).is_err() {
                 return Err(ConfigError::Name {
                     what,
@@ -217,7 +227,11 @@ impl RawAgentConfig {
         for log in &self.candump {
             let path = base.join(&log.file);
             let decoder = CanDecoder::new(path.display().to_string(), mapping(&log.board)?);
-            set.add(CandumpReplay::open(&path, decoder, pace(log.speed.unwrap_or(1.0))?)?);
+            set.add(CandumpReplay::open(
+                &path,
+                decoder,
+                pace(log.speed.unwrap_or(1.0))?,
+            )?);
         }
         for board in &self.serial {
             set.add(SerialBoard::new(SerialSettings::try_from(board.clone())?));
@@ -247,7 +261,11 @@ pub fn default_mapping() -> Result<CanMapping, MappingError> {
     let mut boards = Vec::new();
     for joint in 0..9u8 {
         let nodes: Vec<u8> = (1..=4).map(|a| joint * 4 + a).collect();
-        boards.extend(CanMapping::joint(&format!("j{}", joint + 1), &nodes)?.boards().cloned());
+        boards.extend(
+            CanMapping::joint(&format!("j{}", joint + 1), &nodes)?
+                .boards()
+                .cloned(),
+        );
     }
     CanMapping::new(boards)
 }

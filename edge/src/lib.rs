@@ -8,6 +8,6 @@ pub mod agent;
 pub mod can;
 pub mod cli;
 pub mod config;
-pub mod source;
 pub mod serial;
 pub mod sim;
+pub mod source;

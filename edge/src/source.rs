@@ -140,7 +140,10 @@ pub enum BusEvent {
     /// The controller changed state (error-active, error-passive, bus-off).
     State { interface: String, state: BusState },
     /// An error frame of the given kind was received.
-    ErrorFrame { interface: String, kind: CanErrorKind },
+    ErrorFrame {
+        interface: String,
+        kind: CanErrorKind,
+    },
 }
 
 /// Error-frame classes counted in health.

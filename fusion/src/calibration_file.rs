@@ -61,6 +61,23 @@ pub struct RawFinger {
     /// Per-segment values, base to tip; missing keys take the defaults above.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub segment: Vec<RawSegment>,
+    /// The segment sensors of individual fingers (`[[finger.sensor]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor: Vec<RawFingerSensors>,
+}
+
+/// `[[finger.sensor]]`: one finger's own segment sensors, base to tip.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFingerSensors {
+    /// The finger's sensor name, e.g. `finger_a`.
+    pub name: String,
+    /// R0 per segment [Ω]; default: the finger defaults.
+    pub r0_ohm: Option<Vec<f64>>,
+    /// R_lead per segment [Ω].
+    pub lead_ohm: Option<Vec<f64>>,
+    /// γ per segment.
+    pub gamma: Option<Vec<f64>>,
 }
 
 /// `[[finger.segment]]`.
@@ -141,8 +158,11 @@ impl CalibrationFile {
     pub fn resolve(&self) -> Result<ModelCalibration, CalibrationFileError> {
         let defaults = ModelCalibration::default();
         let joint = self.joint.clone().unwrap_or_default();
+        let raw_finger = self.finger.clone().unwrap_or_default();
+        let finger = resolve_finger(raw_finger.clone())?;
         let resolved = ModelCalibration {
-            finger: resolve_finger(self.finger.clone().unwrap_or_default())?,
+            finger_sensors: resolve_finger_sensors(&raw_finger.sensor, &finger)?,
+            finger,
             gripper: resolve_gripper(self.gripper.clone().unwrap_or_default()),
             joint: JointGeometry {
                 actuators: joint.actuators.unwrap_or(defaults.joint.actuators),
@@ -199,7 +219,9 @@ fn resolve_finger(raw: RawFinger) -> Result<FingerCalibration, ModelError> {
     };
     Ok(FingerCalibration {
         length_m: raw.length_m.unwrap_or(d.length_m),
-        constraint_thickness_m: raw.constraint_thickness_m.unwrap_or(d.constraint_thickness_m),
+        constraint_thickness_m: raw
+            .constraint_thickness_m
+            .unwrap_or(d.constraint_thickness_m),
         centreline_offset_m: raw.centreline_offset_m.unwrap_or(d.centreline_offset_m),
         c10_pa: raw.c10_pa.unwrap_or(d.c10_pa),
         c01_pa: raw.c01_pa.unwrap_or(d.c01_pa),
@@ -209,6 +231,42 @@ fn resolve_finger(raw: RawFinger) -> Result<FingerCalibration, ModelError> {
             .unwrap_or(d.contact_threshold_fraction),
         segments,
     })
+}
+
+fn resolve_finger_sensors(
+    raw: &[RawFingerSensors],
+    finger: &FingerCalibration,
+) -> Result<std::collections::BTreeMap<String, Vec<SegmentCalibration>>, ModelError> {
+    let mut sensors = std::collections::BTreeMap::new();
+    for entry in raw {
+        let n = finger.segments.len();
+        let pick = |what: &str, values: &Option<Vec<f64>>, i: usize, default: f64| match values {
+            Some(v) if v.len() != n => Err(ModelError::InvalidCalibration(format!(
+                "finger.sensor {}: {what} has {} values for {n} segments",
+                entry.name,
+                v.len()
+            ))),
+            Some(v) => Ok(v[i]),
+            None => Ok(default),
+        };
+        let segments = (0..n)
+            .map(|i| {
+                let d = finger.segments[i];
+                Ok(SegmentCalibration {
+                    r0_ohm: pick("r0_ohm", &entry.r0_ohm, i, d.r0_ohm)?,
+                    lead_ohm: pick("lead_ohm", &entry.lead_ohm, i, d.lead_ohm)?,
+                    gamma: pick("gamma", &entry.gamma, i, d.gamma)?,
+                })
+            })
+            .collect::<Result<Vec<_>, ModelError>>()?;
+        if sensors.insert(entry.name.clone(), segments).is_some() {
+            return Err(ModelError::InvalidCalibration(format!(
+                "finger.sensor {} is listed twice",
+                entry.name
+            )));
+        }
+    }
+    Ok(sensors)
 }
 
 fn resolve_gripper(raw: RawGripper) -> GripperGeometry {

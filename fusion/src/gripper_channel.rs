@@ -95,7 +95,7 @@ impl GripperChannel {
         calibration: &ModelCalibration,
         stamp: Stamp,
     ) -> Result<FingerUpdate, ModelError> {
-        let cal = &calibration.finger;
+        let cal = &*calibration.finger_for(&self.device.fingers[side]);
         let ratios = sample
             .resistances_ohm
             .iter()

@@ -18,6 +18,7 @@ pub mod assembly;
 pub mod calibration_file;
 mod chain_channel;
 pub mod classify;
+pub mod clock;
 mod emitter;
 pub mod engine;
 pub mod engine_config;

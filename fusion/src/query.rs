@@ -62,7 +62,11 @@ fn parse_format(value: &str) -> Result<ReplyFormat, QueryError> {
 fn parse_time(value: &str, now_ns: u64) -> Result<u64, QueryError> {
     let bad = || QueryError::Time(value.to_owned());
     if let Ok(ns) = value.parse::<u64>() {
-        return Ok(if ns < 1_000_000_000_000 { ns.saturating_mul(1_000_000_000) } else { ns });
+        return Ok(if ns < 1_000_000_000_000 {
+            ns.saturating_mul(1_000_000_000)
+        } else {
+            ns
+        });
     }
     let seconds: f64 = value.parse().map_err(|_| bad())?;
     if !seconds.is_finite() {
@@ -108,11 +112,20 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_errors_that_say_what_is_understood() {
-        for bad in ["format=xml", "at=yesterday", "at=NaN", "at=inf", "colour=red"] {
+        for bad in [
+            "format=xml",
+            "at=yesterday",
+            "at=NaN",
+            "at=inf",
+            "colour=red",
+        ] {
             let err = parse_state_query(bad, NOW).unwrap_err();
             assert!(!err.to_string().is_empty(), "{bad}");
         }
-        assert!(matches!(parse_state_query("colour=red", NOW), Err(QueryError::Unknown(_))));
+        assert!(matches!(
+            parse_state_query("colour=red", NOW),
+            Err(QueryError::Unknown(_))
+        ));
     }
 
     #[test]

@@ -37,7 +37,10 @@ fn per_segment_tables_set_the_segment_count_and_override_defaults() {
     let text = "[finger]\ngamma = 0.8\n[[finger.segment]]\nr0_ohm = 3.0\n[[finger.segment]]\ngamma = 0.95\n";
     let cal = parse_calibration(text).unwrap();
     assert_eq!(cal.finger.segment_count(), 2);
-    assert_eq!((cal.finger.segments[0].r0_ohm, cal.finger.segments[0].gamma), (3.0, 0.8));
+    assert_eq!(
+        (cal.finger.segments[0].r0_ohm, cal.finger.segments[0].gamma),
+        (3.0, 0.8)
+    );
     assert_eq!(cal.finger.segments[1].gamma, 0.95);
     assert!(parse_calibration("[finger]\nsegments = 3\n[[finger.segment]]\n").is_err());
 }
@@ -48,4 +51,27 @@ fn written_calibration_reads_back_identically() {
     let file = CalibrationFile::from_toml_str(EXAMPLE).unwrap();
     let text = file.to_toml_string().unwrap();
     assert_eq!(CalibrationFile::from_toml_str(&text).unwrap(), file);
+}
+
+#[test]
+fn each_finger_can_have_its_own_segment_sensors() {
+    let text = "[[finger.sensor]]\nname = \"finger_a\"\nr0_ohm = [2.1, 2.0, 1.9]\n";
+    let cal = parse_calibration(text).unwrap();
+    let a = cal.finger_for("finger_a");
+    assert_eq!(
+        a.segments.iter().map(|s| s.r0_ohm).collect::<Vec<_>>(),
+        [2.1, 2.0, 1.9]
+    );
+    assert_eq!(
+        a.segments[0].gamma, 0.9,
+        "unset keys keep the finger defaults"
+    );
+    assert_eq!(
+        *cal.finger_for("finger_b"),
+        cal.finger,
+        "an unlisted finger uses the defaults"
+    );
+    let err =
+        parse_calibration("[[finger.sensor]]\nname = \"finger_a\"\nr0_ohm = [2.1]\n").unwrap_err();
+    assert!(err.to_string().contains("3 segments"), "{err}");
 }

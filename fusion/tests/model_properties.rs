@@ -14,14 +14,17 @@ use softmesh_fusion::model::{ActuatorCalibration, FingerCalibration, JointGeomet
 
 /// A configuration in the paper's workspace: ±25 mm axial, β ≤ 30°.
 fn workspace_config() -> impl Strategy<Value = JointConfiguration> {
-    (0.025f64..0.075, 0.0f64..30f64.to_radians(), (1e-5 - std::f64::consts::PI)..(std::f64::consts::PI - 1e-5)).prop_map(
-        |(length_m, bend_rad, direction_rad)| JointConfiguration {
+    (
+        0.025f64..0.075,
+        0.0f64..30f64.to_radians(),
+        (1e-5 - std::f64::consts::PI)..(std::f64::consts::PI - 1e-5),
+    )
+        .prop_map(|(length_m, bend_rad, direction_rad)| JointConfiguration {
             length_m,
             curvature_per_m: bend_rad / length_m,
             bend_rad,
             direction_rad,
-        },
-    )
+        })
 }
 
 fn geometry(n: usize) -> JointGeometry {
@@ -188,12 +191,19 @@ fn exact_resistance_inverse_reads_more_strain_than_the_papers_eq16() {
     let exact = sensor_stretch(ratio, 0, &cal).unwrap();
     assert!((exact - stretch).abs() < 1e-12);
     let under_read = 1.0 - (eq16 - 1.0) / (exact - 1.0);
-    assert!((0.04..0.07).contains(&under_read), "eq16 under-reads by {under_read}");
+    assert!(
+        (0.04..0.07).contains(&under_read),
+        "eq16 under-reads by {under_read}"
+    );
 }
 
 #[test]
 fn straight_segments_give_a_straight_finger_of_the_summed_length() {
-    let arcs = [SegmentArc { bend_rad: 0.0, length_m: 0.03, curvature_per_m: 0.0 }; 3];
+    let arcs = [SegmentArc {
+        bend_rad: 0.0,
+        length_m: 0.03,
+        curvature_per_m: 0.0,
+    }; 3];
     let tip = finger_tip(PlanarPose::default(), &arcs);
     assert!(tip.x_m.abs() < 1e-15 && (tip.y_m - 0.09).abs() < 1e-15);
 }
@@ -208,7 +218,10 @@ fn a_half_circle_of_segments_ends_at_its_diameter() {
         curvature_per_m: 1.0 / r,
     };
     let tip = finger_tip(PlanarPose::default(), &[arc; 3]);
-    assert!((tip.x_m - 2.0 * r).abs() < 1e-15 && tip.y_m.abs() < 1e-15, "{tip:?}");
+    assert!(
+        (tip.x_m - 2.0 * r).abs() < 1e-15 && tip.y_m.abs() < 1e-15,
+        "{tip:?}"
+    );
     assert!((tip.heading_rad - std::f64::consts::PI).abs() < 1e-15);
 }
 

@@ -30,7 +30,12 @@ fn finger_pressure_branch_matches_models_md_table() {
     ];
     for (p_kpa, stretch, theta, radius_mm) in table {
         let p = p_kpa * 1e3;
-        assert_close("stretch", centreline_stretch(p, &cal).unwrap(), stretch, 1e-6);
+        assert_close(
+            "stretch",
+            centreline_stretch(p, &cal).unwrap(),
+            stretch,
+            1e-6,
+        );
         let arc = pressure_arc(p, &cal).unwrap();
         assert_close("theta", arc.bend_rad, theta, 2e-5);
         assert_close("radius", 1e3 / arc.curvature_per_m, radius_mm, 1e-6);
@@ -43,7 +48,12 @@ fn actuator_force_and_torque_match_models_md_at_20_kpa_5_mm_10_deg() {
     let beta = 10f64.to_radians();
     assert_close("A_eff [mm²]", effective_area(&act) * 1e6, 1037.02, 1e-5);
     assert_close("f", attenuation(beta, &act), 0.7830, 1e-9);
-    assert_close("k [N/mm]", actuator_stiffness(0.005, &act) / 1e3, 2.9828, 1e-9);
+    assert_close(
+        "k [N/mm]",
+        actuator_stiffness(0.005, &act) / 1e3,
+        2.9828,
+        1e-9,
+    );
     let load = actuator_load(20e3, 0.055, beta, &act).unwrap();
     // F_a is a small difference of two large terms (16.24 N − 14.91 N).
     assert_close("F_a [N]", load.force_n, 1.3257, 5e-5);
@@ -88,8 +98,16 @@ fn joint_wrench_for_four_actuators_equals_eq21_closed_form() {
     let ty = -sum_t * c.direction_rad.cos() - half * (f[0].force_n - f[2].force_n);
     let fz: f64 = f.iter().map(|l| l.force_n).sum();
     assert!((w.force_z_n - fz).abs() < 1e-12);
-    assert!((w.torque_x_nm - tx).abs() < 1e-12, "{} vs {tx}", w.torque_x_nm);
-    assert!((w.torque_y_nm - ty).abs() < 1e-12, "{} vs {ty}", w.torque_y_nm);
+    assert!(
+        (w.torque_x_nm - tx).abs() < 1e-12,
+        "{} vs {tx}",
+        w.torque_x_nm
+    );
+    assert!(
+        (w.torque_y_nm - ty).abs() < 1e-12,
+        "{} vs {ty}",
+        w.torque_y_nm
+    );
 }
 
 #[test]

@@ -170,6 +170,27 @@ impl KeyExpr {
         self.0
     }
 
+    /// A key expression typed by a person (`softmesh watch 'softmesh/lab/fused/**'`):
+    /// segments are valid key segments or the wildcards `*` and `**`.
+    pub fn from_user(text: &str) -> Result<Self, SchemaError> {
+        let invalid = |reason: &'static str| SchemaError::InvalidKey {
+            key: text.to_owned(),
+            reason,
+        };
+        if text.is_empty() {
+            return Err(invalid("empty key expression"));
+        }
+        for segment in text.split('/') {
+            if segment != "*" && segment != "**" {
+                validate_segment("segment", segment)?;
+            }
+        }
+        if text.len() > 1024 {
+            return Err(invalid("longer than 1024 characters"));
+        }
+        Ok(Self(text.to_owned()))
+    }
+
     /// `true` for the wildcard subscriptions (`*` or `**` segments).
     pub fn is_wildcard(&self) -> bool {
         self.0.contains('*')
@@ -464,7 +485,12 @@ pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
     let parts: Vec<&str> = key.split('/').collect();
     match parts.as_slice() {
         [root, site, category, host, node, device] if *root == ROOT && *category == ALIVE => {
-            for (role, value) in [("site", site), ("host", host), ("node", node), ("device", device)] {
+            for (role, value) in [
+                ("site", site),
+                ("host", host),
+                ("node", node),
+                ("device", device),
+            ] {
                 validate_segment(role, value)?;
             }
             Ok(AliveToken {
@@ -474,7 +500,9 @@ pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
                 device: (*device).to_owned(),
             })
         }
-        _ => Err(invalid("expected softmesh/<site>/alive/<host>/<node>/<device>")),
+        _ => Err(invalid(
+            "expected softmesh/<site>/alive/<host>/<node>/<device>",
+        )),
     }
 }
 
@@ -483,7 +511,13 @@ pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
 pub fn to_segment(text: &str) -> String {
     let mut out: String = text
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || "_.-".contains(c) { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_.-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
         .take(MAX_SEGMENT_LEN)
         .collect();
     if out.is_empty() {
@@ -648,15 +682,32 @@ mod alive_tests {
         let key = alive("lab", "host-1", "edge", "j1").unwrap();
         assert_eq!(key.as_str(), "softmesh/lab/alive/host-1/edge/j1");
         let token = parse_alive(key.as_str()).unwrap();
-        assert_eq!((token.host.as_str(), token.device.as_str()), ("host-1", "j1"));
+        assert_eq!(
+            (token.host.as_str(), token.device.as_str()),
+            ("host-1", "j1")
+        );
         assert!(parse_alive("softmesh/lab/raw/j1/a1").is_err());
         assert!(alive("lab", "bad/host", "edge", "j1").is_err());
     }
 
     #[test]
+    fn user_key_expressions_accept_wildcards_and_reject_bad_segments() {
+        assert!(KeyExpr::from_user("softmesh/lab/fused/**")
+            .unwrap()
+            .is_wildcard());
+        assert!(KeyExpr::from_user("softmesh/*/raw/j1/a1").is_ok());
+        for bad in ["", "softmesh//x", "softmesh/l?b", "a/b c", "softmesh/***"] {
+            assert!(KeyExpr::from_user(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
     fn to_segment_makes_any_text_a_valid_segment() {
         for text in ["my host.local", "", "a/b*c", &"x".repeat(100)] {
-            assert!(validate_segment("host", &to_segment(text)).is_ok(), "{text}");
+            assert!(
+                validate_segment("host", &to_segment(text)).is_ok(),
+                "{text}"
+            );
         }
         assert_eq!(to_segment("robot-01.lab"), "robot-01.lab");
     }

@@ -7,7 +7,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use softmesh_schema::codec;
-use softmesh_schema::{keys, ActuatorSample, FusedKind, JointPose, Quality, SampleStatus, SourceId, Stamp};
+use softmesh_schema::{
+    keys, ActuatorSample, FusedKind, JointPose, Quality, SampleStatus, SourceId, Stamp,
+};
 use softmesh_tests::{bin, endpoint, free_port, temp_file, test_session, unique_site, Proc};
 use softmesh_transport::{now_ns, Publisher, Subscriber, Transport};
 
@@ -69,7 +71,11 @@ fn play_edge(
 }
 
 /// Waits up to `timeout` for a pose of the given quality; returns when it came.
-fn wait_for_quality(sub: &mut impl Subscriber, quality: Quality, timeout: Duration) -> Option<Duration> {
+fn wait_for_quality(
+    sub: &mut impl Subscriber,
+    quality: Quality,
+    timeout: Duration,
+) -> Option<Duration> {
     let start = Instant::now();
     while start.elapsed() < timeout {
         if let Some(e) = sub.recv_timeout(Duration::from_millis(50)).unwrap() {
@@ -96,7 +102,10 @@ fn silencing_one_actuator_degrades_its_joint_within_a_second_and_resuming_clears
     let mut poses = zenoh
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
         .unwrap();
-    let (a1_on, stop) = (Arc::new(AtomicBool::new(true)), Arc::new(AtomicBool::new(false)));
+    let (a1_on, stop) = (
+        Arc::new(AtomicBool::new(true)),
+        Arc::new(AtomicBool::new(false)),
+    );
     let edge = play_edge(zenoh.clone(), site.clone(), a1_on.clone(), stop.clone());
 
     assert!(

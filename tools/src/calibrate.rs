@@ -9,5 +9,7 @@ use crate::ToolError;
 pub struct CalibrateArgs {}
 
 pub fn run(_args: CalibrateArgs) -> Result<(), ToolError> {
-    Err(ToolError::Failed("softmesh calibrate is not built yet".into()))
+    Err(ToolError::Failed(
+        "softmesh calibrate is not built yet".into(),
+    ))
 }

@@ -99,13 +99,24 @@ pub struct ConfigArg {
 pub struct JointArgs {
     /// Actuator lengths in metres, one per actuator (n >= 3), in actuator
     /// order (actuator i sits at angle 360°·(i-1)/n from +x).
-    #[arg(long, value_name = "L1,L2,...", value_delimiter = ',', required = true, allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "L1,L2,...",
+        value_delimiter = ',',
+        required = true,
+        allow_hyphen_values = true
+    )]
     pub lengths: Vec<f64>,
     /// The lengths are laser chords (range + offset), not arc lengths.
     #[arg(long)]
     pub chords: bool,
     /// Actuator relative pressures in Pa, one per actuator; adds the wrench.
-    #[arg(long, value_name = "P1,P2,...", value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "P1,P2,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub pressures: Option<Vec<f64>>,
     /// Diameter d_s of the actuator circle in metres [default: √2·0.041].
     #[arg(long, value_name = "D")]
@@ -118,7 +129,14 @@ pub struct JointArgs {
 #[derive(Debug, Args)]
 pub struct IkArgs {
     /// Top-plate centre in metres, in the joint base frame (z along the axis).
-    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', num_args = 1, required = true, allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        value_delimiter = ',',
+        num_args = 1,
+        required = true,
+        allow_hyphen_values = true
+    )]
     pub position: Vec<f64>,
     /// Diameter d_s of the actuator circle in metres [default: √2·0.041].
     #[arg(long, value_name = "D")]
@@ -139,7 +157,12 @@ pub struct FingerArgs {
     /// Normalised segment resistances R̂ = (R − R_lead)/R0, base to tip, one
     /// per configured segment (default 3). Without them only the pressure
     /// branch is evaluated and the resistance fields are null.
-    #[arg(long, value_name = "R1,R2,...", value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "R1,R2,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub resistance_ratios: Option<Vec<f64>>,
     #[command(flatten)]
     pub config: ConfigArg,

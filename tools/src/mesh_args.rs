@@ -45,7 +45,11 @@ impl MeshArgs {
 
     /// Opens a Zenoh session on the mesh.
     pub fn open(&self) -> Result<ZenohTransport, ToolError> {
-        if self.connect.is_empty() && self.listen.is_empty() && !self.scouting && self.config.is_none() {
+        if self.connect.is_empty()
+            && self.listen.is_empty()
+            && !self.scouting
+            && self.config.is_none()
+        {
             return Err(ToolError::Usage(
                 "no way to reach the mesh: pass --zenoh-connect ENDPOINT (e.g. tcp/127.0.0.1:7447), \
                  --zenoh-scouting, or --zenoh-config FILE"

@@ -123,7 +123,10 @@ fn joint(args: &JointArgs) -> Result<JointOutput, ToolError> {
     let (config, arcs) = if args.chords {
         configuration_from_chords(&args.lengths, &cal.joint)?
     } else {
-        (configuration_from_arcs(&args.lengths, &cal.joint)?, args.lengths.clone())
+        (
+            configuration_from_arcs(&args.lengths, &cal.joint)?,
+            args.lengths.clone(),
+        )
     };
     let wrench = match &args.pressures {
         None => None,

@@ -83,7 +83,9 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 /// Renders one payload as a line.
 fn render(payload: &[u8], json: bool) -> String {
     match codec::decode_any(payload) {
-        Ok(message) if json => message.to_json().unwrap_or_else(|e| format!("(cannot render: {e})")),
+        Ok(message) if json => message
+            .to_json()
+            .unwrap_or_else(|e| format!("(cannot render: {e})")),
         Ok(message) => format!("{:<16} {}", kind_name(&message), describe(&message)),
         Err(e) => format!("(undecodable, {} bytes: {e})", payload.len()),
     }
@@ -98,7 +100,9 @@ pub fn run_watch(args: WatchArgs) -> Result<(), ToolError> {
     let zenoh = args.mesh.open()?;
     let mut subscriber = zenoh.subscriber(&key)?;
     let stop = interrupt_flag();
-    let deadline = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let deadline = args
+        .duration
+        .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     let mut seen = 0u64;
     eprintln!("watching {key} (Ctrl-C to stop)");
     while !stop.load(Ordering::Relaxed) {
@@ -145,7 +149,11 @@ pub fn run_query(args: QueryArgs) -> Result<(), ToolError> {
                 if args.json {
                     println!("{}", render(&payload, true));
                 } else {
-                    println!("{}  {}  ({age})", sample.key_expr(), render(&payload, false));
+                    println!(
+                        "{}  {}  ({age})",
+                        sample.key_expr(),
+                        render(&payload, false)
+                    );
                 }
             }
             Err(e) => errors.push(String::from_utf8_lossy(&e.payload().to_bytes()).into_owned()),
@@ -156,7 +164,8 @@ pub fn run_query(args: QueryArgs) -> Result<(), ToolError> {
     }
     if answered == 0 {
         let why = errors.first().cloned().unwrap_or_else(|| {
-            "no reply: is softmesh-fusion running and reachable with these --zenoh-* options?".into()
+            "no reply: is softmesh-fusion running and reachable with these --zenoh-* options?"
+                .into()
         });
         return Err(ToolError::Failed(format!("{selector}: {why}")));
     }
@@ -181,9 +190,14 @@ pub fn run_router(args: RouterArgs) -> Result<(), ToolError> {
     } else {
         settings.listen.join(", ")
     };
-    eprintln!("zenoh router {} listening on {endpoints}", router.session().zid());
+    eprintln!(
+        "zenoh router {} listening on {endpoints}",
+        router.session().zid()
+    );
     let stop = interrupt_flag();
-    let deadline = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let deadline = args
+        .duration
+        .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     while !stop.load(Ordering::Relaxed) && deadline.is_none_or(|d| Instant::now() < d) {
         std::thread::sleep(Duration::from_millis(100));
     }

@@ -42,7 +42,10 @@ fn garbage_after_a_valid_magic_is_read_without_a_panic() {
         let mut file = mcap::MAGIC.to_vec();
         file.extend(noise.bytes(len));
         let readout = read_recording(&file).expect("a file with the magic is read, not refused");
-        assert!(readout.messages.is_empty(), "{len} bytes of noise hold no message");
+        assert!(
+            readout.messages.is_empty(),
+            "{len} bytes of noise hold no message"
+        );
     }
 }
 
@@ -61,7 +64,10 @@ fn flipped_bytes_are_skipped_as_bad_records_and_never_invent_messages() {
         let mut damaged = bytes.clone();
         damaged[position] ^= 0x5a;
         let Ok(readout) = read_recording(&damaged) else {
-            assert!(position < mcap::MAGIC.len(), "only a damaged magic is refused");
+            assert!(
+                position < mcap::MAGIC.len(),
+                "only a damaged magic is refused"
+            );
             continue;
         };
         if readout.bad > 0 {
@@ -69,10 +75,15 @@ fn flipped_bytes_are_skipped_as_bad_records_and_never_invent_messages() {
         }
         for got in &readout.messages {
             assert!(
-                sent.iter().any(|(topic, t, m)| *topic == got.topic && *t == got.log_time_ns && *m == got.message),
+                sent.iter().any(|(topic, t, m)| *topic == got.topic
+                    && *t == got.log_time_ns
+                    && *m == got.message),
                 "byte {position} flipped: a message that was never recorded came back"
             );
         }
     }
-    assert!(damaged_chunks_seen > 0, "some flips land in chunk data and are counted as bad");
+    assert!(
+        damaged_chunks_seen > 0,
+        "some flips land in chunk data and are counted as bad"
+    );
 }

@@ -18,7 +18,11 @@ use softmesh_transport::{
 use record_support::message;
 
 fn free_endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     format!("tcp/127.0.0.1:{port}")
 }
 
@@ -61,7 +65,9 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let pose_key = keys::fused(&site, "j1", softmesh_schema::FusedKind::Pose).unwrap();
     let raw_key = keys::raw(&site, "j1", "a1").unwrap();
     let mut output = MeshOutput::new(&site, Some(zenoh.clone()), None);
-    let garbage = zenoh.publisher(&keys::raw(&site, "j1", "junk").unwrap(), "x").unwrap();
+    let garbage = zenoh
+        .publisher(&keys::raw(&site, "j1", "junk").unwrap(), "x")
+        .unwrap();
     std::thread::sleep(Duration::from_millis(1500)); // the recorder connects and subscribes
     let mut published = Vec::new();
     for seq in 0..40 {
@@ -69,7 +75,9 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
         let pose = message(MessageKind::JointPose, t, seq);
         let sample = message(MessageKind::ActuatorSample, t, seq);
         output.publish_any(&pose_key, &pose, Fanout::ZENOH).unwrap();
-        output.publish_any(&raw_key, &sample, Fanout::ZENOH).unwrap();
+        output
+            .publish_any(&raw_key, &sample, Fanout::ZENOH)
+            .unwrap();
         published.push(pose);
         published.push(sample);
         if seq == 10 {
@@ -80,10 +88,16 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let out = recorder.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "softmesh record failed:\n{stderr}");
-    assert!(stderr.contains("1 undecodable"), "the junk payload is counted:\n{stderr}");
+    assert!(
+        stderr.contains("1 undecodable"),
+        "the junk payload is counted:\n{stderr}"
+    );
 
     let readout = read_recording_file(&path).unwrap();
-    assert!(!readout.truncated, "a recording ended by --duration is finished");
+    assert!(
+        !readout.truncated,
+        "a recording ended by --duration is finished"
+    );
     assert!(
         readout.messages.len() >= published.len() * 9 / 10,
         "recorded {} of {} messages\n{stderr}",
@@ -91,16 +105,24 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
         published.len()
     );
     for m in &readout.messages {
-        assert!(published.contains(&m.message), "recorded a message nobody sent");
+        assert!(
+            published.contains(&m.message),
+            "recorded a message nobody sent"
+        );
         assert_eq!(m.publish_time_ns, m.message.stamp().timestamp_ns);
-        assert!(m.log_time_ns >= m.publish_time_ns, "received after it was stamped");
+        assert!(
+            m.log_time_ns >= m.publish_time_ns,
+            "received after it was stamped"
+        );
     }
     drop(output);
     drop(zenoh);
 
     let replay_endpoint = free_endpoint();
     let listener = listening_session(&replay_endpoint);
-    let mut subscriber = listener.subscriber(&keys::fused_all(&site).unwrap()).unwrap();
+    let mut subscriber = listener
+        .subscriber(&keys::fused_all(&site).unwrap())
+        .unwrap();
     let replay = softmesh(&[
         "replay",
         path.to_str().unwrap(),
@@ -124,7 +146,11 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     while replayed.len() < expected.len() && Instant::now() < deadline {
         if let Some(envelope) = subscriber.recv_timeout(Duration::from_millis(200)).unwrap() {
             let msg = softmesh_schema::decode_any(&envelope.payload).unwrap();
-            assert_eq!(envelope.key, pose_key.as_str(), "only the filtered topic is replayed");
+            assert_eq!(
+                envelope.key,
+                pose_key.as_str(),
+                "only the filtered topic is replayed"
+            );
             replayed.insert(msg.stamp().sequence);
         }
     }
@@ -132,5 +158,8 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     std::fs::remove_file(&path).unwrap();
     assert!(out.status.success(), "softmesh replay failed:\n{stderr}");
-    assert_eq!(replayed, expected, "every recorded pose comes back\n{stderr}");
+    assert_eq!(
+        replayed, expected,
+        "every recorded pose comes back\n{stderr}"
+    );
 }

@@ -24,7 +24,9 @@ fn python3(args: &[&str]) -> Output {
         .args(args)
         .current_dir(workspace_root())
         .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 ({e}): install Python 3 and `pip install mcap`"))
+        .unwrap_or_else(|e| {
+            panic!("cannot run python3 ({e}): install Python 3 and `pip install mcap`")
+        })
 }
 
 fn report(out: &Output) -> String {
@@ -53,12 +55,17 @@ fn mcap_recording_is_read_by_the_python_mcap_package_with_every_channel_schema()
     let text = report(&out);
     assert!(out.status.success(), "read_mcap.py found problems\n{text}");
 
-    let summary: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    let summary: Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(summary["problem_count"], 0, "{text}");
     let total = ROUNDS * MessageKind::ALL.len() as u64;
     assert_eq!(summary["messages"], total, "{text}");
     assert_eq!(summary["statistics"]["message_count"], total, "{text}");
-    assert_eq!(summary["statistics"]["schema_count"], MessageKind::ALL.len(), "{text}");
+    assert_eq!(
+        summary["statistics"]["schema_count"],
+        MessageKind::ALL.len(),
+        "{text}"
+    );
     let channels = summary["channels"].as_array().unwrap();
     assert_eq!(channels.len(), MessageKind::ALL.len(), "{text}");
     for kind in MessageKind::ALL {
@@ -77,12 +84,20 @@ fn mcap_recording_is_read_by_the_python_mcap_package_with_every_channel_schema()
 fn the_python_reader_reports_a_message_that_breaks_its_schema() {
     // The validator must be able to fail: a recording whose JSON Schema
     // demands a field the message lacks is reported, not passed.
-    let path = std::env::temp_dir().join(format!("softmesh-python-bad-{}.mcap", std::process::id()));
+    let path =
+        std::env::temp_dir().join(format!("softmesh-python-bad-{}.mcap", std::process::id()));
     let mut writer = mcap::Writer::new(std::io::Cursor::new(Vec::new())).unwrap();
     let schema = br#"{"type":"object","required":["stamp","missing_field"],"properties":{}}"#;
-    let schema_id = writer.add_schema("softmesh.JointPose", "jsonschema", schema).unwrap();
+    let schema_id = writer
+        .add_schema("softmesh.JointPose", "jsonschema", schema)
+        .unwrap();
     let channel = writer
-        .add_channel(schema_id, "softmesh/lab/fused/j1/pose", "json", &Default::default())
+        .add_channel(
+            schema_id,
+            "softmesh/lab/fused/j1/pose",
+            "json",
+            &Default::default(),
+        )
         .unwrap();
     let header = mcap::records::MessageHeader {
         channel_id: channel,
@@ -91,7 +106,10 @@ fn the_python_reader_reports_a_message_that_breaks_its_schema() {
         publish_time: 5,
     };
     writer
-        .write_to_known_channel(&header, br#"{"schema":"softmesh.JointPose","stamp":{"timestamp_ns":5}}"#)
+        .write_to_known_channel(
+            &header,
+            br#"{"schema":"softmesh.JointPose","stamp":{"timestamp_ns":5}}"#,
+        )
         .unwrap();
     writer.finish().unwrap();
     std::fs::write(&path, writer.into_inner().into_inner()).unwrap();

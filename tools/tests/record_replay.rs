@@ -15,11 +15,28 @@ use record_support::{every_kind, record_in_memory, topic};
 fn replay_is_due_at_the_recorded_offset_divided_by_the_speed() {
     let t0 = 1_000_000_000;
     assert_eq!(due_after(t0, t0, 1.0), Some(Duration::ZERO));
-    assert_eq!(due_after(t0, t0 + 500_000_000, 1.0), Some(Duration::from_millis(500)));
-    assert_eq!(due_after(t0, t0 + 500_000_000, 2.0), Some(Duration::from_millis(250)));
-    assert_eq!(due_after(t0, t0 + 500_000_000, 0.5), Some(Duration::from_secs(1)));
-    assert_eq!(due_after(t0, t0 - 5, 1.0), Some(Duration::ZERO), "earlier than the first: due now");
-    assert_eq!(due_after(t0, t0 + 500_000_000, 0.0), None, "speed 0: as fast as possible");
+    assert_eq!(
+        due_after(t0, t0 + 500_000_000, 1.0),
+        Some(Duration::from_millis(500))
+    );
+    assert_eq!(
+        due_after(t0, t0 + 500_000_000, 2.0),
+        Some(Duration::from_millis(250))
+    );
+    assert_eq!(
+        due_after(t0, t0 + 500_000_000, 0.5),
+        Some(Duration::from_secs(1))
+    );
+    assert_eq!(
+        due_after(t0, t0 - 5, 1.0),
+        Some(Duration::ZERO),
+        "earlier than the first: due now"
+    );
+    assert_eq!(
+        due_after(t0, t0 + 500_000_000, 0.0),
+        None,
+        "speed 0: as fast as possible"
+    );
 }
 
 #[test]
@@ -35,12 +52,27 @@ fn speed_must_be_finite_and_not_negative() {
 fn key_filters_select_topics_with_zenoh_wildcards() {
     let fused = KeyExpr::from_user("softmesh/lab/fused/**").unwrap();
     let one_raw = KeyExpr::from_user("softmesh/lab/raw/j1/*").unwrap();
-    assert!(selected("softmesh/lab/fused/j1/pose", &[fused.clone()]));
-    assert!(!selected("softmesh/lab/raw/j1/a1", &[fused.clone()]));
-    assert!(selected("softmesh/lab/raw/j1/a1", &[fused.clone(), one_raw.clone()]));
+    assert!(selected(
+        "softmesh/lab/fused/j1/pose",
+        std::slice::from_ref(&fused)
+    ));
+    assert!(!selected(
+        "softmesh/lab/raw/j1/a1",
+        std::slice::from_ref(&fused)
+    ));
+    assert!(selected(
+        "softmesh/lab/raw/j1/a1",
+        &[fused, one_raw.clone()]
+    ));
     assert!(!selected("softmesh/lab/raw/j2/a1", &[one_raw]));
-    assert!(selected("softmesh/lab/health/edge-1", &[]), "no filter selects everything");
-    assert!(!selected("not a key expr/**/x*", &[]), "a topic that is no key is never replayed");
+    assert!(
+        selected("softmesh/lab/health/edge-1", &[]),
+        "no filter selects everything"
+    );
+    assert!(
+        !selected("not a key expr/**/x*", &[]),
+        "a topic that is no key is never replayed"
+    );
 }
 
 #[test]
@@ -51,7 +83,9 @@ fn the_playlist_keeps_selected_topics_in_receive_time_order() {
     let filter = KeyExpr::from_user("softmesh/lab/fused/**").unwrap();
     let list = playlist(&readout.messages, &[filter]);
     assert_eq!(list.len(), 3 * 6, "six fused kinds, three rounds");
-    assert!(list.windows(2).all(|w| w[0].log_time_ns <= w[1].log_time_ns));
+    assert!(list
+        .windows(2)
+        .all(|w| w[0].log_time_ns <= w[1].log_time_ns));
     assert!(list.iter().all(|m| m.topic.contains("/fused/")));
     assert!(!list.iter().any(|m| m.topic == topic(MessageKind::Health)));
 }

@@ -55,7 +55,9 @@ fn a_recording_written_to_disk_through_durable_file_reads_back() {
 #[test]
 fn each_kind_has_one_jsonschema_schema_and_each_key_one_json_channel() {
     let bytes = record_in_memory(&every_kind(2));
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("a finished file has a summary");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a finished file has a summary");
     assert_eq!(summary.channels.len(), MessageKind::ALL.len());
     assert_eq!(summary.schemas.len(), MessageKind::ALL.len());
     for channel in summary.channels.values() {
@@ -69,7 +71,10 @@ fn each_kind_has_one_jsonschema_schema_and_each_key_one_json_channel() {
     }
     let stats = summary.stats.expect("statistics are written");
     assert_eq!(stats.message_count, 2 * MessageKind::ALL.len() as u64);
-    assert!(!summary.chunk_indexes.is_empty(), "the file is chunked and indexed");
+    assert!(
+        !summary.chunk_indexes.is_empty(),
+        "the file is chunked and indexed"
+    );
 }
 
 #[test]
@@ -98,15 +103,24 @@ fn assert_fits(value: &Value, schema: &Value, path: &str) {
         }
         return assert_fits(value, &options[0], path);
     }
-    let ty = schema["type"].as_str().unwrap_or_else(|| panic!("{path}: no type"));
+    let ty = schema["type"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{path}: no type"));
     match (ty, value) {
         ("object", Value::Object(fields)) => {
             let properties = schema["properties"].as_object().unwrap();
             let want: BTreeSet<&str> = properties.keys().map(String::as_str).collect();
             let have: BTreeSet<&str> = fields.keys().map(String::as_str).collect();
-            assert_eq!(have, want, "{path}: fields differ from the schema's properties");
-            let required: BTreeSet<&str> =
-                schema["required"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+            assert_eq!(
+                have, want,
+                "{path}: fields differ from the schema's properties"
+            );
+            let required: BTreeSet<&str> = schema["required"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_str().unwrap())
+                .collect();
             assert_eq!(required, want, "{path}: every property is required");
             for (name, sub) in fields {
                 assert_fits(sub, &properties[name], &format!("{path}.{name}"));
@@ -117,8 +131,12 @@ fn assert_fits(value: &Value, schema: &Value, path: &str) {
                 assert_fits(item, &schema["items"], &format!("{path}[{i}]"));
             }
         }
-        ("number", Value::Number(_)) | ("boolean", Value::Bool(_)) | ("string", Value::String(_)) => {}
-        ("integer", Value::Number(n)) => assert!(n.is_u64(), "{path}: {n} is not an unsigned integer"),
+        ("number", Value::Number(_))
+        | ("boolean", Value::Bool(_))
+        | ("string", Value::String(_)) => {}
+        ("integer", Value::Number(n)) => {
+            assert!(n.is_u64(), "{path}: {n} is not an unsigned integer")
+        }
         _ => panic!("{path}: {value} is not of type {ty}"),
     }
 }
@@ -127,7 +145,8 @@ fn assert_fits(value: &Value, schema: &Value, path: &str) {
 fn json_schemas_describe_exactly_the_fields_of_the_codec_json_form() {
     for kind in MessageKind::ALL {
         for seq in [0, 1] {
-            let json: Value = serde_json::from_str(&message(kind, T0_NS, seq).to_json().unwrap()).unwrap();
+            let json: Value =
+                serde_json::from_str(&message(kind, T0_NS, seq).to_json().unwrap()).unwrap();
             let schema = json_schema(kind);
             assert_eq!(schema["title"], kind.schema_name());
             assert_eq!(schema["properties"]["schema"]["const"], kind.schema_name());

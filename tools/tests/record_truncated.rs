@@ -13,8 +13,15 @@ use softmesh_tools::record::{read_recording, Recorder, RecordingReadout};
 use record_support::{every_kind, record_in_memory};
 
 /// Asserts that `readout` holds a prefix of `sent`, in order, and returns its length.
-fn assert_prefix(readout: &RecordingReadout, sent: &[(String, u64, AnyMessage)], what: &str) -> usize {
-    assert!(readout.messages.len() <= sent.len(), "{what}: more messages than were written");
+fn assert_prefix(
+    readout: &RecordingReadout,
+    sent: &[(String, u64, AnyMessage)],
+    what: &str,
+) -> usize {
+    assert!(
+        readout.messages.len() <= sent.len(),
+        "{what}: more messages than were written"
+    );
     for (i, (got, (topic, received, msg))) in readout.messages.iter().zip(sent).enumerate() {
         assert_eq!(&got.topic, topic, "{what}: message {i}");
         assert_eq!(got.log_time_ns, *received, "{what}: message {i}");
@@ -30,7 +37,12 @@ fn chunk_ends(bytes: &[u8]) -> Vec<(usize, u64)> {
     summary
         .chunk_indexes
         .iter()
-        .map(|c| ((c.chunk_start_offset + c.chunk_length) as usize, c.message_end_time))
+        .map(|c| {
+            (
+                (c.chunk_start_offset + c.chunk_length) as usize,
+                c.message_end_time,
+            )
+        })
         .collect()
 }
 
@@ -39,7 +51,11 @@ fn a_file_cut_at_half_ninety_percent_and_mid_chunk_yields_every_message_before_t
     let sent = every_kind(300);
     let bytes = record_in_memory(&sent);
     let ends = chunk_ends(&bytes);
-    assert!(ends.len() >= 10, "the fixture should span many chunks, got {}", ends.len());
+    assert!(
+        ends.len() >= 10,
+        "the fixture should span many chunks, got {}",
+        ends.len()
+    );
     let (third_end, _) = ends[2];
     let (fourth_end, _) = ends[3];
     let cuts = [
@@ -53,7 +69,10 @@ fn a_file_cut_at_half_ninety_percent_and_mid_chunk_yields_every_message_before_t
     ];
     for (what, cut) in cuts {
         let readout = read_recording(&bytes[..cut]).unwrap();
-        assert!(readout.truncated, "{what}: a cut file is reported as truncated");
+        assert!(
+            readout.truncated,
+            "{what}: a cut file is reported as truncated"
+        );
         assert_eq!(readout.bad, 0, "{what}: cutting damages no complete record");
         let got = assert_prefix(&readout, &sent, what);
         let complete_before_cut = ends
@@ -79,10 +98,16 @@ fn cutting_a_small_recording_at_every_byte_never_panics_and_yields_a_prefix() {
             Ok(readout) => {
                 assert!(readout.truncated, "cut at {cut}");
                 let got = assert_prefix(&readout, &sent, &format!("cut at {cut}"));
-                assert!(got >= last, "a longer file never yields fewer messages (cut at {cut})");
+                assert!(
+                    got >= last,
+                    "a longer file never yields fewer messages (cut at {cut})"
+                );
                 last = got;
             }
-            Err(_) => assert!(cut < mcap::MAGIC.len(), "only a cut inside the magic is an error"),
+            Err(_) => assert!(
+                cut < mcap::MAGIC.len(),
+                "only a cut inside the magic is an error"
+            ),
         }
     }
     let whole = read_recording(&bytes).unwrap();
@@ -138,5 +163,9 @@ fn a_recording_that_crashes_mid_chunk_replays_everything_flushed_before() {
     assert!(readout.truncated);
     assert_eq!(readout.bad, 0);
     let got = assert_prefix(&readout, &sent, "crash");
-    assert!(got >= flushed.len(), "recovered {got} of the {} flushed messages", flushed.len());
+    assert!(
+        got >= flushed.len(),
+        "recovered {got} of the {} flushed messages",
+        flushed.len()
+    );
 }

@@ -146,8 +146,16 @@ impl HealthTracker {
             },
             node: self.node.chars().take(64).collect(),
             uptime_s: now_ns.saturating_sub(self.started_ns) as f64 * 1e-9,
-            streams: samples.chain(faults).take(softmesh_schema::health::MAX_STREAMS).collect(),
-            buses: self.buses.values().take(softmesh_schema::health::MAX_BUSES).cloned().collect(),
+            streams: samples
+                .chain(faults)
+                .take(softmesh_schema::health::MAX_STREAMS)
+                .collect(),
+            buses: self
+                .buses
+                .values()
+                .take(softmesh_schema::health::MAX_BUSES)
+                .cloned()
+                .collect(),
         }
     }
 }

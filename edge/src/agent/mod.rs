@@ -175,9 +175,18 @@ pub async fn run_agent(
     for info in sources.infos() {
         info!(source = %info.name, streams = info.streams.len(), "source ready");
     }
+    // Let Zenoh exchange declarations with the peers just connected, so a
+    // replay that starts at once loses nothing to subscribers not yet known.
+    if output.zenoh().is_some() {
+        tokio::time::sleep(ZENOH_SETTLE).await;
+    }
     let (tx, rx) = mpsc::channel::<AgentEvent>(16 * 1024);
     let source_count = sources.spawners.len();
-    let mut tasks: Vec<_> = sources.spawners.into_iter().map(|s| s(tx.clone())).collect();
+    let mut tasks: Vec<_> = sources
+        .spawners
+        .into_iter()
+        .map(|s| s(tx.clone()))
+        .collect();
     let period = options.health_period;
     tasks.push(tokio::spawn(async move {
         let mut tick = tokio::time::interval(period);
@@ -243,6 +252,9 @@ fn declare_liveliness(
     Ok(tokens)
 }
 
+/// Wait after opening Zenoh before the sources start.
+const ZENOH_SETTLE: Duration = Duration::from_millis(500);
+
 /// Faults logged in full before the log is thinned to one in a hundred.
 const FAULT_LOG_BURST: u64 = 20;
 
@@ -299,13 +311,25 @@ fn handle_event(
     event: SourceEvent,
 ) -> Result<(), AgentError> {
     match event {
-        SourceEvent::Actuator { device, sensor, sample } => {
+        SourceEvent::Actuator {
+            device,
+            sensor,
+            sample,
+        } => {
             let key = keys::raw(output.site(), &device, &sensor)?;
-            publish_sample(output, raw, tracker, summary, &key, &sample, &device, &sensor);
+            publish_sample(
+                output, raw, tracker, summary, &key, &sample, &device, &sensor,
+            );
         }
-        SourceEvent::Resistance { device, sensor, sample } => {
+        SourceEvent::Resistance {
+            device,
+            sensor,
+            sample,
+        } => {
             let key = keys::raw(output.site(), &device, &sensor)?;
-            publish_sample(output, raw, tracker, summary, &key, &sample, &device, &sensor);
+            publish_sample(
+                output, raw, tracker, summary, &key, &sample, &device, &sensor,
+            );
         }
         SourceEvent::Truth(truth) => {
             let key = keys::truth(output.site(), &truth.device, truth.message.kind().as_str())?;

@@ -33,9 +33,15 @@ pub struct Fanout {
 
 impl Fanout {
     /// Zenoh and iceoryx2.
-    pub const BOTH: Fanout = Fanout { zenoh: true, shm: true };
+    pub const BOTH: Fanout = Fanout {
+        zenoh: true,
+        shm: true,
+    };
     /// Zenoh only (health, truth: nothing co-located needs them fast).
-    pub const ZENOH: Fanout = Fanout { zenoh: true, shm: false };
+    pub const ZENOH: Fanout = Fanout {
+        zenoh: true,
+        shm: false,
+    };
 }
 
 /// The two transports a process publishes on (either may be off).

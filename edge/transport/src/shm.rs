@@ -143,7 +143,11 @@ impl Transport for IceoryxTransport {
         NAME
     }
 
-    fn publisher(&self, key: &KeyExpr, _encoding: &str) -> Result<IceoryxPublisher, TransportError> {
+    fn publisher(
+        &self,
+        key: &KeyExpr,
+        _encoding: &str,
+    ) -> Result<IceoryxPublisher, TransportError> {
         let services = self.services(key, "publisher")?;
         let err = |e: &dyn std::fmt::Debug| declare_err("publisher", key, e);
         let publisher = services

@@ -37,7 +37,9 @@ impl std::str::FromStr for ZenohMode {
             "peer" => Ok(ZenohMode::Peer),
             "client" => Ok(ZenohMode::Client),
             "router" => Ok(ZenohMode::Router),
-            other => Err(format!("unknown zenoh mode {other:?}: use peer, client or router")),
+            other => Err(format!(
+                "unknown zenoh mode {other:?}: use peer, client or router"
+            )),
         }
     }
 }
@@ -68,7 +70,8 @@ pub struct ZenohSettings {
     /// Endpoints to connect to, e.g. `tcp/192.168.1.10:7447`.
     #[serde(default)]
     pub connect: Vec<String>,
-    /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447`.
+    /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447`. Empty: Zenoh's
+    /// default (a peer listens on an ephemeral port of every interface).
     #[serde(default)]
     pub listen: Vec<String>,
     /// UDP multicast scouting. Default false.
@@ -81,9 +84,15 @@ pub struct ZenohSettings {
 }
 
 impl ZenohSettings {
-    /// Peer settings that listen on `listen` and connect to `connect`, with
-    /// scouting off: what tests and the demo use.
+    /// Peer settings that listen on `listen` (an ephemeral loopback port
+    /// when empty) and connect to `connect`, with scouting off: what tests
+    /// and the demo use.
     pub fn loopback(listen: Vec<String>, connect: Vec<String>) -> Self {
+        let listen = if listen.is_empty() {
+            vec!["tcp/127.0.0.1:0".to_owned()]
+        } else {
+            listen
+        };
         Self {
             listen,
             connect,
@@ -102,12 +111,20 @@ impl ZenohSettings {
                 .map_err(|e| open_err(format!("zenoh config file {}: {e}", path.display())))?,
             None => zenoh::Config::default(),
         };
-        let entries = [
+        let mut entries = vec![
             ("mode", json(&self.mode.as_str())),
-            ("connect/endpoints", json(&self.connect)),
-            ("listen/endpoints", json(&self.listen)),
             ("scouting/multicast/enabled", json(&self.multicast_scouting)),
         ];
+        // Empty lists keep Zenoh's defaults: a peer listens on an ephemeral
+        // port of every interface, so peers that learn of each other through
+        // gossip (from a router or another peer) connect directly — peers do
+        // not forward for each other.
+        if !self.connect.is_empty() {
+            entries.push(("connect/endpoints", json(&self.connect)));
+        }
+        if !self.listen.is_empty() {
+            entries.push(("listen/endpoints", json(&self.listen)));
+        }
         for (key, value) in entries {
             config
                 .insert_json5(key, &value)
@@ -132,10 +149,12 @@ impl ZenohTransport {
     /// Opens a session with these settings.
     pub fn open(settings: &ZenohSettings) -> Result<Self, TransportError> {
         let config = settings.to_config()?;
-        let session = zenoh::open(config).wait().map_err(|e| TransportError::Open {
-            transport: NAME,
-            detail: e.to_string(),
-        })?;
+        let session = zenoh::open(config)
+            .wait()
+            .map_err(|e| TransportError::Open {
+                transport: NAME,
+                detail: e.to_string(),
+            })?;
         Ok(Self { session })
     }
 

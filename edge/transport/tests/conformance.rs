@@ -83,7 +83,10 @@ fn collect(subscriber: &mut impl Subscriber, count: usize) -> Vec<softmesh_trans
     let mut got = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(10);
     while got.len() < count && Instant::now() < deadline {
-        if let Some(e) = subscriber.recv_timeout(Duration::from_millis(100)).expect("recv") {
+        if let Some(e) = subscriber
+            .recv_timeout(Duration::from_millis(100))
+            .expect("recv")
+        {
             got.push(e);
         }
     }
@@ -228,6 +231,10 @@ fn iceoryx2_refuses_payloads_over_its_limit() {
     assert!(publisher.publish(&[0u8; 64]).is_ok());
     assert!(matches!(
         publisher.publish(&[0u8; 65]),
-        Err(softmesh_transport::TransportError::TooLarge { len: 65, max: 64, .. })
+        Err(softmesh_transport::TransportError::TooLarge {
+            len: 65,
+            max: 64,
+            ..
+        })
     ));
 }

@@ -63,7 +63,10 @@ impl CliError {
 }
 
 /// Loads the config, applies the overrides and runs until `shutdown`.
-pub fn run(args: FusionArgs, shutdown: Arc<AtomicBool>) -> Result<Option<ServiceSummary>, CliError> {
+pub fn run(
+    args: FusionArgs,
+    shutdown: Arc<AtomicBool>,
+) -> Result<Option<ServiceSummary>, CliError> {
     let mut raw = RawServiceConfig::from_file(&args.config)?;
     if let Some(mode) = args.zenoh_mode {
         raw.zenoh.mode = mode;

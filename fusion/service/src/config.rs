@@ -33,7 +33,9 @@ impl std::str::FromStr for IngestTransport {
             "auto" => Ok(IngestTransport::Auto),
             "zenoh" => Ok(IngestTransport::Zenoh),
             "iceoryx2" => Ok(IngestTransport::Iceoryx2),
-            other => Err(format!("unknown transport {other:?}: use auto, zenoh or iceoryx2")),
+            other => Err(format!(
+                "unknown transport {other:?}: use auto, zenoh or iceoryx2"
+            )),
         }
     }
 }

@@ -14,6 +14,7 @@ use std::sync::mpsc::{sync_channel, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use softmesh_fusion::clock::SourceClock;
 use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::output::FusedOutput;
 use softmesh_schema::codec::{self, MessageKind};
@@ -56,7 +57,10 @@ pub struct ServiceSummary {
 const RECONCILE_PERIOD: Duration = Duration::from_secs(1);
 
 /// Runs until `shutdown` is set.
-pub fn run(config: ServiceConfig, shutdown: Arc<AtomicBool>) -> Result<ServiceSummary, ServiceError> {
+pub fn run(
+    config: ServiceConfig,
+    shutdown: Arc<AtomicBool>,
+) -> Result<ServiceSummary, ServiceError> {
     let site = config.engine.site.clone();
     let host = local_host();
     let zenoh = ZenohTransport::open(&config.zenoh)?;
@@ -65,8 +69,15 @@ pub fn run(config: ServiceConfig, shutdown: Arc<AtomicBool>) -> Result<ServiceSu
     engine.set_classifier(config.classifier.clone());
     let engine = Arc::new(Mutex::new(engine));
     let outputs = answerable_outputs(&config)?;
-    let _queryable = declare_state_queryable(zenoh.session(), &site, engine.clone(), outputs.clone())
-        .map_err(|e| ServiceError::Zenoh(e.to_string()))?;
+    let clock_offset = Arc::new(std::sync::atomic::AtomicI64::new(0));
+    let _queryable = declare_state_queryable(
+        zenoh.session(),
+        &site,
+        engine.clone(),
+        outputs.clone(),
+        clock_offset.clone(),
+    )
+    .map_err(|e| ServiceError::Zenoh(e.to_string()))?;
     let _tokens = declare_tokens(&zenoh, &site, &host, &config.node, &outputs)?;
     let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
     let mut router = IngestRouter::new(
@@ -89,7 +100,11 @@ pub fn run(config: ServiceConfig, shutdown: Arc<AtomicBool>) -> Result<ServiceSu
     let mut health = ServiceHealth::new(&config.node, now_ns());
     let mut summary = ServiceSummary::default();
     let mut fused = Vec::new();
-    let (mut next_health, mut next_reconcile) = (Instant::now() + config.health_period, Instant::now() + RECONCILE_PERIOD);
+    let mut clock = SourceClock::default();
+    let (mut next_health, mut next_reconcile) = (
+        Instant::now() + config.health_period,
+        Instant::now() + RECONCILE_PERIOD,
+    );
     info!(node = %config.node, %site, host = %host, "fusion running");
     while !shutdown.load(Ordering::Relaxed) {
         let first = match rx.recv_timeout(Duration::from_millis(5)) {
@@ -102,13 +117,19 @@ pub fn run(config: ServiceConfig, shutdown: Arc<AtomicBool>) -> Result<ServiceSu
             for inbound in first.into_iter().chain(rx.try_iter().take(4096)) {
                 summary.received += 1;
                 *health.received.entry(inbound.route).or_default() += 1;
-                if let Err(reason) = ingest(&mut engine, &inbound) {
+                if let Err(reason) = ingest(&mut engine, &mut clock, &inbound) {
                     health.undecodable += 1;
                     summary.undecodable += 1;
                     debug!(key = %inbound.envelope.key, %reason, "undecodable payload");
                 }
             }
-            engine.poll(now_ns(), &mut fused);
+            engine.poll(clock.source_now(now_ns()), &mut fused);
+            if let Some(offset) = clock.offset_ns() {
+                clock_offset.store(
+                    offset.clamp(i64::MIN.into(), i64::MAX.into()) as i64,
+                    Ordering::Relaxed,
+                );
+            }
         }
         for out in fused.drain(..) {
             match publish(&mut output, &site, &out, config.publish_iceoryx2) {
@@ -136,7 +157,12 @@ pub fn run(config: ServiceConfig, shutdown: Arc<AtomicBool>) -> Result<ServiceSu
         }
     }
     router.stop();
-    info!(received = summary.received, published = summary.published, undecodable = summary.undecodable, "fusion stopped");
+    info!(
+        received = summary.received,
+        published = summary.published,
+        undecodable = summary.undecodable,
+        "fusion stopped"
+    );
     Ok(summary)
 }
 
@@ -148,7 +174,11 @@ fn lock(engine: &Mutex<FusionEngine>) -> std::sync::MutexGuard<'_, FusionEngine>
 }
 
 /// Decodes one raw payload by its key and hands it to the engine.
-fn ingest(engine: &mut FusionEngine, inbound: &Inbound) -> Result<(), String> {
+fn ingest(
+    engine: &mut FusionEngine,
+    clock: &mut SourceClock,
+    inbound: &Inbound,
+) -> Result<(), String> {
     let envelope = &inbound.envelope;
     let (device, sensor) = match KeyExpr::parse(&envelope.key).map_err(|e| e.to_string())? {
         ParsedKey::Raw { device, sensor, .. } => (device, sensor),
@@ -156,11 +186,15 @@ fn ingest(engine: &mut FusionEngine, inbound: &Inbound) -> Result<(), String> {
     };
     match codec::peek_kind(&envelope.payload).map_err(|e| e.to_string())? {
         MessageKind::ActuatorSample => {
-            let sample: ActuatorSample = codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            let sample: ActuatorSample =
+                codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            clock.observe(envelope.received_ns, sample.stamp.timestamp_ns);
             engine.ingest_actuator(&device, &sensor, &sample);
         }
         MessageKind::ResistanceSample => {
-            let sample: ResistanceSample = codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            let sample: ResistanceSample =
+                codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            clock.observe(envelope.received_ns, sample.stamp.timestamp_ns);
             engine.ingest_resistance(&device, &sensor, &sample);
         }
         other => return Err(format!("{other:?} is not a raw sample")),
@@ -168,7 +202,12 @@ fn ingest(engine: &mut FusionEngine, inbound: &Inbound) -> Result<(), String> {
     Ok(())
 }
 
-fn publish(output: &mut MeshOutput, site: &str, out: &FusedOutput, shm: bool) -> Result<(), String> {
+fn publish(
+    output: &mut MeshOutput,
+    site: &str,
+    out: &FusedOutput,
+    shm: bool,
+) -> Result<(), String> {
     let key = keys::fused(site, &out.device, out.message.kind()).map_err(|e| e.to_string())?;
     let fanout = Fanout { zenoh: true, shm };
     output
@@ -226,7 +265,8 @@ fn declare_tokens(
     node: &str,
     outputs: &[Answerable],
 ) -> Result<Vec<zenoh::liveliness::LivelinessToken>, ServiceError> {
-    let devices: std::collections::BTreeSet<&str> = outputs.iter().map(|o| o.device.as_str()).collect();
+    let devices: std::collections::BTreeSet<&str> =
+        outputs.iter().map(|o| o.device.as_str()).collect();
     devices
         .into_iter()
         .map(|device| {

@@ -2,8 +2,11 @@
 //! `softmesh/<site>/fused/<device>/<kind>` (wildcards allowed) for the
 //! latest state, or `?at=<time>` for the state at a past time, and gets the
 //! codec's bytes — or its JSON form with `?format=json`. Each reply carries
-//! an attachment `age_ns=<n>`: how old the data behind it is.
+//! an attachment `age_ns=<n>`: how old the data behind it is. Times are on
+//! the samples' time base (the wall clock for live hardware, the log's for a
+//! replay), and "now" is mapped onto it.
 
+use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use softmesh_fusion::engine::FusionEngine;
@@ -30,17 +33,22 @@ pub fn declare_state_queryable(
     site: &str,
     engine: Arc<Mutex<FusionEngine>>,
     outputs: Vec<Answerable>,
+    clock_offset_ns: Arc<AtomicI64>,
 ) -> zenoh::Result<Queryable<()>> {
     let selector = keys::fused_all(site).map_err(|e| e.to_string())?;
     session
         .declare_queryable(selector.as_str().to_owned())
         .complete(true)
-        .callback(move |query| answer(&query, &engine, &outputs))
+        .callback(move |query| {
+            // "Now" on the samples' time base (a replayed log's, for instance).
+            let offset = clock_offset_ns.load(Ordering::Relaxed);
+            let now = (i128::from(now_ns()) - i128::from(offset)).max(0) as u64;
+            answer(&query, &engine, &outputs, now)
+        })
         .wait()
 }
 
-fn answer(query: &Query, engine: &Mutex<FusionEngine>, outputs: &[Answerable]) {
-    let now = now_ns();
+fn answer(query: &Query, engine: &Mutex<FusionEngine>, outputs: &[Answerable], now: u64) {
     let request = match parse_state_query(query.parameters().as_str(), now) {
         Ok(request) => request,
         Err(e) => return reply_error(query, &e.to_string()),

@@ -257,7 +257,12 @@ impl Default for JointWorkspace {
 /// Everything the models need, as one value.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ModelCalibration {
+    /// Every finger's geometry and material, and the default segment sensors.
     pub finger: FingerCalibration,
+    /// Segment sensors of individual fingers, by finger sensor name
+    /// (`finger_a`): each finger's R0, R_lead and γ differ. A finger not
+    /// listed uses `finger.segments`.
+    pub finger_sensors: std::collections::BTreeMap<String, Vec<SegmentCalibration>>,
     pub gripper: GripperGeometry,
     pub joint: JointGeometry,
     pub actuator: ActuatorCalibration,
@@ -266,9 +271,31 @@ pub struct ModelCalibration {
 }
 
 impl ModelCalibration {
+    /// The calibration of finger `sensor`: the shared geometry with its own
+    /// segment sensors when it has them.
+    pub fn finger_for(&self, sensor: &str) -> std::borrow::Cow<'_, FingerCalibration> {
+        match self.finger_sensors.get(sensor) {
+            Some(segments) => std::borrow::Cow::Owned(FingerCalibration {
+                segments: segments.clone(),
+                ..self.finger.clone()
+            }),
+            None => std::borrow::Cow::Borrowed(&self.finger),
+        }
+    }
+
     /// Checks every part.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.finger.validate()?;
+        for (sensor, segments) in &self.finger_sensors {
+            if segments.len() != self.finger.segments.len() {
+                return Err(ModelError::InvalidCalibration(format!(
+                    "finger {sensor} has {} segment sensors but the finger has {} segments",
+                    segments.len(),
+                    self.finger.segments.len()
+                )));
+            }
+            self.finger_for(sensor).validate()?;
+        }
         self.gripper.validate()?;
         self.joint.validate()?;
         self.actuator.validate()?;

@@ -180,7 +180,8 @@ pub fn resistance_ratio_from_stretch(stretch: f64, gamma: f64) -> f64 {
 /// of the resistance curve and where the centreline arc stays positive.
 fn min_sensor_stretch(gamma: f64, cal: &FingerCalibration) -> f64 {
     let curve_min = ((1.0 - gamma) / (2.0 * gamma)).cbrt();
-    let arc_min = 1.0 - cal.constraint_thickness_m / (cal.centreline_offset_m + cal.constraint_thickness_m);
+    let arc_min =
+        1.0 - cal.constraint_thickness_m / (cal.centreline_offset_m + cal.constraint_thickness_m);
     curve_min.max(arc_min)
 }
 
@@ -345,7 +346,11 @@ pub fn estimate_finger(
 
 /// Pose of a finger-frame pose in the palm frame (finger bases on the x axis,
 /// fingers bending toward each other, each tilted outward by β).
-pub fn finger_to_palm(side: FingerSide, local: PlanarPose, geometry: &GripperGeometry) -> PlanarPose {
+pub fn finger_to_palm(
+    side: FingerSide,
+    local: PlanarPose,
+    geometry: &GripperGeometry,
+) -> PlanarPose {
     // Tilt outward: finger a turns toward −x, which lowers its heading.
     let c = geometry.inclination_rad.cos();
     let s = geometry.inclination_rad.sin();

@@ -60,7 +60,11 @@ pub fn actuator_direction(index: usize, count: usize) -> (f64, f64) {
     }
 }
 
-fn check_lengths(what: &'static str, lengths: &[f64], geometry: &JointGeometry) -> Result<(), ModelError> {
+fn check_lengths(
+    what: &'static str,
+    lengths: &[f64],
+    geometry: &JointGeometry,
+) -> Result<(), ModelError> {
     if lengths.len() < 3 {
         return Err(ModelError::TooFewActuators { got: lengths.len() });
     }
@@ -117,7 +121,10 @@ pub fn configuration_from_arcs(
 ///
 /// κ is invariant under a uniform scale of the lengths, so the chords give κ
 /// directly; then β = atan(κ_m·L_m) and l_i = l_mi · β / tan β.
-pub fn arcs_from_chords(chords_m: &[f64], geometry: &JointGeometry) -> Result<Vec<f64>, ModelError> {
+pub fn arcs_from_chords(
+    chords_m: &[f64],
+    geometry: &JointGeometry,
+) -> Result<Vec<f64>, ModelError> {
     check_lengths("laser chord", chords_m, geometry)?;
     let (_, u, v) = mean_and_bending_vector(chords_m);
     // κ_m · L_m is the chord-space bend β_m.
@@ -211,7 +218,10 @@ pub fn arc_lengths(config: &JointConfiguration, geometry: &JointGeometry) -> Vec
             // cos(ψ_i − φ) = cos ψ_i cos φ + sin ψ_i sin φ
             let (cos, sin) = actuator_direction(i, n);
             config.length_m
-                - 0.5 * geometry.pitch_diameter_m * config.bend_rad * (cos * cos_phi + sin * sin_phi)
+                - 0.5
+                    * geometry.pitch_diameter_m
+                    * config.bend_rad
+                    * (cos * cos_phi + sin * sin_phi)
         })
         .collect()
 }
@@ -228,14 +238,24 @@ pub fn configuration_for_position(
     );
     let unreachable = |reason| ModelError::Unreachable { x, y, z, reason };
     if z <= 0.0 {
-        return Err(unreachable("z must be positive (the joint bends less than 90°)"));
+        return Err(unreachable(
+            "z must be positive (the joint bends less than 90°)",
+        ));
     }
     let rho = x.hypot(y);
     let curvature = 2.0 * rho / (rho * rho + z * z);
     let bend_rad = (curvature * z).atan2(1.0 - curvature * rho);
     check_bend(bend_rad, geometry)?;
-    let length_m = if curvature > 0.0 { bend_rad / curvature } else { z };
-    let direction_rad = if rho > 0.0 { normalise_direction(y.atan2(x)) } else { 0.0 };
+    let length_m = if curvature > 0.0 {
+        bend_rad / curvature
+    } else {
+        z
+    };
+    let direction_rad = if rho > 0.0 {
+        normalise_direction(y.atan2(x))
+    } else {
+        0.0
+    };
     Ok(JointConfiguration {
         length_m,
         curvature_per_m: curvature,

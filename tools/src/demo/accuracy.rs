@@ -132,7 +132,10 @@ impl Accuracy {
         };
         let Some(truth) = self.truth_near(device, truth_kind, t).cloned() else {
             if self.unmatched < 5 && std::env::var("DEMO_DEBUG").is_ok() {
-                let near = self.truth.get(&(device.to_owned(), truth_kind)).map(|s| (s.len(), s.back().map(|m| m.stamp().timestamp_ns)));
+                let near = self
+                    .truth
+                    .get(&(device.to_owned(), truth_kind))
+                    .map(|s| (s.len(), s.back().map(|m| m.stamp().timestamp_ns)));
                 eprintln!("unmatched {device} {truth_kind:?} t={t} truth={near:?}");
             }
             self.unmatched += 1;
@@ -149,8 +152,10 @@ impl Accuracy {
             }
             (AnyMessage::JointWrench(e), AnyMessage::JointWrench(t)) => {
                 self.force_z.add(e.force_z_n - t.force_z_n, t.force_z_n);
-                self.torque.add(e.torque_x_nm - t.torque_x_nm, t.torque_x_nm);
-                self.torque.add(e.torque_y_nm - t.torque_y_nm, t.torque_y_nm);
+                self.torque
+                    .add(e.torque_x_nm - t.torque_x_nm, t.torque_x_nm);
+                self.torque
+                    .add(e.torque_y_nm - t.torque_y_nm, t.torque_y_nm);
             }
             (AnyMessage::GraspState(e), AnyMessage::GraspState(t)) => {
                 if let (Some(es), Some(ts)) = (e.size_m, t.size_m) {
@@ -223,8 +228,16 @@ mod tests {
     fn position_error_is_matched_to_the_nearest_truth_in_time() {
         let mut acc = Accuracy::default();
         acc.add_truth("j1", FusedKind::Pose, pose(1_000_000_000, 0.0, Quality::Ok));
-        acc.add_truth("j1", FusedKind::Pose, pose(1_010_000_000, 0.010, Quality::Ok));
-        acc.add_estimate("j1", FusedKind::Pose, &pose(1_009_000_000, 0.013, Quality::Ok));
+        acc.add_truth(
+            "j1",
+            FusedKind::Pose,
+            pose(1_010_000_000, 0.010, Quality::Ok),
+        );
+        acc.add_estimate(
+            "j1",
+            FusedKind::Pose,
+            &pose(1_009_000_000, 0.013, Quality::Ok),
+        );
         assert!((acc.position.rmse().unwrap() - 0.003).abs() < 1e-12);
         assert!((acc.position_percent_of_length().unwrap() - 6.0).abs() < 1e-9);
     }
@@ -233,7 +246,11 @@ mod tests {
     fn estimates_without_truth_nearby_or_not_ok_are_not_scored() {
         let mut acc = Accuracy::default();
         acc.add_truth("j1", FusedKind::Pose, pose(0, 0.0, Quality::Ok));
-        acc.add_estimate("j1", FusedKind::Pose, &pose(MATCH_WINDOW_NS + 1, 0.0, Quality::Ok));
+        acc.add_estimate(
+            "j1",
+            FusedKind::Pose,
+            &pose(MATCH_WINDOW_NS + 1, 0.0, Quality::Ok),
+        );
         acc.add_estimate("j1", FusedKind::Pose, &pose(0, 0.0, Quality::Degraded));
         assert_eq!((acc.unmatched, acc.not_ok, acc.position.count), (1, 1, 0));
     }

@@ -15,7 +15,6 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use softmesh_edge::agent::{run_agent, SourceSet};
 use softmesh_edge::config::{RawAgentConfig, RawSim};
-use softmesh_fusion::model::FingerCalibration;
 use softmesh_fusion_service::RawServiceConfig;
 use softmesh_schema::codec::decode_any;
 use softmesh_schema::keys::{self, ParsedKey};
@@ -61,7 +60,10 @@ fn failed(what: &str) -> impl Fn(String) -> ToolError + '_ {
 
 pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
-        return Err(ToolError::Usage(format!("--duration must be positive, got {}", args.duration)));
+        return Err(ToolError::Usage(format!(
+            "--duration must be positive, got {}",
+            args.duration
+        )));
     }
     keys::validate_segment("site", &args.site).map_err(|e| ToolError::Usage(e.to_string()))?;
     let port = match args.port {
@@ -69,8 +71,15 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
         p => p,
     };
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    eprintln!("softmesh demo: training the shape classifier on {:.0} s of simulated grasps ...", args.train);
-    let trained = training::train_classifier(args.seed + 1000, args.train, &FingerCalibration::default())?;
+    // The robot is built from `seed`; tare, training and the run each get
+    // their own noise and object jitter.
+    let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
+    eprintln!("softmesh demo: tared the finger sensors (R0 per segment at zero pressure)");
+    eprintln!(
+        "  training the shape classifier on {:.0} s of simulated grasps ...",
+        args.train
+    );
+    let trained = training::train_classifier(args.seed, args.seed + 2, args.train, &calibration)?;
     eprintln!(
         "  {} labelled grasps, k = {} (5-fold cross-validation accuracy {:.1} %)",
         trained.samples,
@@ -79,12 +88,23 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     );
     let stop = interrupt_flag();
     let fusion_stop = Arc::new(AtomicBool::new(false));
-    let fusion = start_fusion(&args.site, &endpoint, trained.model, fusion_stop.clone())?;
+    let fusion = start_fusion(
+        &args.site,
+        &endpoint,
+        trained.model,
+        calibration,
+        fusion_stop.clone(),
+    )?;
     let viewer = ZenohTransport::open(&peer_of(&endpoint))?;
-    let mut fused = viewer.subscriber(&keys::fused_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
-    let mut truth = viewer.subscriber(&keys::truth_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
+    let mut fused = viewer
+        .subscriber(&keys::fused_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
+    let mut truth = viewer
+        .subscriber(&keys::truth_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
     let edge = start_edge(&args, &endpoint, fusion_stop.clone())?;
-    eprintln!("  edge agent (simulated robot, seed {}) and fusion process running; Zenoh on {endpoint}", args.seed);
+    eprintln!(
+        "  edge agent (simulated robot, seed {}) and fusion process running; Zenoh on {endpoint}",
+        args.seed
+    );
     let live = !args.no_live && std::io::IsTerminal::is_terminal(&std::io::stdout());
     let mut view = LiveView::new(live, args.duration);
     let mut accuracy = Accuracy::default();
@@ -99,7 +119,9 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     let interrupted = stop.load(Ordering::Relaxed);
     // Stops the edge agent (its shutdown watches this flag) and fusion.
     fusion_stop.store(true, Ordering::Relaxed);
-    let edge_result = edge.join().map_err(|_| ToolError::Failed("the edge agent panicked".into()))?;
+    let edge_result = edge
+        .join()
+        .map_err(|_| ToolError::Failed("the edge agent panicked".into()))?;
     let _ = fusion.join();
     view.finish();
     if let Err(e) = edge_result {
@@ -114,7 +136,7 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
 /// loopback port, so Zenoh's gossip connects every peer of the demo to
 /// every other (peers do not route for each other).
 fn peer_of(endpoint: &str) -> ZenohSettings {
-    ZenohSettings::loopback(vec!["tcp/127.0.0.1:0".into()], vec![endpoint.to_owned()])
+    ZenohSettings::loopback(vec![], vec![endpoint.to_owned()])
 }
 
 fn free_port() -> Result<u16, ToolError> {
@@ -161,6 +183,7 @@ fn start_fusion(
     site: &str,
     endpoint: &str,
     classifier: softmesh_fusion::classify::ShapeClassifier,
+    calibration: softmesh_fusion::model::ModelCalibration,
     stop: Arc<AtomicBool>,
 ) -> Result<std::thread::JoinHandle<()>, ToolError> {
     let text = format!(
@@ -182,9 +205,13 @@ joints = ["j1", "j2"]
 device = "gripper"
 "#
     );
-    let raw = RawServiceConfig::from_toml_str(&text, Path::new("demo")).map_err(|e| failed("fusion config")(e.to_string()))?;
-    let mut config = raw.resolve(Path::new(".")).map_err(|e| failed("fusion config")(e.to_string()))?;
+    let raw = RawServiceConfig::from_toml_str(&text, Path::new("demo"))
+        .map_err(|e| failed("fusion config")(e.to_string()))?;
+    let mut config = raw
+        .resolve(Path::new("."))
+        .map_err(|e| failed("fusion config")(e.to_string()))?;
     config.classifier = Some(classifier);
+    config.calibration = calibration;
     Ok(std::thread::Builder::new()
         .name("fusion".into())
         .spawn(move || {
@@ -197,7 +224,11 @@ device = "gripper"
 
 type EdgeHandle = std::thread::JoinHandle<Result<(), String>>;
 
-fn start_edge(args: &DemoArgs, endpoint: &str, stop: Arc<AtomicBool>) -> Result<EdgeHandle, ToolError> {
+fn start_edge(
+    args: &DemoArgs,
+    endpoint: &str,
+    stop: Arc<AtomicBool>,
+) -> Result<EdgeHandle, ToolError> {
     let raw = RawAgentConfig {
         site: Some(args.site.clone()),
         node: Some("edge-sim".into()),
@@ -205,13 +236,16 @@ fn start_edge(args: &DemoArgs, endpoint: &str, stop: Arc<AtomicBool>) -> Result<
         sim: Some(RawSim {
             preset: Some("demo".into()),
             seed: Some(args.seed),
+            run_seed: Some(args.seed + 3),
             duration_s: Some(args.duration + 1.0),
             realtime: Some(true),
             scenario_file: None,
         }),
         ..RawAgentConfig::default()
     };
-    let options = raw.options().map_err(|e| failed("edge config")(e.to_string()))?;
+    let options = raw
+        .options()
+        .map_err(|e| failed("edge config")(e.to_string()))?;
     let sources: SourceSet = raw
         .sources(Path::new("."))
         .map_err(|e| failed("edge sources")(e.to_string()))?;

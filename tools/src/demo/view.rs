@@ -36,12 +36,17 @@ impl LiveView {
     /// Keeps the newest message of each stream.
     pub fn record(&mut self, device: &str, kind: FusedKind, truth: bool, message: AnyMessage) {
         self.messages += 1;
-        self.latest.insert((device.to_owned(), kind, truth), message);
+        self.latest
+            .insert((device.to_owned(), kind, truth), message);
     }
 
     /// Redraws twice a second (live) or prints a progress line every 5 s.
     pub fn maybe_draw(&mut self, elapsed: Duration, accuracy: &Accuracy) {
-        let period = if self.live { Duration::from_millis(500) } else { Duration::from_secs(5) };
+        let period = if self.live {
+            Duration::from_millis(500)
+        } else {
+            Duration::from_secs(5)
+        };
         if self.last_draw.is_some_and(|t| elapsed < t + period) {
             return;
         }
@@ -54,7 +59,11 @@ impl LiveView {
                 "{}  {} messages, position RMSE {}",
                 progress_bar(t, self.duration_s),
                 self.messages,
-                accuracy.position.rmse().map(|r| format!("{:.2} mm", r * 1e3)).unwrap_or_else(|| "-".into())
+                accuracy
+                    .position
+                    .rmse()
+                    .map(|r| format!("{:.2} mm", r * 1e3))
+                    .unwrap_or_else(|| "-".into())
             );
         }
     }
@@ -70,19 +79,50 @@ impl LiveView {
         let mut out = String::from("\x1b[H\x1b[2J");
         out += &format!("softmesh demo  {}\n\n", progress_bar(t, self.duration_s));
         for joint in ["j1", "j2"] {
-            out += &format!("{joint} pose    est   {}\n", self.line(joint, FusedKind::Pose, false));
-            out += &format!("            truth {}\n", self.line(joint, FusedKind::Pose, true));
-            out += &format!("   wrench   est   {}\n", self.line(joint, FusedKind::Wrench, false));
-            out += &format!("            truth {}\n", self.line(joint, FusedKind::Wrench, true));
+            out += &format!(
+                "{joint} pose    est   {}\n",
+                self.line(joint, FusedKind::Pose, false)
+            );
+            out += &format!(
+                "            truth {}\n",
+                self.line(joint, FusedKind::Pose, true)
+            );
+            out += &format!(
+                "   wrench   est   {}\n",
+                self.line(joint, FusedKind::Wrench, false)
+            );
+            out += &format!(
+                "            truth {}\n",
+                self.line(joint, FusedKind::Wrench, true)
+            );
         }
-        out += &format!("arm chain   est   {}\n", self.line("arm", FusedKind::Chain, false));
-        out += &format!("            truth {}\n\n", self.line("arm", FusedKind::Chain, true));
+        out += &format!(
+            "arm chain   est   {}\n",
+            self.line("arm", FusedKind::Chain, false)
+        );
+        out += &format!(
+            "            truth {}\n\n",
+            self.line("arm", FusedKind::Chain, true)
+        );
         for finger in ["gripper.finger_a", "gripper.finger_b"] {
-            out += &format!("{finger:<17} est   {}\n", self.line(finger, FusedKind::Contact, false));
-            out += &format!("{:<17} truth {}\n", "", self.line(finger, FusedKind::Shape, true));
+            out += &format!(
+                "{finger:<17} est   {}\n",
+                self.line(finger, FusedKind::Contact, false)
+            );
+            out += &format!(
+                "{:<17} truth {}\n",
+                "",
+                self.line(finger, FusedKind::Shape, true)
+            );
         }
-        out += &format!("gripper grasp     est   {}\n", self.line("gripper", FusedKind::Grasp, false));
-        out += &format!("                  truth {}\n\n", self.line("gripper", FusedKind::Grasp, true));
+        out += &format!(
+            "gripper grasp     est   {}\n",
+            self.line("gripper", FusedKind::Grasp, false)
+        );
+        out += &format!(
+            "                  truth {}\n\n",
+            self.line("gripper", FusedKind::Grasp, true)
+        );
         out += &format!(
             "so far: position RMSE {}   size error {}   class {}   contact segments {}\n",
             fmt_mm(&accuracy.position),
@@ -118,11 +158,16 @@ fn progress_bar(t: f64, total: f64) -> String {
 }
 
 fn fmt_mm(series: &ErrorSeries) -> String {
-    series.rmse().map(|r| format!("{:.2} mm", r * 1e3)).unwrap_or_else(|| "-".into())
+    series
+        .rmse()
+        .map(|r| format!("{:.2} mm", r * 1e3))
+        .unwrap_or_else(|| "-".into())
 }
 
 fn fmt_percent(value: Option<f64>) -> String {
-    value.map(|v| format!("{:.1} %", v * 100.0)).unwrap_or_else(|| "-".into())
+    value
+        .map(|v| format!("{:.1} %", v * 100.0))
+        .unwrap_or_else(|| "-".into())
 }
 
 fn fmt_proportion(p: &Proportion) -> String {
@@ -167,7 +212,11 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
         println!("{summary}");
         return;
     }
-    let nrmse = |s: &ErrorSeries| s.nrmse().map(|v| format!("{:.1} %", v * 100.0)).unwrap_or_else(|| "-".into());
+    let nrmse = |s: &ErrorSeries| {
+        s.nrmse()
+            .map(|v| format!("{:.1} %", v * 100.0))
+            .unwrap_or_else(|| "-".into())
+    };
     println!(
         "softmesh demo: accuracy against the simulator's ground truth over {elapsed_s:.1} s{}",
         if interrupted { " (interrupted)" } else { "" }
@@ -175,18 +224,29 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
     println!(
         "  joint position RMSE     {}  ({} of joint length, {} estimates)",
         fmt_mm(&accuracy.position),
-        accuracy.position_percent_of_length().map(|p| format!("{p:.2} %")).unwrap_or_else(|| "-".into()),
+        accuracy
+            .position_percent_of_length()
+            .map(|p| format!("{p:.2} %"))
+            .unwrap_or_else(|| "-".into()),
         accuracy.position.count
     );
     println!(
         "  force F_z NRMSE         {}  (RMSE {})",
         nrmse(&accuracy.force_z),
-        accuracy.force_z.rmse().map(|r| format!("{r:.3} N")).unwrap_or_else(|| "-".into())
+        accuracy
+            .force_z
+            .rmse()
+            .map(|r| format!("{r:.3} N"))
+            .unwrap_or_else(|| "-".into())
     );
     println!(
         "  torque T_x, T_y NRMSE   {}  (RMSE {})",
         nrmse(&accuracy.torque),
-        accuracy.torque.rmse().map(|r| format!("{:.1} N·mm", r * 1e3)).unwrap_or_else(|| "-".into())
+        accuracy
+            .torque
+            .rmse()
+            .map(|r| format!("{:.1} N·mm", r * 1e3))
+            .unwrap_or_else(|| "-".into())
     );
     println!(
         "  object size error       {} mean |error|, {} mean  ({} estimates)",
@@ -194,8 +254,14 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
         fmt_percent(accuracy.size.mean()),
         accuracy.size.count
     );
-    println!("  shape class accuracy    {}", fmt_proportion(&accuracy.class));
-    println!("  contact per segment     {}", fmt_proportion(&accuracy.contact_segments));
+    println!(
+        "  shape class accuracy    {}",
+        fmt_proportion(&accuracy.class)
+    );
+    println!(
+        "  contact per segment     {}",
+        fmt_proportion(&accuracy.contact_segments)
+    );
     println!(
         "  ({} estimates flagged degraded/invalid, {} without truth nearby)",
         accuracy.not_ok, accuracy.unmatched

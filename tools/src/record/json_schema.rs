@@ -148,7 +148,11 @@ fn fields(kind: MessageKind) -> Vec<Field> {
 fn actuator_sample() -> Vec<Field> {
     vec![
         stamp(),
-        field("pressure_pa", "chamber pressure relative to ambient [Pa]", Shape::Number),
+        field(
+            "pressure_pa",
+            "chamber pressure relative to ambient [Pa]",
+            Shape::Number,
+        ),
         field("range_m", "laser range [m]", Shape::Number),
         status(),
     ]
@@ -162,7 +166,11 @@ fn resistance_sample() -> Vec<Field> {
             "segment resistances, base to tip [Ω]",
             list(Shape::Number, 1, ResistanceSample::MAX_SEGMENTS),
         ),
-        field("pressure_pa", "finger pressure relative to ambient [Pa]", Shape::Number),
+        field(
+            "pressure_pa",
+            "finger pressure relative to ambient [Pa]",
+            Shape::Number,
+        ),
         status(),
     ]
 }
@@ -175,13 +183,25 @@ fn joint_pose() -> Vec<Field> {
         field("length_m", "centreline length [m]", Shape::Number),
         field("curvature_per_m", "curvature [1/m]", Shape::Number),
         field("bend_rad", "bend angle [rad]", Shape::Number),
-        field("direction_rad", "bending direction from +x [rad]", Shape::Number),
-        field("position_m", "top-plate centre in the base frame [m]", vector(3)),
+        field(
+            "direction_rad",
+            "bending direction from +x [rad]",
+            Shape::Number,
+        ),
+        field(
+            "position_m",
+            "top-plate centre in the base frame [m]",
+            vector(3),
+        ),
         field("rotation", "top-plate rotation, row-major 3x3", rotation()),
         field(
             "arc_lengths_m",
             "actuator arc lengths [m]",
-            list(Shape::Number, JointPose::MIN_ACTUATORS, JointPose::MAX_ACTUATORS),
+            list(
+                Shape::Number,
+                JointPose::MIN_ACTUATORS,
+                JointPose::MAX_ACTUATORS,
+            ),
         ),
     ]
 }
@@ -199,8 +219,16 @@ fn joint_wrench() -> Vec<Field> {
 
 fn finger_shape() -> Vec<Field> {
     let segment = Shape::Object(vec![
-        field("pressure_curvature_per_m", "κ from pressure [1/m]", Shape::Number),
-        field("resistance_curvature_per_m", "κ from resistance [1/m]", Shape::Number),
+        field(
+            "pressure_curvature_per_m",
+            "κ from pressure [1/m]",
+            Shape::Number,
+        ),
+        field(
+            "resistance_curvature_per_m",
+            "κ from resistance [1/m]",
+            Shape::Number,
+        ),
         field("delta_curvature_per_m", "κ_p − κ_r [1/m]", Shape::Number),
         field("contact", "Δκ exceeded the contact threshold", Shape::Bool),
     ]);
@@ -288,7 +316,13 @@ fn chain_pose() -> Vec<Field> {
 
 fn health() -> Vec<Field> {
     let stream = Shape::Object(vec![
-        field("name", "stream name", Shape::Text { max_len: health::MAX_NAME_LEN }),
+        field(
+            "name",
+            "stream name",
+            Shape::Text {
+                max_len: health::MAX_NAME_LEN,
+            },
+        ),
         field("rate_hz", "measured rate [Hz]", Shape::Number),
         field("good", "good samples", timestamp()),
         field("bad", "bad samples", timestamp()),
@@ -298,7 +332,9 @@ fn health() -> Vec<Field> {
         field(
             "interface",
             "CAN interface",
-            Shape::Text { max_len: health::MAX_INTERFACE_LEN },
+            Shape::Text {
+                max_len: health::MAX_INTERFACE_LEN,
+            },
         ),
         field(
             "state",
@@ -313,9 +349,19 @@ fn health() -> Vec<Field> {
     ]);
     vec![
         stamp(),
-        field("node", "reporting node", Shape::Text { max_len: health::MAX_NAME_LEN }),
+        field(
+            "node",
+            "reporting node",
+            Shape::Text {
+                max_len: health::MAX_NAME_LEN,
+            },
+        ),
         field("uptime_s", "node uptime [s]", Shape::Number),
-        field("streams", "per-stream rates", list(stream, 0, health::MAX_STREAMS)),
+        field(
+            "streams",
+            "per-stream rates",
+            list(stream, 0, health::MAX_STREAMS),
+        ),
         field("buses", "per-bus counters", list(bus, 0, health::MAX_BUSES)),
     ]
 }

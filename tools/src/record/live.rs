@@ -85,7 +85,9 @@ impl Subscriptions {
         for key in keys {
             let subscriber = zenoh.subscriber(key)?;
             let (sender, stop) = (sender.clone(), stop.clone());
-            threads.push(std::thread::spawn(move || forward(subscriber, sender, stop)));
+            threads.push(std::thread::spawn(move || {
+                forward(subscriber, sender, stop)
+            }));
         }
         Ok(Self {
             incoming,
@@ -130,7 +132,8 @@ pub struct StopWhen<'a> {
 
 impl StopWhen<'_> {
     fn now(&self) -> bool {
-        self.interrupted.load(Ordering::Relaxed) || self.deadline.is_some_and(|d| Instant::now() >= d)
+        self.interrupted.load(Ordering::Relaxed)
+            || self.deadline.is_some_and(|d| Instant::now() >= d)
     }
 }
 

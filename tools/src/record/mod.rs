@@ -76,7 +76,10 @@ pub struct ReplayArgs {
 /// Records the mesh into an MCAP file until Ctrl-C or `--duration`.
 pub fn run_record(args: RecordArgs) -> Result<(), ToolError> {
     let keys = subscription_keys(&args.keys, &args.mesh.site)?;
-    let duration = args.duration.map(|s| seconds("--duration", s)).transpose()?;
+    let duration = args
+        .duration
+        .map(|s| seconds("--duration", s))
+        .transpose()?;
     let zenoh = args.mesh.open()?;
     let file = DurableFile::create(&args.output).map_err(|e| file_error(&args.output, e))?;
     let mut recorder = Recorder::new(file).map_err(|e| file_error(&args.output, e))?;
@@ -93,15 +96,30 @@ pub fn run_record(args: RecordArgs) -> Result<(), ToolError> {
         args.output.display()
     );
     let mut undecodable = live::Undecodable::default();
-    let outcome = live::record_until_stopped(&mut recorder, &subscriptions, &stop, &mut undecodable);
+    let outcome =
+        live::record_until_stopped(&mut recorder, &subscriptions, &stop, &mut undecodable);
     drop(subscriptions);
-    let (mut file, stats) = recorder.finish().map_err(|e| file_error(&args.output, e))?;
-    file.sync().map_err(|e| file_error(&args.output, e))?;
-    eprintln!("{} into {}", progress_line(stats, undecodable.count), args.output.display());
+    finish_recording(recorder, &args.output, &undecodable)?;
+    outcome
+}
+
+/// Writes the summary and footer, syncs the file and reports the totals.
+fn finish_recording(
+    recorder: Recorder<DurableFile>,
+    path: &Path,
+    undecodable: &live::Undecodable,
+) -> Result<(), ToolError> {
+    let (mut file, stats) = recorder.finish().map_err(|e| file_error(path, e))?;
+    file.sync().map_err(|e| file_error(path, e))?;
+    eprintln!(
+        "{} into {}",
+        progress_line(stats, undecodable.count),
+        path.display()
+    );
     if let Some(first) = &undecodable.first {
         eprintln!("first undecodable payload: {first}");
     }
-    outcome
+    Ok(())
 }
 
 /// Plays a recording back onto the mesh (Zenoh only).
@@ -171,8 +189,11 @@ fn key_filters(texts: &[String]) -> Result<Vec<KeyExpr>, ToolError> {
 
 /// A non-negative, finite number of seconds given as `option`.
 fn seconds(option: &str, value: f64) -> Result<Duration, ToolError> {
-    Duration::try_from_secs_f64(value)
-        .map_err(|_| ToolError::Usage(format!("{option} must be a finite number of seconds >= 0, got {value}")))
+    Duration::try_from_secs_f64(value).map_err(|_| {
+        ToolError::Usage(format!(
+            "{option} must be a finite number of seconds >= 0, got {value}"
+        ))
+    })
 }
 
 fn file_error(path: &Path, e: impl std::fmt::Display) -> ToolError {

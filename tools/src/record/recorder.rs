@@ -86,7 +86,8 @@ impl<W: Write + Seek> Recorder<W> {
             log_time: received_ns,
             publish_time: message.stamp().timestamp_ns,
         };
-        self.writer.write_to_known_channel(&header, json.as_bytes())?;
+        self.writer
+            .write_to_known_channel(&header, json.as_bytes())?;
         self.stats.messages += 1;
         self.stats.bytes += json.len() as u64;
         Ok(())
@@ -114,7 +115,11 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// The channel of `topic` (declaring it, and the schema of `kind`, on
     /// first use) and the sequence number of its next message.
-    fn channel_for(&mut self, topic: &str, kind: MessageKind) -> Result<(u16, u32), RecordingError> {
+    fn channel_for(
+        &mut self,
+        topic: &str,
+        kind: MessageKind,
+    ) -> Result<(u16, u32), RecordingError> {
         if !self.channels.contains_key(topic) {
             let schema_id = self.schema_for(kind)?;
             let metadata = BTreeMap::from([(
@@ -146,9 +151,11 @@ impl<W: Write + Seek> Recorder<W> {
         if let Some(&id) = self.schemas.get(&kind) {
             return Ok(id);
         }
-        let id = self
-            .writer
-            .add_schema(kind.schema_name(), SCHEMA_ENCODING, &json_schema_bytes(kind))?;
+        let id = self.writer.add_schema(
+            kind.schema_name(),
+            SCHEMA_ENCODING,
+            &json_schema_bytes(kind),
+        )?;
         self.schemas.insert(kind, id);
         Ok(id)
     }

@@ -48,7 +48,10 @@ pub fn selected(topic: &str, filters: &[KeyExpr]) -> bool {
 }
 
 /// The messages of `messages` that `filters` select, in receive-time order.
-pub fn playlist<'a>(messages: &'a [RecordedMessage], filters: &[KeyExpr]) -> Vec<&'a RecordedMessage> {
+pub fn playlist<'a>(
+    messages: &'a [RecordedMessage],
+    filters: &[KeyExpr],
+) -> Vec<&'a RecordedMessage> {
     let mut list: Vec<&RecordedMessage> = messages
         .iter()
         .filter(|m| selected(&m.topic, filters))
@@ -99,7 +102,11 @@ pub fn play_once(
             }
         }
         if last_progress.elapsed() >= PROGRESS_INTERVAL {
-            eprintln!("replayed {} of {} messages", stats.published, playlist.len());
+            eprintln!(
+                "replayed {} of {} messages",
+                stats.published,
+                playlist.len()
+            );
             last_progress = Instant::now();
         }
     }

@@ -57,13 +57,24 @@ fn run_manova(args: &ManovaArgs, out: &mut impl Write) -> Result<(), ToolError> 
     let groups = groups_by_label(&table);
     let manova = one_way_manova(&groups).map_err(|e| ToolError::File {
         path: args.file.clone(),
-        detail: e.to_string(),
+        detail: describe_manova_error(&e, &table),
     })?;
     let report = report::ManovaReport::new(&manova, &table.label_name, &table.feature_names);
     if args.json {
         report::write_json(&report, out)
     } else {
         report::write_table(&report, out)
+    }
+}
+
+/// The error, naming the feature column when one is at fault.
+fn describe_manova_error(err: &ManovaError, table: &FeatureTable) -> String {
+    match err {
+        ManovaError::SingularWithin { feature } => match table.feature_names.get(*feature) {
+            Some(name) => format!("{err} (feature {feature} is column {name:?})"),
+            None => err.to_string(),
+        },
+        _ => err.to_string(),
     }
 }
 

@@ -95,8 +95,12 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             quality: Quality::Ok,
             contact: true,
             fingers_in_contact: vec![true, true],
-            size_m: if seq % 2 == 0 { Some(0.042) } else { None },
-            shape: (seq % 2 == 0).then_some(ShapeEstimate {
+            size_m: if seq.is_multiple_of(2) {
+                Some(0.042)
+            } else {
+                None
+            },
+            shape: seq.is_multiple_of(2).then_some(ShapeEstimate {
                 class: ShapeClass::Square,
                 confidence: 0.8,
             }),

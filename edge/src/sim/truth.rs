@@ -1,0 +1,117 @@
+//! Ground truth in the fused message types, so estimates and truth compare
+//! field by field.
+
+use softmesh_schema::{
+    ChainPose, FingerShape, GraspState, JointPose, JointWrench, Quality, SegmentState,
+    ShapeEstimate, Stamp,
+};
+
+use super::gripper::{FingerTruth, GripperSample};
+
+/// Most centreline points a `FingerShape` may carry (schema bound).
+const MAX_CENTRELINE_POINTS: usize = 256;
+use super::manipulator::{JointTruth, ManipulatorSample};
+
+/// The true pose of a joint.
+pub fn joint_pose(stamp: Stamp, truth: &JointTruth) -> JointPose {
+    let bend = truth.config.bend_rad();
+    JointPose {
+        stamp,
+        inputs: Vec::new(),
+        quality: Quality::Ok,
+        length_m: truth.config.length_m,
+        curvature_per_m: bend / truth.config.length_m,
+        bend_rad: bend,
+        direction_rad: if bend > 0.0 {
+            truth.config.direction_rad()
+        } else {
+            0.0
+        },
+        position_m: truth.position_m,
+        rotation: truth.rotation,
+        arc_lengths_m: truth.arc_lengths_m.to_vec(),
+    }
+}
+
+/// The external wrench a joint balances.
+pub fn joint_wrench(stamp: Stamp, truth: &JointTruth) -> JointWrench {
+    JointWrench {
+        stamp,
+        inputs: Vec::new(),
+        quality: Quality::Ok,
+        force_z_n: truth.wrench.force_z_n,
+        torque_x_nm: truth.wrench.torque_x_nm,
+        torque_y_nm: truth.wrench.torque_y_nm,
+    }
+}
+
+/// The true chain pose.
+pub fn chain_pose(stamp: Stamp, sample: &ManipulatorSample) -> ChainPose {
+    ChainPose {
+        stamp,
+        inputs: Vec::new(),
+        quality: Quality::Ok,
+        joints: sample.frames.clone(),
+        tip: sample.tip,
+    }
+}
+
+/// The true shape of a finger. Per segment, `pressure_curvature_per_m` is
+/// the curvature the finger would have at this pressure without contact,
+/// `resistance_curvature_per_m` its actual curvature, `delta` their
+/// difference and `contact` whether the segment touches the object.
+pub fn finger_shape(stamp: Stamp, truth: &FingerTruth) -> FingerShape {
+    let segments = truth
+        .free_curvature_per_m
+        .iter()
+        .zip(&truth.curvature_per_m)
+        .zip(&truth.contact)
+        .map(|((&free, &actual), &contact)| SegmentState {
+            pressure_curvature_per_m: free,
+            resistance_curvature_per_m: actual,
+            delta_curvature_per_m: free - actual,
+            contact,
+        })
+        .collect();
+    let centreline_m = thin_out(&truth.centreline_m, MAX_CENTRELINE_POINTS);
+    FingerShape {
+        stamp,
+        inputs: Vec::new(),
+        quality: Quality::Ok,
+        segments,
+        tip_m: *truth.centreline_m.last().unwrap_or(&[0.0, 0.0]),
+        centreline_m,
+    }
+}
+
+/// The true grasp: contact per finger, and the size and class of the
+/// object in place (`None` between grasps, whether touched or not).
+pub fn grasp_state(stamp: Stamp, sample: &GripperSample) -> GraspState {
+    let fingers_in_contact: Vec<bool> = sample
+        .fingers
+        .iter()
+        .map(|f| f.contact.iter().any(|&c| c))
+        .collect();
+    GraspState {
+        stamp,
+        inputs: Vec::new(),
+        quality: Quality::Ok,
+        contact: fingers_in_contact.iter().all(|&c| c),
+        fingers_in_contact,
+        size_m: sample.object.map(|o| o.size_m),
+        shape: sample.object.map(|o| ShapeEstimate {
+            class: o.shape,
+            confidence: 1.0,
+        }),
+    }
+}
+
+/// At most `max` points, keeping the first and the last.
+fn thin_out(points: &[[f64; 2]], max: usize) -> Vec<[f64; 2]> {
+    if points.len() <= max || max < 2 {
+        return points.to_vec();
+    }
+    (0..max)
+        .map(|k| points[k * (points.len() - 1) / (max - 1)])
+        .collect()
+}
