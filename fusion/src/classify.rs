@@ -240,7 +240,15 @@ impl ShapeClassifier {
             .enumerate()
             .map(|(i, (p, _))| (squared_distance(p, query), i))
             .collect();
-        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // The order is total (distance, then index), so partitioning off the
+        // k nearest and sorting only those gives the same k, in the same order,
+        // as sorting everything.
+        let order = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        let k = self.k.min(ranked.len());
+        if k > 0 && k < ranked.len() {
+            ranked.select_nth_unstable_by(k - 1, order);
+        }
+        ranked[..k].sort_by(order);
         ranked
             .iter()
             .take(self.k)

@@ -133,10 +133,18 @@ impl JointChannel {
         stamp: Stamp,
         faulted: bool,
     ) -> Result<JointUpdate, ModelError> {
-        let chords: Vec<f64> = set.iter().map(|p| p.sample.chord_m).collect();
-        let pressures: Vec<f64> = set.iter().map(|p| p.sample.pressure_pa).collect();
+        // A joint has at most `JointPose::MAX_ACTUATORS` actuators (the
+        // calibration checks it): chords and pressures stay on the stack.
+        let n = set.len().min(JointPose::MAX_ACTUATORS);
+        let mut chords = [0.0; JointPose::MAX_ACTUATORS];
+        let mut pressures = [0.0; JointPose::MAX_ACTUATORS];
+        for (i, p) in set.iter().take(n).enumerate() {
+            chords[i] = p.sample.chord_m;
+            pressures[i] = p.sample.pressure_pa;
+        }
+        let (chords, pressures) = (&chords[..n], &pressures[..n]);
         let inputs: Vec<InputRef> = set.iter().map(|p| p.sample.input.clone()).collect();
-        let (config, arcs) = configuration_from_chords(&chords, &calibration.joint)?;
+        let (config, arcs) = configuration_from_chords(chords, &calibration.joint)?;
         let quality = if !within_workspace(&config, &calibration.actuator, &calibration.workspace) {
             Quality::Invalid
         } else if faulted {
@@ -147,7 +155,7 @@ impl JointChannel {
         let wrench = joint_wrench(
             &config,
             &arcs,
-            &pressures,
+            pressures,
             &calibration.joint,
             &calibration.actuator,
         )

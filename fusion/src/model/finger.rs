@@ -297,12 +297,19 @@ pub fn sample_centreline(
     points.push([base.x_m, base.y_m]);
     let mut start = base;
     for arc in arcs {
+        let mut last = None;
         for k in 1..=per {
             let s = arc.length_m * k as f64 / per as f64;
             let p = advance_along_arc(start, arc.curvature_per_m, s);
             points.push([p.x_m, p.y_m]);
+            last = Some((s, p));
         }
-        start = advance_along_arc(start, arc.curvature_per_m, arc.length_m);
+        // The last sample is the segment's end whenever s came out as the
+        // length itself (always for power-of-two counts): reuse it.
+        start = match last {
+            Some((s, p)) if s.to_bits() == arc.length_m.to_bits() => p,
+            _ => advance_along_arc(start, arc.curvature_per_m, arc.length_m),
+        };
     }
     points
 }
@@ -337,11 +344,12 @@ pub fn estimate_finger(
             })
         })
         .collect::<Result<Vec<_>, ModelError>>()?;
-    let arcs: Vec<SegmentArc> = segments.iter().map(|s| s.resistance).collect();
-    Ok(FingerEstimate {
-        tip: finger_tip(PlanarPose::default(), &arcs),
-        segments,
-    })
+    // The same fold as `finger_tip` over the measured arcs, without
+    // collecting them first.
+    let tip = segments.iter().fold(PlanarPose::default(), |pose, s| {
+        advance_along_arc(pose, s.resistance.curvature_per_m, s.resistance.length_m)
+    });
+    Ok(FingerEstimate { tip, segments })
 }
 
 /// Pose of a finger-frame pose in the palm frame (finger bases on the x axis,

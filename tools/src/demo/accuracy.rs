@@ -131,13 +131,6 @@ impl Accuracy {
             other => other,
         };
         let Some(truth) = self.truth_near(device, truth_kind, t).cloned() else {
-            if self.unmatched < 5 && std::env::var("DEMO_DEBUG").is_ok() {
-                let near = self
-                    .truth
-                    .get(&(device.to_owned(), truth_kind))
-                    .map(|s| (s.len(), s.back().map(|m| m.stamp().timestamp_ns)));
-                eprintln!("unmatched {device} {truth_kind:?} t={t} truth={near:?}");
-            }
             self.unmatched += 1;
             return;
         };

@@ -212,14 +212,14 @@ device = "gripper"
         .map_err(|e| failed("fusion config")(e.to_string()))?;
     config.classifier = Some(classifier);
     config.calibration = calibration;
-    Ok(std::thread::Builder::new()
+    std::thread::Builder::new()
         .name("fusion".into())
         .spawn(move || {
             if let Err(e) = softmesh_fusion_service::run(config, stop) {
                 eprintln!("softmesh demo: fusion process failed: {e}");
             }
         })
-        .map_err(|e| failed("fusion thread")(e.to_string()))?)
+        .map_err(|e| failed("fusion thread")(e.to_string()))
 }
 
 type EdgeHandle = std::thread::JoinHandle<Result<(), String>>;

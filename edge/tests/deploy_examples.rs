@@ -1,0 +1,50 @@
+//! The documented agent configs in deploy/examples parse, name valid
+//! identities, and their sources are what they say.
+
+use std::path::{Path, PathBuf};
+
+use softmesh_edge::config::{mapping, RawAgentConfig};
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples").join(name)
+}
+
+#[test]
+fn joint_on_can_example_parses_with_four_boards_of_j1() {
+    let raw = RawAgentConfig::from_file(&example("joint-can.toml")).unwrap();
+    assert_eq!(raw.options().unwrap().node, "edge-joint");
+    assert_eq!(raw.can.len(), 1);
+    let boards = mapping(&raw.can[0].board).unwrap();
+    let streams: Vec<_> = boards.streams().into_iter().collect();
+    assert_eq!(streams.len(), 4, "{streams:?}");
+    // Opening the live bus fails here (no SocketCAN), with a message saying so.
+    let err = match raw.sources(Path::new(".")) {
+        Err(e) => e.to_string(),
+        Ok(_) => String::from("opened"),
+    };
+    assert!(err.contains("SocketCAN") || err == "opened", "{err}");
+}
+
+#[test]
+fn gripper_on_serial_example_parses_and_opens_its_board() {
+    let raw = RawAgentConfig::from_file(&example("gripper-serial.toml")).unwrap();
+    assert_eq!(raw.serial.len(), 1);
+    let sources = raw.sources(Path::new(".")).expect("a serial source opens lazily");
+    let streams: Vec<_> = sources.infos()[0].streams.clone();
+    assert_eq!(streams.len(), 2, "{streams:?}");
+}
+
+#[test]
+fn sim_example_parses_and_builds_the_demo_robot() {
+    let raw = RawAgentConfig::from_file(&example("sim.toml")).unwrap();
+    let sources = raw.sources(Path::new(".")).unwrap();
+    let devices: std::collections::BTreeSet<_> =
+        sources.infos()[0].streams.iter().map(|(d, _)| d.clone()).collect();
+    assert_eq!(devices.into_iter().collect::<Vec<_>>(), ["gripper", "j1", "j2"]);
+}
+
+#[test]
+fn an_unknown_key_in_an_agent_config_is_an_error_naming_it() {
+    let err = RawAgentConfig::from_toml_str("nod = \"x\"\n", Path::new("x.toml")).unwrap_err();
+    assert!(err.to_string().contains("nod"), "{err}");
+}

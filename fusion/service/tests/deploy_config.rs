@@ -1,0 +1,35 @@
+//! The documented fusion config in deploy/ parses and resolves.
+
+use std::path::Path;
+
+use softmesh_fusion_service::config::IngestTransport;
+use softmesh_fusion_service::RawServiceConfig;
+
+#[test]
+fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fusion.toml");
+    let raw = RawServiceConfig::from_file(&path).expect("deploy/fusion.toml parses");
+    let config = raw.resolve(path.parent().unwrap()).expect("and resolves");
+    assert_eq!(config.node, "fusion");
+    assert_eq!(config.ingest, IngestTransport::Auto);
+    assert_eq!(config.engine.site, "lab");
+    let joints: Vec<_> = config.engine.joints.iter().map(|j| j.device.as_str()).collect();
+    assert_eq!(joints, ["j1", "j2"]);
+    assert_eq!(config.engine.chains[0].joints, ["j1", "j2"]);
+    assert_eq!(config.engine.grippers[0].device, "gripper");
+    assert!(config.classifier.is_none());
+}
+
+#[test]
+fn an_unknown_key_in_the_fusion_config_is_an_error_naming_it() {
+    let err = RawServiceConfig::from_toml_str("nodes = \"x\"\n", Path::new("x.toml")).unwrap_err();
+    assert!(err.to_string().contains("nodes"), "{err}");
+}
+
+#[test]
+fn deploy_router_json5_is_a_valid_zenoh_router_config() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/router.json5");
+    let config = zenoh::Config::from_file(&path).expect("deploy/router.json5 is a Zenoh config");
+    let text = format!("{config}");
+    assert!(text.contains("router"), "{text}");
+}

@@ -1,0 +1,62 @@
+//! Co-located edge agent and fusion process exchange raw samples over
+//! iceoryx2 shared memory: with raw samples kept off Zenoh entirely, fused
+//! poses still appear, and the fusion process's health says every sample
+//! came in over iceoryx2.
+
+use std::time::Duration;
+
+use softmesh_schema::codec;
+use softmesh_schema::{keys, FusedKind, Health, JointPose};
+use softmesh_tests::{bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc};
+use softmesh_transport::{Subscriber, Transport};
+
+#[test]
+fn with_raw_samples_off_zenoh_fusion_ingests_them_over_iceoryx2() {
+    let site = unique_site("iceoryx");
+    let port = free_port();
+    let config = temp_file(
+        "fusion.toml",
+        &format!(
+            "ingest = \"auto\"\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
+            endpoint(port)
+        ),
+    );
+    let _fusion = Proc::spawn("fusion", &bin("softmesh-fusion"), &["--config".into(), config.display().to_string()]);
+    let observer = test_session(&endpoint(port));
+    let mut poses = observer.subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap()).unwrap();
+    let mut health = observer.subscriber(&keys::health(&site, "fusion").unwrap()).unwrap();
+    let mut raw_on_zenoh = observer.subscriber(&keys::raw_all(&site).unwrap()).unwrap();
+    let _edge = Proc::spawn(
+        "edge",
+        &bin("softmesh-edge"),
+        &[
+            "--sim".into(),
+            "joint".into(),
+            "--site".into(),
+            site.clone(),
+            "--no-zenoh-raw".into(),
+            "--zenoh-connect".into(),
+            endpoint(port),
+        ],
+    );
+    let pose = eventually(Duration::from_secs(30), || {
+        poses.recv_timeout(Duration::from_millis(100)).unwrap().map(|e| codec::decode::<JointPose>(&e.payload).unwrap())
+    })
+    .expect("fused poses appear while raw samples travel only over shared memory");
+    assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
+    let routes = eventually(Duration::from_secs(10), || {
+        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
+        let report: Health = codec::decode(&e.payload).unwrap();
+        let count = |name: &str| report.streams.iter().find(|s| s.name == name).map(|s| s.good);
+        match count("ingest.iceoryx2") {
+            Some(n) if n > 0 => Some((n, count("ingest.zenoh").unwrap_or(0))),
+            _ => None,
+        }
+    })
+    .expect("fusion health reports samples received over iceoryx2");
+    assert_eq!(routes.1, 0, "no raw sample came over Zenoh: {routes:?}");
+    assert!(
+        raw_on_zenoh.try_recv().unwrap().is_none(),
+        "raw samples must not be on Zenoh in this test"
+    );
+}
