@@ -89,6 +89,10 @@ pub struct Accuracy {
     pub position: ErrorSeries,
     /// Sum of matched true joint lengths, for the error as % of length.
     joint_length_sum: f64,
+    /// Manipulator tip position error [m].
+    pub chain_tip: ErrorSeries,
+    /// Fingertip position error [m] (finger frame).
+    pub finger_tip: ErrorSeries,
     pub force_z: ErrorSeries,
     pub torque: ErrorSeries,
     /// Size error as a fraction of the true size.
@@ -136,11 +140,7 @@ impl Accuracy {
         };
         match (estimate, &truth) {
             (AnyMessage::JointPose(e), AnyMessage::JointPose(t)) => {
-                let d: f64 = (0..3)
-                    .map(|i| (e.position_m[i] - t.position_m[i]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                self.position.add(d, t.length_m);
+                self.position.add(distance(&e.position_m, &t.position_m), t.length_m);
                 self.joint_length_sum += t.length_m;
             }
             (AnyMessage::JointWrench(e), AnyMessage::JointWrench(t)) => {
@@ -162,6 +162,13 @@ impl Accuracy {
                     }
                 }
             }
+            (AnyMessage::ChainPose(e), AnyMessage::ChainPose(t)) => {
+                let d = distance(&e.tip.position_m, &t.tip.position_m);
+                self.chain_tip.add(d, 0.0);
+            }
+            (AnyMessage::FingerShape(e), AnyMessage::FingerShape(t)) => {
+                self.finger_tip.add(distance(&e.tip_m, &t.tip_m), 0.0);
+            }
             (AnyMessage::ContactState(e), AnyMessage::FingerShape(t)) => {
                 for (est, truth) in e.segments_in_contact.iter().zip(&t.segments) {
                     self.contact_segments.add(*est == truth.contact);
@@ -179,6 +186,10 @@ impl Accuracy {
             .filter(|_| mean_length > 0.0)
             .map(|r| 100.0 * r / mean_length)
     }
+}
+
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
 }
 
 fn quality(message: &AnyMessage) -> Quality {

@@ -193,6 +193,8 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
             "position_rmse_mm": accuracy.position.rmse().map(|r| r * 1e3),
             "position_rmse_percent_of_length": accuracy.position_percent_of_length(),
             "position_samples": accuracy.position.count,
+            "chain_tip_rmse_mm": accuracy.chain_tip.rmse().map(|r| r * 1e3),
+            "fingertip_rmse_mm": accuracy.finger_tip.rmse().map(|r| r * 1e3),
             "force_z_nrmse": accuracy.force_z.nrmse(),
             "force_z_rmse_n": accuracy.force_z.rmse(),
             "torque_nrmse": accuracy.torque.nrmse(),
@@ -229,6 +231,16 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
             .map(|p| format!("{p:.2} %"))
             .unwrap_or_else(|| "-".into()),
         accuracy.position.count
+    );
+    println!(
+        "  manipulator tip RMSE    {}  ({} estimates)",
+        fmt_mm(&accuracy.chain_tip),
+        accuracy.chain_tip.count
+    );
+    println!(
+        "  fingertip RMSE          {}  ({} estimates)",
+        fmt_mm(&accuracy.finger_tip),
+        accuracy.finger_tip.count
     );
     println!(
         "  force F_z NRMSE         {}  (RMSE {})",
