@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use softmesh_edge::config::{mapping, RawAgentConfig};
 
 fn example(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../deploy/examples")
+        .join(name)
 }
 
 #[test]
@@ -29,7 +31,9 @@ fn joint_on_can_example_parses_with_four_boards_of_j1() {
 fn gripper_on_serial_example_parses_and_opens_its_board() {
     let raw = RawAgentConfig::from_file(&example("gripper-serial.toml")).unwrap();
     assert_eq!(raw.serial.len(), 1);
-    let sources = raw.sources(Path::new(".")).expect("a serial source opens lazily");
+    let sources = raw
+        .sources(Path::new("."))
+        .expect("a serial source opens lazily");
     let streams: Vec<_> = sources.infos()[0].streams.clone();
     assert_eq!(streams.len(), 2, "{streams:?}");
 }
@@ -38,9 +42,15 @@ fn gripper_on_serial_example_parses_and_opens_its_board() {
 fn sim_example_parses_and_builds_the_demo_robot() {
     let raw = RawAgentConfig::from_file(&example("sim.toml")).unwrap();
     let sources = raw.sources(Path::new(".")).unwrap();
-    let devices: std::collections::BTreeSet<_> =
-        sources.infos()[0].streams.iter().map(|(d, _)| d.clone()).collect();
-    assert_eq!(devices.into_iter().collect::<Vec<_>>(), ["gripper", "j1", "j2"]);
+    let devices: std::collections::BTreeSet<_> = sources.infos()[0]
+        .streams
+        .iter()
+        .map(|(d, _)| d.clone())
+        .collect();
+    assert_eq!(
+        devices.into_iter().collect::<Vec<_>>(),
+        ["gripper", "j1", "j2"]
+    );
 }
 
 #[test]

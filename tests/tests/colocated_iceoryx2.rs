@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use softmesh_schema::codec;
 use softmesh_schema::{keys, FusedKind, Health, JointPose};
-use softmesh_tests::{bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc};
+use softmesh_tests::{
+    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc,
+};
 use softmesh_transport::{Subscriber, Transport};
 
 #[test]
@@ -21,10 +23,18 @@ fn with_raw_samples_off_zenoh_fusion_ingests_them_over_iceoryx2() {
             endpoint(port)
         ),
     );
-    let _fusion = Proc::spawn("fusion", &bin("softmesh-fusion"), &["--config".into(), config.display().to_string()]);
+    let _fusion = Proc::spawn(
+        "fusion",
+        &bin("softmesh-fusion"),
+        &["--config".into(), config.display().to_string()],
+    );
     let observer = test_session(&endpoint(port));
-    let mut poses = observer.subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap()).unwrap();
-    let mut health = observer.subscriber(&keys::health(&site, "fusion").unwrap()).unwrap();
+    let mut poses = observer
+        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
+        .unwrap();
+    let mut health = observer
+        .subscriber(&keys::health(&site, "fusion").unwrap())
+        .unwrap();
     let mut raw_on_zenoh = observer.subscriber(&keys::raw_all(&site).unwrap()).unwrap();
     let _edge = Proc::spawn(
         "edge",
@@ -40,14 +50,23 @@ fn with_raw_samples_off_zenoh_fusion_ingests_them_over_iceoryx2() {
         ],
     );
     let pose = eventually(Duration::from_secs(30), || {
-        poses.recv_timeout(Duration::from_millis(100)).unwrap().map(|e| codec::decode::<JointPose>(&e.payload).unwrap())
+        poses
+            .recv_timeout(Duration::from_millis(100))
+            .unwrap()
+            .map(|e| codec::decode::<JointPose>(&e.payload).unwrap())
     })
     .expect("fused poses appear while raw samples travel only over shared memory");
     assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
     let routes = eventually(Duration::from_secs(10), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
-        let count = |name: &str| report.streams.iter().find(|s| s.name == name).map(|s| s.good);
+        let count = |name: &str| {
+            report
+                .streams
+                .iter()
+                .find(|s| s.name == name)
+                .map(|s| s.good)
+        };
         match count("ingest.iceoryx2") {
             Some(n) if n > 0 => Some((n, count("ingest.zenoh").unwrap_or(0))),
             _ => None,

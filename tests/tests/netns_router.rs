@@ -21,11 +21,18 @@ const EDGE_ADDR: &str = "169.254.71.1";
 const FUSION_ADDR: &str = "169.254.71.2";
 
 fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip").args(args).output().map_err(|e| format!("cannot run ip: {e}"))?;
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("cannot run ip: {e}"))?;
     if out.status.success() {
         Ok(())
     } else {
-        Err(format!("ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr).trim()))
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
     }
 }
 
@@ -42,7 +49,10 @@ impl TestHosts {
         ip(&["link", "add", &ve, "type", "veth", "peer", "name", &vf])?;
         ip(&["link", "set", &ve, "netns", &hosts.edge])?;
         ip(&["link", "set", &vf, "netns", &hosts.fusion])?;
-        for (ns, dev, addr) in [(&hosts.edge, &ve, EDGE_ADDR), (&hosts.fusion, &vf, FUSION_ADDR)] {
+        for (ns, dev, addr) in [
+            (&hosts.edge, &ve, EDGE_ADDR),
+            (&hosts.fusion, &vf, FUSION_ADDR),
+        ] {
             ip(&["-n", ns, "addr", "add", &format!("{addr}/30"), "dev", dev])?;
             ip(&["-n", ns, "link", "set", dev, "up"])?;
             ip(&["-n", ns, "link", "set", "lo", "up"])?;
@@ -52,7 +62,12 @@ impl TestHosts {
 
     /// `ip netns exec <ns> <bin> <args>` as a managed process.
     fn spawn(&self, ns: &str, name: &str, program: &std::path::Path, args: &[String]) -> Proc {
-        let mut full = vec!["netns".to_owned(), "exec".to_owned(), ns.to_owned(), program.display().to_string()];
+        let mut full = vec![
+            "netns".to_owned(),
+            "exec".to_owned(),
+            ns.to_owned(),
+            program.display().to_string(),
+        ];
         full.extend(args.iter().cloned());
         Proc::spawn(name, std::path::Path::new("/usr/sbin/ip"), &full)
     }
@@ -89,7 +104,12 @@ fn edge_and_fusion_on_two_hosts_talk_through_a_router() {
             "# Both namespaces share this machine's host name and /dev/shm: force the\n# network path, as between two real hosts.\ningest = \"zenoh\"\n[zenoh]\nmode = \"client\"\nconnect = [\"{router_endpoint}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n"
         ),
     );
-    let _fusion = hosts.spawn(&hosts.fusion, "fusion", &bin("softmesh-fusion"), &["--config".into(), config.display().to_string()]);
+    let _fusion = hosts.spawn(
+        &hosts.fusion,
+        "fusion",
+        &bin("softmesh-fusion"),
+        &["--config".into(), config.display().to_string()],
+    );
     let _edge = hosts.spawn(
         &hosts.edge,
         "edge",
@@ -110,7 +130,15 @@ fn edge_and_fusion_on_two_hosts_talk_through_a_router() {
         let out = Command::new("ip")
             .args(["netns", "exec", &hosts.edge])
             .arg(bin("softmesh"))
-            .args(["query", &key, "--json", "--zenoh-mode", "client", "--zenoh-connect", &router_endpoint])
+            .args([
+                "query",
+                &key,
+                "--json",
+                "--zenoh-mode",
+                "client",
+                "--zenoh-connect",
+                &router_endpoint,
+            ])
             .output()
             .ok()?;
         let text = String::from_utf8_lossy(&out.stdout).into_owned();

@@ -26,15 +26,23 @@ const SIZE_FRACTION: f64 = 0.30;
 fn tare(raw: &mut impl Subscriber) -> BTreeMap<String, Vec<f64>> {
     let mut sums: BTreeMap<String, (Vec<f64>, u32)> = BTreeMap::new();
     let deadline = Instant::now() + Duration::from_secs(30);
-    while Instant::now() < deadline && sums.values().map(|s| s.1).min().unwrap_or(0) < 8 || sums.len() < 2 {
+    while Instant::now() < deadline && sums.values().map(|s| s.1).min().unwrap_or(0) < 8
+        || sums.len() < 2
+    {
         assert!(Instant::now() < deadline, "no finger samples to tare on");
-        let Some(e) = raw.recv_timeout(Duration::from_millis(100)).unwrap() else { continue };
-        let Ok(ParsedKey::Raw { sensor, .. }) = KeyExpr::parse(&e.key) else { continue };
+        let Some(e) = raw.recv_timeout(Duration::from_millis(100)).unwrap() else {
+            continue;
+        };
+        let Ok(ParsedKey::Raw { sensor, .. }) = KeyExpr::parse(&e.key) else {
+            continue;
+        };
         let sample: ResistanceSample = softmesh_schema::codec::decode(&e.payload).unwrap();
         if sample.pressure_pa.abs() > 500.0 {
             continue;
         }
-        let entry = sums.entry(sensor).or_insert_with(|| (vec![0.0; sample.resistances_ohm.len()], 0));
+        let entry = sums
+            .entry(sensor)
+            .or_insert_with(|| (vec![0.0; sample.resistances_ohm.len()], 0));
         for (s, &r) in entry.0.iter_mut().zip(&sample.resistances_ohm) {
             *s += f64::from(r);
         }
@@ -50,7 +58,10 @@ fn calibration_toml(tared: &BTreeMap<String, Vec<f64>>) -> String {
         .iter()
         .map(|(name, r0)| {
             let list: Vec<String> = r0.iter().map(|r| format!("{r}")).collect();
-            format!("[[finger.sensor]]\nname = \"{name}\"\nr0_ohm = [{}]\n", list.join(", "))
+            format!(
+                "[[finger.sensor]]\nname = \"{name}\"\nr0_ohm = [{}]\n",
+                list.join(", ")
+            )
         })
         .collect()
 }
@@ -76,7 +87,11 @@ device = "gripper"
     )
 }
 
-fn truth_at<'a>(truth: &'a BTreeMap<String, Vec<AnyMessage>>, key: &str, t_ns: u64) -> Option<&'a AnyMessage> {
+fn truth_at<'a>(
+    truth: &'a BTreeMap<String, Vec<AnyMessage>>,
+    key: &str,
+    t_ns: u64,
+) -> Option<&'a AnyMessage> {
     truth
         .get(key)?
         .iter()
@@ -89,7 +104,11 @@ fn f(v: &Value) -> f64 {
 }
 
 fn distance(a: &[f64], b: &Value) -> f64 {
-    a.iter().enumerate().map(|(i, x)| (x - f(&b[i])).powi(2)).sum::<f64>().sqrt()
+    a.iter()
+        .enumerate()
+        .map(|(i, x)| (x - f(&b[i])).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 #[test]
@@ -103,22 +122,44 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
         ..softmesh_transport::ZenohSettings::loopback(vec![endpoint(port)], vec![])
     })
     .unwrap();
-    let mut raw = observer.subscriber(&keys::raw_device_all(&site, "gripper").unwrap()).unwrap();
-    let mut truth_sub = observer.subscriber(&keys::truth_all(&site).unwrap()).unwrap();
+    let mut raw = observer
+        .subscriber(&keys::raw_device_all(&site, "gripper").unwrap())
+        .unwrap();
+    let mut truth_sub = observer
+        .subscriber(&keys::truth_all(&site).unwrap())
+        .unwrap();
     let _edge = Proc::spawn(
         "edge",
         &bin("softmesh-edge"),
-        &["--sim".into(), "demo".into(), "--site".into(), site.clone(), "--zenoh-connect".into(), endpoint(port)],
+        &[
+            "--sim".into(),
+            "demo".into(),
+            "--site".into(),
+            site.clone(),
+            "--zenoh-connect".into(),
+            endpoint(port),
+        ],
     );
     let tared = tare(&mut raw);
     let config = temp_file("fusion.toml", &fusion_config(&site, &endpoint(port)));
-    std::fs::write(config.with_file_name("calibration.toml"), calibration_toml(&tared)).unwrap();
-    let _fusion = Proc::spawn("fusion", &bin("softmesh-fusion"), &["--config".into(), config.display().to_string()]);
+    std::fs::write(
+        config.with_file_name("calibration.toml"),
+        calibration_toml(&tared),
+    )
+    .unwrap();
+    let _fusion = Proc::spawn(
+        "fusion",
+        &bin("softmesh-fusion"),
+        &["--config".into(), config.display().to_string()],
+    );
 
     let mut truth: BTreeMap<String, Vec<AnyMessage>> = BTreeMap::new();
-    let collect_truth = |sub: &mut dyn FnMut() -> Option<softmesh_transport::Envelope>, truth: &mut BTreeMap<String, Vec<AnyMessage>>| {
+    let collect_truth = |sub: &mut dyn FnMut() -> Option<softmesh_transport::Envelope>,
+                         truth: &mut BTreeMap<String, Vec<AnyMessage>>| {
         while let Some(e) = sub() {
-            if let (Ok(ParsedKey::Truth { device, what, .. }), Ok(m)) = (KeyExpr::parse(&e.key), decode_any(&e.payload)) {
+            if let (Ok(ParsedKey::Truth { device, what, .. }), Ok(m)) =
+                (KeyExpr::parse(&e.key), decode_any(&e.payload))
+            {
                 truth.entry(format!("{device}/{what}")).or_default().push(m);
             }
         }
@@ -130,7 +171,11 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
     }
     let out = python("query_fused.py", &[&endpoint(port), &site]);
     collect_truth(&mut || truth_sub.try_recv().unwrap(), &mut truth);
-    assert!(out.status.success(), "query_fused.py: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "query_fused.py: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let replies: Vec<Value> = String::from_utf8_lossy(&out.stdout)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
@@ -139,10 +184,19 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
     for reply in &replies {
         let key = reply["key"].as_str().unwrap();
         let m = &reply["message"];
-        let Ok(ParsedKey::Fused { device, kind, .. }) = KeyExpr::parse(key) else { panic!("{key}") };
-        assert!(reply["age_ns"].as_u64().is_some(), "every reply says how old its data is");
+        let Ok(ParsedKey::Fused { device, kind, .. }) = KeyExpr::parse(key) else {
+            panic!("{key}")
+        };
+        assert!(
+            reply["age_ns"].as_u64().is_some(),
+            "every reply says how old its data is"
+        );
         let t = m["stamp"]["timestamp_ns"].as_u64().unwrap();
-        let truth_kind = if kind.as_str() == "contact" { "shape" } else { kind.as_str() };
+        let truth_kind = if kind.as_str() == "contact" {
+            "shape"
+        } else {
+            kind.as_str()
+        };
         let Some(want) = truth_at(&truth, &format!("{device}/{truth_kind}"), t) else {
             panic!("no truth near {key} at {t}");
         };
@@ -152,9 +206,18 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
                 assert!(e < POSITION_M, "{key}: position off by {e} m");
             }
             AnyMessage::JointWrench(w) => {
-                assert!((f(&m["force_z_n"]) - w.force_z_n).abs() < FORCE_N, "{key}: {m} vs {w:?}");
-                assert!((f(&m["torque_x_nm"]) - w.torque_x_nm).abs() < TORQUE_NM, "{key}: {m} vs {w:?}");
-                assert!((f(&m["torque_y_nm"]) - w.torque_y_nm).abs() < TORQUE_NM, "{key}: {m} vs {w:?}");
+                assert!(
+                    (f(&m["force_z_n"]) - w.force_z_n).abs() < FORCE_N,
+                    "{key}: {m} vs {w:?}"
+                );
+                assert!(
+                    (f(&m["torque_x_nm"]) - w.torque_x_nm).abs() < TORQUE_NM,
+                    "{key}: {m} vs {w:?}"
+                );
+                assert!(
+                    (f(&m["torque_y_nm"]) - w.torque_y_nm).abs() < TORQUE_NM,
+                    "{key}: {m} vs {w:?}"
+                );
             }
             AnyMessage::ChainPose(w) => {
                 let e = distance(&w.tip.position_m, &m["tip"]["position_m"]);
@@ -170,7 +233,10 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
             }
             AnyMessage::GraspState(w) => {
                 if let (Some(size), Some(true_size)) = (m["size_m"].as_f64(), w.size_m) {
-                    assert!(((size - true_size) / true_size).abs() < SIZE_FRACTION, "{key}: size {size} vs {true_size}");
+                    assert!(
+                        ((size - true_size) / true_size).abs() < SIZE_FRACTION,
+                        "{key}: size {size} vs {true_size}"
+                    );
                 }
             }
             other => panic!("unexpected truth {other:?}"),
@@ -178,7 +244,20 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
         kinds_checked.push(format!("{device}/{kind}"));
     }
     kinds_checked.sort();
-    for want in ["arm/chain", "gripper/grasp", "gripper.finger_a/contact", "gripper.finger_a/shape", "gripper.finger_b/shape", "j1/pose", "j1/wrench", "j2/pose", "j2/wrench"] {
-        assert!(kinds_checked.iter().any(|k| k == want), "no reply for {want}: {kinds_checked:?}");
+    for want in [
+        "arm/chain",
+        "gripper/grasp",
+        "gripper.finger_a/contact",
+        "gripper.finger_a/shape",
+        "gripper.finger_b/shape",
+        "j1/pose",
+        "j1/wrench",
+        "j2/pose",
+        "j2/wrench",
+    ] {
+        assert!(
+            kinds_checked.iter().any(|k| k == want),
+            "no reply for {want}: {kinds_checked:?}"
+        );
     }
 }

@@ -307,8 +307,9 @@ pub struct GripperScenario {
     /// Device of the raw streams and of the grasp truth. Default `gripper`.
     #[serde(default = "defaults::gripper_device")]
     pub device: String,
-    /// Truth devices of the two finger shapes. Default `finger_a`, `finger_b`
-    /// (also the sensor names of the raw streams).
+    /// Sensor names of the two fingers' raw streams. Default `finger_a`,
+    /// `finger_b`; their shape truth is published as `<device>.<finger>`
+    /// (`gripper.finger_a`), the fusion process's finger device names.
     #[serde(default = "defaults::finger_names")]
     pub fingers: [String; 2],
     /// Distance q between the two finger bases [m]. Default 0.070.

@@ -479,8 +479,8 @@ fn truth_messages_are_valid_and_cover_every_device() {
         ("j1", "pose"),
         ("j2", "wrench"),
         ("arm", "chain"),
-        ("finger_a", "shape"),
-        ("finger_b", "shape"),
+        ("gripper.finger_a", "shape"),
+        ("gripper.finger_b", "shape"),
         ("gripper", "grasp"),
     ] {
         assert!(

@@ -13,7 +13,12 @@ fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
     assert_eq!(config.node, "fusion");
     assert_eq!(config.ingest, IngestTransport::Auto);
     assert_eq!(config.engine.site, "lab");
-    let joints: Vec<_> = config.engine.joints.iter().map(|j| j.device.as_str()).collect();
+    let joints: Vec<_> = config
+        .engine
+        .joints
+        .iter()
+        .map(|j| j.device.as_str())
+        .collect();
     assert_eq!(joints, ["j1", "j2"]);
     assert_eq!(config.engine.chains[0].joints, ["j1", "j2"]);
     assert_eq!(config.engine.grippers[0].device, "gripper");

@@ -140,7 +140,8 @@ impl Accuracy {
         };
         match (estimate, &truth) {
             (AnyMessage::JointPose(e), AnyMessage::JointPose(t)) => {
-                self.position.add(distance(&e.position_m, &t.position_m), t.length_m);
+                self.position
+                    .add(distance(&e.position_m, &t.position_m), t.length_m);
                 self.joint_length_sum += t.length_m;
             }
             (AnyMessage::JointWrench(e), AnyMessage::JointWrench(t)) => {
@@ -189,7 +190,11 @@ impl Accuracy {
 }
 
 fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn quality(message: &AnyMessage) -> Quality {
