@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use softmesh_fusion::model::ModelCalibration;
 use softmesh_schema::ShapeClass;
 
 use crate::feature_table::{read_feature_csv, LabelledRow};
@@ -20,21 +21,23 @@ pub fn class_name(class: ShapeClass) -> &'static str {
 }
 
 /// Labelled feature vectors (finger a's segments, then finger b's) from a
-/// data file, chosen by extension: `.csv` now; `.mcap` recordings later.
-pub fn load_labelled_features(path: &Path) -> Result<Vec<(Vec<f64>, ShapeClass)>, ToolError> {
+/// data file, chosen by extension: `.csv` feature tables, or `.mcap`
+/// recordings of a simulated robot (truth grasps label the raw finger
+/// samples, whose R̂ comes from `calibration`; see
+/// [`super::recording::load_recording`]).
+pub fn load_labelled_features(
+    path: &Path,
+    calibration: &ModelCalibration,
+) -> Result<Vec<(Vec<f64>, ShapeClass)>, ToolError> {
     let extension = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     match extension.as_deref() {
         Some("csv") => load_csv(path),
-        Some("mcap") => Err(ToolError::Usage(format!(
-            "{}: reading grasp features from MCAP recordings is not supported yet; \
-             export them to CSV (header a1,a2,a3,b1,b2,b3,label)",
-            path.display()
-        ))),
+        Some("mcap") => super::recording::load_recording(path, calibration),
         _ => Err(ToolError::Usage(format!(
-            "{}: unknown data file type; expected a .csv file",
+            "{}: unknown data file type; expected a .csv or .mcap file",
             path.display()
         ))),
     }
@@ -89,13 +92,12 @@ mod tests {
     }
 
     #[test]
-    fn mcap_and_unknown_extensions_are_usage_errors() {
-        let err = load_labelled_features(Path::new("grasps.mcap")).unwrap_err();
-        assert!(
-            matches!(&err, ToolError::Usage(m) if m.contains("not supported yet")),
-            "{err}"
-        );
-        let err = load_labelled_features(Path::new("grasps.xlsx")).unwrap_err();
+    fn missing_mcap_is_a_file_error_and_unknown_extensions_are_usage_errors() {
+        let cal = ModelCalibration::default();
+        let err = load_labelled_features(Path::new("no-such-grasps.mcap"), &cal).unwrap_err();
+        assert!(matches!(&err, ToolError::File { .. }), "{err}");
+        assert!(err.is_bad_input());
+        let err = load_labelled_features(Path::new("grasps.xlsx"), &cal).unwrap_err();
         assert!(matches!(err, ToolError::Usage(_)));
     }
 }

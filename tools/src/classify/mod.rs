@@ -3,19 +3,23 @@
 
 mod data;
 mod evaluation;
+mod recording;
 mod report;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
+use softmesh_fusion::calibration_file::parse_calibration;
 use softmesh_fusion::classify::ClassifyError;
+use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{cross_validate, ShapeClassifier};
 
 use crate::ToolError;
 
 pub use data::{class_name, load_labelled_features, parse_class, CLASSES};
 pub use evaluation::{cross_validated_predictions, predict_all, ConfusionMatrix, Evaluation};
+pub use recording::{load_recording, SUBSAMPLE as RECORDING_SUBSAMPLE};
 
 /// k values tried when neither --k nor --k-candidates is given.
 const DEFAULT_K_CANDIDATES: [usize; 5] = [1, 3, 5, 7, 9];
@@ -32,7 +36,13 @@ pub enum ClassifyCommand {
     /// matrix (rows true, columns predicted) and accuracy with its Wilson
     /// 95 % interval of the held-out predictions for the chosen k.
     ///
+    /// DATA may also be a recording (`softmesh record`) of a simulated
+    /// robot: every truth grasp with contact and a shape is labelled with
+    /// the R̂ of the latest raw sample of each finger at or before it
+    /// (R̂ from --calibration), every 5th kept.
+    ///
     /// Example: softmesh classify train grasps.csv --output knn.json --folds 5
+    /// Example: softmesh classify train sim.mcap --calibration cal.toml --output knn.json
     Train(TrainArgs),
     /// Score a model on labelled data: confusion matrix and accuracy.
     ///
@@ -43,9 +53,15 @@ pub enum ClassifyCommand {
 /// `softmesh classify train`
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Labelled features (.csv; .mcap recordings are not supported yet).
+    /// Labelled features: .csv, or a .mcap recording of a simulated robot
+    /// (raw finger samples labelled by the truth grasp; every 5th grasp
+    /// with contact and a shape).
     #[arg(value_name = "DATA")]
     pub data: PathBuf,
+    /// Calibration file for R̂ of recorded finger samples (.mcap data only)
+    /// [default: the built-in calibration].
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<PathBuf>,
     /// Where to write the model (JSON).
     #[arg(long, value_name = "FILE")]
     pub output: PathBuf,
@@ -67,9 +83,15 @@ pub struct TrainArgs {
 /// `softmesh classify eval`
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Labelled features (.csv; .mcap recordings are not supported yet).
+    /// Labelled features: .csv, or a .mcap recording of a simulated robot
+    /// (raw finger samples labelled by the truth grasp; every 5th grasp
+    /// with contact and a shape).
     #[arg(value_name = "DATA")]
     pub data: PathBuf,
+    /// Calibration file for R̂ of recorded finger samples (.mcap data only)
+    /// [default: the built-in calibration].
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<PathBuf>,
     /// Model file written by `softmesh classify train`.
     #[arg(long, value_name = "FILE")]
     pub model: PathBuf,
@@ -87,7 +109,8 @@ pub fn run(command: ClassifyCommand) -> Result<(), ToolError> {
 }
 
 fn run_train(args: &TrainArgs, out: &mut impl Write) -> Result<(), ToolError> {
-    let samples = load_labelled_features(&args.data)?;
+    let calibration = read_calibration(args.calibration.as_deref())?;
+    let samples = load_labelled_features(&args.data, &calibration)?;
     let ks = match (&args.k, &args.k_candidates) {
         (Some(k), _) => vec![*k],
         (None, Some(ks)) => ks.clone(),
@@ -119,7 +142,8 @@ fn run_train(args: &TrainArgs, out: &mut impl Write) -> Result<(), ToolError> {
 
 fn run_eval(args: &EvalArgs, out: &mut impl Write) -> Result<(), ToolError> {
     let model = read_model(&args.model)?;
-    let samples = load_labelled_features(&args.data)?;
+    let calibration = read_calibration(args.calibration.as_deref())?;
+    let samples = load_labelled_features(&args.data, &calibration)?;
     let features = samples[0].0.len();
     if features != model.feature_count() {
         return Err(ToolError::Usage(format!(
@@ -167,4 +191,19 @@ fn read_model(path: &Path) -> Result<ShapeClassifier, ToolError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| file_error(format!("cannot read the model: {e}")))?;
     ShapeClassifier::from_json(&text).map_err(|e| file_error(e.to_string()))
+}
+
+/// The calibration in `path`, or the built-in one.
+fn read_calibration(path: Option<&Path>) -> Result<ModelCalibration, ToolError> {
+    let Some(path) = path else {
+        return Ok(ModelCalibration::default());
+    };
+    let text = std::fs::read_to_string(path).map_err(|source| ToolError::ReadConfig {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_calibration(&text).map_err(|source| ToolError::Config {
+        path: path.to_owned(),
+        source,
+    })
 }
