@@ -180,10 +180,18 @@ fn bad_csv_exits_2_with_the_line_number() {
 fn unsupported_inputs_exit_2() {
     let model = temp_path("unused-knn.json");
     let model = model.to_str().unwrap();
-    let out = softmesh(&["classify", "train", "grasps.mcap", "--output", model]);
+    // A .mcap file that is not an MCAP recording.
+    let not_mcap = temp_file("not-a-recording.mcap", "a1,a2,a3,b1,b2,b3,label\n");
+    let out = softmesh(&[
+        "classify",
+        "train",
+        not_mcap.to_str().unwrap(),
+        "--output",
+        model,
+    ]);
     assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("not supported yet"),
+        String::from_utf8_lossy(&out.stderr).contains("MCAP"),
         "{}",
         describe(&out)
     );

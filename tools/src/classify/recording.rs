@@ -43,9 +43,8 @@ pub fn load_recording(
         };
         match (parsed, &recorded.message) {
             (ParsedKey::Raw { device, sensor, .. }, AnyMessage::ResistanceSample(sample)) => {
-                let ratios = ratios(sample, &sensor, calibration).map_err(|e| {
-                    file_error(format!("{}: {e}", recorded.topic))
-                })?;
+                let ratios = ratios(sample, &sensor, calibration)
+                    .map_err(|e| file_error(format!("{}: {e}", recorded.topic)))?;
                 fingers
                     .entry(device)
                     .or_default()
