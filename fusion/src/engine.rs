@@ -82,7 +82,7 @@ impl FusionEngine {
             grippers: config
                 .grippers
                 .iter()
-                .map(|g| GripperChannel::new(g.clone(), &config))
+                .map(|g| GripperChannel::new(g.clone(), &config, &calibration))
                 .collect(),
             chains: Vec::new(),
             routes: HashMap::new(),
@@ -341,14 +341,13 @@ impl FusionEngine {
     fn fuse_finger(&mut self, gripper: usize, side: usize, sample: &ResistanceSample) {
         let stamp = self.emitter.stamp(sample.stamp.timestamp_ns);
         let channel = &mut self.grippers[gripper];
-        let FingerUpdate { shape, contact } =
-            match channel.fuse_finger(side, sample, &self.calibration, stamp) {
-                Ok(update) => update,
-                Err(_) => {
-                    self.emitter.counts.model_errors += 1;
-                    return;
-                }
-            };
+        let FingerUpdate { shape, contact } = match channel.fuse_finger(side, sample, stamp) {
+            Ok(update) => update,
+            Err(_) => {
+                self.emitter.counts.model_errors += 1;
+                return;
+            }
+        };
         let device = channel.finger_devices[side].clone();
         self.emitter.emit(&device, FusedMessage::Shape(shape));
         self.emitter.emit(&device, FusedMessage::Contact(contact));

@@ -13,7 +13,7 @@ use crate::model::finger::{
     estimate_finger, grasp_size, normalised_resistance, sample_centreline, FingerEstimate,
     PlanarPose,
 };
-use crate::model::{ModelCalibration, ModelError};
+use crate::model::{FingerCalibration, ModelCalibration, ModelError};
 
 /// The newest estimate of one finger.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +29,8 @@ struct FingerReading {
 struct FingerChannel {
     compensator: PressureLagCompensator,
     latest: Option<FingerReading>,
+    /// This finger's calibration (its own segment sensors), resolved once.
+    calibration: FingerCalibration,
 }
 
 /// Shape and contact of one finger sample.
@@ -69,18 +71,23 @@ fn segment_states(estimate: &FingerEstimate) -> Vec<SegmentState> {
 }
 
 impl GripperChannel {
-    pub fn new(device: GripperDevice, config: &ResolvedEngineConfig) -> Self {
-        let finger = FingerChannel {
+    pub fn new(
+        device: GripperDevice,
+        config: &ResolvedEngineConfig,
+        calibration: &ModelCalibration,
+    ) -> Self {
+        let finger = |side: usize| FingerChannel {
             compensator: PressureLagCompensator::new(
                 config.finger_pressure_lag_s,
                 config.pressure_lag_filter_s,
             ),
             latest: None,
+            calibration: calibration.finger_for(&device.fingers[side]).into_owned(),
         };
         Self {
             finger_devices: [device.finger_device(0), device.finger_device(1)],
+            fingers: [finger(0), finger(1)],
             device,
-            fingers: [finger.clone(), finger],
             points_per_segment: config.centreline_points_per_segment,
             max_skew_ns: config.max_skew_ns,
         }
@@ -92,20 +99,19 @@ impl GripperChannel {
         &mut self,
         side: usize,
         sample: &ResistanceSample,
-        calibration: &ModelCalibration,
         stamp: Stamp,
     ) -> Result<FingerUpdate, ModelError> {
-        let cal = &*calibration.finger_for(&self.device.fingers[side]);
+        let finger = &mut self.fingers[side];
+        let cal = &finger.calibration;
         let ratios = sample
             .resistances_ohm
             .iter()
             .enumerate()
             .map(|(i, &r)| normalised_resistance(f64::from(r), i, cal))
             .collect::<Result<Vec<f64>, ModelError>>()?;
-        let finger = &mut self.fingers[side];
         let t = sample.stamp.timestamp_ns;
         let pressure = finger.compensator.update(t, f64::from(sample.pressure_pa));
-        let estimate = estimate_finger(pressure, &ratios, cal)?;
+        let estimate = estimate_finger(pressure, &ratios, &finger.calibration)?;
         let input = InputRef::from(&sample.stamp);
         let centreline = sample_centreline(
             PlanarPose::default(),

@@ -248,3 +248,33 @@ fn an_actuator_sample_on_a_finger_stream_is_refused() {
         Ingest::Invalid(_)
     ));
 }
+
+#[test]
+fn each_finger_is_normalised_with_its_own_segment_sensors() {
+    // finger_a's sensors have R0 = 2.2 Ω, finger_b keeps the default 2 Ω:
+    // the same 2.2 Ω reading is unstretched on a and stretched on b.
+    let mut calibration = ModelCalibration::default();
+    let mut tared = calibration.finger.segments.clone();
+    for s in &mut tared {
+        s.r0_ohm = 2.2;
+    }
+    calibration.finger_sensors.insert("finger_a".into(), tared);
+    let mut e = FusionEngine::new(config(GRIPPER), calibration).unwrap();
+    for (sensor, t) in [("finger_a", T0), ("finger_b", T0 + MS)] {
+        let sample = finger(sensor, t, 1, 0.0, vec![2.2; 3]);
+        assert_eq!(
+            e.ingest_resistance("gripper", sensor, &sample),
+            Ingest::Accepted
+        );
+    }
+    let out = poll(&mut e, T0 + MS);
+    let curvature = |device: &str| match of_kind(&out, device, FusedKind::Shape)[0] {
+        FusedMessage::Shape(s) => s.segments[0].resistance_curvature_per_m,
+        _ => unreachable!(),
+    };
+    // f32 readings: 2.2 is 2.2 + 5e-8, a curvature of a few µm⁻¹.
+    let a = curvature("gripper.finger_a");
+    assert!(a.abs() < 1e-4, "finger_a curvature {a}");
+    let b = curvature("gripper.finger_b");
+    assert!(b > 1.0, "finger_b curvature {b}");
+}

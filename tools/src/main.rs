@@ -9,14 +9,7 @@ fn main() -> ExitCode {
     let cli = softmesh_tools::cli::Cli::parse();
     // Errors of in-process components (the demo's agent and fusion process)
     // reach stderr; RUST_LOG=info shows their progress too.
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "error".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    softmesh_transport::init_logging("error");
     match softmesh_tools::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

@@ -39,3 +39,16 @@ pub fn local_host() -> String {
         .unwrap_or_else(|_| "localhost".to_owned());
     softmesh_schema::keys::to_segment(name.trim())
 }
+
+/// Logs to stderr for every softmesh process: `RUST_LOG` if set, else
+/// `default_filter`; colours only on a terminal.
+pub fn init_logging(default_filter: &str) {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| default_filter.into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+}

@@ -10,14 +10,7 @@ use softmesh_fusion_service::cli::{run, FusionArgs};
 
 fn main() -> ExitCode {
     let args = FusionArgs::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .init();
+    softmesh_transport::init_logging("info,zenoh=warn");
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
     if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
