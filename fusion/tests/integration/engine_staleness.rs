@@ -1,11 +1,9 @@
 //! Staleness: a silent or misaligned joint re-emits its last outputs as
 //! Degraded, never fuses old samples with new ones, and recovers.
 
-mod support;
-
+use crate::support::*;
 use softmesh_fusion::{FusedMessage, FusionEngine};
 use softmesh_schema::{FusedKind, JointPose, Quality};
-use support::*;
 
 const CHORDS: [f32; 4] = [0.055, 0.050, 0.045, 0.050];
 const MOVED: [f32; 4] = [0.050, 0.055, 0.050, 0.045];

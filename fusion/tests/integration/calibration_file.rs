@@ -3,7 +3,7 @@
 use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFileError};
 use softmesh_fusion::model::ModelCalibration;
 
-const EXAMPLE: &str = include_str!("../../deploy/calibration.toml");
+const EXAMPLE: &str = include_str!("../../../deploy/calibration.toml");
 
 #[test]
 fn documented_example_parses_to_the_defaults() {

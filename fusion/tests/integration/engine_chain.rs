@@ -1,10 +1,8 @@
 //! Chains: a chain pose each time every joint has a new pose.
 
-mod support;
-
+use crate::support::*;
 use softmesh_fusion::{FusedMessage, FusionEngine};
 use softmesh_schema::{ChainPose, FusedKind, Quality};
-use support::*;
 
 const STRAIGHT: [f32; 4] = [0.05; 4];
 

@@ -2,8 +2,6 @@
 //! publisher sends (counting, not failing on, an undecodable payload), and
 //! `softmesh replay` puts the same messages back on the mesh.
 
-mod record_support;
-
 use std::collections::BTreeSet;
 use std::net::TcpListener;
 use std::process::{Child, Command, Stdio};
@@ -15,7 +13,7 @@ use softmesh_transport::{
     now_ns, Fanout, MeshOutput, Publisher, Subscriber, Transport, ZenohSettings, ZenohTransport,
 };
 
-use record_support::message;
+use crate::record_support::message;
 
 fn free_endpoint() -> String {
     let port = TcpListener::bind("127.0.0.1:0")

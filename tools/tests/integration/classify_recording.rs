@@ -3,17 +3,15 @@
 //! engines fed the same recorded finger samples: only the one with the
 //! model publishes grasp shapes.
 
-mod synthetic_features;
-
 use std::path::Path;
 
+use crate::synthetic_features::{describe, softmesh, stdout_json, temp_path};
 use softmesh_edge::sim::{presets, Pacing, SimOptions, SimRobot};
 use softmesh_edge::source::{SourceEvent, TruthMessage};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{EngineConfig, FusedMessage, FusionEngine, ShapeClassifier};
 use softmesh_schema::{keys, AnyMessage, GraspState, ResistanceSample};
 use softmesh_tools::record::Recorder;
-use synthetic_features::{describe, softmesh, stdout_json, temp_path};
 
 /// The simulated gripper's raw finger samples and truth, in event order.
 struct SimRun {

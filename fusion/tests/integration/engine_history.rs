@@ -1,12 +1,10 @@
 //! History: bounded, time-keyed, interpolating lookups.
 
-mod support;
-
+use crate::support::*;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use softmesh_fusion::history::{History, HistoryError};
 use softmesh_fusion::FusedMessage;
 use softmesh_schema::{FusedKind, JointPose, Quality, SourceId, Stamp};
-use support::*;
 
 fn pose_at(t_ns: u64, position: [f64; 3], rotation: &Rotation3<f64>, bend: f64) -> FusedMessage {
     let m = rotation.matrix();

@@ -1,12 +1,10 @@
 //! Joint fusion: one pose per complete aligned set, equal to the model.
 
-mod support;
-
+use crate::support::*;
 use softmesh_fusion::model::joint::{configuration_from_chords, joint_pose, joint_wrench};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{FusedMessage, Ingest};
 use softmesh_schema::{FusedKind, Quality, SampleStatus};
-use support::*;
 
 const CHORDS: [f32; 4] = [0.055, 0.050, 0.045, 0.050];
 const PRESSURES: [f32; 4] = [20_000.0, 10_000.0, 5_000.0, 10_000.0];

@@ -2,8 +2,6 @@
 //! with its topic and times, and is laid out as Foxglove expects: `json`
 //! messages, one `jsonschema` schema per kind, one channel per key.
 
-mod record_support;
-
 use std::collections::BTreeSet;
 
 use serde_json::Value;
@@ -11,7 +9,7 @@ use softmesh_schema::MessageKind;
 use softmesh_tools::record::json_schema::json_schema;
 use softmesh_tools::record::{read_recording, read_recording_file, DurableFile, Recorder};
 
-use record_support::{every_kind, message, record_in_memory, T0_NS};
+use crate::record_support::{every_kind, message, record_in_memory, T0_NS};
 
 #[test]
 fn every_message_kind_round_trips_through_an_mcap_file() {
@@ -65,7 +63,7 @@ fn each_kind_has_one_jsonschema_schema_and_each_key_one_json_channel() {
         let schema = channel.schema.as_ref().expect("every channel has a schema");
         assert_eq!(schema.encoding, "jsonschema");
         let kind = MessageKind::from_schema_name(&schema.name).expect("a softmesh schema name");
-        assert_eq!(record_support::topic(kind), channel.topic);
+        assert_eq!(crate::record_support::topic(kind), channel.topic);
         let stored: Value = serde_json::from_slice(&schema.data).unwrap();
         assert_eq!(stored, json_schema(kind));
     }

@@ -5,15 +5,13 @@
 //! This test FAILS (it does not skip) when python3 or the `mcap` package is
 //! missing: `pip install -r tests/requirements.txt`.
 
-mod record_support;
-
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
 use serde_json::Value;
 use softmesh_schema::MessageKind;
 
-use record_support::{every_kind, record_in_memory, topic};
+use crate::record_support::{every_kind, record_in_memory, topic};
 
 fn workspace_root() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))

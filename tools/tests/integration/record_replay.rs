@@ -2,14 +2,12 @@
 //! the recorded pace divided by --speed (or at once with speed 0), and only
 //! on topics the --keys filters select.
 
-mod record_support;
-
 use std::time::Duration;
 
 use softmesh_schema::{KeyExpr, MessageKind};
 use softmesh_tools::record::{check_speed, due_after, playlist, read_recording, selected};
 
-use record_support::{every_kind, record_in_memory, topic};
+use crate::record_support::{every_kind, record_in_memory, topic};
 
 #[test]
 fn replay_is_due_at_the_recorded_offset_divided_by_the_speed() {

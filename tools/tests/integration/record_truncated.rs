@@ -1,8 +1,6 @@
 //! A recording cut off mid-write (power loss, kill -9, full disk) still
 //! gives back every message up to the cut, in order, without a panic.
 
-mod record_support;
-
 use std::cell::RefCell;
 use std::io::{self, Cursor, Seek, SeekFrom, Write};
 use std::rc::Rc;
@@ -10,7 +8,7 @@ use std::rc::Rc;
 use softmesh_schema::AnyMessage;
 use softmesh_tools::record::{read_recording, Recorder, RecordingReadout};
 
-use record_support::{every_kind, record_in_memory};
+use crate::record_support::{every_kind, record_in_memory};
 
 /// Asserts that `readout` holds a prefix of `sent`, in order, and returns its length.
 fn assert_prefix(

@@ -1,11 +1,9 @@
 //! Files that are not (or no longer) good recordings give an error or a
 //! count of bad records, never a panic.
 
-mod record_support;
-
 use softmesh_tools::record::{read_recording, RecordingError};
 
-use record_support::{every_kind, record_in_memory};
+use crate::record_support::{every_kind, record_in_memory};
 
 /// xorshift64*: deterministic bytes without a dependency.
 struct Noise(u64);

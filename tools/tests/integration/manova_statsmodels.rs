@@ -4,12 +4,12 @@
 //! FAILS (does not skip) when python3 or statsmodels is missing: install with
 //! `pip install statsmodels` (pinned in tests/requirements.txt).
 
-mod synthetic_features;
-
 use std::path::PathBuf;
 use std::process::Command;
 
-use synthetic_features::{describe, softmesh, stdout_json, synthetic_grasps, temp_file, to_csv};
+use crate::synthetic_features::{
+    describe, softmesh, stdout_json, synthetic_grasps, temp_file, to_csv,
+};
 
 const STATISTICS: [&str; 4] = [
     "wilks_lambda",

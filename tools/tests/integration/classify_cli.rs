@@ -1,9 +1,7 @@
 //! `softmesh classify train|eval` through the binary: seeded separable data,
 //! model round trip, confusion matrices, and bad input (exit code 2).
 
-mod synthetic_features;
-
-use synthetic_features::{
+use crate::synthetic_features::{
     describe, softmesh, stdout_json, synthetic_grasps, temp_file, temp_path, to_csv, HEADER,
 };
 

@@ -3,11 +3,10 @@
 //! the written file parses and round-trips, and a recording without usable
 //! data is refused with exit code 2.
 
-mod synthetic_features;
-
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+use crate::synthetic_features::{describe, softmesh, temp_path};
 use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFile};
 use softmesh_fusion::model::finger::{centreline_stretch, resistance_ratio_from_stretch};
 use softmesh_fusion::model::joint::{
@@ -19,7 +18,6 @@ use softmesh_schema::{
     ResistanceSample, SampleStatus, SegmentState, SourceId, Stamp,
 };
 use softmesh_tools::record::Recorder;
-use synthetic_features::{describe, softmesh, temp_path};
 
 const T0_NS: u64 = 1_700_000_000_000_000_000;
 const STEP_NS: u64 = 10_000_000;

@@ -1,14 +1,12 @@
 //! Fingers and grasps: shape and contact per finger sample, grasp size only
 //! while both fingers touch, class only from a classifier.
 
-mod support;
-
+use crate::support::*;
 use softmesh_fusion::classify::ShapeClassifier;
 use softmesh_fusion::model::finger::{estimate_finger, grasp_size, normalised_resistance};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{FusedMessage, FusedOutput, FusionEngine, Ingest};
 use softmesh_schema::{FusedKind, GraspState, SampleStatus, ShapeClass};
-use support::*;
 
 const P: f32 = 20_000.0;
 

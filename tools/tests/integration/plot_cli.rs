@@ -2,11 +2,10 @@
 //! recordings written with `Recorder`: each writes a real PNG that changes
 //! with its input, and bad arguments exit with code 2.
 
-mod synthetic_features;
-
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+use crate::synthetic_features::{describe, softmesh, temp_path};
 use softmesh_fusion::model::finger::{pressure_arc, sample_centreline, PlanarPose};
 use softmesh_fusion::model::joint::{plate_position, plate_rotation, JointConfiguration};
 use softmesh_fusion::model::FingerCalibration;
@@ -15,7 +14,6 @@ use softmesh_schema::{
     SegmentState, SourceId, Stamp,
 };
 use softmesh_tools::record::Recorder;
-use synthetic_features::{describe, softmesh, temp_path};
 
 const T0_NS: u64 = 1_700_000_000_000_000_000;
 const STEP_NS: u64 = 10_000_000;

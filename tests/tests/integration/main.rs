@@ -1,0 +1,6 @@
+//! The crate's integration tests, one test binary (one link) for all of them.
+mod candump_mesh;
+mod colocated_iceoryx2;
+mod fusion_degraded;
+mod netns_router;
+mod python_client;
