@@ -16,7 +16,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Isometry3;
 use softmesh_fusion::engine_config::parse_engine_config;
 use softmesh_fusion::model::finger::{
-    estimate_finger, pressure_arc, resistance_ratio_from_stretch, sample_centreline, PlanarPose,
+    estimate_finger, pressure_arc, resistance_ratio_from_stretch, sample_centreline, FingerModel,
+    PlanarPose,
 };
 use softmesh_fusion::model::joint::{
     configuration_from_chords, joint_pose, joint_wrench, JointConfiguration,
@@ -72,8 +73,11 @@ fn finger_update(c: &mut Criterion) {
     let cal = ModelCalibration::default();
     let pressure = 20_000.0;
     let ratios = finger_ratios(&cal, pressure);
+    // The engine keeps one FingerModel per finger (constants of the
+    // calibration worked out once), as here.
+    let model = FingerModel::new(&cal.finger).unwrap();
     let run = |pressure: f64, ratios: &[f64]| {
-        let estimate = estimate_finger(pressure, ratios, &cal.finger).unwrap();
+        let estimate = model.estimate(pressure, ratios).unwrap();
         let centreline = sample_centreline(
             PlanarPose::default(),
             &estimate.measured_arcs(),
@@ -90,6 +94,14 @@ fn finger_update(c: &mut Criterion) {
     });
     // Its two halves, to see where the time goes.
     c.bench_function("finger_update_estimate_only", |b| {
+        b.iter(|| {
+            model
+                .estimate(black_box(pressure), black_box(&ratios))
+                .unwrap()
+        })
+    });
+    // Without the cached constants.
+    c.bench_function("finger_estimate_uncached", |b| {
         b.iter(|| estimate_finger(black_box(pressure), black_box(&ratios), &cal.finger).unwrap())
     });
     let arcs = estimate.measured_arcs();

@@ -83,7 +83,7 @@ impl FusionEngine {
                 .grippers
                 .iter()
                 .map(|g| GripperChannel::new(g.clone(), &config, &calibration))
-                .collect(),
+                .collect::<Result<_, _>>()?,
             chains: Vec::new(),
             routes: HashMap::new(),
             streams: Vec::new(),

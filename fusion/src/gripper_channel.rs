@@ -10,10 +10,9 @@ use crate::classify::{features_from_ratios, ClassifyError, ShapeClassifier};
 use crate::engine_config::{GripperDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
 use crate::model::finger::{
-    estimate_finger, grasp_size, normalised_resistance, sample_centreline, FingerEstimate,
-    PlanarPose,
+    grasp_size, normalised_resistance, sample_centreline, FingerEstimate, FingerModel, PlanarPose,
 };
-use crate::model::{FingerCalibration, ModelCalibration, ModelError};
+use crate::model::{ModelCalibration, ModelError};
 
 /// The newest estimate of one finger.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,8 +28,9 @@ struct FingerReading {
 struct FingerChannel {
     compensator: PressureLagCompensator,
     latest: Option<FingerReading>,
-    /// This finger's calibration (its own segment sensors), resolved once.
-    calibration: FingerCalibration,
+    /// This finger's calibration (its own segment sensors) and its
+    /// constants, worked out once.
+    model: FingerModel,
 }
 
 /// Shape and contact of one finger sample.
@@ -75,22 +75,24 @@ impl GripperChannel {
         device: GripperDevice,
         config: &ResolvedEngineConfig,
         calibration: &ModelCalibration,
-    ) -> Self {
-        let finger = |side: usize| FingerChannel {
-            compensator: PressureLagCompensator::new(
-                config.finger_pressure_lag_s,
-                config.pressure_lag_filter_s,
-            ),
-            latest: None,
-            calibration: calibration.finger_for(&device.fingers[side]).into_owned(),
+    ) -> Result<Self, ModelError> {
+        let finger = |side: usize| -> Result<FingerChannel, ModelError> {
+            Ok(FingerChannel {
+                compensator: PressureLagCompensator::new(
+                    config.finger_pressure_lag_s,
+                    config.pressure_lag_filter_s,
+                ),
+                latest: None,
+                model: FingerModel::new(&calibration.finger_for(&device.fingers[side]))?,
+            })
         };
-        Self {
+        Ok(Self {
             finger_devices: [device.finger_device(0), device.finger_device(1)],
-            fingers: [finger(0), finger(1)],
+            fingers: [finger(0)?, finger(1)?],
             device,
             points_per_segment: config.centreline_points_per_segment,
             max_skew_ns: config.max_skew_ns,
-        }
+        })
     }
 
     /// Shape and contact of finger `side` from one good sample (segment
@@ -102,7 +104,7 @@ impl GripperChannel {
         stamp: Stamp,
     ) -> Result<FingerUpdate, ModelError> {
         let finger = &mut self.fingers[side];
-        let cal = &finger.calibration;
+        let cal = finger.model.calibration();
         let ratios = sample
             .resistances_ohm
             .iter()
@@ -111,7 +113,7 @@ impl GripperChannel {
             .collect::<Result<Vec<f64>, ModelError>>()?;
         let t = sample.stamp.timestamp_ns;
         let pressure = finger.compensator.update(t, f64::from(sample.pressure_pa));
-        let estimate = estimate_finger(pressure, &ratios, &finger.calibration)?;
+        let estimate = finger.model.estimate(pressure, &ratios)?;
         let input = InputRef::from(&sample.stamp);
         let centreline = sample_centreline(
             PlanarPose::default(),

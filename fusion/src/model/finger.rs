@@ -193,9 +193,23 @@ pub fn sensor_stretch(
     segment: usize,
     cal: &FingerCalibration,
 ) -> Result<f64, ModelError> {
-    let ratio = ensure_finite("normalised resistance", ratio)?;
     let gamma = segment_calibration(segment, cal)?.gamma;
-    let min_ratio = resistance_ratio_from_stretch(min_sensor_stretch(gamma, cal), gamma);
+    stretch_above_minimum(ratio, segment, gamma, min_sensor_ratio(gamma, cal))
+}
+
+/// Smallest normalised resistance a segment of gain `gamma` accepts.
+fn min_sensor_ratio(gamma: f64, cal: &FingerCalibration) -> f64 {
+    resistance_ratio_from_stretch(min_sensor_stretch(gamma, cal), gamma)
+}
+
+/// [`sensor_stretch`] with the segment's smallest ratio already known.
+fn stretch_above_minimum(
+    ratio: f64,
+    segment: usize,
+    gamma: f64,
+    min_ratio: f64,
+) -> Result<f64, ModelError> {
+    let ratio = ensure_finite("normalised resistance", ratio)?;
     if ratio <= min_ratio {
         return Err(ModelError::ResistanceOutOfRange {
             segment,
@@ -209,7 +223,51 @@ pub fn sensor_stretch(
 
 /// Largest real root of γ·λ³ − R̂·λ + (1 − γ) = 0, for R̂ above the curve's
 /// minimum (so three real roots exist, or a double one).
+///
+/// f(λ) = γ·λ³ − R̂·λ + (1 − γ) is convex for λ > 0 and its largest root lies
+/// right of its minimum at λm = √(R̂/3γ). The tangent at λ = 1 meets zero at
+/// or right of that root (convexity), and Newton's method from any point
+/// right of the root descends onto it monotonically: a few multiplications
+/// instead of acos and cos. Near the double root, where Newton slows, the
+/// trigonometric form answers.
 fn largest_cubic_root(gamma: f64, ratio: f64) -> f64 {
+    largest_cubic_root_newton(gamma, ratio)
+        .unwrap_or_else(|| largest_cubic_root_trigonometric(gamma, ratio))
+}
+
+/// [`largest_cubic_root`] by Newton's method from the tangent at λ = 1;
+/// `None` where that start is not right of the root or Newton is slow.
+fn largest_cubic_root_newton(gamma: f64, ratio: f64) -> Option<f64> {
+    const MAX_STEPS: usize = 12;
+    let slope_at_one = 3.0 * gamma - ratio;
+    // Inputs are finite (checked by the caller); only a zero slope is left out.
+    if slope_at_one <= 0.0 {
+        return None;
+    }
+    let mut root = 1.0 + (ratio - 1.0) / slope_at_one;
+    if root <= (ratio / (3.0 * gamma)).sqrt() {
+        return None;
+    }
+    for _ in 0..MAX_STEPS {
+        let f = (gamma * root * root - ratio) * root + (1.0 - gamma);
+        let df = 3.0 * gamma * root * root - ratio;
+        let step = f / df;
+        if step.is_nan() {
+            return None;
+        }
+        // Monotone from the right: done when the step no longer moves the
+        // root down (rounding) or is below the last bit.
+        if step <= f64::EPSILON * root {
+            return Some(if step > 0.0 { root - step } else { root });
+        }
+        root -= step;
+    }
+    None
+}
+
+/// [`largest_cubic_root`] by the trigonometric form of the cubic, polished
+/// by one Newton step.
+fn largest_cubic_root_trigonometric(gamma: f64, ratio: f64) -> f64 {
     // Depressed cubic λ³ + pλ + q = 0.
     let p = -ratio / gamma;
     let q = (1.0 - gamma) / gamma;
@@ -234,15 +292,22 @@ pub fn resistance_arc(
     segment: usize,
     cal: &FingerCalibration,
 ) -> Result<SegmentArc, ModelError> {
-    let stretch = sensor_stretch(ratio, segment, cal)?;
+    Ok(arc_from_sensor_stretch(
+        sensor_stretch(ratio, segment, cal)?,
+        cal,
+    ))
+}
+
+/// θ_r, L_r and κ_r from the sensor stretch λ_s.
+fn arc_from_sensor_stretch(stretch: f64, cal: &FingerCalibration) -> SegmentArc {
     let l0 = cal.segment_rest_length_m();
     let bend_rad = l0 * (stretch - 1.0) / cal.constraint_thickness_m;
     let length_m = l0 + bend_rad * (cal.centreline_offset_m + cal.constraint_thickness_m);
-    Ok(SegmentArc {
+    SegmentArc {
         bend_rad,
         length_m,
         curvature_per_m: bend_rad / length_m,
-    })
+    }
 }
 
 /// κ_max: the free-bending curvature at the maximum working pressure.
@@ -262,31 +327,63 @@ pub fn contact_threshold(cal: &FingerCalibration) -> Result<f64, ModelError> {
 pub fn advance_along_arc(start: PlanarPose, curvature: f64, length: f64) -> PlanarPose {
     let half = 0.5 * curvature * length;
     let chord = length * sinc(half);
-    let mid_heading = start.heading_rad + half;
+    let (sin, cos) = (start.heading_rad + half).sin_cos();
     PlanarPose {
-        x_m: start.x_m + chord * mid_heading.sin(),
-        y_m: start.y_m + chord * mid_heading.cos(),
+        x_m: start.x_m + chord * sin,
+        y_m: start.y_m + chord * cos,
         heading_rad: start.heading_rad + 2.0 * half,
     }
 }
 
 fn sinc(t: f64) -> f64 {
+    sinc_of(t, t.sin())
+}
+
+/// sin(t)/t given sin(t), exact and smooth through t = 0.
+fn sinc_of(t: f64, sin_t: f64) -> f64 {
     if t.abs() < 1e-4 {
         1.0 - t * t / 6.0
     } else {
-        t.sin() / t
+        sin_t / t
     }
 }
 
-/// End pose after the arcs, base to tip, starting at `base`.
+/// End pose after the arcs, base to tip, starting at `base`: the fold of
+/// [`advance_along_arc`], turning a unit heading instead of evaluating the
+/// heading's sine and cosine again for every arc.
 pub fn finger_tip(base: PlanarPose, arcs: &[SegmentArc]) -> PlanarPose {
-    arcs.iter().fold(base, |pose, arc| {
-        advance_along_arc(pose, arc.curvature_per_m, arc.length_m)
-    })
+    tip_along(base, arcs.iter().map(|a| (a.curvature_per_m, a.length_m)))
+}
+
+/// [`finger_tip`] over arcs given as (κ, L).
+fn tip_along(base: PlanarPose, arcs: impl Iterator<Item = (f64, f64)>) -> PlanarPose {
+    let mut heading = base.heading_rad.sin_cos();
+    let mut tip = base;
+    for (curvature, length) in arcs {
+        let half = 0.5 * curvature * length;
+        let (half_sin, half_cos) = half.sin_cos();
+        let chord = length * sinc_of(half, half_sin);
+        let (dx, dy) = turned(heading, (half_sin, half_cos));
+        tip.x_m += chord * dx;
+        tip.y_m += chord * dy;
+        tip.heading_rad += 2.0 * half;
+        heading = turned(heading, double_angle(half_sin, half_cos));
+    }
+    tip
+}
+
+/// (sin 2a, cos 2a) from (sin a, cos a).
+fn double_angle(sin_a: f64, cos_a: f64) -> (f64, f64) {
+    (2.0 * sin_a * cos_a, cos_a * cos_a - sin_a * sin_a)
 }
 
 /// Centreline points: the base, then `points_per_segment` evenly spaced
 /// points along each arc (the last of each is the segment's end).
+///
+/// Every step along one arc has the same chord, turned by the same angle
+/// κ·Δs from the last, so the points come from one sine and cosine per
+/// segment and rotations; they agree with [`advance_along_arc`] from the
+/// base to within 1e-14 m over a finger.
 pub fn sample_centreline(
     base: PlanarPose,
     arcs: &[SegmentArc],
@@ -294,62 +391,119 @@ pub fn sample_centreline(
 ) -> Vec<[f64; 2]> {
     let per = points_per_segment.max(1);
     let mut points = Vec::with_capacity(arcs.len() * per + 1);
-    points.push([base.x_m, base.y_m]);
-    let mut start = base;
+    let (mut x, mut y) = (base.x_m, base.y_m);
+    points.push([x, y]);
+    // Unit heading (sin h, cos h): h is measured from +y toward +x.
+    let mut heading = base.heading_rad.sin_cos();
     for arc in arcs {
-        let mut last = None;
-        for k in 1..=per {
-            let s = arc.length_m * k as f64 / per as f64;
-            let p = advance_along_arc(start, arc.curvature_per_m, s);
-            points.push([p.x_m, p.y_m]);
-            last = Some((s, p));
+        let ds = arc.length_m / per as f64;
+        let half = 0.5 * arc.curvature_per_m * ds;
+        let (half_sin, half_cos) = half.sin_cos();
+        let chord = ds * sinc_of(half, half_sin);
+        // The whole step's turn by the double-angle formulas.
+        let turn = (
+            2.0 * half_sin * half_cos,
+            half_cos * half_cos - half_sin * half_sin,
+        );
+        for _ in 0..per {
+            let (dx, dy) = turned(heading, (half_sin, half_cos));
+            x += chord * dx;
+            y += chord * dy;
+            points.push([x, y]);
+            heading = turned(heading, turn);
         }
-        // The last sample is the segment's end whenever s came out as the
-        // length itself (always for power-of-two counts): reuse it.
-        start = match last {
-            Some((s, p)) if s.to_bits() == arc.length_m.to_bits() => p,
-            _ => advance_along_arc(start, arc.curvature_per_m, arc.length_m),
-        };
     }
     points
 }
 
+/// The unit heading `(sin h, cos h)` turned by an angle given as `(sin a, cos a)`.
+fn turned((sin_h, cos_h): (f64, f64), (sin_a, cos_a): (f64, f64)) -> (f64, f64) {
+    (sin_h * cos_a + cos_h * sin_a, cos_h * cos_a - sin_h * sin_a)
+}
+
 /// Both branches, Δκ and contact for every segment of one finger, and the
 /// measured fingertip. `ratios` holds R̂ per segment, base to tip.
+///
+/// Derives the calibration's constants on every call; a caller estimating
+/// many samples of one finger keeps a [`FingerModel`] instead.
 pub fn estimate_finger(
     pressure_pa: f64,
     ratios: &[f64],
     cal: &FingerCalibration,
 ) -> Result<FingerEstimate, ModelError> {
-    if ratios.len() != cal.segment_count() {
-        return Err(ModelError::CountMismatch {
-            what: "segment resistance ratios",
-            expected: cal.segment_count(),
-            got: ratios.len(),
-        });
-    }
-    let pressure = pressure_arc(pressure_pa, cal)?;
-    let threshold = contact_threshold(cal)?;
-    let segments = ratios
-        .iter()
-        .enumerate()
-        .map(|(i, &ratio)| {
-            let resistance = resistance_arc(ratio, i, cal)?;
-            let delta = pressure.curvature_per_m - resistance.curvature_per_m;
-            Ok(SegmentEstimate {
-                pressure,
-                resistance,
-                delta_curvature_per_m: delta,
-                contact: delta > threshold,
-            })
+    FingerModel::new(cal)?.estimate(pressure_pa, ratios)
+}
+
+/// One finger's calibration with what depends on it alone worked out once:
+/// the contact threshold τ and each segment's smallest accepted R̂.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerModel {
+    calibration: FingerCalibration,
+    threshold_per_m: f64,
+    /// (γ, smallest R̂) per segment.
+    segments: Vec<(f64, f64)>,
+}
+
+impl FingerModel {
+    /// Works out the constants of `cal`.
+    pub fn new(cal: &FingerCalibration) -> Result<Self, ModelError> {
+        Ok(Self {
+            calibration: cal.clone(),
+            threshold_per_m: contact_threshold(cal)?,
+            segments: cal
+                .segments
+                .iter()
+                .map(|seg| (seg.gamma, min_sensor_ratio(seg.gamma, cal)))
+                .collect(),
         })
-        .collect::<Result<Vec<_>, ModelError>>()?;
-    // The same fold as `finger_tip` over the measured arcs, without
-    // collecting them first.
-    let tip = segments.iter().fold(PlanarPose::default(), |pose, s| {
-        advance_along_arc(pose, s.resistance.curvature_per_m, s.resistance.length_m)
-    });
-    Ok(FingerEstimate { tip, segments })
+    }
+
+    /// The calibration this model was made from.
+    pub fn calibration(&self) -> &FingerCalibration {
+        &self.calibration
+    }
+
+    /// Contact threshold τ [1/m].
+    pub fn contact_threshold_per_m(&self) -> f64 {
+        self.threshold_per_m
+    }
+
+    /// What [`estimate_finger`] gives for this calibration.
+    pub fn estimate(&self, pressure_pa: f64, ratios: &[f64]) -> Result<FingerEstimate, ModelError> {
+        let cal = &self.calibration;
+        if ratios.len() != self.segments.len() {
+            return Err(ModelError::CountMismatch {
+                what: "segment resistance ratios",
+                expected: self.segments.len(),
+                got: ratios.len(),
+            });
+        }
+        let pressure = pressure_arc(pressure_pa, cal)?;
+        let segments = ratios
+            .iter()
+            .zip(&self.segments)
+            .enumerate()
+            .map(|(i, (&ratio, &(gamma, min_ratio)))| {
+                let stretch = stretch_above_minimum(ratio, i, gamma, min_ratio)?;
+                let resistance = arc_from_sensor_stretch(stretch, cal);
+                let delta = pressure.curvature_per_m - resistance.curvature_per_m;
+                Ok(SegmentEstimate {
+                    pressure,
+                    resistance,
+                    delta_curvature_per_m: delta,
+                    contact: delta > self.threshold_per_m,
+                })
+            })
+            .collect::<Result<Vec<_>, ModelError>>()?;
+        // `finger_tip` over the measured arcs, without collecting them first.
+        let tip = tip_along(
+            PlanarPose::default(),
+            segments
+                .iter()
+                .map(|s| (s.resistance.curvature_per_m, s.resistance.length_m)),
+        );
+        Ok(FingerEstimate { tip, segments })
+    }
 }
 
 /// Pose of a finger-frame pose in the palm frame (finger bases on the x axis,
@@ -404,4 +558,38 @@ fn segment_calibration(
         expected: cal.segment_count(),
         got: segment + 1,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn newton_and_trigonometric_roots_agree_from_the_double_root_up() {
+        for gamma in [0.5001f64, 0.6, 0.75, 0.9, 0.99, 1.0] {
+            let double_root = ((1.0 - gamma) / (2.0 * gamma)).cbrt();
+            let start = double_root.max(0.5);
+            for i in 1..=400 {
+                let stretch = start + 1.5 * f64::from(i) / 400.0;
+                let ratio = resistance_ratio_from_stretch(stretch, gamma);
+                let newton = largest_cubic_root(gamma, ratio);
+                let trig = largest_cubic_root_trigonometric(gamma, ratio);
+                // The fast path answers over the working range of stretch.
+                if (1.0..=1.3).contains(&stretch) {
+                    assert!(
+                        largest_cubic_root_newton(gamma, ratio).is_some(),
+                        "γ {gamma} λ {stretch}: Newton did not answer"
+                    );
+                }
+                assert!(
+                    (newton - trig).abs() <= 1e-13 * trig,
+                    "γ {gamma} λ {stretch}: newton {newton} trig {trig}"
+                );
+                assert!(
+                    (newton - stretch).abs() <= 1e-12 * stretch,
+                    "γ {gamma} λ {stretch}"
+                );
+            }
+        }
+    }
 }

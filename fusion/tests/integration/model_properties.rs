@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 use proptest::prelude::*;
 use softmesh_fusion::model::finger::{
     advance_along_arc, estimate_finger, finger_tip, pressure_arc, resistance_arc,
-    resistance_ratio_from_stretch, sensor_stretch, PlanarPose, SegmentArc,
+    resistance_ratio_from_stretch, sample_centreline, sensor_stretch, PlanarPose, SegmentArc,
 };
 use softmesh_fusion::model::joint::{
     arc_lengths, arcs_from_chords, configuration_for_position, configuration_from_arcs,
@@ -36,6 +36,46 @@ fn geometry(n: usize) -> JointGeometry {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(512))]
+
+    /// Every centreline point lies where the closed form puts it: point k
+    /// of a segment is the segment's start advanced by k/n of its length
+    /// (the sampler rotates one step chord instead of evaluating each point).
+    #[test]
+    fn centreline_points_are_the_closed_form_along_each_arc(
+        arcs in prop::collection::vec((0.005f64..0.06, -60.0f64..60.0), 1..5),
+        per in 1usize..12,
+        heading in -3.0f64..3.0,
+        near_straight in any::<bool>(),
+    ) {
+        let arcs: Vec<SegmentArc> = arcs
+            .into_iter()
+            .map(|(length_m, k)| {
+                let curvature_per_m = if near_straight { k * 1e-7 } else { k };
+                SegmentArc { bend_rad: curvature_per_m * length_m, length_m, curvature_per_m }
+            })
+            .collect();
+        let base = PlanarPose { x_m: 0.01, y_m: -0.02, heading_rad: heading };
+        let points = sample_centreline(base, &arcs, per);
+        prop_assert_eq!(points.len(), 1 + arcs.len() * per);
+        prop_assert_eq!(points[0], [base.x_m, base.y_m]);
+        let mut start = base;
+        for (i, arc) in arcs.iter().enumerate() {
+            for k in 1..=per {
+                let s = arc.length_m * k as f64 / per as f64;
+                let want = advance_along_arc(start, arc.curvature_per_m, s);
+                let got = points[1 + i * per + k - 1];
+                let err = (got[0] - want.x_m).hypot(got[1] - want.y_m);
+                prop_assert!(err < 1e-14, "segment {} point {}: off by {:e} m", i, k, err);
+            }
+            start = advance_along_arc(start, arc.curvature_per_m, arc.length_m);
+        }
+        // The tip is the closed-form fold too, and the centreline ends there.
+        let tip = finger_tip(base, &arcs);
+        prop_assert!((tip.x_m - start.x_m).hypot(tip.y_m - start.y_m) < 1e-14);
+        prop_assert!((tip.heading_rad - start.heading_rad).abs() < 1e-12);
+        let last = points.last().unwrap();
+        prop_assert!((last[0] - tip.x_m).hypot(last[1] - tip.y_m) < 1e-14);
+    }
 
     #[test]
     fn ik_of_fk_returns_the_arc_lengths(config in workspace_config(), n in 3usize..8) {
