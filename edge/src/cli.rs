@@ -62,6 +62,11 @@ pub struct EdgeArgs {
     /// Publish raw samples on shared memory only (health and truth still go to Zenoh).
     #[arg(long)]
     pub no_zenoh_raw: bool,
+    /// Publish each joint's actuator samples of one bus cycle as one
+    /// ActuatorCycle on softmesh/<site>/raw/<device>/cycle instead of one
+    /// message per actuator [default: from the config, else off].
+    #[arg(long)]
+    pub batch_cycles: bool,
     /// Stop after this many seconds [default: run until the sources end or Ctrl-C].
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
@@ -141,6 +146,9 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
     if args.no_zenoh_raw {
         raw.raw_on_zenoh = Some(false);
     }
+    if args.batch_cycles {
+        raw.batch_cycles = Some(true);
+    }
 }
 
 /// Completes on Ctrl-C, or after `duration` seconds when given.
@@ -156,5 +164,28 @@ async fn shutdown_signal(duration: Option<f64>) {
     tokio::select! {
         _ = tokio::signal::ctrl_c() => {}
         () = timer => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(argv: &[&str], config: &str) -> crate::agent::AgentOptions {
+        let args = EdgeArgs::try_parse_from(argv).unwrap();
+        let mut raw =
+            RawAgentConfig::from_toml_str(config, std::path::Path::new("x.toml")).unwrap();
+        apply_overrides(&mut raw, &args);
+        raw.options().unwrap()
+    }
+
+    #[test]
+    fn batch_cycles_flag_turns_batching_on_over_the_config() {
+        let argv = ["softmesh-edge", "--sim", "demo"];
+        assert!(!options(&argv, "").batch_cycles);
+        assert!(options(&argv, "batch_cycles = true\n").batch_cycles);
+        let argv = ["softmesh-edge", "--sim", "demo", "--batch-cycles"];
+        assert!(options(&argv, "").batch_cycles);
+        assert!(options(&argv, "batch_cycles = false\n").batch_cycles);
     }
 }

@@ -35,6 +35,10 @@ pub struct RawAgentConfig {
     pub raw_on_zenoh: Option<bool>,
     /// Publish raw samples on iceoryx2 for co-located consumers. Default true.
     pub iceoryx2: Option<bool>,
+    /// Publish each joint's actuator samples of one bus cycle as one
+    /// ActuatorCycle on `raw/<device>/cycle` instead of one message per
+    /// actuator (see [`crate::agent::cycles`]). Default false.
+    pub batch_cycles: Option<bool>,
     /// Zenoh settings (mode, endpoints, scouting).
     #[serde(default)]
     pub zenoh: ZenohSettings,
@@ -213,6 +217,7 @@ impl RawAgentConfig {
         options.health_period = Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1));
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
+        options.batch_cycles = self.batch_cycles.unwrap_or(false);
         options.zenoh = Some(self.zenoh.clone());
         Ok(options)
     }
@@ -278,5 +283,35 @@ pub fn pace(speed: f64) -> Result<ReplayPace, ConfigError> {
         Ok(ReplayPace::Recorded { speed })
     } else {
         Err(ConfigError::Speed(speed))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(text: &str) -> AgentOptions {
+        RawAgentConfig::from_toml_str(text, Path::new("x.toml"))
+            .unwrap()
+            .options()
+            .unwrap()
+    }
+
+    #[test]
+    fn batch_cycles_defaults_to_off_and_is_read_from_the_top_level() {
+        assert!(!options("").batch_cycles);
+        assert!(options("batch_cycles = true\n").batch_cycles);
+        assert!(!options("batch_cycles = false\n").batch_cycles);
+        let err = RawAgentConfig::from_toml_str("batch_cycles = 1\n", Path::new("x.toml"));
+        assert!(err.is_err());
+    }
+
+    #[test]
+    fn the_examples_document_batch_cycles_with_its_default() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples");
+        for name in ["joint-can.toml", "sim.toml"] {
+            let raw = RawAgentConfig::from_file(&dir.join(name)).unwrap();
+            assert_eq!(raw.batch_cycles, Some(false), "{name}");
+        }
     }
 }

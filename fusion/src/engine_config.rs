@@ -59,8 +59,9 @@ pub const DEFAULT_FINGERS: [&str; 2] = ["finger_a", "finger_b"];
 
 /// Longest `history_s` accepted [s].
 pub const MAX_HISTORY_S: f64 = 3600.0;
-/// Most devices of each kind.
-pub const MAX_DEVICES: usize = 64;
+/// Most devices of each kind (a fusion process carrying 1000 joints is
+/// benchmarked by `softmesh bench`).
+pub const MAX_DEVICES: usize = 1024;
 
 const NS_PER_MS: f64 = 1e6;
 const NS_PER_S: f64 = 1e9;

@@ -63,6 +63,17 @@ pub enum SchemaError {
         /// What is wrong with it.
         reason: NameViolation,
     },
+    /// A key segment is valid text but reserved for another use (the sensor
+    /// name `cycle` names the raw key of [`crate::ActuatorCycle`]s).
+    #[error("{role} segment {value:?} is reserved: {reason}")]
+    ReservedSegment {
+        /// Which segment, e.g. `"sensor"`.
+        role: &'static str,
+        /// The rejected text.
+        value: String,
+        /// What the name is reserved for.
+        reason: &'static str,
+    },
     /// A key expression does not have a known softmesh shape.
     #[error("invalid key expression {key:?}: {reason}")]
     InvalidKey {
@@ -119,6 +130,14 @@ pub enum SchemaError {
         /// Actual length.
         actual: usize,
     },
+    /// A collection whose entries must be unique holds a value twice.
+    #[error("field `{field}` = {value:?} repeats an earlier entry")]
+    Duplicate {
+        /// Path of the repeated field, e.g. `samples[3].sensor`.
+        field: String,
+        /// The repeated value.
+        value: String,
+    },
     /// A number is outside its allowed closed range.
     #[error("field `{field}` = {value} is outside [{min}, {max}]")]
     OutOfRange {
@@ -152,6 +171,7 @@ impl SchemaError {
             | Self::TooLong { field, .. }
             | Self::TooShort { field, .. }
             | Self::LengthMismatch { field, .. }
+            | Self::Duplicate { field, .. }
             | Self::OutOfRange { field, .. } => Some(field),
             _ => None,
         }
@@ -163,6 +183,7 @@ impl SchemaError {
             | Self::TooLong { field, .. }
             | Self::TooShort { field, .. }
             | Self::LengthMismatch { field, .. }
+            | Self::Duplicate { field, .. }
             | Self::OutOfRange { field, .. } => {
                 *field = rename(std::mem::take(field));
             }

@@ -2,11 +2,13 @@
 //! parsed.
 //!
 //! Layout (every `<segment>` is 1..=64 bytes of `[A-Za-z0-9_.-]`, so it can
-//! never contain `/`, `*`, `$`, `?` or `#`):
+//! never contain `/`, `*`, `$`, `?` or `#`; the sensor name [`CYCLE`] is
+//! reserved for the cycle key):
 //!
 //! | key                                      | payload                         |
 //! |------------------------------------------|---------------------------------|
 //! | `softmesh/<site>/raw/<device>/<sensor>`  | raw samples                     |
+//! | `softmesh/<site>/raw/<device>/cycle`     | [`crate::ActuatorCycle`]: one bus cycle of a joint's actuators |
 //! | `softmesh/<site>/fused/<device>/<kind>`  | fused outputs, see [`FusedKind`] |
 //! | `softmesh/<site>/health/<node>`          | [`crate::Health`]               |
 //! | `softmesh/<site>/truth/<device>/<what>`  | ground truth from test rigs     |
@@ -25,6 +27,14 @@ pub const DEFAULT_SITE: &str = "lab";
 /// Longest segment, in bytes.
 pub const MAX_SEGMENT_LEN: usize = 64;
 
+/// Sensor segment of the raw key that carries a device's
+/// [`crate::ActuatorCycle`]s (`softmesh/<site>/raw/<device>/cycle`); no
+/// sensor may have this name.
+pub const CYCLE: &str = "cycle";
+
+const CYCLE_RESERVED: &str =
+    "`softmesh/<site>/raw/<device>/cycle` carries ActuatorCycle messages (build it with keys::raw_cycle)";
+
 const RAW: &str = "raw";
 const FUSED: &str = "fused";
 const HEALTH: &str = "health";
@@ -38,6 +48,20 @@ pub fn validate_segment(role: &'static str, value: &str) -> Result<(), SchemaErr
         value: value.to_owned(),
         reason,
     })
+}
+
+/// Checks a sensor name: a valid key segment that is not the reserved
+/// [`CYCLE`].
+pub fn validate_sensor(value: &str) -> Result<(), SchemaError> {
+    validate_segment("sensor", value)?;
+    if value == CYCLE {
+        return Err(SchemaError::ReservedSegment {
+            role: "sensor",
+            value: value.to_owned(),
+            reason: CYCLE_RESERVED,
+        });
+    }
+    Ok(())
 }
 
 /// A validated site name (the deployment, e.g. `lab`).
@@ -196,7 +220,8 @@ impl KeyExpr {
         self.0.contains('*')
     }
 
-    /// Parses a concrete softmesh key (wildcards are rejected).
+    /// Parses a concrete softmesh key (wildcards are rejected);
+    /// `softmesh/<site>/raw/<device>/cycle` gives [`ParsedKey::RawCycle`].
     pub fn parse(key: &str) -> Result<ParsedKey, SchemaError> {
         let invalid = |reason| SchemaError::InvalidKey {
             key: key.to_owned(),
@@ -213,9 +238,16 @@ impl KeyExpr {
         validate_segment("site", site)?;
         let site = site.to_owned();
         match (category, rest) {
+            (RAW, [device, sensor]) if *sensor == CYCLE => {
+                validate_segment("device", device)?;
+                Ok(ParsedKey::RawCycle {
+                    site,
+                    device: (*device).to_owned(),
+                })
+            }
             (RAW, [device, sensor]) => {
                 validate_segment("device", device)?;
-                validate_segment("sensor", sensor)?;
+                validate_sensor(sensor)?;
                 Ok(ParsedKey::Raw {
                     site,
                     device: (*device).to_owned(),
@@ -287,6 +319,14 @@ pub enum ParsedKey {
         /// Sensor segment.
         sensor: String,
     },
+    /// `softmesh/<site>/raw/<device>/cycle`: the device's
+    /// [`crate::ActuatorCycle`]s.
+    RawCycle {
+        /// Site segment.
+        site: String,
+        /// Device segment.
+        device: String,
+    },
     /// `softmesh/<site>/fused/<device>/<kind>`.
     Fused {
         /// Site segment.
@@ -319,6 +359,7 @@ impl ParsedKey {
     pub fn site(&self) -> &str {
         match self {
             Self::Raw { site, .. }
+            | Self::RawCycle { site, .. }
             | Self::Fused { site, .. }
             | Self::Health { site, .. }
             | Self::Truth { site, .. } => site,
@@ -333,6 +374,7 @@ impl ParsedKey {
                 device,
                 sensor,
             } => raw(site, device, sensor),
+            Self::RawCycle { site, device } => raw_cycle(site, device),
             Self::Fused { site, device, kind } => fused(site, device, *kind),
             Self::Health { site, node } => health(site, node),
             Self::Truth { site, device, what } => truth(site, device, what),
@@ -345,7 +387,8 @@ fn site_prefix(site: &str, category: &str) -> Result<String, SchemaError> {
     Ok(format!("{ROOT}/{site}/{category}"))
 }
 
-/// `softmesh/<site>/raw/<device>/<sensor>`.
+/// `softmesh/<site>/raw/<device>/<sensor>`. The sensor name [`CYCLE`] is
+/// reserved ([`SchemaError::ReservedSegment`]): use [`raw_cycle`].
 pub fn raw(
     site: impl AsRef<str>,
     device: impl AsRef<str>,
@@ -354,8 +397,17 @@ pub fn raw(
     let (device, sensor) = (device.as_ref(), sensor.as_ref());
     let prefix = site_prefix(site.as_ref(), RAW)?;
     validate_segment("device", device)?;
-    validate_segment("sensor", sensor)?;
+    validate_sensor(sensor)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{sensor}")))
+}
+
+/// `softmesh/<site>/raw/<device>/cycle`: where a device's
+/// [`crate::ActuatorCycle`]s are published.
+pub fn raw_cycle(site: impl AsRef<str>, device: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+    let device = device.as_ref();
+    let prefix = site_prefix(site.as_ref(), RAW)?;
+    validate_segment("device", device)?;
+    Ok(KeyExpr(format!("{prefix}/{device}/{CYCLE}")))
 }
 
 /// `softmesh/<site>/fused/<device>/<kind>`.
@@ -396,7 +448,8 @@ pub fn raw_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     Ok(KeyExpr(format!("{}/**", site_prefix(site.as_ref(), RAW)?)))
 }
 
-/// Every raw sample of one device: `softmesh/<site>/raw/<device>/*`.
+/// Every raw sample of one device: `softmesh/<site>/raw/<device>/*` (its
+/// cycle key included).
 pub fn raw_device_all(
     site: impl AsRef<str>,
     device: impl AsRef<str>,
@@ -527,188 +580,5 @@ pub fn to_segment(text: &str) -> String {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn builders_produce_documented_layout() {
-        assert_eq!(
-            raw("lab", "j1", "a1").unwrap().as_str(),
-            "softmesh/lab/raw/j1/a1"
-        );
-        assert_eq!(
-            fused(DEFAULT_SITE, "finger-left", FusedKind::Contact)
-                .unwrap()
-                .to_string(),
-            "softmesh/lab/fused/finger-left/contact"
-        );
-        assert_eq!(
-            health("lab", "edge0").unwrap().as_str(),
-            "softmesh/lab/health/edge0"
-        );
-        assert_eq!(
-            truth("lab", "j1", "force").unwrap().as_str(),
-            "softmesh/lab/truth/j1/force"
-        );
-    }
-
-    #[test]
-    fn wildcard_helpers_produce_documented_patterns() {
-        assert_eq!(raw_all("lab").unwrap().as_str(), "softmesh/lab/raw/**");
-        assert_eq!(fused_all("lab").unwrap().as_str(), "softmesh/lab/fused/**");
-        assert_eq!(
-            fused_device_all("lab", "j1").unwrap().as_str(),
-            "softmesh/lab/fused/j1/*"
-        );
-        assert_eq!(health_all("lab").unwrap().as_str(), "softmesh/lab/health/*");
-        assert_eq!(truth_all("lab").unwrap().as_str(), "softmesh/lab/truth/**");
-        assert!(raw_all("lab").unwrap().is_wildcard());
-        assert!(!raw("lab", "j1", "a1").unwrap().is_wildcard());
-    }
-
-    #[test]
-    fn builders_reject_reserved_characters_in_every_segment() {
-        for bad in [
-            "",
-            "a/b",
-            "*",
-            "**",
-            "a$",
-            "a?",
-            "a#",
-            "a b",
-            &"x".repeat(65),
-        ] {
-            assert!(raw(bad, "d", "s").is_err(), "site {bad:?}");
-            assert!(raw("lab", bad, "s").is_err(), "device {bad:?}");
-            assert!(raw("lab", "d", bad).is_err(), "sensor {bad:?}");
-            assert!(fused(bad, "d", FusedKind::Pose).is_err());
-            assert!(fused("lab", bad, FusedKind::Pose).is_err());
-            assert!(health(bad, "n").is_err());
-            assert!(health("lab", bad).is_err());
-            assert!(truth("lab", bad, "w").is_err());
-            assert!(truth("lab", "d", bad).is_err());
-            assert!(raw_all(bad).is_err());
-            assert!(fused_device_all("lab", bad).is_err());
-        }
-    }
-
-    #[test]
-    fn segment_error_names_the_role() {
-        match raw("lab", "j/1", "a1") {
-            Err(SchemaError::InvalidKeySegment { role, value, .. }) => {
-                assert_eq!(role, "device");
-                assert_eq!(value, "j/1");
-            }
-            other => panic!("unexpected {other:?}"),
-        }
-    }
-
-    #[test]
-    fn site_defaults_to_lab_and_validates() {
-        assert_eq!(Site::default().as_str(), DEFAULT_SITE);
-        assert!(Site::new("bench-2").is_ok());
-        assert!(Site::new("a/b").is_err());
-        let site = Site::new("bench").unwrap();
-        assert_eq!(
-            raw(&site, "j1", "a1").unwrap().as_str(),
-            "softmesh/bench/raw/j1/a1"
-        );
-    }
-
-    #[test]
-    fn fused_kind_string_round_trips() {
-        for kind in FusedKind::ALL {
-            assert_eq!(kind.as_str().parse::<FusedKind>().unwrap(), kind);
-        }
-        assert_eq!(
-            "torque".parse::<FusedKind>(),
-            Err(SchemaError::UnknownFusedKind("torque".into()))
-        );
-    }
-
-    #[test]
-    fn parse_inverts_every_builder() {
-        let keys = [
-            raw("lab", "j1", "a1").unwrap(),
-            fused("lab", "gripper", FusedKind::Grasp).unwrap(),
-            health("lab", "edge0").unwrap(),
-            truth("lab", "j1", "force").unwrap(),
-        ];
-        for key in keys {
-            let parsed = KeyExpr::parse(key.as_str()).unwrap();
-            assert_eq!(parsed.site(), "lab");
-            assert_eq!(parsed.key_expr().unwrap(), key);
-        }
-        assert_eq!(
-            KeyExpr::parse("softmesh/lab/fused/j1/wrench").unwrap(),
-            ParsedKey::Fused {
-                site: "lab".into(),
-                device: "j1".into(),
-                kind: FusedKind::Wrench
-            }
-        );
-    }
-
-    #[test]
-    fn parse_rejects_malformed_keys() {
-        for bad in [
-            "",
-            "softmesh",
-            "softmesh/lab",
-            "other/lab/raw/j1/a1",
-            "softmesh/lab/raw/j1",
-            "softmesh/lab/raw/j1/a1/extra",
-            "softmesh/lab/raw/**",
-            "softmesh/lab/fused/j1/*",
-            "softmesh/lab/fused/j1/torque",
-            "softmesh/lab/health",
-            "softmesh/lab/health/a/b",
-            "softmesh/lab/bogus/a/b",
-            "softmesh//raw/j1/a1",
-            "softmesh/lab/raw/j1/",
-        ] {
-            assert!(KeyExpr::parse(bad).is_err(), "{bad:?} should not parse");
-        }
-    }
-}
-
-#[cfg(test)]
-mod alive_tests {
-    use super::*;
-
-    #[test]
-    fn alive_token_round_trips_through_parse() {
-        let key = alive("lab", "host-1", "edge", "j1").unwrap();
-        assert_eq!(key.as_str(), "softmesh/lab/alive/host-1/edge/j1");
-        let token = parse_alive(key.as_str()).unwrap();
-        assert_eq!(
-            (token.host.as_str(), token.device.as_str()),
-            ("host-1", "j1")
-        );
-        assert!(parse_alive("softmesh/lab/raw/j1/a1").is_err());
-        assert!(alive("lab", "bad/host", "edge", "j1").is_err());
-    }
-
-    #[test]
-    fn user_key_expressions_accept_wildcards_and_reject_bad_segments() {
-        assert!(KeyExpr::from_user("softmesh/lab/fused/**")
-            .unwrap()
-            .is_wildcard());
-        assert!(KeyExpr::from_user("softmesh/*/raw/j1/a1").is_ok());
-        for bad in ["", "softmesh//x", "softmesh/l?b", "a/b c", "softmesh/***"] {
-            assert!(KeyExpr::from_user(bad).is_err(), "{bad}");
-        }
-    }
-
-    #[test]
-    fn to_segment_makes_any_text_a_valid_segment() {
-        for text in ["my host.local", "", "a/b*c", &"x".repeat(100)] {
-            assert!(
-                validate_segment("host", &to_segment(text)).is_ok(),
-                "{text}"
-            );
-        }
-        assert_eq!(to_segment("robot-01.lab"), "robot-01.lab");
-    }
-}
+#[path = "keys_tests.rs"]
+mod tests;

@@ -7,7 +7,8 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::SchemaError;
 use crate::ids::Stamp;
-use crate::validate::{bounded_field, de_error, finite, finite_each, len_within, Validate};
+use crate::keys::validate_sensor;
+use crate::validate::{bounded_field, de_error, each, finite, finite_each, len_within, Validate};
 
 /// Per-sample status flags (one byte on the wire).
 ///
@@ -187,6 +188,68 @@ impl Validate for ResistanceSample {
             self.resistances_ohm.iter().map(|&r| f64::from(r)),
         )?;
         finite("pressure_pa", self.pressure_pa.into())
+    }
+}
+
+/// Every actuator sample of one joint in one bus cycle, published as one
+/// message on `softmesh/<site>/raw/<device>/cycle`
+/// ([`crate::keys::raw_cycle`]) instead of one message per actuator.
+///
+/// Holds 1..=[`ActuatorCycle::MAX_ENTRIES`] entries with distinct sensor
+/// names, in the order the samples arrived. Consumers treat each entry
+/// exactly like an [`ActuatorSample`] on `raw/<device>/<sensor>`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorCycle {
+    /// The samples of the cycle, one per actuator.
+    #[serde(deserialize_with = "cycle_samples")]
+    pub samples: Vec<CycleEntry>,
+}
+
+/// One actuator's sample within an [`ActuatorCycle`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CycleEntry {
+    /// The actuator's sensor name, the `<sensor>` of its raw key
+    /// (`a1`, ...): a valid key segment, never `cycle`.
+    pub sensor: String,
+    /// The actuator's sample, as it would be published alone.
+    pub sample: ActuatorSample,
+}
+
+impl ActuatorCycle {
+    /// Largest number of entries.
+    pub const MAX_ENTRIES: usize = 64;
+
+    /// The stamp of the first entry's sample (`None` for an empty cycle,
+    /// which is not valid on the wire).
+    pub fn stamp(&self) -> Option<&Stamp> {
+        self.samples.first().map(|entry| &entry.sample.stamp)
+    }
+}
+
+bounded_field!(cycle_samples, "samples", ActuatorCycle::MAX_ENTRIES);
+
+impl Validate for CycleEntry {
+    fn validate(&self) -> Result<(), SchemaError> {
+        validate_sensor(&self.sensor)?;
+        self.sample.validate().map_err(|e| e.in_field("sample"))
+    }
+}
+
+impl Validate for ActuatorCycle {
+    fn validate(&self) -> Result<(), SchemaError> {
+        len_within("samples", self.samples.len(), 1, Self::MAX_ENTRIES)?;
+        each("samples", &self.samples, CycleEntry::validate)?;
+        for (i, entry) in self.samples.iter().enumerate() {
+            if self.samples[..i].iter().any(|e| e.sensor == entry.sensor) {
+                return Err(SchemaError::Duplicate {
+                    field: format!("samples[{i}].sensor"),
+                    value: entry.sensor.clone(),
+                });
+            }
+        }
+        Ok(())
     }
 }
 

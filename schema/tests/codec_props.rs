@@ -79,6 +79,25 @@ fn actuator_sample() -> impl Strategy<Value = ActuatorSample> {
     )
 }
 
+/// A sensor name of a cycle entry: any key segment but `cycle`.
+fn cycle_sensor() -> impl Strategy<Value = String> {
+    prop_oneof!["[A-Za-z0-9_.-]{1,8}", "[A-Za-z0-9_.-]{1,64}"]
+        .prop_filter("`cycle` is reserved", |s| s != keys::CYCLE)
+}
+
+fn actuator_cycle() -> impl Strategy<Value = ActuatorCycle> {
+    // A map keeps the sensor names distinct; shuffling undoes its order.
+    proptest::collection::btree_map(cycle_sensor(), actuator_sample(), 1..=6)
+        .prop_map(|entries| {
+            entries
+                .into_iter()
+                .map(|(sensor, sample)| CycleEntry { sensor, sample })
+                .collect::<Vec<_>>()
+        })
+        .prop_shuffle()
+        .prop_map(|samples| ActuatorCycle { samples })
+}
+
 fn resistance_sample() -> impl Strategy<Value = ResistanceSample> {
     (stamp(), vec(finite_f32(), 1..=16), finite_f32(), status()).prop_map(
         |(stamp, resistances_ohm, pressure_pa, status)| ResistanceSample {
@@ -288,6 +307,7 @@ fn any_message() -> impl Strategy<Value = AnyMessage> {
     prop_oneof![
         actuator_sample().prop_map(AnyMessage::from),
         resistance_sample().prop_map(AnyMessage::from),
+        actuator_cycle().prop_map(AnyMessage::from),
         joint_pose().prop_map(AnyMessage::from),
         joint_wrench().prop_map(AnyMessage::from),
         finger_shape().prop_map(AnyMessage::from),
@@ -324,6 +344,7 @@ fn dispatch_typed_round_trip(msg: &AnyMessage) {
     match msg {
         AnyMessage::ActuatorSample(m) => typed_round_trip(m),
         AnyMessage::ResistanceSample(m) => typed_round_trip(m),
+        AnyMessage::ActuatorCycle(m) => typed_round_trip(m),
         AnyMessage::JointPose(m) => typed_round_trip(m),
         AnyMessage::JointWrench(m) => typed_round_trip(m),
         AnyMessage::FingerShape(m) => typed_round_trip(m),
@@ -355,6 +376,17 @@ fn inject_non_finite(msg: &mut AnyMessage, pick: usize, bad: f64) -> String {
             } else {
                 m.range_m = bad as f32;
                 "range_m".into()
+            }
+        }
+        AnyMessage::ActuatorCycle(m) => {
+            let i = pick % m.samples.len();
+            let sample = &mut m.samples[i].sample;
+            if (pick / 7).is_multiple_of(2) {
+                sample.pressure_pa = bad as f32;
+                format!("samples[{i}].sample.pressure_pa")
+            } else {
+                sample.range_m = bad as f32;
+                format!("samples[{i}].sample.range_m")
             }
         }
         AnyMessage::ResistanceSample(m) => {
@@ -441,6 +473,7 @@ fn raw_encode_any(msg: &AnyMessage) -> Vec<u8> {
     match msg {
         AnyMessage::ActuatorSample(m) => raw_encode(m),
         AnyMessage::ResistanceSample(m) => raw_encode(m),
+        AnyMessage::ActuatorCycle(m) => raw_encode(m),
         AnyMessage::JointPose(m) => raw_encode(m),
         AnyMessage::JointWrench(m) => raw_encode(m),
         AnyMessage::FingerShape(m) => raw_encode(m),
@@ -468,8 +501,13 @@ proptest! {
     #[test]
     fn json_object_starts_with_schema_and_version(msg in any_message()) {
         let json = msg.to_json().unwrap();
+        // A cycle has no stamp of its own; its samples carry theirs.
+        let first = match msg.kind() {
+            MessageKind::ActuatorCycle => "samples",
+            _ => "stamp",
+        };
         let prefix = format!(
-            "{{\"schema\":\"{}\",\"version\":1,\"stamp\":",
+            "{{\"schema\":\"{}\",\"version\":1,\"{first}\":",
             msg.kind().schema_name()
         );
         prop_assert!(json.starts_with(&prefix), "{}", json);

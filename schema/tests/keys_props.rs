@@ -7,6 +7,11 @@ fn segment() -> impl Strategy<Value = String> {
     "[A-Za-z0-9_.-]{1,64}"
 }
 
+/// A sensor name: any segment but the reserved `cycle`.
+fn sensor() -> impl Strategy<Value = String> {
+    segment().prop_filter("`cycle` is reserved", |s| s != keys::CYCLE)
+}
+
 /// A segment that breaks the rules: empty, too long, or holding a
 /// reserved or non-ASCII character.
 fn bad_segment() -> impl Strategy<Value = String> {
@@ -23,11 +28,12 @@ fn fused_kind() -> impl Strategy<Value = FusedKind> {
 
 fn parsed_key() -> impl Strategy<Value = ParsedKey> {
     prop_oneof![
-        (segment(), segment(), segment()).prop_map(|(site, device, sensor)| ParsedKey::Raw {
+        (segment(), segment(), sensor()).prop_map(|(site, device, sensor)| ParsedKey::Raw {
             site,
             device,
             sensor
         }),
+        (segment(), segment()).prop_map(|(site, device)| ParsedKey::RawCycle { site, device }),
         (segment(), segment(), fused_kind()).prop_map(|(site, device, kind)| ParsedKey::Fused {
             site,
             device,
@@ -60,6 +66,9 @@ proptest! {
     ) {
         let seg = |i: usize| if i == pos { bad.clone() } else { ok.clone() };
         prop_assert!(keys::raw(seg(0), seg(1), seg(2)).is_err());
+        if pos < 2 {
+            prop_assert!(keys::raw_cycle(seg(0), seg(1)).is_err());
+        }
         prop_assert!(keys::truth(seg(0), seg(1), seg(2)).is_err());
         if pos < 2 {
             prop_assert!(keys::fused(seg(0), seg(1), kind).is_err());

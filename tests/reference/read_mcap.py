@@ -117,7 +117,14 @@ def check_message(schema, channel, message, problems):
     if isinstance(decoded, dict):
         if decoded.get("schema") != schema.name:
             problems.append(f"{where}: schema field {decoded.get('schema')!r} != {schema.name!r}")
-        stamp = decoded.get("stamp") or {}
+        stamp = decoded.get("stamp")
+        samples = decoded.get("samples")
+        if stamp is None and isinstance(samples, list) and samples:
+            # An ActuatorCycle has no stamp of its own: its time is its
+            # first sample's (schema/WIRE.md).
+            first = samples[0] if isinstance(samples[0], dict) else {}
+            stamp = (first.get("sample") or {}).get("stamp")
+        stamp = stamp if isinstance(stamp, dict) else {}
         if stamp.get("timestamp_ns") != message.publish_time:
             problems.append(f"{where}: publish_time {message.publish_time} != stamp")
 

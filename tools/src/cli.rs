@@ -62,6 +62,18 @@ pub enum Command {
     ///
     /// Example: softmesh router --config deploy/router.json5
     Router(crate::watch::RouterArgs),
+    /// Measure the mesh: latency, throughput and cost, beside the bare transport.
+    ///
+    /// Runs the real softmesh-fusion and softmesh-edge binaries (they must
+    /// sit beside this one: cargo build --release --bins) over iceoryx2,
+    /// Zenoh peer to peer and a Zenoh router on loopback, and prints every
+    /// figure with its target. About six minutes with the defaults.
+    ///
+    /// Example: target/release/softmesh bench --json > bench.json
+    Bench(crate::bench::BenchArgs),
+    /// The bare transport's relay that `softmesh bench` starts.
+    #[command(hide = true)]
+    BenchRelay(crate::bench::relay::RelayArgs),
 }
 
 /// `softmesh model ...`

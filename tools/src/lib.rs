@@ -1,5 +1,6 @@
 //! The `softmesh` command, as a library: `main` only parses and calls [`run`].
 
+pub mod bench;
 pub mod calibrate;
 pub mod classify;
 pub mod cli;
@@ -24,6 +25,8 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Watch(args) => watch::run_watch(args),
         cli::Command::Query(args) => watch::run_query(args),
         cli::Command::Router(args) => watch::run_router(args),
+        cli::Command::Bench(args) => bench::run(args),
+        cli::Command::BenchRelay(args) => bench::relay::run(args),
         cli::Command::Record(args) => record::run_record(args),
         cli::Command::Replay(args) => record::run_replay(args),
         cli::Command::Calibrate(args) => calibrate::run(args),

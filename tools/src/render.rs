@@ -39,6 +39,20 @@ pub fn describe(message: &AnyMessage) -> String {
             m.status,
             m.stamp.sequence
         ),
+        AnyMessage::ActuatorCycle(m) => format!(
+            "cycle of {}: {}",
+            m.samples.len(),
+            m.samples
+                .iter()
+                .map(|e| format!(
+                    "{} {:.2} kPa {:.2} mm",
+                    e.sensor,
+                    e.sample.pressure_pa * 1e-3,
+                    e.sample.range_m * 1e3
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
         AnyMessage::ResistanceSample(m) => format!(
             "R [{}] Ω  pressure {:.2} kPa  seq {}",
             m.resistances_ohm

@@ -3,15 +3,18 @@
 //!
 //! Sources run as tasks on the caller's tokio runtime; publishing runs on a
 //! dedicated thread (the transports' send calls are synchronous), fed by a
-//! bounded channel.
+//! bounded channel. With [`AgentOptions::batch_cycles`] on, each joint's
+//! actuator samples of one bus cycle go out as one ActuatorCycle (see
+//! [`cycles`]).
 
+pub mod cycles;
 mod health;
 
 use std::collections::BTreeSet;
 use std::future::Future;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use softmesh_schema::{keys, SchemaError};
+use softmesh_schema::{keys, SchemaError, Validate};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{
     now_ns, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
@@ -19,6 +22,7 @@ use softmesh_transport::{
 use tokio::sync::mpsc;
 use tracing::{debug, error, info, warn};
 
+pub use cycles::{CycleBatcher, ReadyCycle};
 pub use health::HealthTracker;
 
 use crate::source::{Fault, FaultKind, Source, SourceError, SourceEvent, SourceInfo, TruthMessage};
@@ -62,6 +66,11 @@ pub struct AgentOptions {
     /// Publish raw samples on Zenoh (health and truth always go there).
     /// Off keeps raw samples on this host's shared memory only.
     pub raw_on_zenoh: bool,
+    /// Publish each device's actuator samples of one bus cycle as one
+    /// ActuatorCycle on `raw/<device>/cycle` instead of one ActuatorSample
+    /// per `raw/<device>/<sensor>` (same transports); see [`cycles`] for
+    /// when a cycle goes out. Default false.
+    pub batch_cycles: bool,
 }
 
 impl AgentOptions {
@@ -75,6 +84,7 @@ impl AgentOptions {
             zenoh: Some(ZenohSettings::default()),
             iceoryx2: true,
             raw_on_zenoh: true,
+            batch_cycles: false,
         }
     }
 }
@@ -99,6 +109,11 @@ impl SourceSet {
     /// What the sources are.
     pub fn infos(&self) -> &[SourceInfo] {
         &self.infos
+    }
+
+    /// Every `(device, sensor)` stream of the sources.
+    fn streams(&self) -> impl Iterator<Item = (String, String)> + '_ {
+        self.infos.iter().flat_map(|i| i.streams.iter().cloned())
     }
 
     fn devices(&self) -> BTreeSet<String> {
@@ -140,8 +155,10 @@ async fn drive_source<S: Source>(mut source: S, tx: mpsc::Sender<AgentEvent>) {
 /// What an agent did, for its final log line and for tests.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct AgentSummary {
-    /// Raw samples published.
+    /// Raw samples published (each entry of a cycle counts as one).
     pub samples: u64,
+    /// ActuatorCycles published (with `batch_cycles`).
+    pub cycles: u64,
     /// Truth messages published.
     pub truth: u64,
     /// Skipped bad input, by kind.
@@ -180,6 +197,9 @@ pub async fn run_agent(
     if output.zenoh().is_some() {
         tokio::time::sleep(ZENOH_SETTLE).await;
     }
+    let batcher = options
+        .batch_cycles
+        .then(|| CycleBatcher::new(sources.streams()));
     let (tx, rx) = mpsc::channel::<AgentEvent>(16 * 1024);
     let source_count = sources.spawners.len();
     let mut tasks: Vec<_> = sources
@@ -201,7 +221,7 @@ pub async fn run_agent(
     let node = options.node.clone();
     let publisher = std::thread::Builder::new()
         .name("softmesh-publish".into())
-        .spawn(move || publish_loop(output, raw_fanout, &node, rx, source_count))
+        .spawn(move || publish_loop(output, raw_fanout, &node, rx, source_count, batcher))
         .map_err(|_| AgentError::PublisherGone)?;
     let join = tokio::task::spawn_blocking(move || publisher.join());
     tokio::pin!(join);
@@ -258,24 +278,65 @@ const ZENOH_SETTLE: Duration = Duration::from_millis(500);
 /// Faults logged in full before the log is thinned to one in a hundred.
 const FAULT_LOG_BURST: u64 = 20;
 
+/// What the publishing thread holds besides the output.
+struct Publishing {
+    raw: Fanout,
+    tracker: HealthTracker,
+    summary: AgentSummary,
+    batcher: Option<CycleBatcher>,
+    ready: Vec<ReadyCycle>,
+}
+
+impl Publishing {
+    /// Publishes the cycles held longer than the limit.
+    fn flush_expired(&mut self, output: &mut MeshOutput) -> Result<(), AgentError> {
+        if let Some(batcher) = &mut self.batcher {
+            batcher.flush_expired(Instant::now(), &mut self.ready);
+        }
+        self.publish_ready(output)
+    }
+
+    /// Publishes the cycles made ready so far.
+    fn publish_ready(&mut self, output: &mut MeshOutput) -> Result<(), AgentError> {
+        if self.ready.is_empty() {
+            return Ok(());
+        }
+        cycles::publish_cycles(
+            output,
+            self.raw,
+            &mut self.tracker,
+            &mut self.summary,
+            &mut self.ready,
+        )
+    }
+}
+
 fn publish_loop(
     mut output: MeshOutput,
     raw: Fanout,
     node: &str,
     mut rx: mpsc::Receiver<AgentEvent>,
     mut sources_left: usize,
+    batcher: Option<CycleBatcher>,
 ) -> Result<AgentSummary, AgentError> {
-    let mut tracker = HealthTracker::new(node, now_ns());
+    let mut state = Publishing {
+        raw,
+        tracker: HealthTracker::new(node, now_ns()),
+        summary: AgentSummary::default(),
+        batcher,
+        ready: Vec::new(),
+    };
     let health_key = keys::health(output.site(), keys::to_segment(node))?;
-    let mut summary = AgentSummary::default();
     let mut outcome = Ok(());
     while sources_left > 0 {
         let Some(event) = rx.blocking_recv() else {
             break;
         };
+        state.flush_expired(&mut output)?;
         match event {
             AgentEvent::Source(event) => {
-                handle_event(&mut output, raw, &mut tracker, &mut summary, event)?
+                handle_event(&mut output, &mut state, event)?;
+                state.publish_ready(&mut output)?;
             }
             AgentEvent::Ended(name) => {
                 info!(source = %name, "source ended");
@@ -287,11 +348,21 @@ fn publish_loop(
                 break;
             }
             AgentEvent::HealthTick => {
-                output.publish(&health_key, &tracker.snapshot(now_ns()), Fanout::ZENOH)?;
-                summary.health_reports += 1;
+                let report = state.tracker.snapshot(now_ns());
+                output.publish(&health_key, &report, Fanout::ZENOH)?;
+                state.summary.health_reports += 1;
             }
         }
     }
+    if let Some(batcher) = &mut state.batcher {
+        batcher.flush_all(&mut state.ready);
+    }
+    state.publish_ready(&mut output)?;
+    let Publishing {
+        mut tracker,
+        mut summary,
+        ..
+    } = state;
     output.publish(&health_key, &tracker.snapshot(now_ns()), Fanout::ZENOH)?;
     summary.health_reports += 1;
     summary.faults = FaultKind::ALL
@@ -299,28 +370,41 @@ fn publish_loop(
         .map(|&k| (k, tracker.faults(k)))
         .filter(|&(_, n)| n > 0)
         .collect();
-    info!(samples = summary.samples, truth = summary.truth, faults = ?summary.faults, "agent stopped");
+    info!(samples = summary.samples, cycles = summary.cycles, truth = summary.truth, faults = ?summary.faults, "agent stopped");
     outcome.map(|()| summary)
 }
 
 fn handle_event(
     output: &mut MeshOutput,
-    raw: Fanout,
-    tracker: &mut HealthTracker,
-    summary: &mut AgentSummary,
+    state: &mut Publishing,
     event: SourceEvent,
 ) -> Result<(), AgentError> {
+    let Publishing {
+        raw,
+        tracker,
+        summary,
+        batcher,
+        ready,
+    } = state;
+    let raw = *raw;
     match event {
         SourceEvent::Actuator {
             device,
             sensor,
             sample,
-        } => {
-            let key = keys::raw(output.site(), &device, &sensor)?;
-            publish_sample(
-                output, raw, tracker, summary, &key, &sample, &device, &sensor,
-            );
-        }
+        } => match batcher {
+            Some(batcher) if sample.validate().is_ok() => {
+                keys::validate_segment("device", &device)?;
+                keys::validate_sensor(&sensor)?;
+                batcher.push(&device, &sensor, sample, Instant::now(), ready);
+            }
+            _ => {
+                let key = keys::raw(output.site(), &device, &sensor)?;
+                publish_sample(
+                    output, raw, tracker, summary, &key, &sample, &device, &sensor,
+                );
+            }
+        },
         SourceEvent::Resistance {
             device,
             sensor,

@@ -64,10 +64,6 @@ impl ServiceHealth {
         }
         let undecodable = self.undecodable;
         streams.push(self.entry("ingest.undecodable".into(), 0, undecodable, dt_s));
-        for s in &stats.streams {
-            let bad = s.bad + s.duplicates + s.out_of_order;
-            streams.push(self.entry(format!("in.{}/{}", s.device, s.sensor), s.good, bad, dt_s));
-        }
         let f = &stats.fused;
         for (kind, count) in [
             ("pose", f.pose),
@@ -85,6 +81,15 @@ impl ServiceHealth {
         streams.push(self.entry("drop.out_of_order".into(), 0, out_of_order, dt_s));
         let unpublished = self.unpublished;
         streams.push(self.entry("drop.unpublished".into(), 0, unpublished, dt_s));
+        let accepted = stats.streams.iter().map(|s| s.good).sum();
+        let refused = stats.streams.iter().map(|s| s.bad).sum();
+        streams.push(self.entry("in.all".into(), accepted, refused, dt_s));
+        // Totals first: a report holds at most MAX_STREAMS entries, and a
+        // process with many joints must not lose its totals to per-stream lines.
+        for s in &stats.streams {
+            let bad = s.bad + s.duplicates + s.out_of_order;
+            streams.push(self.entry(format!("in.{}/{}", s.device, s.sensor), s.good, bad, dt_s));
+        }
         for joint in &stats.stale_joints {
             streams.push(self.entry(format!("stale.{}", joint.device), 0, 1, dt_s));
         }

@@ -2,7 +2,9 @@
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
 //! and go. Every subscription runs on its own thread and forwards into one
-//! channel; the engine drops a sample that arrives twice.
+//! channel; the engine drops a sample that arrives twice. A joint's
+//! subscriptions include its `raw/<device>/cycle` key, where agents that
+//! batch publish one ActuatorCycle per bus cycle.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -45,6 +47,10 @@ pub struct Inbound {
 pub struct DeviceStreams {
     pub device: String,
     pub sensors: Vec<String>,
+    /// Whether the device's actuator samples may also come batched as
+    /// ActuatorCycles on `raw/<device>/cycle` (joints; an agent with
+    /// `batch_cycles` on publishes nothing else for them).
+    pub cycles: bool,
 }
 
 struct ActiveRoute {
@@ -166,6 +172,12 @@ impl IngestRouter {
             (Route::Iceoryx2, Some(shm)) => {
                 for sensor in &streams.sensors {
                     let key = key_of(keys::raw(&self.site, &streams.device, sensor))?;
+                    forward(shm.subscriber(&key)?, route, stop, &self.tx);
+                }
+                // iceoryx2 services are exact keys: the cycle key is one
+                // more. (Zenoh's `raw/<device>/*` below already covers it.)
+                if streams.cycles {
+                    let key = key_of(keys::raw_cycle(&self.site, &streams.device))?;
                     forward(shm.subscriber(&key)?, route, stop, &self.tx);
                 }
             }

@@ -19,7 +19,7 @@ use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::output::FusedOutput;
 use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::keys::{self, ParsedKey};
-use softmesh_schema::{ActuatorSample, FusedKind, KeyExpr, ResistanceSample};
+use softmesh_schema::{ActuatorCycle, ActuatorSample, FusedKind, KeyExpr, ResistanceSample};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError, ZenohTransport};
 use tracing::{debug, info, warn};
@@ -173,31 +173,45 @@ fn lock(engine: &Mutex<FusionEngine>) -> std::sync::MutexGuard<'_, FusionEngine>
     }
 }
 
-/// Decodes one raw payload by its key and hands it to the engine.
+/// Decodes one raw payload by its key and hands it to the engine: an
+/// ActuatorSample or ResistanceSample on `raw/<device>/<sensor>`, or an
+/// ActuatorCycle on `raw/<device>/cycle`, whose every entry is ingested as
+/// the sample of `<device>/<entry.sensor>` (the clock observes each
+/// entry's stamp). Anything else is undecodable.
 fn ingest(
     engine: &mut FusionEngine,
     clock: &mut SourceClock,
     inbound: &Inbound,
 ) -> Result<(), String> {
     let envelope = &inbound.envelope;
-    let (device, sensor) = match KeyExpr::parse(&envelope.key).map_err(|e| e.to_string())? {
-        ParsedKey::Raw { device, sensor, .. } => (device, sensor),
-        other => return Err(format!("not a raw key: {other:?}")),
-    };
-    match codec::peek_kind(&envelope.payload).map_err(|e| e.to_string())? {
-        MessageKind::ActuatorSample => {
+    let key = KeyExpr::parse(&envelope.key).map_err(|e| e.to_string())?;
+    let kind = codec::peek_kind(&envelope.payload).map_err(|e| e.to_string())?;
+    match (key, kind) {
+        (ParsedKey::Raw { device, sensor, .. }, MessageKind::ActuatorSample) => {
             let sample: ActuatorSample =
                 codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
             clock.observe(envelope.received_ns, sample.stamp.timestamp_ns);
             engine.ingest_actuator(&device, &sensor, &sample);
         }
-        MessageKind::ResistanceSample => {
+        (ParsedKey::Raw { device, sensor, .. }, MessageKind::ResistanceSample) => {
             let sample: ResistanceSample =
                 codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
             clock.observe(envelope.received_ns, sample.stamp.timestamp_ns);
             engine.ingest_resistance(&device, &sensor, &sample);
         }
-        other => return Err(format!("{other:?} is not a raw sample")),
+        (ParsedKey::RawCycle { device, .. }, MessageKind::ActuatorCycle) => {
+            let cycle: ActuatorCycle =
+                codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            for entry in &cycle.samples {
+                clock.observe(envelope.received_ns, entry.sample.stamp.timestamp_ns);
+                engine.ingest_actuator(&device, &entry.sensor, &entry.sample);
+            }
+        }
+        (ParsedKey::RawCycle { .. }, other) => {
+            return Err(format!("{other:?} on a cycle key, expected ActuatorCycle"))
+        }
+        (ParsedKey::Raw { .. }, other) => return Err(format!("{other:?} is not a raw sample")),
+        (other, _) => return Err(format!("not a raw key: {other:?}")),
     }
     Ok(())
 }
@@ -245,15 +259,18 @@ fn answerable_outputs(config: &ServiceConfig) -> Result<Vec<Answerable>, Service
     Ok(list)
 }
 
-/// The raw streams the engine wants, per device.
+/// The raw streams the engine wants, per device (joints also take their
+/// actuators' samples batched on `raw/<device>/cycle`).
 fn input_streams(config: &ServiceConfig) -> Vec<DeviceStreams> {
     let joints = config.engine.joints.iter().map(|j| DeviceStreams {
         device: j.device.clone(),
         sensors: j.actuators.clone(),
+        cycles: true,
     });
     let grippers = config.engine.grippers.iter().map(|g| DeviceStreams {
         device: g.device.clone(),
         sensors: g.fingers.to_vec(),
+        cycles: false,
     });
     joints.chain(grippers).collect()
 }
@@ -280,3 +297,7 @@ fn declare_tokens(
         })
         .collect()
 }
+
+#[cfg(test)]
+#[path = "ingest_tests.rs"]
+mod ingest_tests;

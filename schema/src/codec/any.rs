@@ -3,11 +3,55 @@
 
 use super::json::{envelope_body, parse_object};
 use super::{decode_body, peek_kind, CodecError, MessageKind, WireMessage, HEADER_LEN};
-use crate::ids::Stamp;
+use std::sync::LazyLock;
+
+use crate::ids::{SourceId, Stamp};
 use crate::{
-    ActuatorSample, ChainPose, ContactState, FingerShape, GraspState, Health, JointPose,
-    JointWrench, ResistanceSample,
+    ActuatorCycle, ActuatorSample, ChainPose, ContactState, FingerShape, GraspState, Health,
+    JointPose, JointWrench, ResistanceSample,
 };
+
+/// The stamp of a message, for [`AnyMessage::stamp`].
+trait Stamped {
+    fn stamp_of(&self) -> &Stamp;
+}
+
+macro_rules! stamped_by_field {
+    ($($name:ident),+ $(,)?) => {
+        $(
+            impl Stamped for $name {
+                fn stamp_of(&self) -> &Stamp {
+                    &self.stamp
+                }
+            }
+        )+
+    };
+}
+
+stamped_by_field!(
+    ActuatorSample,
+    ResistanceSample,
+    JointPose,
+    JointWrench,
+    FingerShape,
+    ContactState,
+    GraspState,
+    ChainPose,
+    Health,
+);
+
+/// What [`AnyMessage::stamp`] gives for an empty (invalid) cycle.
+static EMPTY_CYCLE_STAMP: LazyLock<Stamp> = LazyLock::new(|| Stamp {
+    source: SourceId::new("empty-cycle").expect("a valid literal source id"),
+    timestamp_ns: 0,
+    sequence: 0,
+});
+
+impl Stamped for ActuatorCycle {
+    fn stamp_of(&self) -> &Stamp {
+        self.stamp().unwrap_or(&EMPTY_CYCLE_STAMP)
+    }
+}
 
 macro_rules! any_message {
     ($($name:ident),+ $(,)?) => {
@@ -41,10 +85,13 @@ macro_rules! any_message {
                 }
             }
 
-            /// The message's stamp.
+            /// The message's stamp. An [`ActuatorCycle`] has none of its
+            /// own: it gives its first sample's stamp (and an empty cycle,
+            /// which never passes the codec, a placeholder stamp with
+            /// source `empty-cycle` at time 0).
             pub fn stamp(&self) -> &Stamp {
                 match self {
-                    $(Self::$name(m) => &m.stamp,)+
+                    $(Self::$name(m) => m.stamp_of(),)+
                 }
             }
 
@@ -85,6 +132,7 @@ macro_rules! any_message {
 any_message!(
     ActuatorSample,
     ResistanceSample,
+    ActuatorCycle,
     JointPose,
     JointWrench,
     FingerShape,

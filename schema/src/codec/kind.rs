@@ -11,6 +11,8 @@ pub enum MessageKind {
     ActuatorSample = 1,
     /// [`crate::ResistanceSample`].
     ResistanceSample = 2,
+    /// [`crate::ActuatorCycle`].
+    ActuatorCycle = 3,
     /// [`crate::JointPose`].
     JointPose = 16,
     /// [`crate::JointWrench`].
@@ -29,9 +31,10 @@ pub enum MessageKind {
 
 impl MessageKind {
     /// Every kind, in code order.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 10] = [
         Self::ActuatorSample,
         Self::ResistanceSample,
+        Self::ActuatorCycle,
         Self::JointPose,
         Self::JointWrench,
         Self::FingerShape,
@@ -51,6 +54,7 @@ impl MessageKind {
         Some(match code {
             1 => Self::ActuatorSample,
             2 => Self::ResistanceSample,
+            3 => Self::ActuatorCycle,
             16 => Self::JointPose,
             17 => Self::JointWrench,
             18 => Self::FingerShape,
@@ -67,6 +71,7 @@ impl MessageKind {
         match self {
             Self::ActuatorSample => "softmesh.ActuatorSample",
             Self::ResistanceSample => "softmesh.ResistanceSample",
+            Self::ActuatorCycle => "softmesh.ActuatorCycle",
             Self::JointPose => "softmesh.JointPose",
             Self::JointWrench => "softmesh.JointWrench",
             Self::FingerShape => "softmesh.FingerShape",
@@ -102,7 +107,7 @@ mod tests {
     #[test]
     fn kind_codes_are_the_documented_stable_values() {
         let codes: Vec<u8> = MessageKind::ALL.iter().map(|k| k.code()).collect();
-        assert_eq!(codes, [1, 2, 16, 17, 18, 19, 20, 21, 32]);
+        assert_eq!(codes, [1, 2, 3, 16, 17, 18, 19, 20, 21, 32]);
     }
 
     #[test]

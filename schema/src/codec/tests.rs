@@ -110,6 +110,7 @@ fn wire_message_constants_match_message_kind_table() {
     }
     check::<ActuatorSample>();
     check::<ResistanceSample>();
+    check::<crate::ActuatorCycle>();
     check::<JointPose>();
     check::<crate::JointWrench>();
     check::<crate::FingerShape>();
@@ -169,14 +170,14 @@ fn version_2_is_rejected_naming_seen_and_supported_versions() {
 #[test]
 fn unknown_kind_code_is_rejected() {
     let mut bytes = EXAMPLE_BYTES;
-    bytes[1] = 3;
+    bytes[1] = 4;
     assert!(matches!(
         decode::<ActuatorSample>(&bytes),
-        Err(CodecError::UnknownKind { code: 3 })
+        Err(CodecError::UnknownKind { code: 4 })
     ));
     assert!(matches!(
         peek_kind(&bytes),
-        Err(CodecError::UnknownKind { code: 3 })
+        Err(CodecError::UnknownKind { code: 4 })
     ));
 }
 
@@ -572,3 +573,6 @@ fn json_body_is_strict_and_validated() {
         }))
     ));
 }
+
+#[path = "cycle_tests.rs"]
+mod cycle;

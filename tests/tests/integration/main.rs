@@ -1,4 +1,5 @@
 //! The crate's integration tests, one test binary (one link) for all of them.
+mod bench_smoke;
 mod candump_mesh;
 mod colocated_iceoryx2;
 mod fusion_degraded;

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use softmesh_schema::{AnyMessage, FusedKind, KeyExpr, ParsedKey, SampleStatus};
+use softmesh_schema::{ActuatorSample, AnyMessage, FusedKind, KeyExpr, ParsedKey, SampleStatus};
 
 use crate::record::read_recording_file;
 use crate::ToolError;
@@ -147,26 +147,36 @@ impl CalibrationData {
                 self.fingers.entry(id).or_default().push(t, reading);
             }
             (ParsedKey::Raw { device, sensor, .. }, AnyMessage::ActuatorSample(s)) => {
-                let Some(index) = actuator_index(&sensor) else {
-                    return;
-                };
-                let usable =
-                    |bad| !s.status.contains(bad) && !s.status.contains(SampleStatus::SENSOR_FAULT);
-                let reading = ActuatorReading {
-                    pressure_pa: usable(SampleStatus::INVALID_PRESSURE)
-                        .then_some(f64::from(s.pressure_pa)),
-                    range_m: usable(SampleStatus::INVALID_RANGE).then_some(f64::from(s.range_m)),
-                };
-                self.actuators
-                    .entry((device, index))
-                    .or_default()
-                    .push(t, reading);
+                self.add_actuator(device, &sensor, &s);
+            }
+            // A batching agent's cycle: each entry is the sample of its sensor.
+            (ParsedKey::RawCycle { device, .. }, AnyMessage::ActuatorCycle(cycle)) => {
+                for entry in &cycle.samples {
+                    self.add_actuator(device.clone(), &entry.sensor, &entry.sample);
+                }
             }
             (ParsedKey::Truth { device, what, .. }, message) => {
                 self.add_truth(device, &what, message, t)
             }
             _ => {}
         }
+    }
+
+    /// Files one actuator sample of `<device>/<sensor>` at its own stamp.
+    fn add_actuator(&mut self, device: String, sensor: &str, s: &ActuatorSample) {
+        let Some(index) = actuator_index(sensor) else {
+            return;
+        };
+        let usable =
+            |bad| !s.status.contains(bad) && !s.status.contains(SampleStatus::SENSOR_FAULT);
+        let reading = ActuatorReading {
+            pressure_pa: usable(SampleStatus::INVALID_PRESSURE).then_some(f64::from(s.pressure_pa)),
+            range_m: usable(SampleStatus::INVALID_RANGE).then_some(f64::from(s.range_m)),
+        };
+        self.actuators
+            .entry((device, index))
+            .or_default()
+            .push(s.stamp.timestamp_ns, reading);
     }
 
     fn add_truth(&mut self, device: String, what: &str, message: AnyMessage, t: u64) {
@@ -226,6 +236,38 @@ mod tests {
         assert_eq!(actuator_index("a12"), Some(11));
         assert_eq!(actuator_index("a0"), None);
         assert_eq!(actuator_index("finger_a"), None);
+    }
+
+    #[test]
+    fn a_cycle_is_filed_like_the_single_samples_of_its_entries() {
+        use softmesh_schema::{keys, ActuatorCycle, CycleEntry, SourceId, Stamp};
+        let sample = |sensor: &str, t_ns: u64| ActuatorSample {
+            stamp: Stamp::new(SourceId::new(&format!("j1.{sensor}")).unwrap(), t_ns, 1),
+            pressure_pa: 1_000.0,
+            range_m: 0.05,
+            status: SampleStatus::INVALID_RANGE,
+        };
+        let cycle = ActuatorCycle {
+            samples: vec![
+                CycleEntry {
+                    sensor: "a2".into(),
+                    sample: sample("a2", 7),
+                },
+                CycleEntry {
+                    sensor: "a1".into(),
+                    sample: sample("a1", 9),
+                },
+            ],
+        };
+        let key = KeyExpr::parse(keys::raw_cycle("lab", "j1").unwrap().as_str()).unwrap();
+        let mut data = CalibrationData::default();
+        data.add(key, cycle.into());
+        let reading = ActuatorReading {
+            pressure_pa: Some(1_000.0),
+            range_m: None,
+        };
+        assert_eq!(data.actuators[&("j1".into(), 1)].points(), [(7, reading)]);
+        assert_eq!(data.actuators[&("j1".into(), 0)].points(), [(9, reading)]);
     }
 
     #[test]

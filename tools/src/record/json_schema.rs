@@ -6,7 +6,8 @@
 use serde_json::{json, Map, Value};
 use softmesh_schema::fused::MAX_INPUTS;
 use softmesh_schema::{
-    health, ChainPose, JointPose, MessageKind, ResistanceSample, SourceId, SCHEMA_VERSION,
+    health, ActuatorCycle, ChainPose, JointPose, MessageKind, ResistanceSample, SourceId,
+    SCHEMA_VERSION,
 };
 
 /// MCAP schema encoding of these schemas.
@@ -135,6 +136,7 @@ fn fields(kind: MessageKind) -> Vec<Field> {
     match kind {
         MessageKind::ActuatorSample => actuator_sample(),
         MessageKind::ResistanceSample => resistance_sample(),
+        MessageKind::ActuatorCycle => actuator_cycle(),
         MessageKind::JointPose => joint_pose(),
         MessageKind::JointWrench => joint_wrench(),
         MessageKind::FingerShape => finger_shape(),
@@ -156,6 +158,26 @@ fn actuator_sample() -> Vec<Field> {
         field("range_m", "laser range [m]", Shape::Number),
         status(),
     ]
+}
+
+fn actuator_cycle() -> Vec<Field> {
+    let entry = Shape::Object(vec![
+        field(
+            "sensor",
+            "the actuator, the <sensor> of its raw key (never `cycle`)",
+            Shape::Name,
+        ),
+        field(
+            "sample",
+            "the actuator's sample",
+            Shape::Object(actuator_sample()),
+        ),
+    ]);
+    vec![field(
+        "samples",
+        "one sample per actuator of the joint in this bus cycle, sensor names distinct",
+        list(entry, 1, ActuatorCycle::MAX_ENTRIES),
+    )]
 }
 
 fn resistance_sample() -> Vec<Field> {

@@ -6,10 +6,10 @@
 use std::io::Cursor;
 
 use softmesh_schema::{
-    keys, ActuatorSample, AnyMessage, BusHealth, BusState, ChainPose, ContactState, FingerShape,
-    FusedKind, GraspState, Health, InputRef, JointFrame, JointPose, JointWrench, MessageKind,
-    Quality, ResistanceSample, SampleStatus, SegmentState, ShapeClass, ShapeEstimate, SourceId,
-    Stamp, StreamHealth,
+    keys, ActuatorCycle, ActuatorSample, AnyMessage, BusHealth, BusState, ChainPose, ContactState,
+    CycleEntry, FingerShape, FusedKind, GraspState, Health, InputRef, JointFrame, JointPose,
+    JointWrench, MessageKind, Quality, ResistanceSample, SampleStatus, SegmentState, ShapeClass,
+    ShapeEstimate, SourceId, Stamp, StreamHealth,
 };
 use softmesh_tools::record::Recorder;
 
@@ -33,6 +33,22 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             pressure_pa: 20_000.0 + seq as f32,
             range_m: 0.0485,
             status: SampleStatus::INVALID_RANGE,
+        }
+        .into(),
+        MessageKind::ActuatorCycle => ActuatorCycle {
+            samples: ["a1", "a2"]
+                .iter()
+                .enumerate()
+                .map(|(i, sensor)| CycleEntry {
+                    sensor: (*sensor).to_owned(),
+                    sample: ActuatorSample {
+                        stamp: stamp(&format!("j1.{sensor}"), t_ns, seq),
+                        pressure_pa: 10_000.0 * (i + 1) as f32,
+                        range_m: 0.05,
+                        status: SampleStatus::VALID,
+                    },
+                })
+                .collect(),
         }
         .into(),
         MessageKind::ResistanceSample => ResistanceSample {
@@ -146,6 +162,7 @@ pub fn topic(kind: MessageKind) -> String {
     let key = match kind {
         MessageKind::ActuatorSample => keys::raw(SITE, "j1", "a1"),
         MessageKind::ResistanceSample => keys::raw(SITE, "finger-left", "strain"),
+        MessageKind::ActuatorCycle => keys::raw_cycle(SITE, "j1"),
         MessageKind::JointPose => keys::fused(SITE, "j1", FusedKind::Pose),
         MessageKind::JointWrench => keys::fused(SITE, "j1", FusedKind::Wrench),
         MessageKind::FingerShape => keys::fused(SITE, "finger-left", FusedKind::Shape),

@@ -1,0 +1,429 @@
+//! End-to-end latency: decoded sample set → fused pose received, over each
+//! transport at 36 actuators × 100 Hz and at saturation, with the bare
+//! two-hop transport measured the same way right after.
+
+use std::time::{Duration, Instant};
+
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::ZenohTransport;
+
+use super::load::{sample_bytes, Echo, Probe, SetPublisher, ACTUATORS};
+use super::nodes::{free_port, fusion_config, wait_for_port, Node, ZenohLink};
+use super::report::{LatencyRow, Percentiles};
+use super::{progress, Context};
+use crate::ToolError;
+
+/// 36 actuators: nine joints of four.
+pub const REALISTIC_JOINTS: usize = 9;
+/// Bus cycle of the sensor boards.
+const CYCLE: Duration = Duration::from_millis(10);
+
+/// Longest wait for the first echo.
+const WARM_UP_TIMEOUT: Duration = Duration::from_secs(15);
+/// Shortest warm-up, after the first echo.
+const WARM_UP: Duration = Duration::from_secs(1);
+/// Time left for in-flight messages after the last publish.
+const DRAIN: Duration = Duration::from_millis(500);
+
+/// How the two hops are made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Hops {
+    /// Shared memory between co-located processes (fused poses too).
+    Iceoryx2,
+    /// Zenoh peers on TCP loopback.
+    ZenohP2p,
+    /// Zenoh clients of a Zenoh router on TCP loopback.
+    ZenohRouter,
+}
+
+impl Hops {
+    pub const ALL: [Hops; 3] = [Hops::Iceoryx2, Hops::ZenohP2p, Hops::ZenohRouter];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Hops::Iceoryx2 => "iceoryx2",
+            Hops::ZenohP2p => "zenoh-p2p",
+            Hops::ZenohRouter => "zenoh-router",
+        }
+    }
+}
+
+/// The offered load.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Load {
+    /// 36 actuators at 100 Hz.
+    Realistic,
+    /// The highest rate (doubling from the realistic one) at which the
+    /// pipeline still delivers the pose of every set.
+    Saturation,
+}
+
+impl Load {
+    fn name(self) -> &'static str {
+        match self {
+            Load::Realistic => "36x100Hz",
+            Load::Saturation => "saturation",
+        }
+    }
+}
+
+/// What sits between the publisher and the probe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Middle {
+    Fusion,
+    /// The bare relay, echoing payloads of this size.
+    Relay {
+        echo_bytes: usize,
+    },
+}
+
+/// One measurement window.
+struct Measurement {
+    latencies_ns: Vec<u64>,
+    sets: u64,
+    offered_samples_per_s: f64,
+    target_samples_per_s: f64,
+}
+
+impl Measurement {
+    fn delivered(&self) -> f64 {
+        if self.sets == 0 {
+            0.0
+        } else {
+            (self.latencies_ns.len() as f64 / self.sets as f64).min(1.0)
+        }
+    }
+
+    fn lossless(&self) -> bool {
+        self.sets > 0 && self.latencies_ns.len() as u64 >= self.sets
+    }
+}
+
+/// Every transport at both loads (pipeline and bare), then every transport
+/// at the realistic load with samples batched per cycle.
+pub fn run_all(ctx: &Context, all_hops: &[Hops]) -> Result<Vec<LatencyRow>, ToolError> {
+    let mut rows = Vec::new();
+    for &hops in all_hops {
+        rows.extend(per_sample_rows(ctx, hops)?);
+    }
+    for &hops in all_hops {
+        progress(&format!(
+            "latency {} 36x100Hz batched: pipeline",
+            hops.name()
+        ));
+        let mut session = Session::open(ctx, hops, true, Middle::Fusion)?;
+        let pipeline = session.window(REALISTIC_RATE, ctx.duration())?;
+        rows.push(row(hops, Load::Realistic, true, pipeline, None));
+    }
+    Ok(rows)
+}
+
+/// The realistic and the saturation row of one transport, per sample.
+fn per_sample_rows(ctx: &Context, hops: Hops) -> Result<Vec<LatencyRow>, ToolError> {
+    let name = hops.name();
+    progress(&format!("latency {name} 36x100Hz: pipeline"));
+    let mut session = Session::open(ctx, hops, false, Middle::Fusion)?;
+    let realistic = session.window(REALISTIC_RATE, ctx.duration())?;
+    progress(&format!(
+        "latency {name} saturation: pipeline, doubling the rate"
+    ));
+    let saturated = session.saturate(ctx.duration())?;
+    let echo_bytes = session.probe.echo_bytes().max(sample_bytes());
+    drop(session);
+    progress(&format!("latency {name}: bare transport at both rates"));
+    let mut bare = Session::open(ctx, hops, false, Middle::Relay { echo_bytes })?;
+    let bare_realistic = bare.window(REALISTIC_RATE, ctx.duration())?;
+    let bare_saturated = bare.window(saturated.target_samples_per_s, ctx.duration())?;
+    Ok(vec![
+        row(
+            hops,
+            Load::Realistic,
+            false,
+            realistic,
+            Some(bare_realistic),
+        ),
+        row(
+            hops,
+            Load::Saturation,
+            false,
+            saturated,
+            Some(bare_saturated),
+        ),
+    ])
+}
+
+fn row(
+    hops: Hops,
+    load: Load,
+    batched: bool,
+    mut pipeline: Measurement,
+    mut bare: Option<Measurement>,
+) -> LatencyRow {
+    let pipeline_p = Percentiles::of(&mut pipeline.latencies_ns);
+    let bare_p = bare
+        .as_mut()
+        .and_then(|b| Percentiles::of(&mut b.latencies_ns));
+    LatencyRow {
+        transport: hops.name().into(),
+        load: load.name().into(),
+        batched,
+        offered_samples_per_s: pipeline.offered_samples_per_s,
+        pipeline: pipeline_p,
+        pipeline_delivered: pipeline.delivered(),
+        bare: bare_p,
+        bare_delivered: bare.as_ref().map_or(0.0, Measurement::delivered),
+        ratio_p50: match (pipeline_p, bare_p) {
+            (Some(p), Some(b)) if b.p50_us > 0.0 => Some(p.p50_us / b.p50_us),
+            _ => None,
+        },
+    }
+}
+
+/// 36 actuators × 100 Hz [samples/s].
+const REALISTIC_RATE: f64 = (REALISTIC_JOINTS * ACTUATORS) as f64 * 100.0;
+
+/// The processes of one measurement, warmed up.
+struct Session {
+    nodes: Vec<(Node, std::path::PathBuf)>,
+    publisher: SetPublisher,
+    probe: Probe,
+}
+
+impl Session {
+    fn open(ctx: &Context, hops: Hops, batched: bool, middle: Middle) -> Result<Self, ToolError> {
+        let (nodes, publisher, probe) = start(ctx, hops, batched, middle)?;
+        let mut session = Self {
+            nodes,
+            publisher,
+            probe,
+        };
+        session.warm_up()?;
+        Ok(session)
+    }
+
+    fn check_running(&mut self) -> Result<(), ToolError> {
+        for (node, log) in &mut self.nodes {
+            node.check_running(log)?;
+        }
+        Ok(())
+    }
+
+    /// Offers `rate` for `duration` and keeps what arrives.
+    fn window(&mut self, rate: f64, duration: Duration) -> Result<Measurement, ToolError> {
+        self.probe.start_recording();
+        let (sets, elapsed) = offer(&mut self.publisher, rate, duration);
+        std::thread::sleep(DRAIN);
+        let latencies_ns = self.probe.take_recording();
+        self.check_running()?;
+        Ok(Measurement {
+            latencies_ns,
+            sets,
+            offered_samples_per_s: (sets * ACTUATORS as u64) as f64 / elapsed.as_secs_f64(),
+            target_samples_per_s: rate,
+        })
+    }
+
+    /// Doubles the rate from the realistic one while every set's echo
+    /// arrives (1 s steps), then measures the highest such rate for
+    /// `duration`; that window is the saturation figure.
+    fn saturate(&mut self, duration: Duration) -> Result<Measurement, ToolError> {
+        let mut best = REALISTIC_RATE;
+        let mut rate = 2.0 * REALISTIC_RATE;
+        for _ in 0..14 {
+            let step = self.window(rate, SATURATION_STEP)?;
+            let kept_pace = step.offered_samples_per_s >= 0.9 * rate;
+            progress(&format!(
+                "  {:.0} samples/s offered, {:.2} % of the poses arrived",
+                step.offered_samples_per_s,
+                100.0 * step.delivered()
+            ));
+            if !step.lossless() {
+                break;
+            }
+            best = rate;
+            if !kept_pace {
+                break;
+            }
+            rate *= 2.0;
+        }
+        self.window(best, duration)
+    }
+
+    /// Offers the realistic rate until echoes flow (and at least [`WARM_UP`]).
+    fn warm_up(&mut self) -> Result<(), ToolError> {
+        let start = Instant::now();
+        let mut first_echo: Option<Instant> = None;
+        while first_echo.is_none_or(|t| t.elapsed() < WARM_UP) {
+            offer(&mut self.publisher, REALISTIC_RATE, CYCLE);
+            if first_echo.is_none() && self.probe.received() > 0 {
+                first_echo = Some(Instant::now());
+            }
+            if start.elapsed() > WARM_UP_TIMEOUT {
+                self.check_running()?;
+                let logs: Vec<String> = self
+                    .nodes
+                    .iter()
+                    .map(|(_, l)| l.display().to_string())
+                    .collect();
+                return Err(ToolError::Failed(format!(
+                    "no echo arrived within {} s of publishing; logs: {}",
+                    WARM_UP_TIMEOUT.as_secs(),
+                    logs.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Length of each doubling step of the saturation search.
+const SATURATION_STEP: Duration = Duration::from_secs(1);
+
+fn loopback(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// Starts the router (if any) and the middle process, and opens the
+/// benchmark's publisher and probe.
+#[allow(clippy::type_complexity)]
+fn start(
+    ctx: &Context,
+    hops: Hops,
+    batched: bool,
+    middle: Middle,
+) -> Result<(Vec<(Node, std::path::PathBuf)>, SetPublisher, Probe), ToolError> {
+    let site = ctx.fresh_site();
+    let joints = REALISTIC_JOINTS;
+    let port = free_port()?;
+    let mut nodes = Vec::new();
+    let (middle_link, bench_link) = match hops {
+        Hops::Iceoryx2 | Hops::ZenohP2p => (
+            ZenohLink {
+                mode: "peer",
+                listen: vec![loopback(port)],
+                connect: vec![],
+            },
+            ZenohLink {
+                mode: "peer",
+                listen: vec![loopback(0)],
+                connect: vec![loopback(port)],
+            },
+        ),
+        Hops::ZenohRouter => {
+            let log = ctx.dir.join(format!("{site}-router.log"));
+            let args = ["router".to_owned(), "--listen".to_owned(), loopback(port)];
+            nodes.push((
+                Node::start("zenoh router", &ctx.self_bin, &args, &log)?,
+                log,
+            ));
+            // Zenoh clients fail at once when nothing listens yet.
+            if !wait_for_port(port, Duration::from_secs(10)) {
+                for (node, log) in &mut nodes {
+                    node.check_running(log)?;
+                }
+                return Err(ToolError::Failed(format!(
+                    "the Zenoh router does not listen on 127.0.0.1:{port} after 10 s"
+                )));
+            }
+            let client = ZenohLink {
+                mode: "client",
+                listen: vec![],
+                connect: vec![loopback(port)],
+            };
+            (client.clone(), client)
+        }
+    };
+    let transport = if hops == Hops::Iceoryx2 {
+        "iceoryx2"
+    } else {
+        "zenoh"
+    };
+    let log = ctx.dir.join(format!("{site}-middle.log"));
+    let node = match middle {
+        Middle::Fusion => {
+            let config = ctx.dir.join(format!("{site}-fusion.toml"));
+            let text = fusion_config(
+                &site,
+                joints,
+                transport,
+                hops == Hops::Iceoryx2,
+                &middle_link,
+            );
+            std::fs::write(&config, text).map_err(|e| ToolError::File {
+                path: config.clone(),
+                detail: e.to_string(),
+            })?;
+            let args = ["--config".to_owned(), config.display().to_string()];
+            Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &log)?
+        }
+        Middle::Relay { echo_bytes } => {
+            let mut args: Vec<String> = [
+                "bench-relay",
+                "--site",
+                &site,
+                "--joints",
+                &joints.to_string(),
+                "--transport",
+                transport,
+                "--echo-bytes",
+                &echo_bytes.to_string(),
+            ]
+            .map(str::to_owned)
+            .to_vec();
+            args.extend(middle_link.args());
+            Node::start("bench relay", &ctx.self_bin, &args, &log)?
+        }
+    };
+    nodes.push((node, log));
+    if !wait_for_port(port, Duration::from_secs(10)) {
+        for (node, log) in &mut nodes {
+            node.check_running(log)?;
+        }
+        return Err(ToolError::Failed(format!(
+            "nothing listens on 127.0.0.1:{port} after 10 s"
+        )));
+    }
+    let zenoh = ZenohTransport::open(&bench_link.settings())?;
+    let echo = match middle {
+        Middle::Fusion => Echo::Pose,
+        Middle::Relay { .. } => Echo::Bare,
+    };
+    let (probe, publisher) = if hops == Hops::Iceoryx2 {
+        let probe_shm = IceoryxTransport::open(ShmLimits::default())?;
+        let probe = Probe::iceoryx2(&probe_shm, &site, joints, echo)?;
+        let shm = IceoryxTransport::open(ShmLimits::default())?;
+        let publisher = SetPublisher::new(&site, joints, None, Some(shm), batched)?;
+        (probe, publisher)
+    } else {
+        let probe = Probe::zenoh(&zenoh, &site, echo)?;
+        let publisher = SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batched)?;
+        (probe, publisher)
+    };
+    Ok((nodes, publisher, probe))
+}
+
+/// Offers `rate` samples/s for `duration`, one joint's set at a time
+/// evenly spaced (a bus delivers its boards' frames one after another);
+/// returns the sets published and the time taken.
+fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> (u64, Duration) {
+    let interval = ACTUATORS as f64 / rate;
+    let joints = publisher.joints();
+    let start = Instant::now();
+    let mut sets = 0u64;
+    while start.elapsed() < duration {
+        let due = (start.elapsed().as_secs_f64() / interval) as u64 + 1;
+        while sets < due {
+            publisher.publish_set((sets % joints as u64) as usize);
+            sets += 1;
+        }
+        sleep_until(start + Duration::from_secs_f64(sets as f64 * interval));
+    }
+    (sets, start.elapsed())
+}
+
+fn sleep_until(deadline: Instant) {
+    let now = Instant::now();
+    if deadline > now {
+        std::thread::sleep(deadline - now);
+    }
+}

@@ -1,0 +1,384 @@
+//! The benchmark's two ends: the publisher standing in for an edge agent
+//! (sample sets stamped the moment they are "decoded", published the way
+//! the agent publishes them) and the probe that receives the fused poses
+//! (or the bare relay's echoes) and records their latency.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use softmesh_schema::codec::{self, MessageKind};
+use softmesh_schema::{
+    keys, ActuatorCycle, ActuatorSample, CycleEntry, JointPose, KeyExpr, Quality, SampleStatus,
+    SourceId, Stamp,
+};
+use softmesh_transport::shm::IceoryxTransport;
+use softmesh_transport::{now_ns, Fanout, MeshOutput, Subscriber, Transport, ZenohTransport};
+
+use crate::ToolError;
+
+/// Actuators per benchmark joint (a1..a4).
+pub const ACTUATORS: usize = 4;
+/// Laser chords of a joint bent about 10° [m] (the criterion bench's input).
+const CHORDS_M: [f32; ACTUATORS] = [0.0545, 0.0500, 0.0455, 0.0500];
+const PRESSURES_PA: [f32; ACTUATORS] = [22_000.0, 20_000.0, 18_000.0, 20_000.0];
+
+/// Publishes one sample set per joint per cycle, like an edge agent that
+/// has just decoded a bus cycle: every sample stamped now, on its raw key,
+/// either one message per sample or one [`ActuatorCycle`] per joint.
+pub struct SetPublisher {
+    output: MeshOutput,
+    fanout: Fanout,
+    sample_keys: Vec<[KeyExpr; ACTUATORS]>,
+    cycle_keys: Vec<KeyExpr>,
+    /// Per joint and actuator, as the CAN decoder names boards (`ospj-<node>`).
+    sources: Vec<[SourceId; ACTUATORS]>,
+    /// Per joint: sets published so far.
+    sequences: Vec<u64>,
+    batch: bool,
+}
+
+impl SetPublisher {
+    pub fn new(
+        site: &str,
+        joints: usize,
+        zenoh: Option<ZenohTransport>,
+        shm: Option<IceoryxTransport>,
+        batch: bool,
+    ) -> Result<Self, ToolError> {
+        let fanout = Fanout {
+            zenoh: zenoh.is_some(),
+            shm: shm.is_some(),
+        };
+        let key_err = |e: softmesh_schema::SchemaError| ToolError::Failed(e.to_string());
+        let mut sample_keys = Vec::with_capacity(joints);
+        let mut cycle_keys = Vec::with_capacity(joints);
+        let mut sources = Vec::with_capacity(joints);
+        for j in 1..=joints {
+            let device = format!("j{j}");
+            let raw = |a: usize| keys::raw(site, &device, SENSORS[a]);
+            sample_keys.push([
+                raw(0).map_err(key_err)?,
+                raw(1).map_err(key_err)?,
+                raw(2).map_err(key_err)?,
+                raw(3).map_err(key_err)?,
+            ]);
+            cycle_keys.push(keys::raw_cycle(site, &device).map_err(key_err)?);
+            let board = |a: usize| board_source((j - 1) * ACTUATORS + a + 1);
+            sources.push([board(0)?, board(1)?, board(2)?, board(3)?]);
+        }
+        Ok(Self {
+            output: MeshOutput::new(site, zenoh, shm),
+            fanout,
+            sample_keys,
+            cycle_keys,
+            sources,
+            sequences: vec![0; joints],
+            batch,
+        })
+    }
+
+    pub fn joints(&self) -> usize {
+        self.sample_keys.len()
+    }
+
+    fn sample(&self, joint: usize, actuator: usize, timestamp_ns: u64) -> ActuatorSample {
+        ActuatorSample {
+            stamp: Stamp::new(
+                self.sources[joint][actuator].clone(),
+                timestamp_ns,
+                self.sequences[joint],
+            ),
+            pressure_pa: PRESSURES_PA[actuator],
+            range_m: CHORDS_M[actuator],
+            status: SampleStatus::VALID,
+        }
+    }
+
+    /// Publishes one cycle: a set for every joint. Returns the samples
+    /// that could not be published (counted, never fatal).
+    pub fn publish_cycle(&mut self) -> u64 {
+        (0..self.joints()).map(|j| self.publish_set(j)).sum()
+    }
+
+    /// Publishes one joint's set, stamped now. Returns the samples that
+    /// could not be published.
+    pub fn publish_set(&mut self, joint: usize) -> u64 {
+        self.sequences[joint] += 1;
+        let stamp_ns = now_ns();
+        if self.batch {
+            let cycle = ActuatorCycle {
+                samples: (0..ACTUATORS)
+                    .map(|a| CycleEntry {
+                        sensor: SENSORS[a].to_owned(),
+                        sample: self.sample(joint, a, stamp_ns),
+                    })
+                    .collect(),
+            };
+            let published = self
+                .output
+                .publish(&self.cycle_keys[joint], &cycle, self.fanout);
+            return if published.is_ok() {
+                0
+            } else {
+                ACTUATORS as u64
+            };
+        }
+        let mut failed = 0;
+        for a in 0..ACTUATORS {
+            let sample = self.sample(joint, a, stamp_ns);
+            if self
+                .output
+                .publish(&self.sample_keys[joint][a], &sample, self.fanout)
+                .is_err()
+            {
+                failed += 1;
+            }
+        }
+        failed
+    }
+}
+
+/// Sensor names of a benchmark joint.
+const SENSORS: [&str; ACTUATORS] = ["a1", "a2", "a3", "a4"];
+
+/// The source id of board `node`, as the CAN decoder writes it.
+fn board_source(node: usize) -> Result<SourceId, ToolError> {
+    SourceId::new(&format!("ospj-{node}")).map_err(|e| ToolError::Failed(e.to_string()))
+}
+
+/// Encoded size of an actuator sample of board 36, an hour into a run at
+/// 100 Hz (timestamps and sequences are varints) [bytes].
+pub fn sample_bytes() -> usize {
+    let sample = ActuatorSample {
+        stamp: Stamp::new(
+            SourceId::new("ospj-36").expect("literal id"),
+            now_ns(),
+            360_000,
+        ),
+        pressure_pa: PRESSURES_PA[0],
+        range_m: CHORDS_M[0],
+        status: SampleStatus::VALID,
+    };
+    codec::encode(&sample).map(|b| b.len()).unwrap_or(0)
+}
+
+/// Encoded size of one joint's [`ActuatorCycle`] [bytes], samples as in
+/// [`sample_bytes`].
+pub fn cycle_bytes() -> usize {
+    let stamp = Stamp::new(
+        SourceId::new("ospj-36").expect("literal id"),
+        now_ns(),
+        360_000,
+    );
+    let cycle = ActuatorCycle {
+        samples: (0..ACTUATORS)
+            .map(|a| CycleEntry {
+                sensor: SENSORS[a].to_owned(),
+                sample: ActuatorSample {
+                    stamp: stamp.clone(),
+                    pressure_pa: PRESSURES_PA[a],
+                    range_m: CHORDS_M[a],
+                    status: SampleStatus::VALID,
+                },
+            })
+            .collect(),
+    };
+    codec::encode(&cycle).map(|b| b.len()).unwrap_or(0)
+}
+
+/// What the probe receives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Echo {
+    /// Fresh fused [`JointPose`]s (quality Ok: not the degraded repeats
+    /// of a joint gone quiet): latency from the newest input's stamp.
+    Pose,
+    /// The bare relay's messages ([`bare_echo`]); latency from the stamp
+    /// of the sample inside.
+    Bare,
+}
+
+/// What the bare relay sends for one received payload: its length (u16
+/// little-endian), the payload, zeros up to `echo_bytes` in all.
+pub fn bare_echo(payload: &[u8], echo_bytes: usize, out: &mut Vec<u8>) {
+    let len = u16::try_from(payload.len()).unwrap_or(u16::MAX);
+    out.clear();
+    out.extend_from_slice(&len.to_le_bytes());
+    out.extend_from_slice(&payload[..usize::from(len)]);
+    out.resize(echo_bytes.max(out.len()), 0);
+}
+
+/// Latency of one received message from its input's stamp [ns], or `None`
+/// for a message the probe does not measure (a wrench, a foreign payload).
+pub fn echo_latency(echo: Echo, payload: &[u8], received_ns: u64) -> Option<u64> {
+    let stamp_ns = match echo {
+        Echo::Pose => {
+            if codec::peek_kind(payload).ok()? != MessageKind::JointPose {
+                return None;
+            }
+            let pose = codec::decode::<JointPose>(payload).ok()?;
+            if pose.quality != Quality::Ok {
+                return None;
+            }
+            pose.stamp.timestamp_ns
+        }
+        Echo::Bare => {
+            let len = usize::from(u16::from_le_bytes([*payload.first()?, *payload.get(1)?]));
+            let sample = payload.get(2..2 + len)?;
+            codec::decode::<ActuatorSample>(sample)
+                .ok()?
+                .stamp
+                .timestamp_ns
+        }
+    };
+    Some(received_ns.saturating_sub(stamp_ns))
+}
+
+/// Receives echoes on background threads and keeps their latencies.
+pub struct Probe {
+    stop: Arc<AtomicBool>,
+    recording: Arc<AtomicBool>,
+    latencies: Arc<Mutex<Vec<u64>>>,
+    received: Arc<std::sync::atomic::AtomicU64>,
+    echo_len: Arc<std::sync::atomic::AtomicUsize>,
+    threads: Vec<JoinHandle<()>>,
+}
+
+impl Probe {
+    /// A probe on Zenoh: every pose key of `site`.
+    pub fn zenoh(zenoh: &ZenohTransport, site: &str, echo: Echo) -> Result<Self, ToolError> {
+        let key = keys::fused_all(site).map_err(|e| ToolError::Failed(e.to_string()))?;
+        let subscriber = zenoh.subscriber(&key)?;
+        let mut probe = Self::empty();
+        probe.spawn(subscriber, echo);
+        Ok(probe)
+    }
+
+    /// A probe on iceoryx2: the pose service of each joint.
+    pub fn iceoryx2(
+        shm: &IceoryxTransport,
+        site: &str,
+        joints: usize,
+        echo: Echo,
+    ) -> Result<Self, ToolError> {
+        let mut probe = Self::empty();
+        for j in 1..=joints {
+            let key = keys::fused(site, format!("j{j}"), softmesh_schema::FusedKind::Pose)
+                .map_err(|e| ToolError::Failed(e.to_string()))?;
+            probe.spawn(shm.subscriber(&key)?, echo);
+        }
+        Ok(probe)
+    }
+
+    fn empty() -> Self {
+        Self {
+            stop: Arc::new(AtomicBool::new(false)),
+            recording: Arc::new(AtomicBool::new(false)),
+            latencies: Arc::new(Mutex::new(Vec::new())),
+            received: Arc::new(std::sync::atomic::AtomicU64::new(0)),
+            echo_len: Arc::new(std::sync::atomic::AtomicUsize::new(0)),
+            threads: Vec::new(),
+        }
+    }
+
+    fn spawn<S: Subscriber + 'static>(&mut self, mut subscriber: S, echo: Echo) {
+        let (stop, recording, latencies, received, echo_len) = (
+            self.stop.clone(),
+            self.recording.clone(),
+            self.latencies.clone(),
+            self.received.clone(),
+            self.echo_len.clone(),
+        );
+        self.threads.push(std::thread::spawn(move || {
+            while !stop.load(Ordering::Relaxed) {
+                let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(20)) else {
+                    continue;
+                };
+                let Some(latency) = echo_latency(echo, &envelope.payload, envelope.received_ns)
+                else {
+                    continue;
+                };
+                received.fetch_add(1, Ordering::Relaxed);
+                echo_len.store(envelope.payload.len(), Ordering::Relaxed);
+                if recording.load(Ordering::Relaxed) {
+                    lock(&latencies).push(latency);
+                }
+            }
+        }));
+    }
+
+    /// Echoes received so far (recording or not).
+    pub fn received(&self) -> u64 {
+        self.received.load(Ordering::Relaxed)
+    }
+
+    /// Size of the last measured echo [bytes] (0 before the first).
+    pub fn echo_bytes(&self) -> usize {
+        self.echo_len.load(Ordering::Relaxed)
+    }
+
+    /// Starts keeping latencies: a measurement window opens.
+    pub fn start_recording(&self) {
+        lock(&self.latencies).clear();
+        self.recording.store(true, Ordering::Relaxed);
+    }
+
+    /// Closes the window and returns its latencies [ns].
+    pub fn take_recording(&self) -> Vec<u64> {
+        self.recording.store(false, Ordering::Relaxed);
+        std::mem::take(&mut *lock(&self.latencies))
+    }
+}
+
+impl Drop for Probe {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(stamp_ns: u64) -> Vec<u8> {
+        codec::encode(&ActuatorSample {
+            stamp: Stamp::new(SourceId::new("ospj-1").unwrap(), stamp_ns, 3),
+            pressure_pa: 1.0,
+            range_m: 0.05,
+            status: SampleStatus::VALID,
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn bare_echo_latency_reads_the_stamp_of_the_padded_sample() {
+        let payload = sample(1_000);
+        let mut echo = Vec::new();
+        bare_echo(&payload, 120, &mut echo);
+        assert_eq!(echo.len(), 120);
+        assert_eq!(echo_latency(Echo::Bare, &echo, 1_750), Some(750));
+        // Truncated, or another payload: not measured.
+        assert_eq!(echo_latency(Echo::Bare, &echo[..5], 9), None);
+        assert_eq!(echo_latency(Echo::Bare, &payload, 9), None);
+        // An echo never shrinks below what it carries.
+        bare_echo(&payload, 4, &mut echo);
+        assert_eq!(echo.len(), 2 + payload.len());
+    }
+
+    #[test]
+    fn pose_echo_ignores_everything_but_joint_poses() {
+        assert_eq!(echo_latency(Echo::Pose, &sample(10), 20), None);
+        assert_eq!(echo_latency(Echo::Pose, b"garbage", 20), None);
+    }
+
+    #[test]
+    fn sample_sizes_are_what_the_codec_writes() {
+        assert!(sample_bytes() > 0);
+        assert!(cycle_bytes() > sample_bytes());
+    }
+}

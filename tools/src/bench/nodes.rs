@@ -1,0 +1,282 @@
+//! The processes a benchmark runs: the real `softmesh-fusion` and
+//! `softmesh-edge` binaries (beside this executable), a Zenoh router and
+//! the bare relay (this executable's hidden `bench-relay`), each in its own
+//! process; and what `/proc` says they cost.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::ToolError;
+
+/// A child process killed when dropped.
+pub struct Node {
+    name: String,
+    child: Child,
+}
+
+impl Node {
+    /// Starts `program args`, its stderr kept in `log` (a file in the
+    /// benchmark's directory, named in errors).
+    pub fn start(
+        name: &str,
+        program: &Path,
+        args: &[String],
+        log: &Path,
+    ) -> Result<Self, ToolError> {
+        let stderr = std::fs::File::create(log).map_err(|e| ToolError::File {
+            path: log.to_owned(),
+            detail: e.to_string(),
+        })?;
+        let child = Command::new(program)
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(stderr)
+            .spawn()
+            .map_err(|e| {
+                ToolError::Failed(format!("cannot start {name} ({}): {e}", program.display()))
+            })?;
+        Ok(Self {
+            name: name.to_owned(),
+            child,
+        })
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// An error if the process has already exited.
+    pub fn check_running(&mut self, log: &Path) -> Result<(), ToolError> {
+        match self.child.try_wait() {
+            Ok(None) => Ok(()),
+            Ok(Some(status)) => Err(ToolError::Failed(format!(
+                "{} exited early ({status}); its log: {}\n{}",
+                self.name,
+                log.display(),
+                tail(log)
+            ))),
+            Err(e) => Err(ToolError::Failed(format!("{}: {e}", self.name))),
+        }
+    }
+
+    /// CPU time and memory of the process now.
+    pub fn usage(&self) -> ProcessUsage {
+        ProcessUsage::of(self.pid())
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn tail(log: &Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(10)..].join("\n")
+}
+
+/// CPU time (all live threads) and memory of one process, from `/proc`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ProcessUsage {
+    /// Time on a CPU, summed over threads [ns] (`/proc/<pid>/task/*/schedstat`).
+    pub cpu_ns: u64,
+    /// Resident set size [bytes].
+    pub rss_bytes: u64,
+    /// Peak resident set size [bytes].
+    pub peak_rss_bytes: u64,
+}
+
+impl ProcessUsage {
+    /// Reads the usage of `pid`; zeros for what cannot be read.
+    pub fn of(pid: u32) -> Self {
+        let mut usage = Self::default();
+        if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
+            for task in tasks.flatten() {
+                let stat =
+                    std::fs::read_to_string(task.path().join("schedstat")).unwrap_or_default();
+                usage.cpu_ns += stat
+                    .split_whitespace()
+                    .next()
+                    .and_then(|n| n.parse::<u64>().ok())
+                    .unwrap_or(0);
+            }
+        }
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+        usage.rss_bytes = status_kib(&status, "VmRSS:") * 1024;
+        usage.peak_rss_bytes = status_kib(&status, "VmHWM:") * 1024;
+        usage
+    }
+
+    /// This process.
+    #[cfg(test)]
+    pub fn own() -> Self {
+        Self::of(std::process::id())
+    }
+}
+
+fn status_kib(status: &str, field: &str) -> u64 {
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix(field))
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0)
+}
+
+/// CPU used between two readings, as a share of one core.
+pub fn core_share(before: ProcessUsage, after: ProcessUsage, wall: Duration) -> f64 {
+    let cpu = after.cpu_ns.saturating_sub(before.cpu_ns) as f64;
+    cpu / wall.as_nanos().max(1) as f64
+}
+
+/// Where the binaries are: beside this executable (`target/release/`
+/// after `cargo build --release --bins`).
+pub fn sibling_binary(name: &str) -> Result<PathBuf, ToolError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| ToolError::Failed(format!("cannot find this executable: {e}")))?;
+    let path = exe.with_file_name(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(ToolError::Usage(format!(
+            "{} not found beside {}: build every binary first \
+             (cargo build --release --bins) and run target/release/softmesh bench",
+            name,
+            exe.display()
+        )))
+    }
+}
+
+/// A free TCP port on 127.0.0.1.
+pub fn free_port() -> Result<u16, ToolError> {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| ToolError::Failed(format!("no free loopback port: {e}")))
+}
+
+/// Waits until something accepts TCP connections on 127.0.0.1:`port`.
+pub fn wait_for_port(port: u16, timeout: Duration) -> bool {
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline {
+        if std::net::TcpStream::connect(("127.0.0.1", port)).is_ok() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// How a benchmark process reaches Zenoh.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ZenohLink {
+    /// `peer` or `client`.
+    pub mode: &'static str,
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+}
+
+impl ZenohLink {
+    pub fn toml(&self) -> String {
+        let list = |v: &[String]| {
+            let quoted: Vec<String> = v.iter().map(|e| format!("{e:?}")).collect();
+            format!("[{}]", quoted.join(", "))
+        };
+        format!(
+            "[zenoh]\nmode = {:?}\nlisten = {}\nconnect = {}\nmulticast_scouting = false\n",
+            self.mode,
+            list(&self.listen),
+            list(&self.connect)
+        )
+    }
+
+    pub fn settings(&self) -> softmesh_transport::ZenohSettings {
+        softmesh_transport::ZenohSettings {
+            mode: if self.mode == "client" {
+                softmesh_transport::ZenohMode::Client
+            } else {
+                softmesh_transport::ZenohMode::Peer
+            },
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+            ..Default::default()
+        }
+    }
+
+    /// The same link as command-line flags of the softmesh binaries.
+    pub fn args(&self) -> Vec<String> {
+        let mut args = vec!["--zenoh-mode".to_owned(), self.mode.to_owned()];
+        for e in &self.listen {
+            args.extend(["--zenoh-listen".to_owned(), e.clone()]);
+        }
+        for e in &self.connect {
+            args.extend(["--zenoh-connect".to_owned(), e.clone()]);
+        }
+        args
+    }
+}
+
+/// The fusion config of a benchmark: `joints` joints j1.. with actuators a1..a4.
+pub fn fusion_config(
+    site: &str,
+    joints: usize,
+    ingest: &str,
+    publish_iceoryx2: bool,
+    link: &ZenohLink,
+) -> String {
+    let mut text = format!(
+        "node = \"bench-fusion\"\nhealth_period_ms = 200\ningest = {ingest:?}\n\
+         publish_iceoryx2 = {publish_iceoryx2}\n\n{}\n[engine]\nsite = {site:?}\n",
+        link.toml()
+    );
+    for j in 1..=joints {
+        let _ = write!(
+            text,
+            "\n[[engine.joints]]\ndevice = \"j{j}\"\nactuators = [\"a1\", \"a2\", \"a3\", \"a4\"]\n"
+        );
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn own_usage_reads_cpu_and_memory_from_proc() {
+        let before = ProcessUsage::own();
+        let mut x = 0u64;
+        for i in 0..5_000_000u64 {
+            x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(i));
+        }
+        let after = ProcessUsage::own();
+        assert!(after.cpu_ns > before.cpu_ns, "{before:?} {after:?} {x}");
+        assert!(after.rss_bytes > 0 && after.peak_rss_bytes >= after.rss_bytes);
+    }
+
+    #[test]
+    fn fusion_config_parses_as_the_fusion_process_would() {
+        let link = ZenohLink {
+            mode: "peer",
+            listen: vec!["tcp/127.0.0.1:7000".into()],
+            connect: vec![],
+        };
+        let text = fusion_config("benchsite", 3, "zenoh", false, &link);
+        let raw = softmesh_fusion_service::RawServiceConfig::from_toml_str(
+            &text,
+            Path::new("bench.toml"),
+        )
+        .expect("the bench's fusion config parses");
+        let config = raw.resolve(Path::new(".")).expect("and resolves");
+        assert_eq!(config.engine.joints.len(), 3);
+        assert_eq!(config.engine.site, "benchsite");
+        assert!(!config.publish_iceoryx2);
+    }
+}

@@ -1,0 +1,140 @@
+//! `softmesh bench-relay`: the bare transport's middle hop. It subscribes
+//! to the same raw keys the fusion process does and, for every sample of a
+//! joint's last actuator, publishes the payload padded to a fused pose's
+//! size on that joint's pose key ([`super::load::bare_echo`]): the same two hops and payload sizes as
+//! the pipeline, with no softmesh work in between.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Duration;
+
+use clap::Args;
+use softmesh_schema::keys::{self, ParsedKey};
+use softmesh_schema::{FusedKind, KeyExpr};
+
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::{
+    Publisher, Subscriber, Transport, ZenohMode, ZenohSettings, ZenohTransport,
+};
+
+use crate::watch::interrupt_flag;
+use crate::ToolError;
+
+/// `softmesh bench-relay` (started by `softmesh bench`).
+#[derive(Debug, Args)]
+pub struct RelayArgs {
+    /// Site segment of the keys.
+    #[arg(long)]
+    pub site: String,
+    /// Joints j1..jN, actuators a1..a4.
+    #[arg(long)]
+    pub joints: usize,
+    /// zenoh or iceoryx2.
+    #[arg(long)]
+    pub transport: String,
+    /// Size of every echoed payload [bytes] (a fused pose's).
+    #[arg(long)]
+    pub echo_bytes: usize,
+    /// Zenoh mode: peer or client.
+    #[arg(long, default_value = "peer")]
+    pub zenoh_mode: ZenohMode,
+    #[arg(long = "zenoh-listen")]
+    pub zenoh_listen: Vec<String>,
+    #[arg(long = "zenoh-connect")]
+    pub zenoh_connect: Vec<String>,
+}
+
+/// The sensor whose samples are echoed: the last of a joint's set.
+const LAST_ACTUATOR: &str = "a4";
+
+fn key_err(e: softmesh_schema::SchemaError) -> ToolError {
+    ToolError::Failed(e.to_string())
+}
+
+/// Runs the relay until Ctrl-C or until it is killed.
+pub fn run(args: RelayArgs) -> Result<(), ToolError> {
+    let stop = interrupt_flag();
+    let zenoh = ZenohTransport::open(&ZenohSettings {
+        mode: args.zenoh_mode,
+        listen: args.zenoh_listen.clone(),
+        connect: args.zenoh_connect.clone(),
+        ..ZenohSettings::default()
+    })?;
+    let mut threads = Vec::new();
+    match args.transport.as_str() {
+        "zenoh" => {
+            let mut publishers = HashMap::new();
+            for j in 1..=args.joints {
+                let device = format!("j{j}");
+                let key = keys::fused(&args.site, &device, FusedKind::Pose).map_err(key_err)?;
+                publishers.insert(device, zenoh.publisher(&key, "bench")?);
+            }
+            let subscriber = zenoh.subscriber(&keys::raw_all(&args.site).map_err(key_err)?)?;
+            let (stop, echo) = (stop.clone(), args.echo_bytes);
+            threads.push(std::thread::spawn(move || {
+                relay_loop(subscriber, &stop, &publishers, echo)
+            }));
+        }
+        "iceoryx2" => {
+            let shm = Arc::new(IceoryxTransport::open(ShmLimits::default())?);
+            for j in 1..=args.joints {
+                let device = format!("j{j}");
+                for a in 1..=4 {
+                    let sensor = format!("a{a}");
+                    let input = keys::raw(&args.site, &device, &sensor).map_err(key_err)?;
+                    let subscriber = shm.subscriber(&input)?;
+                    // Only the last actuator's thread echoes; the others
+                    // receive and drop, as fusion receives every sample.
+                    let mut publishers = HashMap::new();
+                    if sensor == LAST_ACTUATOR {
+                        let out =
+                            keys::fused(&args.site, &device, FusedKind::Pose).map_err(key_err)?;
+                        publishers.insert(device.clone(), shm.publisher(&out, "bench")?);
+                    }
+                    let (stop, echo) = (stop.clone(), args.echo_bytes);
+                    threads.push(std::thread::spawn(move || {
+                        relay_loop(subscriber, &stop, &publishers, echo)
+                    }));
+                }
+            }
+        }
+        other => {
+            return Err(ToolError::Usage(format!(
+                "--transport {other}: expected zenoh or iceoryx2"
+            )))
+        }
+    }
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    for thread in threads {
+        let _ = thread.join();
+    }
+    Ok(())
+}
+
+/// Receives until `stop`; echoes samples of the last actuator of each
+/// device through that device's publisher.
+fn relay_loop<S: Subscriber, P: Publisher>(
+    mut subscriber: S,
+    stop: &std::sync::atomic::AtomicBool,
+    publishers: &HashMap<String, P>,
+    echo_bytes: usize,
+) {
+    let mut buffer = Vec::with_capacity(echo_bytes);
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(50)) else {
+            continue;
+        };
+        let Ok(ParsedKey::Raw { device, sensor, .. }) = KeyExpr::parse(&envelope.key) else {
+            continue;
+        };
+        if sensor != LAST_ACTUATOR {
+            continue;
+        }
+        if let Some(publisher) = publishers.get(&device) {
+            super::load::bare_echo(&envelope.payload, echo_bytes, &mut buffer);
+            let _ = publisher.publish(&buffer);
+        }
+    }
+}

@@ -1,0 +1,346 @@
+//! Figures of a benchmark run: latency percentiles, throughput steps,
+//! costs, each with its target; printed as a table or as JSON.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+/// Latency percentiles of one scenario [µs].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Percentiles {
+    pub count: usize,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+}
+
+impl Percentiles {
+    /// Nearest-rank percentiles of latencies in ns; `None` when empty.
+    pub fn of(latencies_ns: &mut [u64]) -> Option<Self> {
+        if latencies_ns.is_empty() {
+            return None;
+        }
+        latencies_ns.sort_unstable();
+        let n = latencies_ns.len();
+        let rank = |q: f64| {
+            let r = (q * n as f64).ceil() as usize;
+            latencies_ns[r.clamp(1, n) - 1] as f64 / 1e3
+        };
+        Some(Self {
+            count: n,
+            p50_us: rank(0.50),
+            p99_us: rank(0.99),
+            p999_us: rank(0.999),
+            max_us: latencies_ns[n - 1] as f64 / 1e3,
+        })
+    }
+}
+
+/// One latency scenario: a transport at a rate, pipeline and bare.
+#[derive(Debug, Clone, Serialize)]
+pub struct LatencyRow {
+    /// `iceoryx2`, `zenoh-p2p` or `zenoh-router`.
+    pub transport: String,
+    /// `36x100Hz` or `saturation`.
+    pub load: String,
+    /// Samples per cycle published.
+    pub batched: bool,
+    /// Raw samples per second offered.
+    pub offered_samples_per_s: f64,
+    pub pipeline: Option<Percentiles>,
+    /// Share of sample sets whose pose arrived.
+    pub pipeline_delivered: f64,
+    pub bare: Option<Percentiles>,
+    pub bare_delivered: f64,
+    /// pipeline p50 / bare p50.
+    pub ratio_p50: Option<f64>,
+}
+
+/// One step of a throughput sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThroughputRow {
+    pub joints: usize,
+    pub batched: bool,
+    /// Highest offered rate with zero loss [raw samples/s] (0: none).
+    pub max_lossless_samples_per_s: f64,
+    /// Fusion CPU per sample at that rate [µs] (all its threads).
+    pub fusion_cpu_us_per_sample: Option<f64>,
+    /// Fusion resident memory at the end [MiB].
+    pub fusion_rss_mib: f64,
+    /// Rates tried: (offered samples/s, accepted share).
+    pub steps: Vec<(f64, f64)>,
+}
+
+/// CPU share of the edge agent replaying 36 boards at 100 Hz.
+#[derive(Debug, Clone, Serialize)]
+pub struct EdgeRow {
+    pub batched: bool,
+    /// Share of one core, in percent.
+    pub core_percent: f64,
+    pub samples_per_s: f64,
+}
+
+/// The in-process model timings [µs].
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelTimings {
+    pub joint_update_us: f64,
+    pub finger_update_us: f64,
+}
+
+/// Everything one run measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub machine: String,
+    pub sample_bytes: usize,
+    pub cycle_bytes_per_sample: f64,
+    pub models: Option<ModelTimings>,
+    pub latency: Vec<LatencyRow>,
+    pub throughput: Vec<ThroughputRow>,
+    pub edge: Vec<EdgeRow>,
+}
+
+fn verdict(met: bool) -> &'static str {
+    if met {
+        "met"
+    } else {
+        "MISSED"
+    }
+}
+
+fn us(p: Option<f64>) -> String {
+    p.map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into())
+}
+
+impl BenchReport {
+    /// The human table, each figure with its target.
+    pub fn table(&self) -> String {
+        let mut t = String::new();
+        let _ = writeln!(t, "softmesh bench on {}", self.machine);
+        let _ = writeln!(t, "\nWire size");
+        let _ = writeln!(
+            t,
+            "  actuator sample        {:>6} B      target <= 32 B   {}",
+            self.sample_bytes,
+            verdict(self.sample_bytes <= 32)
+        );
+        let _ = writeln!(
+            t,
+            "  in a 4-sample cycle    {:>6.1} B/sample",
+            self.cycle_bytes_per_sample
+        );
+        if let Some(m) = &self.models {
+            let _ = writeln!(
+                t,
+                "\nModel updates (in-process timing loop; criterion: cargo bench)"
+            );
+            let _ = writeln!(
+                t,
+                "  joint update           {:>6.3} µs     target <= 0.5 µs {}",
+                m.joint_update_us,
+                verdict(m.joint_update_us <= 0.5)
+            );
+            let _ = writeln!(
+                t,
+                "  finger update          {:>6.3} µs     target <= 0.5 µs {}",
+                m.finger_update_us,
+                verdict(m.finger_update_us <= 0.5)
+            );
+        }
+        self.latency_table(&mut t);
+        self.throughput_table(&mut t);
+        if !self.edge.is_empty() {
+            let _ = writeln!(
+                t,
+                "\nEdge agent replaying 36 boards x 100 Hz (candump, real time)"
+            );
+            for e in &self.edge {
+                let _ = writeln!(
+                    t,
+                    "  {:<10} {:>6.2} % of a core ({:.0} samples/s)   target <= 2 %   {}",
+                    if e.batched { "batched" } else { "per sample" },
+                    e.core_percent,
+                    e.samples_per_s,
+                    verdict(e.core_percent <= 2.0)
+                );
+            }
+        }
+        t
+    }
+
+    fn latency_table(&self, t: &mut String) {
+        if self.latency.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            t,
+            "\nEnd-to-end latency [µs]: decoded sample set -> fused pose received (bare: same two hops, no softmesh work)"
+        );
+        let _ = writeln!(
+            t,
+            "  {:<13} {:<11} {:<8} {:>9} | {:>8} {:>8} {:>8} {:>9} {:>6} | {:>8} {:>8} {:>8} {:>6} | {:>5}  target",
+            "transport", "load", "batch", "samples/s", "p50", "p99", "p99.9", "max", "deliv", "bare p50", "p99", "max", "deliv", "ratio"
+        );
+        for r in &self.latency {
+            let p = r.pipeline;
+            let b = r.bare;
+            let target = match (r.transport.as_str(), r.load.as_str()) {
+                ("iceoryx2", "36x100Hz") => p
+                    .map(|p| format!("p99 <= 100 µs {}", verdict(p.p99_us <= 100.0)))
+                    .unwrap_or_default(),
+                (_, "36x100Hz") => r
+                    .ratio_p50
+                    .map(|x| format!("p50 <= 1.5x bare {}", verdict(x <= 1.5)))
+                    .unwrap_or_default(),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                t,
+                "  {:<13} {:<11} {:<8} {:>9.0} | {:>8} {:>8} {:>8} {:>9} {:>5.1}% | {:>8} {:>8} {:>8} {:>5.1}% | {:>5}  {}",
+                r.transport,
+                r.load,
+                if r.batched { "cycle" } else { "sample" },
+                r.offered_samples_per_s,
+                us(p.map(|p| p.p50_us)),
+                us(p.map(|p| p.p99_us)),
+                us(p.map(|p| p.p999_us)),
+                us(p.map(|p| p.max_us)),
+                100.0 * r.pipeline_delivered,
+                us(b.map(|b| b.p50_us)),
+                us(b.map(|b| b.p99_us)),
+                us(b.map(|b| b.max_us)),
+                100.0 * r.bare_delivered,
+                r.ratio_p50.map(|x| format!("{x:.2}")).unwrap_or_else(|| "-".into()),
+                target
+            );
+        }
+    }
+
+    fn throughput_table(&self, t: &mut String) {
+        if self.throughput.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            t,
+            "\nThroughput into one fusion process over Zenoh (highest offered rate with zero loss)"
+        );
+        let _ = writeln!(
+            t,
+            "  {:>6} {:<8} {:>14} {:>16} {:>9}",
+            "joints", "batch", "samples/s", "CPU µs/sample", "RSS MiB"
+        );
+        for r in &self.throughput {
+            let _ = writeln!(
+                t,
+                "  {:>6} {:<8} {:>14.0} {:>16} {:>9.1}",
+                r.joints,
+                if r.batched { "cycle" } else { "sample" },
+                r.max_lossless_samples_per_s,
+                r.fusion_cpu_us_per_sample
+                    .map(|v| format!("{v:.2}"))
+                    .unwrap_or_else(|| "-".into()),
+                r.fusion_rss_mib
+            );
+        }
+        let best = self
+            .throughput
+            .iter()
+            .map(|r| r.max_lossless_samples_per_s)
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            t,
+            "  best {best:.0} samples/s   target >= 1,000,000 samples/s   {}",
+            verdict(best >= 1e6)
+        );
+        for batched in [false, true] {
+            let costs: Vec<f64> = self
+                .throughput
+                .iter()
+                .filter(|r| r.batched == batched)
+                .filter_map(|r| r.fusion_cpu_us_per_sample)
+                .collect();
+            if costs.len() >= 2 {
+                let (lo, hi) = costs
+                    .iter()
+                    .fold((f64::MAX, 0.0f64), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+                let _ = writeln!(
+                    t,
+                    "  CPU per sample ({}) grows {:.2}x from fewest to most costly   target <= 2x   {}",
+                    if batched { "cycle" } else { "sample" },
+                    hi / lo,
+                    verdict(hi / lo <= 2.0)
+                );
+            }
+        }
+        if let Some(r) = self
+            .throughput
+            .iter()
+            .filter(|r| r.joints == 100)
+            .map(|r| r.fusion_rss_mib)
+            .reduce(f64::max)
+        {
+            let _ = writeln!(
+                t,
+                "  fusion RSS at 100 joints {r:.1} MiB   target <= 64 MiB   {}",
+                verdict(r <= 64.0)
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_are_nearest_rank() {
+        let mut v: Vec<u64> = (1..=1000).map(|i| i * 1000).collect();
+        v.reverse();
+        let p = Percentiles::of(&mut v).unwrap();
+        assert_eq!(p.count, 1000);
+        assert_eq!(p.p50_us, 500.0);
+        assert_eq!(p.p99_us, 990.0);
+        assert_eq!(p.p999_us, 999.0);
+        assert_eq!(p.max_us, 1000.0);
+        assert!(Percentiles::of(&mut []).is_none());
+        let p = Percentiles::of(&mut [7_000]).unwrap();
+        assert_eq!((p.p50_us, p.p999_us, p.max_us), (7.0, 7.0, 7.0));
+    }
+
+    #[test]
+    fn the_table_names_each_target_and_its_verdict() {
+        let report = BenchReport {
+            machine: "test".into(),
+            sample_bytes: 29,
+            cycle_bytes_per_sample: 20.0,
+            models: Some(ModelTimings {
+                joint_update_us: 0.2,
+                finger_update_us: 0.9,
+            }),
+            latency: vec![LatencyRow {
+                transport: "iceoryx2".into(),
+                load: "36x100Hz".into(),
+                batched: false,
+                offered_samples_per_s: 3600.0,
+                pipeline: Percentiles::of(&mut [50_000, 60_000, 200_000]),
+                pipeline_delivered: 1.0,
+                bare: Percentiles::of(&mut [10_000]),
+                bare_delivered: 1.0,
+                ratio_p50: Some(6.0),
+            }],
+            throughput: vec![],
+            edge: vec![],
+        };
+        let table = report.table();
+        assert!(table.contains("target <= 32 B   met"), "{table}");
+        assert!(
+            table.contains("joint update") && table.contains("0.200"),
+            "{table}"
+        );
+        assert!(
+            table.contains("finger update") && table.contains("MISSED"),
+            "{table}"
+        );
+        assert!(table.contains("p99 <= 100 µs MISSED"), "{table}");
+    }
+}

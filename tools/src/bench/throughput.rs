@@ -1,0 +1,281 @@
+//! Throughput: the highest raw sample rate one fusion process takes with
+//! zero loss, for 1..1000 joints, per sample and batched per cycle; with
+//! the fusion process's CPU time per sample and its memory.
+//!
+//! Each step offers a rate for `--step` seconds over Zenoh (TCP loopback)
+//! and reads, from the fusion process's own health reports, how many
+//! samples its engine accepted. A step is lossless when every sample
+//! offered was accepted; the rate doubles until one is not (or the
+//! publisher cannot offer more), then the gap is bisected twice. Queues
+//! are bounded (Zenoh subscriber ring of 4096 per device, ingest channel of
+//! 65536), so a fusion process slower than the offered rate loses samples
+//! within a step instead of hiding a backlog.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use softmesh_schema::{codec, keys, Health};
+use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
+
+use super::load::{SetPublisher, ACTUATORS};
+use super::nodes::{free_port, fusion_config, wait_for_port, Node, ZenohLink};
+use super::report::ThroughputRow;
+use super::{progress, Context};
+use crate::ToolError;
+
+/// Highest rate tried [samples/s].
+const MAX_RATE: f64 = 8e6;
+/// A step whose publisher reached less than this share of its target
+/// rate ends the sweep: the benchmark's publisher, not fusion, is the limit.
+const PUBLISHER_SHORTFALL: f64 = 0.9;
+/// Time after a step for the last samples to be counted.
+const SETTLE: Duration = Duration::from_millis(300);
+
+/// Sweeps every joint count, per sample and batched.
+pub fn sweep(ctx: &Context, joint_counts: &[usize]) -> Result<Vec<ThroughputRow>, ToolError> {
+    let mut rows = Vec::new();
+    for &joints in joint_counts {
+        for batched in [false, true] {
+            rows.push(highest_lossless_rate(ctx, joints, batched)?);
+        }
+    }
+    Ok(rows)
+}
+
+/// Engine counters from the fusion process's health reports.
+#[derive(Debug, Clone, Copy, Default)]
+struct Counters {
+    at_ns: u64,
+    accepted: u64,
+}
+
+fn counters(health: &Health) -> Counters {
+    let good = |name: &str| {
+        health
+            .streams
+            .iter()
+            .find(|s| s.name == name)
+            .map_or(0, |s| s.good)
+    };
+    Counters {
+        at_ns: health.stamp.timestamp_ns,
+        accepted: good("in.all"),
+    }
+}
+
+/// The newest health report of the fusion process, kept by a thread.
+struct HealthWatch {
+    latest: Arc<Mutex<Option<Counters>>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl HealthWatch {
+    fn start(zenoh: &ZenohTransport, site: &str) -> Result<Self, ToolError> {
+        let key =
+            keys::health(site, "bench-fusion").map_err(|e| ToolError::Failed(e.to_string()))?;
+        let mut subscriber = zenoh.subscriber(&key)?;
+        let latest = Arc::new(Mutex::new(None));
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (keep, halt) = (latest.clone(), stop.clone());
+        std::thread::spawn(move || {
+            while !halt.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Ok(Some(env)) = subscriber.recv_timeout(Duration::from_millis(50)) {
+                    if let Ok(health) = codec::decode::<Health>(&env.payload) {
+                        *keep.lock().unwrap_or_else(|p| p.into_inner()) = Some(counters(&health));
+                    }
+                }
+            }
+        });
+        Ok(Self { latest, stop })
+    }
+
+    /// The first report stamped after `after_ns`, waiting at most `timeout`.
+    fn report_after(&self, after_ns: u64, timeout: Duration) -> Option<Counters> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let latest = *self.latest.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(c) = latest.filter(|c| c.at_ns > after_ns) {
+                return Some(c);
+            }
+            if Instant::now() >= deadline {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for HealthWatch {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+struct Step {
+    achieved: f64,
+    target: f64,
+    accepted_share: f64,
+    lossless: bool,
+    cpu_us_per_sample: f64,
+}
+
+fn highest_lossless_rate(
+    ctx: &Context,
+    joints: usize,
+    batched: bool,
+) -> Result<ThroughputRow, ToolError> {
+    let label = format!(
+        "throughput {joints} joints {}",
+        if batched { "batched" } else { "per sample" }
+    );
+    let site = ctx.fresh_site();
+    let port = free_port()?;
+    let link = ZenohLink {
+        mode: "peer",
+        listen: vec![format!("tcp/127.0.0.1:{port}")],
+        connect: vec![],
+    };
+    let config = ctx.dir.join(format!("{site}-fusion.toml"));
+    std::fs::write(&config, fusion_config(&site, joints, "zenoh", false, &link)).map_err(|e| {
+        ToolError::File {
+            path: config.clone(),
+            detail: e.to_string(),
+        }
+    })?;
+    let log = ctx.dir.join(format!("{site}-fusion.log"));
+    let args = ["--config".to_owned(), config.display().to_string()];
+    let mut fusion = Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &log)?;
+    if !wait_for_port(port, Duration::from_secs(10)) {
+        fusion.check_running(&log)?;
+        return Err(ToolError::Failed(format!(
+            "fusion does not listen on {port}"
+        )));
+    }
+    let zenoh = ZenohTransport::open(
+        &ZenohLink {
+            mode: "peer",
+            listen: vec!["tcp/127.0.0.1:0".into()],
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+        }
+        .settings(),
+    )?;
+    let health = HealthWatch::start(&zenoh, &site)?;
+    let mut publisher = SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batched)?;
+    warm_up(&mut publisher, &health, &mut fusion, &log)?;
+    let mut steps: Vec<Step> = Vec::new();
+    let mut rate = (100.0 * joints as f64).max(10_000.0);
+    let mut bad: Option<f64> = None;
+    let mut good: Option<f64> = None;
+    for _ in 0..20 {
+        let step = offer_step(ctx, &mut publisher, &health, &fusion, rate)?;
+        fusion.check_running(&log)?;
+        progress(&format!(
+            "{label}: offered {:.0}/s, accepted {:.2}%",
+            step.achieved,
+            100.0 * step.accepted_share
+        ));
+        let publisher_bound = step.achieved < PUBLISHER_SHORTFALL * step.target;
+        if step.lossless {
+            good = Some(good.map_or(rate, |g: f64| g.max(rate)));
+        } else {
+            bad = Some(bad.map_or(rate, |b: f64| b.min(rate)));
+        }
+        steps.push(step);
+        rate = match (good, bad) {
+            (_, None) if publisher_bound || rate >= MAX_RATE => break,
+            (_, None) => rate * 2.0,
+            (None, Some(_)) => break,
+            (Some(g), Some(b)) if b / g <= 1.25 || publisher_bound => break,
+            (Some(g), Some(b)) => (g * b).sqrt(),
+        };
+    }
+    let best = steps
+        .iter()
+        .filter(|s| s.lossless)
+        .max_by(|a, b| a.achieved.total_cmp(&b.achieved));
+    let usage = fusion.usage();
+    Ok(ThroughputRow {
+        joints,
+        batched,
+        max_lossless_samples_per_s: best.map_or(0.0, |s| s.achieved),
+        fusion_cpu_us_per_sample: best.map(|s| s.cpu_us_per_sample),
+        fusion_rss_mib: usage.rss_bytes as f64 / (1024.0 * 1024.0),
+        steps: steps
+            .iter()
+            .map(|s| (s.achieved, s.accepted_share))
+            .collect(),
+    })
+}
+
+/// Offers a low rate until the fusion process reports accepted samples.
+fn warm_up(
+    publisher: &mut SetPublisher,
+    health: &HealthWatch,
+    fusion: &mut Node,
+    log: &std::path::Path,
+) -> Result<(), ToolError> {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(20) {
+        publisher.publish_cycle();
+        std::thread::sleep(Duration::from_millis(10));
+        let seen = health
+            .report_after(0, Duration::ZERO)
+            .is_some_and(|c| c.accepted > 0);
+        if seen && start.elapsed() > Duration::from_secs(1) {
+            return Ok(());
+        }
+        fusion.check_running(log)?;
+    }
+    Err(ToolError::Failed(format!(
+        "the fusion process accepted no sample within 20 s; its log: {}",
+        log.display()
+    )))
+}
+
+fn offer_step(
+    ctx: &Context,
+    publisher: &mut SetPublisher,
+    health: &HealthWatch,
+    fusion: &Node,
+    rate: f64,
+) -> Result<Step, ToolError> {
+    let no_report = || ToolError::Failed("the fusion process stopped reporting its health".into());
+    let before = health
+        .report_after(now_ns(), Duration::from_secs(2))
+        .ok_or_else(no_report)?;
+    let usage_before = fusion.usage();
+    let samples_per_cycle = (publisher.joints() * ACTUATORS) as f64;
+    let cycles_per_s = rate / samples_per_cycle;
+    let duration = Duration::from_secs_f64(ctx.step_s);
+    let start = Instant::now();
+    let mut cycles = 0u64;
+    loop {
+        let elapsed = start.elapsed();
+        if elapsed >= duration {
+            break;
+        }
+        let due = (elapsed.as_secs_f64() * cycles_per_s) as u64;
+        if cycles < due {
+            publisher.publish_cycle();
+            cycles += 1;
+        } else {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+    let elapsed = start.elapsed();
+    std::thread::sleep(SETTLE);
+    let after = health
+        .report_after(now_ns(), Duration::from_secs(2))
+        .ok_or_else(no_report)?;
+    let usage_after = fusion.usage();
+    let sent = cycles as f64 * samples_per_cycle;
+    let accepted = after.accepted.saturating_sub(before.accepted) as f64;
+    let cpu_ns = usage_after.cpu_ns.saturating_sub(usage_before.cpu_ns) as f64;
+    Ok(Step {
+        achieved: sent / elapsed.as_secs_f64(),
+        target: rate,
+        accepted_share: if sent > 0.0 { accepted / sent } else { 0.0 },
+        lossless: sent > 0.0 && accepted >= sent,
+        cpu_us_per_sample: if sent > 0.0 { cpu_ns / sent / 1e3 } else { 0.0 },
+    })
+}
