@@ -366,6 +366,14 @@ impl FusionEngine {
         }
     }
 
+    /// Hands out everything fused since the last call, without the
+    /// staleness sweep of [`FusionEngine::poll`]: cheap whatever the number
+    /// of devices. A process calls it after every batch of samples and
+    /// `poll` every millisecond or so.
+    pub fn take_outputs(&mut self, out: &mut Vec<FusedOutput>) {
+        self.outputs += self.emitter.drain_into(out) as u64;
+    }
+
     /// Hands out everything fused since the last poll, after applying the
     /// time `now_ns`: stale or faulted joints re-emit their last pose and
     /// wrench as Degraded (at most every `degraded_repeat`).

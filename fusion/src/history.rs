@@ -69,6 +69,12 @@ impl History {
     /// time), then drops what fell out of the window or over the bound.
     pub fn record(&mut self, message: FusedMessage) {
         let t = message.stamp().timestamp_ns;
+        // Almost always the newest: append without searching.
+        if self.entries.back().is_none_or(|(newest, _)| *newest < t) {
+            self.entries.push_back((t, message));
+            self.trim();
+            return;
+        }
         let at = self.entries.partition_point(|(e, _)| *e < t);
         match self.entries.get_mut(at) {
             Some(entry) if entry.0 == t => entry.1 = message,

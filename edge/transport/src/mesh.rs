@@ -116,12 +116,13 @@ impl MeshOutput {
         fanout: Fanout,
     ) -> Result<(), MeshError> {
         let publishers = self.publishers_for(key, kind, fanout)?;
-        if let Some(p) = &publishers.zenoh {
-            p.publish(bytes)?;
-        }
-        if let Some(p) = &publishers.shm {
-            p.publish(bytes)?;
-        }
+        // Shared memory first: its co-located consumers are the ones that
+        // close fast loops. A failure on one transport does not keep the
+        // message from the other; the first failure is returned.
+        let shm = publishers.shm.as_ref().map(|p| p.publish(bytes));
+        let zenoh = publishers.zenoh.as_ref().map(|p| p.publish(bytes));
+        shm.unwrap_or(Ok(()))?;
+        zenoh.unwrap_or(Ok(()))?;
         Ok(())
     }
 

@@ -162,6 +162,32 @@ impl ZenohTransport {
     pub fn session(&self) -> &zenoh::Session {
         &self.session
     }
+
+    /// Calls `deliver` with every message on `key` (wildcards allowed), on
+    /// Zenoh's own receiving thread: no queue and no thread of the caller's
+    /// in between, for a consumer that forwards into its own queue. It must
+    /// not block. Delivery stops when the returned guard is dropped.
+    pub fn subscribe_with(
+        &self,
+        key: &KeyExpr,
+        deliver: impl Fn(Envelope) + Send + Sync + 'static,
+    ) -> Result<ZenohCallbackSubscriber, TransportError> {
+        let subscriber = self
+            .session
+            .declare_subscriber(key.as_str().to_owned())
+            .callback(move |sample| deliver(ZenohSubscriber::envelope(sample)))
+            .wait()
+            .map_err(|e| declare_err("subscriber", key, e))?;
+        Ok(ZenohCallbackSubscriber {
+            _subscriber: subscriber,
+        })
+    }
+}
+
+/// A callback subscription ([`ZenohTransport::subscribe_with`]); dropping
+/// it undeclares the subscriber.
+pub struct ZenohCallbackSubscriber {
+    _subscriber: zenoh::pubsub::Subscriber<()>,
 }
 
 /// Publishes on one key through Zenoh.

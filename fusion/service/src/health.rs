@@ -22,6 +22,8 @@ pub struct ServiceHealth {
     pub undecodable: u64,
     /// Fused messages that could not be published.
     pub unpublished: u64,
+    /// Samples dropped because the ingest queue was full.
+    pub ingest_full: u64,
 }
 
 impl ServiceHealth {
@@ -35,6 +37,7 @@ impl ServiceHealth {
             received: BTreeMap::new(),
             undecodable: 0,
             unpublished: 0,
+            ingest_full: 0,
         }
     }
 
@@ -81,6 +84,8 @@ impl ServiceHealth {
         streams.push(self.entry("drop.out_of_order".into(), 0, out_of_order, dt_s));
         let unpublished = self.unpublished;
         streams.push(self.entry("drop.unpublished".into(), 0, unpublished, dt_s));
+        let ingest_full = self.ingest_full;
+        streams.push(self.entry("drop.ingest_full".into(), 0, ingest_full, dt_s));
         let accepted = stats.streams.iter().map(|s| s.good).sum();
         let refused = stats.streams.iter().map(|s| s.bad).sum();
         streams.push(self.entry("in.all".into(), accepted, refused, dt_s));

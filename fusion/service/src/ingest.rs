@@ -1,19 +1,23 @@
 //! Where raw samples come from: one subscription per configured device,
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
-//! and go. Every subscription runs on its own thread and forwards into one
-//! channel; the engine drops a sample that arrives twice. A joint's
+//! and go. Every iceoryx2 subscription runs on its own thread; one Zenoh
+//! subscription to the site's raw keys forwards, from Zenoh's receiving
+//! thread, the samples of the devices routed over Zenoh. All go into one
+//! bounded channel (Zenoh samples that find it full are dropped and
+//! counted); the engine drops a sample that arrives twice. A joint's
 //! subscriptions include its `raw/<device>/cycle` key, where agents that
 //! batch publish one ActuatorCycle per bus cycle.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::SyncSender;
-use std::sync::Arc;
+use std::collections::{BTreeMap, BTreeSet, HashSet};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
 use softmesh_schema::keys;
 use softmesh_transport::shm::IceoryxTransport;
+use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
 use tracing::{info, warn};
 use zenoh::Wait;
@@ -55,6 +59,7 @@ pub struct DeviceStreams {
 
 struct ActiveRoute {
     route: Route,
+    /// Stops the route's iceoryx2 threads.
     stop: Arc<AtomicBool>,
 }
 
@@ -68,6 +73,14 @@ pub struct IngestRouter {
     devices: Vec<DeviceStreams>,
     active: BTreeMap<String, ActiveRoute>,
     tx: SyncSender<Inbound>,
+    /// Zenoh samples dropped because the ingest queue was full.
+    overflow: Arc<AtomicU64>,
+    /// Devices whose samples are taken from Zenoh.
+    zenoh_devices: Arc<RwLock<HashSet<String>>>,
+    /// One subscription to every raw key of the site, forwarding the
+    /// samples of `zenoh_devices` (one wildcard subscription keeps Zenoh's
+    /// key matching per sample independent of the number of devices).
+    zenoh_subscription: Option<ZenohCallbackSubscriber>,
 }
 
 const POLL: Duration = Duration::from_millis(100);
@@ -92,7 +105,15 @@ impl IngestRouter {
             devices,
             active: BTreeMap::new(),
             tx,
+            overflow: Arc::new(AtomicU64::new(0)),
+            zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
+            zenoh_subscription: None,
         }
+    }
+
+    /// Zenoh samples dropped so far because the ingest queue was full.
+    pub fn overflow(&self) -> u64 {
+        self.overflow.load(Ordering::Relaxed)
     }
 
     /// Devices whose agent announced itself on this host.
@@ -152,6 +173,7 @@ impl IngestRouter {
             }
             if let Some(old) = self.active.remove(&streams.device) {
                 old.stop.store(true, Ordering::Relaxed);
+                write(&self.zenoh_devices).remove(&streams.device);
             }
             let stop = Arc::new(AtomicBool::new(false));
             self.subscribe(&streams, route, &stop)?;
@@ -162,8 +184,10 @@ impl IngestRouter {
         Ok(())
     }
 
+    /// Subscribes to one device's raw keys: a thread per iceoryx2 service,
+    /// or a place in the site-wide Zenoh subscription.
     fn subscribe(
-        &self,
+        &mut self,
         streams: &DeviceStreams,
         route: Route,
         stop: &Arc<AtomicBool>,
@@ -175,17 +199,51 @@ impl IngestRouter {
                     forward(shm.subscriber(&key)?, route, stop, &self.tx);
                 }
                 // iceoryx2 services are exact keys: the cycle key is one
-                // more. (Zenoh's `raw/<device>/*` below already covers it.)
+                // more. (Zenoh's `raw/**` below already covers it.)
                 if streams.cycles {
                     let key = key_of(keys::raw_cycle(&self.site, &streams.device))?;
                     forward(shm.subscriber(&key)?, route, stop, &self.tx);
                 }
             }
             _ => {
-                let key = key_of(keys::raw_device_all(&self.site, &streams.device))?;
-                forward(self.zenoh.subscriber(&key)?, Route::Zenoh, stop, &self.tx);
+                self.ensure_zenoh_subscription()?;
+                write(&self.zenoh_devices).insert(streams.device.clone());
             }
         }
+        Ok(())
+    }
+
+    /// Declares the site-wide Zenoh subscription on first use. It forwards
+    /// from Zenoh's receiving thread, never blocking it: a full queue drops
+    /// the sample and counts it.
+    fn ensure_zenoh_subscription(&mut self) -> Result<(), TransportError> {
+        if self.zenoh_subscription.is_some() {
+            return Ok(());
+        }
+        let key = key_of(keys::raw_all(&self.site))?;
+        let prefix = format!("{}/", key.as_str().trim_end_matches("/**"));
+        let (tx, overflow, devices) = (
+            self.tx.clone(),
+            self.overflow.clone(),
+            self.zenoh_devices.clone(),
+        );
+        let subscription = self.zenoh.subscribe_with(&key, move |envelope| {
+            let device = envelope
+                .key
+                .strip_prefix(&prefix)
+                .and_then(|rest| rest.split('/').next());
+            if !device.is_some_and(|d| read(&devices).contains(d)) {
+                return;
+            }
+            let inbound = Inbound {
+                envelope,
+                route: Route::Zenoh,
+            };
+            if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
+                overflow.fetch_add(1, Ordering::Relaxed);
+            }
+        })?;
+        self.zenoh_subscription = Some(subscription);
         Ok(())
     }
 
@@ -195,7 +253,17 @@ impl IngestRouter {
             active.stop.store(true, Ordering::Relaxed);
         }
         self.active.clear();
+        self.zenoh_subscription = None;
+        write(&self.zenoh_devices).clear();
     }
+}
+
+fn read<T>(lock: &RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {
+    lock.read().unwrap_or_else(|p| p.into_inner())
+}
+
+fn write<T>(lock: &RwLock<T>) -> std::sync::RwLockWriteGuard<'_, T> {
+    lock.write().unwrap_or_else(|p| p.into_inner())
 }
 
 fn key_of(

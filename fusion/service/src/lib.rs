@@ -53,6 +53,10 @@ pub struct ServiceSummary {
     pub undecodable: u64,
 }
 
+/// How often the engine's staleness sweep runs (its cost grows with the
+/// number of devices; fused outputs are handed out after every batch).
+const SWEEP_PERIOD_NS: u64 = 1_000_000;
+
 /// How often the ingest routes are re-decided from liveliness.
 const RECONCILE_PERIOD: Duration = Duration::from_secs(1);
 
@@ -101,6 +105,7 @@ pub fn run(
     let mut summary = ServiceSummary::default();
     let mut fused = Vec::new();
     let mut clock = SourceClock::default();
+    let mut next_sweep_ns = 0;
     let (mut next_health, mut next_reconcile) = (
         Instant::now() + config.health_period,
         Instant::now() + RECONCILE_PERIOD,
@@ -123,7 +128,13 @@ pub fn run(
                     debug!(key = %inbound.envelope.key, %reason, "undecodable payload");
                 }
             }
-            engine.poll(clock.source_now(now_ns()), &mut fused);
+            let now = now_ns();
+            if now >= next_sweep_ns {
+                engine.poll(clock.source_now(now), &mut fused);
+                next_sweep_ns = now + SWEEP_PERIOD_NS;
+            } else {
+                engine.take_outputs(&mut fused);
+            }
             if let Some(offset) = clock.offset_ns() {
                 clock_offset.store(
                     offset.clamp(i64::MIN.into(), i64::MAX.into()) as i64,
@@ -142,6 +153,7 @@ pub fn run(
         }
         let now = Instant::now();
         if now >= next_health {
+            health.ingest_full = router.overflow();
             let stats = lock(&engine).stats();
             let report = health.snapshot(&stats, now_ns());
             if let Err(e) = output.publish(&health_key, &report, Fanout::ZENOH) {

@@ -236,3 +236,30 @@ fn outputs_are_handed_out_once() {
     assert!(poll(&mut e, T0 + MS).is_empty());
     assert_eq!(e.stats().outputs, 2);
 }
+
+#[test]
+fn take_outputs_hands_out_a_fused_set_without_the_staleness_sweep() {
+    let mut e = engine(ONE_JOINT);
+    feed_set(&mut e, "j1", T0, 1, CHORDS, PRESSURES);
+    let mut out = Vec::new();
+    e.take_outputs(&mut out);
+    assert_eq!(poses(&out, "j1").len(), 1, "{out:#?}");
+    assert_eq!(of_kind(&out, "j1", FusedKind::Wrench).len(), 1);
+    // Handed out once: neither call gives it again.
+    let mut again = Vec::new();
+    e.take_outputs(&mut again);
+    assert!(again.is_empty(), "{again:#?}");
+    assert!(poses(&poll(&mut e, T0 + MS), "j1").is_empty());
+    // And no sweep ran: a joint silent far beyond stale_after is not yet
+    // reported degraded until `poll` runs.
+    e.take_outputs(&mut again);
+    assert!(again.is_empty());
+    let swept = poll(&mut e, T0 + 10 * 1_000 * MS);
+    assert!(
+        poses(&swept, "j1")
+            .iter()
+            .all(|p| p.quality == Quality::Degraded)
+            && !swept.is_empty(),
+        "{swept:#?}"
+    );
+}

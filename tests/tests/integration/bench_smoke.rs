@@ -30,6 +30,8 @@ fn a_short_bench_measures_latency_throughput_and_edge_cost_with_real_processes()
             "2",
             "--step",
             "0.3",
+            "--footprint-joints",
+            "2",
             "--json",
         ])
         .output()
@@ -73,6 +75,13 @@ fn a_short_bench_measures_latency_throughput_and_edge_cost_with_real_processes()
         assert!(number(row, "/fusion_cpu_us_per_sample") > 0.0, "{row:#}");
         assert!(number(row, "/fusion_rss_mib") > 1.0, "{row:#}");
     }
+
+    // The footprint run kept up with 2 joints at 100 Hz and used memory.
+    assert!(
+        number(&report, "/footprint/accepted_share") > 0.99,
+        "{report:#}"
+    );
+    assert!(number(&report, "/footprint/rss_mib") > 1.0);
 
     // The edge agent used some CPU, and not all of it.
     for row in report["edge"].as_array().expect("edge rows") {

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::ZenohTransport;
 
-use super::load::{sample_bytes, Echo, Probe, SetPublisher, ACTUATORS};
+use super::load::{offer, sample_bytes, Echo, Probe, SetPublisher, ACTUATORS};
 use super::nodes::{free_port, fusion_config, wait_for_port, Node, ZenohLink};
 use super::report::{LatencyRow, Percentiles};
 use super::{progress, Context};
@@ -400,30 +400,4 @@ fn start(
         (probe, publisher)
     };
     Ok((nodes, publisher, probe))
-}
-
-/// Offers `rate` samples/s for `duration`, one joint's set at a time
-/// evenly spaced (a bus delivers its boards' frames one after another);
-/// returns the sets published and the time taken.
-fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> (u64, Duration) {
-    let interval = ACTUATORS as f64 / rate;
-    let joints = publisher.joints();
-    let start = Instant::now();
-    let mut sets = 0u64;
-    while start.elapsed() < duration {
-        let due = (start.elapsed().as_secs_f64() / interval) as u64 + 1;
-        while sets < due {
-            publisher.publish_set((sets % joints as u64) as usize);
-            sets += 1;
-        }
-        sleep_until(start + Duration::from_secs_f64(sets as f64 * interval));
-    }
-    (sets, start.elapsed())
-}
-
-fn sleep_until(deadline: Instant) {
-    let now = Instant::now();
-    if deadline > now {
-        std::thread::sleep(deadline - now);
-    }
 }

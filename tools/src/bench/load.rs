@@ -6,7 +6,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::{
@@ -142,6 +142,32 @@ impl SetPublisher {
 
 /// Sensor names of a benchmark joint.
 const SENSORS: [&str; ACTUATORS] = ["a1", "a2", "a3", "a4"];
+
+/// Offers `rate` samples/s for `duration`, one joint's set at a time
+/// evenly spaced (a bus delivers its boards' frames one after another);
+/// returns the sets published and the time taken.
+pub fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> (u64, Duration) {
+    let interval = ACTUATORS as f64 / rate;
+    let joints = publisher.joints();
+    let start = Instant::now();
+    let mut sets = 0u64;
+    while start.elapsed() < duration {
+        let due = (start.elapsed().as_secs_f64() / interval) as u64 + 1;
+        while sets < due {
+            publisher.publish_set((sets % joints as u64) as usize);
+            sets += 1;
+        }
+        sleep_until(start + Duration::from_secs_f64(sets as f64 * interval));
+    }
+    (sets, start.elapsed())
+}
+
+fn sleep_until(deadline: Instant) {
+    let now = Instant::now();
+    if deadline > now {
+        std::thread::sleep(deadline - now);
+    }
+}
 
 /// The source id of board `node`, as the CAN decoder writes it.
 fn board_source(node: usize) -> Result<SourceId, ToolError> {

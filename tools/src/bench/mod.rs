@@ -56,6 +56,10 @@ pub struct BenchArgs {
         value_name = "N,..."
     )]
     pub joints: Vec<usize>,
+    /// Joints of the fusion process whose memory and CPU are measured at
+    /// 100 Hz (part of the throughput part).
+    #[arg(long, default_value_t = 100, value_name = "N")]
+    pub footprint_joints: usize,
     /// Seconds each step of the throughput sweep offers its rate.
     #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
     pub step: f64,
@@ -162,6 +166,7 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
         models: None,
         latency: Vec::new(),
         throughput: Vec::new(),
+        footprint: None,
         edge: Vec::new(),
     };
     if wants(Part::Models) {
@@ -178,6 +183,10 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
     }
     if wants(Part::Throughput) {
         report.throughput = throughput::sweep(&ctx, &args.joints)?;
+        report.footprint = Some(throughput::realistic_footprint(
+            &ctx,
+            args.footprint_joints,
+        )?);
     }
     if wants(Part::Edge) {
         report.edge = edge_share::measure_both(&ctx)?;

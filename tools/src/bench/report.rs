@@ -72,6 +72,21 @@ pub struct ThroughputRow {
     pub steps: Vec<(f64, f64)>,
 }
 
+/// The fusion process at the realistic rate with many joints.
+#[derive(Debug, Clone, Serialize)]
+pub struct FootprintRow {
+    pub joints: usize,
+    pub samples_per_s: f64,
+    pub seconds: f64,
+    /// Share of the offered samples the engine accepted.
+    pub accepted_share: f64,
+    /// Resident memory at the end [MiB].
+    pub rss_mib: f64,
+    /// CPU share of one core, in percent.
+    pub core_percent: f64,
+    pub cpu_us_per_sample: f64,
+}
+
 /// CPU share of the edge agent replaying 36 boards at 100 Hz.
 #[derive(Debug, Clone, Serialize)]
 pub struct EdgeRow {
@@ -97,6 +112,7 @@ pub struct BenchReport {
     pub models: Option<ModelTimings>,
     pub latency: Vec<LatencyRow>,
     pub throughput: Vec<ThroughputRow>,
+    pub footprint: Option<FootprintRow>,
     pub edge: Vec<EdgeRow>,
 }
 
@@ -226,13 +242,13 @@ impl BenchReport {
         );
         let _ = writeln!(
             t,
-            "  {:>6} {:<8} {:>14} {:>16} {:>9}",
-            "joints", "batch", "samples/s", "CPU µs/sample", "RSS MiB"
+            "  {:>6} {:<8} {:>14} {:>16} {:>18}",
+            "joints", "batch", "samples/s", "CPU µs/sample", "RSS MiB after"
         );
         for r in &self.throughput {
             let _ = writeln!(
                 t,
-                "  {:>6} {:<8} {:>14.0} {:>16} {:>9.1}",
+                "  {:>6} {:<8} {:>14.0} {:>16} {:>18.1}",
                 r.joints,
                 if r.batched { "cycle" } else { "sample" },
                 r.max_lossless_samples_per_s,
@@ -272,17 +288,24 @@ impl BenchReport {
                 );
             }
         }
-        if let Some(r) = self
-            .throughput
-            .iter()
-            .filter(|r| r.joints == 100)
-            .map(|r| r.fusion_rss_mib)
-            .reduce(f64::max)
-        {
+        if let Some(f) = &self.footprint {
             let _ = writeln!(
                 t,
-                "  fusion RSS at 100 joints {r:.1} MiB   target <= 64 MiB   {}",
-                verdict(r <= 64.0)
+                "\nFusion process with {} joints x 4 actuators x 100 Hz ({:.0} samples/s, {:.0} s, default 10 s history)",
+                f.joints, f.samples_per_s, f.seconds
+            );
+            let _ = writeln!(
+                t,
+                "  RSS {:.1} MiB   target <= 64 MiB   {}",
+                f.rss_mib,
+                verdict(f.rss_mib <= 64.0)
+            );
+            let _ = writeln!(
+                t,
+                "  CPU {:.1} % of a core, {:.2} µs per sample, {:.2} % of samples accepted",
+                f.core_percent,
+                f.cpu_us_per_sample,
+                100.0 * f.accepted_share
             );
         }
     }
@@ -329,6 +352,7 @@ mod tests {
                 ratio_p50: Some(6.0),
             }],
             throughput: vec![],
+            footprint: None,
             edge: vec![],
         };
         let table = report.table();

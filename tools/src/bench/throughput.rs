@@ -17,9 +17,9 @@ use std::time::{Duration, Instant};
 use softmesh_schema::{codec, keys, Health};
 use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
-use super::load::{SetPublisher, ACTUATORS};
-use super::nodes::{free_port, fusion_config, wait_for_port, Node, ZenohLink};
-use super::report::ThroughputRow;
+use super::load::{offer, SetPublisher, ACTUATORS};
+use super::nodes::{core_share, free_port, fusion_config, wait_for_port, Node, ZenohLink};
+use super::report::{FootprintRow, ThroughputRow};
 use super::{progress, Context};
 use crate::ToolError;
 
@@ -119,6 +119,110 @@ struct Step {
     cpu_us_per_sample: f64,
 }
 
+/// One fusion process with `joints` joints, fed over Zenoh by the
+/// benchmark's publisher, its health watched: warmed up.
+struct FusionUnderLoad {
+    fusion: Node,
+    log: std::path::PathBuf,
+    health: HealthWatch,
+    publisher: SetPublisher,
+}
+
+impl FusionUnderLoad {
+    fn start(ctx: &Context, joints: usize, batched: bool) -> Result<Self, ToolError> {
+        let site = ctx.fresh_site();
+        let port = free_port()?;
+        let link = ZenohLink {
+            mode: "peer",
+            listen: vec![format!("tcp/127.0.0.1:{port}")],
+            connect: vec![],
+        };
+        let config = ctx.dir.join(format!("{site}-fusion.toml"));
+        let text = fusion_config(&site, joints, "zenoh", false, &link);
+        std::fs::write(&config, text).map_err(|e| ToolError::File {
+            path: config.clone(),
+            detail: e.to_string(),
+        })?;
+        let log = ctx.dir.join(format!("{site}-fusion.log"));
+        let args = ["--config".to_owned(), config.display().to_string()];
+        let mut fusion = Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &log)?;
+        if !wait_for_port(port, Duration::from_secs(10)) {
+            fusion.check_running(&log)?;
+            return Err(ToolError::Failed(format!(
+                "fusion does not listen on 127.0.0.1:{port} after 10 s"
+            )));
+        }
+        let zenoh = ZenohTransport::open(
+            &ZenohLink {
+                mode: "peer",
+                listen: vec!["tcp/127.0.0.1:0".into()],
+                connect: vec![format!("tcp/127.0.0.1:{port}")],
+            }
+            .settings(),
+        )?;
+        let health = HealthWatch::start(&zenoh, &site)?;
+        let publisher = SetPublisher::new(&site, joints, Some(zenoh), None, batched)?;
+        let mut under_load = Self {
+            fusion,
+            log,
+            health,
+            publisher,
+        };
+        under_load.warm_up()?;
+        Ok(under_load)
+    }
+
+    /// Offers a low rate until the fusion process reports accepted samples.
+    fn warm_up(&mut self) -> Result<(), ToolError> {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(20) {
+            self.publisher.publish_cycle();
+            std::thread::sleep(Duration::from_millis(10));
+            let seen = self
+                .health
+                .report_after(0, Duration::ZERO)
+                .is_some_and(|c| c.accepted > 0);
+            if seen && start.elapsed() > Duration::from_secs(1) {
+                return Ok(());
+            }
+            self.fusion.check_running(&self.log)?;
+        }
+        Err(ToolError::Failed(format!(
+            "the fusion process accepted no sample within 20 s; its log: {}",
+            self.log.display()
+        )))
+    }
+
+    /// Offers `rate` for `duration` and counts what the engine accepted.
+    fn step(&mut self, rate: f64, duration: Duration) -> Result<Step, ToolError> {
+        let no_report =
+            || ToolError::Failed("the fusion process stopped reporting its health".into());
+        let before = self
+            .health
+            .report_after(now_ns(), Duration::from_secs(2))
+            .ok_or_else(no_report)?;
+        let usage_before = self.fusion.usage();
+        let (sets, elapsed) = offer(&mut self.publisher, rate, duration);
+        std::thread::sleep(SETTLE);
+        let after = self
+            .health
+            .report_after(now_ns(), Duration::from_secs(2))
+            .ok_or_else(no_report)?;
+        let usage_after = self.fusion.usage();
+        self.fusion.check_running(&self.log)?;
+        let sent = (sets * ACTUATORS as u64) as f64;
+        let accepted = after.accepted.saturating_sub(before.accepted) as f64;
+        let cpu_ns = usage_after.cpu_ns.saturating_sub(usage_before.cpu_ns) as f64;
+        Ok(Step {
+            achieved: sent / elapsed.as_secs_f64(),
+            target: rate,
+            accepted_share: if sent > 0.0 { accepted / sent } else { 0.0 },
+            lossless: sent > 0.0 && accepted >= sent,
+            cpu_us_per_sample: if sent > 0.0 { cpu_ns / sent / 1e3 } else { 0.0 },
+        })
+    }
+}
+
 fn highest_lossless_rate(
     ctx: &Context,
     joints: usize,
@@ -128,47 +232,13 @@ fn highest_lossless_rate(
         "throughput {joints} joints {}",
         if batched { "batched" } else { "per sample" }
     );
-    let site = ctx.fresh_site();
-    let port = free_port()?;
-    let link = ZenohLink {
-        mode: "peer",
-        listen: vec![format!("tcp/127.0.0.1:{port}")],
-        connect: vec![],
-    };
-    let config = ctx.dir.join(format!("{site}-fusion.toml"));
-    std::fs::write(&config, fusion_config(&site, joints, "zenoh", false, &link)).map_err(|e| {
-        ToolError::File {
-            path: config.clone(),
-            detail: e.to_string(),
-        }
-    })?;
-    let log = ctx.dir.join(format!("{site}-fusion.log"));
-    let args = ["--config".to_owned(), config.display().to_string()];
-    let mut fusion = Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &log)?;
-    if !wait_for_port(port, Duration::from_secs(10)) {
-        fusion.check_running(&log)?;
-        return Err(ToolError::Failed(format!(
-            "fusion does not listen on {port}"
-        )));
-    }
-    let zenoh = ZenohTransport::open(
-        &ZenohLink {
-            mode: "peer",
-            listen: vec!["tcp/127.0.0.1:0".into()],
-            connect: vec![format!("tcp/127.0.0.1:{port}")],
-        }
-        .settings(),
-    )?;
-    let health = HealthWatch::start(&zenoh, &site)?;
-    let mut publisher = SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batched)?;
-    warm_up(&mut publisher, &health, &mut fusion, &log)?;
+    let mut under_load = FusionUnderLoad::start(ctx, joints, batched)?;
     let mut steps: Vec<Step> = Vec::new();
     let mut rate = (100.0 * joints as f64).max(10_000.0);
     let mut bad: Option<f64> = None;
     let mut good: Option<f64> = None;
     for _ in 0..20 {
-        let step = offer_step(ctx, &mut publisher, &health, &fusion, rate)?;
-        fusion.check_running(&log)?;
+        let step = under_load.step(rate, Duration::from_secs_f64(ctx.step_s))?;
         progress(&format!(
             "{label}: offered {:.0}/s, accepted {:.2}%",
             step.achieved,
@@ -193,7 +263,7 @@ fn highest_lossless_rate(
         .iter()
         .filter(|s| s.lossless)
         .max_by(|a, b| a.achieved.total_cmp(&b.achieved));
-    let usage = fusion.usage();
+    let usage = under_load.fusion.usage();
     Ok(ThroughputRow {
         joints,
         batched,
@@ -207,75 +277,29 @@ fn highest_lossless_rate(
     })
 }
 
-/// Offers a low rate until the fusion process reports accepted samples.
-fn warm_up(
-    publisher: &mut SetPublisher,
-    health: &HealthWatch,
-    fusion: &mut Node,
-    log: &std::path::Path,
-) -> Result<(), ToolError> {
+/// The fusion process's memory and CPU with `joints` joints at 100 Hz,
+/// per sample, after its default 10 s history has filled.
+pub fn realistic_footprint(ctx: &Context, joints: usize) -> Result<FootprintRow, ToolError> {
+    progress(&format!(
+        "fusion footprint: {joints} joints x 4 actuators x 100 Hz for {} s",
+        FOOTPRINT_RUN.as_secs()
+    ));
+    let mut under_load = FusionUnderLoad::start(ctx, joints, false)?;
+    let rate = (joints * ACTUATORS) as f64 * 100.0;
     let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(20) {
-        publisher.publish_cycle();
-        std::thread::sleep(Duration::from_millis(10));
-        let seen = health
-            .report_after(0, Duration::ZERO)
-            .is_some_and(|c| c.accepted > 0);
-        if seen && start.elapsed() > Duration::from_secs(1) {
-            return Ok(());
-        }
-        fusion.check_running(log)?;
-    }
-    Err(ToolError::Failed(format!(
-        "the fusion process accepted no sample within 20 s; its log: {}",
-        log.display()
-    )))
-}
-
-fn offer_step(
-    ctx: &Context,
-    publisher: &mut SetPublisher,
-    health: &HealthWatch,
-    fusion: &Node,
-    rate: f64,
-) -> Result<Step, ToolError> {
-    let no_report = || ToolError::Failed("the fusion process stopped reporting its health".into());
-    let before = health
-        .report_after(now_ns(), Duration::from_secs(2))
-        .ok_or_else(no_report)?;
-    let usage_before = fusion.usage();
-    let samples_per_cycle = (publisher.joints() * ACTUATORS) as f64;
-    let cycles_per_s = rate / samples_per_cycle;
-    let duration = Duration::from_secs_f64(ctx.step_s);
-    let start = Instant::now();
-    let mut cycles = 0u64;
-    loop {
-        let elapsed = start.elapsed();
-        if elapsed >= duration {
-            break;
-        }
-        let due = (elapsed.as_secs_f64() * cycles_per_s) as u64;
-        if cycles < due {
-            publisher.publish_cycle();
-            cycles += 1;
-        } else {
-            std::thread::sleep(Duration::from_micros(200));
-        }
-    }
-    let elapsed = start.elapsed();
-    std::thread::sleep(SETTLE);
-    let after = health
-        .report_after(now_ns(), Duration::from_secs(2))
-        .ok_or_else(no_report)?;
-    let usage_after = fusion.usage();
-    let sent = cycles as f64 * samples_per_cycle;
-    let accepted = after.accepted.saturating_sub(before.accepted) as f64;
-    let cpu_ns = usage_after.cpu_ns.saturating_sub(usage_before.cpu_ns) as f64;
-    Ok(Step {
-        achieved: sent / elapsed.as_secs_f64(),
-        target: rate,
-        accepted_share: if sent > 0.0 { accepted / sent } else { 0.0 },
-        lossless: sent > 0.0 && accepted >= sent,
-        cpu_us_per_sample: if sent > 0.0 { cpu_ns / sent / 1e3 } else { 0.0 },
+    let usage_before = under_load.fusion.usage();
+    let step = under_load.step(rate, FOOTPRINT_RUN)?;
+    let usage = under_load.fusion.usage();
+    Ok(FootprintRow {
+        joints,
+        samples_per_s: step.achieved,
+        seconds: FOOTPRINT_RUN.as_secs_f64(),
+        accepted_share: step.accepted_share,
+        rss_mib: usage.rss_bytes as f64 / (1024.0 * 1024.0),
+        core_percent: 100.0 * core_share(usage_before, usage, start.elapsed()),
+        cpu_us_per_sample: step.cpu_us_per_sample,
     })
 }
+
+/// Long enough for the default 10 s history to fill.
+const FOOTPRINT_RUN: Duration = Duration::from_secs(12);
