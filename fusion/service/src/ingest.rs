@@ -1,11 +1,11 @@
 //! Where raw samples come from: one subscription per configured device,
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
-//! and go. Every iceoryx2 subscription runs on its own thread; one Zenoh
-//! subscription to the site's raw keys forwards, from Zenoh's receiving
-//! thread, the samples of the devices routed over Zenoh. All go into one
-//! bounded channel (Zenoh samples that find it full are dropped and
-//! counted); the engine drops a sample that arrives twice. A joint's
+//! and go. Every iceoryx2 subscription runs on its own thread; Zenoh
+//! subscriptions (one for the whole site while every device is on Zenoh,
+//! else one per Zenoh device) forward from Zenoh's receiving thread. All go
+//! into one bounded channel (Zenoh samples that find it full are dropped
+//! and counted); the engine drops a sample that arrives twice. A joint's
 //! subscriptions include its `raw/<device>/cycle` key, where agents that
 //! batch publish one ActuatorCycle per bus cycle.
 
@@ -77,10 +77,21 @@ pub struct IngestRouter {
     overflow: Arc<AtomicU64>,
     /// Devices whose samples are taken from Zenoh.
     zenoh_devices: Arc<RwLock<HashSet<String>>>,
-    /// One subscription to every raw key of the site, forwarding the
-    /// samples of `zenoh_devices` (one wildcard subscription keeps Zenoh's
-    /// key matching per sample independent of the number of devices).
-    zenoh_subscription: Option<ZenohCallbackSubscriber>,
+    /// How the Zenoh subscriptions are laid out now.
+    zenoh_layout: ZenohLayout,
+}
+
+/// The Zenoh subscriptions of the devices routed over Zenoh.
+enum ZenohLayout {
+    None,
+    /// Every device is on Zenoh: one subscription to the site's raw keys
+    /// (Zenoh's key matching per sample then does not grow with devices).
+    SiteWide {
+        _subscription: ZenohCallbackSubscriber,
+    },
+    /// Some devices are on iceoryx2: one subscription per Zenoh device, so
+    /// their co-located agents' Zenoh copies are not sent to this process.
+    PerDevice(BTreeMap<String, ZenohCallbackSubscriber>),
 }
 
 const POLL: Duration = Duration::from_millis(100);
@@ -107,7 +118,7 @@ impl IngestRouter {
             tx,
             overflow: Arc::new(AtomicU64::new(0)),
             zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
-            zenoh_subscription: None,
+            zenoh_layout: ZenohLayout::None,
         }
     }
 
@@ -181,11 +192,42 @@ impl IngestRouter {
             self.active
                 .insert(streams.device.clone(), ActiveRoute { route, stop });
         }
+        self.lay_out_zenoh()
+    }
+
+    /// Makes the Zenoh subscriptions match the devices routed over Zenoh.
+    fn lay_out_zenoh(&mut self) -> Result<(), TransportError> {
+        let wanted: BTreeSet<String> = read(&self.zenoh_devices).iter().cloned().collect();
+        if wanted.is_empty() {
+            self.zenoh_layout = ZenohLayout::None;
+            return Ok(());
+        }
+        if wanted.len() == self.devices.len() {
+            if !matches!(self.zenoh_layout, ZenohLayout::SiteWide { .. }) {
+                let key = key_of(keys::raw_all(&self.site))?;
+                self.zenoh_layout = ZenohLayout::SiteWide {
+                    _subscription: self.zenoh_forwarder(&key)?,
+                };
+            }
+            return Ok(());
+        }
+        let mut per_device = match std::mem::replace(&mut self.zenoh_layout, ZenohLayout::None) {
+            ZenohLayout::PerDevice(map) => map,
+            _ => BTreeMap::new(),
+        };
+        per_device.retain(|device, _| wanted.contains(device));
+        for device in wanted {
+            if let std::collections::btree_map::Entry::Vacant(slot) = per_device.entry(device) {
+                let key = key_of(keys::raw_device_all(&self.site, slot.key()))?;
+                slot.insert(self.zenoh_forwarder(&key)?);
+            }
+        }
+        self.zenoh_layout = ZenohLayout::PerDevice(per_device);
         Ok(())
     }
 
     /// Subscribes to one device's raw keys: a thread per iceoryx2 service,
-    /// or a place in the site-wide Zenoh subscription.
+    /// or a place among the Zenoh devices ([`IngestRouter::lay_out_zenoh`]).
     fn subscribe(
         &mut self,
         streams: &DeviceStreams,
@@ -206,28 +248,31 @@ impl IngestRouter {
                 }
             }
             _ => {
-                self.ensure_zenoh_subscription()?;
                 write(&self.zenoh_devices).insert(streams.device.clone());
             }
         }
         Ok(())
     }
 
-    /// Declares the site-wide Zenoh subscription on first use. It forwards
-    /// from Zenoh's receiving thread, never blocking it: a full queue drops
-    /// the sample and counts it.
-    fn ensure_zenoh_subscription(&mut self) -> Result<(), TransportError> {
-        if self.zenoh_subscription.is_some() {
-            return Ok(());
-        }
-        let key = key_of(keys::raw_all(&self.site))?;
-        let prefix = format!("{}/", key.as_str().trim_end_matches("/**"));
+    /// A Zenoh subscription on `key` forwarding the samples of the devices
+    /// routed over Zenoh, from Zenoh's receiving thread and never blocking
+    /// it: a full queue drops the sample and counts it.
+    fn zenoh_forwarder(
+        &self,
+        key: &softmesh_schema::KeyExpr,
+    ) -> Result<ZenohCallbackSubscriber, TransportError> {
+        let prefix = format!(
+            "{}/",
+            key_of(keys::raw_all(&self.site))?
+                .as_str()
+                .trim_end_matches("/**")
+        );
         let (tx, overflow, devices) = (
             self.tx.clone(),
             self.overflow.clone(),
             self.zenoh_devices.clone(),
         );
-        let subscription = self.zenoh.subscribe_with(&key, move |envelope| {
+        self.zenoh.subscribe_with(key, move |envelope| {
             let device = envelope
                 .key
                 .strip_prefix(&prefix)
@@ -242,9 +287,7 @@ impl IngestRouter {
             if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
                 overflow.fetch_add(1, Ordering::Relaxed);
             }
-        })?;
-        self.zenoh_subscription = Some(subscription);
-        Ok(())
+        })
     }
 
     /// Stops every subscription thread.
@@ -253,7 +296,7 @@ impl IngestRouter {
             active.stop.store(true, Ordering::Relaxed);
         }
         self.active.clear();
-        self.zenoh_subscription = None;
+        self.zenoh_layout = ZenohLayout::None;
         write(&self.zenoh_devices).clear();
     }
 }

@@ -21,7 +21,7 @@ const CYCLE: Duration = Duration::from_millis(10);
 /// Longest wait for the first echo.
 const WARM_UP_TIMEOUT: Duration = Duration::from_secs(15);
 /// Shortest warm-up, after the first echo.
-const WARM_UP: Duration = Duration::from_secs(1);
+const WARM_UP: Duration = Duration::from_secs(2);
 /// Time left for in-flight messages after the last publish.
 const DRAIN: Duration = Duration::from_millis(500);
 

@@ -70,7 +70,22 @@ impl Node {
 }
 
 impl Drop for Node {
+    /// Interrupts the process (as Ctrl-C would: it releases its iceoryx2
+    /// resources and Zenoh sessions), killing it if it has not exited
+    /// within two seconds.
     fn drop(&mut self) {
+        let interrupted = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while interrupted && Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
