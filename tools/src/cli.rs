@@ -67,7 +67,8 @@ pub enum Command {
     /// Runs the real softmesh-fusion and softmesh-edge binaries (they must
     /// sit beside this one: cargo build --release --bins) over iceoryx2,
     /// Zenoh peer to peer and a Zenoh router on loopback, and prints every
-    /// figure with its target. About six minutes with the defaults.
+    /// figure with its target. About four and a half minutes with the
+    /// defaults on a 2-core machine.
     ///
     /// Example: target/release/softmesh bench --json > bench.json
     Bench(crate::bench::BenchArgs),

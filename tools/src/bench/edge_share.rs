@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use softmesh_edge::can::protocol::{encode_board_frame, BoardFrame};
 
 use super::latency::REALISTIC_JOINTS;
-use super::nodes::{core_share, free_port, fusion_config, wait_for_port, Node, ZenohLink};
+use super::nodes::{core_share, free_port, wait_for_port, Node, ZenohLink};
 use super::report::EdgeRow;
 use super::{progress, Context};
 use crate::ToolError;
@@ -72,15 +72,8 @@ fn measure(ctx: &Context, candump: &Path, batched: bool) -> Result<EdgeRow, Tool
         listen: vec![format!("tcp/127.0.0.1:{port}")],
         connect: vec![],
     };
-    let config = ctx.dir.join(format!("{site}-fusion.toml"));
-    let text = fusion_config(&site, REALISTIC_JOINTS, "auto", true, &link);
-    std::fs::write(&config, text).map_err(|e| ToolError::File {
-        path: config.clone(),
-        detail: e.to_string(),
-    })?;
-    let fusion_log = ctx.dir.join(format!("{site}-fusion.log"));
-    let args = ["--config".to_owned(), config.display().to_string()];
-    let mut fusion = Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &fusion_log)?;
+    let (mut fusion, fusion_log) =
+        ctx.start_fusion(&site, REALISTIC_JOINTS, "auto", true, &link)?;
     if !wait_for_port(port, Duration::from_secs(10)) {
         fusion.check_running(&fusion_log)?;
     }

@@ -8,7 +8,7 @@ use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::ZenohTransport;
 
 use super::load::{offer, sample_bytes, Echo, Probe, SetPublisher, ACTUATORS};
-use super::nodes::{free_port, fusion_config, wait_for_port, Node, ZenohLink};
+use super::nodes::{free_port, wait_for_port, Node, ZenohLink};
 use super::report::{LatencyRow, Percentiles};
 use super::{progress, Context};
 use crate::ToolError;
@@ -338,24 +338,14 @@ fn start(
     } else {
         "zenoh"
     };
-    let log = ctx.dir.join(format!("{site}-middle.log"));
-    let node = match middle {
-        Middle::Fusion => {
-            let config = ctx.dir.join(format!("{site}-fusion.toml"));
-            let text = fusion_config(
-                &site,
-                joints,
-                transport,
-                hops == Hops::Iceoryx2,
-                &middle_link,
-            );
-            std::fs::write(&config, text).map_err(|e| ToolError::File {
-                path: config.clone(),
-                detail: e.to_string(),
-            })?;
-            let args = ["--config".to_owned(), config.display().to_string()];
-            Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &log)?
-        }
+    let middle_node = match middle {
+        Middle::Fusion => ctx.start_fusion(
+            &site,
+            joints,
+            transport,
+            hops == Hops::Iceoryx2,
+            &middle_link,
+        )?,
         Middle::Relay { echo_bytes } => {
             let mut args: Vec<String> = [
                 "bench-relay",
@@ -371,10 +361,11 @@ fn start(
             .map(str::to_owned)
             .to_vec();
             args.extend(middle_link.args());
-            Node::start("bench relay", &ctx.self_bin, &args, &log)?
+            let log = ctx.dir.join(format!("{site}-relay.log"));
+            (Node::start("bench relay", &ctx.self_bin, &args, &log)?, log)
         }
     };
-    nodes.push((node, log));
+    nodes.push(middle_node);
     if !wait_for_port(port, Duration::from_secs(10)) {
         for (node, log) in &mut nodes {
             node.check_running(log)?;

@@ -91,6 +91,28 @@ impl Context {
         std::time::Duration::from_secs_f64(self.duration_s)
     }
 
+    /// Writes a fusion config for `site` (`joints` joints j1.. of a1..a4)
+    /// and starts `softmesh-fusion` on it; returns the process and its log.
+    pub fn start_fusion(
+        &self,
+        site: &str,
+        joints: usize,
+        ingest: &str,
+        publish_iceoryx2: bool,
+        link: &nodes::ZenohLink,
+    ) -> Result<(nodes::Node, PathBuf), ToolError> {
+        let config = self.dir.join(format!("{site}-fusion.toml"));
+        let text = nodes::fusion_config(site, joints, ingest, publish_iceoryx2, link);
+        std::fs::write(&config, text).map_err(|e| ToolError::File {
+            path: config.clone(),
+            detail: e.to_string(),
+        })?;
+        let log = self.dir.join(format!("{site}-fusion.log"));
+        let args = ["--config".to_owned(), config.display().to_string()];
+        let node = nodes::Node::start("softmesh-fusion", &self.fusion_bin, &args, &log)?;
+        Ok((node, log))
+    }
+
     /// A site (key prefix, iceoryx2 service names) no other measurement uses.
     pub fn fresh_site(&self) -> String {
         static NEXT: AtomicU32 = AtomicU32::new(0);

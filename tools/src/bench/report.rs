@@ -294,12 +294,12 @@ impl BenchReport {
                 "\nFusion process with {} joints x 4 actuators x 100 Hz ({:.0} samples/s, {:.0} s, default 10 s history)",
                 f.joints, f.samples_per_s, f.seconds
             );
-            let _ = writeln!(
-                t,
-                "  RSS {:.1} MiB   target <= 64 MiB   {}",
-                f.rss_mib,
-                verdict(f.rss_mib <= 64.0)
-            );
+            let target = if f.joints == 100 {
+                format!("target <= 64 MiB   {}", verdict(f.rss_mib <= 64.0))
+            } else {
+                "(the 64 MiB target is for 100 joints)".to_owned()
+            };
+            let _ = writeln!(t, "  RSS {:.1} MiB   {target}", f.rss_mib);
             let _ = writeln!(
                 t,
                 "  CPU {:.1} % of a core, {:.2} µs per sample, {:.2} % of samples accepted",

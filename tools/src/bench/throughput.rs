@@ -18,7 +18,7 @@ use softmesh_schema::{codec, keys, Health};
 use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
 use super::load::{offer, SetPublisher, ACTUATORS};
-use super::nodes::{core_share, free_port, fusion_config, wait_for_port, Node, ZenohLink};
+use super::nodes::{core_share, free_port, wait_for_port, Node, ZenohLink};
 use super::report::{FootprintRow, ThroughputRow};
 use super::{progress, Context};
 use crate::ToolError;
@@ -137,15 +137,7 @@ impl FusionUnderLoad {
             listen: vec![format!("tcp/127.0.0.1:{port}")],
             connect: vec![],
         };
-        let config = ctx.dir.join(format!("{site}-fusion.toml"));
-        let text = fusion_config(&site, joints, "zenoh", false, &link);
-        std::fs::write(&config, text).map_err(|e| ToolError::File {
-            path: config.clone(),
-            detail: e.to_string(),
-        })?;
-        let log = ctx.dir.join(format!("{site}-fusion.log"));
-        let args = ["--config".to_owned(), config.display().to_string()];
-        let mut fusion = Node::start("softmesh-fusion", &ctx.fusion_bin, &args, &log)?;
+        let (mut fusion, log) = ctx.start_fusion(&site, joints, "zenoh", false, &link)?;
         if !wait_for_port(port, Duration::from_secs(10)) {
             fusion.check_running(&log)?;
             return Err(ToolError::Failed(format!(
