@@ -74,6 +74,8 @@ fn a_short_bench_measures_latency_throughput_and_edge_cost_with_real_processes()
         );
         assert!(number(row, "/fusion_cpu_us_per_sample") > 0.0, "{row:#}");
         assert!(number(row, "/fusion_rss_mib") > 1.0, "{row:#}");
+        // On loopback a sample costs at least its own payload.
+        assert!(number(row, "/wire_bytes_per_sample") >= 20.0, "{row:#}");
     }
 
     // The footprint run kept up with 2 joints at 100 Hz and used memory.

@@ -145,6 +145,17 @@ fn status_kib(status: &str, field: &str) -> u64 {
         .unwrap_or(0)
 }
 
+/// Bytes the loopback interface has carried so far (`/proc/net/dev`,
+/// received side: every byte sent on `lo` is received once), or `None`
+/// where it cannot be read.
+pub fn loopback_bytes() -> Option<u64> {
+    let dev = std::fs::read_to_string("/proc/net/dev").ok()?;
+    dev.lines()
+        .find_map(|l| l.trim_start().strip_prefix("lo:"))
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+}
+
 /// CPU used between two readings, as a share of one core.
 pub fn core_share(before: ProcessUsage, after: ProcessUsage, wall: Duration) -> f64 {
     let cpu = after.cpu_ns.saturating_sub(before.cpu_ns) as f64;
@@ -274,6 +285,21 @@ mod tests {
         let after = ProcessUsage::own();
         assert!(after.cpu_ns > before.cpu_ns, "{before:?} {after:?} {x}");
         assert!(after.rss_bytes > 0 && after.peak_rss_bytes >= after.rss_bytes);
+    }
+
+    #[test]
+    fn loopback_bytes_grow_when_bytes_cross_loopback() {
+        let Some(before) = loopback_bytes() else {
+            panic!("/proc/net/dev has no lo line");
+        };
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let mut out = std::net::TcpStream::connect(listener.local_addr().unwrap()).unwrap();
+        let (mut inn, _) = listener.accept().unwrap();
+        std::io::Write::write_all(&mut out, &[7u8; 100_000]).unwrap();
+        let mut got = vec![0u8; 100_000];
+        std::io::Read::read_exact(&mut inn, &mut got).unwrap();
+        let after = loopback_bytes().unwrap();
+        assert!(after >= before + 100_000, "{before} -> {after}");
     }
 
     #[test]

@@ -66,6 +66,9 @@ pub struct ThroughputRow {
     pub max_lossless_samples_per_s: f64,
     /// Fusion CPU per sample at that rate [µs] (all its threads).
     pub fusion_cpu_us_per_sample: Option<f64>,
+    /// Bytes on loopback per sample at that rate: the sample's payload,
+    /// Zenoh's framing and TCP/IP headers (all loopback traffic in the step).
+    pub wire_bytes_per_sample: Option<f64>,
     /// Fusion resident memory at the end [MiB].
     pub fusion_rss_mib: f64,
     /// Rates tried: (offered samples/s, accepted share).
@@ -242,18 +245,21 @@ impl BenchReport {
         );
         let _ = writeln!(
             t,
-            "  {:>6} {:<8} {:>14} {:>16} {:>18}",
-            "joints", "batch", "samples/s", "CPU µs/sample", "RSS MiB after"
+            "  {:>6} {:<8} {:>14} {:>16} {:>14} {:>18}",
+            "joints", "batch", "samples/s", "CPU µs/sample", "wire B/sample", "RSS MiB after"
         );
         for r in &self.throughput {
             let _ = writeln!(
                 t,
-                "  {:>6} {:<8} {:>14.0} {:>16} {:>18.1}",
+                "  {:>6} {:<8} {:>14.0} {:>16} {:>14} {:>18.1}",
                 r.joints,
                 if r.batched { "cycle" } else { "sample" },
                 r.max_lossless_samples_per_s,
                 r.fusion_cpu_us_per_sample
                     .map(|v| format!("{v:.2}"))
+                    .unwrap_or_else(|| "-".into()),
+                r.wire_bytes_per_sample
+                    .map(|v| format!("{v:.1}"))
                     .unwrap_or_else(|| "-".into()),
                 r.fusion_rss_mib
             );

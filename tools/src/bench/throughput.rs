@@ -18,7 +18,7 @@ use softmesh_schema::{codec, keys, Health};
 use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
 use super::load::{offer, SetPublisher, ACTUATORS};
-use super::nodes::{core_share, free_port, wait_for_port, Node, ZenohLink};
+use super::nodes::{core_share, free_port, loopback_bytes, wait_for_port, Node, ZenohLink};
 use super::report::{FootprintRow, ThroughputRow};
 use super::{progress, Context};
 use crate::ToolError;
@@ -117,6 +117,8 @@ struct Step {
     accepted_share: f64,
     lossless: bool,
     cpu_us_per_sample: f64,
+    /// Loopback bytes per sample offered (payload, Zenoh and TCP/IP framing).
+    wire_bytes_per_sample: Option<f64>,
 }
 
 /// One fusion process with `joints` joints, fed over Zenoh by the
@@ -194,6 +196,7 @@ impl FusionUnderLoad {
             .report_after(now_ns(), Duration::from_secs(2))
             .ok_or_else(no_report)?;
         let usage_before = self.fusion.usage();
+        let wire_before = loopback_bytes();
         let (sets, elapsed) = offer(&mut self.publisher, rate, duration);
         std::thread::sleep(SETTLE);
         let after = self
@@ -201,6 +204,10 @@ impl FusionUnderLoad {
             .report_after(now_ns(), Duration::from_secs(2))
             .ok_or_else(no_report)?;
         let usage_after = self.fusion.usage();
+        let wire = match (wire_before, loopback_bytes()) {
+            (Some(b), Some(a)) => Some(a.saturating_sub(b) as f64),
+            _ => None,
+        };
         self.fusion.check_running(&self.log)?;
         let sent = (sets * ACTUATORS as u64) as f64;
         let accepted = after.accepted.saturating_sub(before.accepted) as f64;
@@ -211,6 +218,7 @@ impl FusionUnderLoad {
             accepted_share: if sent > 0.0 { accepted / sent } else { 0.0 },
             lossless: sent > 0.0 && accepted >= sent,
             cpu_us_per_sample: if sent > 0.0 { cpu_ns / sent / 1e3 } else { 0.0 },
+            wire_bytes_per_sample: wire.filter(|_| sent > 0.0).map(|w| w / sent),
         })
     }
 }
@@ -261,6 +269,7 @@ fn highest_lossless_rate(
         batched,
         max_lossless_samples_per_s: best.map_or(0.0, |s| s.achieved),
         fusion_cpu_us_per_sample: best.map(|s| s.cpu_us_per_sample),
+        wire_bytes_per_sample: best.and_then(|s| s.wire_bytes_per_sample),
         fusion_rss_mib: usage.rss_bytes as f64 / (1024.0 * 1024.0),
         steps: steps
             .iter()
