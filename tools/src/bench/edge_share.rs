@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use softmesh_edge::can::protocol::{encode_board_frame, BoardFrame};
 
 use super::latency::REALISTIC_JOINTS;
-use super::nodes::{core_share, free_port, wait_for_port, Node, ZenohLink};
+use super::nodes::{core_share, free_port, Node, ZenohLink};
 use super::report::EdgeRow;
 use super::{progress, Context};
 use crate::ToolError;
@@ -67,16 +67,9 @@ fn measure(ctx: &Context, candump: &Path, batched: bool) -> Result<EdgeRow, Tool
     ));
     let site = ctx.fresh_site();
     let port = free_port()?;
-    let link = ZenohLink {
-        mode: "peer",
-        listen: vec![format!("tcp/127.0.0.1:{port}")],
-        connect: vec![],
-    };
-    let (mut fusion, fusion_log) =
-        ctx.start_fusion(&site, REALISTIC_JOINTS, "auto", true, &link)?;
-    if !wait_for_port(port, Duration::from_secs(10)) {
-        fusion.check_running(&fusion_log)?;
-    }
+    let link = ZenohLink::listening_on(port);
+    let mut fusion = ctx.start_fusion(&site, REALISTIC_JOINTS, "auto", true, &link)?;
+    fusion.wait_listening(port)?;
     let mut args: Vec<String> = vec![
         "--replay-candump".into(),
         candump.display().to_string(),
@@ -87,26 +80,19 @@ fn measure(ctx: &Context, candump: &Path, batched: bool) -> Result<EdgeRow, Tool
         "--node".into(),
         "bench-edge".into(),
     ];
-    args.extend(
-        ZenohLink {
-            mode: "peer",
-            listen: vec!["tcp/127.0.0.1:0".into()],
-            connect: vec![format!("tcp/127.0.0.1:{port}")],
-        }
-        .args(),
-    );
+    args.extend(ZenohLink::peer_of(port).args());
     if batched {
         args.push("--batch-cycles".into());
     }
     let edge_log = ctx.dir.join(format!("{site}-edge.log"));
     let mut edge = Node::start("softmesh-edge", &ctx.edge_bin, &args, &edge_log)?;
     std::thread::sleep(WINDOW_START);
-    edge.check_running(&edge_log)?;
+    edge.check_running()?;
     let (before, t0) = (edge.usage(), Instant::now());
     std::thread::sleep(WINDOW);
     let (after, wall) = (edge.usage(), t0.elapsed());
-    edge.check_running(&edge_log)?;
-    fusion.check_running(&fusion_log)?;
+    edge.check_running()?;
+    fusion.check_running()?;
     Ok(EdgeRow {
         batched,
         core_percent: 100.0 * core_share(before, after, wall),

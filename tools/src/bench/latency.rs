@@ -8,7 +8,7 @@ use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::ZenohTransport;
 
 use super::load::{offer, sample_bytes, Echo, Probe, SetPublisher, ACTUATORS};
-use super::nodes::{free_port, wait_for_port, Node, ZenohLink};
+use super::nodes::{free_port, Node, ZenohLink};
 use super::report::{LatencyRow, Percentiles};
 use super::{progress, Context};
 use crate::ToolError;
@@ -184,14 +184,85 @@ const REALISTIC_RATE: f64 = (REALISTIC_JOINTS * ACTUATORS) as f64 * 100.0;
 
 /// The processes of one measurement, warmed up.
 struct Session {
-    nodes: Vec<(Node, std::path::PathBuf)>,
+    nodes: Vec<Node>,
     publisher: SetPublisher,
     probe: Probe,
 }
 
 impl Session {
+    /// Starts the router (if any) and the middle process, opens the
+    /// benchmark's publisher and probe, and warms up.
     fn open(ctx: &Context, hops: Hops, batched: bool, middle: Middle) -> Result<Self, ToolError> {
-        let (nodes, publisher, probe) = start(ctx, hops, batched, middle)?;
+        let site = ctx.fresh_site();
+        let joints = REALISTIC_JOINTS;
+        let port = free_port()?;
+        let mut nodes = Vec::new();
+        let (middle_link, bench_link) = match hops {
+            Hops::Iceoryx2 | Hops::ZenohP2p => {
+                (ZenohLink::listening_on(port), ZenohLink::peer_of(port))
+            }
+            Hops::ZenohRouter => {
+                let log = ctx.dir.join(format!("{site}-router.log"));
+                let args = ["router".to_owned(), "--listen".to_owned(), loopback(port)];
+                let mut router = Node::start("zenoh router", &ctx.self_bin, &args, &log)?;
+                // Zenoh clients fail at once when nothing listens yet.
+                router.wait_listening(port)?;
+                nodes.push(router);
+                (ZenohLink::client_of(port), ZenohLink::client_of(port))
+            }
+        };
+        let transport = if hops == Hops::Iceoryx2 {
+            "iceoryx2"
+        } else {
+            "zenoh"
+        };
+        let mut middle_node = match middle {
+            Middle::Fusion => ctx.start_fusion(
+                &site,
+                joints,
+                transport,
+                hops == Hops::Iceoryx2,
+                &middle_link,
+            )?,
+            Middle::Relay { echo_bytes } => {
+                let mut args: Vec<String> = [
+                    "bench-relay",
+                    "--site",
+                    &site,
+                    "--joints",
+                    &joints.to_string(),
+                    "--transport",
+                    transport,
+                    "--echo-bytes",
+                    &echo_bytes.to_string(),
+                ]
+                .map(str::to_owned)
+                .to_vec();
+                args.extend(middle_link.args());
+                let log = ctx.dir.join(format!("{site}-relay.log"));
+                Node::start("bench relay", &ctx.self_bin, &args, &log)?
+            }
+        };
+        if hops != Hops::ZenohRouter {
+            middle_node.wait_listening(port)?;
+        }
+        nodes.push(middle_node);
+        let zenoh = ZenohTransport::open(&bench_link.settings())?;
+        let echo = match middle {
+            Middle::Fusion => Echo::Pose,
+            Middle::Relay { .. } => Echo::Bare,
+        };
+        let (probe, publisher) = if hops == Hops::Iceoryx2 {
+            let probe_shm = IceoryxTransport::open(ShmLimits::default())?;
+            let probe = Probe::iceoryx2(&probe_shm, &site, joints, echo)?;
+            let shm = IceoryxTransport::open(ShmLimits::default())?;
+            let publisher = SetPublisher::new(&site, joints, None, Some(shm), batched)?;
+            (probe, publisher)
+        } else {
+            let probe = Probe::zenoh(&zenoh, &site, echo)?;
+            let publisher = SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batched)?;
+            (probe, publisher)
+        };
         let mut session = Self {
             nodes,
             publisher,
@@ -202,10 +273,7 @@ impl Session {
     }
 
     fn check_running(&mut self) -> Result<(), ToolError> {
-        for (node, log) in &mut self.nodes {
-            node.check_running(log)?;
-        }
-        Ok(())
+        self.nodes.iter_mut().try_for_each(Node::check_running)
     }
 
     /// Offers `rate` for `duration` and keeps what arrives.
@@ -263,7 +331,7 @@ impl Session {
                 let logs: Vec<String> = self
                     .nodes
                     .iter()
-                    .map(|(_, l)| l.display().to_string())
+                    .map(|n| n.log().display().to_string())
                     .collect();
                 return Err(ToolError::Failed(format!(
                     "no echo arrived within {} s of publishing; logs: {}",
@@ -281,114 +349,4 @@ const SATURATION_STEP: Duration = Duration::from_secs(1);
 
 fn loopback(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
-}
-
-/// Starts the router (if any) and the middle process, and opens the
-/// benchmark's publisher and probe.
-#[allow(clippy::type_complexity)]
-fn start(
-    ctx: &Context,
-    hops: Hops,
-    batched: bool,
-    middle: Middle,
-) -> Result<(Vec<(Node, std::path::PathBuf)>, SetPublisher, Probe), ToolError> {
-    let site = ctx.fresh_site();
-    let joints = REALISTIC_JOINTS;
-    let port = free_port()?;
-    let mut nodes = Vec::new();
-    let (middle_link, bench_link) = match hops {
-        Hops::Iceoryx2 | Hops::ZenohP2p => (
-            ZenohLink {
-                mode: "peer",
-                listen: vec![loopback(port)],
-                connect: vec![],
-            },
-            ZenohLink {
-                mode: "peer",
-                listen: vec![loopback(0)],
-                connect: vec![loopback(port)],
-            },
-        ),
-        Hops::ZenohRouter => {
-            let log = ctx.dir.join(format!("{site}-router.log"));
-            let args = ["router".to_owned(), "--listen".to_owned(), loopback(port)];
-            nodes.push((
-                Node::start("zenoh router", &ctx.self_bin, &args, &log)?,
-                log,
-            ));
-            // Zenoh clients fail at once when nothing listens yet.
-            if !wait_for_port(port, Duration::from_secs(10)) {
-                for (node, log) in &mut nodes {
-                    node.check_running(log)?;
-                }
-                return Err(ToolError::Failed(format!(
-                    "the Zenoh router does not listen on 127.0.0.1:{port} after 10 s"
-                )));
-            }
-            let client = ZenohLink {
-                mode: "client",
-                listen: vec![],
-                connect: vec![loopback(port)],
-            };
-            (client.clone(), client)
-        }
-    };
-    let transport = if hops == Hops::Iceoryx2 {
-        "iceoryx2"
-    } else {
-        "zenoh"
-    };
-    let middle_node = match middle {
-        Middle::Fusion => ctx.start_fusion(
-            &site,
-            joints,
-            transport,
-            hops == Hops::Iceoryx2,
-            &middle_link,
-        )?,
-        Middle::Relay { echo_bytes } => {
-            let mut args: Vec<String> = [
-                "bench-relay",
-                "--site",
-                &site,
-                "--joints",
-                &joints.to_string(),
-                "--transport",
-                transport,
-                "--echo-bytes",
-                &echo_bytes.to_string(),
-            ]
-            .map(str::to_owned)
-            .to_vec();
-            args.extend(middle_link.args());
-            let log = ctx.dir.join(format!("{site}-relay.log"));
-            (Node::start("bench relay", &ctx.self_bin, &args, &log)?, log)
-        }
-    };
-    nodes.push(middle_node);
-    if !wait_for_port(port, Duration::from_secs(10)) {
-        for (node, log) in &mut nodes {
-            node.check_running(log)?;
-        }
-        return Err(ToolError::Failed(format!(
-            "nothing listens on 127.0.0.1:{port} after 10 s"
-        )));
-    }
-    let zenoh = ZenohTransport::open(&bench_link.settings())?;
-    let echo = match middle {
-        Middle::Fusion => Echo::Pose,
-        Middle::Relay { .. } => Echo::Bare,
-    };
-    let (probe, publisher) = if hops == Hops::Iceoryx2 {
-        let probe_shm = IceoryxTransport::open(ShmLimits::default())?;
-        let probe = Probe::iceoryx2(&probe_shm, &site, joints, echo)?;
-        let shm = IceoryxTransport::open(ShmLimits::default())?;
-        let publisher = SetPublisher::new(&site, joints, None, Some(shm), batched)?;
-        (probe, publisher)
-    } else {
-        let probe = Probe::zenoh(&zenoh, &site, echo)?;
-        let publisher = SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batched)?;
-        (probe, publisher)
-    };
-    Ok((nodes, publisher, probe))
 }

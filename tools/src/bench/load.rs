@@ -84,16 +84,8 @@ impl SetPublisher {
     }
 
     fn sample(&self, joint: usize, actuator: usize, timestamp_ns: u64) -> ActuatorSample {
-        ActuatorSample {
-            stamp: Stamp::new(
-                self.sources[joint][actuator].clone(),
-                timestamp_ns,
-                self.sequences[joint],
-            ),
-            pressure_pa: PRESSURES_PA[actuator],
-            range_m: CHORDS_M[actuator],
-            status: SampleStatus::VALID,
-        }
+        let source = self.sources[joint][actuator].clone();
+        bench_sample(source, actuator, timestamp_ns, self.sequences[joint])
     }
 
     /// Publishes one cycle: a set for every joint. Returns the samples
@@ -108,14 +100,7 @@ impl SetPublisher {
         self.sequences[joint] += 1;
         let stamp_ns = now_ns();
         if self.batch {
-            let cycle = ActuatorCycle {
-                samples: (0..ACTUATORS)
-                    .map(|a| CycleEntry {
-                        sensor: SENSORS[a].to_owned(),
-                        sample: self.sample(joint, a, stamp_ns),
-                    })
-                    .collect(),
-            };
+            let cycle = cycle_of((0..ACTUATORS).map(|a| self.sample(joint, a, stamp_ns)));
             let published = self
                 .output
                 .publish(&self.cycle_keys[joint], &cycle, self.fanout);
@@ -174,44 +159,50 @@ fn board_source(node: usize) -> Result<SourceId, ToolError> {
     SourceId::new(&format!("ospj-{node}")).map_err(|e| ToolError::Failed(e.to_string()))
 }
 
-/// Encoded size of an actuator sample of board 36, an hour into a run at
-/// 100 Hz (timestamps and sequences are varints) [bytes].
-pub fn sample_bytes() -> usize {
-    let sample = ActuatorSample {
-        stamp: Stamp::new(
-            SourceId::new("ospj-36").expect("literal id"),
-            now_ns(),
-            360_000,
-        ),
-        pressure_pa: PRESSURES_PA[0],
-        range_m: CHORDS_M[0],
+/// Actuator `actuator`'s sample of a benchmark joint (a joint bent about
+/// 10°, the criterion bench's input).
+fn bench_sample(source: SourceId, actuator: usize, stamp_ns: u64, sequence: u64) -> ActuatorSample {
+    ActuatorSample {
+        stamp: Stamp::new(source, stamp_ns, sequence),
+        pressure_pa: PRESSURES_PA[actuator],
+        range_m: CHORDS_M[actuator],
         status: SampleStatus::VALID,
-    };
-    codec::encode(&sample).map(|b| b.len()).unwrap_or(0)
+    }
 }
 
-/// Encoded size of one joint's [`ActuatorCycle`] [bytes], samples as in
-/// [`sample_bytes`].
-pub fn cycle_bytes() -> usize {
-    let stamp = Stamp::new(
-        SourceId::new("ospj-36").expect("literal id"),
-        now_ns(),
-        360_000,
-    );
-    let cycle = ActuatorCycle {
-        samples: (0..ACTUATORS)
-            .map(|a| CycleEntry {
-                sensor: SENSORS[a].to_owned(),
-                sample: ActuatorSample {
-                    stamp: stamp.clone(),
-                    pressure_pa: PRESSURES_PA[a],
-                    range_m: CHORDS_M[a],
-                    status: SampleStatus::VALID,
-                },
+/// A joint's set as one [`ActuatorCycle`], the samples in actuator order.
+fn cycle_of(samples: impl Iterator<Item = ActuatorSample>) -> ActuatorCycle {
+    ActuatorCycle {
+        samples: samples
+            .zip(SENSORS)
+            .map(|(sample, sensor)| CycleEntry {
+                sensor: sensor.to_owned(),
+                sample,
             })
             .collect(),
-    };
-    codec::encode(&cycle).map(|b| b.len()).unwrap_or(0)
+    }
+}
+
+/// A sample of board 36 an hour into a run at 100 Hz (timestamps and
+/// sequences are varints, so their size depends on them).
+fn typical_sample(actuator: usize) -> ActuatorSample {
+    bench_sample(
+        SourceId::new("ospj-36").expect("literal id"),
+        actuator,
+        now_ns(),
+        360_000,
+    )
+}
+
+/// Encoded size of [`typical_sample`] [bytes].
+pub fn sample_bytes() -> usize {
+    codec::encode(&typical_sample(0)).map_or(0, |b| b.len())
+}
+
+/// Encoded size of one joint's [`ActuatorCycle`] of typical samples [bytes].
+pub fn cycle_bytes() -> usize {
+    let cycle = cycle_of((0..ACTUATORS).map(typical_sample));
+    codec::encode(&cycle).map_or(0, |b| b.len())
 }
 
 /// What the probe receives.
@@ -358,8 +349,13 @@ impl Probe {
 }
 
 impl Drop for Probe {
+    /// Stops the receiving threads (they notice within 20 ms) and waits
+    /// for them, so no subscriber outlives the probe.
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+        for thread in self.threads.drain(..) {
+            let _ = thread.join();
+        }
     }
 }
 

@@ -92,7 +92,7 @@ impl Context {
     }
 
     /// Writes a fusion config for `site` (`joints` joints j1.. of a1..a4)
-    /// and starts `softmesh-fusion` on it; returns the process and its log.
+    /// and starts `softmesh-fusion` on it.
     pub fn start_fusion(
         &self,
         site: &str,
@@ -100,7 +100,7 @@ impl Context {
         ingest: &str,
         publish_iceoryx2: bool,
         link: &nodes::ZenohLink,
-    ) -> Result<(nodes::Node, PathBuf), ToolError> {
+    ) -> Result<nodes::Node, ToolError> {
         let config = self.dir.join(format!("{site}-fusion.toml"));
         let text = nodes::fusion_config(site, joints, ingest, publish_iceoryx2, link);
         std::fs::write(&config, text).map_err(|e| ToolError::File {
@@ -109,8 +109,7 @@ impl Context {
         })?;
         let log = self.dir.join(format!("{site}-fusion.log"));
         let args = ["--config".to_owned(), config.display().to_string()];
-        let node = nodes::Node::start("softmesh-fusion", &self.fusion_bin, &args, &log)?;
-        Ok((node, log))
+        nodes::Node::start("softmesh-fusion", &self.fusion_bin, &args, &log)
     }
 
     /// A site (key prefix, iceoryx2 service names) no other measurement uses.

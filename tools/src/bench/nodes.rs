@@ -10,10 +10,11 @@ use std::time::{Duration, Instant};
 
 use crate::ToolError;
 
-/// A child process killed when dropped.
+/// A child process, stopped when dropped; its stderr goes to a log file.
 pub struct Node {
     name: String,
     child: Child,
+    log: PathBuf,
 }
 
 impl Node {
@@ -42,6 +43,7 @@ impl Node {
         Ok(Self {
             name: name.to_owned(),
             child,
+            log: log.to_owned(),
         })
     }
 
@@ -49,18 +51,37 @@ impl Node {
         self.child.id()
     }
 
+    /// Where its stderr goes.
+    pub fn log(&self) -> &Path {
+        &self.log
+    }
+
     /// An error if the process has already exited.
-    pub fn check_running(&mut self, log: &Path) -> Result<(), ToolError> {
+    pub fn check_running(&mut self) -> Result<(), ToolError> {
         match self.child.try_wait() {
             Ok(None) => Ok(()),
             Ok(Some(status)) => Err(ToolError::Failed(format!(
                 "{} exited early ({status}); its log: {}\n{}",
                 self.name,
-                log.display(),
-                tail(log)
+                self.log.display(),
+                tail(&self.log)
             ))),
             Err(e) => Err(ToolError::Failed(format!("{}: {e}", self.name))),
         }
+    }
+
+    /// Waits until the process accepts TCP connections on
+    /// 127.0.0.1:`port`; an error if it exits or nothing listens in 10 s.
+    pub fn wait_listening(&mut self, port: u16) -> Result<(), ToolError> {
+        if wait_for_port(port, Duration::from_secs(10)) {
+            return Ok(());
+        }
+        self.check_running()?;
+        Err(ToolError::Failed(format!(
+            "{} does not listen on 127.0.0.1:{port} after 10 s; its log: {}",
+            self.name,
+            self.log.display()
+        )))
     }
 
     /// CPU time and memory of the process now.
@@ -189,7 +210,7 @@ pub fn free_port() -> Result<u16, ToolError> {
 }
 
 /// Waits until something accepts TCP connections on 127.0.0.1:`port`.
-pub fn wait_for_port(port: u16, timeout: Duration) -> bool {
+fn wait_for_port(port: u16, timeout: Duration) -> bool {
     let deadline = Instant::now() + timeout;
     while Instant::now() < deadline {
         if std::net::TcpStream::connect(("127.0.0.1", port)).is_ok() {
@@ -210,6 +231,34 @@ pub struct ZenohLink {
 }
 
 impl ZenohLink {
+    /// A peer listening on 127.0.0.1:`port` only.
+    pub fn listening_on(port: u16) -> Self {
+        Self {
+            mode: "peer",
+            listen: vec![format!("tcp/127.0.0.1:{port}")],
+            connect: vec![],
+        }
+    }
+
+    /// A peer connecting to 127.0.0.1:`port` (listening on an ephemeral
+    /// loopback port itself).
+    pub fn peer_of(port: u16) -> Self {
+        Self {
+            mode: "peer",
+            listen: vec!["tcp/127.0.0.1:0".into()],
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+        }
+    }
+
+    /// A client of the router on 127.0.0.1:`port`.
+    pub fn client_of(port: u16) -> Self {
+        Self {
+            mode: "client",
+            listen: vec![],
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+        }
+    }
+
     pub fn toml(&self) -> String {
         let list = |v: &[String]| {
             let quoted: Vec<String> = v.iter().map(|e| format!("{e:?}")).collect();
@@ -304,11 +353,7 @@ mod tests {
 
     #[test]
     fn fusion_config_parses_as_the_fusion_process_would() {
-        let link = ZenohLink {
-            mode: "peer",
-            listen: vec!["tcp/127.0.0.1:7000".into()],
-            connect: vec![],
-        };
+        let link = ZenohLink::listening_on(7000);
         let text = fusion_config("benchsite", 3, "zenoh", false, &link);
         let raw = softmesh_fusion_service::RawServiceConfig::from_toml_str(
             &text,

@@ -1,17 +1,16 @@
 //! `softmesh bench-relay`: the bare transport's middle hop. It subscribes
 //! to the same raw keys the fusion process does and, for every sample of a
 //! joint's last actuator, publishes the payload padded to a fused pose's
-//! size on that joint's pose key ([`super::load::bare_echo`]): the same two hops and payload sizes as
-//! the pipeline, with no softmesh work in between.
+//! size on that joint's pose key ([`super::load::bare_echo`]): the same
+//! two hops and payload sizes as the pipeline, with no softmesh work in
+//! between.
 
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Args;
-use softmesh_schema::keys::{self, ParsedKey};
-use softmesh_schema::{FusedKind, KeyExpr};
-
+use softmesh_schema::{keys, FusedKind};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{
     Publisher, Subscriber, Transport, ZenohMode, ZenohSettings, ZenohTransport,
@@ -126,13 +125,14 @@ fn relay_loop<S: Subscriber, P: Publisher>(
         let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(50)) else {
             continue;
         };
-        let Ok(ParsedKey::Raw { device, sensor, .. }) = KeyExpr::parse(&envelope.key) else {
-            continue;
-        };
-        if sensor != LAST_ACTUATOR {
-            continue;
-        }
-        if let Some(publisher) = publishers.get(&device) {
+        // `.../raw/<device>/a4`: a string split, not the schema's key
+        // parser, so the relay does no softmesh work.
+        let device = envelope
+            .key
+            .strip_suffix(LAST_ACTUATOR)
+            .and_then(|rest| rest.strip_suffix('/'))
+            .and_then(|rest| rest.rsplit('/').next());
+        if let Some(publisher) = device.and_then(|d| publishers.get(d)) {
             super::load::bare_echo(&envelope.payload, echo_bytes, &mut buffer);
             let _ = publisher.publish(&buffer);
         }

@@ -18,7 +18,7 @@ use softmesh_schema::{codec, keys, Health};
 use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
 use super::load::{offer, SetPublisher, ACTUATORS};
-use super::nodes::{core_share, free_port, loopback_bytes, wait_for_port, Node, ZenohLink};
+use super::nodes::{core_share, free_port, loopback_bytes, Node, ZenohLink};
 use super::report::{FootprintRow, ThroughputRow};
 use super::{progress, Context};
 use crate::ToolError;
@@ -125,7 +125,6 @@ struct Step {
 /// benchmark's publisher, its health watched: warmed up.
 struct FusionUnderLoad {
     fusion: Node,
-    log: std::path::PathBuf,
     health: HealthWatch,
     publisher: SetPublisher,
 }
@@ -134,31 +133,19 @@ impl FusionUnderLoad {
     fn start(ctx: &Context, joints: usize, batched: bool) -> Result<Self, ToolError> {
         let site = ctx.fresh_site();
         let port = free_port()?;
-        let link = ZenohLink {
-            mode: "peer",
-            listen: vec![format!("tcp/127.0.0.1:{port}")],
-            connect: vec![],
-        };
-        let (mut fusion, log) = ctx.start_fusion(&site, joints, "zenoh", false, &link)?;
-        if !wait_for_port(port, Duration::from_secs(10)) {
-            fusion.check_running(&log)?;
-            return Err(ToolError::Failed(format!(
-                "fusion does not listen on 127.0.0.1:{port} after 10 s"
-            )));
-        }
-        let zenoh = ZenohTransport::open(
-            &ZenohLink {
-                mode: "peer",
-                listen: vec!["tcp/127.0.0.1:0".into()],
-                connect: vec![format!("tcp/127.0.0.1:{port}")],
-            }
-            .settings(),
+        let mut fusion = ctx.start_fusion(
+            &site,
+            joints,
+            "zenoh",
+            false,
+            &ZenohLink::listening_on(port),
         )?;
+        fusion.wait_listening(port)?;
+        let zenoh = ZenohTransport::open(&ZenohLink::peer_of(port).settings())?;
         let health = HealthWatch::start(&zenoh, &site)?;
         let publisher = SetPublisher::new(&site, joints, Some(zenoh), None, batched)?;
         let mut under_load = Self {
             fusion,
-            log,
             health,
             publisher,
         };
@@ -179,11 +166,11 @@ impl FusionUnderLoad {
             if seen && start.elapsed() > Duration::from_secs(1) {
                 return Ok(());
             }
-            self.fusion.check_running(&self.log)?;
+            self.fusion.check_running()?;
         }
         Err(ToolError::Failed(format!(
             "the fusion process accepted no sample within 20 s; its log: {}",
-            self.log.display()
+            self.fusion.log().display()
         )))
     }
 
@@ -208,7 +195,7 @@ impl FusionUnderLoad {
             (Some(b), Some(a)) => Some(a.saturating_sub(b) as f64),
             _ => None,
         };
-        self.fusion.check_running(&self.log)?;
+        self.fusion.check_running()?;
         let sent = (sets * ACTUATORS as u64) as f64;
         let accepted = after.accepted.saturating_sub(before.accepted) as f64;
         let cpu_ns = usage_after.cpu_ns.saturating_sub(usage_before.cpu_ns) as f64;
