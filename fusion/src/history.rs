@@ -2,6 +2,7 @@
 
 use std::collections::VecDeque;
 
+use crate::history_pack::{pack, unpack, SourceTable};
 use crate::interpolate::interpolate;
 use crate::output::FusedMessage;
 
@@ -25,16 +26,37 @@ pub enum HistoryError {
         t_ns: u64,
         oldest_ns: u64,
     },
+    /// A kept entry could not be read back (a softmesh bug: please report).
+    #[error("the {kind} of {device:?} kept at {t_ns} ns could not be read back")]
+    Unreadable {
+        device: String,
+        kind: String,
+        t_ns: u64,
+    },
+}
+
+/// One kept message: packed, or whole when its sources did not fit the
+/// history's table.
+#[derive(Debug, Clone)]
+enum Kept {
+    Packed(Box<[u8]>),
+    Whole(Box<FusedMessage>),
 }
 
 /// Fused messages of one (device, kind), ordered by timestamp.
+///
+/// Entries are kept packed (see [`crate::history_pack`]): about 200 bytes
+/// for a pose instead of 600, so ten seconds of a 100-joint robot fit in
+/// tens of MiB. The newest message is also kept whole for [`History::latest`].
 #[derive(Debug, Clone)]
 pub struct History {
     device: String,
     kind: String,
     window_ns: u64,
     max_entries: usize,
-    entries: VecDeque<(u64, FusedMessage)>,
+    sources: SourceTable,
+    entries: VecDeque<(u64, Kept)>,
+    newest: Option<FusedMessage>,
 }
 
 impl History {
@@ -46,7 +68,9 @@ impl History {
             kind: kind.to_owned(),
             window_ns,
             max_entries: max_entries.max(1),
+            sources: SourceTable::default(),
             entries: VecDeque::new(),
+            newest: None,
         }
     }
 
@@ -69,16 +93,24 @@ impl History {
     /// time), then drops what fell out of the window or over the bound.
     pub fn record(&mut self, message: FusedMessage) {
         let t = message.stamp().timestamp_ns;
+        let kept = match pack(&message, &mut self.sources) {
+            Some(bytes) => Kept::Packed(bytes),
+            None => Kept::Whole(Box::new(message.clone())),
+        };
         // Almost always the newest: append without searching.
         if self.entries.back().is_none_or(|(newest, _)| *newest < t) {
-            self.entries.push_back((t, message));
+            self.entries.push_back((t, kept));
+            self.newest = Some(message);
             self.trim();
             return;
         }
         let at = self.entries.partition_point(|(e, _)| *e < t);
         match self.entries.get_mut(at) {
-            Some(entry) if entry.0 == t => entry.1 = message,
-            _ => self.entries.insert(at, (t, message)),
+            Some(entry) if entry.0 == t => entry.1 = kept,
+            _ => self.entries.insert(at, (t, kept)),
+        }
+        if at + 1 == self.entries.len() {
+            self.newest = Some(message);
         }
         self.trim();
     }
@@ -97,14 +129,30 @@ impl History {
 
     /// The newest message.
     pub fn latest(&self) -> Option<&FusedMessage> {
-        self.entries.back().map(|(_, m)| m)
+        self.newest.as_ref()
+    }
+
+    /// The entry at `index`, whole.
+    fn entry(&self, index: usize) -> Result<(u64, FusedMessage), HistoryError> {
+        let (t, kept) = &self.entries[index];
+        let message = match kept {
+            Kept::Whole(message) => Some((**message).clone()),
+            Kept::Packed(bytes) => unpack(bytes, *t, &self.sources),
+        };
+        message
+            .map(|m| (*t, m))
+            .ok_or_else(|| HistoryError::Unreadable {
+                device: self.device.clone(),
+                kind: self.kind.clone(),
+                t_ns: *t,
+            })
     }
 
     /// The message at `t_ns` and its age: interpolated between the two
     /// entries around it (age: time since the older one), the newest with
     /// its age after it, an error before the oldest.
     pub fn at(&self, t_ns: u64) -> Result<(FusedMessage, u64), HistoryError> {
-        let (oldest, newest) = match (self.entries.front(), self.entries.back()) {
+        let (oldest, newest) = match (self.entries.front(), &self.newest) {
             (Some(o), Some(n)) => (o.0, n),
             _ => {
                 return Err(HistoryError::Empty {
@@ -121,15 +169,16 @@ impl History {
                 oldest_ns: oldest,
             });
         }
-        if t_ns >= newest.0 {
-            return Ok((newest.1.clone(), t_ns - newest.0));
+        let newest_ns = newest.stamp().timestamp_ns;
+        if t_ns >= newest_ns {
+            return Ok((newest.clone(), t_ns - newest_ns));
         }
         let after = self.entries.partition_point(|(t, _)| *t <= t_ns);
-        let (ta, a) = &self.entries[after - 1];
-        if *ta == t_ns {
-            return Ok((a.clone(), 0));
+        let (ta, a) = self.entry(after - 1)?;
+        if ta == t_ns {
+            return Ok((a, 0));
         }
-        let (tb, b) = &self.entries[after];
-        Ok((interpolate(a, *ta, b, *tb, t_ns), t_ns - ta))
+        let (tb, b) = self.entry(after)?;
+        Ok((interpolate(&a, ta, &b, tb, t_ns), t_ns - ta))
     }
 }

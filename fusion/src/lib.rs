@@ -24,6 +24,7 @@ pub mod engine;
 pub mod engine_config;
 mod gripper_channel;
 pub mod history;
+mod history_pack;
 pub mod interpolate;
 mod joint_channel;
 pub mod lag;

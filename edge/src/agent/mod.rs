@@ -125,7 +125,9 @@ impl SourceSet {
 }
 
 enum AgentEvent {
-    Source(SourceEvent),
+    /// What one `next_events` call of a source returned: handed over as one
+    /// message so the publishing thread wakes once per batch.
+    Source(Vec<SourceEvent>),
     Ended(String),
     Failed(String, SourceError),
     /// Time to publish health.
@@ -137,10 +139,13 @@ async fn drive_source<S: Source>(mut source: S, tx: mpsc::Sender<AgentEvent>) {
     let mut batch = Vec::new();
     loop {
         let more = source.next_events(&mut batch).await;
-        for event in batch.drain(..) {
-            if tx.send(AgentEvent::Source(event)).await.is_err() {
-                return;
-            }
+        if !batch.is_empty()
+            && tx
+                .send(AgentEvent::Source(std::mem::take(&mut batch)))
+                .await
+                .is_err()
+        {
+            return;
         }
         let outcome = match more {
             Ok(true) => continue,
@@ -200,7 +205,7 @@ pub async fn run_agent(
     let batcher = options
         .batch_cycles
         .then(|| CycleBatcher::new(sources.streams()));
-    let (tx, rx) = mpsc::channel::<AgentEvent>(16 * 1024);
+    let (tx, rx) = mpsc::channel::<AgentEvent>(1024);
     let source_count = sources.spawners.len();
     let mut tasks: Vec<_> = sources
         .spawners
@@ -334,8 +339,10 @@ fn publish_loop(
         };
         state.flush_expired(&mut output)?;
         match event {
-            AgentEvent::Source(event) => {
-                handle_event(&mut output, &mut state, event)?;
+            AgentEvent::Source(events) => {
+                for event in events {
+                    handle_event(&mut output, &mut state, event)?;
+                }
                 state.publish_ready(&mut output)?;
             }
             AgentEvent::Ended(name) => {

@@ -262,6 +262,10 @@ fn frame_error(error: FrameError) -> CandumpError {
     }
 }
 
+/// Most events one [`Source::next_events`] call of a replay returns, so an
+/// unpaced replay still hands its output over in bounded batches.
+pub const MAX_EVENTS_PER_CALL: usize = 256;
+
 /// How fast a replay runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ReplayPace {
@@ -358,17 +362,37 @@ impl CandumpReplay {
         &self.decoder
     }
 
-    /// Sleeps until the frame logged at `timestamp_ns` is due.
-    async fn wait_for(&mut self, timestamp_ns: u64) {
+    /// The wall-clock instant the frame logged at `timestamp_ns` is due, or
+    /// `None` when the replay does not sleep.
+    fn due_at(&mut self, timestamp_ns: u64) -> Option<Instant> {
         let ReplayPace::Recorded { speed } = self.pace else {
-            return;
+            return None;
         };
         let (start, first_ns) = *self
             .clock
             .get_or_insert_with(|| (Instant::now(), timestamp_ns));
         let log_elapsed = timestamp_ns.saturating_sub(first_ns);
-        let wall = Duration::from_secs_f64(log_elapsed as f64 / 1e9 / speed);
-        tokio::time::sleep_until(start + wall).await;
+        Some(start + Duration::from_secs_f64(log_elapsed as f64 / 1e9 / speed))
+    }
+
+    /// Sleeps until the frame logged at `timestamp_ns` is due.
+    async fn wait_for(&mut self, timestamp_ns: u64) {
+        if let Some(due) = self.due_at(timestamp_ns) {
+            tokio::time::sleep_until(due).await;
+        }
+    }
+
+    /// Whether the next entry can be replayed now without sleeping: a
+    /// malformed line, or a frame whose time has come.
+    fn next_is_due(&mut self, now: Instant) -> bool {
+        match self.entries.get(self.next) {
+            Some(ReplayEntry::Frame { frame, .. }) => {
+                let t = frame.timestamp_ns;
+                self.due_at(t).is_none_or(|due| due <= now)
+            }
+            Some(ReplayEntry::Bad { .. }) => true,
+            None => false,
+        }
     }
 
     /// Replays one entry into `out`.
@@ -405,12 +429,21 @@ impl Source for CandumpReplay {
         }
     }
 
+    /// Waits for the next frame that yields events, then also replays every
+    /// line already due (a bus cycle's frames arrive together, as from a
+    /// socket's receive queue), up to [`MAX_EVENTS_PER_CALL`].
     async fn next_events(&mut self, out: &mut Vec<SourceEvent>) -> Result<bool, SourceError> {
         let start_len = out.len();
         while out.len() == start_len {
             let Some(entry) = self.entries.get(self.next).cloned() else {
                 return Ok(false);
             };
+            self.next += 1;
+            self.replay_entry(entry, out).await;
+        }
+        let now = Instant::now();
+        while out.len() - start_len < MAX_EVENTS_PER_CALL && self.next_is_due(now) {
+            let entry = self.entries[self.next].clone();
             self.next += 1;
             self.replay_entry(entry, out).await;
         }

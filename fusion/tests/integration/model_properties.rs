@@ -118,7 +118,11 @@ proptest! {
         let (a, _) = configuration_from_chords(&chords, &geom).unwrap();
         let (b, _) = configuration_from_chords(&scaled, &geom).unwrap();
         prop_assert!((a.curvature_per_m - b.curvature_per_m).abs() <= 1e-12 * a.curvature_per_m.max(1.0));
-        prop_assert!((a.direction_rad - b.direction_rad).abs() < 1e-12 || a.bend_rad < 1e-9);
+        // The direction is only as sharp as the bend is large (it is the
+        // angle of a vector of length ~bend): compare the bend-weighted
+        // lateral difference, which is what the pose depends on.
+        let lateral = (a.direction_rad - b.direction_rad).sin().abs() * a.bend_rad;
+        prop_assert!(lateral < 1e-13, "direction {} vs {} at bend {}", a.direction_rad, b.direction_rad, a.bend_rad);
     }
 
     #[test]
