@@ -126,12 +126,38 @@ pub struct IceoryxPublisher {
     _services: Services,
 }
 
-/// Receives from shared memory, sleeping on the key's event service.
+/// Receives from shared memory, sleeping on the key's event service (or,
+/// made by [`IceoryxTransport::polling_subscriber`], only polled).
 pub struct IceoryxSubscriber {
     key: String,
     subscriber: RawSubscriber<Ipc, [u8], ()>,
-    listener: Listener<Ipc>,
+    /// `None` for a polling subscriber: publishers then have no listener to
+    /// signal on this key for it.
+    listener: Option<Listener<Ipc>>,
     _services: Services,
+}
+
+/// How long a polling subscriber's `recv_timeout` sleeps between polls.
+const POLLING_STEP: Duration = Duration::from_micros(200);
+
+impl IceoryxTransport {
+    /// A subscriber for a caller that busy-polls it with `try_recv`: it
+    /// declares no event listener, so publishers do not signal (a syscall
+    /// each) on its behalf. Its `recv_timeout` polls every 200 µs.
+    pub fn polling_subscriber(&self, key: &KeyExpr) -> Result<IceoryxSubscriber, TransportError> {
+        let services = self.services(key, "subscriber")?;
+        let subscriber = services
+            .data
+            .subscriber_builder()
+            .create()
+            .map_err(|e| declare_err("subscriber", key, &e))?;
+        Ok(IceoryxSubscriber {
+            key: key.as_str().to_owned(),
+            subscriber,
+            listener: None,
+            _services: services,
+        })
+    }
 }
 
 // The thread-safe service variant makes every port Send + Sync.
@@ -187,7 +213,7 @@ impl Transport for IceoryxTransport {
         Ok(IceoryxSubscriber {
             key: key.as_str().to_owned(),
             subscriber,
-            listener,
+            listener: Some(listener),
             _services: services,
         })
     }
@@ -270,13 +296,18 @@ impl Subscriber for IceoryxSubscriber {
             if left.is_zero() {
                 return Ok(None);
             }
-            self.listener
-                .timed_wait(|_| {}, left)
-                .map_err(|e| TransportError::Receive {
-                    transport: NAME,
-                    key: self.key.clone(),
-                    detail: format!("{e:?}"),
-                })?;
+            match &self.listener {
+                Some(listener) => {
+                    listener
+                        .timed_wait(|_| {}, left)
+                        .map_err(|e| TransportError::Receive {
+                            transport: NAME,
+                            key: self.key.clone(),
+                            detail: format!("{e:?}"),
+                        })?;
+                }
+                None => std::thread::sleep(left.min(POLLING_STEP)),
+            }
         }
     }
 }

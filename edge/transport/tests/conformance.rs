@@ -46,6 +46,48 @@ impl Harness for Iceoryx {
     }
 }
 
+/// iceoryx2 whose subscribers are polling ones (no event listener): the
+/// same promises must hold for the fusion loop's `ingest_wait = "spin"`.
+struct IceoryxPolling;
+
+struct PollingTransport(IceoryxTransport);
+
+impl Transport for PollingTransport {
+    type Publisher = softmesh_transport::shm::IceoryxPublisher;
+    type Subscriber = softmesh_transport::shm::IceoryxSubscriber;
+
+    fn name(&self) -> &'static str {
+        "iceoryx2 (polling)"
+    }
+
+    fn publisher(
+        &self,
+        key: &softmesh_schema::KeyExpr,
+        encoding: &str,
+    ) -> Result<Self::Publisher, softmesh_transport::TransportError> {
+        self.0.publisher(key, encoding)
+    }
+
+    fn subscriber(
+        &self,
+        key: &softmesh_schema::KeyExpr,
+    ) -> Result<Self::Subscriber, softmesh_transport::TransportError> {
+        self.0.polling_subscriber(key)
+    }
+
+    fn supports_wildcards(&self) -> bool {
+        self.0.supports_wildcards()
+    }
+}
+
+impl Harness for IceoryxPolling {
+    type T = PollingTransport;
+    fn pair() -> (PollingTransport, PollingTransport) {
+        let (a, b) = Iceoryx::pair();
+        (PollingTransport(a), PollingTransport(b))
+    }
+}
+
 /// A key no other test uses (per process id, transport and counter).
 fn unique_key(case: &str) -> softmesh_schema::KeyExpr {
     static NEXT: AtomicU32 = AtomicU32::new(0);
@@ -208,6 +250,7 @@ macro_rules! conformance {
 
 conformance!(zenoh, Zenoh);
 conformance!(iceoryx2, Iceoryx);
+conformance!(iceoryx2_polling, IceoryxPolling);
 
 #[test]
 fn iceoryx2_refuses_wildcards_and_zenoh_accepts_them() {

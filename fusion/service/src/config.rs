@@ -25,6 +25,19 @@ pub enum IngestTransport {
     Iceoryx2,
 }
 
+/// How the fusion loop waits for raw samples on shared memory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IngestWait {
+    /// A thread per iceoryx2 subscription sleeps until the publisher's
+    /// event wakes it. Default: no CPU while idle.
+    #[default]
+    Event,
+    /// The fusion loop itself polls every iceoryx2 subscription without
+    /// sleeping: lowest latency (no wake-up per sample), one core busy.
+    Spin,
+}
+
 impl std::str::FromStr for IngestTransport {
     type Err = String;
 
@@ -56,6 +69,8 @@ pub struct RawServiceConfig {
     pub health_period_ms: Option<u64>,
     /// Transport choice for raw samples. Default `auto`.
     pub ingest: Option<IngestTransport>,
+    /// How shared-memory samples are waited for. Default `event`.
+    pub ingest_wait: Option<IngestWait>,
     /// Publish fused outputs on iceoryx2 too. Default true.
     pub publish_iceoryx2: Option<bool>,
     /// Zenoh settings (mode, endpoints, scouting).
@@ -72,6 +87,7 @@ pub struct ServiceConfig {
     pub node: String,
     pub health_period: Duration,
     pub ingest: IngestTransport,
+    pub ingest_wait: IngestWait,
     pub publish_iceoryx2: bool,
     pub zenoh: ZenohSettings,
     pub engine: ResolvedEngineConfig,
@@ -157,6 +173,7 @@ impl RawServiceConfig {
             node,
             health_period: Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1)),
             ingest: self.ingest.unwrap_or_default(),
+            ingest_wait: self.ingest_wait.unwrap_or_default(),
             publish_iceoryx2: self.publish_iceoryx2.unwrap_or(true),
             zenoh: self.zenoh.clone(),
             engine: self.engine.resolve(&calibration)?,

@@ -1,7 +1,8 @@
 //! Where raw samples come from: one subscription per configured device,
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
-//! and go. Every iceoryx2 subscription runs on its own thread; Zenoh
+//! and go. Every iceoryx2 subscription runs on its own thread (or, with
+//! `ingest_wait = "spin"`, is polled by the fusion loop itself); Zenoh
 //! subscriptions (one for the whole site while every device is on Zenoh,
 //! else one per Zenoh device) forward from Zenoh's receiving thread. All go
 //! into one bounded channel (Zenoh samples that find it full are dropped
@@ -22,7 +23,7 @@ use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohT
 use tracing::{info, warn};
 use zenoh::Wait;
 
-use crate::config::IngestTransport;
+use crate::config::{IngestTransport, IngestWait};
 
 /// The transport a sample came in on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -59,15 +60,27 @@ pub struct DeviceStreams {
 
 struct ActiveRoute {
     route: Route,
-    /// Stops the route's iceoryx2 threads.
+    /// Stops the route's iceoryx2 threads (or polled subscriptions).
     stop: Arc<AtomicBool>,
 }
+
+/// An iceoryx2 subscription the fusion loop polls (`ingest_wait = "spin"`).
+struct Polled {
+    subscriber: softmesh_transport::shm::IceoryxSubscriber,
+    stop: Arc<AtomicBool>,
+}
+
+/// Most samples taken from one polled subscription per [`IngestRouter::poll_shm`].
+const POLL_BURST: usize = 256;
 
 /// The subscriptions of the fusion process.
 pub struct IngestRouter {
     site: String,
     host: String,
     mode: IngestTransport,
+    wait: IngestWait,
+    /// The iceoryx2 subscriptions polled by the caller (spin mode only).
+    polled: Vec<Polled>,
     zenoh: ZenohTransport,
     shm: Option<Arc<IceoryxTransport>>,
     devices: Vec<DeviceStreams>,
@@ -97,11 +110,10 @@ enum ZenohLayout {
 const POLL: Duration = Duration::from_millis(100);
 
 impl IngestRouter {
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         site: &str,
         host: &str,
-        mode: IngestTransport,
+        (mode, wait): (IngestTransport, IngestWait),
         zenoh: ZenohTransport,
         shm: Option<Arc<IceoryxTransport>>,
         devices: Vec<DeviceStreams>,
@@ -111,6 +123,8 @@ impl IngestRouter {
             site: site.to_owned(),
             host: host.to_owned(),
             mode,
+            wait,
+            polled: Vec::new(),
             zenoh,
             shm,
             devices,
@@ -236,15 +250,25 @@ impl IngestRouter {
     ) -> Result<(), TransportError> {
         match (route, &self.shm) {
             (Route::Iceoryx2, Some(shm)) => {
-                for sensor in &streams.sensors {
-                    let key = key_of(keys::raw(&self.site, &streams.device, sensor))?;
-                    forward(shm.subscriber(&key)?, route, stop, &self.tx);
-                }
+                let mut keys = streams
+                    .sensors
+                    .iter()
+                    .map(|sensor| key_of(keys::raw(&self.site, &streams.device, sensor)))
+                    .collect::<Result<Vec<_>, _>>()?;
                 // iceoryx2 services are exact keys: the cycle key is one
                 // more. (Zenoh's `raw/**` below already covers it.)
                 if streams.cycles {
-                    let key = key_of(keys::raw_cycle(&self.site, &streams.device))?;
-                    forward(shm.subscriber(&key)?, route, stop, &self.tx);
+                    keys.push(key_of(keys::raw_cycle(&self.site, &streams.device))?);
+                }
+                for key in keys {
+                    match self.wait {
+                        IngestWait::Event => forward(shm.subscriber(&key)?, route, stop, &self.tx),
+                        // No listener: the agent's notify skips this process.
+                        IngestWait::Spin => self.polled.push(Polled {
+                            subscriber: shm.polling_subscriber(&key)?,
+                            stop: stop.clone(),
+                        }),
+                    }
                 }
             }
             _ => {
@@ -290,8 +314,36 @@ impl IngestRouter {
         })
     }
 
+    /// Whether the caller polls the iceoryx2 subscriptions ([`Self::poll_shm`]).
+    pub fn spins(&self) -> bool {
+        self.wait == IngestWait::Spin
+    }
+
+    /// Appends what the polled iceoryx2 subscriptions hold (spin mode; at
+    /// most [`POLL_BURST`] each) to `out`, dropping stopped ones. A receive
+    /// error is logged and the subscription kept.
+    pub fn poll_shm(&mut self, out: &mut Vec<Inbound>) {
+        self.polled.retain(|p| !p.stop.load(Ordering::Relaxed));
+        for polled in &mut self.polled {
+            for _ in 0..POLL_BURST {
+                match polled.subscriber.try_recv() {
+                    Ok(Some(envelope)) => out.push(Inbound {
+                        envelope,
+                        route: Route::Iceoryx2,
+                    }),
+                    Ok(None) => break,
+                    Err(e) => {
+                        warn!(error = %e, "subscriber failed; retrying");
+                        break;
+                    }
+                }
+            }
+        }
+    }
+
     /// Stops every subscription thread.
     pub fn stop(&mut self) {
+        self.polled.clear();
         for active in self.active.values() {
             active.stop.store(true, Ordering::Relaxed);
         }

@@ -10,7 +10,7 @@ mod ingest;
 mod queryable;
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{sync_channel, RecvTimeoutError};
+use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -25,7 +25,7 @@ use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError,
 use tracing::{debug, info, warn};
 use zenoh::Wait;
 
-pub use config::{RawServiceConfig, ServiceConfig};
+pub use config::{IngestWait, RawServiceConfig, ServiceConfig};
 pub use ingest::Route;
 
 use health::ServiceHealth;
@@ -87,7 +87,7 @@ pub fn run(
     let mut router = IngestRouter::new(
         &site,
         &host,
-        config.ingest,
+        (config.ingest, config.ingest_wait),
         zenoh.clone(),
         shm.clone(),
         input_streams(&config),
@@ -111,15 +111,19 @@ pub fn run(
         Instant::now() + RECONCILE_PERIOD,
     );
     info!(node = %config.node, %site, host = %host, "fusion running");
+    let mut inbox = Vec::new();
     while !shutdown.load(Ordering::Relaxed) {
-        let first = match rx.recv_timeout(Duration::from_millis(5)) {
-            Ok(inbound) => Some(inbound),
-            Err(RecvTimeoutError::Timeout) => None,
-            Err(RecvTimeoutError::Disconnected) => break,
+        let received = if router.spins() {
+            spin_for_inbound(&mut router, &rx, &mut inbox)
+        } else {
+            wait_for_inbound(&rx, &mut inbox)
         };
+        if received.is_err() {
+            break;
+        }
         {
             let mut engine = lock(&engine);
-            for inbound in first.into_iter().chain(rx.try_iter().take(4096)) {
+            for inbound in inbox.drain(..) {
                 summary.received += 1;
                 *health.received.entry(inbound.route).or_default() += 1;
                 if let Err(reason) = ingest(&mut engine, &mut clock, &inbound) {
@@ -176,6 +180,61 @@ pub fn run(
         "fusion stopped"
     );
     Ok(summary)
+}
+
+/// Longest a fusion-loop wait lasts, so sweeps, health and route updates
+/// keep their pace when nothing arrives.
+const IDLE_WAIT: Duration = Duration::from_millis(5);
+/// Most queued samples taken per loop turn.
+const INBOX_BURST: usize = 4096;
+
+/// The ingest channel closed: every sender is gone.
+struct Disconnected;
+
+/// Sleeps until the ingest channel has samples (or [`IDLE_WAIT`] passes),
+/// then takes what is queued.
+fn wait_for_inbound(rx: &Receiver<Inbound>, inbox: &mut Vec<Inbound>) -> Result<(), Disconnected> {
+    match rx.recv_timeout(IDLE_WAIT) {
+        Ok(inbound) => inbox.push(inbound),
+        Err(RecvTimeoutError::Timeout) => return Ok(()),
+        Err(RecvTimeoutError::Disconnected) => return Err(Disconnected),
+    }
+    inbox.extend(rx.try_iter().take(INBOX_BURST));
+    Ok(())
+}
+
+/// Polls the iceoryx2 subscriptions and the ingest channel without
+/// sleeping until either has samples (or [`IDLE_WAIT`] passes); yields the
+/// core now and then so co-located processes still run.
+fn spin_for_inbound(
+    router: &mut IngestRouter,
+    rx: &Receiver<Inbound>,
+    inbox: &mut Vec<Inbound>,
+) -> Result<(), Disconnected> {
+    let start = Instant::now();
+    for turn in 0u64.. {
+        router.poll_shm(inbox);
+        loop {
+            match rx.try_recv() {
+                Ok(inbound) if inbox.len() < INBOX_BURST => inbox.push(inbound),
+                Ok(inbound) => {
+                    inbox.push(inbound);
+                    break;
+                }
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => return Err(Disconnected),
+            }
+        }
+        if !inbox.is_empty() || start.elapsed() >= IDLE_WAIT {
+            break;
+        }
+        if turn % 64 == 63 {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+    Ok(())
 }
 
 fn lock(engine: &Mutex<FusionEngine>) -> std::sync::MutexGuard<'_, FusionEngine> {

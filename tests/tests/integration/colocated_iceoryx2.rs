@@ -1,7 +1,8 @@
 //! Co-located edge agent and fusion process exchange raw samples over
 //! iceoryx2 shared memory: with raw samples kept off Zenoh entirely, fused
 //! poses still appear, and the fusion process's health says every sample
-//! came in over iceoryx2.
+//! came in over iceoryx2 — whether the fusion loop waits for iceoryx2
+//! events or busy-polls its subscriptions (`ingest_wait = "spin"`).
 
 use std::time::Duration;
 
@@ -14,12 +15,21 @@ use softmesh_transport::{Subscriber, Transport};
 
 #[test]
 fn with_raw_samples_off_zenoh_fusion_ingests_them_over_iceoryx2() {
-    let site = unique_site("iceoryx");
+    ingests_over_iceoryx2("event");
+}
+
+#[test]
+fn a_spinning_fusion_loop_ingests_iceoryx2_samples_too() {
+    ingests_over_iceoryx2("spin");
+}
+
+fn ingests_over_iceoryx2(ingest_wait: &str) {
+    let site = unique_site(&format!("iceoryx-{ingest_wait}"));
     let port = free_port();
     let config = temp_file(
         "fusion.toml",
         &format!(
-            "ingest = \"auto\"\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
+            "ingest = \"auto\"\ningest_wait = \"{ingest_wait}\"\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
             endpoint(port)
         ),
     );

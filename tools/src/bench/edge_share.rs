@@ -68,7 +68,7 @@ fn measure(ctx: &Context, candump: &Path, batched: bool) -> Result<EdgeRow, Tool
     let site = ctx.fresh_site();
     let port = free_port()?;
     let link = ZenohLink::listening_on(port);
-    let mut fusion = ctx.start_fusion(&site, REALISTIC_JOINTS, "auto", true, &link)?;
+    let mut fusion = ctx.start_fusion(&site, REALISTIC_JOINTS, ("auto", "event"), true, &link)?;
     fusion.wait_listening(port)?;
     let mut args: Vec<String> = vec![
         "--replay-candump".into(),

@@ -28,8 +28,12 @@ const DRAIN: Duration = Duration::from_millis(500);
 /// How the two hops are made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Hops {
-    /// Shared memory between co-located processes (fused poses too).
+    /// Shared memory between co-located processes (fused poses too); every
+    /// receiver waits for iceoryx2 events.
     Iceoryx2,
+    /// The same, with the fusion loop (or bare relay) and the probe
+    /// busy-polling their subscriptions instead (`ingest_wait = "spin"`).
+    Iceoryx2Spin,
     /// Zenoh peers on TCP loopback.
     ZenohP2p,
     /// Zenoh clients of a Zenoh router on TCP loopback.
@@ -37,11 +41,21 @@ pub enum Hops {
 }
 
 impl Hops {
-    pub const ALL: [Hops; 3] = [Hops::Iceoryx2, Hops::ZenohP2p, Hops::ZenohRouter];
+    pub const ALL: [Hops; 4] = [
+        Hops::Iceoryx2,
+        Hops::Iceoryx2Spin,
+        Hops::ZenohP2p,
+        Hops::ZenohRouter,
+    ];
+
+    pub fn is_iceoryx2(self) -> bool {
+        matches!(self, Hops::Iceoryx2 | Hops::Iceoryx2Spin)
+    }
 
     pub fn name(self) -> &'static str {
         match self {
             Hops::Iceoryx2 => "iceoryx2",
+            Hops::Iceoryx2Spin => "iceoryx2-spin",
             Hops::ZenohP2p => "zenoh-p2p",
             Hops::ZenohRouter => "zenoh-router",
         }
@@ -198,7 +212,7 @@ impl Session {
         let port = free_port()?;
         let mut nodes = Vec::new();
         let (middle_link, bench_link) = match hops {
-            Hops::Iceoryx2 | Hops::ZenohP2p => {
+            Hops::Iceoryx2 | Hops::Iceoryx2Spin | Hops::ZenohP2p => {
                 (ZenohLink::listening_on(port), ZenohLink::peer_of(port))
             }
             Hops::ZenohRouter => {
@@ -211,17 +225,18 @@ impl Session {
                 (ZenohLink::client_of(port), ZenohLink::client_of(port))
             }
         };
-        let transport = if hops == Hops::Iceoryx2 {
+        let transport = if hops.is_iceoryx2() {
             "iceoryx2"
         } else {
             "zenoh"
         };
+        let spin = hops == Hops::Iceoryx2Spin;
         let mut middle_node = match middle {
             Middle::Fusion => ctx.start_fusion(
                 &site,
                 joints,
-                transport,
-                hops == Hops::Iceoryx2,
+                (transport, if spin { "spin" } else { "event" }),
+                hops.is_iceoryx2(),
                 &middle_link,
             )?,
             Middle::Relay { echo_bytes } => {
@@ -238,6 +253,9 @@ impl Session {
                 ]
                 .map(str::to_owned)
                 .to_vec();
+                if spin {
+                    args.push("--spin".into());
+                }
                 args.extend(middle_link.args());
                 let log = ctx.dir.join(format!("{site}-relay.log"));
                 Node::start("bench relay", &ctx.self_bin, &args, &log)?
@@ -252,9 +270,9 @@ impl Session {
             Middle::Fusion => Echo::Pose,
             Middle::Relay { .. } => Echo::Bare,
         };
-        let (probe, publisher) = if hops == Hops::Iceoryx2 {
+        let (probe, publisher) = if hops.is_iceoryx2() {
             let probe_shm = IceoryxTransport::open(ShmLimits::default())?;
-            let probe = Probe::iceoryx2(&probe_shm, &site, joints, echo)?;
+            let probe = Probe::iceoryx2(&probe_shm, &site, joints, echo, spin)?;
             let shm = IceoryxTransport::open(ShmLimits::default())?;
             let publisher = SetPublisher::new(&site, joints, None, Some(shm), batched)?;
             (probe, publisher)

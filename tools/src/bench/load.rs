@@ -252,6 +252,54 @@ pub fn echo_latency(echo: Echo, payload: &[u8], received_ns: u64) -> Option<u64>
     Some(received_ns.saturating_sub(stamp_ns))
 }
 
+/// Busy-polls `subscribers` round robin until `stop`, handing each message
+/// to `handle` with its subscriber's index; yields the core now and then so
+/// co-located processes still run.
+pub fn spin_until<S: Subscriber>(
+    stop: &AtomicBool,
+    subscribers: &mut [S],
+    mut handle: impl FnMut(usize, softmesh_transport::Envelope),
+) {
+    let mut idle_turns = 0u32;
+    while !stop.load(Ordering::Relaxed) {
+        let mut got = false;
+        for (i, subscriber) in subscribers.iter_mut().enumerate() {
+            while let Ok(Some(envelope)) = subscriber.try_recv() {
+                got = true;
+                handle(i, envelope);
+            }
+        }
+        idle_turns = if got { 0 } else { idle_turns + 1 };
+        if idle_turns % 64 == 63 {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// What a probe thread updates for every echo it measures.
+struct EchoKeeper {
+    recording: Arc<AtomicBool>,
+    latencies: Arc<Mutex<Vec<u64>>>,
+    received: Arc<std::sync::atomic::AtomicU64>,
+    echo_len: Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl EchoKeeper {
+    fn keep(&mut self, echo: Echo, envelope: &softmesh_transport::Envelope) {
+        let Some(latency) = echo_latency(echo, &envelope.payload, envelope.received_ns) else {
+            return;
+        };
+        self.received.fetch_add(1, Ordering::Relaxed);
+        self.echo_len
+            .store(envelope.payload.len(), Ordering::Relaxed);
+        if self.recording.load(Ordering::Relaxed) {
+            lock(&self.latencies).push(latency);
+        }
+    }
+}
+
 /// Receives echoes on background threads and keeps their latencies.
 pub struct Probe {
     stop: Arc<AtomicBool>,
@@ -272,20 +320,54 @@ impl Probe {
         Ok(probe)
     }
 
-    /// A probe on iceoryx2: the pose service of each joint.
+    /// A probe on iceoryx2: the pose service of each joint, a thread
+    /// waiting for events on each, or (`spin`) one thread busy-polling all.
     pub fn iceoryx2(
         shm: &IceoryxTransport,
         site: &str,
         joints: usize,
         echo: Echo,
+        spin: bool,
     ) -> Result<Self, ToolError> {
         let mut probe = Self::empty();
+        let mut subscribers = Vec::new();
         for j in 1..=joints {
             let key = keys::fused(site, format!("j{j}"), softmesh_schema::FusedKind::Pose)
                 .map_err(|e| ToolError::Failed(e.to_string()))?;
-            probe.spawn(shm.subscriber(&key)?, echo);
+            subscribers.push(if spin {
+                shm.polling_subscriber(&key)?
+            } else {
+                shm.subscriber(&key)?
+            });
+        }
+        if spin {
+            probe.spawn_spinning(subscribers, echo);
+        } else {
+            subscribers
+                .into_iter()
+                .for_each(|subscriber| probe.spawn(subscriber, echo));
         }
         Ok(probe)
+    }
+
+    /// One thread busy-polling every subscriber.
+    fn spawn_spinning<S: Subscriber + 'static>(&mut self, mut subscribers: Vec<S>, echo: Echo) {
+        let stop = self.stop.clone();
+        let mut keeper = self.keeper();
+        self.threads.push(std::thread::spawn(move || {
+            spin_until(&stop, &mut subscribers, |_, envelope| {
+                keeper.keep(echo, &envelope);
+            });
+        }));
+    }
+
+    fn keeper(&self) -> EchoKeeper {
+        EchoKeeper {
+            recording: self.recording.clone(),
+            latencies: self.latencies.clone(),
+            received: self.received.clone(),
+            echo_len: self.echo_len.clone(),
+        }
     }
 
     fn empty() -> Self {
@@ -299,27 +381,14 @@ impl Probe {
         }
     }
 
+    /// A thread waiting for events on `subscriber`.
     fn spawn<S: Subscriber + 'static>(&mut self, mut subscriber: S, echo: Echo) {
-        let (stop, recording, latencies, received, echo_len) = (
-            self.stop.clone(),
-            self.recording.clone(),
-            self.latencies.clone(),
-            self.received.clone(),
-            self.echo_len.clone(),
-        );
+        let stop = self.stop.clone();
+        let mut keeper = self.keeper();
         self.threads.push(std::thread::spawn(move || {
             while !stop.load(Ordering::Relaxed) {
-                let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(20)) else {
-                    continue;
-                };
-                let Some(latency) = echo_latency(echo, &envelope.payload, envelope.received_ns)
-                else {
-                    continue;
-                };
-                received.fetch_add(1, Ordering::Relaxed);
-                echo_len.store(envelope.payload.len(), Ordering::Relaxed);
-                if recording.load(Ordering::Relaxed) {
-                    lock(&latencies).push(latency);
+                if let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(20)) {
+                    keeper.keep(echo, &envelope);
                 }
             }
         }));
@@ -365,6 +434,8 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 
 #[cfg(test)]
 mod tests {
+    use softmesh_transport::Publisher;
+
     use super::*;
 
     fn sample(stamp_ns: u64) -> Vec<u8> {
@@ -396,6 +467,42 @@ mod tests {
     fn pose_echo_ignores_everything_but_joint_poses() {
         assert_eq!(echo_latency(Echo::Pose, &sample(10), 20), None);
         assert_eq!(echo_latency(Echo::Pose, b"garbage", 20), None);
+    }
+
+    #[test]
+    fn spinning_hands_over_every_message_of_every_subscriber_with_its_index() {
+        let shm = IceoryxTransport::open(softmesh_transport::shm::ShmLimits::default()).unwrap();
+        let site = format!("spin{}", std::process::id());
+        let keys: Vec<_> = ["a1", "a2"]
+            .iter()
+            .map(|s| keys::raw(&site, "j1", s).unwrap())
+            .collect();
+        let mut subscribers: Vec<_> = keys
+            .iter()
+            .map(|k| shm.polling_subscriber(k).unwrap())
+            .collect();
+        let publishers: Vec<_> = keys
+            .iter()
+            .map(|k| shm.publisher(k, "t").unwrap())
+            .collect();
+        for (i, publisher) in publishers.iter().enumerate() {
+            for n in 0..3u8 {
+                publisher.publish(&[i as u8, n]).unwrap();
+            }
+        }
+        let stop = AtomicBool::new(false);
+        let mut seen = Vec::new();
+        spin_until(&stop, &mut subscribers, |i, envelope| {
+            seen.push((i, envelope.payload));
+            if seen.len() == 6 {
+                stop.store(true, Ordering::Relaxed);
+            }
+        });
+        seen.sort();
+        let want: Vec<_> = (0..2usize)
+            .flat_map(|i| (0..3u8).map(move |n| (i, vec![i as u8, n])))
+            .collect();
+        assert_eq!(seen, want);
     }
 
     #[test]

@@ -97,12 +97,13 @@ impl Context {
         &self,
         site: &str,
         joints: usize,
-        ingest: &str,
+        (ingest, ingest_wait): (&str, &str),
         publish_iceoryx2: bool,
         link: &nodes::ZenohLink,
     ) -> Result<nodes::Node, ToolError> {
         let config = self.dir.join(format!("{site}-fusion.toml"));
-        let text = nodes::fusion_config(site, joints, ingest, publish_iceoryx2, link);
+        let text =
+            nodes::fusion_config(site, joints, (ingest, ingest_wait), publish_iceoryx2, link);
         std::fs::write(&config, text).map_err(|e| ToolError::File {
             path: config.clone(),
             detail: e.to_string(),

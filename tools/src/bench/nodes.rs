@@ -302,13 +302,13 @@ impl ZenohLink {
 pub fn fusion_config(
     site: &str,
     joints: usize,
-    ingest: &str,
+    (ingest, ingest_wait): (&str, &str),
     publish_iceoryx2: bool,
     link: &ZenohLink,
 ) -> String {
     let mut text = format!(
         "node = \"bench-fusion\"\nhealth_period_ms = 200\ningest = {ingest:?}\n\
-         publish_iceoryx2 = {publish_iceoryx2}\n\n{}\n[engine]\nsite = {site:?}\n",
+         ingest_wait = {ingest_wait:?}\npublish_iceoryx2 = {publish_iceoryx2}\n\n{}\n[engine]\nsite = {site:?}\n",
         link.toml()
     );
     for j in 1..=joints {
@@ -354,7 +354,7 @@ mod tests {
     #[test]
     fn fusion_config_parses_as_the_fusion_process_would() {
         let link = ZenohLink::listening_on(7000);
-        let text = fusion_config("benchsite", 3, "zenoh", false, &link);
+        let text = fusion_config("benchsite", 3, ("zenoh", "spin"), false, &link);
         let raw = softmesh_fusion_service::RawServiceConfig::from_toml_str(
             &text,
             Path::new("bench.toml"),
@@ -364,5 +364,9 @@ mod tests {
         assert_eq!(config.engine.joints.len(), 3);
         assert_eq!(config.engine.site, "benchsite");
         assert!(!config.publish_iceoryx2);
+        assert_eq!(
+            config.ingest_wait,
+            softmesh_fusion_service::IngestWait::Spin
+        );
     }
 }

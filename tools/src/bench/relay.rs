@@ -34,6 +34,11 @@ pub struct RelayArgs {
     /// Size of every echoed payload [bytes] (a fused pose's).
     #[arg(long)]
     pub echo_bytes: usize,
+    /// iceoryx2: one thread busy-polls every subscription (as the fusion
+    /// loop with `ingest_wait = "spin"`) instead of a thread per
+    /// subscription waiting for events.
+    #[arg(long)]
+    pub spin: bool,
     /// Zenoh mode: peer or client.
     #[arg(long, default_value = "peer")]
     pub zenoh_mode: ZenohMode,
@@ -76,12 +81,17 @@ pub fn run(args: RelayArgs) -> Result<(), ToolError> {
         }
         "iceoryx2" => {
             let shm = Arc::new(IceoryxTransport::open(ShmLimits::default())?);
+            let mut relays = Vec::new();
             for j in 1..=args.joints {
                 let device = format!("j{j}");
                 for a in 1..=4 {
                     let sensor = format!("a{a}");
                     let input = keys::raw(&args.site, &device, &sensor).map_err(key_err)?;
-                    let subscriber = shm.subscriber(&input)?;
+                    let subscriber = if args.spin {
+                        shm.polling_subscriber(&input)?
+                    } else {
+                        shm.subscriber(&input)?
+                    };
                     // Only the last actuator's thread echoes; the others
                     // receive and drop, as fusion receives every sample.
                     let mut publishers = HashMap::new();
@@ -90,7 +100,23 @@ pub fn run(args: RelayArgs) -> Result<(), ToolError> {
                             keys::fused(&args.site, &device, FusedKind::Pose).map_err(key_err)?;
                         publishers.insert(device.clone(), shm.publisher(&out, "bench")?);
                     }
-                    let (stop, echo) = (stop.clone(), args.echo_bytes);
+                    relays.push((subscriber, publishers));
+                }
+            }
+            let echo = args.echo_bytes;
+            if args.spin {
+                let stop = stop.clone();
+                threads.push(std::thread::spawn(move || {
+                    let (mut subscribers, publishers): (Vec<_>, Vec<_>) =
+                        relays.into_iter().unzip();
+                    let mut buffer = Vec::with_capacity(echo);
+                    super::load::spin_until(&stop, &mut subscribers, |i, envelope| {
+                        relay_one(&envelope, &publishers[i], echo, &mut buffer);
+                    });
+                }));
+            } else {
+                for (subscriber, publishers) in relays {
+                    let stop = stop.clone();
                     threads.push(std::thread::spawn(move || {
                         relay_loop(subscriber, &stop, &publishers, echo)
                     }));
@@ -122,19 +148,28 @@ fn relay_loop<S: Subscriber, P: Publisher>(
 ) {
     let mut buffer = Vec::with_capacity(echo_bytes);
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-        let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(50)) else {
-            continue;
-        };
-        // `.../raw/<device>/a4`: a string split, not the schema's key
-        // parser, so the relay does no softmesh work.
-        let device = envelope
-            .key
-            .strip_suffix(LAST_ACTUATOR)
-            .and_then(|rest| rest.strip_suffix('/'))
-            .and_then(|rest| rest.rsplit('/').next());
-        if let Some(publisher) = device.and_then(|d| publishers.get(d)) {
-            super::load::bare_echo(&envelope.payload, echo_bytes, &mut buffer);
-            let _ = publisher.publish(&buffer);
+        if let Ok(Some(envelope)) = subscriber.recv_timeout(Duration::from_millis(50)) {
+            relay_one(&envelope, publishers, echo_bytes, &mut buffer);
         }
+    }
+}
+
+/// Echoes `envelope` if it is a sample of a joint's last actuator.
+fn relay_one<P: Publisher>(
+    envelope: &softmesh_transport::Envelope,
+    publishers: &HashMap<String, P>,
+    echo_bytes: usize,
+    buffer: &mut Vec<u8>,
+) {
+    // `.../raw/<device>/a4`: a string split, not the schema's key parser,
+    // so the relay does no softmesh work.
+    let device = envelope
+        .key
+        .strip_suffix(LAST_ACTUATOR)
+        .and_then(|rest| rest.strip_suffix('/'))
+        .and_then(|rest| rest.rsplit('/').next());
+    if let Some(publisher) = device.and_then(|d| publishers.get(d)) {
+        super::load::bare_echo(&envelope.payload, echo_bytes, buffer);
+        let _ = publisher.publish(buffer);
     }
 }

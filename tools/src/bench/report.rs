@@ -40,7 +40,7 @@ impl Percentiles {
 /// One latency scenario: a transport at a rate, pipeline and bare.
 #[derive(Debug, Clone, Serialize)]
 pub struct LatencyRow {
-    /// `iceoryx2`, `zenoh-p2p` or `zenoh-router`.
+    /// `iceoryx2`, `iceoryx2-spin`, `zenoh-p2p` or `zenoh-router`.
     pub transport: String,
     /// `36x100Hz` or `saturation`.
     pub load: String,
@@ -204,7 +204,7 @@ impl BenchReport {
             let p = r.pipeline;
             let b = r.bare;
             let target = match (r.transport.as_str(), r.load.as_str()) {
-                ("iceoryx2", "36x100Hz") => p
+                ("iceoryx2" | "iceoryx2-spin", "36x100Hz") => p
                     .map(|p| format!("p99 <= 100 µs {}", verdict(p.p99_us <= 100.0)))
                     .unwrap_or_default(),
                 (_, "36x100Hz") => r

@@ -136,7 +136,7 @@ impl FusionUnderLoad {
         let mut fusion = ctx.start_fusion(
             &site,
             joints,
-            "zenoh",
+            ("zenoh", "event"),
             false,
             &ZenohLink::listening_on(port),
         )?;
