@@ -12,13 +12,23 @@ use crate::stats::FusedCounts;
 /// Most outputs queued between two polls; older ones are dropped beyond it.
 pub const MAX_PENDING_OUTPUTS: usize = 65_536;
 
+/// Kinds of fused output, for per-kind arrays.
+const KINDS: usize = FusedKind::ALL.len();
+
+/// The sequence counter and history of each output kind of one device.
+#[derive(Debug, Default)]
+struct DeviceOutputs {
+    sequences: [u64; KINDS],
+    histories: [Option<History>; KINDS],
+}
+
 /// Stamps, records and queues fused messages.
 #[derive(Debug)]
 pub(crate) struct Emitter {
     source: SourceId,
     history_ns: u64,
-    sequences: BTreeMap<(String, FusedKind), u64>,
-    histories: BTreeMap<(String, FusedKind), History>,
+    /// Looked up by `&str`: emitting allocates no key.
+    devices: BTreeMap<String, DeviceOutputs>,
     pending: VecDeque<FusedOutput>,
     pub counts: FusedCounts,
 }
@@ -28,8 +38,7 @@ impl Emitter {
         Self {
             source,
             history_ns,
-            sequences: BTreeMap::new(),
-            histories: BTreeMap::new(),
+            devices: BTreeMap::new(),
             pending: VecDeque::new(),
             counts: FusedCounts::default(),
         }
@@ -43,19 +52,24 @@ impl Emitter {
     /// Gives `message` the next sequence of its (device, kind), records it in
     /// the history, counts it and queues it. Returns the stamped message.
     pub fn emit(&mut self, device: &str, mut message: FusedMessage) -> FusedMessage {
-        let key = (device.to_owned(), message.kind());
-        let sequence = self.sequences.entry(key.clone()).or_insert(0);
-        *sequence += 1;
-        message.stamp_mut().sequence = *sequence;
-        message.stamp_mut().source = self.source.clone();
+        if !self.devices.contains_key(device) {
+            self.devices
+                .insert(device.to_owned(), DeviceOutputs::default());
+        }
+        let kind = message.kind();
+        let (window, source) = (self.history_ns, self.source.clone());
+        if let Some(outputs) = self.devices.get_mut(device) {
+            let sequence = &mut outputs.sequences[kind.index()];
+            *sequence += 1;
+            message.stamp_mut().sequence = *sequence;
+            message.stamp_mut().source = source;
+            outputs.histories[kind.index()]
+                .get_or_insert_with(|| {
+                    History::new(device, kind.as_str(), window, MAX_HISTORY_ENTRIES)
+                })
+                .record(&message);
+        }
         self.count(&message);
-        let window = self.history_ns;
-        self.histories
-            .entry(key)
-            .or_insert_with(|| {
-                History::new(device, message.kind().as_str(), window, MAX_HISTORY_ENTRIES)
-            })
-            .record(message.clone());
         if self.pending.len() == MAX_PENDING_OUTPUTS {
             self.pending.pop_front();
             self.counts.dropped += 1;
@@ -91,10 +105,12 @@ impl Emitter {
         n
     }
 
-    pub fn latest(&self, device: &str, kind: FusedKind) -> Option<&FusedMessage> {
-        self.histories
-            .get(&(device.to_owned(), kind))
-            .and_then(History::latest)
+    fn history(&self, device: &str, kind: FusedKind) -> Option<&History> {
+        self.devices.get(device)?.histories[kind.index()].as_ref()
+    }
+
+    pub fn latest(&self, device: &str, kind: FusedKind) -> Option<FusedMessage> {
+        self.history(device, kind).and_then(History::latest)
     }
 
     pub fn at(
@@ -103,7 +119,7 @@ impl Emitter {
         kind: FusedKind,
         t_ns: u64,
     ) -> Result<(FusedMessage, u64), HistoryError> {
-        match self.histories.get(&(device.to_owned(), kind)) {
+        match self.history(device, kind) {
             Some(history) => history.at(t_ns),
             None => Err(HistoryError::Empty {
                 device: device.to_owned(),

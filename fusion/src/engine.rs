@@ -435,7 +435,7 @@ impl FusionEngine {
     }
 
     /// The newest fused message of (device, kind).
-    pub fn latest(&self, device: &str, kind: FusedKind) -> Option<&FusedMessage> {
+    pub fn latest(&self, device: &str, kind: FusedKind) -> Option<FusedMessage> {
         self.emitter.latest(device, kind)
     }
 

@@ -2,7 +2,8 @@
 
 use std::collections::VecDeque;
 
-use crate::history_pack::{pack, unpack, SourceTable};
+use crate::history_pack::{pack_into, unpack, SourceTable};
+use crate::history_ring::{PackedRing, Slot};
 use crate::interpolate::interpolate;
 use crate::output::FusedMessage;
 
@@ -35,19 +36,22 @@ pub enum HistoryError {
     },
 }
 
-/// One kept message: packed, or whole when its sources did not fit the
-/// history's table.
+/// Where one kept message is.
 #[derive(Debug, Clone)]
 enum Kept {
-    Packed(Box<[u8]>),
+    /// Packed on the history's ring.
+    Packed(Slot),
+    /// Whole: its sources did not fit the table, or it arrived out of order
+    /// (the ring only grows at its newest end).
     Whole(Box<FusedMessage>),
 }
 
 /// Fused messages of one (device, kind), ordered by timestamp.
 ///
-/// Entries are kept packed (see [`crate::history_pack`]): about 200 bytes
-/// for a pose instead of 600, so ten seconds of a 100-joint robot fit in
-/// tens of MiB. The newest message is also kept whole for [`History::latest`].
+/// Messages arriving in time order (almost all) are packed (see
+/// [`crate::history_pack`]) back to back onto a [`PackedRing`]: about 200
+/// bytes for a pose instead of 600 and no allocation per message, so ten
+/// seconds of a 100-joint robot fit in tens of MiB.
 #[derive(Debug, Clone)]
 pub struct History {
     device: String,
@@ -56,7 +60,9 @@ pub struct History {
     max_entries: usize,
     sources: SourceTable,
     entries: VecDeque<(u64, Kept)>,
-    newest: Option<FusedMessage>,
+    ring: PackedRing,
+    /// Reused by [`History::record`] while packing.
+    scratch: Vec<u8>,
 }
 
 impl History {
@@ -70,7 +76,8 @@ impl History {
             max_entries: max_entries.max(1),
             sources: SourceTable::default(),
             entries: VecDeque::new(),
-            newest: None,
+            ring: PackedRing::default(),
+            scratch: Vec::new(),
         }
     }
 
@@ -91,28 +98,31 @@ impl History {
 
     /// Records a message at its stamp's timestamp (replacing one at the same
     /// time), then drops what fell out of the window or over the bound.
-    pub fn record(&mut self, message: FusedMessage) {
+    pub fn record(&mut self, message: &FusedMessage) {
         let t = message.stamp().timestamp_ns;
-        let kept = match pack(&message, &mut self.sources) {
-            Some(bytes) => Kept::Packed(bytes),
-            None => Kept::Whole(Box::new(message.clone())),
-        };
         // Almost always the newest: append without searching.
         if self.entries.back().is_none_or(|(newest, _)| *newest < t) {
+            let kept = self.pack_onto_ring(message);
             self.entries.push_back((t, kept));
-            self.newest = Some(message);
             self.trim();
             return;
         }
+        let kept = Kept::Whole(Box::new(message.clone()));
         let at = self.entries.partition_point(|(e, _)| *e < t);
         match self.entries.get_mut(at) {
             Some(entry) if entry.0 == t => entry.1 = kept,
             _ => self.entries.insert(at, (t, kept)),
         }
-        if at + 1 == self.entries.len() {
-            self.newest = Some(message);
-        }
         self.trim();
+    }
+
+    /// Packs `message` at the ring's end, or keeps it whole when its sources
+    /// do not fit the table.
+    fn pack_onto_ring(&mut self, message: &FusedMessage) -> Kept {
+        self.scratch.clear();
+        pack_into(message, &mut self.sources, &mut self.scratch)
+            .and_then(|()| self.ring.push(&self.scratch))
+            .map_or_else(|| Kept::Whole(Box::new(message.clone())), Kept::Packed)
     }
 
     fn trim(&mut self) {
@@ -125,11 +135,26 @@ impl History {
         {
             self.entries.pop_front();
         }
+        // Packed entries lie on the ring in entry order: every chunk before
+        // the first one still kept is free.
+        let first_kept = self
+            .entries
+            .iter()
+            .find_map(|(_, kept)| match kept {
+                Kept::Packed(slot) => Some(slot.chunk),
+                Kept::Whole(_) => None,
+            })
+            .unwrap_or(u64::MAX);
+        self.ring.release_before(first_kept);
     }
 
     /// The newest message.
-    pub fn latest(&self) -> Option<&FusedMessage> {
-        self.newest.as_ref()
+    pub fn latest(&self) -> Option<FusedMessage> {
+        self.entries
+            .len()
+            .checked_sub(1)
+            .and_then(|i| self.entry(i).ok())
+            .map(|(_, m)| m)
     }
 
     /// The entry at `index`, whole.
@@ -137,7 +162,10 @@ impl History {
         let (t, kept) = &self.entries[index];
         let message = match kept {
             Kept::Whole(message) => Some((**message).clone()),
-            Kept::Packed(bytes) => unpack(bytes, *t, &self.sources),
+            Kept::Packed(slot) => self
+                .ring
+                .get(*slot)
+                .and_then(|bytes| unpack(bytes, *t, &self.sources)),
         };
         message
             .map(|m| (*t, m))
@@ -152,14 +180,14 @@ impl History {
     /// entries around it (age: time since the older one), the newest with
     /// its age after it, an error before the oldest.
     pub fn at(&self, t_ns: u64) -> Result<(FusedMessage, u64), HistoryError> {
-        let (oldest, newest) = match (self.entries.front(), &self.newest) {
-            (Some(o), Some(n)) => (o.0, n),
-            _ => {
-                return Err(HistoryError::Empty {
-                    device: self.device.clone(),
-                    kind: self.kind.clone(),
-                })
-            }
+        let (Some(oldest), Some(newest_ns)) = (
+            self.entries.front().map(|(t, _)| *t),
+            self.entries.back().map(|(t, _)| *t),
+        ) else {
+            return Err(HistoryError::Empty {
+                device: self.device.clone(),
+                kind: self.kind.clone(),
+            });
         };
         if t_ns < oldest {
             return Err(HistoryError::BeforeOldest {
@@ -169,9 +197,9 @@ impl History {
                 oldest_ns: oldest,
             });
         }
-        let newest_ns = newest.stamp().timestamp_ns;
         if t_ns >= newest_ns {
-            return Ok((newest.clone(), t_ns - newest_ns));
+            let (_, newest) = self.entry(self.entries.len() - 1)?;
+            return Ok((newest, t_ns - newest_ns));
         }
         let after = self.entries.partition_point(|(t, _)| *t <= t_ns);
         let (ta, a) = self.entry(after - 1)?;

@@ -49,9 +49,22 @@ impl SourceTable {
 
 /// `message` packed (its timestamp excepted: the history keeps that beside
 /// it), or `None` when one of its source ids no longer fits `sources`.
+#[cfg(test)]
 pub fn pack(message: &FusedMessage, sources: &mut SourceTable) -> Option<Box<[u8]>> {
+    let mut bytes = Vec::with_capacity(256);
+    pack_into(message, sources, &mut bytes)?;
+    Some(bytes.into_boxed_slice())
+}
+
+/// Appends `message` packed to `out` (see [`pack`]); `None`, with `out`
+/// partly written, when one of its source ids no longer fits `sources`.
+pub fn pack_into(
+    message: &FusedMessage,
+    sources: &mut SourceTable,
+    out: &mut Vec<u8>,
+) -> Option<()> {
     let mut w = Writer {
-        bytes: Vec::with_capacity(256),
+        bytes: out,
         sources,
     };
     let (tag, stamp, inputs, quality) = header_of(message);
@@ -106,7 +119,7 @@ pub fn pack(message: &FusedMessage, sources: &mut SourceTable) -> Option<Box<[u8
             w.frame(&m.tip);
         }
     }
-    Some(w.bytes.into_boxed_slice())
+    Some(())
 }
 
 /// The message [`pack`] turned into `bytes`, with its timestamp; `None` if
@@ -278,7 +291,7 @@ fn unzigzag(z: u64) -> u64 {
 }
 
 struct Writer<'a> {
-    bytes: Vec<u8>,
+    bytes: &'a mut Vec<u8>,
     sources: &'a mut SourceTable,
 }
 

@@ -25,6 +25,7 @@ pub mod engine_config;
 mod gripper_channel;
 pub mod history;
 mod history_pack;
+mod history_ring;
 pub mod interpolate;
 mod joint_channel;
 pub mod lag;

@@ -1,6 +1,7 @@
 //! Identity and time stamp carried by every message.
 
 use std::fmt;
+use std::sync::Arc;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -31,9 +32,10 @@ pub(crate) fn check_name(value: &str, max: usize) -> Result<(), NameViolation> {
 /// example `"j1.a1"` (joint 1, actuator 1) or `"finger-left"`.
 ///
 /// Always 1..=64 bytes of `[A-Za-z0-9_.-]`; the only constructor validates,
-/// and so does deserialization.
+/// and so does deserialization. Shared text: a clone (every fused message
+/// names its inputs' sources) copies a pointer, not the string.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct SourceId(String);
+pub struct SourceId(Arc<str>);
 
 impl SourceId {
     /// Longest allowed source id, in bytes.
@@ -41,7 +43,13 @@ impl SourceId {
 
     /// Validates and wraps `value`.
     pub fn new(value: &str) -> Result<Self, SchemaError> {
-        Self::try_from(value.to_owned())
+        match check_name(value, Self::MAX_LEN) {
+            Ok(()) => Ok(Self(Arc::from(value))),
+            Err(reason) => Err(SchemaError::InvalidSourceId {
+                value: value.to_owned(),
+                reason,
+            }),
+        }
     }
 
     /// The id as text.
@@ -51,7 +59,7 @@ impl SourceId {
 
     /// Unwraps into the inner string.
     pub fn into_string(self) -> String {
-        self.0
+        self.0.as_ref().to_owned()
     }
 }
 
@@ -60,7 +68,7 @@ impl TryFrom<String> for SourceId {
 
     fn try_from(value: String) -> Result<Self, SchemaError> {
         match check_name(&value, Self::MAX_LEN) {
-            Ok(()) => Ok(Self(value)),
+            Ok(()) => Ok(Self(Arc::from(value))),
             Err(reason) => Err(SchemaError::InvalidSourceId { value, reason }),
         }
     }
@@ -84,7 +92,7 @@ impl std::str::FromStr for SourceId {
 
 impl From<SourceId> for String {
     fn from(id: SourceId) -> String {
-        id.0
+        id.into_string()
     }
 }
 
@@ -109,8 +117,17 @@ impl Serialize for SourceId {
 impl<'de> Deserialize<'de> for SourceId {
     /// Decodes a string and validates it exactly like [`SourceId::new`].
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let raw = String::deserialize(deserializer)?;
-        Self::try_from(raw).map_err(de_error)
+        struct Text;
+        impl serde::de::Visitor<'_> for Text {
+            type Value = SourceId;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a source id string")
+            }
+            fn visit_str<E: serde::de::Error>(self, value: &str) -> Result<SourceId, E> {
+                SourceId::new(value).map_err(de_error)
+            }
+        }
+        deserializer.deserialize_str(Text)
     }
 }
 

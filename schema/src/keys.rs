@@ -136,6 +136,18 @@ impl FusedKind {
         Self::Chain,
     ];
 
+    /// Its position in [`FusedKind::ALL`] (for per-kind arrays).
+    pub const fn index(self) -> usize {
+        match self {
+            Self::Pose => 0,
+            Self::Wrench => 1,
+            Self::Shape => 2,
+            Self::Contact => 3,
+            Self::Grasp => 4,
+            Self::Chain => 5,
+        }
+    }
+
     /// The key segment.
     pub const fn as_str(self) -> &'static str {
         match self {

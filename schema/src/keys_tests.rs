@@ -93,8 +93,9 @@ mod builders {
 
     #[test]
     fn fused_kind_string_round_trips() {
-        for kind in FusedKind::ALL {
+        for (i, kind) in FusedKind::ALL.into_iter().enumerate() {
             assert_eq!(kind.as_str().parse::<FusedKind>().unwrap(), kind);
+            assert_eq!(kind.index(), i);
         }
         assert_eq!(
             "torque".parse::<FusedKind>(),

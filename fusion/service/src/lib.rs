@@ -9,6 +9,7 @@ mod health;
 mod ingest;
 mod queryable;
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, TryRecvError};
 use std::sync::{Arc, Mutex};
@@ -30,7 +31,7 @@ pub use ingest::Route;
 
 use health::ServiceHealth;
 use ingest::{DeviceStreams, Inbound, IngestRouter};
-use queryable::{declare_state_queryable, to_any, Answerable};
+use queryable::{declare_state_queryable, into_any, Answerable};
 
 /// Why the process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -104,6 +105,7 @@ pub fn run(
     let mut health = ServiceHealth::new(&config.node, now_ns());
     let mut summary = ServiceSummary::default();
     let mut fused = Vec::new();
+    let mut fused_keys = FusedKeys::new(&site);
     let mut clock = SourceClock::default();
     let mut next_sweep_ns = 0;
     let (mut next_health, mut next_reconcile) = (
@@ -147,11 +149,11 @@ pub fn run(
             }
         }
         for out in fused.drain(..) {
-            match publish(&mut output, &site, &out, config.publish_iceoryx2) {
+            match publish(&mut output, &mut fused_keys, out, config.publish_iceoryx2) {
                 Ok(()) => summary.published += 1,
                 Err(e) => {
                     health.unpublished += 1;
-                    warn!(device = %out.device, error = %e, "fused output not published");
+                    warn!(error = %e, "fused output not published");
                 }
             }
         }
@@ -289,15 +291,49 @@ fn ingest(
 
 fn publish(
     output: &mut MeshOutput,
-    site: &str,
-    out: &FusedOutput,
+    keys: &mut FusedKeys,
+    out: FusedOutput,
     shm: bool,
 ) -> Result<(), String> {
-    let key = keys::fused(site, &out.device, out.message.kind()).map_err(|e| e.to_string())?;
+    let FusedOutput { device, message } = out;
+    let key = keys.key(&device, message.kind())?;
     let fanout = Fanout { zenoh: true, shm };
     output
-        .publish_any(&key, &to_any(&out.message), fanout)
-        .map_err(|e| e.to_string())
+        .publish_any(key, &into_any(message), fanout)
+        .map_err(|e| format!("{device}: {e}"))
+}
+
+/// The key of every (device, kind) fused so far, built once: publishing an
+/// output then allocates no key.
+struct FusedKeys {
+    site: String,
+    by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]>,
+}
+
+impl FusedKeys {
+    fn new(site: &str) -> Self {
+        Self {
+            site: site.to_owned(),
+            by_device: HashMap::new(),
+        }
+    }
+
+    fn key(&mut self, device: &str, kind: FusedKind) -> Result<&KeyExpr, String> {
+        if !self.by_device.contains_key(device) {
+            self.by_device.insert(device.to_owned(), Default::default());
+        }
+        let site = &self.site;
+        let slot = self
+            .by_device
+            .get_mut(device)
+            .map(|slots| &mut slots[kind.index()])
+            .ok_or_else(|| format!("no key slot for {device}"))?;
+        if slot.is_none() {
+            *slot = Some(keys::fused(site, device, kind).map_err(|e| e.to_string())?);
+        }
+        slot.as_ref()
+            .ok_or_else(|| format!("no key for {device}/{}", kind.as_str()))
+    }
 }
 
 /// Every (device, kind) the configured devices produce.

@@ -98,7 +98,10 @@ fn lookup(
     match request.at_ns {
         None => engine
             .latest(&output.device, output.kind)
-            .map(|m| (m.clone(), now.saturating_sub(m.stamp().timestamp_ns)))
+            .map(|m| {
+                let age = now.saturating_sub(m.stamp().timestamp_ns);
+                (m, age)
+            })
             .ok_or_else(|| format!("{}: no data yet", output.key)),
         Some(t) => engine
             .at(&output.device, output.kind, t)
@@ -108,7 +111,12 @@ fn lookup(
 
 /// The schema message inside a fused message.
 pub fn to_any(message: &FusedMessage) -> AnyMessage {
-    match message.clone() {
+    into_any(message.clone())
+}
+
+/// The schema message inside a fused message, moved out.
+pub fn into_any(message: FusedMessage) -> AnyMessage {
+    match message {
         FusedMessage::Pose(m) => m.into(),
         FusedMessage::Wrench(m) => m.into(),
         FusedMessage::Shape(m) => m.into(),

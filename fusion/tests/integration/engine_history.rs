@@ -31,8 +31,8 @@ fn midway_between_two_poses_is_the_midpoint_position_and_the_slerp_rotation() {
     let mut h = history();
     let ra = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.1);
     let rb = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.5);
-    h.record(pose_at(T0, [0.0, 0.0, 0.05], &ra, 0.1));
-    h.record(pose_at(T0 + 10 * MS, [0.01, 0.002, 0.048], &rb, 0.3));
+    h.record(&pose_at(T0, [0.0, 0.0, 0.05], &ra, 0.1));
+    h.record(&pose_at(T0 + 10 * MS, [0.01, 0.002, 0.048], &rb, 0.3));
     let (mid, age) = h.at(T0 + 5 * MS).unwrap();
     let FusedMessage::Pose(p) = mid else { panic!() };
     assert_eq!(age, 5 * MS);
@@ -60,7 +60,7 @@ fn midway_between_two_poses_is_the_midpoint_position_and_the_slerp_rotation() {
 fn before_the_oldest_entry_is_an_error_that_says_why() {
     let mut h = history();
     assert!(matches!(h.at(T0), Err(HistoryError::Empty { .. })));
-    h.record(pose_at(T0, [0.0; 3], &Rotation3::identity(), 0.0));
+    h.record(&pose_at(T0, [0.0; 3], &Rotation3::identity(), 0.0));
     let err = h.at(T0 - 1).unwrap_err();
     assert_eq!(
         err,
@@ -77,10 +77,15 @@ fn before_the_oldest_entry_is_an_error_that_says_why() {
 #[test]
 fn after_the_newest_entry_is_the_latest_with_its_age() {
     let mut h = history();
-    h.record(pose_at(T0, [0.0; 3], &Rotation3::identity(), 0.0));
-    h.record(pose_at(T0 + 10 * MS, [1.0; 3], &Rotation3::identity(), 0.0));
+    h.record(&pose_at(T0, [0.0; 3], &Rotation3::identity(), 0.0));
+    h.record(&pose_at(
+        T0 + 10 * MS,
+        [1.0; 3],
+        &Rotation3::identity(),
+        0.0,
+    ));
     let (m, age) = h.at(T0 + 35 * MS).unwrap();
-    assert_eq!(Some(&m), h.latest());
+    assert_eq!(Some(m), h.latest());
     assert_eq!(age, 25 * MS);
 }
 
@@ -88,7 +93,7 @@ fn after_the_newest_entry_is_the_latest_with_its_age() {
 fn history_is_bounded_by_its_window_and_its_entry_count() {
     let mut h = History::new("j1", "pose", 100 * MS, 1_000);
     for k in 0..50u64 {
-        h.record(pose_at(
+        h.record(&pose_at(
             T0 + k * 10 * MS,
             [0.0; 3],
             &Rotation3::identity(),
@@ -99,16 +104,51 @@ fn history_is_bounded_by_its_window_and_its_entry_count() {
     assert_eq!(h.oldest_ns(), Some(T0 + 390 * MS));
     let mut h = History::new("j1", "pose", u64::MAX, 8);
     for k in 0..50u64 {
-        h.record(pose_at(T0 + k * MS, [0.0; 3], &Rotation3::identity(), 0.0));
+        h.record(&pose_at(T0 + k * MS, [0.0; 3], &Rotation3::identity(), 0.0));
     }
     assert_eq!(h.len(), 8);
 }
 
 #[test]
+fn every_kept_entry_reads_back_as_recorded_while_old_ones_are_dropped() {
+    // A 100 ms window at 1 kHz: the packed ring is refilled many times over.
+    let mut h = History::new("j1", "pose", 100 * MS, 1_000);
+    let at = |k: u64| {
+        let angle = k as f64 * 1e-3;
+        pose_at(
+            T0 + k * MS,
+            [angle, -angle, 0.05],
+            &Rotation3::from_euler_angles(angle, 0.0, 0.0),
+            angle,
+        )
+    };
+    for k in 0..2_000u64 {
+        h.record(&at(k));
+    }
+    assert_eq!(h.len(), 101);
+    for k in 1_899..2_000u64 {
+        assert_eq!(h.at(T0 + k * MS).unwrap(), (at(k), 0), "entry {k}");
+    }
+    assert_eq!(h.latest(), Some(at(1_999)));
+    // A late entry and a replaced one read back too.
+    h.record(&at(1_950));
+    let mut replaced = at(1_999);
+    replaced.set_quality(softmesh_schema::Quality::Degraded);
+    h.record(&replaced);
+    assert_eq!(h.latest(), Some(replaced));
+    assert_eq!(h.at(T0 + 1_950 * MS).unwrap(), (at(1_950), 0));
+}
+
+#[test]
 fn late_entries_are_kept_in_time_order() {
     let mut h = history();
-    h.record(pose_at(T0 + 20 * MS, [2.0; 3], &Rotation3::identity(), 0.0));
-    h.record(pose_at(T0, [0.0; 3], &Rotation3::identity(), 0.0));
+    h.record(&pose_at(
+        T0 + 20 * MS,
+        [2.0; 3],
+        &Rotation3::identity(),
+        0.0,
+    ));
+    h.record(&pose_at(T0, [0.0; 3], &Rotation3::identity(), 0.0));
     let (FusedMessage::Pose(p), _) = h.at(T0 + 10 * MS).unwrap() else {
         panic!()
     };

@@ -105,6 +105,23 @@ impl HealthWatch {
     }
 }
 
+impl HealthWatch {
+    /// A report once the engine has caught up: two reports in a row with
+    /// the same accepted count (so samples of an earlier phase still in
+    /// flight are not counted in the next), or the last one after 3 s.
+    fn quiescent_report(&self) -> Option<Counters> {
+        let deadline = Instant::now() + Duration::from_secs(3);
+        let mut last = self.report_after(now_ns(), Duration::from_secs(2))?;
+        loop {
+            let next = self.report_after(last.at_ns, Duration::from_secs(2))?;
+            if next.accepted == last.accepted || Instant::now() >= deadline {
+                return Some(next);
+            }
+            last = next;
+        }
+    }
+}
+
 impl Drop for HealthWatch {
     fn drop(&mut self) {
         self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
@@ -178,10 +195,7 @@ impl FusionUnderLoad {
     fn step(&mut self, rate: f64, duration: Duration) -> Result<Step, ToolError> {
         let no_report =
             || ToolError::Failed("the fusion process stopped reporting its health".into());
-        let before = self
-            .health
-            .report_after(now_ns(), Duration::from_secs(2))
-            .ok_or_else(no_report)?;
+        let before = self.health.quiescent_report().ok_or_else(no_report)?;
         let usage_before = self.fusion.usage();
         let wire_before = loopback_bytes();
         let (sets, elapsed) = offer(&mut self.publisher, rate, duration);
