@@ -65,10 +65,10 @@ pub enum Command {
     /// Measure the mesh: latency, throughput and cost, beside the bare transport.
     ///
     /// Runs the real softmesh-fusion and softmesh-edge binaries (they must
-    /// sit beside this one: cargo build --release --bins) over iceoryx2,
-    /// Zenoh peer to peer and a Zenoh router on loopback, and prints every
-    /// figure with its target. About four and a half minutes with the
-    /// defaults on a 2-core machine.
+    /// sit beside this one: cargo build --release --bins) over iceoryx2
+    /// (receivers waiting for events, then spinning), Zenoh peer to peer and
+    /// a Zenoh router on loopback, and prints every figure with its target.
+    /// About five minutes with the defaults on a 2-core machine.
     ///
     /// Example: target/release/softmesh bench --json > bench.json
     Bench(crate::bench::BenchArgs),
