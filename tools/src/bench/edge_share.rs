@@ -24,13 +24,15 @@ const LOG_S: u32 = 10;
 const WINDOW_START: Duration = Duration::from_secs(2);
 const WINDOW: Duration = Duration::from_secs(6);
 
-/// Per sample, then batched per cycle.
-pub fn measure_both(ctx: &Context) -> Result<Vec<EdgeRow>, ToolError> {
+/// Per sample, then batched per cycle, to a fusion process waiting for
+/// iceoryx2 events; then batched to one busy-polling (the agent then has no
+/// listener to signal).
+pub fn measure_all(ctx: &Context) -> Result<Vec<EdgeRow>, ToolError> {
     let log = ctx.dir.join("36-boards-100hz.log");
     write_candump(&log)?;
-    [false, true]
+    [(false, "event"), (true, "event"), (true, "spin")]
         .into_iter()
-        .map(|batched| measure(ctx, &log, batched))
+        .map(|(batched, fusion_wait)| measure(ctx, &log, batched, fusion_wait))
         .collect()
 }
 
@@ -60,15 +62,21 @@ fn write_candump(path: &Path) -> Result<(), ToolError> {
     })
 }
 
-fn measure(ctx: &Context, candump: &Path, batched: bool) -> Result<EdgeRow, ToolError> {
+fn measure(
+    ctx: &Context,
+    candump: &Path,
+    batched: bool,
+    fusion_wait: &str,
+) -> Result<EdgeRow, ToolError> {
     progress(&format!(
-        "edge agent replaying 36 boards x 100 Hz{}",
+        "edge agent replaying 36 boards x 100 Hz{}, fusion waiting by {fusion_wait}",
         if batched { " batched" } else { "" }
     ));
     let site = ctx.fresh_site();
     let port = free_port()?;
     let link = ZenohLink::listening_on(port);
-    let mut fusion = ctx.start_fusion(&site, REALISTIC_JOINTS, ("auto", "event"), true, &link)?;
+    let mut fusion =
+        ctx.start_fusion(&site, REALISTIC_JOINTS, ("auto", fusion_wait), true, &link)?;
     fusion.wait_listening(port)?;
     let mut args: Vec<String> = vec![
         "--replay-candump".into(),
@@ -95,6 +103,7 @@ fn measure(ctx: &Context, candump: &Path, batched: bool) -> Result<EdgeRow, Tool
     fusion.check_running()?;
     Ok(EdgeRow {
         batched,
+        fusion_wait: fusion_wait.to_owned(),
         core_percent: 100.0 * core_share(before, after, wall),
         samples_per_s: f64::from(BOARDS) * f64::from(RATE_HZ),
     })

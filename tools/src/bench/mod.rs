@@ -211,7 +211,7 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
         )?);
     }
     if wants(Part::Edge) {
-        report.edge = edge_share::measure_both(&ctx)?;
+        report.edge = edge_share::measure_all(&ctx)?;
     }
     if args.json {
         eprint!("{}", report.table());

@@ -94,6 +94,9 @@ pub struct FootprintRow {
 #[derive(Debug, Clone, Serialize)]
 pub struct EdgeRow {
     pub batched: bool,
+    /// How the co-located fusion process waits for shared-memory samples
+    /// (`event`: the agent signals it per message; `spin`: it polls).
+    pub fusion_wait: String,
     /// Share of one core, in percent.
     pub core_percent: f64,
     pub samples_per_s: f64,
@@ -176,8 +179,9 @@ impl BenchReport {
             for e in &self.edge {
                 let _ = writeln!(
                     t,
-                    "  {:<10} {:>6.2} % of a core ({:.0} samples/s)   target <= 2 %   {}",
+                    "  {:<10} fusion {:<5} {:>6.2} % of a core ({:.0} samples/s)   target <= 2 %   {}",
                     if e.batched { "batched" } else { "per sample" },
+                    e.fusion_wait,
                     e.core_percent,
                     e.samples_per_s,
                     verdict(e.core_percent <= 2.0)
