@@ -112,7 +112,12 @@ pub fn run(
         Instant::now() + config.health_period,
         Instant::now() + RECONCILE_PERIOD,
     );
-    info!(node = %config.node, %site, host = %host, "fusion running");
+    info!(node = %config.node, %site, host = %host, ingest_wait = ?config.ingest_wait, "fusion running");
+    if router.spins() {
+        info!(
+            "ingest_wait = spin: the fusion loop busy-polls shared memory and keeps one core busy"
+        );
+    }
     let mut inbox = Vec::new();
     while !shutdown.load(Ordering::Relaxed) {
         let received = if router.spins() {
