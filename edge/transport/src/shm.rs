@@ -140,6 +140,31 @@ pub struct IceoryxSubscriber {
 /// How long a polling subscriber's `recv_timeout` sleeps between polls.
 const POLLING_STEP: Duration = Duration::from_micros(200);
 
+/// What a thread busy-polling [`IceoryxTransport::polling_subscriber`]s
+/// does between empty polls: a CPU spin hint, and every 64th idle turn a
+/// yield, so co-located processes (the publisher among them) still run.
+#[derive(Debug, Default)]
+pub struct SpinBackoff {
+    idle_turns: u32,
+}
+
+impl SpinBackoff {
+    /// One turn that found nothing.
+    pub fn idle(&mut self) {
+        self.idle_turns = self.idle_turns.wrapping_add(1);
+        if self.idle_turns.is_multiple_of(64) {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+
+    /// A turn that found something: start counting afresh.
+    pub fn reset(&mut self) {
+        self.idle_turns = 0;
+    }
+}
+
 impl IceoryxTransport {
     /// A subscriber for a caller that busy-polls it with `try_recv`: it
     /// declares no event listener, so publishers do not signal (a syscall

@@ -68,6 +68,8 @@ struct ActiveRoute {
 struct Polled {
     subscriber: softmesh_transport::shm::IceoryxSubscriber,
     stop: Arc<AtomicBool>,
+    /// The last poll failed: logged once, not on every turn of the spin.
+    failing: bool,
 }
 
 /// Most samples taken from one polled subscription per [`IngestRouter::poll_shm`].
@@ -267,6 +269,7 @@ impl IngestRouter {
                         IngestWait::Spin => self.polled.push(Polled {
                             subscriber: shm.polling_subscriber(&key)?,
                             stop: stop.clone(),
+                            failing: false,
                         }),
                     }
                 }
@@ -321,19 +324,28 @@ impl IngestRouter {
 
     /// Appends what the polled iceoryx2 subscriptions hold (spin mode; at
     /// most [`POLL_BURST`] each) to `out`, dropping stopped ones. A receive
-    /// error is logged and the subscription kept.
+    /// error is logged when it starts and the subscription kept.
     pub fn poll_shm(&mut self, out: &mut Vec<Inbound>) {
         self.polled.retain(|p| !p.stop.load(Ordering::Relaxed));
         for polled in &mut self.polled {
             for _ in 0..POLL_BURST {
                 match polled.subscriber.try_recv() {
-                    Ok(Some(envelope)) => out.push(Inbound {
-                        envelope,
-                        route: Route::Iceoryx2,
-                    }),
-                    Ok(None) => break,
+                    Ok(Some(envelope)) => {
+                        polled.failing = false;
+                        out.push(Inbound {
+                            envelope,
+                            route: Route::Iceoryx2,
+                        });
+                    }
+                    Ok(None) => {
+                        polled.failing = false;
+                        break;
+                    }
                     Err(e) => {
-                        warn!(error = %e, "subscriber failed; retrying");
+                        if !polled.failing {
+                            warn!(error = %e, "subscriber failed; retrying");
+                        }
+                        polled.failing = true;
                         break;
                     }
                 }

@@ -9,6 +9,7 @@ mod health;
 mod ingest;
 mod queryable;
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, TryRecvError};
@@ -20,8 +21,10 @@ use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::output::FusedOutput;
 use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::keys::{self, ParsedKey};
-use softmesh_schema::{ActuatorCycle, ActuatorSample, FusedKind, KeyExpr, ResistanceSample};
-use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_schema::{
+    ActuatorCycle, ActuatorSample, FusedKind, KeyExpr, ResistanceSample, SchemaError,
+};
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
 use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError, ZenohTransport};
 use tracing::{debug, info, warn};
 use zenoh::Wait;
@@ -105,7 +108,7 @@ pub fn run(
     let mut health = ServiceHealth::new(&config.node, now_ns());
     let mut summary = ServiceSummary::default();
     let mut fused = Vec::new();
-    let mut fused_keys = FusedKeys::new(&site);
+    let fused_keys = FusedKeys::new(&site, &outputs);
     let mut clock = SourceClock::default();
     let mut next_sweep_ns = 0;
     let (mut next_health, mut next_reconcile) = (
@@ -154,7 +157,7 @@ pub fn run(
             }
         }
         for out in fused.drain(..) {
-            match publish(&mut output, &mut fused_keys, out, config.publish_iceoryx2) {
+            match publish(&mut output, &fused_keys, out, config.publish_iceoryx2) {
                 Ok(()) => summary.published += 1,
                 Err(e) => {
                     health.unpublished += 1;
@@ -219,29 +222,21 @@ fn spin_for_inbound(
     inbox: &mut Vec<Inbound>,
 ) -> Result<(), Disconnected> {
     let start = Instant::now();
-    for turn in 0u64.. {
+    let mut backoff = SpinBackoff::default();
+    loop {
         router.poll_shm(inbox);
-        loop {
+        while inbox.len() < INBOX_BURST {
             match rx.try_recv() {
-                Ok(inbound) if inbox.len() < INBOX_BURST => inbox.push(inbound),
-                Ok(inbound) => {
-                    inbox.push(inbound);
-                    break;
-                }
+                Ok(inbound) => inbox.push(inbound),
                 Err(TryRecvError::Empty) => break,
                 Err(TryRecvError::Disconnected) => return Err(Disconnected),
             }
         }
         if !inbox.is_empty() || start.elapsed() >= IDLE_WAIT {
-            break;
+            return Ok(());
         }
-        if turn % 64 == 63 {
-            std::thread::yield_now();
-        } else {
-            std::hint::spin_loop();
-        }
+        backoff.idle();
     }
-    Ok(())
 }
 
 fn lock(engine: &Mutex<FusionEngine>) -> std::sync::MutexGuard<'_, FusionEngine> {
@@ -296,48 +291,52 @@ fn ingest(
 
 fn publish(
     output: &mut MeshOutput,
-    keys: &mut FusedKeys,
+    keys: &FusedKeys,
     out: FusedOutput,
     shm: bool,
 ) -> Result<(), String> {
     let FusedOutput { device, message } = out;
-    let key = keys.key(&device, message.kind())?;
+    let key = keys
+        .key(&device, message.kind())
+        .map_err(|e| format!("{device}: {e}"))?;
     let fanout = Fanout { zenoh: true, shm };
     output
-        .publish_any(key, &into_any(message), fanout)
+        .publish_any(&key, &into_any(message), fanout)
         .map_err(|e| format!("{device}: {e}"))
 }
 
-/// The key of every (device, kind) fused so far, built once: publishing an
-/// output then allocates no key.
+/// The keys of the configured outputs ([`answerable_outputs`]) by device
+/// and kind: publishing one allocates no key.
 struct FusedKeys {
     site: String,
     by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]>,
 }
 
 impl FusedKeys {
-    fn new(site: &str) -> Self {
+    fn new(site: &str, outputs: &[Answerable]) -> Self {
+        let mut by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]> =
+            HashMap::new();
+        for output in outputs {
+            by_device.entry(output.device.clone()).or_default()[output.kind.index()] =
+                Some(output.key.clone());
+        }
         Self {
             site: site.to_owned(),
-            by_device: HashMap::new(),
+            by_device,
         }
     }
 
-    fn key(&mut self, device: &str, kind: FusedKind) -> Result<&KeyExpr, String> {
-        if !self.by_device.contains_key(device) {
-            self.by_device.insert(device.to_owned(), Default::default());
-        }
-        let site = &self.site;
-        let slot = self
+    /// The key of (device, kind): the one built up front, or built now for
+    /// an output no config entry names.
+    fn key(&self, device: &str, kind: FusedKind) -> Result<Cow<'_, KeyExpr>, SchemaError> {
+        match self
             .by_device
-            .get_mut(device)
-            .map(|slots| &mut slots[kind.index()])
-            .ok_or_else(|| format!("no key slot for {device}"))?;
-        if slot.is_none() {
-            *slot = Some(keys::fused(site, device, kind).map_err(|e| e.to_string())?);
+            .get(device)
+            .and_then(|slots| slots[kind.index()].as_ref())
+        {
+            Some(key) => Ok(Cow::Borrowed(key)),
+            None => keys::fused(&self.site, device, kind).map(Cow::Owned),
         }
-        slot.as_ref()
-            .ok_or_else(|| format!("no key for {device}/{}", kind.as_str()))
     }
 }
 

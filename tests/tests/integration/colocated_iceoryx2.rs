@@ -33,7 +33,7 @@ fn ingests_over_iceoryx2(ingest_wait: &str) {
             endpoint(port)
         ),
     );
-    let _fusion = Proc::spawn(
+    let fusion = Proc::spawn(
         "fusion",
         &bin("softmesh-fusion"),
         &["--config".into(), config.display().to_string()],
@@ -87,5 +87,16 @@ fn ingests_over_iceoryx2(ingest_wait: &str) {
     assert!(
         raw_on_zenoh.try_recv().unwrap().is_none(),
         "raw samples must not be on Zenoh in this test"
+    );
+    // The wait mode asked for is the one the fusion loop runs.
+    let mode = if ingest_wait == "spin" {
+        "Spin"
+    } else {
+        "Event"
+    };
+    let log = fusion.log();
+    assert!(
+        log.contains(&format!("ingest_wait={mode}")),
+        "fusion log does not name ingest_wait={mode}:\n{log}"
     );
 }

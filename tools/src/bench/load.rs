@@ -253,14 +253,16 @@ pub fn echo_latency(echo: Echo, payload: &[u8], received_ns: u64) -> Option<u64>
 }
 
 /// Busy-polls `subscribers` round robin until `stop`, handing each message
-/// to `handle` with its subscriber's index; yields the core now and then so
-/// co-located processes still run.
+/// to `handle` with its subscriber's index ([`SpinBackoff`] between empty
+/// turns, as the fusion loop's spin mode).
+///
+/// [`SpinBackoff`]: softmesh_transport::shm::SpinBackoff
 pub fn spin_until<S: Subscriber>(
     stop: &AtomicBool,
     subscribers: &mut [S],
     mut handle: impl FnMut(usize, softmesh_transport::Envelope),
 ) {
-    let mut idle_turns = 0u32;
+    let mut backoff = softmesh_transport::shm::SpinBackoff::default();
     while !stop.load(Ordering::Relaxed) {
         let mut got = false;
         for (i, subscriber) in subscribers.iter_mut().enumerate() {
@@ -269,11 +271,10 @@ pub fn spin_until<S: Subscriber>(
                 handle(i, envelope);
             }
         }
-        idle_turns = if got { 0 } else { idle_turns + 1 };
-        if idle_turns % 64 == 63 {
-            std::thread::yield_now();
+        if got {
+            backoff.reset();
         } else {
-            std::hint::spin_loop();
+            backoff.idle();
         }
     }
 }

@@ -57,6 +57,12 @@ fn key_err(e: softmesh_schema::SchemaError) -> ToolError {
 
 /// Runs the relay until Ctrl-C or until it is killed.
 pub fn run(args: RelayArgs) -> Result<(), ToolError> {
+    if args.spin && args.transport != "iceoryx2" {
+        return Err(ToolError::Usage(format!(
+            "--spin polls iceoryx2 subscriptions; --transport {} has none",
+            args.transport
+        )));
+    }
     let stop = interrupt_flag();
     let zenoh = ZenohTransport::open(&ZenohSettings {
         mode: args.zenoh_mode,
