@@ -85,10 +85,13 @@ fn a_short_bench_measures_latency_throughput_and_edge_cost_with_real_processes()
     );
     assert!(number(&report, "/footprint/rss_mib") > 1.0);
 
-    // The edge agent used some CPU, and not all of it.
+    // The edge agent used some CPU, and no more than the machine has: its
+    // threads may together exceed one core (a debug build under a parallel
+    // test run does), so the bound is every core, not one.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
     for row in report["edge"].as_array().expect("edge rows") {
         let share = number(row, "/core_percent");
-        assert!(share > 0.0 && share < 100.0, "{row:#}");
+        assert!(share > 0.0 && share <= 100.0 * cores, "{row:#}");
     }
 
     // The table went to stderr with the targets beside the figures.
