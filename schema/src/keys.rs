@@ -9,6 +9,7 @@
 //! |------------------------------------------|---------------------------------|
 //! | `softmesh/<site>/raw/<device>/<sensor>`  | raw samples                     |
 //! | `softmesh/<site>/raw/<device>/cycle`     | [`crate::ActuatorCycle`]: one bus cycle of a joint's actuators |
+//! | `softmesh/<site>/bus/<node>`             | [`crate::BusCycle`]: one bus cycle of every joint of an edge agent |
 //! | `softmesh/<site>/fused/<device>/<kind>`  | fused outputs, see [`FusedKind`] |
 //! | `softmesh/<site>/health/<node>`          | [`crate::Health`]               |
 //! | `softmesh/<site>/truth/<device>/<what>`  | ground truth from test rigs     |
@@ -36,6 +37,7 @@ const CYCLE_RESERVED: &str =
     "`softmesh/<site>/raw/<device>/cycle` carries ActuatorCycle messages (build it with keys::raw_cycle)";
 
 const RAW: &str = "raw";
+const BUS: &str = "bus";
 const FUSED: &str = "fused";
 const HEALTH: &str = "health";
 const TRUTH: &str = "truth";
@@ -274,6 +276,13 @@ impl KeyExpr {
                     kind: kind.parse()?,
                 })
             }
+            (BUS, [node]) => {
+                validate_segment("node", node)?;
+                Ok(ParsedKey::BusCycle {
+                    site,
+                    node: (*node).to_owned(),
+                })
+            }
             (HEALTH, [node]) => {
                 validate_segment("node", node)?;
                 Ok(ParsedKey::Health {
@@ -294,8 +303,9 @@ impl KeyExpr {
                 Err(invalid("expected exactly two segments after the category"))
             }
             (HEALTH, _) => Err(invalid("expected exactly one segment after `health`")),
+            (BUS, _) => Err(invalid("expected exactly one segment after `bus`")),
             _ => Err(invalid(
-                "unknown category (expected raw, fused, health or truth)",
+                "unknown category (expected raw, bus, fused, health or truth)",
             )),
         }
     }
@@ -339,6 +349,14 @@ pub enum ParsedKey {
         /// Device segment.
         device: String,
     },
+    /// `softmesh/<site>/bus/<node>`: the edge agent `node`'s
+    /// [`crate::BusCycle`]s.
+    BusCycle {
+        /// Site segment.
+        site: String,
+        /// Node segment (the publishing agent).
+        node: String,
+    },
     /// `softmesh/<site>/fused/<device>/<kind>`.
     Fused {
         /// Site segment.
@@ -372,6 +390,7 @@ impl ParsedKey {
         match self {
             Self::Raw { site, .. }
             | Self::RawCycle { site, .. }
+            | Self::BusCycle { site, .. }
             | Self::Fused { site, .. }
             | Self::Health { site, .. }
             | Self::Truth { site, .. } => site,
@@ -387,6 +406,7 @@ impl ParsedKey {
                 sensor,
             } => raw(site, device, sensor),
             Self::RawCycle { site, device } => raw_cycle(site, device),
+            Self::BusCycle { site, node } => bus_cycle(site, node),
             Self::Fused { site, device, kind } => fused(site, device, *kind),
             Self::Health { site, node } => health(site, node),
             Self::Truth { site, device, what } => truth(site, device, what),
@@ -420,6 +440,20 @@ pub fn raw_cycle(site: impl AsRef<str>, device: impl AsRef<str>) -> Result<KeyEx
     let prefix = site_prefix(site.as_ref(), RAW)?;
     validate_segment("device", device)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{CYCLE}")))
+}
+
+/// `softmesh/<site>/bus/<node>`: where the edge agent `node` publishes
+/// its [`crate::BusCycle`]s.
+pub fn bus_cycle(site: impl AsRef<str>, node: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+    let node = node.as_ref();
+    let prefix = site_prefix(site.as_ref(), BUS)?;
+    validate_segment("node", node)?;
+    Ok(KeyExpr(format!("{prefix}/{node}")))
+}
+
+/// Every agent's bus cycles at a site: `softmesh/<site>/bus/*`.
+pub fn bus_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/*", site_prefix(site.as_ref(), BUS)?)))
 }
 
 /// `softmesh/<site>/fused/<device>/<kind>`.

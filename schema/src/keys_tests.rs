@@ -204,6 +204,41 @@ mod cycle {
     }
 }
 
+mod bus {
+    use super::*;
+
+    #[test]
+    fn bus_cycle_builds_the_documented_key_and_parses_back_as_a_bus_cycle() {
+        let key = bus_cycle("lab", "edge-1").unwrap();
+        assert_eq!(key.as_str(), "softmesh/lab/bus/edge-1");
+        let parsed = KeyExpr::parse(key.as_str()).unwrap();
+        assert_eq!(
+            parsed,
+            ParsedKey::BusCycle {
+                site: "lab".into(),
+                node: "edge-1".into()
+            }
+        );
+        assert_eq!(parsed.site(), "lab");
+        assert_eq!(parsed.key_expr().unwrap(), key);
+        assert!(bus_cycle("lab", "e/1").is_err());
+        assert!(KeyExpr::parse("softmesh/lab/bus/edge-1/extra").is_err());
+        assert!(KeyExpr::parse("softmesh/lab/bus").is_err());
+    }
+
+    #[test]
+    fn the_site_bus_wildcard_covers_every_agent_and_nothing_raw() {
+        let all = bus_all("lab").unwrap();
+        assert_eq!(all.as_str(), "softmesh/lab/bus/*");
+        let prefix = all.as_str().trim_end_matches('*');
+        assert!(bus_cycle("lab", "edge-1")
+            .unwrap()
+            .as_str()
+            .starts_with(prefix));
+        assert!(!raw("lab", "j1", "a1").unwrap().as_str().starts_with(prefix));
+    }
+}
+
 mod alive {
     use super::*;
 

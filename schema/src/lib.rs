@@ -47,5 +47,8 @@ pub use fused::{
 pub use health::{BusHealth, BusState, Health, StreamHealth};
 pub use ids::{SourceId, Stamp};
 pub use keys::{FusedKind, KeyExpr, ParsedKey, Site};
-pub use samples::{ActuatorCycle, ActuatorSample, CycleEntry, ResistanceSample, SampleStatus};
+pub use samples::{
+    ActuatorCycle, ActuatorSample, BusCycle, CycleEntry, DeviceCycle, ResistanceSample,
+    SampleStatus,
+};
 pub use validate::Validate;

@@ -7,7 +7,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::SchemaError;
 use crate::ids::Stamp;
-use crate::keys::validate_sensor;
+use crate::keys::{validate_segment, validate_sensor};
 use crate::validate::{bounded_field, de_error, each, finite, finite_each, len_within, Validate};
 
 /// Per-sample status flags (one byte on the wire).
@@ -246,6 +246,73 @@ impl Validate for ActuatorCycle {
                 return Err(SchemaError::Duplicate {
                     field: format!("samples[{i}].sensor"),
                     value: entry.sensor.clone(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Every joint's [`ActuatorCycle`] of one bus cycle of an edge agent,
+/// published as one message on `softmesh/<site>/bus/<node>`
+/// ([`crate::keys::bus_cycle`]) instead of one message per joint.
+///
+/// Holds 1..=[`BusCycle::MAX_DEVICES`] device cycles with distinct device
+/// names, in the order they completed. Consumers treat each device's cycle
+/// exactly like an [`ActuatorCycle`] on `raw/<device>/cycle`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BusCycle {
+    /// One cycle per device.
+    #[serde(deserialize_with = "bus_devices")]
+    pub devices: Vec<DeviceCycle>,
+}
+
+/// One device's cycle within a [`BusCycle`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeviceCycle {
+    /// The device, the `<device>` of its raw keys: a valid key segment.
+    pub device: String,
+    /// Its actuators' samples, as they would be published alone.
+    pub cycle: ActuatorCycle,
+}
+
+impl BusCycle {
+    /// Largest number of device cycles (a CAN bus carries at most 36
+    /// boards, nine four-actuator joints; an agent may read several).
+    pub const MAX_DEVICES: usize = 64;
+
+    /// The stamp of the first device's first sample (`None` when empty,
+    /// which is not valid on the wire).
+    pub fn stamp(&self) -> Option<&Stamp> {
+        self.devices.first().and_then(|d| d.cycle.stamp())
+    }
+
+    /// Actuator samples in all, every device.
+    pub fn sample_count(&self) -> usize {
+        self.devices.iter().map(|d| d.cycle.samples.len()).sum()
+    }
+}
+
+bounded_field!(bus_devices, "devices", BusCycle::MAX_DEVICES);
+
+impl Validate for DeviceCycle {
+    fn validate(&self) -> Result<(), SchemaError> {
+        validate_segment("device", &self.device).map_err(|e| e.in_field("device"))?;
+        self.cycle.validate().map_err(|e| e.in_field("cycle"))
+    }
+}
+
+impl Validate for BusCycle {
+    fn validate(&self) -> Result<(), SchemaError> {
+        len_within("devices", self.devices.len(), 1, Self::MAX_DEVICES)?;
+        each("devices", &self.devices, DeviceCycle::validate)?;
+        for (i, cycle) in self.devices.iter().enumerate() {
+            if self.devices[..i].iter().any(|d| d.device == cycle.device) {
+                return Err(SchemaError::Duplicate {
+                    field: format!("devices[{i}].device"),
+                    value: cycle.device.clone(),
                 });
             }
         }

@@ -98,6 +98,19 @@ fn actuator_cycle() -> impl Strategy<Value = ActuatorCycle> {
         .prop_map(|samples| ActuatorCycle { samples })
 }
 
+fn bus_cycle() -> impl Strategy<Value = BusCycle> {
+    // A map keeps the device names distinct; shuffling undoes its order.
+    proptest::collection::btree_map("[A-Za-z0-9_.-]{1,12}", actuator_cycle(), 1..=4)
+        .prop_map(|cycles| {
+            cycles
+                .into_iter()
+                .map(|(device, cycle)| DeviceCycle { device, cycle })
+                .collect::<Vec<_>>()
+        })
+        .prop_shuffle()
+        .prop_map(|devices| BusCycle { devices })
+}
+
 fn resistance_sample() -> impl Strategy<Value = ResistanceSample> {
     (stamp(), vec(finite_f32(), 1..=16), finite_f32(), status()).prop_map(
         |(stamp, resistances_ohm, pressure_pa, status)| ResistanceSample {
@@ -308,6 +321,7 @@ fn any_message() -> impl Strategy<Value = AnyMessage> {
         actuator_sample().prop_map(AnyMessage::from),
         resistance_sample().prop_map(AnyMessage::from),
         actuator_cycle().prop_map(AnyMessage::from),
+        bus_cycle().prop_map(AnyMessage::from),
         joint_pose().prop_map(AnyMessage::from),
         joint_wrench().prop_map(AnyMessage::from),
         finger_shape().prop_map(AnyMessage::from),
@@ -345,6 +359,7 @@ fn dispatch_typed_round_trip(msg: &AnyMessage) {
         AnyMessage::ActuatorSample(m) => typed_round_trip(m),
         AnyMessage::ResistanceSample(m) => typed_round_trip(m),
         AnyMessage::ActuatorCycle(m) => typed_round_trip(m),
+        AnyMessage::BusCycle(m) => typed_round_trip(m),
         AnyMessage::JointPose(m) => typed_round_trip(m),
         AnyMessage::JointWrench(m) => typed_round_trip(m),
         AnyMessage::FingerShape(m) => typed_round_trip(m),
@@ -388,6 +403,13 @@ fn inject_non_finite(msg: &mut AnyMessage, pick: usize, bad: f64) -> String {
                 sample.range_m = bad as f32;
                 format!("samples[{i}].sample.range_m")
             }
+        }
+        AnyMessage::BusCycle(m) => {
+            let d = pick % m.devices.len();
+            let samples = &mut m.devices[d].cycle.samples;
+            let i = (pick / 3) % samples.len();
+            samples[i].sample.range_m = bad as f32;
+            format!("devices[{d}].cycle.samples[{i}].sample.range_m")
         }
         AnyMessage::ResistanceSample(m) => {
             let i = pick % m.resistances_ohm.len();
@@ -474,6 +496,7 @@ fn raw_encode_any(msg: &AnyMessage) -> Vec<u8> {
         AnyMessage::ActuatorSample(m) => raw_encode(m),
         AnyMessage::ResistanceSample(m) => raw_encode(m),
         AnyMessage::ActuatorCycle(m) => raw_encode(m),
+        AnyMessage::BusCycle(m) => raw_encode(m),
         AnyMessage::JointPose(m) => raw_encode(m),
         AnyMessage::JointWrench(m) => raw_encode(m),
         AnyMessage::FingerShape(m) => raw_encode(m),
@@ -504,6 +527,7 @@ proptest! {
         // A cycle has no stamp of its own; its samples carry theirs.
         let first = match msg.kind() {
             MessageKind::ActuatorCycle => "samples",
+            MessageKind::BusCycle => "devices",
             _ => "stamp",
         };
         let prefix = format!(

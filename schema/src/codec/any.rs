@@ -7,7 +7,7 @@ use std::sync::LazyLock;
 
 use crate::ids::{SourceId, Stamp};
 use crate::{
-    ActuatorCycle, ActuatorSample, ChainPose, ContactState, FingerShape, GraspState, Health,
+    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, FingerShape, GraspState, Health,
     JointPose, JointWrench, ResistanceSample,
 };
 
@@ -53,6 +53,12 @@ impl Stamped for ActuatorCycle {
     }
 }
 
+impl Stamped for BusCycle {
+    fn stamp_of(&self) -> &Stamp {
+        self.stamp().unwrap_or(&EMPTY_CYCLE_STAMP)
+    }
+}
+
 macro_rules! any_message {
     ($($name:ident),+ $(,)?) => {
         $(
@@ -85,8 +91,9 @@ macro_rules! any_message {
                 }
             }
 
-            /// The message's stamp. An [`ActuatorCycle`] has none of its
-            /// own: it gives its first sample's stamp (and an empty cycle,
+            /// The message's stamp. An [`ActuatorCycle`] or [`BusCycle`]
+            /// has none of its own: it gives its first sample's stamp (and
+            /// an empty cycle,
             /// which never passes the codec, a placeholder stamp with
             /// source `empty-cycle` at time 0).
             pub fn stamp(&self) -> &Stamp {
@@ -133,6 +140,7 @@ any_message!(
     ActuatorSample,
     ResistanceSample,
     ActuatorCycle,
+    BusCycle,
     JointPose,
     JointWrench,
     FingerShape,

@@ -5,7 +5,7 @@ use super::*;
 use crate::{ActuatorCycle, CycleEntry};
 
 /// The cycle shown in `WIRE.md`: actuators a1 and a2 of joint j1.
-fn example_cycle() -> ActuatorCycle {
+pub(super) fn example_cycle() -> ActuatorCycle {
     let mut a2 = example_actuator_sample();
     a2.stamp.source = SourceId::new("j1.a2").unwrap();
     a2.pressure_pa = 10_000.0;
@@ -25,7 +25,7 @@ fn example_cycle() -> ActuatorCycle {
 }
 
 /// The exact bytes printed in `WIRE.md`.
-const CYCLE_BYTES: [u8; 63] = [
+pub(super) const CYCLE_BYTES: [u8; 63] = [
     0x01, 0x03, // version 1, kind ActuatorCycle
     0x02, // two entries
     0x02, 0x61, 0x31, // sensor "a1"

@@ -13,6 +13,8 @@ pub enum MessageKind {
     ResistanceSample = 2,
     /// [`crate::ActuatorCycle`].
     ActuatorCycle = 3,
+    /// [`crate::BusCycle`].
+    BusCycle = 4,
     /// [`crate::JointPose`].
     JointPose = 16,
     /// [`crate::JointWrench`].
@@ -31,10 +33,11 @@ pub enum MessageKind {
 
 impl MessageKind {
     /// Every kind, in code order.
-    pub const ALL: [Self; 10] = [
+    pub const ALL: [Self; 11] = [
         Self::ActuatorSample,
         Self::ResistanceSample,
         Self::ActuatorCycle,
+        Self::BusCycle,
         Self::JointPose,
         Self::JointWrench,
         Self::FingerShape,
@@ -55,6 +58,7 @@ impl MessageKind {
             1 => Self::ActuatorSample,
             2 => Self::ResistanceSample,
             3 => Self::ActuatorCycle,
+            4 => Self::BusCycle,
             16 => Self::JointPose,
             17 => Self::JointWrench,
             18 => Self::FingerShape,
@@ -72,6 +76,7 @@ impl MessageKind {
             Self::ActuatorSample => "softmesh.ActuatorSample",
             Self::ResistanceSample => "softmesh.ResistanceSample",
             Self::ActuatorCycle => "softmesh.ActuatorCycle",
+            Self::BusCycle => "softmesh.BusCycle",
             Self::JointPose => "softmesh.JointPose",
             Self::JointWrench => "softmesh.JointWrench",
             Self::FingerShape => "softmesh.FingerShape",
@@ -107,7 +112,7 @@ mod tests {
     #[test]
     fn kind_codes_are_the_documented_stable_values() {
         let codes: Vec<u8> = MessageKind::ALL.iter().map(|k| k.code()).collect();
-        assert_eq!(codes, [1, 2, 3, 16, 17, 18, 19, 20, 21, 32]);
+        assert_eq!(codes, [1, 2, 3, 4, 16, 17, 18, 19, 20, 21, 32]);
     }
 
     #[test]

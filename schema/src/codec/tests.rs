@@ -170,14 +170,14 @@ fn version_2_is_rejected_naming_seen_and_supported_versions() {
 #[test]
 fn unknown_kind_code_is_rejected() {
     let mut bytes = EXAMPLE_BYTES;
-    bytes[1] = 4;
+    bytes[1] = 5;
     assert!(matches!(
         decode::<ActuatorSample>(&bytes),
-        Err(CodecError::UnknownKind { code: 4 })
+        Err(CodecError::UnknownKind { code: 5 })
     ));
     assert!(matches!(
         peek_kind(&bytes),
-        Err(CodecError::UnknownKind { code: 4 })
+        Err(CodecError::UnknownKind { code: 5 })
     ));
 }
 
@@ -576,3 +576,6 @@ fn json_body_is_strict_and_validated() {
 
 #[path = "cycle_tests.rs"]
 mod cycle;
+
+#[path = "bus_cycle_tests.rs"]
+mod bus_cycle;
