@@ -53,6 +53,16 @@ pub fn describe(message: &AnyMessage) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
+        AnyMessage::BusCycle(m) => format!(
+            "bus cycle of {} joints, {} samples: {}",
+            m.devices.len(),
+            m.sample_count(),
+            m.devices
+                .iter()
+                .map(|d| d.device.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
         AnyMessage::ResistanceSample(m) => format!(
             "R [{}] Ω  pressure {:.2} kPa  seq {}",
             m.resistances_ohm

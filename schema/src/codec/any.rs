@@ -7,8 +7,8 @@ use std::sync::LazyLock;
 
 use crate::ids::{SourceId, Stamp};
 use crate::{
-    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, FingerShape, GraspState, Health,
-    JointPose, JointWrench, ResistanceSample,
+    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, FingerShape, GraspState,
+    Health, JointPose, JointWrench, ResistanceSample,
 };
 
 /// The stamp of a message, for [`AnyMessage::stamp`].

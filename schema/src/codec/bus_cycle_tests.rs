@@ -94,7 +94,9 @@ fn a_bad_device_name_or_a_bad_cycle_inside_is_rejected_naming_where() {
 
 #[test]
 fn more_devices_than_the_bound_are_refused_before_they_are_read() {
-    let names: Vec<String> = (0..=BusCycle::MAX_DEVICES).map(|i| format!("j{i}")).collect();
+    let names: Vec<String> = (0..=BusCycle::MAX_DEVICES)
+        .map(|i| format!("j{i}"))
+        .collect();
     let refs: Vec<&str> = names.iter().map(String::as_str).collect();
     assert!(matches!(
         encode(&bus_of(&refs)),

@@ -6,7 +6,7 @@
 use serde_json::{json, Map, Value};
 use softmesh_schema::fused::MAX_INPUTS;
 use softmesh_schema::{
-    health, ActuatorCycle, ChainPose, JointPose, MessageKind, ResistanceSample, SourceId,
+    health, ActuatorCycle, BusCycle, ChainPose, JointPose, MessageKind, ResistanceSample, SourceId,
     SCHEMA_VERSION,
 };
 
@@ -137,6 +137,7 @@ fn fields(kind: MessageKind) -> Vec<Field> {
         MessageKind::ActuatorSample => actuator_sample(),
         MessageKind::ResistanceSample => resistance_sample(),
         MessageKind::ActuatorCycle => actuator_cycle(),
+        MessageKind::BusCycle => bus_cycle(),
         MessageKind::JointPose => joint_pose(),
         MessageKind::JointWrench => joint_wrench(),
         MessageKind::FingerShape => finger_shape(),
@@ -177,6 +178,26 @@ fn actuator_cycle() -> Vec<Field> {
         "samples",
         "one sample per actuator of the joint in this bus cycle, sensor names distinct",
         list(entry, 1, ActuatorCycle::MAX_ENTRIES),
+    )]
+}
+
+fn bus_cycle() -> Vec<Field> {
+    let device_cycle = Shape::Object(vec![
+        field(
+            "device",
+            "the joint, the <device> of its raw keys",
+            Shape::Name,
+        ),
+        field(
+            "cycle",
+            "the joint's actuator samples of this bus cycle",
+            Shape::Object(actuator_cycle()),
+        ),
+    ]);
+    vec![field(
+        "devices",
+        "one cycle per joint of the agent in this bus cycle, device names distinct",
+        list(device_cycle, 1, BusCycle::MAX_DEVICES),
     )]
 }
 

@@ -30,12 +30,13 @@ enum Incoming {
 }
 
 /// The key expressions to subscribe to: `requested` as typed, or every
-/// raw, fused, health and truth key of `site`.
+/// raw, bus-cycle, fused, health and truth key of `site`.
 pub fn subscription_keys(requested: &[String], site: &str) -> Result<Vec<KeyExpr>, ToolError> {
     let bad_key = |text: &str, e| ToolError::Usage(format!("bad key expression {text:?}: {e}"));
     if requested.is_empty() {
         let all = [
             keys::raw_all(site),
+            keys::bus_all(site),
             keys::fused_all(site),
             keys::health_all(site),
             keys::truth_all(site),

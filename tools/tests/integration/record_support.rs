@@ -6,10 +6,10 @@
 use std::io::Cursor;
 
 use softmesh_schema::{
-    keys, ActuatorCycle, ActuatorSample, AnyMessage, BusHealth, BusState, ChainPose, ContactState,
-    CycleEntry, FingerShape, FusedKind, GraspState, Health, InputRef, JointFrame, JointPose,
-    JointWrench, MessageKind, Quality, ResistanceSample, SampleStatus, SegmentState, ShapeClass,
-    ShapeEstimate, SourceId, Stamp, StreamHealth,
+    keys, ActuatorCycle, ActuatorSample, AnyMessage, BusCycle, BusHealth, BusState, ChainPose,
+    ContactState, CycleEntry, DeviceCycle, FingerShape, FusedKind, GraspState, Health, InputRef,
+    JointFrame, JointPose, JointWrench, MessageKind, Quality, ResistanceSample, SampleStatus,
+    SegmentState, ShapeClass, ShapeEstimate, SourceId, Stamp, StreamHealth,
 };
 use softmesh_tools::record::Recorder;
 
@@ -25,6 +25,25 @@ fn input(source: &str) -> InputRef {
     InputRef::from(&stamp(source, T0_NS - 1_000, 7))
 }
 
+/// Actuators a1 and a2 of joint `device` in one cycle.
+fn joint_cycle(device: &str, t_ns: u64, seq: u64) -> ActuatorCycle {
+    ActuatorCycle {
+        samples: ["a1", "a2"]
+            .iter()
+            .enumerate()
+            .map(|(i, sensor)| CycleEntry {
+                sensor: (*sensor).to_owned(),
+                sample: ActuatorSample {
+                    stamp: stamp(&format!("{device}.{sensor}"), t_ns, seq),
+                    pressure_pa: 10_000.0 * (i + 1) as f32,
+                    range_m: 0.05,
+                    status: SampleStatus::VALID,
+                },
+            })
+            .collect(),
+    }
+}
+
 /// One message of `kind`, stamped at `t_ns` with sequence `seq`.
 pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
     match kind {
@@ -35,18 +54,13 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             status: SampleStatus::INVALID_RANGE,
         }
         .into(),
-        MessageKind::ActuatorCycle => ActuatorCycle {
-            samples: ["a1", "a2"]
+        MessageKind::ActuatorCycle => joint_cycle("j1", t_ns, seq).into(),
+        MessageKind::BusCycle => BusCycle {
+            devices: ["j1", "j2"]
                 .iter()
-                .enumerate()
-                .map(|(i, sensor)| CycleEntry {
-                    sensor: (*sensor).to_owned(),
-                    sample: ActuatorSample {
-                        stamp: stamp(&format!("j1.{sensor}"), t_ns, seq),
-                        pressure_pa: 10_000.0 * (i + 1) as f32,
-                        range_m: 0.05,
-                        status: SampleStatus::VALID,
-                    },
+                .map(|device| DeviceCycle {
+                    device: (*device).to_owned(),
+                    cycle: joint_cycle(device, t_ns, seq),
                 })
                 .collect(),
         }
@@ -163,6 +177,7 @@ pub fn topic(kind: MessageKind) -> String {
         MessageKind::ActuatorSample => keys::raw(SITE, "j1", "a1"),
         MessageKind::ResistanceSample => keys::raw(SITE, "finger-left", "strain"),
         MessageKind::ActuatorCycle => keys::raw_cycle(SITE, "j1"),
+        MessageKind::BusCycle => keys::bus_cycle(SITE, "edge-1"),
         MessageKind::JointPose => keys::fused(SITE, "j1", FusedKind::Pose),
         MessageKind::JointWrench => keys::fused(SITE, "j1", FusedKind::Wrench),
         MessageKind::FingerShape => keys::fused(SITE, "finger-left", FusedKind::Shape),
