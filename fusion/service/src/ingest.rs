@@ -8,7 +8,16 @@
 //! into one bounded channel (Zenoh samples that find it full are dropped
 //! and counted); the engine drops a sample that arrives twice. A joint's
 //! subscriptions include its `raw/<device>/cycle` key, where agents that
-//! batch publish one ActuatorCycle per bus cycle.
+//! batch per joint publish one ActuatorCycle per bus cycle.
+//!
+//! Agents that batch per bus (`batch = "bus"`) publish one BusCycle per bus
+//! cycle on `bus/<node>`, holding several devices. Its route is chosen per
+//! agent: iceoryx2 from every co-located agent (known from its liveliness
+//! tokens) serving a device routed over iceoryx2, and one Zenoh
+//! subscription to the site's `bus/*` while any device is routed over
+//! Zenoh. The engine takes a device's cycle out of a BusCycle only when it
+//! came on that device's route ([`IngestRouter::takes`]), so a co-located
+//! agent's Zenoh copy is not ingested twice.
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -77,6 +86,10 @@ const POLL_BURST: usize = 256;
 
 /// The subscriptions of the fusion process.
 pub struct IngestRouter {
+    /// iceoryx2 subscriptions to co-located agents' `bus/<node>` keys.
+    bus_nodes: BTreeMap<String, Arc<AtomicBool>>,
+    /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
+    zenoh_bus: Option<ZenohCallbackSubscriber>,
     site: String,
     host: String,
     mode: IngestTransport,
@@ -122,6 +135,8 @@ impl IngestRouter {
         tx: SyncSender<Inbound>,
     ) -> Self {
         Self {
+            bus_nodes: BTreeMap::new(),
+            zenoh_bus: None,
             site: site.to_owned(),
             host: host.to_owned(),
             mode,
@@ -143,10 +158,10 @@ impl IngestRouter {
         self.overflow.load(Ordering::Relaxed)
     }
 
-    /// Devices whose agent announced itself on this host.
-    fn co_located_devices(&self) -> BTreeSet<String> {
+    /// The liveliness tokens of the site's agents: `(host, node, device)`.
+    fn agent_tokens(&self) -> Vec<keys::AliveToken> {
         let Ok(selector) = keys::alive_all(&self.site) else {
-            return BTreeSet::new();
+            return Vec::new();
         };
         let replies = match self
             .zenoh
@@ -159,20 +174,18 @@ impl IngestRouter {
             Ok(replies) => replies,
             Err(e) => {
                 warn!(error = %e, "liveliness query failed; keeping routes");
-                return BTreeSet::new();
+                return Vec::new();
             }
         };
-        let mut local = BTreeSet::new();
+        let mut tokens = Vec::new();
         while let Ok(reply) = replies.recv() {
             if let Ok(sample) = reply.result() {
                 if let Ok(token) = keys::parse_alive(sample.key_expr().as_str()) {
-                    if token.host == self.host {
-                        local.insert(token.device);
-                    }
+                    tokens.push(token);
                 }
             }
         }
-        local
+        tokens
     }
 
     fn wanted_route(&self, device: &str, local: &BTreeSet<String>) -> Route {
@@ -188,11 +201,16 @@ impl IngestRouter {
 
     /// Makes every device's subscription match where its agent is now.
     pub fn reconcile(&mut self) -> Result<(), TransportError> {
-        let local = if self.mode == IngestTransport::Auto {
-            self.co_located_devices()
+        let tokens = if self.mode == IngestTransport::Zenoh {
+            Vec::new()
         } else {
-            BTreeSet::new()
+            self.agent_tokens()
         };
+        let local: BTreeSet<String> = tokens
+            .iter()
+            .filter(|t| t.host == self.host)
+            .map(|t| t.device.clone())
+            .collect();
         for streams in self.devices.clone() {
             let route = self.wanted_route(&streams.device, &local);
             if self.active.get(&streams.device).map(|a| a.route) == Some(route) {
@@ -208,7 +226,88 @@ impl IngestRouter {
             self.active
                 .insert(streams.device.clone(), ActiveRoute { route, stop });
         }
-        self.lay_out_zenoh()
+        self.lay_out_zenoh()?;
+        self.lay_out_bus(&tokens)
+    }
+
+    /// Whether a device's samples that came on `route` are ingested: the
+    /// device is configured and `route` is the one chosen for it.
+    pub fn takes(&self, device: &str, route: Route) -> bool {
+        self.active.get(device).is_some_and(|a| a.route == route)
+    }
+
+    /// Makes the BusCycle subscriptions match the routes: iceoryx2 from
+    /// each agent serving a device routed over iceoryx2, Zenoh `bus/*`
+    /// while any device is routed over Zenoh.
+    fn lay_out_bus(&mut self, tokens: &[keys::AliveToken]) -> Result<(), TransportError> {
+        let batching = self.devices.iter().any(|d| d.cycles);
+        let on_zenoh = batching && self.active.values().any(|a| a.route == Route::Zenoh);
+        if !on_zenoh {
+            self.zenoh_bus = None;
+        } else if self.zenoh_bus.is_none() {
+            let (tx, overflow) = (self.tx.clone(), self.overflow.clone());
+            let key = key_of(keys::bus_all(&self.site))?;
+            self.zenoh_bus = Some(self.zenoh.subscribe_with(&key, move |envelope| {
+                let inbound = Inbound {
+                    envelope,
+                    route: Route::Zenoh,
+                };
+                if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
+                    overflow.fetch_add(1, Ordering::Relaxed);
+                }
+            })?);
+        }
+        let wanted: BTreeSet<String> = tokens
+            .iter()
+            .filter(|t| self.takes(&t.device, Route::Iceoryx2))
+            .filter(|t| {
+                self.devices
+                    .iter()
+                    .any(|d| d.device == t.device && d.cycles)
+            })
+            .map(|t| t.node.clone())
+            .collect();
+        self.bus_nodes.retain(|node, stop| {
+            let keep = wanted.contains(node);
+            if !keep {
+                stop.store(true, Ordering::Relaxed);
+            }
+            keep
+        });
+        let Some(shm) = self.shm.clone() else {
+            return Ok(());
+        };
+        for node in wanted {
+            if self.bus_nodes.contains_key(&node) {
+                continue;
+            }
+            let key = key_of(keys::bus_cycle(&self.site, &node))?;
+            let stop = Arc::new(AtomicBool::new(false));
+            self.subscribe_shm(&shm, &key, &stop)?;
+            info!(%node, "ingesting bus cycles over iceoryx2");
+            self.bus_nodes.insert(node, stop);
+        }
+        Ok(())
+    }
+
+    /// One iceoryx2 subscription on `key`: a forwarding thread, or polled
+    /// by the fusion loop (`ingest_wait = "spin"`).
+    fn subscribe_shm(
+        &mut self,
+        shm: &IceoryxTransport,
+        key: &softmesh_schema::KeyExpr,
+        stop: &Arc<AtomicBool>,
+    ) -> Result<(), TransportError> {
+        match self.wait {
+            IngestWait::Event => forward(shm.subscriber(key)?, Route::Iceoryx2, stop, &self.tx),
+            // No listener: the agent's notify skips this process.
+            IngestWait::Spin => self.polled.push(Polled {
+                subscriber: shm.polling_subscriber(key)?,
+                stop: stop.clone(),
+                failing: false,
+            }),
+        }
+        Ok(())
     }
 
     /// Makes the Zenoh subscriptions match the devices routed over Zenoh.
@@ -250,7 +349,7 @@ impl IngestRouter {
         route: Route,
         stop: &Arc<AtomicBool>,
     ) -> Result<(), TransportError> {
-        match (route, &self.shm) {
+        match (route, self.shm.clone()) {
             (Route::Iceoryx2, Some(shm)) => {
                 let mut keys = streams
                     .sensors
@@ -263,15 +362,7 @@ impl IngestRouter {
                     keys.push(key_of(keys::raw_cycle(&self.site, &streams.device))?);
                 }
                 for key in keys {
-                    match self.wait {
-                        IngestWait::Event => forward(shm.subscriber(&key)?, route, stop, &self.tx),
-                        // No listener: the agent's notify skips this process.
-                        IngestWait::Spin => self.polled.push(Polled {
-                            subscriber: shm.polling_subscriber(&key)?,
-                            stop: stop.clone(),
-                            failing: false,
-                        }),
-                    }
+                    self.subscribe_shm(&shm, &key, stop)?;
                 }
             }
             _ => {
@@ -360,6 +451,11 @@ impl IngestRouter {
             active.stop.store(true, Ordering::Relaxed);
         }
         self.active.clear();
+        for stop in self.bus_nodes.values() {
+            stop.store(true, Ordering::Relaxed);
+        }
+        self.bus_nodes.clear();
+        self.zenoh_bus = None;
         self.zenoh_layout = ZenohLayout::None;
         write(&self.zenoh_devices).clear();
     }

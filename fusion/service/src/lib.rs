@@ -22,7 +22,8 @@ use softmesh_fusion::output::FusedOutput;
 use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::keys::{self, ParsedKey};
 use softmesh_schema::{
-    ActuatorCycle, ActuatorSample, FusedKind, KeyExpr, ResistanceSample, SchemaError,
+    ActuatorCycle, ActuatorSample, BusCycle, DeviceCycle, FusedKind, KeyExpr, ResistanceSample,
+    SchemaError,
 };
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
 use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError, ZenohTransport};
@@ -136,7 +137,8 @@ pub fn run(
             for inbound in inbox.drain(..) {
                 summary.received += 1;
                 *health.received.entry(inbound.route).or_default() += 1;
-                if let Err(reason) = ingest(&mut engine, &mut clock, &inbound) {
+                let takes = |device: &str, route| router.takes(device, route);
+                if let Err(reason) = ingest(&mut engine, &mut clock, &inbound, takes) {
                     health.undecodable += 1;
                     summary.undecodable += 1;
                     debug!(key = %inbound.envelope.key, %reason, "undecodable payload");
@@ -250,11 +252,15 @@ fn lock(engine: &Mutex<FusionEngine>) -> std::sync::MutexGuard<'_, FusionEngine>
 /// ActuatorSample or ResistanceSample on `raw/<device>/<sensor>`, or an
 /// ActuatorCycle on `raw/<device>/cycle`, whose every entry is ingested as
 /// the sample of `<device>/<entry.sensor>` (the clock observes each
-/// entry's stamp). Anything else is undecodable.
+/// entry's stamp), or a BusCycle on `bus/<node>`, whose every device cycle
+/// is ingested like an ActuatorCycle when `takes(device, route)` (the
+/// device is routed over the transport it came on; others are skipped).
+/// Anything else is undecodable.
 fn ingest(
     engine: &mut FusionEngine,
     clock: &mut SourceClock,
     inbound: &Inbound,
+    takes: impl Fn(&str, Route) -> bool,
 ) -> Result<(), String> {
     let envelope = &inbound.envelope;
     let key = KeyExpr::parse(&envelope.key).map_err(|e| e.to_string())?;
@@ -280,8 +286,23 @@ fn ingest(
                 engine.ingest_actuator(&device, &entry.sensor, &entry.sample);
             }
         }
+        (ParsedKey::BusCycle { .. }, MessageKind::BusCycle) => {
+            let bus: BusCycle = codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
+            for DeviceCycle { device, cycle } in &bus.devices {
+                if !takes(device, inbound.route) {
+                    continue;
+                }
+                for entry in &cycle.samples {
+                    clock.observe(envelope.received_ns, entry.sample.stamp.timestamp_ns);
+                    engine.ingest_actuator(device, &entry.sensor, &entry.sample);
+                }
+            }
+        }
         (ParsedKey::RawCycle { .. }, other) => {
             return Err(format!("{other:?} on a cycle key, expected ActuatorCycle"))
+        }
+        (ParsedKey::BusCycle { .. }, other) => {
+            return Err(format!("{other:?} on a bus key, expected BusCycle"))
         }
         (ParsedKey::Raw { .. }, other) => return Err(format!("{other:?} is not a raw sample")),
         (other, _) => return Err(format!("not a raw key: {other:?}")),
