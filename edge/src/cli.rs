@@ -67,6 +67,11 @@ pub struct EdgeArgs {
     /// message per actuator [default: from the config, else off].
     #[arg(long)]
     pub batch_cycles: bool,
+    /// Publish every joint's cycle of one bus cycle together as one
+    /// BusCycle on softmesh/<site>/bus/<node> (one message per bus cycle;
+    /// implies --batch-cycles) [default: from the config, else off].
+    #[arg(long)]
+    pub batch_bus: bool,
     /// Stop after this many seconds [default: run until the sources end or Ctrl-C].
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
@@ -149,6 +154,9 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
     if args.batch_cycles {
         raw.batch_cycles = Some(true);
     }
+    if args.batch_bus {
+        raw.batch_bus = Some(true);
+    }
 }
 
 /// Completes on Ctrl-C, or after `duration` seconds when given.
@@ -187,5 +195,14 @@ mod tests {
         let argv = ["softmesh-edge", "--sim", "demo", "--batch-cycles"];
         assert!(options(&argv, "").batch_cycles);
         assert!(options(&argv, "batch_cycles = false\n").batch_cycles);
+    }
+
+    #[test]
+    fn batch_bus_flag_turns_bus_batching_on_over_the_config() {
+        let argv = ["softmesh-edge", "--sim", "demo"];
+        assert!(!options(&argv, "").batch_bus);
+        let argv = ["softmesh-edge", "--sim", "demo", "--batch-bus"];
+        let on = options(&argv, "batch_bus = false\n");
+        assert!(on.batch_bus && on.batch_cycles);
     }
 }

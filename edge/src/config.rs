@@ -39,6 +39,10 @@ pub struct RawAgentConfig {
     /// ActuatorCycle on `raw/<device>/cycle` instead of one message per
     /// actuator (see [`crate::agent::cycles`]). Default false.
     pub batch_cycles: Option<bool>,
+    /// Batch per bus too: every joint's cycle of one bus cycle as one
+    /// BusCycle on `bus/<node>` (see [`crate::agent::bus`]; implies
+    /// `batch_cycles`). Default false.
+    pub batch_bus: Option<bool>,
     /// Zenoh settings (mode, endpoints, scouting).
     #[serde(default)]
     pub zenoh: ZenohSettings,
@@ -217,7 +221,8 @@ impl RawAgentConfig {
         options.health_period = Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1));
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
-        options.batch_cycles = self.batch_cycles.unwrap_or(false);
+        options.batch_bus = self.batch_bus.unwrap_or(false);
+        options.batch_cycles = self.batch_cycles.unwrap_or(false) || options.batch_bus;
         options.zenoh = Some(self.zenoh.clone());
         Ok(options)
     }
@@ -307,11 +312,29 @@ mod tests {
     }
 
     #[test]
-    fn the_examples_document_batch_cycles_with_its_default() {
+    fn batch_bus_defaults_to_off_and_turns_joint_batching_on_too() {
+        let plain = options("");
+        assert!(!plain.batch_bus && !plain.batch_cycles);
+        let bus = options("batch_bus = true\n");
+        assert!(bus.batch_bus && bus.batch_cycles);
+        let both = options("batch_bus = true\nbatch_cycles = false\n");
+        assert!(
+            both.batch_bus && both.batch_cycles,
+            "bus batching needs joint cycles"
+        );
+        assert!(!options("batch_cycles = true\n").batch_bus);
+        assert!(
+            RawAgentConfig::from_toml_str("batch_bus = \"yes\"\n", Path::new("x.toml")).is_err()
+        );
+    }
+
+    #[test]
+    fn the_examples_document_batching_with_its_defaults() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples");
         for name in ["joint-can.toml", "sim.toml"] {
             let raw = RawAgentConfig::from_file(&dir.join(name)).unwrap();
             assert_eq!(raw.batch_cycles, Some(false), "{name}");
+            assert_eq!(raw.batch_bus, Some(false), "{name}");
         }
     }
 }

@@ -5,8 +5,10 @@
 //! dedicated thread (the transports' send calls are synchronous), fed by a
 //! bounded channel. With [`AgentOptions::batch_cycles`] on, each joint's
 //! actuator samples of one bus cycle go out as one ActuatorCycle (see
-//! [`cycles`]).
+//! [`cycles`]); with [`AgentOptions::batch_bus`] also, every joint's cycle
+//! of one bus cycle goes out as one BusCycle (see [`bus`]).
 
+pub mod bus;
 pub mod cycles;
 mod health;
 
@@ -22,6 +24,7 @@ use softmesh_transport::{
 use tokio::sync::mpsc;
 use tracing::{debug, error, info, warn};
 
+pub use bus::BusBatcher;
 pub use cycles::{CycleBatcher, ReadyCycle};
 pub use health::HealthTracker;
 
@@ -71,6 +74,10 @@ pub struct AgentOptions {
     /// per `raw/<device>/<sensor>` (same transports); see [`cycles`] for
     /// when a cycle goes out. Default false.
     pub batch_cycles: bool,
+    /// With `batch_cycles`: publish every joint's cycle of one bus cycle
+    /// together as one BusCycle on `bus/<node>` instead of one
+    /// ActuatorCycle per joint (see [`bus`]). Default false.
+    pub batch_bus: bool,
 }
 
 impl AgentOptions {
@@ -85,6 +92,7 @@ impl AgentOptions {
             iceoryx2: true,
             raw_on_zenoh: true,
             batch_cycles: false,
+            batch_bus: false,
         }
     }
 }
@@ -162,8 +170,10 @@ async fn drive_source<S: Source>(mut source: S, tx: mpsc::Sender<AgentEvent>) {
 pub struct AgentSummary {
     /// Raw samples published (each entry of a cycle counts as one).
     pub samples: u64,
-    /// ActuatorCycles published (with `batch_cycles`).
+    /// Joint cycles published (with `batch_cycles`), alone or in a BusCycle.
     pub cycles: u64,
+    /// BusCycles published (with `batch_bus`).
+    pub bus_cycles: u64,
     /// Truth messages published.
     pub truth: u64,
     /// Skipped bad input, by kind.
@@ -202,9 +212,15 @@ pub async fn run_agent(
     if output.zenoh().is_some() {
         tokio::time::sleep(ZENOH_SETTLE).await;
     }
-    let batcher = options
-        .batch_cycles
-        .then(|| CycleBatcher::new(sources.streams()));
+    let batching = Batching {
+        joints: (options.batch_cycles || options.batch_bus)
+            .then(|| CycleBatcher::new(sources.streams())),
+        bus: options
+            .batch_bus
+            .then(|| keys::bus_cycle(&options.site, keys::to_segment(&options.node)))
+            .transpose()?
+            .map(|key| (key, BusBatcher::new())),
+    };
     let (tx, rx) = mpsc::channel::<AgentEvent>(1024);
     let source_count = sources.spawners.len();
     let mut tasks: Vec<_> = sources
@@ -226,7 +242,7 @@ pub async fn run_agent(
     let node = options.node.clone();
     let publisher = std::thread::Builder::new()
         .name("softmesh-publish".into())
-        .spawn(move || publish_loop(output, raw_fanout, &node, rx, source_count, batcher))
+        .spawn(move || publish_loop(output, raw_fanout, &node, rx, source_count, batching))
         .map_err(|_| AgentError::PublisherGone)?;
     let join = tokio::task::spawn_blocking(move || publisher.join());
     tokio::pin!(join);
@@ -283,6 +299,13 @@ const ZENOH_SETTLE: Duration = Duration::from_millis(500);
 /// Faults logged in full before the log is thinned to one in a hundred.
 const FAULT_LOG_BURST: u64 = 20;
 
+/// How the agent batches: per joint (and then, optionally, per bus on
+/// the agent's `bus/<node>` key).
+struct Batching {
+    joints: Option<CycleBatcher>,
+    bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
+}
+
 /// What the publishing thread holds besides the output.
 struct Publishing {
     raw: Fanout,
@@ -290,29 +313,72 @@ struct Publishing {
     summary: AgentSummary,
     batcher: Option<CycleBatcher>,
     ready: Vec<ReadyCycle>,
+    bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
+    bus_ready: Vec<softmesh_schema::BusCycle>,
 }
 
 impl Publishing {
     /// Publishes the cycles held longer than the limit.
     fn flush_expired(&mut self, output: &mut MeshOutput) -> Result<(), AgentError> {
+        let now = Instant::now();
         if let Some(batcher) = &mut self.batcher {
-            batcher.flush_expired(Instant::now(), &mut self.ready);
+            batcher.flush_expired(now, &mut self.ready);
         }
-        self.publish_ready(output)
+        self.publish_ready(output)?;
+        if let Some((_, bus)) = &mut self.bus {
+            bus.flush_expired(now, &mut self.bus_ready);
+        }
+        self.publish_bus_ready(output)
     }
 
-    /// Publishes the cycles made ready so far.
+    /// Publishes the cycles made ready so far: alone, or handed to the bus
+    /// batcher (whose completed bus cycles are published).
     fn publish_ready(&mut self, output: &mut MeshOutput) -> Result<(), AgentError> {
         if self.ready.is_empty() {
             return Ok(());
         }
-        cycles::publish_cycles(
-            output,
-            self.raw,
-            &mut self.tracker,
-            &mut self.summary,
-            &mut self.ready,
-        )
+        let Some((_, bus)) = &mut self.bus else {
+            return cycles::publish_cycles(
+                output,
+                self.raw,
+                &mut self.tracker,
+                &mut self.summary,
+                &mut self.ready,
+            );
+        };
+        let now = Instant::now();
+        for cycle in self.ready.drain(..) {
+            bus.push(cycle, now, &mut self.bus_ready);
+        }
+        self.publish_bus_ready(output)
+    }
+
+    /// Publishes every joint cycle and bus cycle still held.
+    fn flush_all(&mut self, output: &mut MeshOutput) -> Result<(), AgentError> {
+        if let Some(batcher) = &mut self.batcher {
+            batcher.flush_all(&mut self.ready);
+        }
+        self.publish_ready(output)?;
+        if let Some((_, bus)) = &mut self.bus {
+            bus.flush(&mut self.bus_ready);
+        }
+        self.publish_bus_ready(output)
+    }
+
+    fn publish_bus_ready(&mut self, output: &mut MeshOutput) -> Result<(), AgentError> {
+        let Some((key, _)) = &self.bus else {
+            return Ok(());
+        };
+        for bus in self.bus_ready.drain(..) {
+            bus::publish_bus_cycle(
+                output,
+                (key, self.raw),
+                &mut self.tracker,
+                &mut self.summary,
+                &bus,
+            );
+        }
+        Ok(())
     }
 }
 
@@ -322,14 +388,16 @@ fn publish_loop(
     node: &str,
     mut rx: mpsc::Receiver<AgentEvent>,
     mut sources_left: usize,
-    batcher: Option<CycleBatcher>,
+    batching: Batching,
 ) -> Result<AgentSummary, AgentError> {
     let mut state = Publishing {
         raw,
         tracker: HealthTracker::new(node, now_ns()),
         summary: AgentSummary::default(),
-        batcher,
+        batcher: batching.joints,
         ready: Vec::new(),
+        bus: batching.bus,
+        bus_ready: Vec::new(),
     };
     let health_key = keys::health(output.site(), keys::to_segment(node))?;
     let mut outcome = Ok(());
@@ -361,10 +429,7 @@ fn publish_loop(
             }
         }
     }
-    if let Some(batcher) = &mut state.batcher {
-        batcher.flush_all(&mut state.ready);
-    }
-    state.publish_ready(&mut output)?;
+    state.flush_all(&mut output)?;
     let Publishing {
         mut tracker,
         mut summary,
@@ -377,7 +442,7 @@ fn publish_loop(
         .map(|&k| (k, tracker.faults(k)))
         .filter(|&(_, n)| n > 0)
         .collect();
-    info!(samples = summary.samples, cycles = summary.cycles, truth = summary.truth, faults = ?summary.faults, "agent stopped");
+    info!(samples = summary.samples, cycles = summary.cycles, bus_cycles = summary.bus_cycles, truth = summary.truth, faults = ?summary.faults, "agent stopped");
     outcome.map(|()| summary)
 }
 
@@ -392,6 +457,7 @@ fn handle_event(
         summary,
         batcher,
         ready,
+        ..
     } = state;
     let raw = *raw;
     match event {

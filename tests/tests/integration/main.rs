@@ -1,5 +1,6 @@
 //! The crate's integration tests, one test binary (one link) for all of them.
 mod bench_smoke;
+mod bus_cycles;
 mod candump_mesh;
 mod colocated_iceoryx2;
 mod fusion_degraded;
