@@ -66,8 +66,15 @@ fn a_short_bench_measures_latency_throughput_and_edge_cost_with_real_processes()
         .expect("a batched row");
     assert!(number(batched, "/pipeline_delivered") > 0.9, "{batched:#}");
 
-    // Two joints take at least the first step's rate without loss.
-    for row in report["throughput"].as_array().expect("throughput rows") {
+    // Two joints take at least the first step's rate without loss, each
+    // way of publishing: per sample, per joint cycle, per bus cycle.
+    let throughput = report["throughput"].as_array().expect("throughput rows");
+    let batches: Vec<&str> = throughput
+        .iter()
+        .filter_map(|r| r["batch"].as_str())
+        .collect();
+    assert_eq!(batches, ["sample", "cycle", "bus"], "{throughput:#?}");
+    for row in throughput {
         assert!(
             number(row, "/max_lossless_samples_per_s") >= 5_000.0,
             "{row:#}"
@@ -89,7 +96,21 @@ fn a_short_bench_measures_latency_throughput_and_edge_cost_with_real_processes()
     // threads may together exceed one core (a debug build under a parallel
     // test run does), so the bound is every core, not one.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
-    for row in report["edge"].as_array().expect("edge rows") {
+    let edge = report["edge"].as_array().expect("edge rows");
+    let kinds: Vec<(&str, &str)> = edge
+        .iter()
+        .filter_map(|r| Some((r["batch"].as_str()?, r["fusion_wait"].as_str()?)))
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("sample", "event"),
+            ("cycle", "event"),
+            ("bus", "event"),
+            ("bus", "spin")
+        ]
+    );
+    for row in edge {
         let share = number(row, "/core_percent");
         assert!(share > 0.0 && share <= 100.0 * cores, "{row:#}");
     }

@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use softmesh_edge::can::protocol::{encode_board_frame, BoardFrame};
 
 use super::latency::REALISTIC_JOINTS;
+use super::load::Batch;
 use super::nodes::{core_share, free_port, Node, ZenohLink};
 use super::report::EdgeRow;
 use super::{progress, Context};
@@ -24,16 +25,21 @@ const LOG_S: u32 = 10;
 const WINDOW_START: Duration = Duration::from_secs(2);
 const WINDOW: Duration = Duration::from_secs(6);
 
-/// Per sample, then batched per cycle, to a fusion process waiting for
-/// iceoryx2 events; then batched to one busy-polling (the agent then has no
-/// listener to signal).
+/// Per sample, per joint cycle and per bus cycle to a fusion process
+/// waiting for iceoryx2 events; then per bus cycle to one busy-polling (the
+/// agent then has no listener to signal).
 pub fn measure_all(ctx: &Context) -> Result<Vec<EdgeRow>, ToolError> {
     let log = ctx.dir.join("36-boards-100hz.log");
     write_candump(&log)?;
-    [(false, "event"), (true, "event"), (true, "spin")]
-        .into_iter()
-        .map(|(batched, fusion_wait)| measure(ctx, &log, batched, fusion_wait))
-        .collect()
+    [
+        (Batch::Sample, "event"),
+        (Batch::Cycle, "event"),
+        (Batch::Bus, "event"),
+        (Batch::Bus, "spin"),
+    ]
+    .into_iter()
+    .map(|(batch, fusion_wait)| measure(ctx, &log, batch, fusion_wait))
+    .collect()
 }
 
 /// A candump -L log of 36 boards at 100 Hz, joints bending slowly.
@@ -65,12 +71,12 @@ fn write_candump(path: &Path) -> Result<(), ToolError> {
 fn measure(
     ctx: &Context,
     candump: &Path,
-    batched: bool,
+    batch: Batch,
     fusion_wait: &str,
 ) -> Result<EdgeRow, ToolError> {
     progress(&format!(
-        "edge agent replaying 36 boards x 100 Hz{}, fusion waiting by {fusion_wait}",
-        if batched { " batched" } else { "" }
+        "edge agent replaying 36 boards x 100 Hz per {}, fusion waiting by {fusion_wait}",
+        batch.as_str()
     ));
     let site = ctx.fresh_site();
     let port = free_port()?;
@@ -89,8 +95,10 @@ fn measure(
         "bench-edge".into(),
     ];
     args.extend(ZenohLink::peer_of(port).args());
-    if batched {
-        args.push("--batch-cycles".into());
+    match batch {
+        Batch::Sample => {}
+        Batch::Cycle => args.push("--batch-cycles".into()),
+        Batch::Bus => args.push("--batch-bus".into()),
     }
     let edge_log = ctx.dir.join(format!("{site}-edge.log"));
     let mut edge = Node::start("softmesh-edge", &ctx.edge_bin, &args, &edge_log)?;
@@ -102,7 +110,7 @@ fn measure(
     edge.check_running()?;
     fusion.check_running()?;
     Ok(EdgeRow {
-        batched,
+        batch,
         fusion_wait: fusion_wait.to_owned(),
         core_percent: 100.0 * core_share(before, after, wall),
         samples_per_s: f64::from(BOARDS) * f64::from(RATE_HZ),

@@ -274,11 +274,12 @@ impl Session {
             let probe_shm = IceoryxTransport::open(ShmLimits::default())?;
             let probe = Probe::iceoryx2(&probe_shm, &site, joints, echo, spin)?;
             let shm = IceoryxTransport::open(ShmLimits::default())?;
-            let publisher = SetPublisher::new(&site, joints, None, Some(shm), batched)?;
+            let publisher = SetPublisher::new(&site, joints, None, Some(shm), batch_of(batched))?;
             (probe, publisher)
         } else {
             let probe = Probe::zenoh(&zenoh, &site, echo)?;
-            let publisher = SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batched)?;
+            let publisher =
+                SetPublisher::new(&site, joints, Some(zenoh.clone()), None, batch_of(batched))?;
             (probe, publisher)
         };
         let mut session = Self {
@@ -367,4 +368,13 @@ const SATURATION_STEP: Duration = Duration::from_secs(1);
 
 fn loopback(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
+}
+
+/// The latency part publishes per sample or per joint cycle.
+fn batch_of(batched: bool) -> super::load::Batch {
+    if batched {
+        super::load::Batch::Cycle
+    } else {
+        super::load::Batch::Sample
+    }
 }

@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::{
-    keys, ActuatorCycle, ActuatorSample, CycleEntry, JointPose, KeyExpr, Quality, SampleStatus,
-    SourceId, Stamp,
+    keys, ActuatorCycle, ActuatorSample, BusCycle, CycleEntry, DeviceCycle, JointPose, KeyExpr,
+    Quality, SampleStatus, SourceId, Stamp,
 };
 use softmesh_transport::shm::IceoryxTransport;
 use softmesh_transport::{now_ns, Fanout, MeshOutput, Subscriber, Transport, ZenohTransport};
@@ -24,19 +24,51 @@ pub const ACTUATORS: usize = 4;
 const CHORDS_M: [f32; ACTUATORS] = [0.0545, 0.0500, 0.0455, 0.0500];
 const PRESSURES_PA: [f32; ACTUATORS] = [22_000.0, 20_000.0, 18_000.0, 20_000.0];
 
+/// Joints on one benchmark bus (36 boards of one actuator each).
+pub const BUS_JOINTS: usize = 9;
+
+/// How raw samples are published, as an edge agent can.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Batch {
+    /// One message per sample (the agent's default).
+    Sample,
+    /// One [`ActuatorCycle`] per joint (`batch_cycles`).
+    Cycle,
+    /// One [`BusCycle`] per bus of [`BUS_JOINTS`] joints (`batch_bus`).
+    Bus,
+}
+
+impl Batch {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Batch::Sample => "sample",
+            Batch::Cycle => "cycle",
+            Batch::Bus => "bus",
+        }
+    }
+}
+
 /// Publishes one sample set per joint per cycle, like an edge agent that
 /// has just decoded a bus cycle: every sample stamped now, on its raw key,
-/// either one message per sample or one [`ActuatorCycle`] per joint.
+/// one message per sample, one [`ActuatorCycle`] per joint, or one
+/// [`BusCycle`] per [`BUS_JOINTS`] joints (sent with the bus's last joint).
 pub struct SetPublisher {
     output: MeshOutput,
     fanout: Fanout,
     sample_keys: Vec<[KeyExpr; ACTUATORS]>,
     cycle_keys: Vec<KeyExpr>,
+    /// Per bus: `bus/bench-bus-<n>`.
+    bus_keys: Vec<KeyExpr>,
+    /// Device names `j1`.. (bus cycles name them).
+    devices: Vec<String>,
+    /// The joint cycles of the bus being filled.
+    pending_bus: Vec<DeviceCycle>,
     /// Per joint and actuator, as the CAN decoder names boards (`ospj-<node>`).
     sources: Vec<[SourceId; ACTUATORS]>,
     /// Per joint: sets published so far.
     sequences: Vec<u64>,
-    batch: bool,
+    batch: Batch,
 }
 
 impl SetPublisher {
@@ -45,7 +77,7 @@ impl SetPublisher {
         joints: usize,
         zenoh: Option<ZenohTransport>,
         shm: Option<IceoryxTransport>,
-        batch: bool,
+        batch: Batch,
     ) -> Result<Self, ToolError> {
         let fanout = Fanout {
             zenoh: zenoh.is_some(),
@@ -68,11 +100,17 @@ impl SetPublisher {
             let board = |a: usize| board_source((j - 1) * ACTUATORS + a + 1);
             sources.push([board(0)?, board(1)?, board(2)?, board(3)?]);
         }
+        let bus_keys = (0..joints.div_ceil(BUS_JOINTS))
+            .map(|b| keys::bus_cycle(site, format!("bench-bus-{b}")).map_err(key_err))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             output: MeshOutput::new(site, zenoh, shm),
             fanout,
             sample_keys,
             cycle_keys,
+            bus_keys,
+            devices: (1..=joints).map(|j| format!("j{j}")).collect(),
+            pending_bus: Vec::with_capacity(BUS_JOINTS),
             sources,
             sequences: vec![0; joints],
             batch,
@@ -99,17 +137,49 @@ impl SetPublisher {
     pub fn publish_set(&mut self, joint: usize) -> u64 {
         self.sequences[joint] += 1;
         let stamp_ns = now_ns();
-        if self.batch {
-            let cycle = cycle_of((0..ACTUATORS).map(|a| self.sample(joint, a, stamp_ns)));
-            let published = self
-                .output
-                .publish(&self.cycle_keys[joint], &cycle, self.fanout);
-            return if published.is_ok() {
-                0
-            } else {
-                ACTUATORS as u64
-            };
+        match self.batch {
+            Batch::Sample => self.publish_samples(joint, stamp_ns),
+            Batch::Cycle => {
+                let cycle = cycle_of((0..ACTUATORS).map(|a| self.sample(joint, a, stamp_ns)));
+                let published = self
+                    .output
+                    .publish(&self.cycle_keys[joint], &cycle, self.fanout);
+                if published.is_ok() {
+                    0
+                } else {
+                    ACTUATORS as u64
+                }
+            }
+            Batch::Bus => self.add_to_bus(joint, stamp_ns),
         }
+    }
+
+    /// Adds the joint's cycle to its bus; publishes the bus with its last
+    /// joint. Returns the samples that could not be published.
+    fn add_to_bus(&mut self, joint: usize, stamp_ns: u64) -> u64 {
+        let cycle = cycle_of((0..ACTUATORS).map(|a| self.sample(joint, a, stamp_ns)));
+        self.pending_bus.push(DeviceCycle {
+            device: self.devices[joint].clone(),
+            cycle,
+        });
+        let last_of_bus = (joint + 1) % BUS_JOINTS == 0 || joint + 1 == self.joints();
+        if !last_of_bus {
+            return 0;
+        }
+        let bus = BusCycle {
+            devices: std::mem::take(&mut self.pending_bus),
+        };
+        let published = self
+            .output
+            .publish(&self.bus_keys[joint / BUS_JOINTS], &bus, self.fanout);
+        if published.is_ok() {
+            0
+        } else {
+            bus.sample_count() as u64
+        }
+    }
+
+    fn publish_samples(&mut self, joint: usize, stamp_ns: u64) -> u64 {
         let mut failed = 0;
         for a in 0..ACTUATORS {
             let sample = self.sample(joint, a, stamp_ns);
@@ -203,6 +273,20 @@ pub fn sample_bytes() -> usize {
 pub fn cycle_bytes() -> usize {
     let cycle = cycle_of((0..ACTUATORS).map(typical_sample));
     codec::encode(&cycle).map_or(0, |b| b.len())
+}
+
+/// Encoded size of one [`BusCycle`] of [`BUS_JOINTS`] joints of typical
+/// samples [bytes].
+pub fn bus_cycle_bytes() -> usize {
+    let bus = BusCycle {
+        devices: (1..=BUS_JOINTS)
+            .map(|j| DeviceCycle {
+                device: format!("j{j}"),
+                cycle: cycle_of((0..ACTUATORS).map(typical_sample)),
+            })
+            .collect(),
+    };
+    codec::encode(&bus).map_or(0, |b| b.len())
 }
 
 /// What the probe receives.
@@ -462,6 +546,45 @@ mod tests {
         // An echo never shrinks below what it carries.
         bare_echo(&payload, 4, &mut echo);
         assert_eq!(echo.len(), 2 + payload.len());
+    }
+
+    #[test]
+    fn bus_batching_publishes_one_bus_cycle_per_nine_joints_with_the_last() {
+        let shm = IceoryxTransport::open(softmesh_transport::shm::ShmLimits::default()).unwrap();
+        let site = format!("bus{}", std::process::id());
+        let mut subscribers: Vec<_> = (0..2)
+            .map(|b| {
+                let key = keys::bus_cycle(&site, format!("bench-bus-{b}")).unwrap();
+                shm.polling_subscriber(&key).unwrap()
+            })
+            .collect();
+        let mut publisher = SetPublisher::new(&site, 11, None, Some(shm), Batch::Bus).unwrap();
+        for joint in 0..8 {
+            assert_eq!(publisher.publish_set(joint), 0);
+        }
+        assert!(
+            subscribers[0].try_recv().unwrap().is_none(),
+            "bus 0 not complete"
+        );
+        assert_eq!(publisher.publish_set(8), 0);
+        assert_eq!(publisher.publish_set(9), 0);
+        assert_eq!(publisher.publish_set(10), 0);
+        let devices = |subscriber: &mut softmesh_transport::shm::IceoryxSubscriber| {
+            let envelope = subscriber.try_recv().unwrap().expect("a bus cycle");
+            let bus: BusCycle = codec::decode(&envelope.payload).unwrap();
+            assert!(bus
+                .devices
+                .iter()
+                .all(|d| d.cycle.samples.len() == ACTUATORS));
+            bus.devices
+                .into_iter()
+                .map(|d| d.device)
+                .collect::<Vec<_>>()
+        };
+        let first = devices(&mut subscribers[0]);
+        assert_eq!(first, (1..=9).map(|j| format!("j{j}")).collect::<Vec<_>>());
+        assert_eq!(devices(&mut subscribers[1]), ["j10", "j11"]);
+        assert!(bus_cycle_bytes() > BUS_JOINTS * cycle_bytes() / 2);
     }
 
     #[test]

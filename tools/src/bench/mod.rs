@@ -185,6 +185,8 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
         machine: machine(),
         sample_bytes: load::sample_bytes(),
         cycle_bytes_per_sample: load::cycle_bytes() as f64 / load::ACTUATORS as f64,
+        bus_bytes_per_sample: load::bus_cycle_bytes() as f64
+            / (load::BUS_JOINTS * load::ACTUATORS) as f64,
         models: None,
         latency: Vec::new(),
         throughput: Vec::new(),

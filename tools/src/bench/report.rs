@@ -5,6 +5,9 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use super::load::Batch;
+use super::throughput::REFERENCE_RATE;
+
 /// Latency percentiles of one scenario [µs].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Percentiles {
@@ -61,11 +64,15 @@ pub struct LatencyRow {
 #[derive(Debug, Clone, Serialize)]
 pub struct ThroughputRow {
     pub joints: usize,
-    pub batched: bool,
+    pub batch: Batch,
     /// Highest offered rate with zero loss [raw samples/s] (0: none).
     pub max_lossless_samples_per_s: f64,
     /// Fusion CPU per sample at that rate [µs] (all its threads).
     pub fusion_cpu_us_per_sample: Option<f64>,
+    /// Fusion CPU per sample at the reference rate, the same for every
+    /// joint count ([`super::throughput::REFERENCE_RATE`]) [µs]; `None`
+    /// when that step lost samples.
+    pub fusion_cpu_us_per_sample_at_reference: Option<f64>,
     /// Bytes on loopback per sample at that rate: the sample's payload,
     /// Zenoh's framing and TCP/IP headers (all loopback traffic in the step).
     pub wire_bytes_per_sample: Option<f64>,
@@ -93,7 +100,7 @@ pub struct FootprintRow {
 /// CPU share of the edge agent replaying 36 boards at 100 Hz.
 #[derive(Debug, Clone, Serialize)]
 pub struct EdgeRow {
-    pub batched: bool,
+    pub batch: Batch,
     /// How the co-located fusion process waits for shared-memory samples
     /// (`event`: the agent signals it per message; `spin`: it polls).
     pub fusion_wait: String,
@@ -115,6 +122,8 @@ pub struct BenchReport {
     pub machine: String,
     pub sample_bytes: usize,
     pub cycle_bytes_per_sample: f64,
+    /// Per sample inside a BusCycle of nine joints.
+    pub bus_bytes_per_sample: f64,
     pub models: Option<ModelTimings>,
     pub latency: Vec<LatencyRow>,
     pub throughput: Vec<ThroughputRow>,
@@ -151,6 +160,11 @@ impl BenchReport {
             "  in a 4-sample cycle    {:>6.1} B/sample",
             self.cycle_bytes_per_sample
         );
+        let _ = writeln!(
+            t,
+            "  in a 9-joint bus cycle {:>6.1} B/sample",
+            self.bus_bytes_per_sample
+        );
         if let Some(m) = &self.models {
             let _ = writeln!(
                 t,
@@ -179,8 +193,8 @@ impl BenchReport {
             for e in &self.edge {
                 let _ = writeln!(
                     t,
-                    "  {:<10} fusion {:<5} {:>6.2} % of a core ({:.0} samples/s)   target <= 2 %   {}",
-                    if e.batched { "batched" } else { "per sample" },
+                    "  per {:<7} fusion {:<5} {:>6.2} % of a core ({:.0} samples/s)   target <= 2 %   {}",
+                    e.batch.as_str(),
                     e.fusion_wait,
                     e.core_percent,
                     e.samples_per_s,
@@ -239,6 +253,25 @@ impl BenchReport {
         }
     }
 
+    /// How much CPU per sample at the reference rate grows across the
+    /// joint counts swept with `batch`: most over least costly (`None`
+    /// with fewer than two figures).
+    pub fn cost_growth(&self, batch: Batch) -> Option<f64> {
+        let costs: Vec<f64> = self
+            .throughput
+            .iter()
+            .filter(|r| r.batch == batch)
+            .filter_map(|r| r.fusion_cpu_us_per_sample_at_reference)
+            .collect();
+        if costs.len() < 2 {
+            return None;
+        }
+        let (lo, hi) = costs
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+        Some(hi / lo)
+    }
+
     fn throughput_table(&self, t: &mut String) {
         if self.throughput.is_empty() {
             return;
@@ -249,22 +282,29 @@ impl BenchReport {
         );
         let _ = writeln!(
             t,
-            "  {:>6} {:<8} {:>14} {:>16} {:>14} {:>18}",
-            "joints", "batch", "samples/s", "CPU µs/sample", "wire B/sample", "RSS MiB after"
+            "  {:>6} {:<8} {:>14} {:>16} {:>16} {:>14} {:>14}",
+            "joints",
+            "batch",
+            "samples/s",
+            "CPU µs/sample",
+            format!("at {}k/s", REFERENCE_RATE / 1e3),
+            "wire B/sample",
+            "RSS MiB after"
         );
+        let cell = |v: Option<f64>, digits: usize| {
+            v.map(|v| format!("{v:.digits$}"))
+                .unwrap_or_else(|| "-".into())
+        };
         for r in &self.throughput {
             let _ = writeln!(
                 t,
-                "  {:>6} {:<8} {:>14.0} {:>16} {:>14} {:>18.1}",
+                "  {:>6} {:<8} {:>14.0} {:>16} {:>16} {:>14} {:>14.1}",
                 r.joints,
-                if r.batched { "cycle" } else { "sample" },
+                r.batch.as_str(),
                 r.max_lossless_samples_per_s,
-                r.fusion_cpu_us_per_sample
-                    .map(|v| format!("{v:.2}"))
-                    .unwrap_or_else(|| "-".into()),
-                r.wire_bytes_per_sample
-                    .map(|v| format!("{v:.1}"))
-                    .unwrap_or_else(|| "-".into()),
+                cell(r.fusion_cpu_us_per_sample, 2),
+                cell(r.fusion_cpu_us_per_sample_at_reference, 2),
+                cell(r.wire_bytes_per_sample, 1),
                 r.fusion_rss_mib
             );
         }
@@ -278,23 +318,15 @@ impl BenchReport {
             "  best {best:.0} samples/s   target >= 1,000,000 samples/s   {}",
             verdict(best >= 1e6)
         );
-        for batched in [false, true] {
-            let costs: Vec<f64> = self
-                .throughput
-                .iter()
-                .filter(|r| r.batched == batched)
-                .filter_map(|r| r.fusion_cpu_us_per_sample)
-                .collect();
-            if costs.len() >= 2 {
-                let (lo, hi) = costs
-                    .iter()
-                    .fold((f64::MAX, 0.0f64), |(lo, hi), &c| (lo.min(c), hi.max(c)));
+        for batch in [Batch::Sample, Batch::Cycle, Batch::Bus] {
+            if let Some(growth) = self.cost_growth(batch) {
                 let _ = writeln!(
                     t,
-                    "  CPU per sample ({}) grows {:.2}x from fewest to most costly   target <= 2x   {}",
-                    if batched { "cycle" } else { "sample" },
-                    hi / lo,
-                    verdict(hi / lo <= 2.0)
+                    "  CPU per sample at {}k samples/s (per {}) grows {:.2}x from fewest to most costly joint count   target <= 2x   {}",
+                    REFERENCE_RATE / 1e3,
+                    batch.as_str(),
+                    growth,
+                    verdict(growth <= 2.0)
                 );
             }
         }
@@ -346,6 +378,7 @@ mod tests {
             machine: "test".into(),
             sample_bytes: 29,
             cycle_bytes_per_sample: 20.0,
+            bus_bytes_per_sample: 19.0,
             models: Some(ModelTimings {
                 joint_update_us: 0.2,
                 finger_update_us: 0.9,
@@ -376,5 +409,58 @@ mod tests {
             "{table}"
         );
         assert!(table.contains("p99 <= 100 µs MISSED"), "{table}");
+    }
+
+    fn row(joints: usize, batch: Batch, at_reference: Option<f64>) -> ThroughputRow {
+        ThroughputRow {
+            joints,
+            batch,
+            max_lossless_samples_per_s: 100_000.0 * joints as f64,
+            fusion_cpu_us_per_sample: Some(1.0),
+            fusion_cpu_us_per_sample_at_reference: at_reference,
+            wire_bytes_per_sample: None,
+            fusion_rss_mib: 30.0,
+            steps: vec![],
+        }
+    }
+
+    #[test]
+    fn cost_growth_compares_the_reference_rate_figures_of_one_batch_kind() {
+        let report = BenchReport {
+            machine: "test".into(),
+            sample_bytes: 31,
+            cycle_bytes_per_sample: 32.0,
+            bus_bytes_per_sample: 31.0,
+            models: None,
+            latency: vec![],
+            throughput: vec![
+                row(1, Batch::Sample, Some(4.0)),
+                row(1000, Batch::Sample, Some(10.0)),
+                row(1, Batch::Bus, Some(2.0)),
+                row(10, Batch::Bus, None),
+                row(1000, Batch::Bus, Some(3.0)),
+                row(1, Batch::Cycle, Some(2.0)),
+            ],
+            footprint: None,
+            edge: vec![],
+        };
+        assert_eq!(report.cost_growth(Batch::Sample), Some(2.5));
+        assert_eq!(
+            report.cost_growth(Batch::Bus),
+            Some(1.5),
+            "a lossy step is left out"
+        );
+        assert_eq!(
+            report.cost_growth(Batch::Cycle),
+            None,
+            "one figure is no growth"
+        );
+        let table = report.table();
+        assert!(table.contains("(per sample) grows 2.50x"), "{table}");
+        assert!(
+            table.contains("(per bus) grows 1.50x") && table.contains("target <= 2x   met"),
+            "{table}"
+        );
+        assert!(table.contains("best 100000000 samples/s"), "{table}");
     }
 }

@@ -1,6 +1,8 @@
 //! Throughput: the highest raw sample rate one fusion process takes with
-//! zero loss, for 1..1000 joints, per sample and batched per cycle; with
-//! the fusion process's CPU time per sample and its memory.
+//! zero loss, for 1..1000 joints, per sample, batched per joint cycle and
+//! batched per bus cycle; with the fusion process's CPU time per sample
+//! (at that rate, and at [`REFERENCE_RATE`] for every joint count alike)
+//! and its memory.
 //!
 //! Each step offers a rate for `--step` seconds over Zenoh (TCP loopback)
 //! and reads, from the fusion process's own health reports, how many
@@ -17,7 +19,7 @@ use std::time::{Duration, Instant};
 use softmesh_schema::{codec, keys, Health};
 use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
-use super::load::{offer, SetPublisher, ACTUATORS};
+use super::load::{offer, Batch, SetPublisher, ACTUATORS};
 use super::nodes::{core_share, free_port, loopback_bytes, Node, ZenohLink};
 use super::report::{FootprintRow, ThroughputRow};
 use super::{progress, Context};
@@ -30,13 +32,22 @@ const MAX_RATE: f64 = 8e6;
 const PUBLISHER_SHORTFALL: f64 = 0.9;
 /// Time after a step for the last samples to be counted.
 const SETTLE: Duration = Duration::from_millis(300);
+/// The rate every sweep starts at and doubles from [samples/s]: the first
+/// steps are the same for every joint count.
+const FIRST_RATE: f64 = 10_000.0;
+/// The rate at which CPU per sample is compared across joint counts
+/// [samples/s] (a step of every sweep: [`FIRST_RATE`] doubled three
+/// times): at one rate, so that how cost grows with joints is not mixed
+/// with how it falls with rate (wake-ups and transport batches amortised
+/// over more samples).
+pub const REFERENCE_RATE: f64 = 80_000.0;
 
-/// Sweeps every joint count, per sample and batched.
+/// Sweeps every joint count, per sample, per joint cycle and per bus cycle.
 pub fn sweep(ctx: &Context, joint_counts: &[usize]) -> Result<Vec<ThroughputRow>, ToolError> {
     let mut rows = Vec::new();
     for &joints in joint_counts {
-        for batched in [false, true] {
-            rows.push(highest_lossless_rate(ctx, joints, batched)?);
+        for batch in [Batch::Sample, Batch::Cycle, Batch::Bus] {
+            rows.push(highest_lossless_rate(ctx, joints, batch)?);
         }
     }
     Ok(rows)
@@ -147,7 +158,7 @@ struct FusionUnderLoad {
 }
 
 impl FusionUnderLoad {
-    fn start(ctx: &Context, joints: usize, batched: bool) -> Result<Self, ToolError> {
+    fn start(ctx: &Context, joints: usize, batch: Batch) -> Result<Self, ToolError> {
         let site = ctx.fresh_site();
         let port = free_port()?;
         let mut fusion = ctx.start_fusion(
@@ -160,7 +171,7 @@ impl FusionUnderLoad {
         fusion.wait_listening(port)?;
         let zenoh = ZenohTransport::open(&ZenohLink::peer_of(port).settings())?;
         let health = HealthWatch::start(&zenoh, &site)?;
-        let publisher = SetPublisher::new(&site, joints, Some(zenoh), None, batched)?;
+        let publisher = SetPublisher::new(&site, joints, Some(zenoh), None, batch)?;
         let mut under_load = Self {
             fusion,
             health,
@@ -227,15 +238,12 @@ impl FusionUnderLoad {
 fn highest_lossless_rate(
     ctx: &Context,
     joints: usize,
-    batched: bool,
+    batch: Batch,
 ) -> Result<ThroughputRow, ToolError> {
-    let label = format!(
-        "throughput {joints} joints {}",
-        if batched { "batched" } else { "per sample" }
-    );
-    let mut under_load = FusionUnderLoad::start(ctx, joints, batched)?;
+    let label = format!("throughput {joints} joints per {}", batch.as_str());
+    let mut under_load = FusionUnderLoad::start(ctx, joints, batch)?;
     let mut steps: Vec<Step> = Vec::new();
-    let mut rate = (100.0 * joints as f64).max(10_000.0);
+    let mut rate = FIRST_RATE;
     let mut bad: Option<f64> = None;
     let mut good: Option<f64> = None;
     for _ in 0..20 {
@@ -264,12 +272,16 @@ fn highest_lossless_rate(
         .iter()
         .filter(|s| s.lossless)
         .max_by(|a, b| a.achieved.total_cmp(&b.achieved));
+    let reference = steps
+        .iter()
+        .find(|s| s.target == REFERENCE_RATE && s.lossless);
     let usage = under_load.fusion.usage();
     Ok(ThroughputRow {
         joints,
-        batched,
+        batch,
         max_lossless_samples_per_s: best.map_or(0.0, |s| s.achieved),
         fusion_cpu_us_per_sample: best.map(|s| s.cpu_us_per_sample),
+        fusion_cpu_us_per_sample_at_reference: reference.map(|s| s.cpu_us_per_sample),
         wire_bytes_per_sample: best.and_then(|s| s.wire_bytes_per_sample),
         fusion_rss_mib: usage.rss_bytes as f64 / (1024.0 * 1024.0),
         steps: steps
@@ -286,7 +298,7 @@ pub fn realistic_footprint(ctx: &Context, joints: usize) -> Result<FootprintRow,
         "fusion footprint: {joints} joints x 4 actuators x 100 Hz for {} s",
         FOOTPRINT_RUN.as_secs()
     ));
-    let mut under_load = FusionUnderLoad::start(ctx, joints, false)?;
+    let mut under_load = FusionUnderLoad::start(ctx, joints, Batch::Sample)?;
     let rate = (joints * ACTUATORS) as f64 * 100.0;
     let start = Instant::now();
     let usage_before = under_load.fusion.usage();
