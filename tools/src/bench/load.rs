@@ -163,19 +163,37 @@ impl SetPublisher {
             cycle,
         });
         let last_of_bus = (joint + 1) % BUS_JOINTS == 0 || joint + 1 == self.joints();
-        if !last_of_bus {
-            return 0;
+        if last_of_bus {
+            self.flush_bus(joint / BUS_JOINTS)
+        } else {
+            0
         }
-        let bus = BusCycle {
+    }
+
+    /// Publishes the bus being filled, if any (at the end of an offer, so
+    /// every sample counted as sent has been). Returns the samples that
+    /// could not be published.
+    pub fn flush(&mut self) -> u64 {
+        match self.pending_bus.first() {
+            Some(first) => {
+                let joint = self.devices.iter().position(|d| *d == first.device);
+                self.flush_bus(joint.unwrap_or(0) / BUS_JOINTS)
+            }
+            None => 0,
+        }
+    }
+
+    fn flush_bus(&mut self, bus: usize) -> u64 {
+        let cycle = BusCycle {
             devices: std::mem::take(&mut self.pending_bus),
         };
         let published = self
             .output
-            .publish(&self.bus_keys[joint / BUS_JOINTS], &bus, self.fanout);
+            .publish(&self.bus_keys[bus], &cycle, self.fanout);
         if published.is_ok() {
             0
         } else {
-            bus.sample_count() as u64
+            cycle.sample_count() as u64
         }
     }
 
@@ -214,6 +232,7 @@ pub fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> (u6
         }
         sleep_until(start + Duration::from_secs_f64(sets as f64 * interval));
     }
+    publisher.flush();
     (sets, start.elapsed())
 }
 
@@ -584,6 +603,17 @@ mod tests {
         let first = devices(&mut subscribers[0]);
         assert_eq!(first, (1..=9).map(|j| format!("j{j}")).collect::<Vec<_>>());
         assert_eq!(devices(&mut subscribers[1]), ["j10", "j11"]);
+        // A bus left part-filled goes out on flush, once.
+        publisher.publish_set(0);
+        publisher.publish_set(1);
+        assert!(subscribers[0].try_recv().unwrap().is_none());
+        assert_eq!(publisher.flush(), 0);
+        assert_eq!(devices(&mut subscribers[0]), ["j1", "j2"]);
+        assert_eq!(publisher.flush(), 0);
+        assert!(
+            subscribers[0].try_recv().unwrap().is_none(),
+            "nothing left to flush"
+        );
         assert!(bus_cycle_bytes() > BUS_JOINTS * cycle_bytes() / 2);
     }
 
