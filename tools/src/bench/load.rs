@@ -162,7 +162,7 @@ impl SetPublisher {
             device: self.devices[joint].clone(),
             cycle,
         });
-        let last_of_bus = (joint + 1) % BUS_JOINTS == 0 || joint + 1 == self.joints();
+        let last_of_bus = (joint + 1).is_multiple_of(BUS_JOINTS) || joint + 1 == self.joints();
         if last_of_bus {
             self.flush_bus(joint / BUS_JOINTS)
         } else {

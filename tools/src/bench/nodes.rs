@@ -131,8 +131,15 @@ pub struct ProcessUsage {
 
 impl ProcessUsage {
     /// Reads the usage of `pid`; zeros for what cannot be read.
+    ///
+    /// CPU time is the nanosecond `schedstat` of every live thread plus
+    /// the time of threads that have exited, which only the process's
+    /// tick counters keep (`/proc/<pid>/stat` minus its live threads',
+    /// in 10 ms ticks): a sum over live threads alone falls when a thread
+    /// exits.
     pub fn of(pid: u32) -> Self {
         let mut usage = Self::default();
+        let mut live_ticks = 0u64;
         if let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) {
             for task in tasks.flatten() {
                 let stat =
@@ -142,8 +149,11 @@ impl ProcessUsage {
                     .next()
                     .and_then(|n| n.parse::<u64>().ok())
                     .unwrap_or(0);
+                live_ticks += cpu_ticks(&task.path().join("stat"));
             }
         }
+        let all_ticks = cpu_ticks(Path::new(&format!("/proc/{pid}/stat")));
+        usage.cpu_ns += all_ticks.saturating_sub(live_ticks) * NS_PER_TICK;
         let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
         usage.rss_bytes = status_kib(&status, "VmRSS:") * 1024;
         usage.peak_rss_bytes = status_kib(&status, "VmHWM:") * 1024;
@@ -155,6 +165,26 @@ impl ProcessUsage {
     pub fn own() -> Self {
         Self::of(std::process::id())
     }
+}
+
+/// Nanoseconds per tick of `/proc/*/stat` (USER_HZ, 100 on Linux).
+const NS_PER_TICK: u64 = 10_000_000;
+
+/// User plus system ticks of a `/proc/.../stat` file (fields 14 and 15,
+/// counted after the parenthesised command name); 0 when unreadable.
+fn cpu_ticks(stat: &Path) -> u64 {
+    let text = std::fs::read_to_string(stat).unwrap_or_default();
+    let Some((_, after_name)) = text.rsplit_once(')') else {
+        return 0;
+    };
+    let fields: Vec<&str> = after_name.split_whitespace().collect();
+    let field = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<u64>().ok())
+            .unwrap_or(0)
+    };
+    field(11) + field(12)
 }
 
 fn status_kib(status: &str, field: &str) -> u64 {
@@ -323,6 +353,26 @@ pub fn fusion_config(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cpu_time_of_exited_threads_still_counts() {
+        let before = ProcessUsage::own();
+        std::thread::spawn(|| {
+            let start = Instant::now();
+            let mut x = 0u64;
+            while start.elapsed() < Duration::from_millis(200) {
+                x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(1));
+            }
+        })
+        .join()
+        .unwrap();
+        let after = ProcessUsage::own();
+        // 200 ms spun by a thread that is gone; ticks are 10 ms.
+        assert!(
+            after.cpu_ns >= before.cpu_ns + 150_000_000,
+            "{before:?} {after:?}"
+        );
+    }
 
     #[test]
     fn own_usage_reads_cpu_and_memory_from_proc() {
