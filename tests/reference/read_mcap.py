@@ -118,6 +118,12 @@ def check_message(schema, channel, message, problems):
         if decoded.get("schema") != schema.name:
             problems.append(f"{where}: schema field {decoded.get('schema')!r} != {schema.name!r}")
         stamp = decoded.get("stamp")
+        devices = decoded.get("devices")
+        if stamp is None and isinstance(devices, list) and devices:
+            # A BusCycle has none either: its time is its first device's
+            # first entry's.
+            first_device = devices[0] if isinstance(devices[0], dict) else {}
+            decoded = first_device.get("cycle") or {}
         samples = decoded.get("samples")
         if stamp is None and isinstance(samples, list) and samples:
             # An ActuatorCycle has no stamp of its own: its time is its
