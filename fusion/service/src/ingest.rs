@@ -1,7 +1,8 @@
 //! Where raw samples come from: one subscription per configured device,
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
-//! and go. Every iceoryx2 subscription runs on its own thread (or, with
+//! and go (the tokens are kept by a liveliness subscriber, so re-deciding
+//! never waits on the network). Every iceoryx2 subscription runs on its own thread (or, with
 //! `ingest_wait = "spin"`, is polled by the fusion loop itself); Zenoh
 //! subscriptions (one for the whole site while every device is on Zenoh,
 //! else one per Zenoh device) forward from Zenoh's receiving thread. All go
@@ -30,8 +31,8 @@ use softmesh_transport::shm::IceoryxTransport;
 use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
 use tracing::{info, warn};
-use zenoh::Wait;
 
+use crate::agents::AgentDirectory;
 use crate::config::{IngestTransport, IngestWait};
 
 /// The transport a sample came in on.
@@ -86,6 +87,8 @@ const POLL_BURST: usize = 256;
 
 /// The subscriptions of the fusion process.
 pub struct IngestRouter {
+    /// The site's agents (not watched with `ingest = "zenoh"`).
+    agents: Option<AgentDirectory>,
     /// iceoryx2 subscriptions to co-located agents' `bus/<node>` keys.
     bus_nodes: BTreeMap<String, Arc<AtomicBool>>,
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
@@ -133,8 +136,13 @@ impl IngestRouter {
         shm: Option<Arc<IceoryxTransport>>,
         devices: Vec<DeviceStreams>,
         tx: SyncSender<Inbound>,
-    ) -> Self {
-        Self {
+    ) -> Result<Self, TransportError> {
+        let agents = match mode {
+            IngestTransport::Zenoh => None,
+            _ => Some(AgentDirectory::watch(&zenoh, site)?),
+        };
+        Ok(Self {
+            agents,
             bus_nodes: BTreeMap::new(),
             zenoh_bus: None,
             site: site.to_owned(),
@@ -150,7 +158,7 @@ impl IngestRouter {
             overflow: Arc::new(AtomicU64::new(0)),
             zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
             zenoh_layout: ZenohLayout::None,
-        }
+        })
     }
 
     /// Zenoh samples dropped so far because the ingest queue was full.
@@ -158,34 +166,10 @@ impl IngestRouter {
         self.overflow.load(Ordering::Relaxed)
     }
 
-    /// The liveliness tokens of the site's agents: `(host, node, device)`.
+    /// The liveliness tokens of the site's agents, as last heard (empty
+    /// with `ingest = "zenoh"`, which needs none).
     fn agent_tokens(&self) -> Vec<keys::AliveToken> {
-        let Ok(selector) = keys::alive_all(&self.site) else {
-            return Vec::new();
-        };
-        let replies = match self
-            .zenoh
-            .session()
-            .liveliness()
-            .get(selector.as_str().to_owned())
-            .timeout(Duration::from_millis(300))
-            .wait()
-        {
-            Ok(replies) => replies,
-            Err(e) => {
-                warn!(error = %e, "liveliness query failed; keeping routes");
-                return Vec::new();
-            }
-        };
-        let mut tokens = Vec::new();
-        while let Ok(reply) = replies.recv() {
-            if let Ok(sample) = reply.result() {
-                if let Ok(token) = keys::parse_alive(sample.key_expr().as_str()) {
-                    tokens.push(token);
-                }
-            }
-        }
-        tokens
+        self.agents.as_ref().map_or_else(Vec::new, AgentDirectory::tokens)
     }
 
     fn wanted_route(&self, device: &str, local: &BTreeSet<String>) -> Route {
@@ -201,11 +185,7 @@ impl IngestRouter {
 
     /// Makes every device's subscription match where its agent is now.
     pub fn reconcile(&mut self) -> Result<(), TransportError> {
-        let tokens = if self.mode == IngestTransport::Zenoh {
-            Vec::new()
-        } else {
-            self.agent_tokens()
-        };
+        let tokens = self.agent_tokens();
         let local: BTreeSet<String> = tokens
             .iter()
             .filter(|t| t.host == self.host)

@@ -3,6 +3,7 @@
 //! [`softmesh_fusion::engine::FusionEngine`], publishes the fused keys on
 //! Zenoh and iceoryx2, answers state queries and reports its health.
 
+mod agents;
 pub mod cli;
 pub mod config;
 mod health;
@@ -97,7 +98,7 @@ pub fn run(
         shm.clone(),
         input_streams(&config),
         tx,
-    );
+    )?;
     router.reconcile()?;
     let shm_output = if config.publish_iceoryx2 {
         IceoryxTransport::open(ShmLimits::default()).ok()
