@@ -68,7 +68,7 @@ pub enum Command {
     /// sit beside this one: cargo build --release --bins) over iceoryx2
     /// (receivers waiting for events, then spinning), Zenoh peer to peer and
     /// a Zenoh router on loopback, and prints every figure with its target.
-    /// About five minutes with the defaults on a 2-core machine.
+    /// About seven minutes with the defaults on a 2-core machine.
     ///
     /// Example: target/release/softmesh bench --json > bench.json
     Bench(crate::bench::BenchArgs),
