@@ -129,20 +129,8 @@ pub(super) fn publish_bus_cycle(
     bus: &BusCycle,
 ) {
     let published = output.publish(key, bus, fanout);
-    let mut stream = String::new();
     for DeviceCycle { device, cycle } in &bus.devices {
-        for entry in &cycle.samples {
-            stream.clear();
-            stream.push_str(device);
-            stream.push('/');
-            stream.push_str(&entry.sensor);
-            if published.is_ok() {
-                tracker.record_sample(&stream);
-                summary.samples += 1;
-            } else {
-                tracker.record_unpublished(&stream);
-            }
-        }
+        super::cycles::count_entries(tracker, summary, device, cycle, published.is_ok());
     }
     match published {
         Ok(()) => {

@@ -183,21 +183,37 @@ pub(super) fn publish_cycles(
     for ReadyCycle { device, cycle } in ready.drain(..) {
         let key = keys::raw_cycle(output.site(), &device)?;
         let published = output.publish(&key, &cycle, fanout);
-        for entry in &cycle.samples {
-            let stream = format!("{device}/{}", entry.sensor);
-            if published.is_ok() {
-                tracker.record_sample(&stream);
-                summary.samples += 1;
-            } else {
-                tracker.record_unpublished(&stream);
-            }
-        }
+        count_entries(tracker, summary, &device, &cycle, published.is_ok());
         match published {
             Ok(()) => summary.cycles += 1,
             Err(e) => warn!(%key, error = %e, "cycle not published"),
         }
     }
     Ok(())
+}
+
+/// Counts every entry of `device`'s `cycle` in health as one sample of its
+/// stream, published or not.
+pub(super) fn count_entries(
+    tracker: &mut HealthTracker,
+    summary: &mut AgentSummary,
+    device: &str,
+    cycle: &ActuatorCycle,
+    published: bool,
+) {
+    let mut stream = String::with_capacity(device.len() + 8);
+    for entry in &cycle.samples {
+        stream.clear();
+        stream.push_str(device);
+        stream.push('/');
+        stream.push_str(&entry.sensor);
+        if published {
+            tracker.record_sample(&stream);
+            summary.samples += 1;
+        } else {
+            tracker.record_unpublished(&stream);
+        }
+    }
 }
 
 #[cfg(test)]

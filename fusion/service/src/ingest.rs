@@ -169,7 +169,9 @@ impl IngestRouter {
     /// The liveliness tokens of the site's agents, as last heard (empty
     /// with `ingest = "zenoh"`, which needs none).
     fn agent_tokens(&self) -> Vec<keys::AliveToken> {
-        self.agents.as_ref().map_or_else(Vec::new, AgentDirectory::tokens)
+        self.agents
+            .as_ref()
+            .map_or_else(Vec::new, AgentDirectory::tokens)
     }
 
     fn wanted_route(&self, device: &str, local: &BTreeSet<String>) -> Route {
