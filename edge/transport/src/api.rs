@@ -45,6 +45,11 @@ pub trait Publisher: Send + Sync {
     /// Publishes one payload. Never blocks on slow subscribers: a full
     /// subscriber queue drops the oldest data of that subscriber.
     fn publish(&self, payload: &[u8]) -> Result<(), TransportError>;
+    /// Like [`Publisher::publish`], for a payload the caller gives away:
+    /// transports that send owned buffers take it without a copy.
+    fn publish_owned(&self, payload: Vec<u8>) -> Result<(), TransportError> {
+        self.publish(&payload)
+    }
     /// The key this publisher sends on.
     fn key(&self) -> &str;
 }

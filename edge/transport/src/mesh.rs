@@ -89,7 +89,7 @@ impl MeshOutput {
             key: key.as_str().to_owned(),
             source,
         })?;
-        self.publish_encoded(key, M::KIND, &bytes, fanout)
+        self.publish_owned(key, M::KIND, bytes, fanout)
     }
 
     /// Like [`MeshOutput::publish`] for a message whose type is known only
@@ -104,7 +104,24 @@ impl MeshOutput {
             key: key.as_str().to_owned(),
             source,
         })?;
-        self.publish_encoded(key, message.kind(), &bytes, fanout)
+        self.publish_owned(key, message.kind(), bytes, fanout)
+    }
+
+    /// Like [`MeshOutput::publish_encoded`], giving the bytes away: Zenoh
+    /// sends them without a copy.
+    fn publish_owned(
+        &mut self,
+        key: &KeyExpr,
+        kind: MessageKind,
+        bytes: Vec<u8>,
+        fanout: Fanout,
+    ) -> Result<(), MeshError> {
+        let publishers = self.publishers_for(key, kind, fanout)?;
+        let shm = publishers.shm.as_ref().map(|p| p.publish(&bytes));
+        let zenoh = publishers.zenoh.as_ref().map(|p| p.publish_owned(bytes));
+        shm.unwrap_or(Ok(()))?;
+        zenoh.unwrap_or(Ok(()))?;
+        Ok(())
     }
 
     /// Publishes already-encoded bytes of a message of `kind`.

@@ -253,8 +253,13 @@ fn declare_err(role: &'static str, key: &KeyExpr, e: impl std::fmt::Display) -> 
 
 impl Publisher for ZenohPublisher {
     fn publish(&self, payload: &[u8]) -> Result<(), TransportError> {
+        self.publish_owned(payload.to_vec())
+    }
+
+    /// The buffer becomes Zenoh's payload as it is (no copy).
+    fn publish_owned(&self, payload: Vec<u8>) -> Result<(), TransportError> {
         self.publisher
-            .put(payload.to_vec())
+            .put(payload)
             .wait()
             .map_err(|e| TransportError::Publish {
                 transport: NAME,

@@ -156,6 +156,25 @@ fn delivers_every_message_in_order_with_identical_bytes<H: Harness>() {
     }
 }
 
+fn owned_and_borrowed_payloads_arrive_alike<H: Harness>() {
+    let (a, b) = H::pair();
+    let key = unique_key("owned");
+    let publisher = a.publisher(&key, "test").unwrap();
+    let mut subscriber = b.subscriber(&key).unwrap();
+    wait_until_connected(&publisher, &mut subscriber);
+    for i in 0..100 {
+        if i % 2 == 0 {
+            publisher.publish_owned(message(i)).unwrap();
+        } else {
+            publisher.publish(&message(i)).unwrap();
+        }
+    }
+    let got = collect(&mut subscriber, 100);
+    let payloads: Vec<Vec<u8>> = got.into_iter().map(|e| e.payload).collect();
+    let sent: Vec<Vec<u8>> = (0..100).map(message).collect();
+    assert_eq!(payloads, sent, "{}", a.name());
+}
+
 fn subscriber_sees_only_its_own_key<H: Harness>() {
     let (a, b) = H::pair();
     let (mine, other) = (unique_key("mine"), unique_key("other"));
@@ -226,6 +245,10 @@ macro_rules! conformance {
             #[test]
             fn delivers_every_message_in_order_with_identical_bytes() {
                 super::delivers_every_message_in_order_with_identical_bytes::<$harness>();
+            }
+            #[test]
+            fn owned_and_borrowed_payloads_arrive_alike() {
+                super::owned_and_borrowed_payloads_arrive_alike::<$harness>();
             }
             #[test]
             fn subscriber_sees_only_its_own_key() {

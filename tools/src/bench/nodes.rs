@@ -328,6 +328,12 @@ impl ZenohLink {
     }
 }
 
+/// Health period of the benchmark's fusion processes [ms]: the
+/// throughput part reads its accepted counts from these reports, so it
+/// bounds how long after a step a backlog may still drain
+/// (see `throughput::SETTLE`).
+pub const HEALTH_PERIOD_MS: u64 = 50;
+
 /// The fusion config of a benchmark: `joints` joints j1.. with actuators a1..a4.
 pub fn fusion_config(
     site: &str,
@@ -337,7 +343,7 @@ pub fn fusion_config(
     link: &ZenohLink,
 ) -> String {
     let mut text = format!(
-        "node = \"bench-fusion\"\nhealth_period_ms = 200\ningest = {ingest:?}\n\
+        "node = \"bench-fusion\"\nhealth_period_ms = {HEALTH_PERIOD_MS}\ningest = {ingest:?}\n\
          ingest_wait = {ingest_wait:?}\npublish_iceoryx2 = {publish_iceoryx2}\n\n{}\n[engine]\nsite = {site:?}\n",
         link.toml()
     );

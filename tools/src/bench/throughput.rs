@@ -6,7 +6,7 @@
 //!
 //! Each step offers a rate for `--step` seconds over Zenoh (TCP loopback)
 //! and reads, from the fusion process's own health reports, how many
-//! samples its engine accepted. A step is lossless when every sample
+//! samples its engine accepted by 50–100 ms after the step ([`SETTLE`]). A step is lossless when every sample
 //! offered was accepted; the rate doubles until one is not (or the
 //! publisher cannot offer more), then the gap is bisected twice. Queues
 //! are bounded (Zenoh subscriber ring of 4096 per device, ingest channel of
@@ -30,8 +30,13 @@ const MAX_RATE: f64 = 8e6;
 /// A step whose publisher reached less than this share of its target
 /// rate ends the sweep: the benchmark's publisher, not fusion, is the limit.
 const PUBLISHER_SHORTFALL: f64 = 0.9;
-/// Time after a step for the last samples to be counted.
-const SETTLE: Duration = Duration::from_millis(300);
+/// Time after a step for the samples still in flight to be counted. The
+/// step's count is the first health report after it (reports every
+/// [`super::nodes::HEALTH_PERIOD_MS`]), so every sample must have been
+/// ingested within 50–100 ms of the step's end: a backlog the fusion
+/// process drains more slowly than that counts as loss, however large the
+/// ingest queue (65 536 messages hold 2.4 M samples in bus cycles).
+const SETTLE: Duration = Duration::from_millis(50);
 /// The rate every sweep starts at and doubles from [samples/s]: the first
 /// steps are the same for every joint count.
 const FIRST_RATE: f64 = 10_000.0;
