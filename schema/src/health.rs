@@ -95,6 +95,13 @@ pub struct Health {
 }
 
 bounded_field!(streams, "streams", MAX_STREAMS);
+
+impl Health {
+    /// The counters of the stream named `name`, if the report has it.
+    pub fn stream(&self, name: &str) -> Option<&StreamHealth> {
+        self.streams.iter().find(|s| s.name == name)
+    }
+}
 bounded_field!(buses, "buses", MAX_BUSES);
 
 impl Validate for Health {
@@ -105,5 +112,31 @@ impl Validate for Health {
         each("streams", &self.streams, StreamHealth::validate)?;
         len_within("buses", self.buses.len(), 0, MAX_BUSES)?;
         each("buses", &self.buses, BusHealth::validate)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ids::SourceId;
+
+    #[test]
+    fn stream_finds_a_stream_by_its_exact_name() {
+        let stream = |name: &str, good| StreamHealth {
+            name: name.into(),
+            rate_hz: 1.0,
+            good,
+            bad: 0,
+        };
+        let health = Health {
+            stamp: Stamp::new(SourceId::new("fusion").unwrap(), 1, 1),
+            node: "fusion".into(),
+            uptime_s: 1.0,
+            streams: vec![stream("in.all", 7), stream("in.j1/a1", 3)],
+            buses: vec![],
+        };
+        assert_eq!(health.stream("in.j1/a1").map(|s| s.good), Some(3));
+        assert_eq!(health.stream("in.all").map(|s| s.good), Some(7));
+        assert!(health.stream("in.j1").is_none());
     }
 }

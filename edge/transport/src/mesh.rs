@@ -107,8 +107,8 @@ impl MeshOutput {
         self.publish_owned(key, message.kind(), bytes, fanout)
     }
 
-    /// Like [`MeshOutput::publish_encoded`], giving the bytes away: Zenoh
-    /// sends them without a copy.
+    /// Publishes the encoded bytes of a message of `kind`, giving them
+    /// away: Zenoh sends them as they are, without a copy.
     fn publish_owned(
         &mut self,
         key: &KeyExpr,
@@ -117,27 +117,11 @@ impl MeshOutput {
         fanout: Fanout,
     ) -> Result<(), MeshError> {
         let publishers = self.publishers_for(key, kind, fanout)?;
-        let shm = publishers.shm.as_ref().map(|p| p.publish(&bytes));
-        let zenoh = publishers.zenoh.as_ref().map(|p| p.publish_owned(bytes));
-        shm.unwrap_or(Ok(()))?;
-        zenoh.unwrap_or(Ok(()))?;
-        Ok(())
-    }
-
-    /// Publishes already-encoded bytes of a message of `kind`.
-    pub fn publish_encoded(
-        &mut self,
-        key: &KeyExpr,
-        kind: MessageKind,
-        bytes: &[u8],
-        fanout: Fanout,
-    ) -> Result<(), MeshError> {
-        let publishers = self.publishers_for(key, kind, fanout)?;
         // Shared memory first: its co-located consumers are the ones that
         // close fast loops. A failure on one transport does not keep the
         // message from the other; the first failure is returned.
-        let shm = publishers.shm.as_ref().map(|p| p.publish(bytes));
-        let zenoh = publishers.zenoh.as_ref().map(|p| p.publish(bytes));
+        let shm = publishers.shm.as_ref().map(|p| p.publish(&bytes));
+        let zenoh = publishers.zenoh.as_ref().map(|p| p.publish_owned(bytes));
         shm.unwrap_or(Ok(()))?;
         zenoh.unwrap_or(Ok(()))?;
         Ok(())

@@ -2,8 +2,9 @@
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
 //! and go (the tokens are kept by a liveliness subscriber, so re-deciding
-//! never waits on the network). Every iceoryx2 subscription runs on its own thread (or, with
-//! `ingest_wait = "spin"`, is polled by the fusion loop itself); Zenoh
+//! never waits on the network). Every iceoryx2 subscription runs on its
+//! own thread (or, with `ingest_wait = "spin"`, is polled by the fusion
+//! loop itself); Zenoh
 //! subscriptions (one for the whole site while every device is on Zenoh,
 //! else one per Zenoh device) forward from Zenoh's receiving thread. All go
 //! into one bounded channel (Zenoh samples that find it full are dropped
@@ -11,7 +12,7 @@
 //! subscriptions include its `raw/<device>/cycle` key, where agents that
 //! batch per joint publish one ActuatorCycle per bus cycle.
 //!
-//! Agents that batch per bus (`batch = "bus"`) publish one BusCycle per bus
+//! Agents that batch per bus (`batch_bus = true`) publish one BusCycle per bus
 //! cycle on `bus/<node>`, holding several devices. Its route is chosen per
 //! agent: iceoryx2 from every co-located agent (known from its liveliness
 //! tokens) serving a device routed over iceoryx2, and one Zenoh
@@ -230,13 +231,7 @@ impl IngestRouter {
             let (tx, overflow) = (self.tx.clone(), self.overflow.clone());
             let key = key_of(keys::bus_all(&self.site))?;
             self.zenoh_bus = Some(self.zenoh.subscribe_with(&key, move |envelope| {
-                let inbound = Inbound {
-                    envelope,
-                    route: Route::Zenoh,
-                };
-                if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
-                    overflow.fetch_add(1, Ordering::Relaxed);
-                }
+                enqueue_zenoh(&tx, &overflow, envelope)
             })?);
         }
         let wanted: BTreeSet<String> = tokens
@@ -377,15 +372,8 @@ impl IngestRouter {
                 .key
                 .strip_prefix(&prefix)
                 .and_then(|rest| rest.split('/').next());
-            if !device.is_some_and(|d| read(&devices).contains(d)) {
-                return;
-            }
-            let inbound = Inbound {
-                envelope,
-                route: Route::Zenoh,
-            };
-            if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
-                overflow.fetch_add(1, Ordering::Relaxed);
+            if device.is_some_and(|d| read(&devices).contains(d)) {
+                enqueue_zenoh(&tx, &overflow, envelope);
             }
         })
     }
@@ -440,6 +428,18 @@ impl IngestRouter {
         self.zenoh_bus = None;
         self.zenoh_layout = ZenohLayout::None;
         write(&self.zenoh_devices).clear();
+    }
+}
+
+/// Hands a Zenoh sample to the fusion loop from Zenoh's receiving thread,
+/// never blocking it: a full queue drops the sample and counts it.
+fn enqueue_zenoh(tx: &SyncSender<Inbound>, overflow: &AtomicU64, envelope: Envelope) {
+    let inbound = Inbound {
+        envelope,
+        route: Route::Zenoh,
+    };
+    if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
+        overflow.fetch_add(1, Ordering::Relaxed);
     }
 }
 

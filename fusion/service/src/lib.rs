@@ -282,20 +282,13 @@ fn ingest(
         (ParsedKey::RawCycle { device, .. }, MessageKind::ActuatorCycle) => {
             let cycle: ActuatorCycle =
                 codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
-            for entry in &cycle.samples {
-                clock.observe(envelope.received_ns, entry.sample.stamp.timestamp_ns);
-                engine.ingest_actuator(&device, &entry.sensor, &entry.sample);
-            }
+            ingest_cycle(engine, clock, envelope.received_ns, &device, &cycle);
         }
         (ParsedKey::BusCycle { .. }, MessageKind::BusCycle) => {
             let bus: BusCycle = codec::decode(&envelope.payload).map_err(|e| e.to_string())?;
             for DeviceCycle { device, cycle } in &bus.devices {
-                if !takes(device, inbound.route) {
-                    continue;
-                }
-                for entry in &cycle.samples {
-                    clock.observe(envelope.received_ns, entry.sample.stamp.timestamp_ns);
-                    engine.ingest_actuator(device, &entry.sensor, &entry.sample);
+                if takes(device, inbound.route) {
+                    ingest_cycle(engine, clock, envelope.received_ns, device, cycle);
                 }
             }
         }
@@ -309,6 +302,21 @@ fn ingest(
         (other, _) => return Err(format!("not a raw key: {other:?}")),
     }
     Ok(())
+}
+
+/// Ingests every entry of `device`'s cycle as the sample of
+/// `<device>/<entry.sensor>`, the clock observing each entry's stamp.
+fn ingest_cycle(
+    engine: &mut FusionEngine,
+    clock: &mut SourceClock,
+    received_ns: u64,
+    device: &str,
+    cycle: &ActuatorCycle,
+) {
+    for entry in &cycle.samples {
+        clock.observe(received_ns, entry.sample.stamp.timestamp_ns);
+        engine.ingest_actuator(device, &entry.sensor, &entry.sample);
+    }
 }
 
 fn publish(

@@ -71,13 +71,7 @@ fn ingest_routes(observer: &ZenohTransport, site: &str) -> (u64, u64) {
     eventually(Duration::from_secs(10), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
-        let count = |name: &str| {
-            report
-                .streams
-                .iter()
-                .find(|s| s.name == name)
-                .map_or(0, |s| s.good)
-        };
+        let count = |name: &str| report.stream(name).map_or(0, |s| s.good);
         let routes = (count("ingest.iceoryx2"), count("ingest.zenoh"));
         (routes.0 + routes.1 > 0).then_some(routes)
     })

@@ -70,13 +70,7 @@ fn ingests_over_iceoryx2(ingest_wait: &str) {
     let routes = eventually(Duration::from_secs(10), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
-        let count = |name: &str| {
-            report
-                .streams
-                .iter()
-                .find(|s| s.name == name)
-                .map(|s| s.good)
-        };
+        let count = |name: &str| report.stream(name).map(|s| s.good);
         match count("ingest.iceoryx2") {
             Some(n) if n > 0 => Some((n, count("ingest.zenoh").unwrap_or(0))),
             _ => None,

@@ -62,8 +62,9 @@ pub struct SetPublisher {
     bus_keys: Vec<KeyExpr>,
     /// Device names `j1`.. (bus cycles name them).
     devices: Vec<String>,
-    /// The joint cycles of the bus being filled.
+    /// The joint cycles of the bus being filled, and which bus it is.
     pending_bus: Vec<DeviceCycle>,
+    pending_bus_index: usize,
     /// Per joint and actuator, as the CAN decoder names boards (`ospj-<node>`).
     sources: Vec<[SourceId; ACTUATORS]>,
     /// Per joint: sets published so far.
@@ -111,6 +112,7 @@ impl SetPublisher {
             bus_keys,
             devices: (1..=joints).map(|j| format!("j{j}")).collect(),
             pending_bus: Vec::with_capacity(BUS_JOINTS),
+            pending_bus_index: 0,
             sources,
             sequences: vec![0; joints],
             batch,
@@ -158,38 +160,32 @@ impl SetPublisher {
     /// joint. Returns the samples that could not be published.
     fn add_to_bus(&mut self, joint: usize, stamp_ns: u64) -> u64 {
         let cycle = cycle_of((0..ACTUATORS).map(|a| self.sample(joint, a, stamp_ns)));
+        self.pending_bus_index = joint / BUS_JOINTS;
         self.pending_bus.push(DeviceCycle {
             device: self.devices[joint].clone(),
             cycle,
         });
         let last_of_bus = (joint + 1).is_multiple_of(BUS_JOINTS) || joint + 1 == self.joints();
         if last_of_bus {
-            self.flush_bus(joint / BUS_JOINTS)
+            self.flush()
         } else {
             0
         }
     }
 
-    /// Publishes the bus being filled, if any (at the end of an offer, so
-    /// every sample counted as sent has been). Returns the samples that
-    /// could not be published.
+    /// Publishes the bus being filled, if any (with its last joint, and at
+    /// the end of an offer so every sample counted as sent has been).
+    /// Returns the samples that could not be published.
     pub fn flush(&mut self) -> u64 {
-        match self.pending_bus.first() {
-            Some(first) => {
-                let joint = self.devices.iter().position(|d| *d == first.device);
-                self.flush_bus(joint.unwrap_or(0) / BUS_JOINTS)
-            }
-            None => 0,
+        if self.pending_bus.is_empty() {
+            return 0;
         }
-    }
-
-    fn flush_bus(&mut self, bus: usize) -> u64 {
         let cycle = BusCycle {
             devices: std::mem::take(&mut self.pending_bus),
         };
-        let published = self
-            .output
-            .publish(&self.bus_keys[bus], &cycle, self.fanout);
+        let published =
+            self.output
+                .publish(&self.bus_keys[self.pending_bus_index], &cycle, self.fanout);
         if published.is_ok() {
             0
         } else {

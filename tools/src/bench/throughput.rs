@@ -66,16 +66,9 @@ struct Counters {
 }
 
 fn counters(health: &Health) -> Counters {
-    let good = |name: &str| {
-        health
-            .streams
-            .iter()
-            .find(|s| s.name == name)
-            .map_or(0, |s| s.good)
-    };
     Counters {
         at_ns: health.stamp.timestamp_ns,
-        accepted: good("in.all"),
+        accepted: health.stream("in.all").map_or(0, |s| s.good),
     }
 }
 
