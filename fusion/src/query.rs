@@ -73,8 +73,10 @@ fn parse_time(value: &str, now_ns: u64) -> Result<u64, QueryError> {
         return Err(bad());
     }
     if seconds < 0.0 {
-        let ago = (-seconds * 1e9).min(now_ns as f64) as u64;
-        Ok(now_ns - ago)
+        // `as u64` saturates, and `now_ns as f64` may round above now_ns:
+        // the subtraction saturates too, so no `at` can wrap past zero.
+        let ago = (-seconds * 1e9) as u64;
+        Ok(now_ns.saturating_sub(ago))
     } else if seconds < 1e12 {
         Ok((seconds * 1e9) as u64)
     } else {
@@ -131,5 +133,15 @@ mod tests {
     #[test]
     fn relative_time_before_the_epoch_saturates() {
         assert_eq!(parse_state_query("at=-1e30", 5).unwrap().at_ns, Some(0));
+        // A "now" that f64 rounds up (NOW is a multiple of 2^14; f64 holds
+        // steps of 256 there) and the farthest finite pasts: the epoch,
+        // never a wrap to a time centuries ahead.
+        for far in ["at=-1e308", "at=-1.7976931348623157e308", "at=-1e10"] {
+            assert_eq!(
+                parse_state_query(far, NOW + 255).unwrap().at_ns,
+                Some(0),
+                "{far}"
+            );
+        }
     }
 }

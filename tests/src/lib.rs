@@ -144,6 +144,29 @@ impl Proc {
         None
     }
 
+    /// Waits until the process's log contains `needle`; `false` if it has
+    /// not after `timeout`, or if the process exited without writing it.
+    pub fn wait_for_log(&mut self, needle: &str, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if self.log().contains(needle) {
+                return true;
+            }
+            let exited = self
+                .child
+                .as_mut()
+                .is_none_or(|c| matches!(c.try_wait(), Ok(Some(_))));
+            if exited {
+                // Everything it wrote is in the log now.
+                return self.log().contains(needle);
+            }
+            if Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
     /// Stops the process (SIGKILL) now.
     pub fn kill(&mut self) {
         if let Some(mut child) = self.child.take() {
@@ -178,6 +201,29 @@ pub fn test_session(connect: &str) -> softmesh_transport::ZenohTransport {
         vec![connect.to_owned()],
     ))
     .expect("test zenoh session")
+}
+
+/// Waits until `session` knows of a subscriber on `key` in another session
+/// (a process under test has subscribed and its declaration has reached
+/// `session`): polls the matching status of a publisher that only counts
+/// remote subscribers, so `session`'s own subscribers do not answer for
+/// it. `false` if none appeared within `timeout`.
+pub fn wait_for_remote_subscriber(
+    session: &zenoh::Session,
+    key: &softmesh_schema::KeyExpr,
+    timeout: Duration,
+) -> bool {
+    use zenoh::Wait;
+    let probe = session
+        .declare_publisher(key.as_str().to_owned())
+        .allowed_destination(zenoh::sample::Locality::Remote)
+        .wait()
+        .expect("probe publisher");
+    eventually(timeout, || {
+        let status = probe.matching_status().wait().expect("matching status");
+        status.matching().then_some(())
+    })
+    .is_some()
 }
 
 /// Polls `check` until it returns `Some` or `timeout` passes.

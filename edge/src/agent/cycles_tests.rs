@@ -1,7 +1,7 @@
 //! Tests of cycle batching: the batcher's rules, and a whole agent
 //! publishing cycles over iceoryx2.
 
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use softmesh_schema::{codec, SampleStatus, SourceId, Stamp};
@@ -202,29 +202,59 @@ fn actuator_event(sensor: &str, t_ns: u64, sequence: u64) -> SourceEvent {
     }
 }
 
+/// How far a collector thread has got: payloads received, and polls that
+/// found its subscriber empty.
+#[derive(Default)]
+struct Progress {
+    received: AtomicUsize,
+    empty_polls: AtomicUsize,
+}
+
 /// Collects payloads on a thread until `stop` is set (an iceoryx2 sample
 /// lives in its publisher's memory, so it is read while the agent runs).
 fn collect(
     mut subscriber: impl Subscriber + 'static,
     stop: Arc<AtomicBool>,
+    progress: Arc<Progress>,
 ) -> std::thread::JoinHandle<Vec<Vec<u8>>> {
     std::thread::spawn(move || {
         let mut payloads = Vec::new();
-        while !stop.load(Ordering::Relaxed) {
-            if let Some(envelope) = subscriber.recv_timeout(Duration::from_millis(10)).unwrap() {
-                payloads.push(envelope.payload);
+        while !stop.load(Ordering::SeqCst) {
+            match subscriber.recv_timeout(Duration::from_millis(10)).unwrap() {
+                Some(envelope) => {
+                    payloads.push(envelope.payload);
+                    progress.received.fetch_add(1, Ordering::SeqCst);
+                }
+                None => {
+                    progress.empty_polls.fetch_add(1, Ordering::SeqCst);
+                }
             }
         }
         payloads
     })
 }
 
+/// Waits, polling every 5 ms, until `done` holds; after 30 s sets `stop`
+/// (so the collectors end) and fails the test, saying what never came.
+async fn wait_until(what: &str, stop: &AtomicBool, done: impl Fn() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !done() {
+        if Instant::now() >= deadline {
+            stop.store(true, Ordering::SeqCst);
+            panic!("after 30 s, still waiting for {what}");
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}
+
 /// Runs an agent (iceoryx2 only, health every 50 ms) on a site of its own
-/// over the scripted events for 400 ms; returns its summary and the
+/// over the scripted events until `expected` payloads (on the cycle key,
+/// on `a1`'s key) have been received; returns its summary and the
 /// payloads on `raw/j1/cycle` and on `raw/j1/a1`.
 fn run_scripted(
     batch_cycles: bool,
     events: Vec<SourceEvent>,
+    expected: (usize, usize),
 ) -> (AgentSummary, Vec<Vec<u8>>, Vec<Vec<u8>>) {
     static NEXT: AtomicU32 = AtomicU32::new(0);
     let site = format!(
@@ -234,15 +264,18 @@ fn run_scripted(
     );
     let shm = IceoryxTransport::open(ShmLimits::default()).expect("iceoryx2 node");
     let stop = Arc::new(AtomicBool::new(false));
+    let (on_cycles, on_singles) = (Arc::new(Progress::default()), Arc::new(Progress::default()));
     let cycles = collect(
         shm.subscriber(&keys::raw_cycle(&site, "j1").unwrap())
             .unwrap(),
         stop.clone(),
+        on_cycles.clone(),
     );
     let singles = collect(
         shm.subscriber(&keys::raw(&site, "j1", "a1").unwrap())
             .unwrap(),
         stop.clone(),
+        on_singles.clone(),
     );
     let mut options = AgentOptions::new("edge-test");
     options.site = site;
@@ -259,11 +292,33 @@ fn run_scripted(
         .enable_all()
         .build()
         .unwrap();
-    let shutdown = async { tokio::time::sleep(Duration::from_millis(400)).await };
+    // The agent stops only once the collectors hold what it must publish
+    // (iceoryx2 drops a gone publisher's unread samples): this waits for
+    // the messages themselves, so a slow machine only makes it longer.
+    let shutdown = {
+        let stop = stop.clone();
+        async move {
+            let received = |p: &Progress| p.received.load(Ordering::SeqCst);
+            let empty = |p: &Progress| p.empty_polls.load(Ordering::SeqCst);
+            wait_until("the expected payloads", &stop, || {
+                received(&on_cycles) >= expected.0 && received(&on_singles) >= expected.1
+            })
+            .await;
+            // Then each collector polls its subscriber empty once more (the
+            // second empty poll from now began after now), so whatever was
+            // published before the expected payloads has been read: the
+            // checks that nothing else came do not depend on timing either.
+            let seen = (empty(&on_cycles), empty(&on_singles));
+            wait_until("the collectors to drain", &stop, || {
+                empty(&on_cycles) >= seen.0 + 2 && empty(&on_singles) >= seen.1 + 2
+            })
+            .await;
+        }
+    };
     let summary = runtime
         .block_on(run_agent(options, sources, shutdown))
         .expect("the agent runs");
-    stop.store(true, Ordering::Relaxed);
+    stop.store(true, Ordering::SeqCst);
     (summary, cycles.join().unwrap(), singles.join().unwrap())
 }
 
@@ -279,7 +334,7 @@ fn a_batching_agent_publishes_complete_and_partial_cycles_on_the_cycle_key() {
             .iter()
             .map(|s| actuator_event(s, T0 + 10 * MS, 2)),
     );
-    let (summary, payloads, singles) = run_scripted(true, events);
+    let (summary, payloads, singles) = run_scripted(true, events, (2, 0));
     let cycles: Vec<ActuatorCycle> = payloads
         .iter()
         .map(|p| codec::decode(p).expect("an ActuatorCycle"))
@@ -303,7 +358,7 @@ fn without_batching_the_agent_publishes_single_samples_only() {
         .iter()
         .map(|s| actuator_event(s, T0, 1))
         .collect();
-    let (summary, payloads, singles) = run_scripted(false, events);
+    let (summary, payloads, singles) = run_scripted(false, events, (0, 1));
     assert!(payloads.is_empty());
     assert_eq!(singles.len(), 1);
     let single: ActuatorSample = codec::decode(&singles[0]).unwrap();

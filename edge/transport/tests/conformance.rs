@@ -97,22 +97,58 @@ fn unique_key(case: &str) -> softmesh_schema::KeyExpr {
 }
 
 /// Publishes probes until the subscriber sees one, so declarations have
-/// propagated (Zenoh routes asynchronously). Drains the probes.
-fn wait_until_connected(publisher: &impl Publisher, subscriber: &mut impl Subscriber) {
+/// propagated (Zenoh routes asynchronously), then discards every probe
+/// through a fence ([`drain_through_fence`]).
+fn wait_until_connected<S: Subscriber>(publisher: &impl Publisher, subscriber: &mut S) {
     let deadline = Instant::now() + Duration::from_secs(10);
     while Instant::now() < deadline {
-        publisher.publish(b"probe").expect("probe");
+        publisher.publish(PROBE).expect("probe");
         if subscriber
             .recv_timeout(Duration::from_millis(50))
             .expect("recv")
             .is_some()
         {
-            std::thread::sleep(Duration::from_millis(50));
-            while subscriber.try_recv().expect("drain").is_some() {}
+            drain_through_fence(publisher, &mut [subscriber]);
             return;
         }
     }
     panic!("publisher and subscriber never connected");
+}
+
+const PROBE: &[u8] = b"probe";
+const FENCE: &[u8] = b"fence";
+
+/// Publishes a fence (a payload no test publishes: `fence` and a number
+/// used once) and discards everything each subscriber receives up to and
+/// including it. One publisher's messages arrive in order (the suite
+/// checks it), so no probe published before the fence can arrive after
+/// it, however late it is in flight; with iceoryx2 the probes are already
+/// in the buffer when `publish` returns and the fence simply queues last.
+fn drain_through_fence<S: Subscriber>(publisher: &impl Publisher, subscribers: &mut [&mut S]) {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let mut fence = FENCE.to_vec();
+    fence.extend_from_slice(&NEXT.fetch_add(1, Ordering::Relaxed).to_le_bytes());
+    publisher.publish(&fence).expect("fence");
+    // Waits for the fence itself, not for a time: only a fence lost
+    // outright (never seen here) can exhaust the 10 s.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    for subscriber in subscribers.iter_mut() {
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            assert!(!left.is_zero(), "the fence never arrived");
+            let Some(e) = subscriber.recv_timeout(left).expect("recv") else {
+                continue;
+            };
+            if e.payload == fence {
+                break;
+            }
+            assert!(
+                e.payload == PROBE || e.payload.starts_with(FENCE),
+                "only probes and earlier fences precede the fence, got {:?}",
+                e.payload
+            );
+        }
+    }
 }
 
 fn message(i: u32) -> Vec<u8> {
@@ -141,13 +177,18 @@ fn delivers_every_message_in_order_with_identical_bytes<H: Harness>() {
     let publisher = a.publisher(&key, "test").unwrap();
     let mut subscriber = b.subscriber(&key).unwrap();
     wait_until_connected(&publisher, &mut subscriber);
-    for i in 0..500 {
-        publisher.publish(&message(i)).unwrap();
-        if i % 100 == 99 {
-            std::thread::sleep(Duration::from_millis(5));
+    // Bursts of 100, each received before the next is sent: Zenoh's
+    // publishers drop under congestion, and 100 small messages fit its
+    // queue however slowly the receiving side runs, so no loss is timing.
+    let mut got = Vec::new();
+    for block in 0..5 {
+        for i in block * 100..(block + 1) * 100 {
+            publisher.publish(&message(i)).unwrap();
         }
+        let burst = collect(&mut subscriber, 100);
+        assert_eq!(burst.len(), 100, "{} lost from burst {block}", a.name());
+        got.extend(burst);
     }
-    let got = collect(&mut subscriber, 500);
     assert_eq!(got.len(), 500, "{} lost", a.name());
     for (i, e) in got.iter().enumerate() {
         assert_eq!(e.payload, message(i as u32));
@@ -212,7 +253,8 @@ fn every_subscriber_gets_every_message<H: Harness>() {
     let mut s2 = b.subscriber(&key).unwrap();
     wait_until_connected(&publisher, &mut s1);
     wait_until_connected(&publisher, &mut s2);
-    while s1.try_recv().unwrap().is_some() {}
+    // s1 also got s2's probes and fence: one more fence clears both.
+    drain_through_fence(&publisher, &mut [&mut s1, &mut s2]);
     for i in 0..50 {
         publisher.publish(&message(i)).unwrap();
     }

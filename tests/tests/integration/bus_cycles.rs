@@ -54,7 +54,9 @@ fn first_pose(observer: &ZenohTransport, site: &str) -> JointPose {
     let mut poses = observer
         .subscriber(&keys::fused(site, "j1", FusedKind::Pose).unwrap())
         .unwrap();
-    eventually(Duration::from_secs(30), || {
+    // Ends with the first pose: start-up, connection and liveliness-driven
+    // route choice take a few seconds here; 120 s is many times that.
+    eventually(Duration::from_secs(120), || {
         poses
             .recv_timeout(Duration::from_millis(100))
             .unwrap()
@@ -68,7 +70,9 @@ fn ingest_routes(observer: &ZenohTransport, site: &str) -> (u64, u64) {
     let mut health = observer
         .subscriber(&keys::health(site, "fusion").unwrap())
         .unwrap();
-    eventually(Duration::from_secs(10), || {
+    // Ends with the first health report with counts; one is published every
+    // second and messages already flow; 30 s is many times that.
+    eventually(Duration::from_secs(30), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
         let count = |name: &str| report.stream(name).map_or(0, |s| s.good);
@@ -117,7 +121,9 @@ fn a_zenoh_only_fusion_process_takes_bus_cycles_over_zenoh() {
     assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
     let (shm, zenoh) = ingest_routes(&observer, &site);
     assert!(zenoh > 0 && shm == 0, "iceoryx2 {shm}, zenoh {zenoh}");
-    let bus: BusCycle = eventually(Duration::from_secs(5), || {
+    // Ends with the first BusCycle this observer hears (the subscription
+    // predates the edge; it needs the peers to have met); 60 s is many times that.
+    let bus: BusCycle = eventually(Duration::from_secs(60), || {
         bus_on_zenoh
             .recv_timeout(Duration::from_millis(100))
             .unwrap()

@@ -10,7 +10,9 @@ use std::time::Duration;
 use serde_json::Value;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, ActuatorSample, FusedKind, JointPose};
-use softmesh_tests::{bin, endpoint, free_port, python, run, temp_file, unique_site, Proc};
+use softmesh_tests::{
+    bin, endpoint, free_port, python, run, temp_file, unique_site, wait_for_remote_subscriber, Proc,
+};
 use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
 
 struct Log {
@@ -48,12 +50,24 @@ fn listening_session(port: u16) -> ZenohTransport {
     .unwrap()
 }
 
+/// How long the first message of a stream may take: process start-up and
+/// Zenoh connection, a second or two here, on a machine many times slower.
+const FIRST_MESSAGE: Duration = Duration::from_secs(60);
+
+/// Up to `want` messages: waits up to [`FIRST_MESSAGE`] for the first, then
+/// stops after `quiet` without one.
 fn collect(
     sub: &mut impl Subscriber,
     want: usize,
     quiet: Duration,
 ) -> Vec<softmesh_transport::Envelope> {
     let mut got = Vec::new();
+    // The first message is awaited for itself (its wait ends when it comes), so
+    // a slow start cannot cut the stream short; `quiet` only times gaps in it.
+    match sub.recv_timeout(FIRST_MESSAGE).unwrap() {
+        Some(e) => got.push(e),
+        None => return got,
+    }
     let mut idle = Duration::ZERO;
     while got.len() < want && idle < quiet {
         match sub.recv_timeout(Duration::from_millis(100)).unwrap() {
@@ -91,8 +105,10 @@ fn every_frame_of_a_python_can_log_arrives_as_the_right_sample_on_the_right_key(
     );
     let expected = log.expected["samples"].as_array().unwrap();
     let got = collect(&mut raw, expected.len(), Duration::from_secs(10));
+    // The replay ends by itself after its last frame (all of which have
+    // arrived by now); 60 s is tens of times the exit of a process here.
     let status = edge
-        .wait(Duration::from_secs(20))
+        .wait(Duration::from_secs(60))
         .expect("replay ends by itself");
     assert!(status.success(), "edge exited with {status}");
     assert!(
@@ -164,7 +180,18 @@ fn a_replayed_joint_trace_gives_the_poses_of_softmesh_model_joint_chords() {
         &bin("softmesh-fusion"),
         &["--config".into(), config.display().to_string()],
     );
-    std::thread::sleep(Duration::from_secs(2));
+    // The edge replays once, at once: it starts only when fusion's raw
+    // subscription has reached the router the edge publishes through (the
+    // router hands it to the edge when the edge's session opens), not after
+    // a guessed delay; 60 s is many times fusion's start-up.
+    assert!(
+        wait_for_remote_subscriber(
+            observer.session(),
+            &keys::raw(&site, "j1", "a1").unwrap(),
+            Duration::from_secs(60)
+        ),
+        "fusion never subscribed to the raw samples"
+    );
     let mut edge = Proc::spawn(
         "edge",
         &bin("softmesh-edge"),
@@ -181,10 +208,14 @@ fn a_replayed_joint_trace_gives_the_poses_of_softmesh_model_joint_chords() {
         ],
     );
     let got = collect(&mut poses, 100, Duration::from_secs(5));
-    let _ = edge.wait(Duration::from_secs(20));
-    // (source, timestamp) of each published sample → its chord, as fusion received it.
+    // A 1 s trace at speed 1: 60 s is tens of times the replay and exit.
+    let _ = edge.wait(Duration::from_secs(60));
+    // (source, timestamp) of each published sample → its chord, as fusion
+    // received it. Every sample of the log is awaited by count (the first
+    // test checks they all arrive), not by a short quiet window.
+    let samples = log.expected["samples"].as_array().unwrap().len();
     let mut chords = BTreeMap::new();
-    for envelope in collect(&mut raw, usize::MAX, Duration::from_millis(500)) {
+    for envelope in collect(&mut raw, samples, Duration::from_secs(10)) {
         let sample: ActuatorSample = codec::decode(&envelope.payload).unwrap();
         chords.insert(
             (

@@ -59,7 +59,9 @@ fn ingests_over_iceoryx2(ingest_wait: &str) {
             endpoint(port),
         ],
     );
-    let pose = eventually(Duration::from_secs(30), || {
+    // Ends with the first pose: start-up, connection and liveliness-driven
+    // route choice take a few seconds here; 120 s is many times that.
+    let pose = eventually(Duration::from_secs(120), || {
         poses
             .recv_timeout(Duration::from_millis(100))
             .unwrap()
@@ -67,7 +69,9 @@ fn ingests_over_iceoryx2(ingest_wait: &str) {
     })
     .expect("fused poses appear while raw samples travel only over shared memory");
     assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
-    let routes = eventually(Duration::from_secs(10), || {
+    // Ends with the first health report counting iceoryx2 samples; one is
+    // published every second and samples already flow; 30 s is many times that.
+    let routes = eventually(Duration::from_secs(30), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
         let count = |name: &str| report.stream(name).map(|s| s.good);

@@ -1,6 +1,11 @@
-//! Killing one actuator's samples marks its joint degraded within a second;
-//! resuming them clears it. The fusion process runs as its own process; this
-//! test plays the edge agent, publishing raw samples on Zenoh.
+//! Killing one actuator's samples marks its joint degraded; resuming them
+//! clears it. The fusion process runs as its own process; this test plays
+//! the edge agent, publishing raw samples on Zenoh.
+//!
+//! Only the order of events is checked here, never how fast they came: the
+//! timing (the first Degraded pose in the first poll past `stale_after`,
+//! repeats at most every 100 ms, Ok again with the first fresh set) is
+//! checked on a virtual clock in fusion/tests/integration/engine_staleness.rs.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -89,7 +94,7 @@ fn wait_for_quality(
 }
 
 #[test]
-fn silencing_one_actuator_degrades_its_joint_within_a_second_and_resuming_clears_it() {
+fn silencing_one_actuator_degrades_its_joint_and_resuming_clears_it() {
     let site = unique_site("degraded");
     let port = free_port();
     let config = temp_file("fusion.toml", &fusion_config(&site, &endpoint(port)));
@@ -108,21 +113,28 @@ fn silencing_one_actuator_degrades_its_joint_within_a_second_and_resuming_clears
     );
     let edge = play_edge(zenoh.clone(), site.clone(), a1_on.clone(), stop.clone());
 
+    // Ends with the first Ok pose: start-up and connection, a second or two
+    // here; 60 s is many times that.
     assert!(
-        wait_for_quality(&mut poses, Quality::Ok, Duration::from_secs(15)).is_some(),
+        wait_for_quality(&mut poses, Quality::Ok, Duration::from_secs(60)).is_some(),
         "no Ok pose while all four actuators publish"
     );
     a1_on.store(false, Ordering::Relaxed);
-    let degraded = wait_for_quality(&mut poses, Quality::Degraded, Duration::from_secs(3));
+    // Ends with the first Degraded pose, due 300 ms (stale_after) after a1's
+    // last sample; 10 s is tens of times that. How soon is not checked here
+    // (see engine_staleness.rs).
+    let degraded = wait_for_quality(&mut poses, Quality::Degraded, Duration::from_secs(10));
     assert!(
-        degraded.is_some_and(|d| d <= Duration::from_secs(1)),
-        "joint not degraded within 1 s of silencing a1 (after {degraded:?})"
+        degraded.is_some(),
+        "joint not degraded within 10 s of silencing a1"
     );
     a1_on.store(true, Ordering::Relaxed);
-    let recovered = wait_for_quality(&mut poses, Quality::Ok, Duration::from_secs(3));
+    // Ends with the first Ok pose, due with a1's next set (10 ms); 10 s is
+    // hundreds of times that.
+    let recovered = wait_for_quality(&mut poses, Quality::Ok, Duration::from_secs(10));
     assert!(
-        recovered.is_some_and(|d| d <= Duration::from_secs(1)),
-        "joint not Ok within 1 s of resuming a1 (after {recovered:?})"
+        recovered.is_some(),
+        "joint not Ok within 10 s of resuming a1"
     );
     stop.store(true, Ordering::Relaxed);
     edge.join().unwrap();

@@ -91,13 +91,21 @@ fn edge_and_fusion_on_two_hosts_talk_through_a_router() {
     };
     let site = unique_site("netns");
     let router_endpoint = format!("tcp/{FUSION_ADDR}:7447");
-    let _router = hosts.spawn(
+    let mut router = hosts.spawn(
         &hosts.fusion,
         "router",
         &bin("softmesh"),
         &["router".into(), "--listen".into(), router_endpoint.clone()],
     );
-    std::thread::sleep(Duration::from_secs(1));
+    // Fusion and edge are Zenoh clients, which exit at once if the router is
+    // not listening: wait for the line `softmesh router` prints once its
+    // session is open (listeners bound), not a guessed delay; 60 s is many
+    // times a router's start-up.
+    assert!(
+        router.wait_for_log("listening on", Duration::from_secs(60)),
+        "the router did not start listening:\n{}",
+        router.log()
+    );
     let config = temp_file(
         "fusion.toml",
         &format!(
@@ -126,7 +134,9 @@ fn edge_and_fusion_on_two_hosts_talk_through_a_router() {
         ],
     );
     let key = format!("softmesh/{site}/fused/j1/pose");
-    let answer = eventually(Duration::from_secs(40), || {
+    // Each query is retried until the pose is there (start-up, connections
+    // and the first fused set, a few seconds here); 120 s is many times that.
+    let answer = eventually(Duration::from_secs(120), || {
         let out = Command::new("ip")
             .args(["netns", "exec", &hosts.edge])
             .arg(bin("softmesh"))
@@ -134,6 +144,9 @@ fn edge_and_fusion_on_two_hosts_talk_through_a_router() {
                 "query",
                 &key,
                 "--json",
+                // Ends as soon as the replies are in; a slow reply still counts.
+                "--timeout",
+                "10",
                 "--zenoh-mode",
                 "client",
                 "--zenoh-connect",

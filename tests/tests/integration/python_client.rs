@@ -25,7 +25,8 @@ const SIZE_FRACTION: f64 = 0.30;
 /// gripper is open at zero pressure (a tare, as on real hardware).
 fn tare(raw: &mut impl Subscriber) -> BTreeMap<String, Vec<f64>> {
     let mut sums: BTreeMap<String, (Vec<f64>, u32)> = BTreeMap::new();
-    let deadline = Instant::now() + Duration::from_secs(30);
+    // A slow machine delays the first samples by seconds, not minutes.
+    let deadline = Instant::now() + Duration::from_secs(120);
     while Instant::now() < deadline && sums.values().map(|s| s.1).min().unwrap_or(0) < 8
         || sums.len() < 2
     {
@@ -103,6 +104,24 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
+/// Every fused output of the demo robot, as `device/kind`.
+const EVERY_KIND: &[&str] = &[
+    "arm/chain",
+    "gripper/grasp",
+    "gripper.finger_a/contact",
+    "gripper.finger_a/shape",
+    "gripper.finger_b/shape",
+    "j1/pose",
+    "j1/wrench",
+    "j2/pose",
+    "j2/wrench",
+];
+
+/// `device/kind` as it ends a fused key: `fused/device/kind`.
+fn fused_suffix(device_kind: &str) -> String {
+    format!("fused/{device_kind}")
+}
+
 fn distance(a: &[f64], b: &Value) -> f64 {
     a.iter()
         .enumerate()
@@ -164,22 +183,48 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
             }
         }
     };
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(8) {
-        std::thread::sleep(Duration::from_millis(50));
+    // Query until every kind answers: the fusion process (a debug build,
+    // after the tare) needs a few seconds to connect, take its co-located
+    // route and fuse every device; the deadline is far beyond that and
+    // only a broken mesh reaches it.
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let replies: Vec<Value> = loop {
+        let settle = Instant::now();
+        while settle.elapsed() < Duration::from_secs(1) {
+            std::thread::sleep(Duration::from_millis(50));
+            collect_truth(&mut || truth_sub.try_recv().unwrap(), &mut truth);
+        }
+        let out = python("query_fused.py", &[&endpoint(port), &site]);
         collect_truth(&mut || truth_sub.try_recv().unwrap(), &mut truth);
-    }
-    let out = python("query_fused.py", &[&endpoint(port), &site]);
-    collect_truth(&mut || truth_sub.try_recv().unwrap(), &mut truth);
-    assert!(
-        out.status.success(),
-        "query_fused.py: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let replies: Vec<Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+        // Exit 1 is "no reply yet"; anything else but success is fatal
+        // (3: eclipse-zenoh missing).
+        assert!(
+            matches!(out.status.code(), Some(0 | 1)),
+            "query_fused.py: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let replies: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let answered: Vec<&str> = replies.iter().filter_map(|r| r["key"].as_str()).collect();
+        let missing: Vec<&str> = EVERY_KIND
+            .iter()
+            .copied()
+            .filter(|want| {
+                !answered
+                    .iter()
+                    .any(|k| k.ends_with(&format!("/{}", fused_suffix(want))))
+            })
+            .collect();
+        if missing.is_empty() {
+            break replies;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no reply for {missing:?} within 120 s: {answered:?}"
+        );
+    };
     let mut kinds_checked = Vec::new();
     for reply in &replies {
         let key = reply["key"].as_str().unwrap();
@@ -244,19 +289,9 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
         kinds_checked.push(format!("{device}/{kind}"));
     }
     kinds_checked.sort();
-    for want in [
-        "arm/chain",
-        "gripper/grasp",
-        "gripper.finger_a/contact",
-        "gripper.finger_a/shape",
-        "gripper.finger_b/shape",
-        "j1/pose",
-        "j1/wrench",
-        "j2/pose",
-        "j2/wrench",
-    ] {
+    for want in EVERY_KIND {
         assert!(
-            kinds_checked.iter().any(|k| k == want),
+            kinds_checked.iter().any(|k| k == *want),
             "no reply for {want}: {kinds_checked:?}"
         );
     }

@@ -18,8 +18,9 @@ pub const REALISTIC_JOINTS: usize = 9;
 /// Bus cycle of the sensor boards.
 const CYCLE: Duration = Duration::from_millis(10);
 
-/// Longest wait for the first echo.
-const WARM_UP_TIMEOUT: Duration = Duration::from_secs(15);
+/// Longest wait for the first echo (a failure only past it: a working
+/// pipeline echoes within a second or two even as a debug build).
+const WARM_UP_TIMEOUT: Duration = Duration::from_secs(60);
 /// Shortest warm-up, after the first echo.
 const WARM_UP: Duration = Duration::from_secs(2);
 /// Time left for in-flight messages after the last publish.

@@ -71,14 +71,15 @@ impl Node {
     }
 
     /// Waits until the process accepts TCP connections on
-    /// 127.0.0.1:`port`; an error if it exits or nothing listens in 10 s.
+    /// 127.0.0.1:`port`; an error if it exits or nothing listens in 30 s
+    /// (a debug build on a busy machine listens within a few seconds).
     pub fn wait_listening(&mut self, port: u16) -> Result<(), ToolError> {
-        if wait_for_port(port, Duration::from_secs(10)) {
+        if wait_for_port(port, Duration::from_secs(30)) {
             return Ok(());
         }
         self.check_running()?;
         Err(ToolError::Failed(format!(
-            "{} does not listen on 127.0.0.1:{port} after 10 s; its log: {}",
+            "{} does not listen on 127.0.0.1:{port} after 30 s; its log: {}",
             self.name,
             self.log.display()
         )))
@@ -360,20 +361,37 @@ pub fn fusion_config(
 mod tests {
     use super::*;
 
+    /// CPU time of the calling thread [ns] (first field of its `schedstat`).
+    fn own_thread_cpu_ns() -> u64 {
+        std::fs::read_to_string("/proc/thread-self/schedstat")
+            .ok()
+            .and_then(|s| s.split_whitespace().next()?.parse().ok())
+            .unwrap_or(0)
+    }
+
     #[test]
     fn cpu_time_of_exited_threads_still_counts() {
         let before = ProcessUsage::own();
-        std::thread::spawn(|| {
-            let start = Instant::now();
+        let spun_ns = std::thread::spawn(|| {
+            // Spins until this thread itself has had 200 ms of CPU, however
+            // long that takes in wall time (a busy or slow machine only makes
+            // it take longer); the wall deadline only guards against a
+            // schedstat that never grows, and then the assertion below fails.
+            let guard = Instant::now() + Duration::from_secs(120);
             let mut x = 0u64;
-            while start.elapsed() < Duration::from_millis(200) {
-                x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(1));
+            while own_thread_cpu_ns() < 200_000_000 && Instant::now() < guard {
+                for _ in 0..10_000 {
+                    x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(1));
+                }
             }
+            own_thread_cpu_ns()
         })
         .join()
         .unwrap();
         let after = ProcessUsage::own();
-        // 200 ms spun by a thread that is gone; ticks are 10 ms.
+        // The thread had >= 200 ms of CPU and is gone; only the process's
+        // 10 ms tick counters keep it, so allow a few ticks of rounding.
+        assert!(spun_ns >= 200_000_000, "the thread spun {spun_ns} ns");
         assert!(
             after.cpu_ns >= before.cpu_ns + 150_000_000,
             "{before:?} {after:?}"

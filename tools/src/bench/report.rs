@@ -78,8 +78,28 @@ pub struct ThroughputRow {
     pub wire_bytes_per_sample: Option<f64>,
     /// Fusion resident memory at the end [MiB].
     pub fusion_rss_mib: f64,
-    /// Rates tried: (offered samples/s, accepted share).
-    pub steps: Vec<(f64, f64)>,
+    /// Every rate tried, in order, with what it measured.
+    pub steps: Vec<ThroughputStep>,
+}
+
+/// One step of a throughput sweep, lossless or not: every figure is
+/// measured for every step, so the report has them whatever rate the
+/// machine sustains.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThroughputStep {
+    /// Rate the step aimed at [samples/s].
+    pub target_samples_per_s: f64,
+    /// Rate the publisher reached [samples/s].
+    pub offered_samples_per_s: f64,
+    /// Share of the offered samples the engine accepted within the settle
+    /// time after the step (1: lossless).
+    pub accepted_share: f64,
+    pub lossless: bool,
+    /// Fusion CPU over the step per offered sample [µs].
+    pub fusion_cpu_us_per_sample: f64,
+    /// Loopback bytes over the step per offered sample (`None` where
+    /// `/proc/net/dev` cannot be read).
+    pub wire_bytes_per_sample: Option<f64>,
 }
 
 /// The fusion process at the realistic rate with many joints.

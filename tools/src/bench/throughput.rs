@@ -21,7 +21,7 @@ use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
 use super::load::{offer, Batch, SetPublisher, ACTUATORS};
 use super::nodes::{core_share, free_port, loopback_bytes, Node, ZenohLink};
-use super::report::{FootprintRow, ThroughputRow};
+use super::report::{FootprintRow, ThroughputRow, ThroughputStep};
 use super::{progress, Context};
 use crate::ToolError;
 
@@ -37,6 +37,13 @@ const PUBLISHER_SHORTFALL: f64 = 0.9;
 /// process drains more slowly than that counts as loss, however large the
 /// ingest queue (65 536 messages hold 2.4 M samples in bus cycles).
 const SETTLE: Duration = Duration::from_millis(50);
+/// How long a health report may take before the fusion process counts as
+/// no longer reporting (it reports every 50 ms; a busy debug build can be
+/// late by far more than that, never by this much).
+const REPORT_TIMEOUT: Duration = Duration::from_secs(10);
+/// Longest wait for the fusion process's first accepted sample (a failure
+/// only past it: a working one accepts within a second or two).
+const WARM_UP_TIMEOUT: Duration = Duration::from_secs(60);
 /// The rate every sweep starts at and doubles from [samples/s]: the first
 /// steps are the same for every joint count.
 const FIRST_RATE: f64 = 10_000.0;
@@ -117,12 +124,15 @@ impl HealthWatch {
 impl HealthWatch {
     /// A report once the engine has caught up: two reports in a row with
     /// the same accepted count (so samples of an earlier phase still in
-    /// flight are not counted in the next), or the last one after 3 s.
+    /// flight are not counted in the next), or the last one after 30 s. A
+    /// lossy step can leave a full ingest queue (65,536 messages) that a
+    /// debug build on a slow machine drains in tens of seconds; a fast
+    /// machine is quiescent within a few reports.
     fn quiescent_report(&self) -> Option<Counters> {
-        let deadline = Instant::now() + Duration::from_secs(3);
-        let mut last = self.report_after(now_ns(), Duration::from_secs(2))?;
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let mut last = self.report_after(now_ns(), REPORT_TIMEOUT)?;
         loop {
-            let next = self.report_after(last.at_ns, Duration::from_secs(2))?;
+            let next = self.report_after(last.at_ns, REPORT_TIMEOUT)?;
             if next.accepted == last.accepted || Instant::now() >= deadline {
                 return Some(next);
             }
@@ -145,6 +155,19 @@ struct Step {
     cpu_us_per_sample: f64,
     /// Loopback bytes per sample offered (payload, Zenoh and TCP/IP framing).
     wire_bytes_per_sample: Option<f64>,
+}
+
+impl Step {
+    fn record(&self) -> ThroughputStep {
+        ThroughputStep {
+            target_samples_per_s: self.target,
+            offered_samples_per_s: self.achieved,
+            accepted_share: self.accepted_share,
+            lossless: self.lossless,
+            fusion_cpu_us_per_sample: self.cpu_us_per_sample,
+            wire_bytes_per_sample: self.wire_bytes_per_sample,
+        }
+    }
 }
 
 /// One fusion process with `joints` joints, fed over Zenoh by the
@@ -182,7 +205,7 @@ impl FusionUnderLoad {
     /// Offers a low rate until the fusion process reports accepted samples.
     fn warm_up(&mut self) -> Result<(), ToolError> {
         let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(20) {
+        while start.elapsed() < WARM_UP_TIMEOUT {
             self.publisher.publish_cycle();
             std::thread::sleep(Duration::from_millis(10));
             let seen = self
@@ -195,7 +218,8 @@ impl FusionUnderLoad {
             self.fusion.check_running()?;
         }
         Err(ToolError::Failed(format!(
-            "the fusion process accepted no sample within 20 s; its log: {}",
+            "the fusion process accepted no sample within {} s; its log: {}",
+            WARM_UP_TIMEOUT.as_secs(),
             self.fusion.log().display()
         )))
     }
@@ -211,7 +235,7 @@ impl FusionUnderLoad {
         std::thread::sleep(SETTLE);
         let after = self
             .health
-            .report_after(now_ns(), Duration::from_secs(2))
+            .report_after(now_ns(), REPORT_TIMEOUT)
             .ok_or_else(no_report)?;
         let usage_after = self.fusion.usage();
         let wire = match (wire_before, loopback_bytes()) {
@@ -282,10 +306,7 @@ fn highest_lossless_rate(
         fusion_cpu_us_per_sample_at_reference: reference.map(|s| s.cpu_us_per_sample),
         wire_bytes_per_sample: best.and_then(|s| s.wire_bytes_per_sample),
         fusion_rss_mib: usage.rss_bytes as f64 / (1024.0 * 1024.0),
-        steps: steps
-            .iter()
-            .map(|s| (s.achieved, s.accepted_share))
-            .collect(),
+        steps: steps.iter().map(Step::record).collect(),
     })
 }
 

@@ -4,16 +4,16 @@
 
 use std::collections::BTreeSet;
 use std::net::TcpListener;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{keys, MessageKind};
+use softmesh_schema::{keys, KeyExpr, MessageKind};
 use softmesh_tools::record::read_recording_file;
 use softmesh_transport::{
     now_ns, Fanout, MeshOutput, Publisher, Subscriber, Transport, ZenohSettings, ZenohTransport,
 };
+use zenoh::Wait;
 
-use crate::record_support::message;
+use crate::record_support::{message, Watched};
 
 fn free_endpoint() -> String {
     let port = TcpListener::bind("127.0.0.1:0")
@@ -28,18 +28,41 @@ fn listening_session(endpoint: &str) -> ZenohTransport {
     ZenohTransport::open(&ZenohSettings::loopback(vec![endpoint.to_owned()], vec![])).unwrap()
 }
 
-fn softmesh(args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_softmesh"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
-
 /// A site name no other test uses, so parallel tests never hear each other.
 fn unique_site(what: &str) -> String {
     format!("{what}{}x{}", std::process::id(), now_ns() % 1_000_000)
+}
+
+/// Waits until `zenoh` routes `key` to a subscriber (of another session):
+/// `false` if none has matched within `timeout`.
+fn wait_matching(zenoh: &ZenohTransport, key: &KeyExpr, timeout: Duration) -> bool {
+    let probe = zenoh
+        .session()
+        .declare_publisher(key.as_str().to_owned())
+        .wait()
+        .unwrap();
+    let deadline = Instant::now() + timeout;
+    loop {
+        if probe.matching_status().wait().unwrap().matching() {
+            return true;
+        }
+        if Instant::now() >= deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// `(messages, undecodable)` of a `softmesh record` progress line.
+fn record_progress(line: &str) -> Option<(usize, u64)> {
+    let rest = line.strip_prefix("recorded ")?;
+    let messages = rest.split_whitespace().next()?.parse().ok()?;
+    let undecodable = rest
+        .split(", ")
+        .find_map(|part| part.strip_suffix(" undecodable"))?
+        .parse()
+        .ok()?;
+    Some((messages, undecodable))
 }
 
 #[test]
@@ -48,12 +71,11 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let path = std::env::temp_dir().join(format!("softmesh-live-{site}.mcap"));
     let endpoint = free_endpoint();
     let zenoh = listening_session(&endpoint);
-    let recorder = softmesh(&[
+    // No --duration: the recording ends on Ctrl-C once it holds everything.
+    let mut recorder = Watched::spawn(&[
         "record",
         "--output",
         path.to_str().unwrap(),
-        "--duration",
-        "5",
         "--site",
         &site,
         "--zenoh-connect",
@@ -62,11 +84,26 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
 
     let pose_key = keys::fused(&site, "j1", softmesh_schema::FusedKind::Pose).unwrap();
     let raw_key = keys::raw(&site, "j1", "a1").unwrap();
+    let junk_key = keys::raw(&site, "j1", "junk").unwrap();
     let mut output = MeshOutput::new(&site, Some(zenoh.clone()), None);
-    let garbage = zenoh
-        .publisher(&keys::raw(&site, "j1", "junk").unwrap(), "x")
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500)); // the recorder connects and subscribes
+    let garbage = zenoh.publisher(&junk_key, "x").unwrap();
+    // Cannot flake: waits for the line the recorder prints once its
+    // subscribers are declared and its Ctrl-C handler is set (well under a
+    // second here; 60 s deadline) ...
+    assert!(
+        recorder.wait_for_line(Duration::from_secs(60), |l| l.starts_with("recording ")),
+        "the recorder subscribes:\n{}",
+        recorder.stderr()
+    );
+    // ... and then until this session routes every key published below to
+    // those subscribers (Zenoh matching status, same deadline).
+    for key in [&pose_key, &raw_key, &junk_key] {
+        assert!(
+            wait_matching(&zenoh, key, Duration::from_secs(60)),
+            "the recorder's subscription reaches the publisher of {key}:\n{}",
+            recorder.stderr()
+        );
+    }
     let mut published = Vec::new();
     for seq in 0..40 {
         let t = now_ns();
@@ -81,11 +118,25 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
         if seq == 10 {
             garbage.publish(b"not a softmesh message").unwrap();
         }
+        // Spreads the recording over time so the replay below is paced.
         std::thread::sleep(Duration::from_millis(20));
     }
-    let out = recorder.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    // Cannot flake: waits for the recorder's own progress line (one a
+    // second) to count every message sent and the junk payload, 60 s
+    // deadline; only then is the recording stopped.
+    let everything = recorder.wait_for_line(Duration::from_secs(60), |line| {
+        record_progress(line).is_some_and(|(n, junk)| n >= published.len() && junk >= 1)
+    });
+    recorder.interrupt();
+    // Waits for the exit itself: the loop sees Ctrl-C within 0.1 s; 60 s deadline.
+    let out = recorder.wait(Duration::from_secs(60));
+    let stderr = out.stderr;
     assert!(out.status.success(), "softmesh record failed:\n{stderr}");
+    assert!(
+        everything,
+        "the recorder's progress reaches {} messages:\n{stderr}",
+        published.len()
+    );
     assert!(
         stderr.contains("1 undecodable"),
         "the junk payload is counted:\n{stderr}"
@@ -94,13 +145,12 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let readout = read_recording_file(&path).unwrap();
     assert!(
         !readout.truncated,
-        "a recording ended by --duration is finished"
+        "a recording ended by Ctrl-C is finished"
     );
-    assert!(
-        readout.messages.len() >= published.len() * 9 / 10,
-        "recorded {} of {} messages\n{stderr}",
+    assert_eq!(
         readout.messages.len(),
-        published.len()
+        published.len(),
+        "every message sent is recorded once\n{stderr}"
     );
     for m in &readout.messages {
         assert!(
@@ -113,6 +163,12 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
             "received after it was stamped"
         );
     }
+    for p in &published {
+        assert!(
+            readout.messages.iter().any(|m| &m.message == p),
+            "a message sent is missing from the recording"
+        );
+    }
     drop(output);
     drop(zenoh);
 
@@ -121,15 +177,16 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let mut subscriber = listener
         .subscriber(&keys::fused_all(&site).unwrap())
         .unwrap();
-    let replay = softmesh(&[
+    // --loop: passes repeat until Ctrl-C, so poses published before this
+    // subscriber is discovered come again in a later pass.
+    let mut replay = Watched::spawn(&[
         "replay",
         path.to_str().unwrap(),
         "--speed",
         "4",
         "--keys",
         &format!("softmesh/{site}/fused/**"),
-        "--start-delay",
-        "1.5",
+        "--loop",
         "--zenoh-connect",
         &replay_endpoint,
     ]);
@@ -140,7 +197,9 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
         .map(|m| m.message.stamp().sequence)
         .collect();
     let mut replayed = BTreeSet::new();
-    let deadline = Instant::now() + Duration::from_secs(20);
+    // Cannot flake: collects until every recorded pose has come back (a
+    // pass takes ~0.2 s, discovery well under a second); 120 s deadline.
+    let deadline = Instant::now() + Duration::from_secs(120);
     while replayed.len() < expected.len() && Instant::now() < deadline {
         if let Some(envelope) = subscriber.recv_timeout(Duration::from_millis(200)).unwrap() {
             let msg = softmesh_schema::decode_any(&envelope.payload).unwrap();
@@ -152,8 +211,10 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
             replayed.insert(msg.stamp().sequence);
         }
     }
-    let out = replay.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    replay.interrupt();
+    // Waits for the exit itself: pacing sleeps watch Ctrl-C; 60 s deadline.
+    let out = replay.wait(Duration::from_secs(60));
+    let stderr = out.stderr;
     std::fs::remove_file(&path).unwrap();
     assert!(out.status.success(), "softmesh replay failed:\n{stderr}");
     assert_eq!(

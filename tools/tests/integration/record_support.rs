@@ -1,9 +1,14 @@
-//! Shared fixtures of the `record_*` tests: one valid message of every kind
-//! and small helpers to write recordings in memory.
+//! Shared fixtures of the `record_*` tests: one valid message of every kind,
+//! small helpers to write recordings in memory, and [`Watched`], a running
+//! `softmesh` whose stderr a test can wait on (also used by `demo_smoke`).
 
 #![allow(dead_code)]
 
-use std::io::Cursor;
+use std::io::{BufRead, BufReader, Cursor, Read};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use softmesh_schema::{
     keys, ActuatorCycle, ActuatorSample, AnyMessage, BusCycle, BusHealth, BusState, ChainPose,
@@ -210,4 +215,144 @@ pub fn record_in_memory(messages: &[(String, u64, AnyMessage)]) -> Vec<u8> {
         recorder.record(topic, *received, message).unwrap();
     }
     recorder.finish().unwrap().0.into_inner()
+}
+
+/// A running `softmesh` command: its stderr is read line by line as it is
+/// written (and kept, for failure messages), its stdout collected; killed if
+/// dropped while still running, so a failing test leaves no process behind.
+pub struct Watched {
+    child: Child,
+    lines: Receiver<String>,
+    stderr: String,
+    stdout: Option<JoinHandle<Vec<u8>>>,
+}
+
+/// How a [`Watched`] command ended.
+pub struct Exited {
+    pub status: ExitStatus,
+    pub stdout: Vec<u8>,
+    pub stderr: String,
+}
+
+/// Why no further stderr line came.
+enum NoLine {
+    Deadline,
+    Closed,
+}
+
+impl Watched {
+    /// Starts `softmesh` with `args`.
+    pub fn spawn(args: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_softmesh"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("softmesh starts");
+        let stderr = child.stderr.take().unwrap();
+        let (sender, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            let mut reader = BufReader::new(stderr);
+            let mut line = Vec::new();
+            while matches!(reader.read_until(b'\n', &mut line), Ok(n) if n > 0) {
+                let text = String::from_utf8_lossy(&line);
+                if sender.send(text.trim_end().to_owned()).is_err() {
+                    return;
+                }
+                line.clear();
+            }
+        });
+        let mut stdout = child.stdout.take().unwrap();
+        let stdout = std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            let _ = stdout.read_to_end(&mut bytes);
+            bytes
+        });
+        Self {
+            child,
+            lines,
+            stderr: String::new(),
+            stdout: Some(stdout),
+        }
+    }
+
+    fn next_line(&mut self, deadline: Instant) -> Result<String, NoLine> {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match self.lines.recv_timeout(left) {
+            Ok(line) => {
+                self.stderr.push_str(&line);
+                self.stderr.push('\n');
+                Ok(line)
+            }
+            Err(RecvTimeoutError::Timeout) => Err(NoLine::Deadline),
+            Err(RecvTimeoutError::Disconnected) => Err(NoLine::Closed),
+        }
+    }
+
+    /// Waits until a stderr line satisfies `wanted`: `false` if `timeout`
+    /// passes or the command exits first.
+    pub fn wait_for_line(
+        &mut self,
+        timeout: Duration,
+        mut wanted: impl FnMut(&str) -> bool,
+    ) -> bool {
+        let deadline = Instant::now() + timeout;
+        while let Ok(line) = self.next_line(deadline) {
+            if wanted(&line) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Stderr so far.
+    pub fn stderr(&self) -> &str {
+        &self.stderr
+    }
+
+    /// Ctrl-C (SIGINT), unless the command has exited already.
+    pub fn interrupt(&mut self) {
+        if let Ok(Some(_)) = self.child.try_wait() {
+            return;
+        }
+        let pid = self.child.id().to_string();
+        let status = Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .expect("kill runs");
+        assert!(status.success(), "kill -INT {pid} failed");
+    }
+
+    /// Waits for the command to exit, at most `timeout` (then it is killed
+    /// and this panics).
+    pub fn wait(mut self, timeout: Duration) -> Exited {
+        let deadline = Instant::now() + timeout;
+        loop {
+            match self.next_line(deadline) {
+                Ok(_) => {}
+                Err(NoLine::Closed) => break,
+                Err(NoLine::Deadline) => panic!(
+                    "softmesh did not exit within {timeout:?}; stderr so far:\n{}",
+                    self.stderr
+                ),
+            }
+        }
+        let status = self.child.wait().expect("softmesh is waited for");
+        let stdout = self.stdout.take().unwrap().join().unwrap();
+        Exited {
+            status,
+            stdout,
+            stderr: std::mem::take(&mut self.stderr),
+        }
+    }
+}
+
+impl Drop for Watched {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
 }
