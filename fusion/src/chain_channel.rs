@@ -44,6 +44,11 @@ impl ChainChannel {
         }
     }
 
+    /// The engine's joint indices, base to tip.
+    pub fn joints(&self) -> &[usize] {
+        &self.joints
+    }
+
     /// Takes a pose of the engine's joint `joint`; returns the chain pose
     /// once every joint of the chain has a new one.
     pub fn offer(

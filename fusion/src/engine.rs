@@ -4,9 +4,11 @@
 //! Each ingested sample is checked (configured stream, duplicate, order,
 //! status, validity) and, when it completes something, fused at once; the
 //! results wait in a queue until [`FusionEngine::poll`], which also turns
-//! time into staleness: a joint that has not fused a fresh set for
-//! `stale_after` re-emits its last pose and wrench as Degraded (at most
-//! every `degraded_repeat`) and never fuses old samples with new ones.
+//! time into staleness by one rule set for every output device
+//! ([`crate::aging`]): a joint, a finger, a grasp or a chain that has not
+//! fused anything fresh for `stale_after` re-emits its last outputs as
+//! Degraded (at most every `degraded_repeat`, stamps unchanged), and a joint
+//! never fuses old samples with new ones.
 
 use std::collections::HashMap;
 
@@ -14,6 +16,7 @@ use softmesh_schema::{
     ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, Validate,
 };
 
+use crate::aging::{DeviceAging, StaleDevice};
 use crate::assembly::Pending;
 use crate::chain_channel::ChainChannel;
 use crate::classify::ShapeClassifier;
@@ -21,10 +24,10 @@ use crate::emitter::Emitter;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
 use crate::history::HistoryError;
-use crate::joint_channel::{ActuatorInput, JointChannel, JointHealth};
+use crate::joint_channel::{ActuatorInput, JointChannel};
 use crate::model::{ModelCalibration, ModelError};
 use crate::output::{FusedMessage, FusedOutput, Ingest};
-use crate::stats::{EngineStats, StaleJoint, StreamState};
+use crate::stats::{EngineStats, StreamState};
 
 /// Why an engine could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -62,7 +65,12 @@ pub struct FusionEngine {
     inputs: u64,
     unknown_stream: u64,
     outputs: u64,
-    stale_joints: Vec<StaleJoint>,
+    /// How each output device ages: joints first (index = joint), then
+    /// per gripper its two fingers and its grasp, then the chains.
+    agings: Vec<DeviceAging>,
+    /// Stream index → the agings it feeds.
+    stream_agings: Vec<Vec<usize>>,
+    stale_devices: Vec<StaleDevice>,
 }
 
 impl FusionEngine {
@@ -93,12 +101,15 @@ impl FusionEngine {
             inputs: 0,
             unknown_stream: 0,
             outputs: 0,
-            stale_joints: Vec::new(),
+            agings: Vec::new(),
+            stream_agings: Vec::new(),
+            stale_devices: Vec::new(),
             calibration,
             config,
         };
         engine.build_routes()?;
         engine.build_chains();
+        engine.build_agings();
         Ok(engine)
     }
 
@@ -141,6 +152,78 @@ impl FusionEngine {
             }
         }
         Ok(())
+    }
+
+    /// One ageing rule set per output device, in the order `agings`
+    /// documents, each knowing the streams it is fed by.
+    fn build_agings(&mut self) {
+        let mut agings: Vec<DeviceAging> = self
+            .joints
+            .iter()
+            .zip(&self.joint_streams)
+            .map(|(j, streams)| DeviceAging::new(&j.device.device, streams.clone()))
+            .collect();
+        for (gripper, channel) in self.grippers.iter().enumerate() {
+            let finger_streams: Vec<usize> = (0..2)
+                .map(|side| self.finger_stream(gripper, side))
+                .collect();
+            for (side, stream) in finger_streams.iter().enumerate() {
+                agings.push(DeviceAging::new(
+                    &channel.finger_devices[side],
+                    vec![*stream],
+                ));
+            }
+            agings.push(DeviceAging::new(&channel.device.device, finger_streams));
+        }
+        for chain in &self.chains {
+            let streams = chain
+                .joints()
+                .iter()
+                .flat_map(|&j| self.joint_streams[j].iter().copied())
+                .collect();
+            agings.push(DeviceAging::new(&chain.device.device, streams));
+        }
+        let mut stream_agings = vec![Vec::new(); self.streams.len()];
+        for (index, aging) in agings.iter().enumerate() {
+            for &stream in &aging.streams {
+                stream_agings[stream].push(index);
+            }
+        }
+        self.agings = agings;
+        self.stream_agings = stream_agings;
+    }
+
+    /// The stream of finger `side` of gripper `gripper`.
+    fn finger_stream(&self, gripper: usize, side: usize) -> usize {
+        self.streams
+            .iter()
+            .position(|(route, _)| *route == Route::Finger { gripper, side })
+            .expect("every configured finger has a stream")
+    }
+
+    /// Aging index of finger `side` of gripper `gripper` (its grasp: side 2).
+    fn gripper_aging(&self, gripper: usize, side: usize) -> usize {
+        self.joints.len() + 3 * gripper + side
+    }
+
+    /// Aging index of chain `chain`.
+    fn chain_aging(&self, chain: usize) -> usize {
+        self.joints.len() + 3 * self.grippers.len() + chain
+    }
+
+    /// A good sample of `stream` at `timestamp_ns` reached its devices.
+    fn saw_input(&mut self, stream: usize, timestamp_ns: u64) {
+        for &aging in &self.stream_agings[stream] {
+            self.agings[aging].saw_input(timestamp_ns);
+        }
+    }
+
+    /// Emits a freshly fused message of the device behind `aging`.
+    fn emit_fresh(&mut self, aging: usize, message: FusedMessage) -> FusedMessage {
+        let device = self.agings[aging].device.clone();
+        let emitted = self.emitter.emit(&device, message);
+        self.agings[aging].record_fresh(&emitted);
+        emitted
     }
 
     fn build_chains(&mut self) {
@@ -219,6 +302,7 @@ impl FusionEngine {
             return verdict;
         }
         state.record_good(stamp.timestamp_ns);
+        self.saw_input(stream, stamp.timestamp_ns);
         let set = self.joints[joint].accept(
             index,
             InputRef::from(stamp),
@@ -269,6 +353,7 @@ impl FusionEngine {
             return verdict;
         }
         state.record_good(stamp.timestamp_ns);
+        self.saw_input(stream, stamp.timestamp_ns);
         self.fuse_finger(gripper, side, sample);
         Ingest::Accepted
     }
@@ -290,40 +375,29 @@ impl FusionEngine {
                 return;
             }
         };
-        let (pose, wrench) = self.emit_joint(joint, update.pose, update.wrench.ok());
-        if wrench.is_none() {
-            self.emitter.counts.model_errors += 1;
-        }
-        self.joints[joint].record_fresh(&pose, wrench.as_ref());
+        self.emit_joint(joint, update.pose, update.wrench.ok());
     }
 
-    /// Emits a joint's pose (and wrench) and offers the pose to its chains.
-    fn emit_joint(
-        &mut self,
-        joint: usize,
-        pose: JointPose,
-        wrench: Option<JointWrench>,
-    ) -> (JointPose, Option<JointWrench>) {
-        let device = self.joints[joint].device.device.clone();
-        let pose = match self.emitter.emit(&device, FusedMessage::Pose(pose)) {
+    /// Emits a joint's fresh pose (and wrench) and offers the pose to its
+    /// chains.
+    fn emit_joint(&mut self, joint: usize, pose: JointPose, wrench: Option<JointWrench>) {
+        let pose = match self.emit_fresh(joint, FusedMessage::Pose(pose)) {
             FusedMessage::Pose(p) => p,
             _ => unreachable!("emit keeps the message kind"),
         };
-        let wrench = wrench.map(
-            |w| match self.emitter.emit(&device, FusedMessage::Wrench(w)) {
-                FusedMessage::Wrench(w) => w,
-                _ => unreachable!("emit keeps the message kind"),
-            },
-        );
+        match wrench {
+            Some(w) => {
+                self.emit_fresh(joint, FusedMessage::Wrench(w));
+            }
+            None => self.emitter.counts.model_errors += 1,
+        }
         self.offer_to_chains(joint, &pose);
-        (pose, wrench)
     }
 
     fn offer_to_chains(&mut self, joint: usize, pose: &JointPose) {
-        let emitter = &mut self.emitter;
-        for chain in &mut self.chains {
-            let source = emitter.stamp(0);
-            let result = chain.offer(joint, pose, &self.calibration.chain, |t| {
+        for chain in 0..self.chains.len() {
+            let source = self.emitter.stamp(0);
+            let result = self.chains[chain].offer(joint, pose, &self.calibration.chain, |t| {
                 let mut stamp = source;
                 stamp.timestamp_ns = t;
                 stamp
@@ -331,9 +405,9 @@ impl FusionEngine {
             match result {
                 None => {}
                 Some(Ok(message)) => {
-                    emitter.emit(&chain.device.device, FusedMessage::Chain(message));
+                    self.emit_fresh(self.chain_aging(chain), FusedMessage::Chain(message));
                 }
-                Some(Err(_)) => emitter.counts.model_errors += 1,
+                Some(Err(_)) => self.emitter.counts.model_errors += 1,
             }
         }
     }
@@ -348,21 +422,22 @@ impl FusionEngine {
                 return;
             }
         };
-        let device = channel.finger_devices[side].clone();
-        self.emitter.emit(&device, FusedMessage::Shape(shape));
-        self.emitter.emit(&device, FusedMessage::Contact(contact));
-        let emitter = &mut self.emitter;
-        let template = emitter.stamp(0);
-        let grasp = channel.take_grasp(&self.calibration, self.classifier.as_ref(), |t| {
-            let mut stamp = template;
-            stamp.timestamp_ns = t;
-            stamp
-        });
+        let finger = self.gripper_aging(gripper, side);
+        self.emit_fresh(finger, FusedMessage::Shape(shape));
+        self.emit_fresh(finger, FusedMessage::Contact(contact));
+        let template = self.emitter.stamp(0);
+        let grasp =
+            self.grippers[gripper].take_grasp(&self.calibration, self.classifier.as_ref(), |t| {
+                let mut stamp = template;
+                stamp.timestamp_ns = t;
+                stamp
+            });
         if let Some(update) = grasp {
             if update.classify_error.is_some() {
-                emitter.counts.classify_errors += 1;
+                self.emitter.counts.classify_errors += 1;
             }
-            emitter.emit(&channel.device.device, FusedMessage::Grasp(update.grasp));
+            let aging = self.gripper_aging(gripper, 2);
+            self.emit_fresh(aging, FusedMessage::Grasp(update.grasp));
         }
     }
 
@@ -375,50 +450,52 @@ impl FusionEngine {
     }
 
     /// Hands out everything fused since the last poll, after applying the
-    /// time `now_ns`: stale or faulted joints re-emit their last pose and
-    /// wrench as Degraded (at most every `degraded_repeat`).
+    /// time `now_ns`: every degraded device (stale, or with a faulted input
+    /// stream) re-emits its last outputs as Degraded (at most every
+    /// `degraded_repeat`).
     pub fn poll(&mut self, now_ns: u64, out: &mut Vec<FusedOutput>) {
         let stale_after = self.config.stale_after_ns;
         for (_, state) in &mut self.streams {
             state.stats.stale = state.is_silent(now_ns, stale_after);
         }
-        self.stale_joints.clear();
-        for joint in 0..self.joints.len() {
-            self.poll_joint(joint, now_ns);
+        self.stale_devices.clear();
+        for aging in 0..self.agings.len() {
+            self.poll_device(aging, now_ns);
         }
         self.outputs += self.emitter.drain_into(out) as u64;
     }
 
-    fn joint_health(&self, joint: usize, now_ns: u64) -> JointHealth {
-        let streams = &self.joint_streams[joint];
-        let which = |pred: &dyn Fn(&StreamState) -> bool| -> Vec<usize> {
-            (0..streams.len())
-                .filter(|&i| pred(&self.streams[streams[i]].1))
+    /// The one ageing rule of every device, applied at `now_ns`.
+    fn poll_device(&mut self, aging: usize, now_ns: u64) {
+        let (stale_after, repeat) = (self.config.stale_after_ns, self.config.degraded_repeat_ns);
+        let streams = &self.streams;
+        let sensors_where = |pred: &dyn Fn(&StreamState) -> bool| -> Vec<String> {
+            self.agings[aging]
+                .streams
+                .iter()
+                .map(|&s| &streams[s].1)
+                .filter(|s| pred(s))
+                .map(|s| sensor_name(&s.stats, &self.agings[aging].device))
                 .collect()
         };
-        let stale_after = self.config.stale_after_ns;
-        let silent = which(&|s| s.is_silent(now_ns, stale_after));
-        let faulted = which(&|s| s.faulted);
-        self.joints[joint].health(now_ns, stale_after, silent, faulted)
-    }
-
-    fn poll_joint(&mut self, joint: usize, now_ns: u64) {
-        let health = self.joint_health(joint, now_ns);
-        if self.joints[joint].enter_health(&health) {
+        let faulted = sensors_where(&|s| s.faulted);
+        let silent = sensors_where(&|s| s.is_silent(now_ns, stale_after));
+        let device = &mut self.agings[aging];
+        let verdict = device.poll(now_ns, stale_after, repeat, !faulted.is_empty());
+        if verdict.entered_degraded {
             self.emitter.counts.stale_transitions += 1;
         }
-        if health.degraded() {
-            let names = &self.joints[joint].device.actuators;
-            self.stale_joints.push(StaleJoint {
-                device: self.joints[joint].device.device.clone(),
-                silent_actuators: health.silent.iter().map(|&i| names[i].clone()).collect(),
-                faulted_actuators: health.faulted.iter().map(|&i| names[i].clone()).collect(),
+        if device.is_degraded() {
+            self.stale_devices.push(StaleDevice {
+                device: device.device.clone(),
+                silent_sensors: silent,
+                faulted_sensors: faulted,
             });
         }
-        let repeat = self.config.degraded_repeat_ns;
-        if let Some((pose, wrench)) = self.joints[joint].degraded_repeat(now_ns, repeat) {
-            self.emitter.counts.degraded_repeats += 1 + u64::from(wrench.is_some());
-            self.emit_joint(joint, pose, wrench);
+        let name = device.device.clone();
+        for message in verdict.repeats {
+            self.emitter.counts.degraded_repeats += 1;
+            self.emitter.emit(&name, message);
         }
     }
 
@@ -430,7 +507,7 @@ impl FusionEngine {
             outputs: self.outputs,
             streams: self.streams.iter().map(|(_, s)| s.stats.clone()).collect(),
             fused: self.emitter.counts.clone(),
-            stale_joints: self.stale_joints.clone(),
+            stale_devices: self.stale_devices.clone(),
         }
     }
 
@@ -448,6 +525,16 @@ impl FusionEngine {
         t_ns: u64,
     ) -> Result<(FusedMessage, u64), HistoryError> {
         self.emitter.at(device, kind, t_ns)
+    }
+}
+
+/// A stream's name as a device's health names it: its sensor alone when the
+/// stream belongs to that device (`a4` of `j1`), else `device/sensor`.
+fn sensor_name(stream: &crate::stats::StreamStats, device: &str) -> String {
+    if stream.device == device {
+        stream.sensor.clone()
+    } else {
+        format!("{}/{}", stream.device, stream.sensor)
     }
 }
 

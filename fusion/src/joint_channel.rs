@@ -1,6 +1,6 @@
 //! One joint inside the engine: lag compensation of its pressures, alignment
-//! of its actuator samples, the pose and wrench of each complete set, and
-//! its stale/faulted state.
+//! of its actuator samples, and the pose and wrench of each complete set
+//! (its ageing is the engine's, as for every device: [`crate::aging`]).
 
 use softmesh_schema::{InputRef, JointPose, JointWrench, Quality, Stamp};
 
@@ -31,33 +31,11 @@ pub(crate) struct JointUpdate {
     pub wrench: Result<JointWrench, ModelError>,
 }
 
-/// Why a joint is not fresh, as of a poll.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub(crate) struct JointHealth {
-    /// Actuator indices with no good sample for `stale_after`.
-    pub silent: Vec<usize>,
-    /// Actuator indices whose newest sample had status bits.
-    pub faulted: Vec<usize>,
-    /// No set fused for `stale_after` (covers silent and misaligned streams).
-    pub stale: bool,
-}
-
-impl JointHealth {
-    pub fn degraded(&self) -> bool {
-        self.stale || !self.faulted.is_empty()
-    }
-}
-
 #[derive(Debug, Clone)]
 pub(crate) struct JointChannel {
     pub device: JointDevice,
     aligner: ActuatorAligner<ActuatorInput>,
     compensators: Vec<PressureLagCompensator>,
-    first_seen_ns: Option<u64>,
-    last_pose: Option<JointPose>,
-    last_wrench: Option<JointWrench>,
-    degraded: bool,
-    last_repeat_ns: Option<u64>,
 }
 
 /// A `JointPose` of a configuration (the emitter sets source and sequence).
@@ -97,11 +75,6 @@ impl JointChannel {
                 n
             ],
             device,
-            first_seen_ns: None,
-            last_pose: None,
-            last_wrench: None,
-            degraded: false,
-            last_repeat_ns: None,
         }
     }
 
@@ -114,7 +87,6 @@ impl JointChannel {
         chord_m: f64,
     ) -> Option<Vec<Pending<ActuatorInput>>> {
         let t = input.timestamp_ns;
-        self.first_seen_ns.get_or_insert(t);
         let pressure_pa = self.compensators[index].update(t, pressure_pa);
         let reading = ActuatorInput {
             input,
@@ -169,74 +141,5 @@ impl JointChannel {
         });
         let pose = pose_message(&config, arcs, stamp, inputs, quality);
         Ok(JointUpdate { pose, wrench })
-    }
-
-    /// Remembers what was emitted for a fresh set; the joint is fresh again.
-    pub fn record_fresh(&mut self, pose: &JointPose, wrench: Option<&JointWrench>) {
-        self.last_pose = Some(pose.clone());
-        self.last_wrench = wrench.cloned();
-        self.degraded = false;
-        self.last_repeat_ns = None;
-    }
-
-    /// Staleness as of `now_ns`, given which streams are silent or faulted.
-    pub fn health(
-        &self,
-        now_ns: u64,
-        stale_after_ns: u64,
-        silent: Vec<usize>,
-        faulted: Vec<usize>,
-    ) -> JointHealth {
-        let reference = self.aligner.last_set_ns().or(self.first_seen_ns);
-        let stale = reference.is_some_and(|t| now_ns.saturating_sub(t) > stale_after_ns);
-        JointHealth {
-            silent,
-            faulted,
-            stale,
-        }
-    }
-
-    /// Records the health of a poll. Returns `true` on a fresh → degraded
-    /// transition.
-    pub fn enter_health(&mut self, health: &JointHealth) -> bool {
-        let entered = health.degraded() && !self.degraded;
-        if health.degraded() {
-            self.degraded = true;
-        }
-        entered
-    }
-
-    /// The last pose and wrench, marked Degraded, if the joint is degraded
-    /// and the last repeat was at least `repeat_ns` ago. Never fuses anything.
-    pub fn degraded_repeat(
-        &mut self,
-        now_ns: u64,
-        repeat_ns: u64,
-    ) -> Option<(JointPose, Option<JointWrench>)> {
-        if !self.degraded {
-            return None;
-        }
-        if self
-            .last_repeat_ns
-            .is_some_and(|t| now_ns.saturating_sub(t) < repeat_ns)
-        {
-            return None;
-        }
-        let mut pose = self.last_pose.clone()?;
-        self.last_repeat_ns = Some(now_ns);
-        pose.quality = degrade(pose.quality);
-        let wrench = self.last_wrench.clone().map(|mut w| {
-            w.quality = degrade(w.quality);
-            w
-        });
-        Some((pose, wrench))
-    }
-}
-
-/// Ok becomes Degraded; Invalid stays Invalid.
-fn degrade(quality: Quality) -> Quality {
-    match quality {
-        Quality::Ok => Quality::Degraded,
-        q => q,
     }
 }

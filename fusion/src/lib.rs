@@ -14,6 +14,7 @@
 //!   (pressure lag compensation, duplicate filtering and set alignment, the
 //!   KNN shape classifier and Wilson interval, time-indexed history).
 
+mod aging;
 pub mod assembly;
 pub mod calibration_file;
 mod chain_channel;

@@ -2,6 +2,7 @@
 
 use softmesh_schema::{SampleStatus, SourceId};
 
+pub use crate::aging::StaleDevice;
 use crate::assembly::{SequenceVerdict, StreamDedup};
 use crate::output::Ingest;
 
@@ -40,27 +41,16 @@ pub struct FusedCounts {
     pub degraded: u64,
     /// Outputs emitted with quality Invalid (outside the workspace).
     pub invalid: u64,
-    /// Re-emissions of a stale joint's last pose or wrench.
+    /// Re-emissions of a degraded device's last outputs.
     pub degraded_repeats: u64,
     /// Computations the model refused (nothing emitted).
     pub model_errors: u64,
     /// Grasp classifications that failed (shape left empty).
     pub classify_errors: u64,
-    /// Joints that went from fresh to stale or faulted.
+    /// Devices that went from fresh to stale or faulted.
     pub stale_transitions: u64,
     /// Outputs dropped because nobody polled.
     pub dropped: u64,
-}
-
-/// A stale joint and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct StaleJoint {
-    pub device: String,
-    /// Actuator sensors with no good sample for `stale_after` (empty when
-    /// every stream is alive but their samples never align within skew).
-    pub silent_actuators: Vec<String>,
-    /// Actuator sensors whose newest sample had status bits set.
-    pub faulted_actuators: Vec<String>,
 }
 
 /// Everything the engine counts, for health reports.
@@ -74,8 +64,9 @@ pub struct EngineStats {
     pub outputs: u64,
     pub streams: Vec<StreamStats>,
     pub fused: FusedCounts,
-    /// Joints stale or faulted as of the last poll.
-    pub stale_joints: Vec<StaleJoint>,
+    /// Devices (joints, fingers, grasps, chains) stale or faulted as of
+    /// the last poll.
+    pub stale_devices: Vec<StaleDevice>,
 }
 
 /// One configured input stream: its duplicate filter and counters.

@@ -95,8 +95,8 @@ impl ServiceHealth {
             let bad = s.bad + s.duplicates + s.out_of_order;
             streams.push(self.entry(format!("in.{}/{}", s.device, s.sensor), s.good, bad, dt_s));
         }
-        for joint in &stats.stale_joints {
-            streams.push(self.entry(format!("stale.{}", joint.device), 0, 1, dt_s));
+        for device in &stats.stale_devices {
+            streams.push(self.entry(format!("stale.{}", device.device), 0, 1, dt_s));
         }
         streams.truncate(softmesh_schema::health::MAX_STREAMS);
         Health {

@@ -185,7 +185,7 @@ fn a_flagged_sample_is_counted_and_not_fused() {
     assert!(poses(&poll(&mut e, T0 + MS), "j1").is_empty());
     let stats = e.stats();
     assert_eq!(stats.streams[3].bad, 1);
-    assert_eq!(stats.stale_joints[0].faulted_actuators, ["a4"]);
+    assert_eq!(stats.stale_devices[0].faulted_sensors, ["a4"]);
 }
 
 #[test]

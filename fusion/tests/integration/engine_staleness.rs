@@ -54,8 +54,8 @@ fn a_silent_actuator_past_stale_after_degrades_the_joint_without_fusing_old_data
     // The first Degraded appears in the first poll past stale_after (300 ms).
     let stats = e.stats();
     assert_eq!(stats.fused.stale_transitions, 1);
-    assert_eq!(stats.stale_joints.len(), 1);
-    assert_eq!(stats.stale_joints[0].silent_actuators, ["a4"]);
+    assert_eq!(stats.stale_devices.len(), 1);
+    assert_eq!(stats.stale_devices[0].silent_sensors, ["a4"]);
     assert!(stats.streams[3].stale && !stats.streams[0].stale);
     // Wrenches are re-emitted too.
     match e.latest("j1", FusedKind::Wrench) {
@@ -100,7 +100,7 @@ fn resuming_fresh_sets_returns_quality_to_ok() {
         "fused from the new samples only"
     );
     assert!(fresh[0].inputs.iter().all(|i| i.timestamp_ns == t));
-    assert!(e.stats().stale_joints.is_empty());
+    assert!(e.stats().stale_devices.is_empty());
     // And no Degraded repeats follow while it stays fresh.
     feed_set(&mut e, "j1", t + 10 * MS, 101, MOVED, [0.0; 4]);
     let next = poses(&poll(&mut e, t + 10 * MS), "j1");
@@ -131,7 +131,119 @@ fn an_actuator_whose_clock_lags_far_behind_never_fuses_and_the_joint_goes_stale(
         "only the first set fused"
     );
     assert!(stats.fused.degraded_repeats > 0);
-    assert_eq!(stats.stale_joints.len(), 1);
+    assert_eq!(stats.stale_devices.len(), 1);
     // a4 is behind rather than silent: its newest good sample is a second old.
-    assert_eq!(stats.stale_joints[0].silent_actuators, ["a4"]);
+    assert_eq!(stats.stale_devices[0].silent_sensors, ["a4"]);
+}
+
+/// Feeds both fingers of the gripper at `t_ns` (one serial row).
+fn feed_row(e: &mut FusionEngine, t_ns: u64, sequence: u64) {
+    for side in ["finger_a", "finger_b"] {
+        let s = finger(
+            &format!("gripper.{side}"),
+            t_ns,
+            sequence,
+            20_000.0,
+            finger_resistances(20_000.0, 0.5),
+        );
+        e.ingest_resistance("gripper", side, &s);
+    }
+}
+
+#[test]
+fn a_silent_serial_board_degrades_both_fingers_and_the_grasp_with_their_true_age() {
+    let mut e = engine(GRIPPER);
+    for k in 0..10u64 {
+        let t = T0 + k * 10 * MS;
+        feed_row(&mut e, t, k + 1);
+        let out = poll(&mut e, t);
+        assert!(out.iter().all(|o| o.message.quality() == Quality::Ok));
+    }
+    let last = T0 + 90 * MS;
+    // The board goes silent; the poll clock runs on.
+    let mut degraded_at = Vec::new();
+    for ms in (100..=800).step_by(10) {
+        let now = last + ms * MS;
+        for o in poll(&mut e, now) {
+            assert_eq!(o.message.quality(), Quality::Degraded, "{o:?}");
+            assert_eq!(o.message.stamp().timestamp_ns, last, "stamp kept: true age");
+            degraded_at.push((ms, o.device.clone(), o.message.kind()));
+        }
+    }
+    let first = degraded_at.first().expect("the gripper degrades").0;
+    assert_eq!(first, 310, "first poll past stale_after (300 ms)");
+    for (device, kind) in [
+        ("gripper.finger_a", FusedKind::Shape),
+        ("gripper.finger_a", FusedKind::Contact),
+        ("gripper.finger_b", FusedKind::Shape),
+        ("gripper.finger_b", FusedKind::Contact),
+        ("gripper", FusedKind::Grasp),
+    ] {
+        let times: Vec<u64> = degraded_at
+            .iter()
+            .filter(|(_, d, k)| d == device && *k == kind)
+            .map(|(ms, _, _)| *ms)
+            .collect();
+        assert_eq!(times.first(), Some(&310), "{device}/{kind:?}: {times:?}");
+        assert!(times.windows(2).all(|w| w[1] - w[0] >= 100), "{times:?}");
+        // The latest state a query answers is the degraded copy.
+        let latest = e.latest(device, kind).expect("latest");
+        assert_eq!(latest.quality(), Quality::Degraded, "{device}/{kind:?}");
+    }
+    let stale: Vec<String> = e
+        .stats()
+        .stale_devices
+        .iter()
+        .map(|d| d.device.clone())
+        .collect();
+    assert_eq!(stale, ["gripper.finger_a", "gripper.finger_b", "gripper"]);
+    assert_eq!(e.stats().fused.stale_transitions, 3);
+    // The board comes back: everything is fresh again.
+    let back = last + 900 * MS;
+    feed_row(&mut e, back, 100);
+    let out = poll(&mut e, back);
+    assert!(!out.is_empty());
+    assert!(
+        out.iter().all(|o| o.message.quality() == Quality::Ok),
+        "{out:?}"
+    );
+    assert!(e.stats().stale_devices.is_empty());
+}
+
+#[test]
+fn a_chain_ages_by_the_same_rule_when_one_of_its_joints_goes_silent() {
+    let mut e = engine(TWO_JOINT_CHAIN);
+    for k in 0..5u64 {
+        let t = T0 + k * 10 * MS;
+        feed_set(&mut e, "j1", t, k + 1, CHORDS, [0.0; 4]);
+        feed_set(&mut e, "j2", t, k + 1, CHORDS, [0.0; 4]);
+        poll(&mut e, t);
+    }
+    let last = T0 + 40 * MS;
+    // j2 goes silent, j1 keeps fusing: j1 stays Ok, j2 and the chain degrade.
+    let mut chain_repeats = 0;
+    for k in 5..60u64 {
+        let t = T0 + k * 10 * MS;
+        feed_set(&mut e, "j1", t, k + 1, CHORDS, [0.0; 4]);
+        for o in poll(&mut e, t) {
+            match o.device.as_str() {
+                "j1" => assert_eq!(o.message.quality(), Quality::Ok),
+                _ => {
+                    assert_eq!(o.message.quality(), Quality::Degraded, "{o:?}");
+                    assert_eq!(o.message.stamp().timestamp_ns, last);
+                    chain_repeats += usize::from(o.message.kind() == FusedKind::Chain);
+                }
+            }
+        }
+    }
+    assert!(chain_repeats >= 2, "{chain_repeats}");
+    let stale: Vec<String> = e
+        .stats()
+        .stale_devices
+        .iter()
+        .map(|d| d.device.clone())
+        .collect();
+    assert_eq!(stale, ["j2", "arm"]);
+    let arm = &e.stats().stale_devices[1];
+    assert_eq!(arm.silent_sensors, ["j2/a1", "j2/a2", "j2/a3", "j2/a4"]);
 }
