@@ -5,6 +5,12 @@
 //! once. A joint set is fused once, from one fresh sample per actuator whose
 //! timestamps lie within the skew limit, and is never assembled from samples
 //! older than those of the previous set.
+//!
+//! The skew limit is, unless configured, half the streams' measured sample
+//! period ([`SkewLimit::HalfPeriod`]): a set's readings then all lie within
+//! half a period of its instant (its newest stamp), so samples of two
+//! different cycles of synchronous boards can never form one set, whatever
+//! was lost, reordered or delayed before.
 
 use std::collections::VecDeque;
 
@@ -16,6 +22,71 @@ pub const SEQUENCE_WINDOW: u64 = 64;
 pub const SOURCES_PER_STREAM: usize = 4;
 /// Unused samples kept per actuator while waiting for a set to align.
 pub const ALIGN_DEPTH: usize = 32;
+/// Sample intervals remembered per stream to measure its period.
+pub const PERIOD_WINDOW: usize = 15;
+/// Skew limit before any stream's period is measured [ns]: half the
+/// 10 ms cycle of the sensor boards.
+pub const UNMEASURED_SKEW_NS: u64 = 5_000_000;
+
+/// The largest newest−oldest timestamp spread of one set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SkewLimit {
+    /// A configured spread [ns].
+    Fixed(u64),
+    /// Half the measured sample period (the median of each stream's last
+    /// [`PERIOD_WINDOW`] intervals, the shortest stream's), or
+    /// [`UNMEASURED_SKEW_NS`] until one is measured.
+    HalfPeriod,
+}
+
+impl SkewLimit {
+    /// The limit in force [ns] for streams of these periods.
+    pub fn in_force_ns(self, periods: &[PeriodEstimate]) -> u64 {
+        match self {
+            SkewLimit::Fixed(ns) => ns,
+            SkewLimit::HalfPeriod => periods
+                .iter()
+                .filter_map(PeriodEstimate::period_ns)
+                .min()
+                .map_or(UNMEASURED_SKEW_NS, |p| p / 2),
+        }
+    }
+}
+
+/// The sample period of one stream: the median of its last intervals, so
+/// that a lost sample (a double interval) or a burst of reordered ones
+/// does not move it.
+#[derive(Debug, Clone, Default)]
+pub struct PeriodEstimate {
+    last_ns: Option<u64>,
+    intervals: VecDeque<u64>,
+}
+
+impl PeriodEstimate {
+    /// Notes a sample stamped `timestamp_ns` (in any order: only forward
+    /// steps count as intervals).
+    pub fn observe(&mut self, timestamp_ns: u64) {
+        if let Some(last) = self.last_ns {
+            if timestamp_ns > last {
+                if self.intervals.len() == PERIOD_WINDOW {
+                    self.intervals.pop_front();
+                }
+                self.intervals.push_back(timestamp_ns - last);
+            }
+        }
+        self.last_ns = Some(self.last_ns.map_or(timestamp_ns, |l| l.max(timestamp_ns)));
+    }
+
+    /// The median interval, once three are known.
+    pub fn period_ns(&self) -> Option<u64> {
+        if self.intervals.len() < 3 {
+            return None;
+        }
+        let mut sorted: Vec<u64> = self.intervals.iter().copied().collect();
+        sorted.sort_unstable();
+        Some(sorted[sorted.len() / 2])
+    }
+}
 
 /// What a sequence number means for a source.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -134,19 +205,27 @@ pub struct Pending<T> {
 pub struct ActuatorAligner<T> {
     /// Unused samples per actuator, oldest first.
     queues: Vec<VecDeque<Pending<T>>>,
-    max_skew_ns: u64,
+    /// Sample period of each actuator's stream.
+    periods: Vec<PeriodEstimate>,
+    skew: SkewLimit,
     /// Newest timestamp of the last set handed out.
     last_set_ns: Option<u64>,
 }
 
 impl<T: Clone> ActuatorAligner<T> {
     /// An aligner for `actuators` streams and the given skew limit.
-    pub fn new(actuators: usize, max_skew_ns: u64) -> Self {
+    pub fn new(actuators: usize, skew: SkewLimit) -> Self {
         Self {
             queues: vec![VecDeque::new(); actuators],
-            max_skew_ns,
+            periods: vec![PeriodEstimate::default(); actuators],
+            skew,
             last_set_ns: None,
         }
+    }
+
+    /// The skew limit in force [ns].
+    pub fn max_skew_ns(&self) -> u64 {
+        self.skew.in_force_ns(&self.periods)
     }
 
     /// Newest timestamp of the last complete set, if any.
@@ -158,6 +237,7 @@ impl<T: Clone> ActuatorAligner<T> {
     /// sample per actuator, in actuator order) when this sample completes an
     /// aligned one.
     pub fn push(&mut self, index: usize, timestamp_ns: u64, sample: T) -> Option<Vec<Pending<T>>> {
+        self.periods.get_mut(index)?.observe(timestamp_ns);
         let queue = self.queues.get_mut(index)?;
         if self.last_set_ns.is_some_and(|last| timestamp_ns <= last) {
             // Never fuse a sample older than the set already fused.
@@ -190,7 +270,7 @@ impl<T: Clone> ActuatorAligner<T> {
             .zip(&self.queues)
             .map(|(&i, q)| q[i].timestamp_ns);
         let (oldest, newest) = stamps.fold((u64::MAX, 0), |(lo, hi), t| (lo.min(t), hi.max(t)));
-        if newest - oldest > self.max_skew_ns {
+        if newest - oldest > self.max_skew_ns() {
             return None;
         }
         let set = picks
@@ -277,7 +357,7 @@ mod tests {
 
     #[test]
     fn aligner_completes_a_set_on_the_last_actuator() {
-        let mut a = ActuatorAligner::new(3, 20);
+        let mut a = ActuatorAligner::new(3, SkewLimit::Fixed(20));
         assert!(a.push(0, 100, 'a').is_none());
         assert!(a.push(1, 105, 'b').is_none());
         let set = a.push(2, 110, 'c').unwrap();
@@ -288,7 +368,7 @@ mod tests {
 
     #[test]
     fn aligner_never_fuses_beyond_skew() {
-        let mut a = ActuatorAligner::new(2, 20);
+        let mut a = ActuatorAligner::new(2, SkewLimit::Fixed(20));
         a.push(0, 100, 0);
         assert!(a.push(1, 150, 1).is_none());
         // A late stream catches up with a sample near the other's.
@@ -296,8 +376,48 @@ mod tests {
     }
 
     #[test]
+    fn the_period_is_the_median_interval_whatever_was_lost_or_reordered() {
+        let mut p = PeriodEstimate::default();
+        assert_eq!(p.period_ns(), None);
+        for t in [0, 10, 20, 40, 50, 45, 60, 70, 100, 110] {
+            p.observe(t);
+        }
+        assert_eq!(p.period_ns(), Some(10));
+    }
+
+    #[test]
+    fn half_period_skew_never_mixes_cycles_after_a_lost_sample() {
+        // Synchronous boards at 10 ms; a4's cycle-5 sample is lost and a3's
+        // cycle-6 sample arrives after a4's.
+        let mut a = ActuatorAligner::new(4, SkewLimit::HalfPeriod);
+        let mut sets = Vec::new();
+        for cycle in 0..10u64 {
+            let t = cycle * 10_000_000;
+            let order: &[usize] = if cycle == 6 {
+                &[0, 1, 3, 2]
+            } else {
+                &[0, 1, 2, 3]
+            };
+            for &i in order {
+                if cycle == 5 && i == 3 {
+                    continue;
+                }
+                if let Some(set) = a.push(i, t, cycle) {
+                    sets.push(set.iter().map(|p| p.sample).collect::<Vec<_>>());
+                }
+            }
+        }
+        assert_eq!(a.max_skew_ns(), 5_000_000);
+        for set in &sets {
+            assert!(set.iter().all(|&c| c == set[0]), "mixed cycles: {sets:?}");
+        }
+        let cycles: Vec<u64> = sets.iter().map(|s| s[0]).collect();
+        assert_eq!(cycles, [0, 1, 2, 3, 4, 6, 7, 8, 9]);
+    }
+
+    #[test]
     fn aligner_pairs_a_delayed_stream_with_matching_samples() {
-        let mut a = ActuatorAligner::new(2, 5);
+        let mut a = ActuatorAligner::new(2, SkewLimit::Fixed(5));
         for t in [100, 110, 120, 130] {
             assert!(a.push(0, t, t).is_none());
         }

@@ -10,7 +10,7 @@
 //! ```toml
 //! site = "lab"
 //! source = "fusion"
-//! max_skew_ms = 20
+//! max_skew_ms = 4            # default: half the measured sample period
 //! stale_after_ms = 300
 //! pressure_lag_s = 0.45
 //!
@@ -29,6 +29,8 @@
 
 use std::collections::BTreeSet;
 
+use crate::assembly::SkewLimit;
+
 use serde::{Deserialize, Serialize};
 use softmesh_schema::{keys, SchemaError, SourceId};
 
@@ -38,8 +40,6 @@ use crate::model::ModelCalibration;
 pub const DEFAULT_SITE: &str = keys::DEFAULT_SITE;
 /// Default source id of every fused message.
 pub const DEFAULT_SOURCE: &str = "fusion";
-/// Default largest spread of the timestamps of one joint's actuator set [ms].
-pub const DEFAULT_MAX_SKEW_MS: f64 = 20.0;
 /// Default silence after which a stream or joint is stale [ms].
 pub const DEFAULT_STALE_AFTER_MS: f64 = 300.0;
 /// Default time constant of the joint pressure sensors [s].
@@ -144,7 +144,9 @@ pub struct EngineConfig {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub chains: Vec<RawChainDevice>,
     /// Largest newest−oldest timestamp spread of the samples fused together
-    /// (a joint's actuator set; a gripper's two fingers) [ms]. Default 20.
+    /// (a joint's actuator set; the two fingers of a gripper read by two
+    /// boards) [ms]. Default: half the streams' measured sample period (5 ms
+    /// until measured), so that no set mixes two cycles.
     pub max_skew_ms: Option<f64>,
     /// A stream (or a joint) with no sample (or no fused update) for this
     /// long is stale [ms]. Default 300.
@@ -243,7 +245,7 @@ pub struct ResolvedEngineConfig {
     pub joints: Vec<JointDevice>,
     pub grippers: Vec<GripperDevice>,
     pub chains: Vec<ChainDevice>,
-    pub max_skew_ns: u64,
+    pub max_skew: SkewLimit,
     pub stale_after_ns: u64,
     pub pressure_lag_s: f64,
     pub pressure_lag_filter_s: f64,
@@ -277,12 +279,10 @@ impl EngineConfig {
             joints,
             grippers,
             chains,
-            max_skew_ns: duration_ns(
-                "max_skew_ms",
-                self.max_skew_ms,
-                DEFAULT_MAX_SKEW_MS,
-                NS_PER_MS,
-            )?,
+            max_skew: match self.max_skew_ms {
+                None => SkewLimit::HalfPeriod,
+                Some(ms) => SkewLimit::Fixed(duration_ns("max_skew_ms", Some(ms), 0.0, NS_PER_MS)?),
+            },
             stale_after_ns: positive_ns(
                 "stale_after_ms",
                 self.stale_after_ms,
@@ -552,7 +552,7 @@ mod tests {
         let c = resolve("").unwrap();
         assert_eq!(c.site, "lab");
         assert_eq!(c.source.as_str(), "fusion");
-        assert_eq!(c.max_skew_ns, 20_000_000);
+        assert_eq!(c.max_skew, SkewLimit::HalfPeriod);
         assert_eq!(c.stale_after_ns, 300_000_000);
         assert_eq!(c.pressure_lag_s, 0.45);
         assert_eq!(c.pressure_lag_filter_s, 0.05);

@@ -6,6 +6,7 @@ use softmesh_schema::{
     ShapeEstimate, Stamp,
 };
 
+use crate::assembly::{PeriodEstimate, SkewLimit};
 use crate::classify::{features_from_ratios, ClassifyError, ShapeClassifier};
 use crate::engine_config::{GripperDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
@@ -54,7 +55,9 @@ pub(crate) struct GripperChannel {
     pub finger_devices: [String; 2],
     fingers: [FingerChannel; 2],
     points_per_segment: usize,
-    max_skew_ns: u64,
+    skew: SkewLimit,
+    /// Sample period of each finger's stream.
+    periods: [PeriodEstimate; 2],
 }
 
 fn segment_states(estimate: &FingerEstimate) -> Vec<SegmentState> {
@@ -91,7 +94,8 @@ impl GripperChannel {
             fingers: [finger(0)?, finger(1)?],
             device,
             points_per_segment: config.centreline_points_per_segment,
-            max_skew_ns: config.max_skew_ns,
+            skew: config.max_skew,
+            periods: Default::default(),
         })
     }
 
@@ -112,6 +116,7 @@ impl GripperChannel {
             .map(|(i, &r)| normalised_resistance(f64::from(r), i, cal))
             .collect::<Result<Vec<f64>, ModelError>>()?;
         let t = sample.stamp.timestamp_ns;
+        self.periods[side].observe(t);
         let pressure = finger.compensator.update(t, f64::from(sample.pressure_pa));
         let estimate = finger.model.estimate(pressure, &ratios)?;
         let input = InputRef::from(&sample.stamp);
@@ -151,8 +156,10 @@ impl GripperChannel {
     }
 
     /// The grasp of the two newest finger estimates, once per pair, when
-    /// both are unpaired and within the skew limit. `stamp` builds the stamp
-    /// from the pair's newest timestamp.
+    /// both are unpaired and of one row: fingers read by one board (one
+    /// source) pair by sequence, the row's identity, whatever their stamps;
+    /// fingers of two boards pair within the skew limit. `stamp` builds the
+    /// stamp from the pair's newest timestamp.
     pub fn take_grasp(
         &mut self,
         calibration: &ModelCalibration,
@@ -165,7 +172,12 @@ impl GripperChannel {
             return None;
         }
         let (ta, tb) = (a.input.timestamp_ns, b.input.timestamp_ns);
-        if ta.abs_diff(tb) > self.max_skew_ns {
+        let one_row = if a.input.source == b.input.source {
+            a.input.sequence == b.input.sequence
+        } else {
+            ta.abs_diff(tb) <= self.skew.in_force_ns(&self.periods)
+        };
+        if !one_row {
             return None;
         }
         let contact = [a.estimate.in_contact(), b.estimate.in_contact()];

@@ -66,7 +66,7 @@ impl JointChannel {
     pub fn new(device: JointDevice, config: &ResolvedEngineConfig) -> Self {
         let n = device.actuators.len();
         Self {
-            aligner: ActuatorAligner::new(n, config.max_skew_ns),
+            aligner: ActuatorAligner::new(n, config.max_skew),
             compensators: vec![
                 PressureLagCompensator::new(
                     config.pressure_lag_s,

@@ -197,6 +197,36 @@ fn fingers_beyond_max_skew_do_not_form_a_grasp() {
 }
 
 #[test]
+fn fingers_of_one_board_pair_by_row_even_when_rows_share_a_stamp_and_arrive_crossed() {
+    // Two rows read in one chunk (one host stamp), their finger streams
+    // interleaved as two forwarders deliver them: a1 a2 b1 b2.
+    let mut e = engine(GRIPPER);
+    let row = |sequence: u64, share: f64| {
+        finger(
+            "board",
+            T0,
+            sequence,
+            P,
+            finger_resistances(P.into(), share),
+        )
+    };
+    let (a1, a2) = (row(1, 0.4), row(2, 0.6));
+    let (b1, b2) = (row(1, 0.4), row(2, 0.6));
+    for (side, s) in [("finger_a", &a1), ("finger_a", &a2), ("finger_b", &b1)] {
+        assert_eq!(e.ingest_resistance("gripper", side, s), Ingest::Accepted);
+    }
+    assert!(
+        grasps(&poll(&mut e, T0)).is_empty(),
+        "a of row 2 never pairs with b of row 1"
+    );
+    e.ingest_resistance("gripper", "finger_b", &b2);
+    let g = grasps(&poll(&mut e, T0));
+    assert_eq!(g.len(), 1);
+    let sequences: Vec<u64> = g[0].inputs.iter().map(|i| i.sequence).collect();
+    assert_eq!(sequences, [2, 2], "one row");
+}
+
+#[test]
 fn one_grasp_per_pair_of_new_finger_samples() {
     let mut e = engine(GRIPPER);
     feed_fingers(&mut e, T0, 1, 0.4, 0.4);

@@ -74,7 +74,7 @@ fn the_set_is_fused_by_the_sample_that_completes_it_and_sequences_count_up() {
 #[test]
 fn stamp_carries_the_newest_input_timestamp() {
     let mut e = engine(ONE_JOINT);
-    for (i, dt) in [0u64, 5, 12, 3].iter().enumerate() {
+    for (i, dt) in [0u64, 2, 4, 1].iter().enumerate() {
         let s = actuator(
             &format!("j1.a{}", i + 1),
             T0 + dt * MS,
@@ -85,7 +85,7 @@ fn stamp_carries_the_newest_input_timestamp() {
         e.ingest_actuator("j1", &format!("a{}", i + 1), &s);
     }
     let out = poll(&mut e, T0 + 20 * MS);
-    assert_eq!(poses(&out, "j1")[0].stamp.timestamp_ns, T0 + 12 * MS);
+    assert_eq!(poses(&out, "j1")[0].stamp.timestamp_ns, T0 + 4 * MS);
 }
 
 #[test]
@@ -154,7 +154,8 @@ fn an_out_of_order_sample_is_dropped_and_counted() {
 
 #[test]
 fn skew_beyond_max_skew_never_fuses() {
-    let mut e = engine(ONE_JOINT);
+    let fixed = format!("max_skew_ms = 20\n{ONE_JOINT}");
+    let mut e = engine(&fixed);
     for i in 0..3 {
         ingest_one(&mut e, i, T0);
     }
@@ -163,11 +164,42 @@ fn skew_beyond_max_skew_never_fuses() {
     assert!(poses(&poll(&mut e, T0 + 21 * MS), "j1").is_empty());
     assert_eq!(e.stats().fused.pose, 0);
     // Within the limit it fuses.
-    let mut e = engine(ONE_JOINT);
+    let mut e = engine(&fixed);
     for i in 0..4 {
         ingest_one(&mut e, i, T0 + i as u64 * 6 * MS);
     }
     assert_eq!(poses(&poll(&mut e, T0 + 20 * MS), "j1").len(), 1);
+}
+
+#[test]
+fn by_default_a_set_spans_at_most_half_the_measured_period() {
+    // Before any period is measured: half the boards' 10 ms cycle.
+    for (step_ms, fused) in [(1, 1), (2, 0)] {
+        let mut e = engine(ONE_JOINT);
+        for i in 0..4 {
+            ingest_one(&mut e, i, T0 + i as u64 * step_ms * MS);
+        }
+        let spread = 3 * step_ms;
+        assert_eq!(e.stats().fused.pose, fused, "{spread} ms spread");
+    }
+    // Streams at 40 ms: sets spanning up to 20 ms fuse, wider ones never.
+    let mut e = engine(ONE_JOINT);
+    for k in 0..5u64 {
+        feed_set(&mut e, "j1", T0 + k * 40 * MS, k + 1, CHORDS, [0.0; 4]);
+    }
+    assert_eq!(e.stats().fused.pose, 5);
+    let t = T0 + 200 * MS;
+    for (i, dt) in [0u64, 19, 7, 12].iter().enumerate() {
+        let s = actuator(&format!("j1.a{}", i + 1), t + dt * MS, 6, 0.0, CHORDS[i]);
+        e.ingest_actuator("j1", &format!("a{}", i + 1), &s);
+    }
+    assert_eq!(e.stats().fused.pose, 6, "19 ms within half of 40 ms");
+    let t = T0 + 240 * MS;
+    for (i, dt) in [0u64, 21, 7, 12].iter().enumerate() {
+        let s = actuator(&format!("j1.a{}", i + 1), t + dt * MS, 7, 0.0, CHORDS[i]);
+        e.ingest_actuator("j1", &format!("a{}", i + 1), &s);
+    }
+    assert_eq!(e.stats().fused.pose, 6, "21 ms is more than half of 40 ms");
 }
 
 #[test]
