@@ -290,6 +290,7 @@ impl FusionEngine {
             ));
         };
         let malformed = sample.validate().err().map(|e| e.to_string());
+        let implausible = self.config.plausible.actuator_fault(sample);
         let stamp = &sample.stamp;
         let verdict = state.admit(
             &stamp.source,
@@ -297,6 +298,7 @@ impl FusionEngine {
             stamp.timestamp_ns,
             sample.status,
             malformed,
+            implausible,
         );
         if verdict != Ingest::Accepted {
             return verdict;
@@ -341,6 +343,13 @@ impl FusionEngine {
             )),
             Ok(()) => None,
         };
+        let implausible = match malformed {
+            Some(_) => None,
+            None => {
+                let cal = self.grippers[gripper].finger_calibration(side);
+                self.config.plausible.finger_fault(sample, cal)
+            }
+        };
         let stamp = &sample.stamp;
         let verdict = state.admit(
             &stamp.source,
@@ -348,6 +357,7 @@ impl FusionEngine {
             stamp.timestamp_ns,
             sample.status,
             malformed,
+            implausible,
         );
         if verdict != Ingest::Accepted {
             return verdict;

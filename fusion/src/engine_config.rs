@@ -30,6 +30,10 @@
 use std::collections::BTreeSet;
 
 use crate::assembly::SkewLimit;
+use crate::plausibility::{
+    PlausibleRanges, DEFAULT_CHORD_RANGE_MM, DEFAULT_PRESSURE_RANGE_KPA,
+    DEFAULT_RESISTANCE_RATIO_RANGE,
+};
 
 use serde::{Deserialize, Serialize};
 use softmesh_schema::{keys, SchemaError, SourceId};
@@ -165,9 +169,18 @@ pub struct EngineConfig {
     pub history_s: Option<f64>,
     /// Centreline points per finger segment in a `FingerShape`. Default 8.
     pub centreline_points_per_segment: Option<usize>,
-    /// Least interval between Degraded re-emissions of a stale joint's last
-    /// pose and wrench [ms]. Default 100.
+    /// Least interval between Degraded re-emissions of a degraded device's
+    /// last outputs [ms]. Default 100.
     pub degraded_repeat_ms: Option<f64>,
+    /// Physical range of a pressure relative to ambient, `[low, high]`
+    /// [kPa]; a sample outside it is refused. Default [-101.325, 1000].
+    pub pressure_range_kpa: Option<[f64; 2]>,
+    /// Physical range of a laser chord (range + offset), `[low, high]`
+    /// [mm]; a sample outside it is refused. Default [0, 500].
+    pub chord_range_mm: Option<[f64; 2]>,
+    /// Range of a finger segment's R/R0, `[low, high]`; outside it the
+    /// sensor is shorted or open and the sample is refused. Default [0.5, 5].
+    pub resistance_ratio_range: Option<[f64; 2]>,
 }
 
 /// `[[joints]]`: one origami joint.
@@ -253,6 +266,7 @@ pub struct ResolvedEngineConfig {
     pub history_ns: u64,
     pub centreline_points_per_segment: usize,
     pub degraded_repeat_ns: u64,
+    pub plausible: PlausibleRanges,
 }
 
 impl EngineConfig {
@@ -312,6 +326,26 @@ impl EngineConfig {
                 DEFAULT_DEGRADED_REPEAT_MS,
                 NS_PER_MS,
             )?,
+            plausible: PlausibleRanges {
+                pressure_pa: range(
+                    "pressure_range_kpa",
+                    self.pressure_range_kpa,
+                    DEFAULT_PRESSURE_RANGE_KPA,
+                    1e3,
+                )?,
+                chord_m: range(
+                    "chord_range_mm",
+                    self.chord_range_mm,
+                    DEFAULT_CHORD_RANGE_MM,
+                    1e-3,
+                )?,
+                resistance_ratio: range(
+                    "resistance_ratio_range",
+                    self.resistance_ratio_range,
+                    DEFAULT_RESISTANCE_RATIO_RANGE,
+                    1.0,
+                )?,
+            },
         })
     }
 }
@@ -466,6 +500,33 @@ fn check_unique_devices(
     Ok(())
 }
 
+/// A `[low, high]` range, finite with low < high, scaled to SI units.
+fn range(
+    key: &'static str,
+    value: Option<[f64; 2]>,
+    default: [f64; 2],
+    to_si: f64,
+) -> Result<[f64; 2], EngineConfigError> {
+    let [lo, hi] = value.unwrap_or(default);
+    for v in [lo, hi] {
+        if !v.is_finite() {
+            return Err(EngineConfigError::Range {
+                key,
+                value: v,
+                rule: "must be finite",
+            });
+        }
+    }
+    if lo >= hi {
+        return Err(EngineConfigError::Range {
+            key,
+            value: hi,
+            rule: "must be [low, high] with low < high",
+        });
+    }
+    Ok([lo * to_si, hi * to_si])
+}
+
 fn non_negative(key: &'static str, value: f64) -> Result<f64, EngineConfigError> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
@@ -575,6 +636,23 @@ mod tests {
         assert_eq!(c.grippers[0].fingers, ["finger_a", "finger_b"]);
         assert_eq!(c.grippers[0].finger_device(1), "gripper.finger_b");
         assert_eq!(c.chains[0].joints, ["j1", "j2"]);
+    }
+
+    #[test]
+    fn plausible_ranges_default_and_are_checked() {
+        let c = resolve("").unwrap();
+        assert_eq!(c.plausible, PlausibleRanges::default());
+        assert_eq!(c.plausible.pressure_pa, [-101_325.0, 1_000_000.0]);
+        let c = resolve("chord_range_mm = [20, 80]").unwrap();
+        assert_eq!(c.plausible.chord_m, [0.02, 0.08]);
+        for bad in [
+            "pressure_range_kpa = [10, 5]",
+            "chord_range_mm = [1, 1]",
+            "resistance_ratio_range = [0.5, inf]",
+        ] {
+            let err = resolve(bad).unwrap_err().to_string();
+            assert!(err.contains(bad.split(' ').next().unwrap()), "{bad}: {err}");
+        }
     }
 
     #[test]

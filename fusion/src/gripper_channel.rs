@@ -99,6 +99,11 @@ impl GripperChannel {
         })
     }
 
+    /// The calibration of finger `side`'s segment sensors.
+    pub fn finger_calibration(&self, side: usize) -> &crate::model::FingerCalibration {
+        self.fingers[side].model.calibration()
+    }
+
     /// Shape and contact of finger `side` from one good sample (segment
     /// count already checked), stamped with `stamp`.
     pub fn fuse_finger(

@@ -32,6 +32,7 @@ mod joint_channel;
 pub mod lag;
 pub mod model;
 pub mod output;
+pub mod plausibility;
 pub mod query;
 pub mod stats;
 

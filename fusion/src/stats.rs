@@ -19,6 +19,8 @@ pub struct StreamStats {
     pub duplicates: u64,
     /// Samples older than their source's newest.
     pub out_of_order: u64,
+    /// Of `bad`: finite values outside their physical range.
+    pub implausible: u64,
     /// Times the source's sequence counter restarted (accepted).
     pub restarts: u64,
     /// Timestamp of the newest good sample.
@@ -91,8 +93,9 @@ impl StreamState {
         }
     }
 
-    /// Duplicate and order check, then status and validity; `Accepted`
-    /// means the caller may fuse the sample.
+    /// Duplicate and order check, then status, validity and plausibility;
+    /// `Accepted` means the caller may fuse the sample. A sample with
+    /// status bits or an implausible value marks the stream faulted.
     pub fn admit(
         &mut self,
         source: &SourceId,
@@ -100,6 +103,7 @@ impl StreamState {
         timestamp_ns: u64,
         status: SampleStatus,
         malformed: Option<String>,
+        implausible: Option<String>,
     ) -> Ingest {
         match self.dedup.observe(source, sequence, timestamp_ns) {
             SequenceVerdict::Duplicate => {
@@ -120,6 +124,12 @@ impl StreamState {
         }
         if let Some(reason) = malformed {
             self.stats.bad += 1;
+            return Ingest::Invalid(reason);
+        }
+        if let Some(reason) = implausible {
+            self.stats.bad += 1;
+            self.stats.implausible += 1;
+            self.faulted = true;
             return Ingest::Invalid(reason);
         }
         Ingest::Accepted

@@ -227,6 +227,22 @@ fn fingers_of_one_board_pair_by_row_even_when_rows_share_a_stamp_and_arrive_cros
 }
 
 #[test]
+fn an_open_or_shorted_segment_sensor_is_refused_not_fused() {
+    for (scale, what) in [(50_000.0_f32, "open"), (0.01, "shorted")] {
+        let mut e = engine(GRIPPER);
+        let mut r = finger_resistances(P.into(), 1.0);
+        r[0] *= scale;
+        let s = finger("gripper.finger_a", T0, 1, P, r);
+        match e.ingest_resistance("gripper", "finger_a", &s) {
+            Ingest::Invalid(reason) => assert!(reason.contains(what), "{reason}"),
+            other => panic!("{other:?}"),
+        }
+        assert!(poll(&mut e, T0).is_empty(), "no shape, no contact");
+        assert_eq!(e.stats().streams[0].implausible, 1);
+    }
+}
+
+#[test]
 fn one_grasp_per_pair_of_new_finger_samples() {
     let mut e = engine(GRIPPER);
     feed_fingers(&mut e, T0, 1, 0.4, 0.4);

@@ -221,6 +221,40 @@ fn a_flagged_sample_is_counted_and_not_fused() {
 }
 
 #[test]
+fn absurd_but_finite_values_are_refused_counted_and_degrade_the_joint() {
+    for (pressure, chord, what) in [
+        (3e38_f32, 0.05_f32, "pressure"),
+        (1e7, 0.05, "pressure"),
+        (0.0, 1.5, "chord"),
+        (0.0, -0.01, "chord"),
+    ] {
+        let mut e = engine(ONE_JOINT);
+        feed_set(&mut e, "j1", T0, 1, CHORDS, PRESSURES);
+        poll(&mut e, T0);
+        for i in 0..3 {
+            ingest_one(&mut e, i, T0 + 10 * MS);
+        }
+        let s = actuator("j1.a4", T0 + 10 * MS, 2, pressure, chord);
+        match e.ingest_actuator("j1", "a4", &s) {
+            Ingest::Invalid(reason) => assert!(reason.contains(what), "{reason}"),
+            other => panic!("{pressure} Pa, {chord} m: {other:?}"),
+        }
+        let out = poll(&mut e, T0 + 10 * MS);
+        assert!(poses(&out, "j1").is_empty(), "never fused");
+        let stats = e.stats();
+        assert_eq!((stats.streams[3].bad, stats.streams[3].implausible), (1, 1));
+        assert_eq!(stats.stale_devices[0].faulted_sensors, ["a4"]);
+        // The next good sample of the same stream fuses again.
+        for i in 0..4 {
+            let s = actuator(&format!("j1.a{}", i + 1), T0 + 20 * MS, 3, 0.0, CHORDS[i]);
+            e.ingest_actuator("j1", &format!("a{}", i + 1), &s);
+        }
+        let out = poll(&mut e, T0 + 20 * MS);
+        assert_eq!(poses(&out, "j1")[0].quality, Quality::Ok);
+    }
+}
+
+#[test]
 fn non_finite_samples_are_invalid_not_fused() {
     let mut e = engine(ONE_JOINT);
     let s = actuator("j1.a1", T0, 1, f32::NAN, 0.05);
@@ -254,7 +288,8 @@ fn a_pose_outside_the_workspace_is_emitted_invalid() {
 
 #[test]
 fn a_model_error_emits_nothing_but_is_counted() {
-    let mut e = engine(ONE_JOINT);
+    // A negative chord reaches the model only with a range that admits it.
+    let mut e = engine(&format!("chord_range_mm = [-100, 500]\n{ONE_JOINT}"));
     feed_set(&mut e, "j1", T0, 1, [0.05, 0.05, -0.01, 0.05], PRESSURES);
     assert!(poll(&mut e, T0).is_empty());
     assert_eq!(e.stats().fused.model_errors, 1);
