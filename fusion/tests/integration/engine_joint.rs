@@ -245,10 +245,7 @@ fn absurd_but_finite_values_are_refused_counted_and_degrade_the_joint() {
         assert_eq!((stats.streams[3].bad, stats.streams[3].implausible), (1, 1));
         assert_eq!(stats.stale_devices[0].faulted_sensors, ["a4"]);
         // The next good sample of the same stream fuses again.
-        for i in 0..4 {
-            let s = actuator(&format!("j1.a{}", i + 1), T0 + 20 * MS, 3, 0.0, CHORDS[i]);
-            e.ingest_actuator("j1", &format!("a{}", i + 1), &s);
-        }
+        feed_set(&mut e, "j1", T0 + 20 * MS, 3, CHORDS, PRESSURES);
         let out = poll(&mut e, T0 + 20 * MS);
         assert_eq!(poses(&out, "j1")[0].quality, Quality::Ok);
     }
