@@ -24,6 +24,10 @@ pub struct ServiceHealth {
     pub unpublished: u64,
     /// Samples dropped because the ingest queue was full.
     pub ingest_full: u64,
+    /// Each device and the transport its raw samples come from now.
+    pub routes: Vec<(String, Route)>,
+    /// Devices that fell back to Zenoh because iceoryx2 failed.
+    pub route_fallbacks: u64,
 }
 
 impl ServiceHealth {
@@ -38,6 +42,8 @@ impl ServiceHealth {
             undecodable: 0,
             unpublished: 0,
             ingest_full: 0,
+            routes: Vec::new(),
+            route_fallbacks: 0,
         }
     }
 
@@ -89,6 +95,12 @@ impl ServiceHealth {
         let accepted = stats.streams.iter().map(|s| s.good).sum();
         let refused = stats.streams.iter().map(|s| s.bad).sum();
         streams.push(self.entry("in.all".into(), accepted, refused, dt_s));
+        let fallbacks = self.route_fallbacks;
+        streams.push(self.entry("route.fallback".into(), 0, fallbacks, dt_s));
+        for (device, route) in self.routes.clone() {
+            let name = format!("route.{device}.{}", route.as_str());
+            streams.push(self.entry(name, 1, 0, dt_s));
+        }
         // Totals first: a report holds at most MAX_STREAMS entries, and a
         // process with many joints must not lose its totals to per-stream lines.
         for s in &stats.streams {

@@ -35,6 +35,7 @@ use tracing::{info, warn};
 
 use crate::agents::AgentDirectory;
 use crate::config::{IngestTransport, IngestWait};
+use crate::routing::{co_located_devices, device_route, shm_bus_nodes, Identity};
 
 /// The transport a sample came in on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -70,7 +71,10 @@ pub struct DeviceStreams {
 }
 
 struct ActiveRoute {
+    /// The route samples are taken from.
     route: Route,
+    /// The route the plan wanted (differs after a fallback to Zenoh).
+    wanted: Route,
     /// Stops the route's iceoryx2 threads (or polled subscriptions).
     stop: Arc<AtomicBool>,
 }
@@ -95,7 +99,8 @@ pub struct IngestRouter {
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
     zenoh_bus: Option<ZenohCallbackSubscriber>,
     site: String,
-    host: String,
+    /// This process on the site: its own tokens are not agents.
+    me: Identity,
     mode: IngestTransport,
     wait: IngestWait,
     /// The iceoryx2 subscriptions polled by the caller (spin mode only).
@@ -107,6 +112,8 @@ pub struct IngestRouter {
     tx: SyncSender<Inbound>,
     /// Zenoh samples dropped because the ingest queue was full.
     overflow: Arc<AtomicU64>,
+    /// Devices that fell back to Zenoh (iceoryx2 subscription failed).
+    route_fallbacks: u64,
     /// Devices whose samples are taken from Zenoh.
     zenoh_devices: Arc<RwLock<HashSet<String>>>,
     /// How the Zenoh subscriptions are laid out now.
@@ -131,7 +138,7 @@ const POLL: Duration = Duration::from_millis(100);
 impl IngestRouter {
     pub fn new(
         site: &str,
-        host: &str,
+        me: Identity,
         (mode, wait): (IngestTransport, IngestWait),
         zenoh: ZenohTransport,
         shm: Option<Arc<IceoryxTransport>>,
@@ -147,7 +154,7 @@ impl IngestRouter {
             bus_nodes: BTreeMap::new(),
             zenoh_bus: None,
             site: site.to_owned(),
-            host: host.to_owned(),
+            me,
             mode,
             wait,
             polled: Vec::new(),
@@ -157,6 +164,7 @@ impl IngestRouter {
             active: BTreeMap::new(),
             tx,
             overflow: Arc::new(AtomicU64::new(0)),
+            route_fallbacks: 0,
             zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
             zenoh_layout: ZenohLayout::None,
         })
@@ -175,28 +183,18 @@ impl IngestRouter {
             .map_or_else(Vec::new, AgentDirectory::tokens)
     }
 
-    fn wanted_route(&self, device: &str, local: &BTreeSet<String>) -> Route {
-        match self.mode {
-            IngestTransport::Zenoh => Route::Zenoh,
-            IngestTransport::Iceoryx2 => Route::Iceoryx2,
-            IngestTransport::Auto if self.shm.is_some() && local.contains(device) => {
-                Route::Iceoryx2
-            }
-            IngestTransport::Auto => Route::Zenoh,
-        }
-    }
-
-    /// Makes every device's subscription match where its agent is now.
+    /// Makes every device's subscription match where its agent is now
+    /// ([`crate::routing`] decides). A device whose iceoryx2 subscription
+    /// cannot be made falls back to Zenoh with a warning and a count
+    /// ([`IngestRouter::route_fallbacks`]) and stays there until the plan
+    /// changes: a failing transport never stops the process or loses the
+    /// device.
     pub fn reconcile(&mut self) -> Result<(), TransportError> {
         let tokens = self.agent_tokens();
-        let local: BTreeSet<String> = tokens
-            .iter()
-            .filter(|t| t.host == self.host)
-            .map(|t| t.device.clone())
-            .collect();
+        let local = co_located_devices(&tokens, &self.me);
         for streams in self.devices.clone() {
-            let route = self.wanted_route(&streams.device, &local);
-            if self.active.get(&streams.device).map(|a| a.route) == Some(route) {
+            let wanted = device_route(self.mode, self.shm.is_some(), &streams.device, &local);
+            if self.active.get(&streams.device).map(|a| a.wanted) == Some(wanted) {
                 continue;
             }
             if let Some(old) = self.active.remove(&streams.device) {
@@ -204,13 +202,44 @@ impl IngestRouter {
                 write(&self.zenoh_devices).remove(&streams.device);
             }
             let stop = Arc::new(AtomicBool::new(false));
-            self.subscribe(&streams, route, &stop)?;
+            let route = match self.subscribe(&streams, wanted, &stop) {
+                Ok(()) => wanted,
+                Err(e) if wanted == Route::Iceoryx2 => {
+                    self.route_fallbacks += 1;
+                    warn!(device = %streams.device, error = %e,
+                        "iceoryx2 subscription failed: ingesting over Zenoh instead");
+                    stop.store(true, Ordering::Relaxed);
+                    self.subscribe(&streams, Route::Zenoh, &stop)?;
+                    Route::Zenoh
+                }
+                Err(e) => return Err(e),
+            };
             info!(device = %streams.device, route = route.as_str(), "ingesting");
-            self.active
-                .insert(streams.device.clone(), ActiveRoute { route, stop });
+            self.active.insert(
+                streams.device.clone(),
+                ActiveRoute {
+                    route,
+                    wanted,
+                    stop,
+                },
+            );
         }
         self.lay_out_zenoh()?;
         self.lay_out_bus(&tokens)
+    }
+
+    /// Devices that fell back to Zenoh because their iceoryx2 subscription
+    /// failed, so far.
+    pub fn route_fallbacks(&self) -> u64 {
+        self.route_fallbacks
+    }
+
+    /// Each configured device and the route it is ingested from now.
+    pub fn routes(&self) -> Vec<(String, Route)> {
+        self.active
+            .iter()
+            .map(|(device, a)| (device.clone(), a.route))
+            .collect()
     }
 
     /// Whether a device's samples that came on `route` are ingested: the
@@ -234,16 +263,10 @@ impl IngestRouter {
                 enqueue_zenoh(&tx, &overflow, envelope)
             })?);
         }
-        let wanted: BTreeSet<String> = tokens
-            .iter()
-            .filter(|t| self.takes(&t.device, Route::Iceoryx2))
-            .filter(|t| {
-                self.devices
-                    .iter()
-                    .any(|d| d.device == t.device && d.cycles)
-            })
-            .map(|t| t.node.clone())
-            .collect();
+        let wanted: BTreeSet<String> = shm_bus_nodes(tokens, &self.me, |device| {
+            self.takes(device, Route::Iceoryx2)
+                && self.devices.iter().any(|d| d.device == device && d.cycles)
+        });
         self.bus_nodes.retain(|node, stop| {
             let keep = wanted.contains(node);
             if !keep {

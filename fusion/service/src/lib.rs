@@ -9,6 +9,7 @@ pub mod config;
 mod health;
 mod ingest;
 mod queryable;
+mod routing;
 
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -90,9 +91,13 @@ pub fn run(
     .map_err(|e| ServiceError::Zenoh(e.to_string()))?;
     let _tokens = declare_tokens(&zenoh, &site, &host, &config.node, &outputs)?;
     let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
+    let me = routing::Identity {
+        host: host.clone(),
+        node: config.node.clone(),
+    };
     let mut router = IngestRouter::new(
         &site,
-        &host,
+        me,
         (config.ingest, config.ingest_wait),
         zenoh.clone(),
         shm.clone(),
@@ -171,6 +176,8 @@ pub fn run(
         let now = Instant::now();
         if now >= next_health {
             health.ingest_full = router.overflow();
+            health.routes = router.routes();
+            health.route_fallbacks = router.route_fallbacks();
             let stats = lock(&engine).stats();
             let report = health.snapshot(&stats, now_ns());
             if let Err(e) = output.publish(&health_key, &report, Fanout::ZENOH) {

@@ -6,3 +6,4 @@ mod colocated_iceoryx2;
 mod fusion_degraded;
 mod netns_router;
 mod python_client;
+mod routing_auto;
