@@ -135,4 +135,19 @@ mod tests {
         }
         assert_eq!(MessageKind::from_schema_name("softmesh.Nope"), None);
     }
+
+    #[test]
+    fn wire_md_lists_every_kind_with_its_code_and_schema_name() {
+        let wire = include_str!("../../WIRE.md");
+        for kind in MessageKind::ALL {
+            let name = kind.schema_name();
+            let short = name.trim_start_matches("softmesh.");
+            let row = format!("| {:<4} | `{short}`", kind.code());
+            assert!(
+                wire.lines()
+                    .any(|l| l.starts_with(&row) && l.contains(&format!("`{name}`"))),
+                "schema/WIRE.md's kind table has no row {row} ... `{name}`"
+            );
+        }
+    }
 }
