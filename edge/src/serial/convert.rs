@@ -20,7 +20,10 @@
 //! ```
 //!
 //! Only `0 < V_sensor < V_s` is physical; anything else (a saturated or
-//! disconnected channel) is rejected, as are counts outside `0..=max`.
+//! disconnected channel) is rejected, as are counts outside `0..=max` and
+//! counts at a rail of the converter (0 or `max` for a divider, `max` for a
+//! pressure ADC): there the true value is anywhere beyond the rail, so no
+//! offset or gain can turn it into a plausible reading.
 //! An industrial resistance acquisition module prints milliohms
 //! ([`ColumnConversion::Milliohm`], 0.1 mΩ resolution) or ohms directly.
 
@@ -133,6 +136,14 @@ pub enum ConversionError {
         /// The largest valid count.
         max: u32,
     },
+    /// An ADC reading at the converter's rail: the channel is saturated.
+    #[error("ADC count {counts} is at the converter's rail (0..={max}): the channel is saturated")]
+    Saturated {
+        /// The reading.
+        counts: f64,
+        /// The largest valid count.
+        max: u32,
+    },
     /// The divider voltage implied by the reading is not strictly between
     /// 0 and the supply: a saturated, shorted or open channel.
     #[error("sensor voltage {sensor_v:.6} V is outside the open interval (0, {supply_v}) V")]
@@ -229,6 +240,12 @@ impl AdcDivider {
     /// Sensor resistance for a reading [Ω], rejecting unphysical readings.
     pub fn resistance_ohm(&self, counts: f64) -> Result<f64, ConversionError> {
         check_count(counts, self.adc_max_count)?;
+        if counts <= 0.0 || counts >= f64::from(self.adc_max_count) {
+            return Err(ConversionError::Saturated {
+                counts,
+                max: self.adc_max_count,
+            });
+        }
         let sensor_v = self.sensor_voltage_v(counts);
         if !(sensor_v > 0.0 && sensor_v < self.supply_v) {
             return Err(ConversionError::SensorVoltageOutOfRange {
@@ -251,8 +268,16 @@ impl AdcDivider {
 
 impl PressureAdc {
     /// Pressure for a reading [kPa].
+    /// 0 counts is a reading (ambient on a gauge sensor); the top rail is
+    /// a saturated one.
     pub fn pressure_kpa(&self, counts: f64) -> Result<f64, ConversionError> {
         check_count(counts, self.adc_max_count)?;
+        if counts >= f64::from(self.adc_max_count) {
+            return Err(ConversionError::Saturated {
+                counts,
+                max: self.adc_max_count,
+            });
+        }
         Ok(counts * self.kpa_per_count + self.offset_kpa)
     }
 
@@ -382,10 +407,40 @@ mod tests {
     }
 
     #[test]
+    fn counts_at_a_rail_are_saturated_whatever_the_offset() {
+        for offset_v in [0.0, -15.0, 0.5] {
+            let d = AdcDivider {
+                offset_v,
+                ..AdcDivider::GRIPPER_PLACEHOLDER
+            };
+            for rail in [0.0, 1023.0] {
+                assert!(
+                    matches!(
+                        d.resistance_ohm(rail),
+                        Err(ConversionError::Saturated { .. })
+                    ),
+                    "offset {offset_v} V, {rail} counts: {:?}",
+                    d.resistance_ohm(rail)
+                );
+            }
+        }
+        let p = PressureAdc {
+            kpa_per_count: 0.25,
+            offset_kpa: -10.0,
+            adc_max_count: 1023,
+        };
+        assert!(p.pressure_kpa(0.0).is_ok(), "0 counts is ambient");
+        assert!(matches!(
+            p.pressure_kpa(1023.0),
+            Err(ConversionError::Saturated { .. })
+        ));
+    }
+
+    #[test]
     fn adc_divider_rejects_zero_and_saturated_sensor_voltage() {
         assert!(matches!(
             divider().to_si("0"),
-            Err(ConversionError::SensorVoltageOutOfRange { .. })
+            Err(ConversionError::Saturated { .. })
         ));
         // With an offset above the reading the voltage goes negative.
         let offset = AdcDivider {
@@ -402,7 +457,7 @@ mod tests {
             ..AdcDivider::GRIPPER_PLACEHOLDER
         };
         assert!(matches!(
-            unity.resistance_ohm(1023.0),
+            unity.resistance_ohm(1022.0),
             Err(ConversionError::SensorVoltageOutOfRange { .. })
         ));
     }

@@ -400,14 +400,14 @@ fn default_profile_uses_the_placeholder_divider() {
 
 // ---- property tests -------------------------------------------------------
 
-/// One generated good row: six counts (all physical) and a pressure that
-/// identifies the row.
+/// One generated good row: six counts (all physical: off the rails 0 and
+/// 1023) and a pressure that identifies the row.
 fn good_row_text(index: usize, counts: [u32; 6]) -> String {
     row(index as u64 * 10, counts, index as u32)
 }
 
 fn counts_strategy() -> impl Strategy<Value = [u32; 6]> {
-    prop::array::uniform6(1u32..=1023)
+    prop::array::uniform6(1u32..=1022)
 }
 
 /// Splits `bytes` at the given cut points (taken modulo the length).
