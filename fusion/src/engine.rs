@@ -220,9 +220,9 @@ impl FusionEngine {
 
     /// Emits a freshly fused message of the device behind `aging`.
     fn emit_fresh(&mut self, aging: usize, message: FusedMessage) -> FusedMessage {
-        let device = self.agings[aging].device.clone();
-        let emitted = self.emitter.emit(&device, message);
-        self.agings[aging].record_fresh(&emitted);
+        let device = &mut self.agings[aging];
+        let emitted = self.emitter.emit(&device.device, message);
+        device.record_fresh(&emitted);
         emitted
     }
 
@@ -502,10 +502,9 @@ impl FusionEngine {
                 faulted_sensors: faulted,
             });
         }
-        let name = device.device.clone();
         for message in verdict.repeats {
             self.emitter.counts.degraded_repeats += 1;
-            self.emitter.emit(&name, message);
+            self.emitter.emit(&device.device, message);
         }
     }
 
