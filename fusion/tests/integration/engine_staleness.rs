@@ -136,6 +136,15 @@ fn an_actuator_whose_clock_lags_far_behind_never_fuses_and_the_joint_goes_stale(
     assert_eq!(stats.stale_devices[0].silent_sensors, ["a4"]);
 }
 
+/// The devices degraded as of the last poll, in engine order.
+fn stale_device_names(e: &FusionEngine) -> Vec<String> {
+    e.stats()
+        .stale_devices
+        .iter()
+        .map(|d| d.device.clone())
+        .collect()
+}
+
 /// Feeds both fingers of the gripper at `t_ns` (one serial row).
 fn feed_row(e: &mut FusionEngine, t_ns: u64, sequence: u64) {
     for side in ["finger_a", "finger_b"] {
@@ -190,12 +199,7 @@ fn a_silent_serial_board_degrades_both_fingers_and_the_grasp_with_their_true_age
         let latest = e.latest(device, kind).expect("latest");
         assert_eq!(latest.quality(), Quality::Degraded, "{device}/{kind:?}");
     }
-    let stale: Vec<String> = e
-        .stats()
-        .stale_devices
-        .iter()
-        .map(|d| d.device.clone())
-        .collect();
+    let stale = stale_device_names(&e);
     assert_eq!(stale, ["gripper.finger_a", "gripper.finger_b", "gripper"]);
     assert_eq!(e.stats().fused.stale_transitions, 3);
     // The board comes back: everything is fresh again.
@@ -237,12 +241,7 @@ fn a_chain_ages_by_the_same_rule_when_one_of_its_joints_goes_silent() {
         }
     }
     assert!(chain_repeats >= 2, "{chain_repeats}");
-    let stale: Vec<String> = e
-        .stats()
-        .stale_devices
-        .iter()
-        .map(|d| d.device.clone())
-        .collect();
+    let stale = stale_device_names(&e);
     assert_eq!(stale, ["j2", "arm"]);
     let arm = &e.stats().stale_devices[1];
     assert_eq!(arm.silent_sensors, ["j2/a1", "j2/a2", "j2/a3", "j2/a4"]);
