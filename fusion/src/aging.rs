@@ -12,6 +12,7 @@
 
 use softmesh_schema::Quality;
 
+use crate::clock::SourceIndex;
 use crate::output::FusedMessage;
 
 /// Why a device is degraded, as of the last poll.
@@ -52,6 +53,9 @@ pub(crate) struct DeviceAging {
     last_output_poll_ns: Option<u64>,
     /// A fresh output was recorded since the last poll.
     fresh_since_poll: bool,
+    /// The source of its newest input: the device ages on that source's
+    /// time base.
+    pub source: Option<SourceIndex>,
 }
 
 impl DeviceAging {
@@ -64,13 +68,23 @@ impl DeviceAging {
             degraded: false,
             last_output_poll_ns: None,
             fresh_since_poll: false,
+            source: None,
         }
+    }
+
+    /// Its source's clock was re-based (stamps start afresh, possibly
+    /// earlier): the device ages from its next input.
+    pub fn rebase(&mut self) {
+        self.reference_ns = None;
     }
 
     /// A good input sample stamped `timestamp_ns` reached the device: the
     /// device's age counts from its first input until it has an output.
-    pub fn saw_input(&mut self, timestamp_ns: u64) {
+    pub fn saw_input(&mut self, timestamp_ns: u64, source: Option<SourceIndex>) {
         self.reference_ns.get_or_insert(timestamp_ns);
+        if source.is_some() {
+            self.source = source;
+        }
     }
 
     /// A fresh output was emitted (as emitted: sequence and source set).
@@ -160,7 +174,7 @@ mod tests {
     fn a_device_without_outputs_ages_from_its_first_input_and_repeats_nothing() {
         let mut a = DeviceAging::new("d", vec![0]);
         assert!(!a.is_stale(u64::MAX, 0), "no input: no age");
-        a.saw_input(1_000 * MS);
+        a.saw_input(1_000 * MS, None);
         let v = a.poll(1_400 * MS, 300 * MS, 100 * MS, false);
         assert!(v.entered_degraded && v.repeats.is_empty());
     }

@@ -228,6 +228,15 @@ impl<T: Clone> ActuatorAligner<T> {
         self.skew.in_force_ns(&self.periods)
     }
 
+    /// Forgets actuator `index`'s waiting samples and the last set, so that
+    /// stamps earlier than that set may form sets again (periods are kept).
+    pub fn restart(&mut self, index: usize) {
+        if let Some(queue) = self.queues.get_mut(index) {
+            queue.clear();
+        }
+        self.last_set_ns = None;
+    }
+
     /// Newest timestamp of the last complete set, if any.
     pub fn last_set_ns(&self) -> Option<u64> {
         self.last_set_ns

@@ -13,13 +13,14 @@
 use std::collections::HashMap;
 
 use softmesh_schema::{
-    ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, Validate,
+    ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, Stamp, Validate,
 };
 
 use crate::aging::{DeviceAging, StaleDevice};
 use crate::assembly::Pending;
 use crate::chain_channel::ChainChannel;
 use crate::classify::ShapeClassifier;
+use crate::clock::{SourceClocks, SourceIndex, StampCheck};
 use crate::emitter::Emitter;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
@@ -71,6 +72,26 @@ pub struct FusionEngine {
     /// Stream index → the agings it feeds.
     stream_agings: Vec<Vec<usize>>,
     stale_devices: Vec<StaleDevice>,
+    /// Each source's clock, for samples ingested with their receive time.
+    clocks: SourceClocks,
+}
+
+/// The time a poll or query applies.
+#[derive(Debug, Clone, Copy)]
+enum Now {
+    /// On the samples' own time base, the same for every source.
+    Source(u64),
+    /// The fusion host's clock, mapped onto each source's time base.
+    Host(u64),
+}
+
+impl Now {
+    fn on(self, clocks: &SourceClocks, source: Option<SourceIndex>) -> u64 {
+        match (self, source) {
+            (Now::Source(t), _) | (Now::Host(t), None) => t,
+            (Now::Host(t), Some(source)) => clocks.source_now(source, t),
+        }
+    }
 }
 
 impl FusionEngine {
@@ -104,6 +125,7 @@ impl FusionEngine {
             agings: Vec::new(),
             stream_agings: Vec::new(),
             stale_devices: Vec::new(),
+            clocks: SourceClocks::new(config.stamp_bounds),
             calibration,
             config,
         };
@@ -213,8 +235,56 @@ impl FusionEngine {
 
     /// A good sample of `stream` at `timestamp_ns` reached its devices.
     fn saw_input(&mut self, stream: usize, timestamp_ns: u64) {
+        let source = self.streams[stream].1.source;
         for &aging in &self.stream_agings[stream] {
-            self.agings[aging].saw_input(timestamp_ns);
+            self.agings[aging].saw_input(timestamp_ns, source);
+        }
+    }
+
+    /// Checks the stamp of a sample of `stream` received at `received_ns`
+    /// against its source's clock ([`crate::clock`]); the refusal, if the
+    /// sample may not be used. A re-based source starts afresh.
+    fn check_stamp(
+        &mut self,
+        stream: usize,
+        stamp: &Stamp,
+        received_ns: Option<u64>,
+    ) -> Option<Ingest> {
+        let received_ns = received_ns?;
+        let (source, check) = self
+            .clocks
+            .check(&stamp.source, received_ns, stamp.timestamp_ns);
+        match check {
+            StampCheck::InTime => {}
+            StampCheck::Rebased => self.rebase_source(source),
+            StampCheck::Late { .. } => {
+                self.streams[stream].1.stats.late += 1;
+                return Some(Ingest::Late);
+            }
+            StampCheck::Ahead { .. } => {
+                self.streams[stream].1.stats.ahead += 1;
+                return Some(Ingest::Ahead);
+            }
+        }
+        self.streams[stream].1.source = Some(source);
+        None
+    }
+
+    /// The clock of `source` was (re-)based: its streams forget their
+    /// sequences, their joints their sets, their devices their age.
+    fn rebase_source(&mut self, source: SourceIndex) {
+        for stream in 0..self.streams.len() {
+            let (route, state) = &mut self.streams[stream];
+            if state.source != Some(source) {
+                continue;
+            }
+            state.forget_sequences();
+            if let Route::Actuator { joint, index } = *route {
+                self.joints[joint].restart_alignment(index);
+            }
+            for &aging in &self.stream_agings[stream] {
+                self.agings[aging].rebase();
+            }
         }
     }
 
@@ -271,10 +341,34 @@ impl FusionEngine {
         found
     }
 
-    /// Ingests one actuator sample of `<device>/<sensor>`. Its `range_m` is
-    /// the laser chord (range + offset, calibrated by the edge).
+    /// Ingests one actuator sample of `<device>/<sensor>`, its stamp on the
+    /// one time base of every source (tests, offline tools). Its `range_m`
+    /// is the laser chord (range + offset, calibrated by the edge).
     pub fn ingest_actuator(
         &mut self,
+        device: &str,
+        sensor: &str,
+        sample: &ActuatorSample,
+    ) -> Ingest {
+        self.admit_actuator(None, device, sensor, sample)
+    }
+
+    /// Ingests one actuator sample of `<device>/<sensor>` received at
+    /// `received_ns` (the fusion host's clock): its stamp is checked
+    /// against its source's clock first ([`crate::clock`]).
+    pub fn ingest_actuator_received(
+        &mut self,
+        received_ns: u64,
+        device: &str,
+        sensor: &str,
+        sample: &ActuatorSample,
+    ) -> Ingest {
+        self.admit_actuator(Some(received_ns), device, sensor, sample)
+    }
+
+    fn admit_actuator(
+        &mut self,
+        received_ns: Option<u64>,
         device: &str,
         sensor: &str,
         sample: &ActuatorSample,
@@ -289,6 +383,10 @@ impl FusionEngine {
                 "{device}/{sensor} is a finger stream, not an actuator"
             ));
         };
+        if let Some(refused) = self.check_stamp(stream, &sample.stamp, received_ns) {
+            return refused;
+        }
+        let (_, state) = &mut self.streams[stream];
         let malformed = sample.validate().err().map(|e| e.to_string());
         let implausible = self.config.plausible.actuator_fault(sample);
         let stamp = &sample.stamp;
@@ -317,9 +415,32 @@ impl FusionEngine {
         Ingest::Accepted
     }
 
-    /// Ingests one finger sample of `<gripper>/<finger>`.
+    /// Ingests one finger sample of `<gripper>/<finger>`, its stamp on the
+    /// one time base of every source.
     pub fn ingest_resistance(
         &mut self,
+        device: &str,
+        sensor: &str,
+        sample: &ResistanceSample,
+    ) -> Ingest {
+        self.admit_resistance(None, device, sensor, sample)
+    }
+
+    /// Ingests one finger sample of `<gripper>/<finger>` received at
+    /// `received_ns`: its stamp is checked against its source's clock.
+    pub fn ingest_resistance_received(
+        &mut self,
+        received_ns: u64,
+        device: &str,
+        sensor: &str,
+        sample: &ResistanceSample,
+    ) -> Ingest {
+        self.admit_resistance(Some(received_ns), device, sensor, sample)
+    }
+
+    fn admit_resistance(
+        &mut self,
+        received_ns: Option<u64>,
         device: &str,
         sensor: &str,
         sample: &ResistanceSample,
@@ -335,6 +456,10 @@ impl FusionEngine {
                 "{device}/{sensor} is an actuator stream, not a finger"
             ));
         };
+        if let Some(refused) = self.check_stamp(stream, &sample.stamp, received_ns) {
+            return refused;
+        }
+        let (_, state) = &mut self.streams[stream];
         let malformed = match sample.validate() {
             Err(e) => Some(e.to_string()),
             Ok(()) if sample.resistances_ohm.len() != segments => Some(format!(
@@ -463,20 +588,48 @@ impl FusionEngine {
     /// time `now_ns`: every degraded device (stale, or with a faulted input
     /// stream) re-emits its last outputs as Degraded (at most every
     /// `degraded_repeat`).
+    /// `now_ns` is on the samples' time base, the same for every source
+    /// (for samples ingested without their receive time).
     pub fn poll(&mut self, now_ns: u64, out: &mut Vec<FusedOutput>) {
+        self.poll_at(Now::Source(now_ns), out);
+    }
+
+    /// [`FusionEngine::poll`] at `now_ns` on the fusion host's clock: each
+    /// device ages on the time base of the source of its newest input
+    /// (samples ingested with their receive time).
+    pub fn poll_received(&mut self, now_ns: u64, out: &mut Vec<FusedOutput>) {
+        self.poll_at(Now::Host(now_ns), out);
+    }
+
+    fn poll_at(&mut self, now: Now, out: &mut Vec<FusedOutput>) {
         let stale_after = self.config.stale_after_ns;
         for (_, state) in &mut self.streams {
+            let now_ns = now.on(&self.clocks, state.source);
             state.stats.stale = state.is_silent(now_ns, stale_after);
         }
         self.stale_devices.clear();
         for aging in 0..self.agings.len() {
-            self.poll_device(aging, now_ns);
+            let now_ns = now.on(&self.clocks, self.agings[aging].source);
+            self.poll_device(aging, now_ns, now);
         }
         self.outputs += self.emitter.drain_into(out) as u64;
     }
 
-    /// The one ageing rule of every device, applied at `now_ns`.
-    fn poll_device(&mut self, aging: usize, now_ns: u64) {
+    /// "Now" on the time base of `device`'s newest input, for `now_ns` on
+    /// the fusion host's clock (queries of a process that ingests with
+    /// receive times); `now_ns` itself for a device with no input yet.
+    pub fn device_now(&self, device: &str, now_ns: u64) -> u64 {
+        let source = self
+            .agings
+            .iter()
+            .find(|a| a.device == device)
+            .and_then(|a| a.source);
+        Now::Host(now_ns).on(&self.clocks, source)
+    }
+
+    /// The one ageing rule of every device, applied at `now_ns` (its own
+    /// time base; its streams' silence is judged on theirs).
+    fn poll_device(&mut self, aging: usize, now_ns: u64, now: Now) {
         let (stale_after, repeat) = (self.config.stale_after_ns, self.config.degraded_repeat_ns);
         let streams = &self.streams;
         let sensors_where = |pred: &dyn Fn(&StreamState) -> bool| -> Vec<String> {
@@ -488,8 +641,9 @@ impl FusionEngine {
                 .map(|s| sensor_name(&s.stats, &self.agings[aging].device))
                 .collect()
         };
+        let clocks = &self.clocks;
         let faulted = sensors_where(&|s| s.faulted);
-        let silent = sensors_where(&|s| s.is_silent(now_ns, stale_after));
+        let silent = sensors_where(&|s| s.is_silent(now.on(clocks, s.source), stale_after));
         let device = &mut self.agings[aging];
         let verdict = device.poll(now_ns, stale_after, repeat, !faulted.is_empty());
         if verdict.entered_degraded {

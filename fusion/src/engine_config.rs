@@ -12,6 +12,7 @@
 //! source = "fusion"
 //! max_skew_ms = 4            # default: half the measured sample period
 //! stale_after_ms = 300
+//! max_stamp_lead_ms = 50
 //! pressure_lag_s = 0.45
 //!
 //! [[joints]]
@@ -30,6 +31,7 @@
 use std::collections::BTreeSet;
 
 use crate::assembly::SkewLimit;
+use crate::clock::StampBounds;
 use crate::plausibility::{
     PlausibleRanges, DEFAULT_CHORD_RANGE_MM, DEFAULT_PRESSURE_RANGE_KPA,
     DEFAULT_RESISTANCE_RATIO_RANGE,
@@ -56,6 +58,8 @@ pub const DEFAULT_FINGER_PRESSURE_LAG_S: f64 = 0.0;
 pub const DEFAULT_HISTORY_S: f64 = 10.0;
 /// Default centreline points per finger segment.
 pub const DEFAULT_CENTRELINE_POINTS_PER_SEGMENT: usize = 8;
+/// Default most a stamp may lie beyond its source's progress [ms].
+pub const DEFAULT_MAX_STAMP_LEAD_MS: f64 = 50.0;
 /// Default least interval between Degraded re-emissions of a stale joint [ms].
 pub const DEFAULT_DEGRADED_REPEAT_MS: f64 = 100.0;
 /// Default finger names of a gripper.
@@ -172,6 +176,12 @@ pub struct EngineConfig {
     /// Least interval between Degraded re-emissions of a degraded device's
     /// last outputs [ms]. Default 100.
     pub degraded_repeat_ms: Option<f64>,
+    /// Most a sample's stamp may lie beyond its source's newest stamp plus
+    /// the host time since that one arrived [ms]: a stamp further ahead is
+    /// refused (counted `ahead`) and moves no clock. (Stamps further than
+    /// `stale_after_ms` behind their source's newest are refused as `late`.)
+    /// Default 50.
+    pub max_stamp_lead_ms: Option<f64>,
     /// Physical range of a pressure relative to ambient, `[low, high]`
     /// [kPa]; a sample outside it is refused. Default [-101.325, 1000].
     pub pressure_range_kpa: Option<[f64; 2]>,
@@ -266,6 +276,9 @@ pub struct ResolvedEngineConfig {
     pub history_ns: u64,
     pub centreline_points_per_segment: usize,
     pub degraded_repeat_ns: u64,
+    /// How far a stamp may stray from its source's clock
+    /// ([`crate::clock`]); the lag bound is `stale_after_ns`.
+    pub stamp_bounds: StampBounds,
     pub plausible: PlausibleRanges,
 }
 
@@ -326,6 +339,20 @@ impl EngineConfig {
                 DEFAULT_DEGRADED_REPEAT_MS,
                 NS_PER_MS,
             )?,
+            stamp_bounds: StampBounds {
+                max_lead_ns: duration_ns(
+                    "max_stamp_lead_ms",
+                    self.max_stamp_lead_ms,
+                    DEFAULT_MAX_STAMP_LEAD_MS,
+                    NS_PER_MS,
+                )?,
+                max_lag_ns: positive_ns(
+                    "stale_after_ms",
+                    self.stale_after_ms,
+                    DEFAULT_STALE_AFTER_MS,
+                    NS_PER_MS,
+                )?,
+            },
             plausible: PlausibleRanges {
                 pressure_pa: range(
                     "pressure_range_kpa",

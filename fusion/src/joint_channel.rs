@@ -78,6 +78,12 @@ impl JointChannel {
         }
     }
 
+    /// Forgets actuator `index`'s waiting samples and the last set: its
+    /// source's clock was re-based, so earlier stamps are current again.
+    pub fn restart_alignment(&mut self, index: usize) {
+        self.aligner.restart(index);
+    }
+
     /// Takes a good sample of actuator `index`; returns the set it completes.
     pub fn accept(
         &mut self,

@@ -10,6 +10,10 @@
 //!   `softmesh model --config`, validated into [`model::ModelCalibration`].
 //! - [`engine`]: the [`FusionEngine`] — samples and `now_ns` in,
 //!   [`FusedOutput`]s out — configured by [`engine_config`].
+//! - [`node`]: the [`FusionNode`] — the wire protocol of a fusion process
+//!   around the engine: keyed payloads with their receive times, queries
+//!   and time in; keyed fused messages and query answers out.
+//! - [`clock`]: each source's clock, against which every stamp is checked.
 //! - [`lag`], [`assembly`], [`classify`], [`history`]: its parts, usable alone
 //!   (pressure lag compensation, duplicate filtering and set alignment, the
 //!   KNN shape classifier and Wilson interval, time-indexed history).
@@ -31,6 +35,7 @@ pub mod interpolate;
 mod joint_channel;
 pub mod lag;
 pub mod model;
+pub mod node;
 pub mod output;
 pub mod plausibility;
 pub mod query;
@@ -41,5 +46,6 @@ pub use engine::{EngineError, FusionEngine};
 pub use engine_config::{EngineConfig, ResolvedEngineConfig};
 pub use history::{History, HistoryError};
 pub use lag::PressureLagCompensator;
+pub use node::FusionNode;
 pub use output::{FusedMessage, FusedOutput, Ingest};
 pub use stats::EngineStats;

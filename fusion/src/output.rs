@@ -17,6 +17,10 @@ pub enum Ingest {
     OutOfOrder,
     /// The (device, sensor) pair is not configured: dropped.
     UnknownStream,
+    /// Stamped too far behind its source's newest stamp: dropped.
+    Late,
+    /// Stamped too far beyond its source's progress: dropped.
+    Ahead,
     /// Flagged by its status bits, malformed or out of range: counted, not fused.
     Invalid(String),
 }

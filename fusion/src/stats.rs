@@ -4,6 +4,7 @@ use softmesh_schema::{SampleStatus, SourceId};
 
 pub use crate::aging::StaleDevice;
 use crate::assembly::{SequenceVerdict, StreamDedup};
+use crate::clock::SourceIndex;
 use crate::output::Ingest;
 
 /// Counters of one input stream (`<device>/<sensor>`).
@@ -21,6 +22,12 @@ pub struct StreamStats {
     pub out_of_order: u64,
     /// Of `bad`: finite values outside their physical range.
     pub implausible: u64,
+    /// Stamped further behind the source's newest stamp than
+    /// `stale_after`: refused, no clock moved.
+    pub late: u64,
+    /// Stamped further beyond the source's progress than
+    /// `max_stamp_lead`: refused, no clock moved.
+    pub ahead: u64,
     /// Times the source's sequence counter restarted (accepted).
     pub restarts: u64,
     /// Timestamp of the newest good sample.
@@ -78,6 +85,8 @@ pub(crate) struct StreamState {
     pub stats: StreamStats,
     /// The newest sample had status bits set.
     pub faulted: bool,
+    /// The source of the newest sample that passed its clock's check.
+    pub source: Option<SourceIndex>,
 }
 
 impl StreamState {
@@ -90,7 +99,13 @@ impl StreamState {
                 ..StreamStats::default()
             },
             faulted: false,
+            source: None,
         }
+    }
+
+    /// The source's clock was re-based: its sequences start afresh.
+    pub fn forget_sequences(&mut self) {
+        self.dedup = StreamDedup::default();
     }
 
     /// Duplicate and order check, then status, validity and plausibility;

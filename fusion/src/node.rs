@@ -1,0 +1,421 @@
+//! The wire-to-engine protocol of a fusion process, sans-I/O in the manner
+//! of quinn-proto: payloads (key, bytes, receive time, transport), queries
+//! and time go in; fused messages to publish, query answers and the next
+//! deadline come out. A process only moves bytes between its transports
+//! and a [`FusionNode`]:
+//!
+//! - [`FusionNode::handle_payload`] for every raw payload received;
+//! - [`FusionNode::handle_timeout`] when [`FusionNode::poll_timeout`] is due;
+//! - [`FusionNode::poll_transmit`] until it is empty, publishing each;
+//! - [`FusionNode::handle_query`] for every state query.
+//!
+//! The node parses the key, decodes the payload with the schema codec,
+//! un-batches cycles (`raw/<device>/cycle`) and bus cycles (`bus/<node>`),
+//! drops what came over a transport its device is not routed on
+//! ([`FusionNode::set_route`]), and hands each sample to the engine with its
+//! receive time, so that every source's stamps are checked against that
+//! source's own clock ([`crate::clock`]).
+
+use std::borrow::Cow;
+use std::collections::{HashMap, VecDeque};
+
+use softmesh_schema::codec::{self, CodecError, MessageKind};
+use softmesh_schema::keys::{self, ParsedKey};
+use softmesh_schema::{
+    ActuatorCycle, ActuatorSample, BusCycle, DeviceCycle, FusedKind, KeyExpr, ResistanceSample,
+    SchemaError,
+};
+
+use crate::engine::FusionEngine;
+use crate::output::{FusedMessage, FusedOutput};
+use crate::query::{parse_state_query, QueryError, ReplyFormat};
+
+/// How often the staleness sweep runs [ns] (its cost grows with the number
+/// of devices; fused outputs are handed out after every payload).
+pub const SWEEP_PERIOD_NS: u64 = 1_000_000;
+
+/// The transport a payload came in on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Via {
+    Zenoh,
+    Iceoryx2,
+}
+
+impl Via {
+    /// Both, in a fixed order.
+    pub const ALL: [Via; 2] = [Via::Zenoh, Via::Iceoryx2];
+
+    /// Its name in logs and health.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Via::Zenoh => "zenoh",
+            Via::Iceoryx2 => "iceoryx2",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// One raw payload as received.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrival<'a> {
+    /// The key it was published on.
+    pub key: &'a str,
+    /// The codec's bytes.
+    pub payload: &'a [u8],
+    /// When it was received, on the fusion host's clock [ns].
+    pub received_ns: u64,
+    /// The transport it came on.
+    pub via: Via,
+}
+
+/// Why a payload could not be ingested (it is counted as undecodable).
+#[derive(Debug, thiserror::Error)]
+pub enum PayloadError {
+    #[error("invalid key: {0}")]
+    Key(SchemaError),
+    #[error("undecodable payload: {0}")]
+    Codec(CodecError),
+    #[error("{kind:?} on {key}, expected {expected}")]
+    WrongKind {
+        kind: MessageKind,
+        key: String,
+        expected: &'static str,
+    },
+    #[error("not a raw key: {0}")]
+    NotRaw(String),
+}
+
+/// What the node counted, besides the engine's own counters.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct NodeCounts {
+    /// Payloads received, by transport ([`Via::ALL`] order).
+    pub received: [u64; 2],
+    /// Payloads that could not be ingested.
+    pub undecodable: u64,
+    /// Samples (or cycle entries) of a device routed over the other
+    /// transport: the copy that is not used.
+    pub other_route: u64,
+    /// Bus-cycle entries of devices this node does not fuse.
+    pub not_ours: u64,
+}
+
+/// A fused message to publish on its key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transmit {
+    pub key: KeyExpr,
+    pub device: String,
+    pub message: FusedMessage,
+}
+
+/// A fused output the node answers for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Answerable {
+    pub device: String,
+    pub kind: FusedKind,
+    pub key: KeyExpr,
+}
+
+/// One answer to a state query: the message and its age [ns], or why
+/// there is none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateAnswer {
+    pub key: KeyExpr,
+    pub format: ReplyFormat,
+    pub found: Result<(FusedMessage, u64), String>,
+}
+
+/// The fusion process's protocol state. See the module documentation.
+#[derive(Debug)]
+pub struct FusionNode {
+    engine: FusionEngine,
+    outputs: Vec<Answerable>,
+    keys: FusedKeys,
+    /// Devices whose samples are taken from one transport only.
+    routes: HashMap<String, Via>,
+    transmits: VecDeque<FusedOutput>,
+    scratch: Vec<FusedOutput>,
+    next_sweep_ns: u64,
+    counts: NodeCounts,
+}
+
+impl FusionNode {
+    /// A node around `engine`, answering for every output its devices make.
+    pub fn new(engine: FusionEngine) -> Result<Self, SchemaError> {
+        let outputs = answerable_outputs(&engine)?;
+        let keys = FusedKeys::new(&engine.config().site, &outputs);
+        Ok(Self {
+            engine,
+            outputs,
+            keys,
+            routes: HashMap::new(),
+            transmits: VecDeque::new(),
+            scratch: Vec::new(),
+            next_sweep_ns: 0,
+            counts: NodeCounts::default(),
+        })
+    }
+
+    /// The engine inside.
+    pub fn engine(&self) -> &FusionEngine {
+        &self.engine
+    }
+
+    /// The engine inside, to configure (e.g. its classifier).
+    pub fn engine_mut(&mut self) -> &mut FusionEngine {
+        &mut self.engine
+    }
+
+    /// Every (device, kind) the configured devices produce, with its key.
+    pub fn answerable(&self) -> &[Answerable] {
+        &self.outputs
+    }
+
+    /// The node's own counters.
+    pub fn counts(&self) -> &NodeCounts {
+        &self.counts
+    }
+
+    /// Takes `device`'s samples only from `via` (`None`: from either).
+    pub fn set_route(&mut self, device: &str, via: Option<Via>) {
+        match via {
+            Some(via) => {
+                self.routes.insert(device.to_owned(), via);
+            }
+            None => {
+                self.routes.remove(device);
+            }
+        }
+    }
+
+    /// Ingests one raw payload: an ActuatorSample or ResistanceSample on
+    /// `raw/<device>/<sensor>`, an ActuatorCycle on `raw/<device>/cycle`
+    /// (each entry the sample of `<device>/<entry.sensor>`), or a BusCycle
+    /// on `bus/<node>` (each device cycle like an ActuatorCycle, for the
+    /// devices this node fuses). A device routed over the other transport
+    /// is skipped (counted `other_route`).
+    pub fn handle_payload(&mut self, arrival: Arrival<'_>) -> Result<(), PayloadError> {
+        self.counts.received[arrival.via.index()] += 1;
+        let result = self.ingest(arrival);
+        if result.is_err() {
+            self.counts.undecodable += 1;
+        }
+        self.engine.take_outputs(&mut self.scratch);
+        self.transmits.extend(self.scratch.drain(..));
+        result
+    }
+
+    fn ingest(&mut self, arrival: Arrival<'_>) -> Result<(), PayloadError> {
+        let key = KeyExpr::parse(arrival.key).map_err(PayloadError::Key)?;
+        let kind = codec::peek_kind(arrival.payload).map_err(PayloadError::Codec)?;
+        let wrong = |expected| PayloadError::WrongKind {
+            kind,
+            key: arrival.key.to_owned(),
+            expected,
+        };
+        let (received, via) = (arrival.received_ns, arrival.via);
+        match (key, kind) {
+            (ParsedKey::Raw { device, sensor, .. }, MessageKind::ActuatorSample) => {
+                let sample: ActuatorSample = decode(arrival.payload)?;
+                if self.routed_here(&device, via) {
+                    self.engine
+                        .ingest_actuator_received(received, &device, &sensor, &sample);
+                }
+            }
+            (ParsedKey::Raw { device, sensor, .. }, MessageKind::ResistanceSample) => {
+                let sample: ResistanceSample = decode(arrival.payload)?;
+                if self.routed_here(&device, via) {
+                    self.engine
+                        .ingest_resistance_received(received, &device, &sensor, &sample);
+                }
+            }
+            (ParsedKey::RawCycle { device, .. }, MessageKind::ActuatorCycle) => {
+                let cycle: ActuatorCycle = decode(arrival.payload)?;
+                if self.routed_here(&device, via) {
+                    self.ingest_cycle(received, &device, &cycle);
+                }
+            }
+            (ParsedKey::BusCycle { .. }, MessageKind::BusCycle) => {
+                let bus: BusCycle = decode(arrival.payload)?;
+                for DeviceCycle { device, cycle } in &bus.devices {
+                    if !self.fuses(device) {
+                        self.counts.not_ours += 1;
+                    } else if self.routed_here(device, via) {
+                        self.ingest_cycle(received, device, cycle);
+                    }
+                }
+            }
+            (ParsedKey::RawCycle { .. }, _) => return Err(wrong("ActuatorCycle")),
+            (ParsedKey::BusCycle { .. }, _) => return Err(wrong("BusCycle")),
+            (ParsedKey::Raw { .. }, _) => return Err(wrong("a raw sample")),
+            (other, _) => return Err(PayloadError::NotRaw(format!("{other:?}"))),
+        }
+        Ok(())
+    }
+
+    /// Whether `device`'s samples that came over `via` are used (counts
+    /// the copy that is not).
+    fn routed_here(&mut self, device: &str, via: Via) -> bool {
+        let here = self.routes.get(device).is_none_or(|&route| route == via);
+        if !here {
+            self.counts.other_route += 1;
+        }
+        here
+    }
+
+    fn fuses(&self, device: &str) -> bool {
+        self.outputs.iter().any(|o| o.device == device)
+    }
+
+    fn ingest_cycle(&mut self, received_ns: u64, device: &str, cycle: &ActuatorCycle) {
+        for entry in &cycle.samples {
+            self.engine
+                .ingest_actuator_received(received_ns, device, &entry.sensor, &entry.sample);
+        }
+    }
+
+    /// When [`FusionNode::handle_timeout`] is next due, on the host clock.
+    pub fn poll_timeout(&self) -> u64 {
+        self.next_sweep_ns
+    }
+
+    /// Applies the time `now_ns` (host clock): the staleness sweep, when due.
+    pub fn handle_timeout(&mut self, now_ns: u64) {
+        if now_ns < self.next_sweep_ns {
+            return;
+        }
+        self.engine.poll_received(now_ns, &mut self.scratch);
+        self.transmits.extend(self.scratch.drain(..));
+        self.next_sweep_ns = now_ns.saturating_add(SWEEP_PERIOD_NS);
+    }
+
+    /// The next fused message to publish.
+    pub fn poll_transmit(&mut self) -> Option<Transmit> {
+        let FusedOutput { device, message } = self.transmits.pop_front()?;
+        match self.keys.key(&device, message.kind()) {
+            Ok(key) => Some(Transmit {
+                key: key.into_owned(),
+                device,
+                message,
+            }),
+            // A device name that makes no key cannot be configured; skip.
+            Err(_) => self.poll_transmit(),
+        }
+    }
+
+    /// Answers a state query at `now_ns` (host clock) for every output
+    /// whose key `matches`, with `parameters` (`format=json;at=-0.5`): the
+    /// latest message or the one at `at`, each with its age on its own
+    /// source's time base.
+    pub fn handle_query(
+        &self,
+        now_ns: u64,
+        parameters: &str,
+        matches: impl Fn(&KeyExpr) -> bool,
+    ) -> Result<Vec<StateAnswer>, QueryError> {
+        // Parsed once up front so that a bad query fails as a whole.
+        parse_state_query(parameters, now_ns)?;
+        let mut answers = Vec::new();
+        for output in self.outputs.iter().filter(|o| matches(&o.key)) {
+            let device_now = self.engine.device_now(&output.device, now_ns);
+            let request = parse_state_query(parameters, device_now)?;
+            let found = match request.at_ns {
+                None => self
+                    .engine
+                    .latest(&output.device, output.kind)
+                    .map(|m| {
+                        let age = device_now.saturating_sub(m.stamp().timestamp_ns);
+                        (m, age)
+                    })
+                    .ok_or_else(|| format!("{}: no data yet", output.key)),
+                Some(t) => self
+                    .engine
+                    .at(&output.device, output.kind, t)
+                    .map_err(|e| format!("{}: {e}", output.key)),
+            };
+            answers.push(StateAnswer {
+                key: output.key.clone(),
+                format: request.format,
+                found,
+            });
+        }
+        Ok(answers)
+    }
+}
+
+fn decode<T: codec::WireMessage>(payload: &[u8]) -> Result<T, PayloadError> {
+    codec::decode(payload).map_err(PayloadError::Codec)
+}
+
+/// The keys of the configured outputs by device and kind: publishing one
+/// allocates no key.
+#[derive(Debug)]
+struct FusedKeys {
+    site: String,
+    by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]>,
+}
+
+impl FusedKeys {
+    fn new(site: &str, outputs: &[Answerable]) -> Self {
+        let mut by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]> =
+            HashMap::new();
+        for output in outputs {
+            by_device.entry(output.device.clone()).or_default()[output.kind.index()] =
+                Some(output.key.clone());
+        }
+        Self {
+            site: site.to_owned(),
+            by_device,
+        }
+    }
+
+    /// The key of (device, kind): the one built up front, or built now for
+    /// an output no config entry names.
+    fn key(&self, device: &str, kind: FusedKind) -> Result<Cow<'_, KeyExpr>, SchemaError> {
+        match self
+            .by_device
+            .get(device)
+            .and_then(|slots| slots[kind.index()].as_ref())
+        {
+            Some(key) => Ok(Cow::Borrowed(key)),
+            None => keys::fused(&self.site, device, kind).map(Cow::Owned),
+        }
+    }
+}
+
+/// Every (device, kind) the engine's configured devices produce.
+fn answerable_outputs(engine: &FusionEngine) -> Result<Vec<Answerable>, SchemaError> {
+    let config = engine.config();
+    let site = &config.site;
+    let mut list = Vec::new();
+    let mut add = |device: &str, kind: FusedKind| -> Result<(), SchemaError> {
+        list.push(Answerable {
+            device: device.to_owned(),
+            kind,
+            key: keys::fused(site, device, kind)?,
+        });
+        Ok(())
+    };
+    for joint in &config.joints {
+        add(&joint.device, FusedKind::Pose)?;
+        add(&joint.device, FusedKind::Wrench)?;
+    }
+    for gripper in &config.grippers {
+        add(&gripper.device, FusedKind::Grasp)?;
+        for finger in 0..gripper.fingers.len() {
+            let device = gripper.finger_device(finger);
+            add(&device, FusedKind::Shape)?;
+            add(&device, FusedKind::Contact)?;
+        }
+    }
+    for chain in &config.chains {
+        add(&chain.device, FusedKind::Chain)?;
+    }
+    Ok(list)
+}
+
+#[cfg(test)]
+#[path = "node_tests.rs"]
+mod tests;
