@@ -54,7 +54,7 @@ fn before_any_sample_source_time_is_host_time() {
 fn live(clock: &mut SourceClock, from: u64, count: u64) {
     for i in from..from + count {
         let t = 100 * S + i * 10 * MS;
-        assert_eq!(clock.check(t + 200_000, t, BOUNDS).is_usable(), true, "{i}");
+        assert!(clock.check(t + 200_000, t, BOUNDS).is_usable(), "{i}");
     }
 }
 
