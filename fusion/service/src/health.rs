@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 
+use softmesh_fusion::node::NodeCounts;
 use softmesh_fusion::stats::EngineStats;
 use softmesh_schema::{Health, SourceId, Stamp, StreamHealth};
 
@@ -16,10 +17,6 @@ pub struct ServiceHealth {
     last_ns: u64,
     sequence: u64,
     last_counts: BTreeMap<String, u64>,
-    /// Payloads received, by route.
-    pub received: BTreeMap<Route, u64>,
-    /// Payloads that did not decode or had an unexpected key.
-    pub undecodable: u64,
     /// Fused messages that could not be published.
     pub unpublished: u64,
     /// Samples dropped because the ingest queue was full.
@@ -38,8 +35,6 @@ impl ServiceHealth {
             last_ns: now_ns,
             sequence: 0,
             last_counts: BTreeMap::new(),
-            received: BTreeMap::new(),
-            undecodable: 0,
             unpublished: 0,
             ingest_full: 0,
             routes: Vec::new(),
@@ -63,15 +58,20 @@ impl ServiceHealth {
     }
 
     /// The health message now.
-    pub fn snapshot(&mut self, stats: &EngineStats, now_ns: u64) -> Health {
+    /// Every sample that entered ends in one line: `in.<device>/<sensor>`
+    /// (good = accepted, bad = refused for any reason), or a `drop.*` line
+    /// naming why it never reached a stream.
+    pub fn snapshot(&mut self, stats: &EngineStats, counts: &NodeCounts, now_ns: u64) -> Health {
         let dt_s = now_ns.saturating_sub(self.last_ns) as f64 * 1e-9;
         self.last_ns = now_ns;
         self.sequence += 1;
         let mut streams = Vec::new();
-        for (route, count) in self.received.clone() {
-            streams.push(self.entry(format!("ingest.{}", route.as_str()), count, 0, dt_s));
+        for (route, count) in Route::ALL.into_iter().zip(counts.received) {
+            if count > 0 {
+                streams.push(self.entry(format!("ingest.{}", route.as_str()), count, 0, dt_s));
+            }
         }
-        let undecodable = self.undecodable;
+        let undecodable = counts.undecodable;
         streams.push(self.entry("ingest.undecodable".into(), 0, undecodable, dt_s));
         let f = &stats.fused;
         for (kind, count) in [
@@ -88,6 +88,16 @@ impl ServiceHealth {
         let out_of_order = stats.streams.iter().map(|s| s.out_of_order).sum();
         streams.push(self.entry("drop.duplicate".into(), 0, duplicates, dt_s));
         streams.push(self.entry("drop.out_of_order".into(), 0, out_of_order, dt_s));
+        let late = stats.streams.iter().map(|s| s.late).sum();
+        let ahead = stats.streams.iter().map(|s| s.ahead).sum();
+        streams.push(self.entry("drop.late".into(), 0, late, dt_s));
+        streams.push(self.entry("drop.ahead".into(), 0, ahead, dt_s));
+        let unknown = stats.unknown_stream;
+        streams.push(self.entry("drop.unknown_stream".into(), 0, unknown, dt_s));
+        let other_route = counts.other_route;
+        streams.push(self.entry("drop.other_route".into(), 0, other_route, dt_s));
+        let not_ours = counts.not_ours;
+        streams.push(self.entry("drop.not_ours".into(), 0, not_ours, dt_s));
         let unpublished = self.unpublished;
         streams.push(self.entry("drop.unpublished".into(), 0, unpublished, dt_s));
         let ingest_full = self.ingest_full;
@@ -104,7 +114,7 @@ impl ServiceHealth {
         // Totals first: a report holds at most MAX_STREAMS entries, and a
         // process with many joints must not lose its totals to per-stream lines.
         for s in &stats.streams {
-            let bad = s.bad + s.duplicates + s.out_of_order;
+            let bad = s.bad + s.duplicates + s.out_of_order + s.late + s.ahead;
             streams.push(self.entry(format!("in.{}/{}", s.device, s.sensor), s.good, bad, dt_s));
         }
         for device in &stats.stale_devices {

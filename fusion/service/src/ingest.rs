@@ -37,21 +37,10 @@ use crate::agents::AgentDirectory;
 use crate::config::{IngestTransport, IngestWait};
 use crate::routing::{co_located_devices, device_route, shm_bus_nodes, Identity};
 
-/// The transport a sample came in on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Route {
-    Zenoh,
-    Iceoryx2,
-}
-
-impl Route {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Route::Zenoh => "zenoh",
-            Route::Iceoryx2 => "iceoryx2",
-        }
-    }
-}
+/// The transport a sample came in on (the fusion library's [`Via`]).
+///
+/// [`Via`]: softmesh_fusion::node::Via
+pub use softmesh_fusion::node::Via as Route;
 
 /// One received raw payload and its route.
 pub struct Inbound {
