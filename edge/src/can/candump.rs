@@ -275,11 +275,25 @@ pub enum ReplayPace {
     AsFastAsPossible,
 }
 
+/// Frames looked ahead when pacing a replay: a run of up to this many
+/// frames stamped far beyond the frames after them is replayed at the pace
+/// of those (a corrupted or forged stamp cannot stall the replay), while a
+/// real gap in the log (every later frame is later too) is kept.
+pub const PACE_LOOKAHEAD: usize = 4;
+
 /// One log line to replay.
 #[derive(Debug, Clone)]
 enum ReplayEntry {
-    Frame { line: u64, frame: CanFrame },
-    Bad { line: u64, error: CandumpError },
+    /// `pace_ns`: the log time the frame is paced by (see [`pace_times`]).
+    Frame {
+        line: u64,
+        frame: CanFrame,
+        pace_ns: u64,
+    },
+    Bad {
+        line: u64,
+        error: CandumpError,
+    },
 }
 
 /// Replays a candump log through a [`CanDecoder`].
@@ -332,12 +346,19 @@ impl CandumpReplay {
         pace: ReplayPace,
     ) -> Result<Self, SourceError> {
         check_pace(pace)?;
-        let entries = parse_candump_log(bytes)
+        let parsed = parse_candump_log(bytes);
+        let stamps: Vec<u64> = parsed
+            .iter()
+            .filter_map(|(_, p)| p.as_ref().ok().map(|r| r.frame.timestamp_ns))
+            .collect();
+        let mut paces = pace_times(&stamps).into_iter();
+        let entries = parsed
             .into_iter()
             .map(|(line, parsed)| match parsed {
                 Ok(record) => ReplayEntry::Frame {
                     line,
                     frame: record.frame,
+                    pace_ns: paces.next().unwrap_or(0),
                 },
                 Err(error) => ReplayEntry::Bad { line, error },
             })
@@ -386,8 +407,8 @@ impl CandumpReplay {
     /// malformed line, or a frame whose time has come.
     fn next_is_due(&mut self, now: Instant) -> bool {
         match self.entries.get(self.next) {
-            Some(ReplayEntry::Frame { frame, .. }) => {
-                let t = frame.timestamp_ns;
+            Some(ReplayEntry::Frame { pace_ns, .. }) => {
+                let t = *pace_ns;
                 self.due_at(t).is_none_or(|due| due <= now)
             }
             Some(ReplayEntry::Bad { .. }) => true,
@@ -398,8 +419,12 @@ impl CandumpReplay {
     /// Replays one entry into `out`.
     async fn replay_entry(&mut self, entry: ReplayEntry, out: &mut Vec<SourceEvent>) {
         match entry {
-            ReplayEntry::Frame { line, frame } => {
-                self.wait_for(frame.timestamp_ns).await;
+            ReplayEntry::Frame {
+                line,
+                frame,
+                pace_ns,
+            } => {
+                self.wait_for(pace_ns).await;
                 self.decoder.decode(&frame, Some(line), out);
             }
             ReplayEntry::Bad { line, error } => {
@@ -410,6 +435,23 @@ impl CandumpReplay {
             }
         }
     }
+}
+
+/// The log time each frame (stamped `stamps`, in log order) is paced by:
+/// never earlier than the frame before's, and never later than any of the
+/// next [`PACE_LOOKAHEAD`] frames' stamps — so frames stamped out of order
+/// are replayed at once, a short run of far-future stamps does not make the
+/// replay sleep, and a real gap is kept.
+pub fn pace_times(stamps: &[u64]) -> Vec<u64> {
+    let mut paced = Vec::with_capacity(stamps.len());
+    let mut previous = 0;
+    for i in 0..stamps.len() {
+        let ahead = &stamps[i..stamps.len().min(i + PACE_LOOKAHEAD + 1)];
+        let soonest = ahead.iter().copied().min().unwrap_or(stamps[i]);
+        previous = soonest.max(previous);
+        paced.push(previous);
+    }
+    paced
 }
 
 fn check_pace(pace: ReplayPace) -> Result<(), SourceError> {
@@ -557,6 +599,50 @@ mod tests {
         assert!(matches!(parsed[1].1, Err(CandumpError::MissingHash(_))));
         assert_eq!(parsed[2].1, Err(CandumpError::NotUtf8));
         assert!(parsed[3].1.is_ok());
+    }
+
+    #[test]
+    fn a_run_of_far_future_stamps_is_paced_by_the_frames_after_it() {
+        const MS: u64 = 1_000_000;
+        let far = 3_600_000 * MS;
+        let stamps = [
+            0,
+            10 * MS,
+            far,
+            far + 1,
+            20 * MS,
+            30 * MS,
+            40 * MS,
+            50 * MS,
+            60 * MS,
+        ];
+        assert_eq!(
+            pace_times(&stamps),
+            [
+                0,
+                10 * MS,
+                20 * MS,
+                20 * MS,
+                20 * MS,
+                30 * MS,
+                40 * MS,
+                50 * MS,
+                60 * MS
+            ]
+        );
+    }
+
+    #[test]
+    fn a_real_gap_in_the_log_is_kept_and_late_frames_go_at_once() {
+        const MS: u64 = 1_000_000;
+        let stamps = [0, 10 * MS, 5_000 * MS, 5_010 * MS, 4_000 * MS, 5_020 * MS];
+        assert_eq!(
+            pace_times(&stamps),
+            [0, 10 * MS, 4_000 * MS, 4_000 * MS, 4_000 * MS, 5_020 * MS],
+            "a frame stamped before its neighbours is paced as soon as they allow"
+        );
+        let gap = [0, 10 * MS, 5_000 * MS, 5_010 * MS, 5_020 * MS];
+        assert_eq!(pace_times(&gap), gap);
     }
 
     #[test]
