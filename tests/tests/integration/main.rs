@@ -3,6 +3,7 @@ mod bench_smoke;
 mod bus_cycles;
 mod candump_mesh;
 mod colocated_iceoryx2;
+mod fault_trace;
 mod fusion_degraded;
 mod netns_router;
 mod python_client;

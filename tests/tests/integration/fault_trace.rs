@@ -1,0 +1,241 @@
+//! A joint's candump log with faults injected on purpose — lost, repeated,
+//! reordered and delayed frames, flagged readings, far-future and far-past
+//! stamps, corrupted lines — written by independent tools (cantools,
+//! python-can: `tests/reference/make_fault_candump.py`), replayed by
+//! `softmesh-edge` into `softmesh-fusion`, both on their default
+//! configuration (`ingest = "auto"`, co-located, so the joint comes over
+//! iceoryx2 shared memory), at replay speeds 1 and 10.
+//!
+//! A Python client (`check_fault_trace.py`, eclipse-zenoh and the
+//! independent models of `models_reference.py`) asks for the pose at every
+//! cycle's instant: each complete cycle gave exactly one pose, marked ok,
+//! from exactly its four readings and equal to the model of their chords;
+//! no incomplete cycle gave one. Every pose seen on the wire names one
+//! reading per actuator within half a period of its instant, and the
+//! fusion's health accounts for every sample it received.
+
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use softmesh_schema::codec;
+use softmesh_schema::{keys, FusedKind, Health, JointPose, Quality};
+use softmesh_tests::{
+    bin, endpoint, eventually, free_port, python, temp_file, test_session, unique_site, Proc,
+};
+use softmesh_transport::{Subscriber, Transport};
+
+/// Clean cycles before the faults, per unit of replay speed: 3 s of wall
+/// time, for the fusion process to hear the agent and route its joint over
+/// shared memory (it re-decides every second).
+const LEAD_CYCLES_PER_SPEED: u32 = 300;
+
+struct Trace {
+    log: std::path::PathBuf,
+    json: std::path::PathBuf,
+    expected: Value,
+}
+
+fn fault_trace(lead_cycles: u32) -> Trace {
+    let dir = temp_file("placeholder", "").parent().unwrap().to_owned();
+    let stem = unique_site("faulttrace");
+    let (log, json) = (
+        dir.join(format!("{stem}.log")),
+        dir.join(format!("{stem}.json")),
+    );
+    let out = python(
+        "make_fault_candump.py",
+        &[
+            log.to_str().unwrap(),
+            json.to_str().unwrap(),
+            &lead_cycles.to_string(),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "make_fault_candump.py failed (pip install -r tests/requirements.txt):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let expected = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    Trace {
+        log,
+        json,
+        expected,
+    }
+}
+
+fn fusion_config(site: &str, port: u16) -> String {
+    // Everything default but the site, the port, a history long enough to
+    // ask for every cycle of the trace afterwards, and no pressure lag
+    // (the pose does not use pressure; the wrench is not checked here).
+    format!(
+        "[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\nhistory_s = 600\n\
+         [[engine.joints]]\ndevice = \"j1\"\n",
+        endpoint(port)
+    )
+}
+
+fn replay_with_faults(speed: u32) {
+    let trace = fault_trace(LEAD_CYCLES_PER_SPEED * speed);
+    let site = unique_site("faulttrace");
+    let port = free_port();
+    let config = temp_file("fusion.toml", &fusion_config(&site, port));
+    let mut fusion = Proc::spawn(
+        "fusion",
+        &bin("softmesh-fusion"),
+        &["--config".into(), config.display().to_string()],
+    );
+    assert!(
+        fusion.wait_for_log("fusion running", Duration::from_secs(120)),
+        "fusion did not start:\n{}",
+        fusion.log()
+    );
+    let observer = test_session(&endpoint(port));
+    let mut poses = observer
+        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
+        .unwrap();
+    let mut health = observer
+        .subscriber(&keys::health(&site, "fusion").unwrap())
+        .unwrap();
+    let mut edge = Proc::spawn(
+        "edge",
+        &bin("softmesh-edge"),
+        &[
+            "--replay-candump".into(),
+            trace.log.display().to_string(),
+            "--speed".into(),
+            speed.to_string(),
+            "--site".into(),
+            site.clone(),
+            "--zenoh-connect".into(),
+            endpoint(port),
+        ],
+    );
+    let cycles = trace.expected["cycles"].as_array().unwrap();
+    let replay_s = cycles.len() as u64 / 100 / u64::from(speed);
+    // The replay's own length plus start-up, many times over.
+    let status = edge.wait(Duration::from_secs(120 + 10 * replay_s));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "edge replay failed:\n{}",
+        edge.log()
+    );
+    let on_the_wire = every_pose_names_one_reading_per_actuator_within_half_a_period(&mut poses);
+    let report = health_once_everything_is_in(&mut health, &trace);
+    assert_eq!(
+        report.stream("route.j1.iceoryx2").map(|s| s.good),
+        Some(1),
+        "the default route of a co-located joint: {report:#?}"
+    );
+    let out = python(
+        "check_fault_trace.py",
+        &[&endpoint(port), &site, trace.json.to_str().unwrap()],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let result: Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "check_fault_trace.py printed no JSON ({e}):\n{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let complete = cycles.iter().filter(|c| c["complete"] == true).count() as u64;
+    assert_eq!(result["complete"].as_u64(), Some(complete), "{result}");
+    assert_eq!(
+        result["exact"].as_u64(),
+        Some(complete),
+        "every complete cycle fused exactly once, from its own readings: {result}\nfusion:\n{}",
+        fusion.log()
+    );
+    assert_eq!(result["incomplete_fused"], Value::Array(vec![]), "{result}");
+    assert!(out.status.success(), "{result}");
+    assert!(
+        on_the_wire >= complete,
+        "{on_the_wire} ok poses on the wire for {complete} complete cycles"
+    );
+}
+
+/// Collects the poses published until none marked ok came for 3 s (a
+/// degraded joint keeps repeating its last pose, so the stream itself never
+/// goes quiet); checks each one marked ok names four readings, of four
+/// actuators, all within half a period (5 ms) of its instant. Returns how
+/// many were ok.
+fn every_pose_names_one_reading_per_actuator_within_half_a_period(
+    poses: &mut impl Subscriber,
+) -> u64 {
+    let mut ok = 0;
+    let mut last_ok = Instant::now();
+    while last_ok.elapsed() < Duration::from_secs(3) {
+        let Some(e) = poses.recv_timeout(Duration::from_millis(200)).unwrap() else {
+            continue;
+        };
+        let pose: JointPose = codec::decode(&e.payload).unwrap();
+        if pose.quality != Quality::Ok {
+            continue;
+        }
+        ok += 1;
+        last_ok = Instant::now();
+        let mut sources: Vec<&str> = pose.inputs.iter().map(|i| i.source.as_str()).collect();
+        sources.sort_unstable();
+        sources.dedup();
+        assert_eq!(sources.len(), 4, "one reading per actuator: {pose:?}");
+        for input in &pose.inputs {
+            assert!(
+                input.timestamp_ns.abs_diff(pose.stamp.timestamp_ns) <= 5_000_000,
+                "an input more than half a period from the pose's instant: {pose:?}"
+            );
+        }
+    }
+    ok
+}
+
+/// The first health report that has taken in every sample the edge
+/// published (each frame of the log that decodes is one), checked to
+/// account for each: accepted or refused on its stream, or a named drop.
+fn health_once_everything_is_in(health: &mut impl Subscriber, trace: &Trace) -> Health {
+    let frames = trace.expected["frames_written"].as_u64().unwrap();
+    let repeats = trace.expected["faults"]["duplicate"].as_u64().unwrap();
+    // The edge drops a repeated board counter; every other frame is a sample.
+    let published = frames - repeats;
+    let mut last = None;
+    let report = eventually(Duration::from_secs(60), || {
+        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
+        let report: Health = codec::decode(&e.payload).unwrap();
+        let total = |prefix: &str| -> u64 {
+            report
+                .streams
+                .iter()
+                .filter(|s| s.name.starts_with(prefix))
+                .map(|s| s.good + s.bad)
+                .sum()
+        };
+        let streams = total("in.j1/");
+        let dropped = total("drop.other_route") + total("drop.ingest_full");
+        last = Some(report.clone());
+        (streams + dropped >= published).then_some(report)
+    });
+    let report = report.unwrap_or_else(|| panic!("not every sample came in: {last:#?}"));
+    let count = |name: &str| report.stream(name).map_or(0, |s| s.good + s.bad);
+    let streams: u64 = (1..=4).map(|a| count(&format!("in.j1/a{a}"))).sum();
+    let copies = count("drop.other_route");
+    assert_eq!(
+        streams, published,
+        "each sample published ends once on its stream (other-route copies: {copies}): {report:#?}"
+    );
+    let faults = &trace.expected["faults"];
+    let forged = faults["future"].as_u64().unwrap() + faults["past"].as_u64().unwrap();
+    let refused_stamps = count("drop.ahead") + count("drop.late");
+    assert!(
+        refused_stamps >= forged,
+        "every forged stamp refused ({forged}): {report:#?}"
+    );
+    report
+}
+
+#[test]
+fn a_faulty_candump_log_replayed_at_speed_1_gives_every_complete_cycle_exactly() {
+    replay_with_faults(1);
+}
+
+#[test]
+fn a_faulty_candump_log_replayed_at_speed_10_gives_every_complete_cycle_exactly() {
+    replay_with_faults(10);
+}
