@@ -19,6 +19,7 @@
 //! `{"schema":"softmesh.ActuatorSample","version":1,"stamp":{...},...}`.
 
 mod any;
+mod bounds;
 mod json;
 mod kind;
 
@@ -30,6 +31,7 @@ use crate::error::SchemaError;
 use crate::validate::{take_recorded, Validate};
 
 pub use any::{decode_any, from_json_any, AnyMessage};
+pub use bounds::max_encoded_len;
 pub use json::{from_json, to_json};
 pub use kind::MessageKind;
 
@@ -149,6 +151,18 @@ pub fn encoding_name_of(kind: MessageKind) -> String {
         "{POSTCARD_ENCODING}; schema={}; version={SCHEMA_VERSION}",
         kind.schema_name()
     )
+}
+
+/// The kind an [`encoding_name`] tag names (`None` for any other tag,
+/// the JSON form's included).
+pub fn kind_of_encoding(encoding: &str) -> Option<MessageKind> {
+    let mut parts = encoding.split(';').map(str::trim);
+    if parts.next() != Some(POSTCARD_ENCODING) {
+        return None;
+    }
+    parts
+        .find_map(|p| p.strip_prefix("schema="))
+        .and_then(MessageKind::from_schema_name)
 }
 
 /// Like [`encoding_name`] for the JSON form.

@@ -13,7 +13,10 @@ use crate::error::SchemaError;
 use crate::ids::{SourceId, Stamp};
 use crate::validate::{bounded_field, len_within};
 
-pub use finger::{ContactState, FingerShape, GraspState, SegmentState, ShapeClass, ShapeEstimate};
+pub use finger::{
+    ContactState, FingerShape, GraspState, SegmentState, ShapeClass, ShapeEstimate,
+    MAX_CENTRELINE_POINTS, MAX_FINGERS, MAX_SEGMENTS,
+};
 pub use joint::{ChainPose, JointFrame, JointPose, JointWrench};
 
 /// Largest number of [`InputRef`]s in one fused message.
