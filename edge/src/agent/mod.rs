@@ -16,6 +16,7 @@ use std::collections::BTreeSet;
 use std::future::Future;
 use std::time::{Duration, Instant};
 
+use softmesh_schema::codec::MessageKind;
 use softmesh_schema::{keys, SchemaError, Validate};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{
@@ -193,17 +194,14 @@ pub async fn run_agent(
         Some(settings) => Some(ZenohTransport::open(settings)?),
         None => None,
     };
-    let shm = if options.iceoryx2 {
-        Some(IceoryxTransport::open(ShmLimits::default())?)
-    } else {
-        None
-    };
-    let output = MeshOutput::new(&options.site, zenoh, shm);
+    let shm = if options.iceoryx2 { open_shm() } else { None };
+    let mut output = MeshOutput::new(&options.site, zenoh, shm);
     let tokens = declare_liveliness(&output, &options, &sources.devices())?;
     let raw_fanout = Fanout {
         zenoh: options.raw_on_zenoh,
         shm: options.iceoryx2,
     };
+    declare_publishers(&mut output, &options, &sources, raw_fanout)?;
     for info in sources.infos() {
         info!(source = %info.name, streams = info.streams.len(), "source ready");
     }
@@ -262,6 +260,60 @@ pub async fn run_agent(
         Ok(Ok(outcome)) => outcome,
         _ => Err(AgentError::PublisherGone),
     }
+}
+
+/// The shared-memory transport, or none (with a warning) when it cannot
+/// be opened: the agent then publishes on Zenoh alone.
+fn open_shm() -> Option<IceoryxTransport> {
+    match IceoryxTransport::open(ShmLimits::default()) {
+        Ok(shm) => Some(shm),
+        Err(e) => {
+            warn!(error = %e, "iceoryx2 unavailable: publishing on Zenoh only");
+            None
+        }
+    }
+}
+
+/// Declares the publishers of every key the configured devices will
+/// publish on before the first sample, so no sample waits for a
+/// declaration: per-sensor keys (or the joints' cycle keys, or the bus
+/// key, as batching says) and the health key. Raw keys are declared for
+/// `ActuatorSample`s; a stream that turns out to carry another kind is
+/// declared again on its first message.
+fn declare_publishers(
+    output: &mut MeshOutput,
+    options: &AgentOptions,
+    sources: &SourceSet,
+    raw: Fanout,
+) -> Result<(), AgentError> {
+    let started = Instant::now();
+    let site = options.site.clone();
+    let mut keys_wanted = Vec::new();
+    if options.batch_bus {
+        let node = keys::to_segment(&options.node);
+        keys_wanted.push((keys::bus_cycle(&site, node)?, MessageKind::BusCycle, raw));
+    } else if options.batch_cycles {
+        for device in sources.devices() {
+            keys_wanted.push((
+                keys::raw_cycle(&site, &device)?,
+                MessageKind::ActuatorCycle,
+                raw,
+            ));
+        }
+    } else {
+        for (device, sensor) in sources.streams() {
+            let key = keys::raw(&site, &device, &sensor)?;
+            keys_wanted.push((key, MessageKind::ActuatorSample, raw));
+        }
+    }
+    let health = keys::health(&site, keys::to_segment(&options.node))?;
+    keys_wanted.push((health, MessageKind::Health, Fanout::ZENOH));
+    let ready = keys_wanted
+        .iter()
+        .filter(|(key, kind, fanout)| output.declare(key, *kind, *fanout))
+        .count();
+    info!(keys = keys_wanted.len(), ready, took = ?started.elapsed(), "publishers declared");
+    Ok(())
 }
 
 fn declare_liveliness(
@@ -424,8 +476,7 @@ fn publish_loop(
             }
             AgentEvent::HealthTick => {
                 let report = state.tracker.snapshot(now_ns());
-                output.publish(&health_key, &report, Fanout::ZENOH)?;
-                state.summary.health_reports += 1;
+                publish_health(&mut output, &health_key, &report, &mut state.summary);
             }
         }
     }
@@ -435,8 +486,12 @@ fn publish_loop(
         mut summary,
         ..
     } = state;
-    output.publish(&health_key, &tracker.snapshot(now_ns()), Fanout::ZENOH)?;
-    summary.health_reports += 1;
+    publish_health(
+        &mut output,
+        &health_key,
+        &tracker.snapshot(now_ns()),
+        &mut summary,
+    );
     summary.faults = FaultKind::ALL
         .iter()
         .map(|&k| (k, tracker.faults(k)))
@@ -444,6 +499,20 @@ fn publish_loop(
         .collect();
     info!(samples = summary.samples, cycles = summary.cycles, bus_cycles = summary.bus_cycles, truth = summary.truth, faults = ?summary.faults, "agent stopped");
     outcome.map(|()| summary)
+}
+
+/// Publishes a health report; one that cannot be sent is logged, never
+/// the end of the agent.
+fn publish_health(
+    output: &mut MeshOutput,
+    key: &softmesh_schema::KeyExpr,
+    report: &softmesh_schema::Health,
+    summary: &mut AgentSummary,
+) {
+    match output.publish(key, report, Fanout::ZENOH) {
+        Ok(()) => summary.health_reports += 1,
+        Err(e) => warn!(%key, error = %e, "health not published"),
+    }
 }
 
 fn handle_event(

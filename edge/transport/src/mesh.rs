@@ -1,15 +1,24 @@
 //! Publishing schema messages onto the mesh: a message goes to Zenoh (tagged
 //! with its schema and version) and, when asked, to the iceoryx2 service of
-//! the same key for co-located consumers. Publishers are declared on first
-//! use of a key and cached.
+//! the same key for co-located consumers.
+//!
+//! Each key's publishers are declared once, up front with
+//! [`MeshOutput::declare`] (so the first message of a key is not delayed by
+//! the declaration) or on the key's first message. The two transports fail
+//! apart: a publisher that cannot be declared leaves the other transport's
+//! publisher of the key working, its messages are skipped and counted
+//! ([`MeshStats`]), and declaring it is tried again after a backoff (1 s,
+//! doubling up to 30 s), so a broken transport costs one attempt per
+//! backoff, not one per message.
 
 use std::collections::HashMap;
+use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::{self, AnyMessage, MessageKind, WireMessage};
 use softmesh_schema::KeyExpr;
+use tracing::{info, warn};
 
 use crate::shm::IceoryxTransport;
-use crate::zenoh_bus::ZenohPublisher;
 use crate::{Publisher, Transport, TransportError, ZenohTransport};
 
 /// Why a message was not published.
@@ -22,6 +31,10 @@ pub enum MeshError {
     },
     #[error(transparent)]
     Transport(#[from] TransportError),
+    /// No transport asked for had a publisher for the key: each failed to
+    /// declare one and is waiting to try again.
+    #[error("no publisher for {key}: declaring it failed on every transport asked for (retrying)")]
+    Unavailable { key: String },
 }
 
 /// Which transports one message goes to.
@@ -44,17 +57,82 @@ impl Fanout {
     };
 }
 
+/// How long after a failed declaration it is tried again: `first`, then
+/// doubling up to `max`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RetryPolicy {
+    pub first: Duration,
+    pub max: Duration,
+}
+
+impl Default for RetryPolicy {
+    fn default() -> Self {
+        Self {
+            first: Duration::from_secs(1),
+            max: Duration::from_secs(30),
+        }
+    }
+}
+
+/// What went wrong declaring publishers, so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MeshStats {
+    /// Zenoh publisher declarations that failed.
+    pub zenoh_declare_failures: u64,
+    /// iceoryx2 publisher declarations that failed.
+    pub shm_declare_failures: u64,
+    /// Messages not sent on Zenoh because the key had no Zenoh publisher.
+    pub zenoh_skipped: u64,
+    /// Messages not sent on iceoryx2 because the key had no iceoryx2 publisher.
+    pub shm_skipped: u64,
+}
+
 /// The two transports a process publishes on (either may be off).
 pub struct MeshOutput {
     site: String,
     zenoh: Option<ZenohTransport>,
     shm: Option<IceoryxTransport>,
     publishers: HashMap<String, KeyPublishers>,
+    retry: RetryPolicy,
+    stats: MeshStats,
+}
+
+/// One transport's publisher of one key.
+enum Slot<P> {
+    /// Not asked for yet on this transport.
+    Undeclared,
+    Ready(P),
+    /// Declaring failed; tried again from `retry_at`.
+    Failed {
+        retry_at: Instant,
+        backoff: Duration,
+        skipped: u64,
+    },
 }
 
 struct KeyPublishers {
-    zenoh: Option<ZenohPublisher>,
-    shm: Option<<IceoryxTransport as Transport>::Publisher>,
+    kind: MessageKind,
+    zenoh: Slot<<ZenohTransport as Transport>::Publisher>,
+    shm: Slot<<IceoryxTransport as Transport>::Publisher>,
+}
+
+impl KeyPublishers {
+    fn new(kind: MessageKind) -> Self {
+        Self {
+            kind,
+            zenoh: Slot::Undeclared,
+            shm: Slot::Undeclared,
+        }
+    }
+}
+
+/// One transport's part in publishing a message.
+enum Leg {
+    /// Not asked for, or the transport is off.
+    NotAsked,
+    Sent,
+    Skipped,
+    Failed(TransportError),
 }
 
 impl MeshOutput {
@@ -64,7 +142,16 @@ impl MeshOutput {
             zenoh,
             shm,
             publishers: HashMap::new(),
+            retry: RetryPolicy::default(),
+            stats: MeshStats::default(),
         }
+    }
+
+    /// Sets how failed declarations are retried.
+    #[must_use]
+    pub fn with_retry(mut self, retry: RetryPolicy) -> Self {
+        self.retry = retry;
+        self
     }
 
     /// The Zenoh session, when Zenoh is on.
@@ -72,9 +159,42 @@ impl MeshOutput {
         self.zenoh.as_ref()
     }
 
+    /// The shared-memory transport, when iceoryx2 is on.
+    pub fn shm(&self) -> Option<&IceoryxTransport> {
+        self.shm.as_ref()
+    }
+
     /// The site every key of this output belongs to.
     pub fn site(&self) -> &str {
         &self.site
+    }
+
+    /// Declaration failures and skipped messages so far.
+    pub fn stats(&self) -> MeshStats {
+        self.stats
+    }
+
+    /// Declares the publishers of `key` for messages of `kind` on the
+    /// transports `fanout` names, now rather than on the first message. A
+    /// transport that fails is warned about, counted and retried later;
+    /// returns whether every publisher asked for is ready.
+    pub fn declare(&mut self, key: &KeyExpr, kind: MessageKind, fanout: Fanout) -> bool {
+        let now = Instant::now();
+        let (retry, stats) = (self.retry, &mut self.stats);
+        let publishers = entry(&mut self.publishers, key, kind);
+        let zenoh = match (&self.zenoh, fanout.zenoh) {
+            (Some(z), true) => {
+                ready(&mut publishers.zenoh, z, key, kind, now, retry, stats).is_some()
+            }
+            _ => true,
+        };
+        let shm = match (&self.shm, fanout.shm) {
+            (Some(s), true) => {
+                ready(&mut publishers.shm, s, key, kind, now, retry, stats).is_some()
+            }
+            _ => true,
+        };
+        zenoh && shm
     }
 
     /// Encodes `message` once and publishes it on `key` on the transports
@@ -116,36 +236,126 @@ impl MeshOutput {
         bytes: Vec<u8>,
         fanout: Fanout,
     ) -> Result<(), MeshError> {
-        let publishers = self.publishers_for(key, kind, fanout)?;
+        let now = Instant::now();
+        let (retry, stats) = (self.retry, &mut self.stats);
+        let publishers = entry(&mut self.publishers, key, kind);
         // Shared memory first: its co-located consumers are the ones that
         // close fast loops. A failure on one transport does not keep the
         // message from the other; the first failure is returned.
-        let shm = publishers.shm.as_ref().map(|p| p.publish(&bytes));
-        let zenoh = publishers.zenoh.as_ref().map(|p| p.publish_owned(bytes));
-        shm.unwrap_or(Ok(()))?;
-        zenoh.unwrap_or(Ok(()))?;
-        Ok(())
-    }
-
-    fn publishers_for(
-        &mut self,
-        key: &KeyExpr,
-        kind: MessageKind,
-        fanout: Fanout,
-    ) -> Result<&KeyPublishers, TransportError> {
-        if !self.publishers.contains_key(key.as_str()) {
-            let encoding = codec::encoding_name_of(kind);
-            let zenoh = match (&self.zenoh, fanout.zenoh) {
-                (Some(z), true) => Some(z.publisher(key, &encoding)?),
-                _ => None,
-            };
-            let shm = match (&self.shm, fanout.shm) {
-                (Some(s), true) => Some(s.publisher(key, &encoding)?),
-                _ => None,
-            };
-            self.publishers
-                .insert(key.as_str().to_owned(), KeyPublishers { zenoh, shm });
+        let shm = match (&self.shm, fanout.shm) {
+            (Some(s), true) => match ready(&mut publishers.shm, s, key, kind, now, retry, stats) {
+                Some(p) => p.publish(&bytes).map_or_else(Leg::Failed, |()| Leg::Sent),
+                None => {
+                    stats.shm_skipped += 1;
+                    note_skipped(&mut publishers.shm);
+                    Leg::Skipped
+                }
+            },
+            _ => Leg::NotAsked,
+        };
+        let zenoh = match (&self.zenoh, fanout.zenoh) {
+            (Some(z), true) => {
+                match ready(&mut publishers.zenoh, z, key, kind, now, retry, stats) {
+                    Some(p) => p
+                        .publish_owned(bytes)
+                        .map_or_else(Leg::Failed, |()| Leg::Sent),
+                    None => {
+                        stats.zenoh_skipped += 1;
+                        note_skipped(&mut publishers.zenoh);
+                        Leg::Skipped
+                    }
+                }
+            }
+            _ => Leg::NotAsked,
+        };
+        match (shm, zenoh) {
+            (Leg::Failed(e), _) | (_, Leg::Failed(e)) => Err(e.into()),
+            (Leg::Skipped, Leg::Skipped | Leg::NotAsked) | (Leg::NotAsked, Leg::Skipped) => {
+                Err(MeshError::Unavailable {
+                    key: key.as_str().to_owned(),
+                })
+            }
+            _ => Ok(()),
         }
-        Ok(&self.publishers[key.as_str()])
+    }
+}
+
+/// The publishers of `key`, made afresh when the key is new or now carries
+/// another kind (its encoding tag and iceoryx2 slots follow the kind).
+fn entry<'a>(
+    publishers: &'a mut HashMap<String, KeyPublishers>,
+    key: &KeyExpr,
+    kind: MessageKind,
+) -> &'a mut KeyPublishers {
+    let slot = publishers
+        .entry(key.as_str().to_owned())
+        .or_insert_with(|| KeyPublishers::new(kind));
+    if slot.kind != kind {
+        info!(key = key.as_str(), was = %slot.kind, now = %kind, "key carries another kind: declaring its publishers again");
+        *slot = KeyPublishers::new(kind);
+    }
+    slot
+}
+
+fn note_skipped<P>(slot: &mut Slot<P>) {
+    if let Slot::Failed { skipped, .. } = slot {
+        *skipped += 1;
+    }
+}
+
+/// The publisher in `slot`, declaring it when it was never declared or its
+/// retry time has come. `None` while it is failed.
+fn ready<'a, T: Transport>(
+    slot: &'a mut Slot<T::Publisher>,
+    transport: &T,
+    key: &KeyExpr,
+    kind: MessageKind,
+    now: Instant,
+    retry: RetryPolicy,
+    stats: &mut MeshStats,
+) -> Option<&'a T::Publisher> {
+    let backoff = match slot {
+        Slot::Ready(_) => None,
+        Slot::Undeclared => Some(retry.first),
+        Slot::Failed { retry_at, .. } if now < *retry_at => return None,
+        Slot::Failed { backoff, .. } => Some((*backoff * 2).min(retry.max)),
+    };
+    if let Some(backoff) = backoff {
+        let skipped = match slot {
+            Slot::Failed { skipped, .. } => *skipped,
+            _ => 0,
+        };
+        match transport.publisher(key, &codec::encoding_name_of(kind)) {
+            Ok(publisher) => {
+                if skipped > 0 {
+                    info!(
+                        key = key.as_str(),
+                        transport = transport.name(),
+                        skipped,
+                        "publisher declared after earlier failures"
+                    );
+                }
+                *slot = Slot::Ready(publisher);
+            }
+            Err(e) => {
+                match transport.name() {
+                    "zenoh" => stats.zenoh_declare_failures += 1,
+                    _ => stats.shm_declare_failures += 1,
+                }
+                warn!(key = key.as_str(), transport = transport.name(), error = %e,
+                    retry_in = ?backoff, skipped,
+                    "publisher not declared: its messages skip this transport until a retry succeeds");
+                *slot = Slot::Failed {
+                    retry_at: now + backoff,
+                    backoff,
+                    skipped,
+                };
+                return None;
+            }
+        }
+    }
+    match slot {
+        Slot::Ready(publisher) => Some(publisher),
+        _ => None,
     }
 }

@@ -283,7 +283,12 @@ impl IngestRouter {
             }
             let key = key_of(keys::bus_cycle(&self.site, &node))?;
             let stop = Arc::new(AtomicBool::new(false));
-            self.subscribe_shm(&shm, &key, &stop)?;
+            if let Err(e) = self.subscribe_shm(&shm, &key, &stop) {
+                // Counted like a device's fallback; tried again next reconcile.
+                self.route_fallbacks += 1;
+                warn!(%node, error = %e, "iceoryx2 bus-cycle subscription failed");
+                continue;
+            }
             info!(%node, "ingesting bus cycles over iceoryx2");
             self.bus_nodes.insert(node, stop);
         }

@@ -13,46 +13,43 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as RawPublisher;
 use iceoryx2::port::subscriber::Subscriber as RawSubscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use softmesh_schema::KeyExpr;
+use tracing::warn;
 
 use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
+mod cleanup;
+mod limits;
+
+pub use cleanup::ShmStats;
+pub use limits::{ServiceLimits, ShmLimits};
+
+use cleanup::Counters;
+use limits::{BORROWED_PER_SUBSCRIBER, LOANED_PER_PUBLISHER};
+
 const NAME: &str = "iceoryx2";
 type Ipc = ipc_threadsafe::Service;
-
-/// Sizing of every softmesh service; all processes must agree on it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ShmLimits {
-    /// Largest payload in bytes (slices grow up to this).
-    pub max_payload: usize,
-    /// Messages buffered per subscriber before the oldest is overwritten.
-    pub subscriber_buffer: usize,
-    pub max_publishers: usize,
-    pub max_subscribers: usize,
-}
-
-impl Default for ShmLimits {
-    fn default() -> Self {
-        Self {
-            max_payload: 16 * 1024,
-            subscriber_buffer: 1024,
-            max_publishers: 4,
-            max_subscribers: 16,
-        }
-    }
-}
 
 /// An iceoryx2 node used as a [`Transport`].
 pub struct IceoryxTransport {
     node: Arc<Node<Ipc>>,
     limits: ShmLimits,
+    counters: Arc<Counters>,
 }
 
 impl IceoryxTransport {
-    /// Creates a node. It installs no signal handlers (the process owns Ctrl-C).
+    /// Removes the stale resources of dead nodes (logging each), then
+    /// creates a node. It installs no signal handlers (the process owns
+    /// Ctrl-C).
     pub fn open(limits: ShmLimits) -> Result<Self, TransportError> {
         // iceoryx2 warns on stdout when it runs on its built-in defaults.
         set_log_level(LogLevel::Error);
+        let counters = Arc::new(Counters::default());
+        cleanup::remove_dead_nodes(Config::global_config(), &counters);
         let node = NodeBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
@@ -63,7 +60,18 @@ impl IceoryxTransport {
         Ok(Self {
             node: Arc::new(node),
             limits,
+            counters,
         })
+    }
+
+    /// What this transport has cleaned up and failed at so far.
+    pub fn stats(&self) -> ShmStats {
+        self.counters.snapshot()
+    }
+
+    /// The sizing this transport creates services with.
+    pub fn limits(&self) -> &ShmLimits {
+        &self.limits
     }
 
     fn service_name(key: &KeyExpr) -> Result<ServiceName, TransportError> {
@@ -81,35 +89,80 @@ impl IceoryxTransport {
         })
     }
 
+    /// Opens (or creates) the services of `key`. A failure is tried once
+    /// more after removing what dead nodes left (and the service itself
+    /// when it is stuck in creation), then reported: a warning, a count in
+    /// [`IceoryxTransport::stats`] and the error.
     fn services(&self, key: &KeyExpr, role: &'static str) -> Result<Services, TransportError> {
         let name = Self::service_name(key)?;
-        let err = |e: &dyn std::fmt::Debug| TransportError::Declare {
-            transport: NAME,
-            role,
-            key: key.as_str().to_owned(),
-            detail: format!("{e:?}"),
+        let limits = self.limits.for_key(key);
+        let first = match open_services(&self.node, &name, limits) {
+            Ok(services) => return Ok(services),
+            Err(e) => e,
         };
-        let data = self
-            .node
-            .service_builder(&name)
-            .publish_subscribe::<[u8]>()
-            .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(self.limits.subscriber_buffer)
-            .history_size(0)
-            .max_publishers(self.limits.max_publishers)
-            .max_subscribers(self.limits.max_subscribers)
-            .open_or_create()
-            .map_err(|e| err(&e))?;
-        let wake = self
-            .node
-            .service_builder(&name)
-            .event()
-            .max_notifiers(self.limits.max_publishers)
-            .max_listeners(self.limits.max_subscribers)
-            .open_or_create()
-            .map_err(|e| err(&e))?;
-        Ok(Services { data, wake })
+        self.counters.retried();
+        warn!(key = key.as_str(), error = ?first,
+            "iceoryx2 service could not be opened: removing stale resources and trying once more");
+        cleanup::remove_dead_nodes(self.node.config(), &self.counters);
+        if first.hangs_in_creation() {
+            cleanup::remove_stuck_service(&self.node, &name, &self.counters);
+        }
+        open_services(&self.node, &name, limits).map_err(|e| {
+            self.counters.failed();
+            warn!(key = key.as_str(), error = ?e, role,
+                "iceoryx2 service could not be opened after cleanup");
+            declare_err(role, key, &e)
+        })
     }
+}
+
+/// Why the services of a key could not be opened.
+#[derive(Debug)]
+enum ServicesError {
+    Data(PublishSubscribeOpenOrCreateError),
+    Wake(EventOpenOrCreateError),
+}
+
+impl ServicesError {
+    /// The service was left half-made by a creator that died.
+    fn hangs_in_creation(&self) -> bool {
+        matches!(
+            self,
+            Self::Data(
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    PublishSubscribeOpenError::HangsInCreation
+                )
+            ) | Self::Wake(EventOpenOrCreateError::EventOpenError(
+                EventOpenError::HangsInCreation
+            ))
+        )
+    }
+}
+
+fn open_services(
+    node: &Node<Ipc>,
+    name: &ServiceName,
+    limits: ServiceLimits,
+) -> Result<Services, ServicesError> {
+    let data = node
+        .service_builder(name)
+        .publish_subscribe::<[u8]>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(limits.subscriber_buffer)
+        .subscriber_max_borrowed_samples(BORROWED_PER_SUBSCRIBER)
+        .history_size(0)
+        .max_publishers(limits.max_publishers)
+        .max_subscribers(limits.max_subscribers)
+        .open_or_create()
+        .map_err(ServicesError::Data)?;
+    let wake = node
+        .service_builder(name)
+        .event()
+        .max_notifiers(limits.max_publishers)
+        .max_listeners(limits.max_subscribers)
+        .open_or_create()
+        .map_err(ServicesError::Wake)?;
+    Ok(Services { data, wake })
 }
 
 struct Services {
@@ -194,18 +247,17 @@ impl Transport for IceoryxTransport {
         NAME
     }
 
-    fn publisher(
-        &self,
-        key: &KeyExpr,
-        _encoding: &str,
-    ) -> Result<IceoryxPublisher, TransportError> {
+    fn publisher(&self, key: &KeyExpr, encoding: &str) -> Result<IceoryxPublisher, TransportError> {
         let services = self.services(key, "publisher")?;
         let err = |e: &dyn std::fmt::Debug| declare_err("publisher", key, e);
+        // Slots as long as the kind's largest message, allocated once.
+        let max_payload = self.limits.slot_len(encoding);
         let publisher = services
             .data
             .publisher_builder()
-            .initial_max_slice_len(512)
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .initial_max_slice_len(max_payload)
+            .max_loaned_samples(LOANED_PER_PUBLISHER)
+            .allocation_strategy(AllocationStrategy::Static)
             .create()
             .map_err(|e| err(&e))?;
         let notifier = services
@@ -215,7 +267,7 @@ impl Transport for IceoryxTransport {
             .map_err(|e| err(&e))?;
         Ok(IceoryxPublisher {
             key: key.as_str().to_owned(),
-            max_payload: self.limits.max_payload,
+            max_payload,
             publisher,
             notifier,
             _services: services,
