@@ -20,7 +20,7 @@ pub mod zenoh_bus;
 
 pub use api::{Envelope, Publisher, Subscriber, Transport};
 pub use error::TransportError;
-pub use mesh::{Fanout, MeshError, MeshOutput};
+pub use mesh::{Fanout, MeshError, MeshOutput, MeshStats, RetryPolicy};
 pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport};
 
 /// Nanoseconds since the Unix epoch, now.

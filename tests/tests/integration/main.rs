@@ -7,3 +7,4 @@ mod fusion_degraded;
 mod netns_router;
 mod python_client;
 mod routing_auto;
+mod shm_restart;

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
+use iceoryx2::service::service_hash::ServiceHash;
 use tracing::{debug, info, warn};
 
 use super::Ipc;
@@ -106,26 +107,54 @@ pub(crate) fn remove_dead_nodes(config: &Config, counters: &Counters) -> u64 {
     removed
 }
 
-/// Removes the two services (data and wake-up) of `name` when they are
-/// stuck in creation. Safe to do then: a service is only usable once its
-/// creation finished, so no process holds a port on one that never did.
+/// Removes `name`'s data and wake-up services when they are stuck in
+/// creation: the static config file a dead creator left unfinished (its
+/// permissions still the while-being-written 0600) is deleted, and the
+/// rest of the service by iceoryx2. Safe then: a service is only usable
+/// once its creation finished, so no process holds a port on one that
+/// never did. iceoryx2's own `force_remove_service` skips such a file (it
+/// cannot read it), hence the file is removed by path.
 pub(crate) fn remove_stuck_service(node: &Node<Ipc>, name: &ServiceName, counters: &Counters) {
+    let config = node.config();
     for pattern in [MessagingPattern::PublishSubscribe, MessagingPattern::Event] {
-        // SAFETY: see above; only called for a service that iceoryx2
-        // reported as hanging in creation after its creation timeout.
-        match unsafe { node.force_remove_service(name, pattern) } {
-            Ok(true) => {
+        let hash = ServiceHash::new::<<Ipc as iceoryx2::service::Service>::ServiceNameHasher>(
+            name, pattern,
+        );
+        let file = std::path::Path::new(&config.global.service_dir().to_string()).join(format!(
+            "{}{}{}",
+            config.global.prefix,
+            hash.as_str(),
+            config.global.service.static_config_storage_suffix
+        ));
+        if !is_unfinished(&file) {
+            // SAFETY: as above; only called for a service that iceoryx2
+            // reported as hanging in creation after its creation timeout.
+            if let Ok(true) = unsafe { node.force_remove_service(name, pattern) } {
                 counters
                     .stuck_services_removed
                     .fetch_add(1, Ordering::Relaxed);
-                info!(service = %name, ?pattern,
+                info!(service = %name, ?pattern, "iceoryx2: removed a service stuck in creation");
+            }
+            continue;
+        }
+        match std::fs::remove_file(&file) {
+            Ok(()) => {
+                counters
+                    .stuck_services_removed
+                    .fetch_add(1, Ordering::Relaxed);
+                info!(service = %name, ?pattern, file = %file.display(),
                     "iceoryx2: removed a service its dead creator left half-made");
             }
-            Ok(false) => {}
-            Err(e) => warn!(service = %name, ?pattern, error = ?e,
+            Err(e) => warn!(service = %name, ?pattern, file = %file.display(), error = %e,
                 "iceoryx2: a service stuck in creation could not be removed"),
         }
     }
+}
+
+/// A static service config still being written (or never finished).
+fn is_unfinished(file: &std::path::Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(file).is_ok_and(|m| m.permissions().mode() & 0o777 == 0o600)
 }
 
 fn describe(details: &Option<iceoryx2::node::NodeDetails>) -> String {
