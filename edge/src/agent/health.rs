@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use softmesh_schema::{BusHealth, BusState, Health, SourceId, Stamp, StreamHealth};
+use softmesh_transport::MeshStats;
 
 use crate::source::{BusEvent, CanErrorKind, Fault, FaultKind};
 
@@ -25,6 +26,7 @@ pub struct HealthTracker {
     streams: BTreeMap<String, StreamCounter>,
     faults: BTreeMap<FaultKind, u64>,
     buses: BTreeMap<String, BusHealth>,
+    mesh: MeshStats,
 }
 
 impl HealthTracker {
@@ -37,7 +39,13 @@ impl HealthTracker {
             streams: BTreeMap::new(),
             faults: BTreeMap::new(),
             buses: BTreeMap::new(),
+            mesh: MeshStats::default(),
         }
+    }
+
+    /// The output's publisher failures so far (reported when nonzero).
+    pub fn record_mesh(&mut self, stats: MeshStats) {
+        self.mesh = stats;
     }
 
     /// One good sample on `stream` (`<device>/<sensor>`).
@@ -131,6 +139,20 @@ impl HealthTracker {
             good: c.good,
             bad: c.bad,
         });
+        let mesh = [
+            ("declare_failed.zenoh", self.mesh.zenoh_declare_failures),
+            ("declare_failed.iceoryx2", self.mesh.shm_declare_failures),
+            ("skipped.zenoh", self.mesh.zenoh_skipped),
+            ("skipped.iceoryx2", self.mesh.shm_skipped),
+        ]
+        .into_iter()
+        .filter(|&(_, count)| count > 0)
+        .map(|(name, count)| StreamHealth {
+            name: name.to_owned(),
+            rate_hz: 0.0,
+            good: 0,
+            bad: count,
+        });
         let faults = self.faults.iter().map(|(kind, count)| StreamHealth {
             name: format!("fault.{}", kind.as_str()),
             rate_hz: 0.0,
@@ -146,8 +168,10 @@ impl HealthTracker {
             },
             node: self.node.chars().take(64).collect(),
             uptime_s: now_ns.saturating_sub(self.started_ns) as f64 * 1e-9,
-            streams: samples
+            // Transport trouble first, so the 64-line cap never hides it.
+            streams: mesh
                 .chain(faults)
+                .chain(samples)
                 .take(softmesh_schema::health::MAX_STREAMS)
                 .collect(),
             buses: self
@@ -157,5 +181,37 @@ impl HealthTracker {
                 .cloned()
                 .collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn publisher_failures_are_reported_first_and_only_when_there_are_some() {
+        let mut tracker = HealthTracker::new("edge", 0);
+        tracker.record_sample("j1/a1");
+        let quiet = tracker.snapshot(1_000_000_000);
+        assert!(
+            quiet.streams.iter().all(|s| !s.name.contains('.')),
+            "{quiet:?}"
+        );
+        tracker.record_mesh(MeshStats {
+            shm_declare_failures: 2,
+            shm_skipped: 5,
+            ..MeshStats::default()
+        });
+        let report = tracker.snapshot(2_000_000_000);
+        let names: Vec<&str> = report.streams.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["declare_failed.iceoryx2", "skipped.iceoryx2", "j1/a1"]
+        );
+        assert_eq!(report.stream("skipped.iceoryx2").map(|s| s.bad), Some(5));
+        assert_eq!(
+            report.stream("declare_failed.iceoryx2").map(|s| s.bad),
+            Some(2)
+        );
     }
 }

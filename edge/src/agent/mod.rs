@@ -475,6 +475,7 @@ fn publish_loop(
                 break;
             }
             AgentEvent::HealthTick => {
+                state.tracker.record_mesh(output.stats());
                 let report = state.tracker.snapshot(now_ns());
                 publish_health(&mut output, &health_key, &report, &mut state.summary);
             }

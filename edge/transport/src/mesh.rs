@@ -287,14 +287,18 @@ fn entry<'a>(
     key: &KeyExpr,
     kind: MessageKind,
 ) -> &'a mut KeyPublishers {
-    let slot = publishers
-        .entry(key.as_str().to_owned())
-        .or_insert_with(|| KeyPublishers::new(kind));
-    if slot.kind != kind {
-        info!(key = key.as_str(), was = %slot.kind, now = %kind, "key carries another kind: declaring its publishers again");
-        *slot = KeyPublishers::new(kind);
+    // Looked up by &str first: no key allocation per message.
+    let current = publishers.get(key.as_str()).map(|p| p.kind);
+    if current != Some(kind) {
+        if let Some(was) = current {
+            info!(key = key.as_str(), %was, now = %kind,
+                "key carries another kind: declaring its publishers again");
+        }
+        publishers.insert(key.as_str().to_owned(), KeyPublishers::new(kind));
     }
-    slot
+    publishers
+        .get_mut(key.as_str())
+        .expect("the key's publishers were inserted above")
 }
 
 fn note_skipped<P>(slot: &mut Slot<P>) {

@@ -4,6 +4,11 @@
 //! Each key is one publish-subscribe service of byte slices (the schema
 //! codec's bytes) plus an event service of the same name that wakes
 //! subscribers, so a waiting subscriber sleeps instead of spinning.
+//!
+//! Services and publishers are sized by the key and the payload kind
+//! ([`ShmLimits`], see `limits.rs`); what dead processes left behind is
+//! removed when the transport opens and before a failed service is tried
+//! again (`cleanup.rs`, counted in [`IceoryxTransport::stats`]).
 
 use std::sync::Arc;
 use std::time::Duration;
