@@ -197,8 +197,14 @@ pub async fn run_agent(
     let shm = if options.iceoryx2 { open_shm() } else { None };
     let mut output = MeshOutput::new(&options.site, zenoh, shm);
     let tokens = declare_liveliness(&output, &options, &sources.devices())?;
+    // Raw samples kept off Zenoh for shared memory that cannot open would
+    // go nowhere: they go on Zenoh instead.
+    let shm_lost = options.iceoryx2 && output.shm().is_none();
+    if shm_lost && !options.raw_on_zenoh {
+        warn!("raw samples were to go over iceoryx2 only: publishing them on Zenoh instead");
+    }
     let raw_fanout = Fanout {
-        zenoh: options.raw_on_zenoh,
+        zenoh: options.raw_on_zenoh || shm_lost,
         shm: options.iceoryx2,
     };
     declare_publishers(&mut output, &options, &sources, raw_fanout)?;
