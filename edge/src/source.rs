@@ -70,11 +70,44 @@ impl TruthMessage {
 pub struct Fault {
     /// The stream it came from (interface, port or file name).
     pub stream: String,
+    /// Which sample stream(s) of that input it concerns, for health.
+    pub origin: FaultOrigin,
     pub kind: FaultKind,
     /// Line number in a log file or serial stream (1-based), where known.
     pub line: Option<u64>,
     /// What was wrong, for the log.
     pub detail: String,
+}
+
+impl Fault {
+    /// The names health counts this fault under: `<device>/<sensor>` of
+    /// each sample stream it concerns, else `<stream>/<board>` for a board
+    /// that maps to no sample stream, else the input's `stream`.
+    pub fn origin_names(&self) -> Vec<String> {
+        match &self.origin {
+            FaultOrigin::Stream => vec![self.stream.clone()],
+            FaultOrigin::Board(board) => vec![format!("{}/{board}", self.stream)],
+            FaultOrigin::Sensors(sensors) => sensors
+                .iter()
+                .map(|(device, sensor)| format!("{device}/{sensor}"))
+                .collect(),
+        }
+    }
+}
+
+/// What a [`Fault`] concerns beyond its input (see [`Fault::origin_names`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FaultOrigin {
+    /// The input as a whole: a line that fits no row, a lost port, a frame
+    /// of no board.
+    Stream,
+    /// A board on the input that maps to no sample stream, e.g. `node3`
+    /// (CAN node 3, not in the mapping).
+    Board(String),
+    /// The `(device, sensor)` streams the bad input was for, e.g. the
+    /// finger whose segment column saturated (every finger sharing a bad
+    /// pressure column).
+    Sensors(Vec<(DeviceName, SensorName)>),
 }
 
 /// Kinds of bad input, each counted separately in health.
@@ -100,11 +133,17 @@ pub enum FaultKind {
     Reconnected,
     /// A gap in the board's sequence counter (frames lost on the way).
     SequenceGap,
+    /// A serial row whose board clock (`t_ms`) was rejected: the row was
+    /// kept and stamped with its receive time.
+    ClockOutlier,
+    /// A serial board's clock restarted on a new timeline (reset without a
+    /// new header): the clock offset estimate was re-based.
+    ClockRebase,
 }
 
 impl FaultKind {
     /// Every kind, in a stable order.
-    pub const ALL: [FaultKind; 10] = [
+    pub const ALL: [FaultKind; 12] = [
         FaultKind::MalformedLine,
         FaultKind::UnknownFrameId,
         FaultKind::BadFrame,
@@ -115,6 +154,8 @@ impl FaultKind {
         FaultKind::Disconnected,
         FaultKind::Reconnected,
         FaultKind::SequenceGap,
+        FaultKind::ClockOutlier,
+        FaultKind::ClockRebase,
     ];
 
     /// Stable snake_case name, used in logs and health stream names.
@@ -130,6 +171,8 @@ impl FaultKind {
             FaultKind::Disconnected => "disconnected",
             FaultKind::Reconnected => "reconnected",
             FaultKind::SequenceGap => "sequence_gap",
+            FaultKind::ClockOutlier => "clock_outlier",
+            FaultKind::ClockRebase => "clock_rebase",
         }
     }
 }

@@ -1,11 +1,40 @@
 //! Health accounting of an edge agent: rates and good/bad counts per
-//! stream, faults by kind, CAN bus state. Published once a period.
+//! stream, faults by kind and by the stream they came from, CAN bus
+//! state. Published once a period.
+//!
+//! The [`Health`] message lists, in this order (the wire schema is
+//! unchanged; these are its `streams` entries):
+//!
+//! | name                         | counts (in `bad`)                              |
+//! |------------------------------|------------------------------------------------|
+//! | `<device>/<sensor>`          | samples published (`good`, `rate_hz`) or not (`bad`) |
+//! | `fault.<kind>`               | every fault of that kind, whatever its stream  |
+//! | `fault.<origin>.<kind>`      | faults of that kind from one origin            |
+//! | `fault.other_streams`        | faults of origins beyond the cap or the room left |
+//!
+//! `<origin>` is what [`Fault::origin_names`] says: `<device>/<sensor>` of
+//! the stream the bad input was for (a saturated channel of `finger_a`:
+//! `fault.gripper/finger_a.invalid_value`), else `<bus>/node<N>` for a CAN
+//! board missing from the mapping, else the port, bus or file
+//! (`fault./dev/ttyACM0.column_count`). The kind is the part after the last
+//! `.`. At most [`MAX_FAULT_ORIGINS`] origins are tracked; faults of
+//! further origins, and entries that do not fit the message's
+//! [`MAX_STREAMS`](softmesh_schema::health::MAX_STREAMS) after the sample
+//! streams and per-kind totals, are summed in `fault.other_streams`. A name
+//! longer than the schema's 64 bytes keeps the end of its origin behind a
+//! leading `~`.
 
 use std::collections::BTreeMap;
 
+use softmesh_schema::health::{MAX_NAME_LEN, MAX_STREAMS};
 use softmesh_schema::{BusHealth, BusState, Health, SourceId, Stamp, StreamHealth};
 
 use crate::source::{BusEvent, CanErrorKind, Fault, FaultKind};
+
+/// Most distinct fault origins tracked (the rest count as other streams).
+pub const MAX_FAULT_ORIGINS: usize = 32;
+/// Health name of the faults not listed per origin.
+pub const OTHER_STREAMS: &str = "fault.other_streams";
 
 #[derive(Debug, Default, Clone)]
 struct StreamCounter {
@@ -24,6 +53,10 @@ pub struct HealthTracker {
     sequence: u64,
     streams: BTreeMap<String, StreamCounter>,
     faults: BTreeMap<FaultKind, u64>,
+    /// Faults by origin name, then kind; at most [`MAX_FAULT_ORIGINS`] origins.
+    fault_origins: BTreeMap<String, BTreeMap<FaultKind, u64>>,
+    /// Faults of origins beyond the cap.
+    untracked_origin_faults: u64,
     buses: BTreeMap<String, BusHealth>,
 }
 
@@ -36,6 +69,8 @@ impl HealthTracker {
             sequence: 0,
             streams: BTreeMap::new(),
             faults: BTreeMap::new(),
+            fault_origins: BTreeMap::new(),
+            untracked_origin_faults: 0,
             buses: BTreeMap::new(),
         }
     }
@@ -61,9 +96,21 @@ impl HealthTracker {
         self.streams.entry(stream.to_owned()).or_default().bad += 1;
     }
 
-    /// One skipped piece of bad input.
+    /// One skipped piece of bad input: counted once under its kind and
+    /// once under each of its origins.
     pub fn record_fault(&mut self, fault: &Fault) {
         *self.faults.entry(fault.kind).or_default() += 1;
+        for origin in fault.origin_names() {
+            let tracked = self.fault_origins.len();
+            match self.fault_origins.get_mut(&origin) {
+                Some(kinds) => *kinds.entry(fault.kind).or_default() += 1,
+                None if tracked < MAX_FAULT_ORIGINS => {
+                    self.fault_origins
+                        .insert(origin, BTreeMap::from([(fault.kind, 1)]));
+                }
+                None => self.untracked_origin_faults += 1,
+            }
+        }
     }
 
     /// A CAN bus event.
@@ -109,6 +156,15 @@ impl HealthTracker {
         self.faults.get(&kind).copied().unwrap_or(0)
     }
 
+    /// Faults of one kind from one origin (`<device>/<sensor>`, ...) so far.
+    pub fn faults_from(&self, origin: &str, kind: FaultKind) -> u64 {
+        self.fault_origins
+            .get(origin)
+            .and_then(|kinds| kinds.get(&kind))
+            .copied()
+            .unwrap_or(0)
+    }
+
     /// Total good samples so far, all streams.
     pub fn good_samples(&self) -> u64 {
         self.streams.values().map(|s| s.good).sum()
@@ -137,6 +193,8 @@ impl HealthTracker {
             good: 0,
             bad: *count,
         });
+        let mut streams: Vec<StreamHealth> = samples.chain(faults).take(MAX_STREAMS).collect();
+        self.append_fault_origins(&mut streams);
         Health {
             stamp: Stamp {
                 source: SourceId::new(&softmesh_schema::keys::to_segment(&self.node))
@@ -146,10 +204,7 @@ impl HealthTracker {
             },
             node: self.node.chars().take(64).collect(),
             uptime_s: now_ns.saturating_sub(self.started_ns) as f64 * 1e-9,
-            streams: samples
-                .chain(faults)
-                .take(softmesh_schema::health::MAX_STREAMS)
-                .collect(),
+            streams,
             buses: self
                 .buses
                 .values()
@@ -159,3 +214,52 @@ impl HealthTracker {
         }
     }
 }
+
+impl HealthTracker {
+    /// Appends `fault.<origin>.<kind>` entries while room is left (one
+    /// place kept for `fault.other_streams`), then the overflow entry.
+    fn append_fault_origins(&self, streams: &mut Vec<StreamHealth>) {
+        let mut listed: BTreeMap<String, u64> = BTreeMap::new();
+        let mut other = self.untracked_origin_faults;
+        let room = MAX_STREAMS.saturating_sub(streams.len() + 1);
+        for (origin, kinds) in &self.fault_origins {
+            for (kind, count) in kinds {
+                let name = origin_entry_name(origin, *kind);
+                if listed.len() < room || listed.contains_key(&name) {
+                    *listed.entry(name).or_default() += count;
+                } else {
+                    other += count;
+                }
+            }
+        }
+        let entry = |name: String, bad: u64| StreamHealth {
+            name,
+            rate_hz: 0.0,
+            good: 0,
+            bad,
+        };
+        streams.extend(listed.into_iter().map(|(name, bad)| entry(name, bad)));
+        if other > 0 && streams.len() < MAX_STREAMS {
+            streams.push(entry(OTHER_STREAMS.to_owned(), other));
+        }
+    }
+}
+
+/// `fault.<origin>.<kind>`, within the schema's name length: a long origin
+/// keeps its end (the distinguishing part of a device path) behind `~`.
+fn origin_entry_name(origin: &str, kind: FaultKind) -> String {
+    let name = format!("fault.{origin}.{}", kind.as_str());
+    if name.len() <= MAX_NAME_LEN {
+        return name;
+    }
+    let room = MAX_NAME_LEN - "fault.~.".len() - kind.as_str().len();
+    let mut start = origin.len() - room;
+    while !origin.is_char_boundary(start) {
+        start += 1;
+    }
+    format!("fault.~{}.{}", &origin[start..], kind.as_str())
+}
+
+#[cfg(test)]
+#[path = "health_tests.rs"]
+mod tests;

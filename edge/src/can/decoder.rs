@@ -7,8 +7,10 @@ use softmesh_schema::{units, ActuatorSample, BusState, SampleStatus, SourceId, S
 
 use super::bus_error::classify_error_frame;
 use super::mapping::{BoardMapping, CanMapping};
-use super::protocol::{decode_board_frame, BoardFrame, CanFrame, FrameError, FrameKind};
-use crate::source::{BusEvent, DeviceName, Fault, FaultKind, SensorName, SourceEvent};
+use super::protocol::{
+    board_node, decode_board_frame, BoardFrame, CanFrame, FrameError, FrameKind,
+};
+use crate::source::{BusEvent, DeviceName, Fault, FaultKind, FaultOrigin, SensorName, SourceEvent};
 
 /// Extends a board's wrapping 8-bit counter to a u64 sequence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -120,12 +122,32 @@ impl CanDecoder {
 
     /// A fault for a stream-level problem (e.g. a malformed log line).
     pub fn fault(&self, kind: FaultKind, line: Option<u64>, detail: String) -> SourceEvent {
+        self.fault_from(FaultOrigin::Stream, kind, line, detail)
+    }
+
+    fn fault_from(
+        &self,
+        origin: FaultOrigin,
+        kind: FaultKind,
+        line: Option<u64>,
+        detail: String,
+    ) -> SourceEvent {
         SourceEvent::Fault(Fault {
             stream: self.stream.clone(),
+            origin,
             kind,
             line,
             detail,
         })
+    }
+
+    /// What a fault of board `node` concerns: its mapped stream
+    /// (`<device>/a<index>`), else the board on this bus (`node<N>`).
+    fn node_origin(&self, node: u8) -> FaultOrigin {
+        match self.mapping.board(node) {
+            Some(board) => FaultOrigin::Sensors(vec![(board.device.clone(), board.sensor())]),
+            None => FaultOrigin::Board(format!("node{node}")),
+        }
     }
 
     fn decode_board(
@@ -137,7 +159,8 @@ impl CanDecoder {
     ) {
         let Some(mapping) = self.mapping.board(board.node) else {
             let detail = format!("board node {} is not in the CAN mapping", board.node);
-            out.push(self.fault(FaultKind::UnknownFrameId, line, detail));
+            let origin = self.node_origin(board.node);
+            out.push(self.fault_from(origin, FaultKind::UnknownFrameId, line, detail));
             return;
         };
         let mapping = mapping.clone();
@@ -151,7 +174,10 @@ impl CanDecoder {
                 sensor: mapping.sensor(),
                 sample,
             }),
-            Err(detail) => out.push(self.fault(FaultKind::InvalidValue, line, detail)),
+            Err(detail) => {
+                let origin = self.node_origin(board.node);
+                out.push(self.fault_from(origin, FaultKind::InvalidValue, line, detail));
+            }
         }
     }
 
@@ -175,7 +201,8 @@ impl CanDecoder {
                     "duplicate: board node {} repeated seq {}, frame dropped",
                     board.node, board.seq
                 );
-                out.push(self.fault(FaultKind::InvalidValue, line, detail));
+                let origin = self.node_origin(board.node);
+                out.push(self.fault_from(origin, FaultKind::InvalidValue, line, detail));
                 None
             }
             SequenceStep::Advance { sequence, lost } => {
@@ -184,7 +211,8 @@ impl CanDecoder {
                         "board node {}: seq {} -> {}, {} frame(s) lost",
                         board.node, previous, board.seq, lost
                     );
-                    out.push(self.fault(FaultKind::SequenceGap, line, detail));
+                    let origin = self.node_origin(board.node);
+                    out.push(self.fault_from(origin, FaultKind::SequenceGap, line, detail));
                 }
                 Some(sequence)
             }
@@ -217,7 +245,13 @@ impl CanDecoder {
             }
             _ => FaultKind::BadFrame,
         };
-        self.fault(kind, line, error.to_string())
+        let node = match *error {
+            FrameError::WrongLength { id, .. } | FrameError::RemoteFrame { id } => board_node(id),
+            FrameError::UnknownStatusBits { node, .. } => Some(node),
+            _ => None,
+        };
+        let origin = node.map_or(FaultOrigin::Stream, |node| self.node_origin(node));
+        self.fault_from(origin, kind, line, error.to_string())
     }
 }
 

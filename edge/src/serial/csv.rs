@@ -20,8 +20,25 @@
 //! | unterminated line at [`end_of_stream`]       | `MalformedLine`               |
 //!
 //! The same header repeated means the board rebooted; it is logged and
-//! counted in [`DecoderStats::header_repeats`], not a fault. Blank lines are
-//! ignored. A line counts as a header when every field is a column name
+//! counted in [`DecoderStats::header_repeats`], not a fault, and the board
+//! clock estimate restarts. Blank lines are ignored.
+//!
+//! **Stamps.** With a `timestamp_column` (the board's `t_ms`), each row is
+//! stamped with its board time mapped onto the host clock by a
+//! [`BoardClock`] (see [`super::board_clock`]): the rows of one chunk come
+//! out as far apart as the board printed them, not all at the chunk's
+//! receive time. A row whose `t_ms` the estimate rejects is kept, stamped
+//! with its receive time and reported as `ClockOutlier`; a board clock
+//! that restarted without a new header is reported as `ClockRebase`.
+//! Without a timestamp column every row is stamped with its receive time.
+//! Both fingers of a row carry the same stamp, source and sequence (the
+//! row's number among the good rows), which is how the fusion pairs them.
+//!
+//! **Origins.** A fault names the finger streams it concerns
+//! ([`FaultOrigin::Sensors`]): an `InvalidValue` names the finger(s) whose
+//! segment or pressure column was bad (every finger for a bad `t_ms`);
+//! faults about a line as a whole or the board clock name the port
+//! ([`FaultOrigin::Stream`]). A line counts as a header when every field is a column name
 //! (`[A-Za-z_][A-Za-z0-9_]*` that is not a number word such as `nan`).
 //!
 //! [`end_of_stream`]: BoardLineDecoder::end_of_stream
@@ -30,10 +47,11 @@ use std::collections::BTreeMap;
 
 use softmesh_schema::{ResistanceSample, SampleStatus, SourceId, Stamp};
 
+use super::board_clock::{BoardClock, BoardClockStats, ClockNote, RowTime};
 use super::convert::{parse_finite, quoted, ColumnConversion};
 use super::lines::{Line, LineContent, LineFramer};
 use super::profile::{is_column_name, BoardProfile};
-use crate::source::{Fault, FaultKind, SourceEvent};
+use crate::source::{Fault, FaultKind, FaultOrigin, SourceEvent};
 
 /// Counters kept by a decoder since it was created.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -44,8 +62,8 @@ pub struct DecoderStats {
     pub faults: BTreeMap<FaultKind, u64>,
     /// Times the current header was printed again (board reboots).
     pub header_repeats: u64,
-    /// Times the board clock column went backwards without a new header.
-    pub board_clock_resets: u64,
+    /// The board clock estimate: rows mapped, wraps, outliers, re-bases.
+    pub board_clock: BoardClockStats,
     /// Unterminated lines dropped at the end of a stream.
     pub partial_lines_discarded: u64,
 }
@@ -75,12 +93,15 @@ impl BoardLineDecoder {
     }
 
     /// Decodes `bytes` received at `received_ns` (host time, ns since the
-    /// Unix epoch, stamped on every sample completed by this chunk).
+    /// Unix epoch). The rows completed by this chunk are stamped once all
+    /// of them were seen: from their board times when the profile has a
+    /// timestamp column (see the module docs), else with `received_ns`.
     pub fn feed(&mut self, bytes: &[u8], received_ns: u64, out: &mut Vec<SourceEvent>) {
         let mut input = bytes;
         while let Some(line) = self.framer.next_line(&mut input) {
             self.rows.decode_line(line, received_ns, out);
         }
+        self.rows.stamp_pending(out);
     }
 
     /// The stream ended (disconnect): an unterminated line is discarded and
@@ -136,10 +157,22 @@ struct RowDecoder {
     source: SourceId,
     stream: String,
     layout: Option<Layout>,
-    /// Next sequence number of each finger.
-    sequences: Vec<u64>,
-    last_board_clock: Option<f64>,
+    /// Sequence of the next good row, shared by all its fingers.
+    next_sequence: u64,
+    clock: BoardClock,
+    /// Rows of the current chunk waiting for their board-clock stamp.
+    pending: Vec<PendingStamp>,
     stats: DecoderStats,
+}
+
+/// The samples of one row, at `out[first..first + count]`, to be stamped
+/// from board time `board_ns` of timeline `epoch`.
+#[derive(Debug, Clone, Copy)]
+struct PendingStamp {
+    first: usize,
+    count: usize,
+    board_ns: i128,
+    epoch: u64,
 }
 
 /// The SI values of one good row.
@@ -157,20 +190,36 @@ struct FingerValues {
 struct FieldError {
     column: String,
     reason: String,
+    /// Indices of the fingers it feeds (all of them for the clock column).
+    fingers: Vec<usize>,
 }
 
 impl RowDecoder {
     fn new(profile: BoardProfile, source: SourceId, stream: String) -> Self {
-        let fingers = profile.fingers().len();
         Self {
             profile,
             source,
             stream,
             layout: None,
-            sequences: vec![0; fingers],
-            last_board_clock: None,
+            next_sequence: 0,
+            clock: BoardClock::new(),
+            pending: Vec::new(),
             stats: DecoderStats::default(),
         }
+    }
+
+    /// Stamps the rows of the chunk just decoded from their board times,
+    /// with the offset estimate that includes all of them.
+    fn stamp_pending(&mut self, out: &mut [SourceEvent]) {
+        for row in self.pending.drain(..) {
+            let stamp = self.clock.stamp(row.board_ns, row.epoch);
+            for event in &mut out[row.first..row.first + row.count] {
+                if let SourceEvent::Resistance { sample, .. } = event {
+                    sample.stamp.timestamp_ns = stamp;
+                }
+            }
+        }
+        self.stats.board_clock = self.clock.stats();
     }
 
     fn decode_line(&mut self, line: Line<'_>, received_ns: u64, out: &mut Vec<SourceEvent>) {
@@ -221,7 +270,7 @@ impl RowDecoder {
             Ok(layout) => layout,
             Err(detail) => return self.fault(FaultKind::MissingHeader, number, detail, out),
         };
-        self.last_board_clock = None;
+        self.clock.restart();
         match &self.layout {
             Some(current) if current.header == layout.header => {
                 self.stats.header_repeats += 1;
@@ -313,8 +362,10 @@ impl RowDecoder {
                     .map(|e| format!("{}: {}", e.column, e.reason))
                     .collect::<Vec<_>>()
                     .join("; ");
-                self.fault(
+                let origin = self.fingers_origin(&errors);
+                self.fault_from(
                     FaultKind::InvalidValue,
+                    origin,
                     number,
                     format!("row dropped: {detail}"),
                     out,
@@ -329,6 +380,20 @@ impl RowDecoder {
         format!("data before any header naming {}", columns.join(","))
     }
 
+    /// The finger streams named by the bad fields of a row.
+    fn fingers_origin(&self, errors: &[FieldError]) -> FaultOrigin {
+        let mut fingers: Vec<usize> = errors.iter().flat_map(|e| e.fingers.clone()).collect();
+        fingers.sort_unstable();
+        fingers.dedup();
+        let device = self.profile.device();
+        FaultOrigin::Sensors(
+            fingers
+                .into_iter()
+                .map(|i| (device.to_owned(), self.profile.fingers()[i].sensor.clone()))
+                .collect(),
+        )
+    }
+
     fn publish_row(
         &mut self,
         number: u64,
@@ -336,12 +401,23 @@ impl RowDecoder {
         received_ns: u64,
         out: &mut Vec<SourceEvent>,
     ) {
-        self.note_board_clock(number, row.board_clock);
+        let time = match row.board_clock {
+            Some(t_ms) => self.judge_board_clock(number, received_ns, t_ms, out),
+            None => RowTime::Received,
+        };
+        if let RowTime::Board { board_ns, epoch } = time {
+            self.pending.push(PendingStamp {
+                first: out.len(),
+                count: row.fingers.len(),
+                board_ns,
+                epoch,
+            });
+        }
         self.stats.good_rows += 1;
+        let sequence = self.next_sequence;
+        self.next_sequence += 1;
         let device = self.profile.device().to_owned();
         for (index, finger) in row.fingers.into_iter().enumerate() {
-            let sequence = self.sequences[index];
-            self.sequences[index] += 1;
             out.push(SourceEvent::Resistance {
                 device: device.clone(),
                 sensor: self.profile.fingers()[index].sensor.clone(),
@@ -355,22 +431,49 @@ impl RowDecoder {
         }
     }
 
-    /// The board clock is diagnostic only: a step back without a new header
-    /// means the board reset silently.
-    fn note_board_clock(&mut self, number: u64, clock: Option<f64>) {
-        let Some(clock) = clock else { return };
-        if self.last_board_clock.is_some_and(|last| clock < last) {
-            self.stats.board_clock_resets += 1;
-            tracing::info!(stream = %self.stream, line = number, clock, "board clock went back");
+    /// Runs the row's board time through the clock estimate; reports an
+    /// outlier or a re-base as a fault of the port.
+    fn judge_board_clock(
+        &mut self,
+        number: u64,
+        received_ns: u64,
+        t_ms: f64,
+        out: &mut Vec<SourceEvent>,
+    ) -> RowTime {
+        let (time, note) = self.clock.judge(received_ns, t_ms);
+        match note {
+            ClockNote::Steady => {}
+            ClockNote::Wrapped => {
+                tracing::info!(stream = %self.stream, line = number, t_ms, "board clock wrapped");
+            }
+            ClockNote::Outlier(detail) => {
+                self.fault(FaultKind::ClockOutlier, number, detail, out);
+            }
+            ClockNote::Rebased(detail) => {
+                self.fault(FaultKind::ClockRebase, number, detail, out);
+            }
         }
-        self.last_board_clock = Some(clock);
+        time
     }
 
+    /// A fault of the port as a whole.
     fn fault(&mut self, kind: FaultKind, line: u64, detail: String, out: &mut Vec<SourceEvent>) {
+        self.fault_from(kind, FaultOrigin::Stream, line, detail, out);
+    }
+
+    fn fault_from(
+        &mut self,
+        kind: FaultKind,
+        origin: FaultOrigin,
+        line: u64,
+        detail: String,
+        out: &mut Vec<SourceEvent>,
+    ) {
         *self.stats.faults.entry(kind).or_insert(0) += 1;
         tracing::debug!(stream = %self.stream, line, kind = kind.as_str(), %detail, "bad serial input");
         out.push(SourceEvent::Fault(Fault {
             stream: self.stream.clone(),
+            origin,
             kind,
             line: Some(line),
             detail,
@@ -386,17 +489,18 @@ fn convert_row(
     fields: &[&str],
 ) -> Result<ConvertedRow, Vec<FieldError>> {
     let mut errors = Vec::new();
+    let every_finger: Vec<usize> = (0..layout.fingers.len()).collect();
     let board_clock = layout.clock.and_then(|at| {
         parse_finite(fields[at])
-            .map_err(|e| errors.push(field_error(&layout.header[at], e)))
+            .map_err(|e| errors.push(field_error(&layout.header[at], e, every_finger.clone())))
             .ok()
     });
     let mut fingers = Vec::with_capacity(layout.fingers.len());
-    for (columns, positions) in profile.fingers().iter().zip(&layout.fingers) {
+    for (index, (columns, positions)) in profile.fingers().iter().zip(&layout.fingers).enumerate() {
         let mut convert = |at: usize, conversion: &ColumnConversion| {
             conversion
                 .to_si(fields[at])
-                .map_err(|e| errors.push(field_error(&layout.header[at], e)))
+                .map_err(|e| errors.push(field_error(&layout.header[at], e, vec![index])))
                 .unwrap_or(f32::NAN)
         };
         let resistances_ohm: Vec<f32> = columns
@@ -421,10 +525,11 @@ fn convert_row(
     }
 }
 
-fn field_error(column: &str, error: impl std::fmt::Display) -> FieldError {
+fn field_error(column: &str, error: impl std::fmt::Display, fingers: Vec<usize>) -> FieldError {
     FieldError {
         column: column.to_owned(),
         reason: error.to_string(),
+        fingers,
     }
 }
 

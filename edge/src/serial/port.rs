@@ -19,7 +19,7 @@ use tokio::io::{AsyncRead, AsyncReadExt};
 
 use super::config::{SerialConfig, SerialConfigError, SerialSettings};
 use super::csv::{BoardLineDecoder, DecoderStats};
-use crate::source::{Fault, FaultKind, Source, SourceError, SourceEvent, SourceInfo};
+use crate::source::{Fault, FaultKind, FaultOrigin, Source, SourceError, SourceEvent, SourceInfo};
 
 /// Bytes requested per read.
 const READ_CHUNK_BYTES: usize = 4096;
@@ -210,6 +210,7 @@ impl<O: PortOpener> SerialBoard<O> {
         tracing::warn!(path = %self.settings.path, kind = kind.as_str(), %detail, "serial link");
         out.push(SourceEvent::Fault(Fault {
             stream: self.settings.path.clone(),
+            origin: FaultOrigin::Stream,
             kind,
             line: None,
             detail,

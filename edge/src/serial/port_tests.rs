@@ -224,3 +224,38 @@ fn info_names_the_port_and_both_fingers() {
         ]
     );
 }
+
+#[tokio::test]
+async fn rows_read_in_one_chunk_are_stamped_from_the_board_clock_10_ms_apart() {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    const MS: u64 = 1_000_000;
+    const START: u64 = 1_700_000_000_000_000_000;
+    // Each read happens 70 ms after the previous one, 2 ms after the
+    // chunk's last row was printed.
+    static NOW: AtomicU64 = AtomicU64::new(START + 62 * MS);
+    let (board, _) = board(vec![Some(vec![
+        Step::Bytes(
+            b"t_ms,a1,a2,a3,b1,b2,b3,pressure\n0,500,500,500,500,500,500,1\n10,500,500,500,500,500,500,1\n\
+20,500,500,500,500,500,500,1\n30,500,500,500,500,500,500,1\n40,500,500,500,500,500,500,1\n\
+50,500,500,500,500,500,500,1\n60,500,500,500,500,500,500,1\n",
+        ),
+        Step::Bytes(
+            b"70,500,500,500,500,500,500,1\n80,500,500,500,500,500,500,1\n90,500,500,500,500,500,500,1\n\
+100,500,500,500,500,500,500,1\n110,500,500,500,500,500,500,1\n120,500,500,500,500,500,500,1\n\
+130,500,500,500,500,500,500,1\n",
+        ),
+    ])]);
+    let mut board = board.with_clock(|| NOW.fetch_add(70 * MS, Ordering::SeqCst));
+    let events = collect(&mut board, 28).await;
+    let stamps: Vec<u64> = events
+        .iter()
+        .filter_map(|event| match event {
+            SourceEvent::Resistance { sample, .. } => Some(sample.stamp.timestamp_ns),
+            _ => None,
+        })
+        .collect();
+    let expected: Vec<u64> = (0..14u64)
+        .flat_map(|row| [START + (10 * row + 2) * MS; 2])
+        .collect();
+    assert_eq!(stamps, expected);
+}

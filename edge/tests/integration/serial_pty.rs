@@ -39,6 +39,20 @@ sys.stdin.buffer.read()
 os.close(master)
 "#;
 
+/// Like [`PTY_WRITER`], but writes `argv[1]` to the master in one write
+/// *before* printing the slave path, so the whole burst is waiting in the
+/// slave's input buffer when the board opens it (and is read in one chunk).
+const PTY_BURST_WRITER: &str = r#"
+import os, sys, tty
+master, slave = os.openpty()
+tty.setraw(slave)
+data = open(sys.argv[1], "rb").read()
+assert os.write(master, data) == len(data)
+print(os.ttyname(slave), flush=True)
+sys.stdin.buffer.read()
+os.close(master)
+"#;
+
 /// A python3 child owning one pty pair.
 struct PtyWriter {
     child: Child,
@@ -49,11 +63,16 @@ struct PtyWriter {
 impl PtyWriter {
     /// Starts the writer with `payload` (staged in `scratch`).
     fn spawn(scratch: &Path, payload: &[u8]) -> Self {
+        Self::spawn_script(PTY_WRITER, scratch, payload)
+    }
+
+    /// Starts `script` (one of the writers above) with `payload`.
+    fn spawn_script(script: &str, scratch: &Path, payload: &[u8]) -> Self {
         let data = scratch.join(format!("payload-{}", rand_suffix()));
         std::fs::write(&data, payload).unwrap();
         let mut child = Command::new("python3")
             .arg("-c")
-            .arg(PTY_WRITER)
+            .arg(script)
             .arg(&data)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -117,9 +136,14 @@ fn point_link(link: &Path, target: &Path) {
     std::fs::rename(&staged, link).unwrap();
 }
 
+/// A board on `path` stamping rows with a fixed receive time: its profile
+/// ignores the `t_ms` column (no timestamp column), so these tests check
+/// framing, decoding and reconnects whatever the board clock says. The
+/// board-clock stamps have their own test below.
 fn board_on(path: &Path) -> SerialBoard {
     let mut config = SerialConfig::new(path.to_str().unwrap());
     config.reconnect_interval_ms = 20;
+    config.profile.timestamp_column = None;
     SerialBoard::new(SerialSettings::try_from(config).unwrap()).with_clock(|| RECEIVED_NS)
 }
 
@@ -303,5 +327,57 @@ async fn pty_hang_up_reports_disconnected_and_a_new_pty_at_the_same_path_reconne
     assert_eq!(board.reconnects(), 1);
     assert_eq!(board.decoder_stats().header_repeats, 1);
     drop(second);
+    let _ = std::fs::remove_dir_all(scratch);
+}
+
+#[tokio::test]
+async fn rows_written_in_one_burst_get_their_own_stamps_10_ms_apart_from_t_ms() {
+    const ROWS: usize = 7;
+    let rows: Vec<String> = (0..ROWS)
+        .map(|index| {
+            let counts: Vec<String> = counts_of(index).iter().map(u32::to_string).collect();
+            format!("{},{},{}", 5_000 + index * 10, counts.join(","), index)
+        })
+        .collect();
+    let payload = format!("{HEADER}\r\n{}\r\n", rows.join("\r\n"));
+    let scratch = scratch_dir("burst");
+    let writer = PtyWriter::spawn_script(PTY_BURST_WRITER, &scratch, payload.as_bytes());
+    let config = SerialConfig::new(writer.slave.to_str().unwrap());
+    // The default profile (t_ms is the board clock) and the host's clock.
+    let mut board = SerialBoard::new(SerialSettings::try_from(config).unwrap());
+    let before = softmesh_edge::serial::port::system_time_ns();
+
+    let mut out = Vec::new();
+    collect_until(&mut board, &mut out, |events| {
+        samples(events).len() >= 2 * ROWS
+    })
+    .await;
+    let after = softmesh_edge::serial::port::system_time_ns();
+
+    assert!(faults(&out).is_empty(), "{out:?}");
+    let got = samples(&out);
+    assert_eq!(got.len(), 2 * ROWS);
+    let stamps: Vec<u64> = got
+        .chunks(2)
+        .map(|pair| {
+            assert_eq!(pair[0].1.stamp, pair[1].1.stamp, "both fingers of a row");
+            pair[0].1.stamp.timestamp_ns
+        })
+        .collect();
+    for (index, pair) in stamps.windows(2).enumerate() {
+        assert_eq!(
+            pair[1] - pair[0],
+            10_000_000,
+            "rows {index} and {}: {stamps:?}",
+            index + 1
+        );
+    }
+    // The last row maps to when the burst was read; none is in the future.
+    assert!(
+        stamps[ROWS - 1] >= before && stamps[ROWS - 1] <= after,
+        "{stamps:?}"
+    );
+    assert_eq!(board.decoder_stats().board_clock.mapped_rows, ROWS as u64);
+    drop(writer);
     let _ = std::fs::remove_dir_all(scratch);
 }
