@@ -543,6 +543,7 @@ fn log_fault(fault: &Fault, count: u64) {
         let line = fault.line.map(|l| format!(" line {l}")).unwrap_or_default();
         warn!(
             stream = %fault.stream,
+            origin = %fault.origin_names().join(","),
             kind = fault.kind.as_str(),
             count,
             "skipped bad input{line}: {}",

@@ -9,6 +9,11 @@
 //! reported as `Disconnected` once and retried the same way. Nothing about
 //! the device ever ends the source.
 //!
+//! Each read is timed with the receive clock and handed to the decoder,
+//! which stamps every row of it from the board's own clock column mapped
+//! onto that host time (see [`super::board_clock`]), so rows read together
+//! keep their spacing.
+//!
 //! Opening goes through a [`PortOpener`], so the reconnect logic can be
 //! driven by scripted ports in tests; [`TokioSerialOpener`] is the real one.
 

@@ -47,8 +47,10 @@ pub struct BoardProfileConfig {
     /// Device in the key expression; `gripper` unless set.
     #[serde(default = "default_device")]
     pub device: String,
-    /// Column with the board's own clock (e.g. millis); used only to spot
-    /// board resets in diagnostics, never as the published time.
+    /// Column with the board's own clock: `millis()`, milliseconds in a
+    /// `u32` that wraps after 2³² ms. Each row's stamp is this time mapped
+    /// onto the host clock (see [`super::board_clock`]); without it rows are
+    /// stamped with the host time their bytes were read.
     #[serde(default)]
     pub timestamp_column: Option<String>,
     /// One entry per finger.
@@ -209,7 +211,7 @@ impl BoardProfile {
         &self.device
     }
 
-    /// The board clock column, if any.
+    /// The board clock column (milliseconds), if any.
     pub fn timestamp_column(&self) -> Option<&str> {
         self.timestamp_column.as_deref()
     }
