@@ -39,8 +39,16 @@
 //!   [`BoardClock::restart`]: the estimate starts afresh.
 //!
 //! A garbage time less than [`MAX_LEAD_NS`] ahead cannot be told from a
-//! fast row and is taken; the good rows after it then go back, are
-//! outliers, and re-base the estimate after [`REBASE_ROWS`] rows.
+//! fast row when it arrives. A row more than [`SUSPECT_LEAD_NS`] ahead is
+//! taken on probation: if the next row goes back below it but fits the
+//! estimate as it was before it, the suspect row is retracted (the
+//! estimate restored, the row counted as an outlier and, when its chunk
+//! is still being stamped, stamped with its receive time). A fast row is
+//! confirmed by the next row not going back.
+//!
+//! [`MAX_LEAD_NS`] must exceed the board's row period (rows buffered
+//! together lead the estimate by their spacing): the gripper board prints
+//! every 10 ms.
 //!
 //! The first row after a start or restart is taken as it is (nothing to
 //! judge it against); if it was garbage, the rows after it are outliers
@@ -54,6 +62,9 @@ const BUCKET_NS: u64 = 500_000_000;
 /// covers a first read that was slower than the later ones and the drift
 /// of a ceramic resonator (0.5 % of the window is 10 ms).
 pub const MAX_LEAD_NS: i128 = 100_000_000;
+/// A row further ahead than this [ns] (20 ms, twice the gripper's row
+/// period) is on probation until the next row confirms it.
+pub const SUSPECT_LEAD_NS: i128 = 20_000_000;
 /// Consecutive agreeing outliers that re-base the estimate.
 pub const REBASE_ROWS: u32 = 3;
 /// Period of the board's millisecond counter: `millis()` is a `u32`.
@@ -94,6 +105,22 @@ pub enum ClockNote {
     Outlier(String),
     /// The estimate was re-based on a new timeline; why.
     Rebased(String),
+    /// The previous row taken, at `board_ns` on timeline `epoch`, was
+    /// retracted as an outlier (this row went back below it but fits the
+    /// estimate before it); why. This row itself is taken.
+    Retracted {
+        board_ns: i128,
+        epoch: u64,
+        detail: String,
+    },
+}
+
+/// The estimate before a row taken on probation.
+#[derive(Debug, Clone)]
+struct Probation {
+    buckets: Vec<(u64, i128)>,
+    last_board_ns: Option<i128>,
+    suspect_board_ns: i128,
 }
 
 /// Outliers that agree with each other: maybe a new timeline.
@@ -114,6 +141,8 @@ pub struct BoardClock {
     /// Wraps added to the raw board time.
     wraps: i128,
     candidate: Option<Candidate>,
+    /// Set while the last row taken is on probation.
+    probation: Option<Probation>,
     last_stamp_ns: Option<u64>,
     /// Timelines started so far (restarts and re-bases).
     epoch: u64,
@@ -149,6 +178,7 @@ impl BoardClock {
         self.last_board_ns = None;
         self.wraps = 0;
         self.candidate = None;
+        self.probation = None;
     }
 
     /// Freezes the offset of the current timeline and starts the next.
@@ -180,9 +210,21 @@ impl BoardClock {
             return (self.board(raw_ns), ClockNote::Steady);
         };
         let board_ns = raw_ns + self.wraps * WRAP_NS;
-        if board_ns >= last && self.lead_ns(received_ns, board_ns) <= MAX_LEAD_NS {
+        let lead = self.lead_ns(received_ns, board_ns);
+        if board_ns >= last && lead <= MAX_LEAD_NS {
+            let probation = (lead > SUSPECT_LEAD_NS).then(|| Probation {
+                buckets: self.buckets.clone(),
+                last_board_ns: self.last_board_ns,
+                suspect_board_ns: board_ns,
+            });
             self.take(received_ns, board_ns);
+            self.probation = probation;
             return (self.board(board_ns), ClockNote::Steady);
+        }
+        if board_ns < last {
+            if let Some(note) = self.retract_suspect(received_ns, board_ns, t_ms) {
+                return (self.board(board_ns), note);
+            }
         }
         let wrapped = board_ns + WRAP_NS;
         if board_ns < last && wrapped >= last && self.lead_ns(received_ns, wrapped) <= MAX_LEAD_NS {
@@ -195,11 +237,12 @@ impl BoardClock {
     }
 
     /// The stamp of a row judged [`RowTime::Board`]: its board time on the
-    /// host clock with the offset of its timeline as of now, strictly after
-    /// the previous stamp. Call in row order.
+    /// host clock with the offset of its timeline as of now (leaving out a
+    /// row on probation), strictly after the previous stamp. Call in row
+    /// order.
     pub fn stamp(&mut self, board_ns: i128, epoch: u64) -> u64 {
         let offset = if epoch == self.epoch {
-            self.offset_ns()
+            self.offset_for(board_ns)
         } else {
             self.ended
                 .iter()
@@ -217,6 +260,21 @@ impl BoardClock {
         stamp
     }
 
+    /// The offset a row of the current timeline is stamped with: while a
+    /// row is on probation, the estimate from before it for every other
+    /// row, so a suspect row cannot drag its chunk-mates' stamps earlier.
+    fn offset_for(&self, board_ns: i128) -> Option<i128> {
+        match &self.probation {
+            Some(probation) if board_ns != probation.suspect_board_ns => probation
+                .buckets
+                .iter()
+                .map(|(_, offset)| *offset)
+                .min()
+                .or_else(|| self.offset_ns()),
+            _ => self.offset_ns(),
+        }
+    }
+
     /// How far `board_ns` is ahead of the board time the estimate predicts
     /// at `received_ns` [ns] (negative: behind, i.e. received late).
     fn lead_ns(&self, received_ns: u64, board_ns: i128) -> i128 {
@@ -226,9 +284,43 @@ impl BoardClock {
         }
     }
 
+    /// Retracts the row on probation when `board_ns`, below it, fits the
+    /// estimate from before it; then takes `board_ns`.
+    fn retract_suspect(
+        &mut self,
+        received_ns: u64,
+        board_ns: i128,
+        t_ms: f64,
+    ) -> Option<ClockNote> {
+        let probation = self.probation.take()?;
+        let fits_before = probation.last_board_ns.is_none_or(|last| board_ns >= last)
+            && probation
+                .buckets
+                .iter()
+                .map(|(_, offset)| *offset)
+                .min()
+                .is_none_or(|offset| board_ns - (i128::from(received_ns) - offset) <= MAX_LEAD_NS);
+        if !fits_before {
+            return None;
+        }
+        self.buckets = probation.buckets;
+        self.last_board_ns = probation.last_board_ns;
+        self.stats.outliers += 1;
+        self.take(received_ns, board_ns);
+        let suspect_ms = probation.suspect_board_ns as f64 * 1e-6;
+        Some(ClockNote::Retracted {
+            board_ns: probation.suspect_board_ns,
+            epoch: self.epoch,
+            detail: format!(
+                "the row before, t_ms {suspect_ms:.0}, was ahead of the board clock:                  t_ms {t_ms} went back below it; that row is an outlier, the estimate restored"
+            ),
+        })
+    }
+
     /// Adds a taken row to the window (dropping buckets older than it).
     fn take(&mut self, received_ns: u64, board_ns: i128) {
         self.candidate = None;
+        self.probation = None;
         self.last_board_ns = Some(board_ns);
         let offset = i128::from(received_ns) - board_ns;
         let bucket = received_ns / BUCKET_NS;

@@ -11,8 +11,21 @@ const HOST_AT_BOARD_ZERO: u64 = 1_700_000_000_000_000_000;
 /// and stamps them, as the decoder does: `None` for a row stamped with its
 /// receive time.
 fn chunk(clock: &mut BoardClock, received_ns: u64, t_ms: &[f64]) -> Vec<(Option<u64>, ClockNote)> {
-    let judged: Vec<(RowTime, ClockNote)> =
-        t_ms.iter().map(|&t| clock.judge(received_ns, t)).collect();
+    let mut judged: Vec<(RowTime, ClockNote)> = Vec::new();
+    for &t in t_ms {
+        let (time, note) = clock.judge(received_ns, t);
+        // A retracted row of this chunk keeps its receive time.
+        if let ClockNote::Retracted {
+            board_ns, epoch, ..
+        } = note
+        {
+            let retracted = RowTime::Board { board_ns, epoch };
+            if let Some(row) = judged.iter_mut().rev().find(|(time, _)| *time == retracted) {
+                row.0 = RowTime::Received;
+            }
+        }
+        judged.push((time, note));
+    }
     judged
         .into_iter()
         .map(|(time, note)| match time {
@@ -224,4 +237,57 @@ fn stamps_never_go_back_when_the_estimate_improves() {
     // Once the board time has passed the early stamps, rows map freely.
     let third = stamps(&chunk(&mut clock, host(100, 1), &[100.0]));
     assert_eq!(third, vec![host(100, 1)]);
+}
+
+#[test]
+fn a_garbage_time_slightly_ahead_is_retracted_when_the_next_row_goes_back() {
+    for (split, garbage) in [(false, 5_100.0), (true, 5_100.0), (false, 5_080.0)] {
+        let mut clock = BoardClock::new();
+        chunk(&mut clock, host(5_020, 2), &[5_000.0, 5_010.0, 5_020.0]);
+        let offset = clock.offset_ns();
+        // The garbage row ends its chunk (split) or sits inside one.
+        let rows = if split {
+            let mut first = chunk(&mut clock, host(5_030, 2), &[5_030.0, garbage]);
+            first.extend(chunk(&mut clock, host(5_050, 2), &[5_040.0, 5_050.0]));
+            first
+        } else {
+            chunk(
+                &mut clock,
+                host(5_050, 2),
+                &[5_030.0, garbage, 5_040.0, 5_050.0],
+            )
+        };
+        assert!(
+            matches!(rows[2].1, ClockNote::Retracted { .. }),
+            "garbage {garbage}, split {split}: {rows:?}"
+        );
+        let good: Vec<u64> = [&rows[0], &rows[2], &rows[3]]
+            .iter()
+            .map(|(stamp, _)| stamp.unwrap())
+            .collect();
+        assert_eq!(good, vec![host(5_030, 2), host(5_040, 2), host(5_050, 2)]);
+        if split {
+            // Already stamped with its chunk: the garbage row was that
+            // chunk's newest, so it sits at its receive time (1 ns after
+            // its chunk-mate read at the same time: stamps strictly increase).
+            assert_eq!(rows[1].0, Some(host(5_030, 2) + 1));
+        } else {
+            assert_eq!(rows[1].0, None, "stamped with its receive time");
+        }
+        assert_eq!(clock.offset_ns(), offset);
+        let stats = clock.stats();
+        assert_eq!((stats.outliers, stats.rebases), (1, 0));
+    }
+}
+
+#[test]
+fn a_fast_row_ahead_of_a_slow_first_read_is_confirmed_by_the_next() {
+    let mut clock = BoardClock::new();
+    chunk(&mut clock, host(0, 60), &[0.0]);
+    chunk(&mut clock, host(10, 1), &[10.0]);
+    let rows = chunk(&mut clock, host(20, 1), &[20.0]);
+    assert_eq!(rows[0].1, ClockNote::Steady);
+    assert_eq!(clock.stats().outliers, 0);
+    // The faster delay (1 ms) is the estimate now.
+    assert_eq!(clock.offset_ns(), Some(i128::from(host(0, 1))));
 }

@@ -18,10 +18,14 @@
 //! | a different header mid-stream                | `HeaderChange` (new layout used) |
 //! | line > 1024 bytes, non-UTF-8 bytes           | `MalformedLine`               |
 //! | unterminated line at [`end_of_stream`]       | `MalformedLine`               |
+//! | `t_ms` far from the board clock estimate     | `ClockOutlier` (row kept, receive-time stamp) |
+//! | `t_ms` restarted on a new timeline, no header | `ClockRebase` (after 2 `ClockOutlier`s) |
 //!
 //! The same header repeated means the board rebooted; it is logged and
 //! counted in [`DecoderStats::header_repeats`], not a fault, and the board
-//! clock estimate restarts. Blank lines are ignored.
+//! clock estimate restarts. Blank lines are ignored. A line counts as a
+//! header when every field is a column name (`[A-Za-z_][A-Za-z0-9_]*` that
+//! is not a number word such as `nan`).
 //!
 //! **Stamps.** With a `timestamp_column` (the board's `t_ms`), each row is
 //! stamped with its board time mapped onto the host clock by a
@@ -38,8 +42,7 @@
 //! ([`FaultOrigin::Sensors`]): an `InvalidValue` names the finger(s) whose
 //! segment or pressure column was bad (every finger for a bad `t_ms`);
 //! faults about a line as a whole or the board clock name the port
-//! ([`FaultOrigin::Stream`]). A line counts as a header when every field is a column name
-//! (`[A-Za-z_][A-Za-z0-9_]*` that is not a number word such as `nan`).
+//! ([`FaultOrigin::Stream`]).
 //!
 //! [`end_of_stream`]: BoardLineDecoder::end_of_stream
 
@@ -451,6 +454,21 @@ impl RowDecoder {
             }
             ClockNote::Rebased(detail) => {
                 self.fault(FaultKind::ClockRebase, number, detail, out);
+            }
+            ClockNote::Retracted {
+                board_ns,
+                epoch,
+                detail,
+            } => {
+                // Still in this chunk: it keeps its receive-time stamp.
+                if let Some(at) = self
+                    .pending
+                    .iter()
+                    .rposition(|p| p.board_ns == board_ns && p.epoch == epoch)
+                {
+                    self.pending.remove(at);
+                }
+                self.fault(FaultKind::ClockOutlier, number, detail, out);
             }
         }
         time

@@ -314,6 +314,40 @@ fn board_clock_going_back_without_a_header_is_kept_reported_and_re_based() {
 }
 
 #[test]
+fn a_t_ms_slightly_ahead_is_retracted_by_the_row_after_it_and_keeps_its_receive_time() {
+    let mut decoder = decoder();
+    let text = format!(
+        "{HEADER}\n{}\n{}\n{}\n{}\n",
+        row(5000, [500; 6], 1),
+        row(5010, [500; 6], 2),
+        row(5100, [500; 6], 3),
+        row(5020, [500; 6], 4)
+    );
+    let events = feed_text(&mut decoder, &text);
+    assert_eq!(faults(&events), [(FaultKind::ClockOutlier, Some(5))]);
+    let stamps: Vec<(f32, u64)> = samples(&events)
+        .iter()
+        .step_by(2)
+        .map(|(_, s)| (s.pressure_pa, s.stamp.timestamp_ns))
+        .collect();
+    let ms = 1_000_000;
+    assert_eq!(
+        stamps,
+        [
+            (1000.0, RECEIVED_NS - 20 * ms),
+            (2000.0, RECEIVED_NS - 10 * ms),
+            (3000.0, RECEIVED_NS),
+            (4000.0, RECEIVED_NS)
+        ]
+    );
+    let clock = decoder.stats().board_clock;
+    assert_eq!(
+        (clock.outliers, clock.rebases, clock.mapped_rows),
+        (1, 0, 3)
+    );
+}
+
+#[test]
 fn rows_of_one_chunk_are_stamped_from_their_board_times() {
     let mut decoder = decoder();
     let rows: Vec<String> = (0..7)
