@@ -14,19 +14,20 @@
 //! [`WINDOW_NS`] (by receive time) is the board-to-host clock offset plus
 //! the smallest transport delay; the window lets the estimate follow the
 //! drift of the board's crystal. A stamp is never later than its row's
-//! receive time, rows read in one chunk keep their board spacing (10 ms at
+//! receive time (but for the 1 ns steps below), rows read in one chunk keep their board spacing (10 ms at
 //! 100 Hz), and the stamps of one board strictly increase (a stamp that
 //! would not is moved to 1 ns after the previous one).
 //!
 //! Robustness, with `t_ms` the board's `millis()` (a `u32` of ms that wraps
 //! after 2³² ms, about 49.7 days):
 //!
-//! * **wrap** — a step back that lands on the prediction once
-//!   [`WRAP_MS`] is added is a wrap: the board time is unwrapped and the
+//! * **wrap** — a step back from the last minute before 2³² ms to the
+//!   first minute after 0 that is plausible once [`WRAP_MS`] is added is
+//!   a wrap: the board time is unwrapped and the
 //!   estimate kept ([`BoardClockStats::wraps`]);
 //! * **outlier** — a row whose board time goes back, or is more than
-//!   [`MAX_LEAD_NS`] ahead of where the estimate says the board is at its
-//!   receive time, does not move the estimate: the row is **kept and
+//!   [`MAX_LEAD_NS`] ahead of where the estimate from earlier chunks says
+//!   the board is at its receive time, does not move the estimate: the row is **kept and
 //!   stamped with its receive time** (its values are good, only its clock
 //!   field is suspect) and counted ([`BoardClockStats::outliers`]). A row
 //!   that is merely late (received after a stall) is not an outlier: it
@@ -46,9 +47,10 @@
 //! is still being stamped, stamped with its receive time). A fast row is
 //! confirmed by the next row not going back.
 //!
-//! [`MAX_LEAD_NS`] must exceed the board's row period (rows buffered
-//! together lead the estimate by their spacing): the gripper board prints
-//! every 10 ms.
+//! Rows read in one chunk were buffered together, so only the estimate
+//! from earlier chunks bounds how far ahead they may be; during the first
+//! [`YOUNG_NS`] of a timeline (a backlog read in several pieces biases the
+//! first estimate) rows are bounded only by their order and probation.
 //!
 //! The first row after a start or restart is taken as it is (nothing to
 //! judge it against); if it was garbage, the rows after it are outliers
@@ -70,6 +72,11 @@ pub const REBASE_ROWS: u32 = 3;
 /// Period of the board's millisecond counter: `millis()` is a `u32`.
 pub const WRAP_MS: u64 = 1 << 32;
 const WRAP_NS: i128 = WRAP_MS as i128 * 1_000_000;
+/// How long a new timeline is young [ns] (1 s): its rows are bounded only
+/// by their order (and probation), not by [`MAX_LEAD_NS`].
+pub const YOUNG_NS: u64 = 1_000_000_000;
+/// A wrap goes from the last minute before 2³² ms to the first after 0.
+const WRAP_MARGIN_NS: i128 = 60_000_000_000;
 
 /// Counters of one board's clock since the decoder was created.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -143,6 +150,12 @@ pub struct BoardClock {
     candidate: Option<Candidate>,
     /// Set while the last row taken is on probation.
     probation: Option<Probation>,
+    /// Receive time of the chunk being judged.
+    chunk_received_ns: Option<u64>,
+    /// The offset as it was before that chunk (none on a fresh timeline).
+    chunk_offset_ns: Option<i128>,
+    /// Receive time of the first row of the current timeline.
+    timeline_start_ns: Option<u64>,
     last_stamp_ns: Option<u64>,
     /// Timelines started so far (restarts and re-bases).
     epoch: u64,
@@ -179,6 +192,7 @@ impl BoardClock {
         self.wraps = 0;
         self.candidate = None;
         self.probation = None;
+        self.chunk_offset_ns = None;
     }
 
     /// Freezes the offset of the current timeline and starts the next.
@@ -205,13 +219,18 @@ impl BoardClock {
     /// the last row of their chunk was judged.
     pub fn judge(&mut self, received_ns: u64, t_ms: f64) -> (RowTime, ClockNote) {
         let raw_ns = ms_to_ns(t_ms);
+        if self.chunk_received_ns != Some(received_ns) {
+            self.chunk_received_ns = Some(received_ns);
+            self.chunk_offset_ns = self.offset_ns();
+        }
         let Some(last) = self.last_board_ns else {
+            self.timeline_start_ns = Some(received_ns);
             self.take(received_ns, raw_ns);
             return (self.board(raw_ns), ClockNote::Steady);
         };
         let board_ns = raw_ns + self.wraps * WRAP_NS;
         let lead = self.lead_ns(received_ns, board_ns);
-        if board_ns >= last && lead <= MAX_LEAD_NS {
+        if board_ns >= last && self.plausible(received_ns, board_ns) {
             let probation = (lead > SUSPECT_LEAD_NS).then(|| Probation {
                 buckets: self.buckets.clone(),
                 last_board_ns: self.last_board_ns,
@@ -227,7 +246,9 @@ impl BoardClock {
             }
         }
         let wrapped = board_ns + WRAP_NS;
-        if board_ns < last && wrapped >= last && self.lead_ns(received_ns, wrapped) <= MAX_LEAD_NS {
+        let near_wrap =
+            raw_ns < WRAP_MARGIN_NS && last - self.wraps * WRAP_NS > WRAP_NS - WRAP_MARGIN_NS;
+        if board_ns < last && wrapped >= last && near_wrap && self.plausible(received_ns, wrapped) {
             self.wraps += 1;
             self.stats.wraps += 1;
             self.take(received_ns, wrapped);
@@ -275,8 +296,26 @@ impl BoardClock {
         }
     }
 
-    /// How far `board_ns` is ahead of the board time the estimate predicts
-    /// at `received_ns` [ns] (negative: behind, i.e. received late).
+    /// `true` unless `board_ns` is more than [`MAX_LEAD_NS`] ahead of the
+    /// board time the estimate from before this chunk predicts at
+    /// `received_ns`. Rows of one chunk were buffered together: only the
+    /// estimate from earlier chunks bounds them (a gap of lost rows inside
+    /// the chunk is no lead). During the first [`YOUNG_NS`] of a timeline
+    /// (a backlog read in several pieces biases the first estimate) every
+    /// row is plausible.
+    fn plausible(&self, received_ns: u64, board_ns: i128) -> bool {
+        let young = self
+            .timeline_start_ns
+            .is_none_or(|start| received_ns.saturating_sub(start) < YOUNG_NS);
+        young
+            || self
+                .chunk_offset_ns
+                .is_none_or(|offset| board_ns - (i128::from(received_ns) - offset) <= MAX_LEAD_NS)
+    }
+
+    /// How far `board_ns` is ahead of the board time the running estimate
+    /// (including this chunk's rows) predicts at `received_ns` [ns]
+    /// (negative: behind, i.e. received late).
     fn lead_ns(&self, received_ns: u64, board_ns: i128) -> i128 {
         match self.offset_ns() {
             Some(offset) => board_ns - (i128::from(received_ns) - offset),
@@ -294,12 +333,7 @@ impl BoardClock {
     ) -> Option<ClockNote> {
         let probation = self.probation.take()?;
         let fits_before = probation.last_board_ns.is_none_or(|last| board_ns >= last)
-            && probation
-                .buckets
-                .iter()
-                .map(|(_, offset)| *offset)
-                .min()
-                .is_none_or(|offset| board_ns - (i128::from(received_ns) - offset) <= MAX_LEAD_NS);
+            && self.plausible(received_ns, board_ns);
         if !fits_before {
             return None;
         }
@@ -312,7 +346,8 @@ impl BoardClock {
             board_ns: probation.suspect_board_ns,
             epoch: self.epoch,
             detail: format!(
-                "the row before, t_ms {suspect_ms:.0}, was ahead of the board clock:                  t_ms {t_ms} went back below it; that row is an outlier, the estimate restored"
+                "the row before, t_ms {suspect_ms:.0}, was ahead of the board clock: t_ms {t_ms} \
+                 went back below it; that row is an outlier, the estimate restored"
             ),
         })
     }
@@ -390,6 +425,8 @@ impl BoardClock {
         self.stats.rebases += 1;
         self.end_timeline();
         self.wraps = 0;
+        self.chunk_offset_ns = None;
+        self.timeline_start_ns = Some(received_ns);
         self.buckets = vec![(received_ns / BUCKET_NS, candidate.min_offset_ns)];
         self.take(received_ns, candidate.last_board_ns);
     }

@@ -140,6 +140,8 @@ fn the_u32_millisecond_wrap_continues_the_timeline() {
 fn one_garbage_board_time_is_an_outlier_stamped_at_receive_time_and_moves_nothing() {
     for garbage in [99_999_999.0, 0.0, -5.0, 1e300, 6_000.0, 5_025.0] {
         let mut clock = BoardClock::new();
+        // Past its first second: the 100 ms bound applies.
+        chunk(&mut clock, host(3_000, 2), &[3_000.0]);
         let before = stamps(&chunk(
             &mut clock,
             host(5_020, 2),
@@ -290,4 +292,34 @@ fn a_fast_row_ahead_of_a_slow_first_read_is_confirmed_by_the_next() {
     assert_eq!(clock.stats().outliers, 0);
     // The faster delay (1 ms) is the estimate now.
     assert_eq!(clock.offset_ns(), Some(i128::from(host(0, 1))));
+}
+
+#[test]
+fn a_young_timeline_takes_a_backlog_read_in_pieces() {
+    let mut clock = BoardClock::new();
+    // 400 ms of rows buffered before the port was opened, read in four
+    // pieces a microsecond apart: later pieces lead the first estimate.
+    let now = host(390, 1);
+    let mut all = Vec::new();
+    for piece in 0..4u64 {
+        let t: Vec<f64> = (0..10).map(|k| ((piece * 10 + k) * 10) as f64).collect();
+        all.extend(chunk(&mut clock, now + piece * 1_000, &t));
+    }
+    assert!(all
+        .iter()
+        .all(|(stamp, note)| stamp.is_some() && *note == ClockNote::Steady));
+    assert_eq!(clock.stats().outliers, 0);
+}
+
+#[test]
+fn past_its_first_second_a_timeline_bounds_rows_by_the_earlier_estimate() {
+    let mut clock = BoardClock::new();
+    for k in 0..=110u64 {
+        chunk(&mut clock, host(k * 10, 1), &[(k * 10) as f64]);
+    }
+    // 150 ms ahead of where the board can be: an outlier, even though it
+    // is the only row of its chunk.
+    let rows = chunk(&mut clock, host(1_110, 1), &[1_260.0]);
+    assert_eq!(rows[0].0, None);
+    assert!(matches!(rows[0].1, ClockNote::Outlier(_)));
 }

@@ -561,3 +561,7 @@ fn is_header(fields: &[&str]) -> bool {
 #[cfg(test)]
 #[path = "csv_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "csv_clock_tests.rs"]
+mod clock_tests;

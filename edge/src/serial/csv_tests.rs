@@ -8,11 +8,11 @@ use super::*;
 use crate::serial::convert::AdcDivider;
 use crate::serial::profile::{BoardProfileConfig, FingerColumnsConfig};
 
-const HEADER: &str = "t_ms,a1,a2,a3,b1,b2,b3,pressure";
-const STREAM: &str = "/dev/ttyACM0";
-const RECEIVED_NS: u64 = 1_700_000_000_123_456_789;
+pub(super) const HEADER: &str = "t_ms,a1,a2,a3,b1,b2,b3,pressure";
+pub(super) const STREAM: &str = "/dev/ttyACM0";
+pub(super) const RECEIVED_NS: u64 = 1_700_000_000_123_456_789;
 
-fn decoder() -> BoardLineDecoder {
+pub(super) fn decoder() -> BoardLineDecoder {
     BoardLineDecoder::new(
         BoardProfile::gripper(),
         SourceId::new("serial-ttyACM0").unwrap(),
@@ -20,18 +20,18 @@ fn decoder() -> BoardLineDecoder {
     )
 }
 
-fn row(t_ms: u64, counts: [u32; 6], kpa: u32) -> String {
+pub(super) fn row(t_ms: u64, counts: [u32; 6], kpa: u32) -> String {
     let counts: Vec<String> = counts.iter().map(u32::to_string).collect();
     format!("{t_ms},{},{kpa}", counts.join(","))
 }
 
-fn feed_text(decoder: &mut BoardLineDecoder, text: &str) -> Vec<SourceEvent> {
+pub(super) fn feed_text(decoder: &mut BoardLineDecoder, text: &str) -> Vec<SourceEvent> {
     let mut out = Vec::new();
     decoder.feed(text.as_bytes(), RECEIVED_NS, &mut out);
     out
 }
 
-fn samples(events: &[SourceEvent]) -> Vec<(&str, &ResistanceSample)> {
+pub(super) fn samples(events: &[SourceEvent]) -> Vec<(&str, &ResistanceSample)> {
     events
         .iter()
         .filter_map(|event| match event {
@@ -41,7 +41,7 @@ fn samples(events: &[SourceEvent]) -> Vec<(&str, &ResistanceSample)> {
         .collect()
 }
 
-fn faults(events: &[SourceEvent]) -> Vec<(FaultKind, Option<u64>)> {
+pub(super) fn faults(events: &[SourceEvent]) -> Vec<(FaultKind, Option<u64>)> {
     events
         .iter()
         .filter_map(|event| match event {
@@ -71,7 +71,7 @@ fn placeholder_ohm(counts: u32) -> f32 {
 }
 
 /// Pressure [Pa] of each sample, used to identify rows.
-fn pressures(events: &[SourceEvent]) -> Vec<(String, f32)> {
+pub(super) fn pressures(events: &[SourceEvent]) -> Vec<(String, f32)> {
     samples(events)
         .into_iter()
         .map(|(sensor, sample)| (sensor.to_owned(), sample.pressure_pa))
@@ -277,139 +277,6 @@ fn repeated_header_is_noted_as_a_reboot_not_a_fault() {
         "a header restarts the clock"
     );
     assert_eq!(pressures(&events).len(), 4);
-}
-
-#[test]
-fn board_clock_going_back_without_a_header_is_kept_reported_and_re_based() {
-    let mut decoder = decoder();
-    let text = format!(
-        "{HEADER}\n{}\n{}\n{}\n{}\n",
-        row(5000, [500; 6], 1),
-        row(10, [500; 6], 2),
-        row(20, [500; 6], 3),
-        row(30, [500; 6], 4)
-    );
-    let events = feed_text(&mut decoder, &text);
-    assert_eq!(
-        faults(&events),
-        [
-            (FaultKind::ClockOutlier, Some(3)),
-            (FaultKind::ClockOutlier, Some(4)),
-            (FaultKind::ClockRebase, Some(5))
-        ]
-    );
-    assert_eq!(pressures(&events).len(), 8, "no row is lost");
-    let stamps: Vec<u64> = samples(&events)
-        .iter()
-        .map(|(_, s)| s.stamp.timestamp_ns)
-        .collect();
-    // The rows before the re-base: the old timeline, then receive time.
-    assert_eq!(stamps[0], RECEIVED_NS);
-    assert_eq!(&stamps[2..6], [RECEIVED_NS; 4]);
-    // The row that completed the new timeline is on it (its t_ms 30 is
-    // the latest, so it maps to the receive time).
-    assert_eq!(stamps[6], RECEIVED_NS + 1);
-    let clock = decoder.stats().board_clock;
-    assert_eq!((clock.outliers, clock.rebases), (2, 1));
-}
-
-#[test]
-fn a_t_ms_slightly_ahead_is_retracted_by_the_row_after_it_and_keeps_its_receive_time() {
-    let mut decoder = decoder();
-    let text = format!(
-        "{HEADER}\n{}\n{}\n{}\n{}\n",
-        row(5000, [500; 6], 1),
-        row(5010, [500; 6], 2),
-        row(5100, [500; 6], 3),
-        row(5020, [500; 6], 4)
-    );
-    let events = feed_text(&mut decoder, &text);
-    assert_eq!(faults(&events), [(FaultKind::ClockOutlier, Some(5))]);
-    let stamps: Vec<(f32, u64)> = samples(&events)
-        .iter()
-        .step_by(2)
-        .map(|(_, s)| (s.pressure_pa, s.stamp.timestamp_ns))
-        .collect();
-    let ms = 1_000_000;
-    assert_eq!(
-        stamps,
-        [
-            (1000.0, RECEIVED_NS - 20 * ms),
-            (2000.0, RECEIVED_NS - 10 * ms),
-            (3000.0, RECEIVED_NS),
-            (4000.0, RECEIVED_NS)
-        ]
-    );
-    let clock = decoder.stats().board_clock;
-    assert_eq!(
-        (clock.outliers, clock.rebases, clock.mapped_rows),
-        (1, 0, 3)
-    );
-}
-
-#[test]
-fn rows_of_one_chunk_are_stamped_from_their_board_times() {
-    let mut decoder = decoder();
-    let rows: Vec<String> = (0..7)
-        .map(|k| row(1000 + 10 * k, [500; 6], k as u32))
-        .collect();
-    let events = feed_text(&mut decoder, &format!("{HEADER}\n{}\n", rows.join("\n")));
-    let got = samples(&events);
-    assert_eq!(got.len(), 14);
-    for (k, pair) in got.chunks(2).enumerate() {
-        let expected = RECEIVED_NS - (60 - 10 * k as u64) * 1_000_000;
-        assert_eq!(pair[0].1.stamp.timestamp_ns, expected, "row {k}");
-        assert_eq!(pair[0].1.stamp, pair[1].1.stamp, "both fingers of row {k}");
-    }
-    assert_eq!(decoder.stats().board_clock.mapped_rows, 7);
-}
-
-#[test]
-fn a_profile_without_a_clock_column_stamps_rows_with_their_receive_time() {
-    let mut config = BoardProfileConfig::gripper();
-    config.timestamp_column = None;
-    let mut decoder = BoardLineDecoder::new(
-        BoardProfile::try_from(config).unwrap(),
-        SourceId::new("serial-ttyACM0").unwrap(),
-        STREAM,
-    );
-    let text = "a1,a2,a3,b1,b2,b3,pressure\n500,500,500,500,500,500,1\n500,500,500,500,500,500,2\n";
-    let events = feed_text(&mut decoder, text);
-    let stamps: Vec<u64> = samples(&events)
-        .iter()
-        .map(|(_, s)| s.stamp.timestamp_ns)
-        .collect();
-    assert_eq!(stamps, [RECEIVED_NS; 4]);
-    assert_eq!(decoder.stats().board_clock.mapped_rows, 0);
-}
-
-#[test]
-fn both_fingers_of_a_row_carry_the_same_source_and_sequence_whatever_comes_between() {
-    let mut decoder = decoder();
-    let mut text = format!("{HEADER}\n");
-    // Good rows, bad rows, a clock outlier, a repeated header, a header
-    // change and a board reset interleaved.
-    text += &format!("{}\n1,2\n{}\n", row(0, [500; 6], 1), row(10, [500; 6], 2));
-    text += &format!("{}\n{}\n", row(999_999, [500; 6], 3), row(20, [500; 6], 4));
-    text += &format!(
-        "0,500,1023,500,500,500,500,1\n{HEADER}\n{}\n",
-        row(0, [500; 6], 5)
-    );
-    text += &format!(
-        "t_ms,a1,a2,a3,b1,b2,b3,pressure,extra\n{},9\n",
-        row(10, [500; 6], 6)
-    );
-    let events = feed_text(&mut decoder, &text);
-    let got = samples(&events);
-    assert_eq!(got.len(), 12, "{events:?}");
-    for (k, pair) in got.chunks(2).enumerate() {
-        let (a, b) = (pair[0].1, pair[1].1);
-        assert_eq!((pair[0].0, pair[1].0), ("finger_a", "finger_b"));
-        assert_eq!(a.stamp.source, b.stamp.source);
-        assert_eq!(a.stamp.sequence, k as u64);
-        assert_eq!(b.stamp.sequence, k as u64);
-        assert_eq!(a.stamp.timestamp_ns, b.stamp.timestamp_ns);
-    }
 }
 
 #[test]
