@@ -8,11 +8,11 @@ use super::*;
 use crate::serial::convert::AdcDivider;
 use crate::serial::profile::{BoardProfileConfig, FingerColumnsConfig};
 
-const HEADER: &str = "t_ms,a1,a2,a3,b1,b2,b3,pressure";
-const STREAM: &str = "/dev/ttyACM0";
-const RECEIVED_NS: u64 = 1_700_000_000_123_456_789;
+pub(super) const HEADER: &str = "t_ms,a1,a2,a3,b1,b2,b3,pressure";
+pub(super) const STREAM: &str = "/dev/ttyACM0";
+pub(super) const RECEIVED_NS: u64 = 1_700_000_000_123_456_789;
 
-fn decoder() -> BoardLineDecoder {
+pub(super) fn decoder() -> BoardLineDecoder {
     BoardLineDecoder::new(
         BoardProfile::gripper(),
         SourceId::new("serial-ttyACM0").unwrap(),
@@ -20,18 +20,18 @@ fn decoder() -> BoardLineDecoder {
     )
 }
 
-fn row(t_ms: u64, counts: [u32; 6], kpa: u32) -> String {
+pub(super) fn row(t_ms: u64, counts: [u32; 6], kpa: u32) -> String {
     let counts: Vec<String> = counts.iter().map(u32::to_string).collect();
     format!("{t_ms},{},{kpa}", counts.join(","))
 }
 
-fn feed_text(decoder: &mut BoardLineDecoder, text: &str) -> Vec<SourceEvent> {
+pub(super) fn feed_text(decoder: &mut BoardLineDecoder, text: &str) -> Vec<SourceEvent> {
     let mut out = Vec::new();
     decoder.feed(text.as_bytes(), RECEIVED_NS, &mut out);
     out
 }
 
-fn samples(events: &[SourceEvent]) -> Vec<(&str, &ResistanceSample)> {
+pub(super) fn samples(events: &[SourceEvent]) -> Vec<(&str, &ResistanceSample)> {
     events
         .iter()
         .filter_map(|event| match event {
@@ -41,7 +41,7 @@ fn samples(events: &[SourceEvent]) -> Vec<(&str, &ResistanceSample)> {
         .collect()
 }
 
-fn faults(events: &[SourceEvent]) -> Vec<(FaultKind, Option<u64>)> {
+pub(super) fn faults(events: &[SourceEvent]) -> Vec<(FaultKind, Option<u64>)> {
     events
         .iter()
         .filter_map(|event| match event {
@@ -71,7 +71,7 @@ fn placeholder_ohm(counts: u32) -> f32 {
 }
 
 /// Pressure [Pa] of each sample, used to identify rows.
-fn pressures(events: &[SourceEvent]) -> Vec<(String, f32)> {
+pub(super) fn pressures(events: &[SourceEvent]) -> Vec<(String, f32)> {
     samples(events)
         .into_iter()
         .map(|(sensor, sample)| (sensor.to_owned(), sample.pressure_pa))
@@ -270,21 +270,13 @@ fn repeated_header_is_noted_as_a_reboot_not_a_fault() {
     let events = feed_text(&mut decoder, &text);
     assert_eq!(faults(&events), []);
     assert_eq!(decoder.stats().header_repeats, 1);
-    assert_eq!(decoder.stats().board_clock_resets, 0);
-    assert_eq!(pressures(&events).len(), 4);
-}
-
-#[test]
-fn board_clock_going_back_without_a_header_is_counted_not_faulted() {
-    let mut decoder = decoder();
-    let text = format!(
-        "{HEADER}\n{}\n{}\n",
-        row(5000, [500; 6], 1),
-        row(10, [500; 6], 2)
+    let clock = decoder.stats().board_clock;
+    assert_eq!(
+        (clock.outliers, clock.rebases),
+        (0, 0),
+        "a header restarts the clock"
     );
-    let events = feed_text(&mut decoder, &text);
-    assert_eq!(faults(&events), []);
-    assert_eq!(decoder.stats().board_clock_resets, 1);
+    assert_eq!(pressures(&events).len(), 4);
 }
 
 #[test]

@@ -9,6 +9,11 @@
 //! reported as `Disconnected` once and retried the same way. Nothing about
 //! the device ever ends the source.
 //!
+//! Each read is timed with the receive clock and handed to the decoder,
+//! which stamps every row of it from the board's own clock column mapped
+//! onto that host time (see [`super::board_clock`]), so rows read together
+//! keep their spacing.
+//!
 //! Opening goes through a [`PortOpener`], so the reconnect logic can be
 //! driven by scripted ports in tests; [`TokioSerialOpener`] is the real one.
 
@@ -19,7 +24,7 @@ use tokio::io::{AsyncRead, AsyncReadExt};
 
 use super::config::{SerialConfig, SerialConfigError, SerialSettings};
 use super::csv::{BoardLineDecoder, DecoderStats};
-use crate::source::{Fault, FaultKind, Source, SourceError, SourceEvent, SourceInfo};
+use crate::source::{Fault, FaultKind, FaultOrigin, Source, SourceError, SourceEvent, SourceInfo};
 
 /// Bytes requested per read.
 const READ_CHUNK_BYTES: usize = 4096;
@@ -210,6 +215,7 @@ impl<O: PortOpener> SerialBoard<O> {
         tracing::warn!(path = %self.settings.path, kind = kind.as_str(), %detail, "serial link");
         out.push(SourceEvent::Fault(Fault {
             stream: self.settings.path.clone(),
+            origin: FaultOrigin::Stream,
             kind,
             line: None,
             detail,
