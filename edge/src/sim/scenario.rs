@@ -153,7 +153,9 @@ pub struct ManipulatorScenario {
     /// Truth device name of the chain pose. Default `arm`.
     #[serde(default = "defaults::arm_device")]
     pub device: String,
-    /// Rigid plate after each joint, along the joint's top-plate z [m]. Default 0.010.
+    /// Rigid plate after each joint, along the joint's top-plate z [m]: from
+    /// its top plate (`ChainPose.joints[i]`) to the next joint's base; after
+    /// the last joint, to the tip (`ChainPose.tip`). Default 0.010.
     #[serde(default = "defaults::plate_offset_m")]
     pub plate_offset_m: f64,
     /// Joints, base to tip (required, 1..=9).

@@ -58,17 +58,22 @@ impl ChainGeometry {
     }
 }
 
-/// Frames of a stacked manipulator.
+/// Frames of a stacked manipulator, in the chain base frame (the first
+/// joint's base frame).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChainFrames {
-    /// Frame after each joint and its plate, in the chain base frame: the
-    /// base of the next joint (for the last joint, the tool frame).
+    /// Each joint's top plate, base to tip: the point and axes of its
+    /// `JointPose` (`position_m`, `rotation`), carried into the chain base
+    /// frame. Joint i's top plate is
+    /// Π_{k<i} (T_joint_k · T_plate_k) · T_joint_i: before its own plate
+    /// offset, so it is not the next joint's base.
     pub joints: Vec<Isometry3<f64>>,
-    /// The tool frame at the tip.
+    /// The tool frame: the last joint's top plate followed by its plate
+    /// offset, T_tip = Π_i (T_joint_i · T_plate_i).
     pub tip: Isometry3<f64>,
 }
 
-/// Tip pose and per-joint frames: T_tip = Π_i (T_joint_i · T_plate_i).
+/// Each joint's top plate and the tip: T_tip = Π_i (T_joint_i · T_plate_i).
 pub fn chain_pose(
     joint_poses: &[Isometry3<f64>],
     geometry: &ChainGeometry,
@@ -80,14 +85,15 @@ pub fn chain_pose(
             got: joint_poses.len(),
         });
     }
-    let mut frame = Isometry3::identity();
+    let mut base = Isometry3::identity();
     let joints: Vec<Isometry3<f64>> = joint_poses
         .iter()
         .zip(&geometry.plate_offsets)
         .map(|(pose, plate)| {
-            frame = frame * pose * plate;
-            frame
+            let top_plate = base * pose;
+            base = top_plate * plate;
+            top_plate
         })
         .collect();
-    Ok(ChainFrames { tip: frame, joints })
+    Ok(ChainFrames { tip: base, joints })
 }

@@ -28,7 +28,13 @@ fn chain_pose_of_two_straight_joints_is_the_lengths_plus_plates_along_z() {
     let expect = 2.0 * l + 2.0 * 0.010;
     assert!((c.tip.position_m[2] - expect).abs() < 1e-12, "{:?}", c.tip);
     assert!(c.tip.position_m[0].abs() < 1e-12 && c.tip.position_m[1].abs() < 1e-12);
-    assert!((c.joints[0].position_m[2] - (l + 0.010)).abs() < 1e-12);
+    // joints[i] is joint i's top plate: before its own plate offset.
+    assert!(
+        (c.joints[0].position_m[2] - l).abs() < 1e-12,
+        "{:?}",
+        c.joints
+    );
+    assert!((c.joints[1].position_m[2] - (2.0 * l + 0.010)).abs() < 1e-12);
     for i in 0..3 {
         for j in 0..3 {
             let id = if i == j { 1.0 } else { 0.0 };
