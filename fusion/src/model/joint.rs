@@ -30,7 +30,7 @@ pub struct ActuatorLoad {
     pub torque_nm: f64,
 }
 
-/// External wrench on a joint.
+/// External wrench on a joint, in its top plate's frame (see [`joint_wrench`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointWrench {
     pub force_z_n: f64,
@@ -334,6 +334,11 @@ pub fn actuator_load(
 
 /// External wrench on a joint (eq 21, general n):
 /// F_z = Σ F_i, T = Σ (d_s/2)(sin ψ_i, −cos ψ_i)·F_i + Σ T_i·(sin φ, −cos φ).
+///
+/// In the top plate's frame, about its centre: the actuators push along the
+/// plate's normal at their mounting points (d_s/2)(cos ψ_i, sin ψ_i) on the
+/// plate, and the bending axis (−sin φ, cos φ, 0) is the same in both plates'
+/// frames (see `softmesh_schema::fused::meaning`).
 pub fn joint_wrench(
     config: &JointConfiguration,
     arc_lengths_m: &[f64],

@@ -56,10 +56,12 @@ pub struct FingerShape {
     /// Per-segment curvatures, base to tip; 1..=16 entries.
     #[serde(deserialize_with = "segments")]
     pub segments: Vec<SegmentState>,
-    /// Sampled centreline points `[x, y]` [m]; at most 256.
+    #[doc = meaning!(finger_centreline)]
+    ///
+    /// At most 256 points.
     #[serde(deserialize_with = "centreline_m")]
     pub centreline_m: Vec<[f64; 2]>,
-    /// Fingertip `[x, y]` [m].
+    #[doc = meaning!(finger_tip)]
     pub tip_m: [f64; 2],
 }
 
@@ -173,7 +175,7 @@ pub struct GraspState {
     /// Contact flag per finger; at most 16 entries.
     #[serde(deserialize_with = "fingers_in_contact")]
     pub fingers_in_contact: Vec<bool>,
-    /// Object size from fingertip separation [m], when in contact.
+    #[doc = meaning!(grasp_size)]
     pub size_m: Option<f64>,
     /// Object shape classification, when available.
     pub shape: Option<ShapeEstimate>,

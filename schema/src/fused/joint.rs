@@ -9,10 +9,12 @@ use crate::validate::{
     bounded_field, each, finite, finite_each, finite_rows, len_within, Validate,
 };
 
-/// Configuration and pose of one joint, in the joint's base frame.
+/// Configuration and pose of one joint, in the joint's base frame (origin at
+/// the base-plate centre, z along the unbent axis, x toward actuator 1).
 ///
 /// Constant-curvature model: the joint bends by `bend_rad` (β = κL) toward
 /// `direction_rad` (φ); `position_m` and `rotation` give the top plate.
+/// What each geometric field means is in [`meaning`](super::meaning).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointPose {
@@ -31,9 +33,9 @@ pub struct JointPose {
     pub bend_rad: f64,
     /// Bending direction φ about +z from +x [rad].
     pub direction_rad: f64,
-    /// Top-plate origin in the joint base frame [m].
+    #[doc = meaning!(joint_position)]
     pub position_m: [f64; 3],
-    /// Top-plate orientation, row-major: `rotation[i][j]` = R_ij.
+    #[doc = meaning!(joint_rotation)]
     pub rotation: [[f64; 3]; 3],
     /// Arc length of each actuator [m]; 3..=16 entries.
     #[serde(deserialize_with = "arc_lengths_m")]
@@ -68,7 +70,8 @@ impl Validate for JointPose {
     }
 }
 
-/// Axial force and bending torques at a joint's top plate.
+/// Axial force and bending torques at a joint's top plate, in the top
+/// plate's frame (MODELS.md eq 21).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointWrench {
@@ -79,11 +82,11 @@ pub struct JointWrench {
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
     pub quality: Quality,
-    /// Axial force F_z [N].
+    #[doc = meaning!(wrench_force_z)]
     pub force_z_n: f64,
-    /// Torque about x, T_x [N·m].
+    #[doc = meaning!(wrench_torque_x)]
     pub torque_x_nm: f64,
-    /// Torque about y, T_y [N·m].
+    #[doc = meaning!(wrench_torque_y)]
     pub torque_y_nm: f64,
 }
 
@@ -100,9 +103,9 @@ impl Validate for JointWrench {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointFrame {
-    /// Frame origin [m].
+    #[doc = meaning!(frame_position)]
     pub position_m: [f64; 3],
-    /// Frame orientation, row-major.
+    #[doc = meaning!(frame_rotation)]
     pub rotation: [[f64; 3]; 3],
 }
 
@@ -121,7 +124,11 @@ impl Validate for JointFrame {
     }
 }
 
-/// Pose of a stacked-joint manipulator in the chain base frame.
+/// Pose of a stacked-joint manipulator in the chain base frame (the first
+/// joint's base frame): joint i's top plate is
+/// Π_{k<i} (T_joint_k · T_plate_k) · T_joint_i and the tip is
+/// Π_i (T_joint_i · T_plate_i), with T_plate_i the rigid plate offset after
+/// joint i (MODELS.md, manipulator).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChainPose {
@@ -132,10 +139,12 @@ pub struct ChainPose {
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
     pub quality: Quality,
-    /// Frame of each joint's top plate, base to tip; 1..=32 entries.
+    #[doc = meaning!(chain_joints)]
+    ///
+    /// 1..=32 entries.
     #[serde(deserialize_with = "joints")]
     pub joints: Vec<JointFrame>,
-    /// Frame of the end effector.
+    #[doc = meaning!(chain_tip)]
     pub tip: JointFrame,
 }
 

@@ -4,6 +4,8 @@
 //! raw samples it was computed from ([`InputRef`], at most
 //! [`MAX_INPUTS`]) and a [`Quality`] verdict.
 
+#[macro_use]
+pub mod meaning;
 mod finger;
 mod joint;
 

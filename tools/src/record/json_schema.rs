@@ -4,7 +4,7 @@
 //! table against the JSON the codec really produces.
 
 use serde_json::{json, Map, Value};
-use softmesh_schema::fused::MAX_INPUTS;
+use softmesh_schema::fused::{meaning, MAX_INPUTS};
 use softmesh_schema::{
     health, ActuatorCycle, BusCycle, ChainPose, JointPose, MessageKind, ResistanceSample, SourceId,
     SCHEMA_VERSION,
@@ -126,8 +126,8 @@ fn rotation() -> Shape {
 
 fn joint_frame() -> Shape {
     Shape::Object(vec![
-        field("position_m", "top-plate centre [m]", vector(3)),
-        field("rotation", "rotation matrix, row-major 3x3", rotation()),
+        field("position_m", meaning::FRAME_POSITION, vector(3)),
+        field("rotation", meaning::FRAME_ROTATION, rotation()),
     ])
 }
 
@@ -231,12 +231,8 @@ fn joint_pose() -> Vec<Field> {
             "bending direction from +x [rad]",
             Shape::Number,
         ),
-        field(
-            "position_m",
-            "top-plate centre in the base frame [m]",
-            vector(3),
-        ),
-        field("rotation", "top-plate rotation, row-major 3x3", rotation()),
+        field("position_m", meaning::JOINT_POSITION, vector(3)),
+        field("rotation", meaning::JOINT_ROTATION, rotation()),
         field(
             "arc_lengths_m",
             "actuator arc lengths [m]",
@@ -254,9 +250,9 @@ fn joint_wrench() -> Vec<Field> {
         stamp(),
         inputs(),
         quality(),
-        field("force_z_n", "axial force [N]", Shape::Number),
-        field("torque_x_nm", "torque about x [N·m]", Shape::Number),
-        field("torque_y_nm", "torque about y [N·m]", Shape::Number),
+        field("force_z_n", meaning::WRENCH_FORCE_Z, Shape::Number),
+        field("torque_x_nm", meaning::WRENCH_TORQUE_X, Shape::Number),
+        field("torque_y_nm", meaning::WRENCH_TORQUE_Y, Shape::Number),
     ]
 }
 
@@ -286,10 +282,10 @@ fn finger_shape() -> Vec<Field> {
         ),
         field(
             "centreline_m",
-            "centreline points (x, y) in the bending plane [m]",
+            meaning::FINGER_CENTRELINE,
             list(vector(2), 0, MAX_CENTRELINE_POINTS),
         ),
-        field("tip_m", "tip position (x, y) [m]", vector(2)),
+        field("tip_m", meaning::FINGER_TIP, vector(2)),
     ]
 }
 
@@ -332,7 +328,7 @@ fn grasp_state() -> Vec<Field> {
         ),
         field(
             "size_m",
-            "object size estimate [m]",
+            meaning::GRASP_SIZE,
             Shape::Nullable(Box::new(Shape::Number)),
         ),
         field(
@@ -350,10 +346,10 @@ fn chain_pose() -> Vec<Field> {
         quality(),
         field(
             "joints",
-            "frame of each joint's top plate, base to tip",
+            meaning::CHAIN_JOINTS,
             list(joint_frame(), 1, ChainPose::MAX_JOINTS),
         ),
-        field("tip", "frame of the end effector", joint_frame()),
+        field("tip", meaning::CHAIN_TIP, joint_frame()),
     ]
 }
 

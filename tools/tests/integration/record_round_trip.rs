@@ -152,3 +152,70 @@ fn json_schemas_describe_exactly_the_fields_of_the_codec_json_form() {
         }
     }
 }
+
+/// Each geometric field's JSON Schema description is the text of its doc
+/// comment in `softmesh_schema` ([`meaning`]): the same point and frame.
+#[test]
+fn json_schema_descriptions_of_geometric_fields_are_their_documented_meanings() {
+    use softmesh_schema::fused::meaning;
+    let cases = [
+        (
+            MessageKind::JointPose,
+            "/position_m",
+            meaning::JOINT_POSITION,
+        ),
+        (MessageKind::JointPose, "/rotation", meaning::JOINT_ROTATION),
+        (
+            MessageKind::JointWrench,
+            "/force_z_n",
+            meaning::WRENCH_FORCE_Z,
+        ),
+        (
+            MessageKind::JointWrench,
+            "/torque_x_nm",
+            meaning::WRENCH_TORQUE_X,
+        ),
+        (
+            MessageKind::JointWrench,
+            "/torque_y_nm",
+            meaning::WRENCH_TORQUE_Y,
+        ),
+        (MessageKind::ChainPose, "/joints", meaning::CHAIN_JOINTS),
+        (
+            MessageKind::ChainPose,
+            "/joints/items/properties/position_m",
+            meaning::FRAME_POSITION,
+        ),
+        (
+            MessageKind::ChainPose,
+            "/joints/items/properties/rotation",
+            meaning::FRAME_ROTATION,
+        ),
+        (MessageKind::ChainPose, "/tip", meaning::CHAIN_TIP),
+        (
+            MessageKind::ChainPose,
+            "/tip/properties/position_m",
+            meaning::FRAME_POSITION,
+        ),
+        (
+            MessageKind::FingerShape,
+            "/centreline_m",
+            meaning::FINGER_CENTRELINE,
+        ),
+        (MessageKind::FingerShape, "/tip_m", meaning::FINGER_TIP),
+        (MessageKind::GraspState, "/size_m", meaning::GRASP_SIZE),
+    ];
+    for (kind, field, text) in cases {
+        let schema = json_schema(kind);
+        let pointer = format!("/properties{field}/description");
+        assert_eq!(
+            schema.pointer(&pointer).and_then(Value::as_str),
+            Some(text),
+            "{} {pointer}",
+            kind.schema_name()
+        );
+    }
+    // The chain's joints name the same point as a joint pose's position.
+    assert!(meaning::CHAIN_JOINTS.contains("top plate"));
+    assert!(meaning::JOINT_POSITION.contains("Top-plate centre"));
+}
