@@ -29,7 +29,10 @@ pub struct JointTruth {
     pub position_m: [f64; 3],
     /// Top-plate orientation, row-major.
     pub rotation: [[f64; 3]; 3],
-    /// The external wrench the joint balances.
+    /// The external wrench the joint balances, at the top-plate centre with
+    /// components in the joint's base frame (as the scenario's loads are
+    /// given); [`super::truth::joint_wrench`] turns it into the top plate's
+    /// frame.
     pub wrench: Wrench,
     /// Chamber pressures [Pa].
     pub chamber_pressure_pa: [f64; ACTUATORS],

@@ -576,3 +576,39 @@ fn documented_example_scenario_parses_and_runs() {
     let (events, frames, lines) = run(scenario);
     assert!(!events.is_empty() && !frames.is_empty() && !lines.is_empty());
 }
+
+#[test]
+fn the_truth_wrench_is_the_load_in_the_top_plates_frame() {
+    use super::manipulator::JointTruth;
+    let beta: f64 = 0.3;
+    let (force_z_n, torque_x_nm, torque_y_nm) = (5.0, 0.08, -0.1);
+    // Bent toward +x (φ = 0): the plate's x axis is (cos β, 0, −sin β), its
+    // y axis the base y, its normal (sin β, 0, cos β).
+    let truth = JointTruth {
+        config: JointConfig {
+            length_m: 0.05,
+            bend: [beta, 0.0],
+        },
+        arc_lengths_m: [0.05; 4],
+        position_m: [0.0, 0.0, 0.05],
+        rotation: super::joint::bend_rotation(beta, 1.0, 0.0),
+        wrench: Wrench {
+            force_z_n,
+            torque_x_nm,
+            torque_y_nm,
+        },
+        chamber_pressure_pa: [0.0; 4],
+        laser_distance_m: [0.05; 4],
+    };
+    let stamp = softmesh_schema::Stamp::new(softmesh_schema::SourceId::new("sim").unwrap(), 0, 0);
+    let w = truth::joint_wrench(stamp, &truth);
+    assert!(
+        (w.force_z_n - force_z_n * beta.cos()).abs() < 1e-12,
+        "{w:?}"
+    );
+    assert!(
+        (w.torque_x_nm - torque_x_nm * beta.cos()).abs() < 1e-12,
+        "{w:?}"
+    );
+    assert!((w.torque_y_nm - torque_y_nm).abs() < 1e-12, "{w:?}");
+}

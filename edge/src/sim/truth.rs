@@ -33,15 +33,21 @@ pub fn joint_pose(stamp: Stamp, truth: &JointTruth) -> JointPose {
     }
 }
 
-/// The external wrench a joint balances.
+/// The wrench a joint balances, in its top plate's frame as
+/// [`JointWrench`] means it: the load's force and torque (base-frame
+/// components, about the top-plate centre) turned by the plate's rotation
+/// Rᵀ; the axial force and the two bending torques of that.
 pub fn joint_wrench(stamp: Stamp, truth: &JointTruth) -> JointWrench {
+    let r = &truth.rotation;
+    let w = &truth.wrench;
+    // (Rᵀ v)_i = Σ_k R_ki v_k, with force (0, 0, F_z) and torque (T_x, T_y, 0).
     JointWrench {
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,
-        force_z_n: truth.wrench.force_z_n,
-        torque_x_nm: truth.wrench.torque_x_nm,
-        torque_y_nm: truth.wrench.torque_y_nm,
+        force_z_n: r[2][2] * w.force_z_n,
+        torque_x_nm: r[0][0] * w.torque_x_nm + r[1][0] * w.torque_y_nm,
+        torque_y_nm: r[0][1] * w.torque_x_nm + r[1][1] * w.torque_y_nm,
     }
 }
 
