@@ -91,6 +91,9 @@ pub struct Accuracy {
     joint_length_sum: f64,
     /// Manipulator tip position error [m].
     pub chain_tip: ErrorSeries,
+    /// Position error of each joint's top plate in the chain base frame
+    /// (`ChainPose.joints[i]`, every joint of every chain pose) [m].
+    pub chain_joints: ErrorSeries,
     /// Fingertip position error [m] (finger frame).
     pub finger_tip: ErrorSeries,
     pub force_z: ErrorSeries,
@@ -164,8 +167,16 @@ impl Accuracy {
                 }
             }
             (AnyMessage::ChainPose(e), AnyMessage::ChainPose(t)) => {
+                if e.joints.len() != t.joints.len() {
+                    self.unmatched += 1;
+                    return;
+                }
                 let d = distance(&e.tip.position_m, &t.tip.position_m);
                 self.chain_tip.add(d, 0.0);
+                for (ej, tj) in e.joints.iter().zip(&t.joints) {
+                    let d = distance(&ej.position_m, &tj.position_m);
+                    self.chain_joints.add(d, 0.0);
+                }
             }
             (AnyMessage::FingerShape(e), AnyMessage::FingerShape(t)) => {
                 self.finger_tip.add(distance(&e.tip_m, &t.tip_m), 0.0);
@@ -262,6 +273,45 @@ mod tests {
         );
         acc.add_estimate("j1", FusedKind::Pose, &pose(0, 0.0, Quality::Degraded));
         assert_eq!((acc.unmatched, acc.not_ok, acc.position.count), (1, 1, 0));
+    }
+
+    fn chain(t: u64, joints: &[[f64; 3]], tip: [f64; 3]) -> AnyMessage {
+        use softmesh_schema::{ChainPose, JointFrame};
+        let frame = |p: [f64; 3]| JointFrame {
+            position_m: p,
+            ..JointFrame::IDENTITY
+        };
+        AnyMessage::ChainPose(ChainPose {
+            stamp: Stamp {
+                source: SourceId::new("s").unwrap(),
+                timestamp_ns: t,
+                sequence: 0,
+            },
+            inputs: vec![],
+            quality: Quality::Ok,
+            joints: joints.iter().copied().map(frame).collect(),
+            tip: frame(tip),
+        })
+    }
+
+    #[test]
+    fn chain_poses_score_the_tip_and_each_joints_top_plate_separately() {
+        let mut acc = Accuracy::default();
+        let truth = chain(0, &[[0.0, 0.0, 0.05], [0.0, 0.0, 0.11]], [0.0, 0.0, 0.12]);
+        acc.add_truth("arm", FusedKind::Chain, truth);
+        let estimate = chain(
+            0,
+            &[[0.003, 0.0, 0.05], [0.0, 0.004, 0.11]],
+            [0.0, 0.0, 0.12],
+        );
+        acc.add_estimate("arm", FusedKind::Chain, &estimate);
+        assert_eq!(acc.chain_tip.rmse(), Some(0.0));
+        assert_eq!(acc.chain_joints.count, 2);
+        let rms = ((0.003f64.powi(2) + 0.004f64.powi(2)) / 2.0).sqrt();
+        assert!((acc.chain_joints.rmse().unwrap() - rms).abs() < 1e-15);
+        // A chain of another length is not compared joint by joint.
+        acc.add_estimate("arm", FusedKind::Chain, &chain(0, &[[0.0; 3]], [0.0; 3]));
+        assert_eq!((acc.unmatched, acc.chain_joints.count), (1, 2));
     }
 
     #[test]

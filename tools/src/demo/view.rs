@@ -194,6 +194,7 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
             "position_rmse_percent_of_length": accuracy.position_percent_of_length(),
             "position_samples": accuracy.position.count,
             "chain_tip_rmse_mm": accuracy.chain_tip.rmse().map(|r| r * 1e3),
+            "chain_joint_rmse_mm": accuracy.chain_joints.rmse().map(|r| r * 1e3),
             "fingertip_rmse_mm": accuracy.finger_tip.rmse().map(|r| r * 1e3),
             "force_z_nrmse": accuracy.force_z.nrmse(),
             "force_z_rmse_n": accuracy.force_z.rmse(),
@@ -236,6 +237,11 @@ pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, jso
         "  manipulator tip RMSE    {}  ({} estimates)",
         fmt_mm(&accuracy.chain_tip),
         accuracy.chain_tip.count
+    );
+    println!(
+        "  chain top plates RMSE   {}  ({} joint frames)",
+        fmt_mm(&accuracy.chain_joints),
+        accuracy.chain_joints.count
     );
     println!(
         "  fingertip RMSE          {}  ({} estimates)",

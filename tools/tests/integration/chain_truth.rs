@@ -13,7 +13,9 @@ use softmesh_fusion::engine_config::parse_engine_config;
 use softmesh_fusion::model::joint::{configuration_from_chords, joint_pose};
 use softmesh_fusion::model::{chain_pose, ChainGeometry, ModelCalibration};
 use softmesh_fusion::{FusedMessage, FusionEngine};
-use softmesh_schema::{ActuatorSample, ChainPose, JointFrame, SampleStatus, SourceId, Stamp};
+use softmesh_schema::{
+    ActuatorSample, ChainPose, JointFrame, JointPose, SampleStatus, SourceId, Stamp,
+};
 
 /// Position agreement [m].
 const POSITION_TOLERANCE_M: f64 = 1e-6;
@@ -139,7 +141,7 @@ fn the_chain_model_on_ideal_chords_gives_the_simulators_true_joint_frames_and_ti
 }
 
 #[test]
-fn the_engine_on_the_ideal_simulators_chords_publishes_its_true_chain_pose() {
+fn the_engine_on_the_ideal_simulators_chords_publishes_its_true_joint_and_chain_poses() {
     let scenario = ideal_manipulator();
     let calibration = calibration(&scenario);
     let devices: Vec<&str> = scenario.joints.iter().map(|j| j.device.as_str()).collect();
@@ -184,6 +186,34 @@ fn the_engine_on_the_ideal_simulators_chords_publishes_its_true_chain_pose() {
         let truth = truth::chain_pose(stamp("sim", t_ns, 0), sample);
         // The chords travel as f32 (≈ 4 nm at 50 mm): well inside 1 µm.
         assert_same_chain(&format!("t = {} s", TIMES_S[k]), estimate, &truth);
+        // Each joint's own pose is its true top plate in its base frame.
+        for (device, joint) in devices.iter().zip(&sample.joints) {
+            let poses: Vec<&JointPose> = out
+                .iter()
+                .filter(|o| o.device == *device)
+                .filter_map(|o| match &o.message {
+                    FusedMessage::Pose(p) => Some(p),
+                    _ => None,
+                })
+                .collect();
+            let [pose] = poses.as_slice() else {
+                panic!("{device}: one pose per set, got {poses:?}");
+            };
+            let truth = truth::joint_pose(stamp("sim", t_ns, 0), &joint.truth);
+            assert_same_frame(
+                &format!("t = {} s: {device} JointPose", TIMES_S[k]),
+                &JointFrame {
+                    position_m: pose.position_m,
+                    rotation: pose.rotation,
+                },
+                &JointFrame {
+                    position_m: truth.position_m,
+                    rotation: truth.rotation,
+                },
+            );
+            assert!((pose.length_m - truth.length_m).abs() <= POSITION_TOLERANCE_M);
+            assert!((pose.bend_rad - truth.bend_rad).abs() <= ROTATION_TOLERANCE);
+        }
         checked += 1;
     }
     assert_eq!(checked, TIMES_S.len());
