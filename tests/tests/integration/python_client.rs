@@ -267,6 +267,13 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
             AnyMessage::ChainPose(w) => {
                 let e = distance(&w.tip.position_m, &m["tip"]["position_m"]);
                 assert!(e < CHAIN_TIP_M, "{key}: tip off by {e} m");
+                // Each joint's top plate, the same point in truth and estimate.
+                let joints = m["joints"].as_array().unwrap();
+                assert_eq!(joints.len(), w.joints.len(), "{key}");
+                for (i, (truth, estimate)) in w.joints.iter().zip(joints).enumerate() {
+                    let e = distance(&truth.position_m, &estimate["position_m"]);
+                    assert!(e < CHAIN_TIP_M, "{key}: joints[{i}] off by {e} m");
+                }
             }
             AnyMessage::FingerShape(w) if kind.as_str() == "shape" => {
                 let e = distance(&w.tip_m, &m["tip_m"]);
