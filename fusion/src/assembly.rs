@@ -2,26 +2,31 @@
 //! one joint's actuator samples into complete sets.
 //!
 //! A sample may arrive twice (over Zenoh and over iceoryx2); it is used
-//! once. A joint set is fused once, from one fresh sample per actuator whose
-//! timestamps lie within the skew limit, and is never assembled from samples
-//! older than those of the previous set.
+//! once. A joint set is fused once, one reading per actuator, and is never
+//! assembled from samples older than those of the previous set.
 //!
 //! The skew limit is, unless configured, half the streams' measured sample
 //! period ([`SkewLimit::HalfPeriod`]): a set's readings then all lie within
-//! half a period of its instant (its newest stamp), so samples of two
-//! different cycles of synchronous boards can never form one set, whatever
-//! was lost, reordered or delayed before.
+//! half a period of its instant, so samples of two different cycles of
+//! synchronous boards can never form one set, whatever was lost, reordered
+//! or delayed before. Free-running boards (each with its own sampling phase)
+//! have their readings brought to the set's instant by interpolation between
+//! the two samples bracketing it: see [`ActuatorAligner`] (module
+//! `aligner`) for both rules, the inputs a set names, the latency and the
+//! accounting of every sample.
 
 use std::collections::VecDeque;
 
 use softmesh_schema::SourceId;
 
+pub use crate::aligner::{
+    ActuatorAligner, AlignCounts, AlignedSet, Pending, Reading, ALIGN_DEPTH, MAX_BRACKET_PERIODS,
+};
+
 /// Sequences remembered behind the newest one, per source.
 pub const SEQUENCE_WINDOW: u64 = 64;
 /// Sources remembered per stream (a stream normally has exactly one).
 pub const SOURCES_PER_STREAM: usize = 4;
-/// Unused samples kept per actuator while waiting for a set to align.
-pub const ALIGN_DEPTH: usize = 32;
 /// Sample intervals remembered per stream to measure its period.
 pub const PERIOD_WINDOW: usize = 15;
 /// Skew limit before any stream's period is measured [ns]: half the
@@ -33,9 +38,9 @@ pub const UNMEASURED_SKEW_NS: u64 = 5_000_000;
 pub enum SkewLimit {
     /// A configured spread [ns].
     Fixed(u64),
-    /// Half the measured sample period (the median of each stream's last
-    /// [`PERIOD_WINDOW`] intervals, the shortest stream's), or
-    /// [`UNMEASURED_SKEW_NS`] until one is measured.
+    /// Half the measured sample period (the shortest of the streams',
+    /// [`PeriodEstimate`]), or [`UNMEASURED_SKEW_NS`] while any stream's is
+    /// not measured yet.
     HalfPeriod,
 }
 
@@ -46,45 +51,58 @@ impl SkewLimit {
             SkewLimit::Fixed(ns) => ns,
             SkewLimit::HalfPeriod => periods
                 .iter()
-                .filter_map(PeriodEstimate::period_ns)
+                .map(|p| p.period_ns().map_or(UNMEASURED_SKEW_NS, |p| p / 2))
                 .min()
-                .map_or(UNMEASURED_SKEW_NS, |p| p / 2),
+                .unwrap_or(UNMEASURED_SKEW_NS),
         }
     }
 }
 
-/// The sample period of one stream: the median of its last intervals, so
-/// that a lost sample (a double interval) or a burst of reordered ones
-/// does not move it.
+/// The sample period of one stream, from the newest [`PERIOD_WINDOW`] + 1
+/// distinct stamps it delivered, in stamp order whatever their arrival
+/// order: the lower quartile of the intervals between consecutive ones.
+/// A late sample fills its gap instead of counting as a step; lost samples
+/// (double intervals) move the estimate only once they are most of the
+/// window's intervals, and a few stray short ones not at all. Where it errs
+/// it errs short, which narrows the skew limit and refuses sets rather than
+/// mixing cycles.
 #[derive(Debug, Clone, Default)]
 pub struct PeriodEstimate {
-    last_ns: Option<u64>,
-    intervals: VecDeque<u64>,
+    /// Ascending, distinct.
+    stamps: VecDeque<u64>,
 }
 
 impl PeriodEstimate {
-    /// Notes a sample stamped `timestamp_ns` (in any order: only forward
-    /// steps count as intervals).
+    /// Notes a sample stamped `timestamp_ns` (in any order).
     pub fn observe(&mut self, timestamp_ns: u64) {
-        if let Some(last) = self.last_ns {
-            if timestamp_ns > last {
-                if self.intervals.len() == PERIOD_WINDOW {
-                    self.intervals.pop_front();
-                }
-                self.intervals.push_back(timestamp_ns - last);
-            }
+        let mut at = self.stamps.partition_point(|&s| s < timestamp_ns);
+        if self.stamps.get(at) == Some(&timestamp_ns) {
+            return;
         }
-        self.last_ns = Some(self.last_ns.map_or(timestamp_ns, |l| l.max(timestamp_ns)));
+        if self.stamps.len() == PERIOD_WINDOW + 1 {
+            if at == 0 {
+                // Older than the whole window.
+                return;
+            }
+            self.stamps.pop_front();
+            at -= 1;
+        }
+        self.stamps.insert(at, timestamp_ns);
     }
 
-    /// The median interval, once three are known.
+    /// The lower-quartile interval, once three are known.
     pub fn period_ns(&self) -> Option<u64> {
-        if self.intervals.len() < 3 {
+        if self.stamps.len() < 4 {
             return None;
         }
-        let mut sorted: Vec<u64> = self.intervals.iter().copied().collect();
-        sorted.sort_unstable();
-        Some(sorted[sorted.len() / 2])
+        let mut intervals: Vec<u64> = self
+            .stamps
+            .iter()
+            .zip(self.stamps.iter().skip(1))
+            .map(|(a, b)| b - a)
+            .collect();
+        intervals.sort_unstable();
+        Some(intervals[intervals.len() / 4])
     }
 }
 
@@ -193,110 +211,6 @@ impl StreamDedup {
     }
 }
 
-/// One accepted sample waiting to be fused.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Pending<T> {
-    pub timestamp_ns: u64,
-    pub sample: T,
-}
-
-/// Aligns the samples of one joint's actuators into complete sets.
-#[derive(Debug, Clone)]
-pub struct ActuatorAligner<T> {
-    /// Unused samples per actuator, oldest first.
-    queues: Vec<VecDeque<Pending<T>>>,
-    /// Sample period of each actuator's stream.
-    periods: Vec<PeriodEstimate>,
-    skew: SkewLimit,
-    /// Newest timestamp of the last set handed out.
-    last_set_ns: Option<u64>,
-}
-
-impl<T: Clone> ActuatorAligner<T> {
-    /// An aligner for `actuators` streams and the given skew limit.
-    pub fn new(actuators: usize, skew: SkewLimit) -> Self {
-        Self {
-            queues: vec![VecDeque::new(); actuators],
-            periods: vec![PeriodEstimate::default(); actuators],
-            skew,
-            last_set_ns: None,
-        }
-    }
-
-    /// The skew limit in force [ns].
-    pub fn max_skew_ns(&self) -> u64 {
-        self.skew.in_force_ns(&self.periods)
-    }
-
-    /// Newest timestamp of the last complete set, if any.
-    pub fn last_set_ns(&self) -> Option<u64> {
-        self.last_set_ns
-    }
-
-    /// Adds a sample of actuator `index`; returns the complete set (one
-    /// sample per actuator, in actuator order) when this sample completes an
-    /// aligned one.
-    pub fn push(&mut self, index: usize, timestamp_ns: u64, sample: T) -> Option<Vec<Pending<T>>> {
-        self.periods.get_mut(index)?.observe(timestamp_ns);
-        let queue = self.queues.get_mut(index)?;
-        if self.last_set_ns.is_some_and(|last| timestamp_ns <= last) {
-            // Never fuse a sample older than the set already fused.
-            return None;
-        }
-        if queue.len() == ALIGN_DEPTH {
-            queue.pop_front();
-        }
-        let at = queue.partition_point(|p| p.timestamp_ns <= timestamp_ns);
-        queue.insert(
-            at,
-            Pending {
-                timestamp_ns,
-                sample,
-            },
-        );
-        self.take_set_around(timestamp_ns)
-    }
-
-    /// Picks, per actuator, the unused sample nearest to `anchor_ns`; hands
-    /// out the set if it lies within the skew limit.
-    fn take_set_around(&mut self, anchor_ns: u64) -> Option<Vec<Pending<T>>> {
-        let picks: Vec<usize> = self
-            .queues
-            .iter()
-            .map(|q| nearest(q, anchor_ns))
-            .collect::<Option<_>>()?;
-        let stamps = picks
-            .iter()
-            .zip(&self.queues)
-            .map(|(&i, q)| q[i].timestamp_ns);
-        let (oldest, newest) = stamps.fold((u64::MAX, 0), |(lo, hi), t| (lo.min(t), hi.max(t)));
-        if newest - oldest > self.max_skew_ns() {
-            return None;
-        }
-        let set = picks
-            .iter()
-            .zip(&mut self.queues)
-            .map(|(&i, q)| {
-                let taken = q[i].clone();
-                q.drain(..=i);
-                taken
-            })
-            .collect();
-        // Samples not newer than this set can never join a later one.
-        for q in &mut self.queues {
-            while q.front().is_some_and(|p| p.timestamp_ns <= newest) {
-                q.pop_front();
-            }
-        }
-        self.last_set_ns = Some(newest);
-        Some(set)
-    }
-}
-
-fn nearest<T>(queue: &VecDeque<Pending<T>>, anchor_ns: u64) -> Option<usize> {
-    (0..queue.len()).min_by_key(|&i| queue[i].timestamp_ns.abs_diff(anchor_ns))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -356,26 +270,6 @@ mod tests {
     }
 
     #[test]
-    fn aligner_completes_a_set_on_the_last_actuator() {
-        let mut a = ActuatorAligner::new(3, SkewLimit::Fixed(20));
-        assert!(a.push(0, 100, 'a').is_none());
-        assert!(a.push(1, 105, 'b').is_none());
-        let set = a.push(2, 110, 'c').unwrap();
-        assert_eq!(set.iter().map(|p| p.sample).collect::<String>(), "abc");
-        assert_eq!(a.last_set_ns(), Some(110));
-        assert!(a.push(0, 90, 'x').is_none(), "older than the fused set");
-    }
-
-    #[test]
-    fn aligner_never_fuses_beyond_skew() {
-        let mut a = ActuatorAligner::new(2, SkewLimit::Fixed(20));
-        a.push(0, 100, 0);
-        assert!(a.push(1, 150, 1).is_none());
-        // A late stream catches up with a sample near the other's.
-        assert!(a.push(0, 149, 2).is_some());
-    }
-
-    #[test]
     fn the_period_is_the_median_interval_whatever_was_lost_or_reordered() {
         let mut p = PeriodEstimate::default();
         assert_eq!(p.period_ns(), None);
@@ -386,43 +280,36 @@ mod tests {
     }
 
     #[test]
-    fn half_period_skew_never_mixes_cycles_after_a_lost_sample() {
-        // Synchronous boards at 10 ms; a4's cycle-5 sample is lost and a3's
-        // cycle-6 sample arrives after a4's.
-        let mut a = ActuatorAligner::new(4, SkewLimit::HalfPeriod);
-        let mut sets = Vec::new();
-        for cycle in 0..10u64 {
-            let t = cycle * 10_000_000;
-            let order: &[usize] = if cycle == 6 {
-                &[0, 1, 3, 2]
-            } else {
-                &[0, 1, 2, 3]
-            };
-            for &i in order {
-                if cycle == 5 && i == 3 {
-                    continue;
-                }
-                if let Some(set) = a.push(i, t, cycle) {
-                    sets.push(set.iter().map(|p| p.sample).collect::<Vec<_>>());
-                }
-            }
+    fn late_samples_fill_their_gaps_in_the_period() {
+        // Every other sample of a 10 ms stream arrives half a second late:
+        // in arrival order only 20 ms steps, in stamp order 10 ms ones.
+        let mut p = PeriodEstimate::default();
+        for t in [0, 20, 40, 60, 10, 80, 30, 100, 50, 70] {
+            p.observe(t);
         }
-        assert_eq!(a.max_skew_ns(), 5_000_000);
-        for set in &sets {
-            assert!(set.iter().all(|&c| c == set[0]), "mixed cycles: {sets:?}");
+        assert_eq!(p.period_ns(), Some(10));
+        let mut lost = PeriodEstimate::default();
+        for t in [0, 20, 40, 60, 80] {
+            lost.observe(t);
         }
-        let cycles: Vec<u64> = sets.iter().map(|s| s[0]).collect();
-        assert_eq!(cycles, [0, 1, 2, 3, 4, 6, 7, 8, 9]);
+        assert_eq!(
+            lost.period_ns(),
+            Some(20),
+            "nothing to tell it from a 20 ms stream"
+        );
     }
 
     #[test]
-    fn aligner_pairs_a_delayed_stream_with_matching_samples() {
-        let mut a = ActuatorAligner::new(2, SkewLimit::Fixed(5));
-        for t in [100, 110, 120, 130] {
-            assert!(a.push(0, t, t).is_none());
+    fn the_half_period_limit_waits_for_every_stream() {
+        let mut measured = PeriodEstimate::default();
+        for t in [0, 40, 80, 120] {
+            measured.observe(t * 1_000_000);
         }
-        let set = a.push(1, 111, 111).unwrap();
-        assert_eq!(set[0].sample, 110);
-        assert_eq!(a.push(1, 121, 121).unwrap()[0].sample, 120);
+        let unmeasured = PeriodEstimate::default();
+        assert_eq!(
+            SkewLimit::HalfPeriod.in_force_ns(&[measured.clone(), unmeasured]),
+            UNMEASURED_SKEW_NS
+        );
+        assert_eq!(SkewLimit::HalfPeriod.in_force_ns(&[measured]), 20_000_000);
     }
 }

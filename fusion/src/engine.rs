@@ -311,7 +311,7 @@ impl FusionEngine {
             f64::from(sample.pressure_pa),
             f64::from(sample.range_m),
         );
-        if let Some(set) = set {
+        for set in set {
             self.fuse_joint(joint, &set);
         }
         Ingest::Accepted

@@ -1,10 +1,15 @@
 //! One joint inside the engine: lag compensation of its pressures, alignment
 //! of its actuator samples, and the pose and wrench of each complete set
 //! (its ageing is the engine's, as for every device: [`crate::aging`]).
+//!
+//! A set of free-running boards is fused from each actuator's chord and
+//! lag-compensated pressure brought to the set's instant
+//! ([`crate::assembly::ActuatorAligner`]); its `inputs` then name both
+//! samples of every interpolated reading, older first, in actuator order.
 
 use softmesh_schema::{InputRef, JointPose, JointWrench, Quality, Stamp};
 
-use crate::assembly::{ActuatorAligner, Pending};
+use crate::assembly::{ActuatorAligner, AlignCounts, AlignedSet, Pending, Reading};
 use crate::engine_config::{JointDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
 use crate::model::joint::{
@@ -16,7 +21,11 @@ use crate::model::{ModelCalibration, ModelError};
 /// One actuator reading ready for fusion.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ActuatorInput {
+    /// The sample read; for a reading brought to a set's instant, the
+    /// sample before that instant.
     pub input: InputRef,
+    /// For a reading brought to a set's instant: the sample after it.
+    pub after: Option<InputRef>,
     /// Laser chord l_m = range + offset [m] (the edge applies the offset).
     pub chord_m: f64,
     /// Lag-compensated pressure [Pa].
@@ -78,22 +87,38 @@ impl JointChannel {
         }
     }
 
-    /// Takes a good sample of actuator `index`; returns the set it completes.
+    /// Takes a good sample of actuator `index`; returns the sets it
+    /// completes (usually none or one), in time order, each with one reading
+    /// per actuator stamped at its time or at the set's instant.
     pub fn accept(
         &mut self,
         index: usize,
         input: InputRef,
         pressure_pa: f64,
         chord_m: f64,
-    ) -> Option<Vec<Pending<ActuatorInput>>> {
+    ) -> Vec<Vec<Pending<ActuatorInput>>> {
         let t = input.timestamp_ns;
         let pressure_pa = self.compensators[index].update(t, pressure_pa);
         let reading = ActuatorInput {
             input,
+            after: None,
             chord_m,
             pressure_pa,
         };
-        self.aligner.push(index, t, reading)
+        let sets = self.aligner.push(index, t, reading);
+        sets.into_iter().map(readings_at_instant).collect()
+    }
+
+    /// What became of actuator `index`'s samples in the alignment.
+    #[cfg_attr(not(test), allow(dead_code))] // not yet in the engine's statistics
+    pub fn align_counts(&self, index: usize) -> Option<AlignCounts> {
+        self.aligner.counts(index)
+    }
+
+    /// Samples of actuator `index` waiting for a set.
+    #[cfg_attr(not(test), allow(dead_code))] // not yet in the engine's statistics
+    pub fn pending(&self, index: usize) -> Option<usize> {
+        self.aligner.pending(index)
     }
 
     /// Pose and wrench of a complete set, stamped at its newest timestamp.
@@ -115,7 +140,11 @@ impl JointChannel {
             pressures[i] = p.sample.pressure_pa;
         }
         let (chords, pressures) = (&chords[..n], &pressures[..n]);
-        let inputs: Vec<InputRef> = set.iter().map(|p| p.sample.input.clone()).collect();
+        let inputs: Vec<InputRef> = set
+            .iter()
+            .flat_map(|p| std::iter::once(&p.sample.input).chain(&p.sample.after))
+            .cloned()
+            .collect();
         let (config, arcs) = configuration_from_chords(chords, &calibration.joint)?;
         let quality = if !within_workspace(&config, &calibration.actuator, &calibration.workspace) {
             Quality::Invalid
@@ -143,3 +172,34 @@ impl JointChannel {
         Ok(JointUpdate { pose, wrench })
     }
 }
+
+/// The readings of a set, each at its sample's time or, interpolated, at
+/// the set's instant.
+fn readings_at_instant(set: AlignedSet<ActuatorInput>) -> Vec<Pending<ActuatorInput>> {
+    let instant_ns = set.instant_ns;
+    set.readings
+        .into_iter()
+        .map(|reading| {
+            let w = reading.after_weight(instant_ns);
+            match reading {
+                Reading::Sampled(p) => p,
+                Reading::Interpolated { before, after } => {
+                    let (b, a) = (before.sample, after.sample);
+                    Pending {
+                        timestamp_ns: instant_ns,
+                        sample: ActuatorInput {
+                            chord_m: b.chord_m + w * (a.chord_m - b.chord_m),
+                            pressure_pa: b.pressure_pa + w * (a.pressure_pa - b.pressure_pa),
+                            input: b.input,
+                            after: Some(a.input),
+                        },
+                    }
+                }
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+#[path = "joint_channel_tests.rs"]
+mod tests;

@@ -15,6 +15,7 @@
 //!   KNN shape classifier and Wilson interval, time-indexed history).
 
 mod aging;
+mod aligner;
 pub mod assembly;
 pub mod calibration_file;
 mod chain_channel;

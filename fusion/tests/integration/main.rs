@@ -1,4 +1,5 @@
 //! The crate's integration tests, one test binary (one link) for all of them.
+mod aligner_properties;
 mod calibration_file;
 mod engine_chain;
 mod engine_classify;
