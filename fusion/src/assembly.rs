@@ -270,7 +270,7 @@ mod tests {
     }
 
     #[test]
-    fn the_period_is_the_median_interval_whatever_was_lost_or_reordered() {
+    fn the_period_is_the_lower_quartile_interval_whatever_was_lost_or_reordered() {
         let mut p = PeriodEstimate::default();
         assert_eq!(p.period_ns(), None);
         for t in [0, 10, 20, 40, 50, 45, 60, 70, 100, 110] {

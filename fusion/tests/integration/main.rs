@@ -4,6 +4,7 @@ mod calibration_file;
 mod engine_chain;
 mod engine_classify;
 mod engine_finger;
+mod engine_free_running;
 mod engine_history;
 mod engine_joint;
 mod engine_lag;

@@ -18,7 +18,11 @@ use crate::validate::{
 pub struct JointPose {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
-    /// Samples the estimate came from (≤ 64).
+    /// Samples the estimate came from (≤ 64), in actuator order: one per
+    /// actuator whose sample was used as it is (all within half a sample
+    /// period of `stamp`), or two, older first, for a reading interpolated
+    /// to `stamp` (free-running boards: the consecutive samples before and
+    /// after it).
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
@@ -74,7 +78,7 @@ impl Validate for JointPose {
 pub struct JointWrench {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
-    /// Samples the estimate came from (≤ 64).
+    /// Samples the estimate came from (≤ 64), as in [`JointPose::inputs`].
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
