@@ -27,7 +27,9 @@
 //! Latency: a picked set is complete when its newest sample arrives. An
 //! interpolated set also waits for each actuator's first sample after the
 //! instant, i.e. up to one sample period (10 ms at 100 Hz) beyond the
-//! instant, plus that sample's transport delay.
+//! instant, plus that sample's transport delay. (A reference whose board
+//! samples last in the cycle would wait least; the first actuator is taken
+//! so that the rule does not depend on the boards' phases.)
 //!
 //! Set instants strictly increase. A sample stamped at or before the last
 //! set's instant is late and never used; per actuator, a set never uses a

@@ -121,7 +121,8 @@ impl JointChannel {
         self.aligner.pending(index)
     }
 
-    /// Pose and wrench of a complete set, stamped at its newest timestamp.
+    /// Pose and wrench of a complete set, stamped at its instant (the newest
+    /// of its readings' times).
     /// `faulted`: some stream of the joint currently has status bits.
     pub fn fuse(
         &mut self,
