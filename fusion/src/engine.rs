@@ -409,7 +409,7 @@ impl FusionEngine {
             f64::from(sample.pressure_pa),
             f64::from(sample.range_m),
         );
-        if let Some(set) = set {
+        for set in set {
             self.fuse_joint(joint, &set);
         }
         Ingest::Accepted
@@ -668,10 +668,31 @@ impl FusionEngine {
             inputs: self.inputs,
             unknown_stream: self.unknown_stream,
             outputs: self.outputs,
-            streams: self.streams.iter().map(|(_, s)| s.stats.clone()).collect(),
+            streams: self
+                .streams
+                .iter()
+                .map(|(route, s)| self.stream_stats(*route, s))
+                .collect(),
             fused: self.emitter.counts.clone(),
             stale_devices: self.stale_devices.clone(),
         }
+    }
+
+    /// A stream's counters, with what its joint's aligner made of them.
+    fn stream_stats(&self, route: Route, state: &StreamState) -> crate::stats::StreamStats {
+        let mut stats = state.stats.clone();
+        if let Route::Actuator { joint, index } = route {
+            let channel = &self.joints[joint];
+            if let Some(counts) = channel.align_counts(index) {
+                stats.fused = counts.fused;
+                stats.superseded = counts.superseded;
+                stats.behind_set = counts.late;
+            }
+            stats.pending = channel.pending(index).unwrap_or(0) as u64;
+        } else {
+            stats.fused = stats.good;
+        }
+        stats
     }
 
     /// The newest fused message of (device, kind).

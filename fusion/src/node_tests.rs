@@ -422,3 +422,60 @@ fn a_silent_serial_board_turns_its_fingers_and_grasp_degraded() {
         assert_eq!(age, 400 * MS, "{}", answer.key);
     }
 }
+
+#[test]
+fn every_sample_lands_in_exactly_one_counter() {
+    let mut node = engine();
+    let mut sent = [0u64; 4];
+    let mut send_one = |node: &mut FusionNode, i: usize, sample: &ActuatorSample, rx: u64| {
+        let key = keys::raw("lab", "j1", format!("a{}", i + 1)).unwrap();
+        send(node, &key, &codec::encode(sample).unwrap(), rx - 2 * MS).unwrap();
+        sent[i] += 1;
+    };
+    for k in 0..200u64 {
+        let t = T0 + k * 10 * MS;
+        for i in 0..4 {
+            let s = sample(i, t, k + 1);
+            match (k * 7 + i as u64) % 23 {
+                0 => continue,                                                         // lost
+                1 => send_one(&mut node, i, &s, t + 2 * MS), // repeated below
+                2 => send_one(&mut node, i, &sample(i, t + 3_600_000 * MS, k + 1), t), // ahead
+                3 => send_one(&mut node, i, &sample(i, t - 3_600_000 * MS, k + 1), t), // late
+                4 => {
+                    let mut bad = s.clone();
+                    bad.status = SampleStatus::INVALID_RANGE;
+                    send_one(&mut node, i, &bad, t + 2 * MS);
+                    continue;
+                }
+                _ => {}
+            }
+            send_one(&mut node, i, &s, t + 2 * MS);
+        }
+        node.handle_timeout(t + 3 * MS);
+        while node.poll_transmit().is_some() {}
+    }
+    let stats = node.engine().stats();
+    for (i, s) in stats.streams.iter().enumerate() {
+        let refused = s.bad + s.duplicates + s.out_of_order + s.late + s.ahead;
+        assert_eq!(
+            s.good + refused,
+            sent[i],
+            "a{}: every sample counted once: {s:?}",
+            i + 1
+        );
+        assert_eq!(
+            s.good,
+            s.fused + s.superseded + s.behind_set + s.pending,
+            "a{}: every accepted sample fused, dropped by the aligner or waiting: {s:?}",
+            i + 1
+        );
+        assert!(
+            s.duplicates > 0 && s.ahead > 0 && s.late > 0 && s.bad > 0,
+            "{s:?}"
+        );
+        assert!(
+            s.superseded > 0,
+            "lost partners leave samples behind: {s:?}"
+        );
+    }
+}

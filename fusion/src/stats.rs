@@ -28,6 +28,18 @@ pub struct StreamStats {
     /// Stamped further beyond the source's progress than
     /// `max_stamp_lead`: refused, no clock moved.
     pub ahead: u64,
+    /// Of `good`, for an actuator stream: used in a fused set.
+    pub fused: u64,
+    /// Of `good`, for an actuator stream: dropped by the joint's aligner
+    /// unused (pushed out of its depth, or left behind a later set).
+    pub superseded: u64,
+    /// Of `good`, for an actuator stream: stamped at or before the joint's
+    /// last set on arrival, so never fused.
+    pub behind_set: u64,
+    /// Of `good`, for an actuator stream: waiting in the aligner now.
+    /// `good = fused + superseded + behind_set + pending` for an actuator
+    /// stream; a finger sample is fused as soon as it is good.
+    pub pending: u64,
     /// Times the source's sequence counter restarted (accepted).
     pub restarts: u64,
     /// Timestamp of the newest good sample.

@@ -88,6 +88,10 @@ impl ServiceHealth {
         let out_of_order = stats.streams.iter().map(|s| s.out_of_order).sum();
         streams.push(self.entry("drop.duplicate".into(), 0, duplicates, dt_s));
         streams.push(self.entry("drop.out_of_order".into(), 0, out_of_order, dt_s));
+        let superseded = stats.streams.iter().map(|s| s.superseded).sum();
+        let behind_set = stats.streams.iter().map(|s| s.behind_set).sum();
+        streams.push(self.entry("drop.superseded".into(), 0, superseded, dt_s));
+        streams.push(self.entry("drop.behind_set".into(), 0, behind_set, dt_s));
         let late = stats.streams.iter().map(|s| s.late).sum();
         let ahead = stats.streams.iter().map(|s| s.ahead).sum();
         streams.push(self.entry("drop.late".into(), 0, late, dt_s));
