@@ -194,6 +194,15 @@ pub fn run(bin: &Path, args: &[&str]) -> Output {
         .unwrap_or_else(|e| panic!("cannot run {}: {e}", bin.display()))
 }
 
+/// Starts `softmesh-fusion --config <config>`, its log kept as "fusion".
+pub fn spawn_fusion(config: &Path) -> Proc {
+    Proc::spawn(
+        "fusion",
+        &bin("softmesh-fusion"),
+        &["--config".into(), config.display().to_string()],
+    )
+}
+
 /// A Zenoh session for the test itself (another process's view of the mesh).
 pub fn test_session(connect: &str) -> softmesh_transport::ZenohTransport {
     softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings::loopback(

@@ -10,7 +10,7 @@ use std::time::Duration;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, BusCycle, FusedKind, Health, JointPose};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport, ZenohTransport};
 
@@ -23,11 +23,7 @@ fn fusion(site: &str, port: u16, ingest: &str, ingest_wait: &str) -> Proc {
             endpoint(port)
         ),
     );
-    Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    )
+    spawn_fusion(&config)
 }
 
 /// The simulated joint j1, batched per bus, with `extra` arguments.

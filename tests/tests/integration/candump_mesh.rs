@@ -11,7 +11,8 @@ use serde_json::Value;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, ActuatorSample, FusedKind, JointPose};
 use softmesh_tests::{
-    bin, endpoint, free_port, python, run, temp_file, unique_site, wait_for_remote_subscriber, Proc,
+    bin, endpoint, free_port, python, run, spawn_fusion, temp_file, unique_site,
+    wait_for_remote_subscriber, Proc,
 };
 use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
 
@@ -175,11 +176,7 @@ fn a_replayed_joint_trace_gives_the_poses_of_softmesh_model_joint_chords() {
         .unwrap();
     let mut raw = observer.subscriber(&keys::raw_all(&site).unwrap()).unwrap();
     let config = temp_file("fusion.toml", &fusion_config(&site, &endpoint(port)));
-    let _fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
+    let _fusion = spawn_fusion(&config);
     // The edge replays once, at once: it starts only when fusion's raw
     // subscription has reached the router the edge publishes through (the
     // router hands it to the edge when the edge's session opens), not after

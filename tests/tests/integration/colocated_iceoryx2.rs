@@ -9,7 +9,7 @@ use std::time::Duration;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, FusedKind, Health, JointPose};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -33,11 +33,7 @@ fn ingests_over_iceoryx2(ingest_wait: &str) {
             endpoint(port)
         ),
     );
-    let fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
+    let fusion = spawn_fusion(&config);
     let observer = test_session(&endpoint(port));
     let mut poses = observer
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())

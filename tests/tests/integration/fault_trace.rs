@@ -20,7 +20,8 @@ use serde_json::Value;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, FusedKind, Health, JointPose, Quality};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, python, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, python, spawn_fusion, temp_file, test_session,
+    unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -79,11 +80,7 @@ fn replay_with_faults(speed: u32) {
     let site = unique_site("faulttrace");
     let port = free_port();
     let config = temp_file("fusion.toml", &fusion_config(&site, port));
-    let mut fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
+    let mut fusion = spawn_fusion(&config);
     assert!(
         fusion.wait_for_log("fusion running", Duration::from_secs(120)),
         "fusion did not start:\n{}",

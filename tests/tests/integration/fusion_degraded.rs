@@ -15,7 +15,7 @@ use softmesh_schema::codec;
 use softmesh_schema::{
     keys, ActuatorSample, FusedKind, JointPose, Quality, SampleStatus, SourceId, Stamp,
 };
-use softmesh_tests::{bin, endpoint, free_port, temp_file, test_session, unique_site, Proc};
+use softmesh_tests::{endpoint, free_port, spawn_fusion, temp_file, test_session, unique_site};
 use softmesh_transport::{now_ns, Publisher, Subscriber, Transport};
 
 fn fusion_config(site: &str, listen: &str) -> String {
@@ -98,11 +98,7 @@ fn silencing_one_actuator_degrades_its_joint_and_resuming_clears_it() {
     let site = unique_site("degraded");
     let port = free_port();
     let config = temp_file("fusion.toml", &fusion_config(&site, &endpoint(port)));
-    let _fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
+    let _fusion = spawn_fusion(&config);
     let zenoh = test_session(&endpoint(port));
     let mut poses = zenoh
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())

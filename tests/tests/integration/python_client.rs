@@ -10,7 +10,9 @@ use serde_json::Value;
 use softmesh_schema::codec::{decode_any, AnyMessage};
 use softmesh_schema::keys::{self, ParsedKey};
 use softmesh_schema::{KeyExpr, ResistanceSample};
-use softmesh_tests::{bin, endpoint, free_port, python, temp_file, unique_site, Proc};
+use softmesh_tests::{
+    bin, endpoint, free_port, python, spawn_fusion, temp_file, unique_site, Proc,
+};
 use softmesh_transport::{Subscriber, Transport};
 
 /// Documented accuracy bounds of one estimate (README, "Accuracy").
@@ -166,11 +168,7 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
         calibration_toml(&tared),
     )
     .unwrap();
-    let _fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
+    let _fusion = spawn_fusion(&config);
 
     let mut truth: BTreeMap<String, Vec<AnyMessage>> = BTreeMap::new();
     let collect_truth = |sub: &mut dyn FnMut() -> Option<softmesh_transport::Envelope>,

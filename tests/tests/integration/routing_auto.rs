@@ -10,7 +10,7 @@ use std::time::Duration;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, FusedKind, Health, JointPose};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -36,11 +36,7 @@ fn a_remote_agent_comes_over_zenoh_and_a_co_located_one_over_iceoryx2_by_default
             endpoint(port)
         ),
     );
-    let _fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), fusion_config.display().to_string()],
-    );
+    let _fusion = spawn_fusion(&fusion_config);
     let observer = test_session(&endpoint(port));
     let mut poses = observer
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use softmesh_schema::codec;
 use softmesh_schema::{keys, FusedKind, JointPose, Quality};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -53,11 +53,7 @@ fn an_edge_agent_killed_mid_run_comes_back_over_shared_memory_without_manual_cle
             endpoint(port)
         ),
     );
-    let fusion = Proc::spawn(
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
+    let fusion = spawn_fusion(&config);
     let observer = test_session(&endpoint(port));
     let mut poses = observer
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
