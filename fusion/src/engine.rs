@@ -493,16 +493,17 @@ impl FusionEngine {
         Ingest::Accepted
     }
 
-    fn joint_faulted(&self, joint: usize) -> bool {
+    /// Whether some stream of `joint` was faulted at `instant_ns`.
+    fn joint_faulted(&self, joint: usize, instant_ns: u64) -> bool {
         self.joint_streams[joint]
             .iter()
-            .any(|&s| self.streams[s].1.faulted)
+            .any(|&s| self.streams[s].1.faulted_at(instant_ns))
     }
 
     fn fuse_joint(&mut self, joint: usize, set: &[Pending<ActuatorInput>]) {
         let newest = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
         let stamp = self.emitter.stamp(newest);
-        let faulted = self.joint_faulted(joint);
+        let faulted = self.joint_faulted(joint, newest);
         let update = match self.joints[joint].fuse(set, &self.calibration, stamp, faulted) {
             Ok(update) => update,
             Err(_) => {

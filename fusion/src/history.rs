@@ -63,6 +63,10 @@ pub struct History {
     ring: PackedRing,
     /// Reused by [`History::record`] while packing.
     scratch: Vec<u8>,
+    /// The newest instant recorded again (a degraded repeat of the newest
+    /// output): what is believed now, while the entry keeps what was
+    /// fused then. Cleared by a newer entry.
+    restated: Option<FusedMessage>,
 }
 
 impl History {
@@ -78,6 +82,7 @@ impl History {
             entries: VecDeque::new(),
             ring: PackedRing::default(),
             scratch: Vec::new(),
+            restated: None,
         }
     }
 
@@ -104,14 +109,23 @@ impl History {
         if self.entries.back().is_none_or(|(newest, _)| *newest < t) {
             let kept = self.pack_onto_ring(message);
             self.entries.push_back((t, kept));
+            self.restated = None;
             self.trim();
             return;
         }
-        let kept = Kept::Whole(Box::new(message.clone()));
         let at = self.entries.partition_point(|(e, _)| *e < t);
-        match self.entries.get_mut(at) {
-            Some(entry) if entry.0 == t => entry.1 = kept,
-            _ => self.entries.insert(at, (t, kept)),
+        match self.entries.get(at) {
+            // An instant already held keeps what was fused then; a
+            // re-statement of the newest one is what is believed now.
+            Some(entry) if entry.0 == t => {
+                if at + 1 == self.entries.len() {
+                    self.restated = Some(message.clone());
+                }
+            }
+            _ => {
+                let kept = Kept::Whole(Box::new(message.clone()));
+                self.entries.insert(at, (t, kept));
+            }
         }
         self.trim();
     }
@@ -148,8 +162,12 @@ impl History {
         self.ring.release_before(first_kept);
     }
 
-    /// The newest message.
+    /// The newest message, as believed now (a degraded repeat of it, if
+    /// one was recorded).
     pub fn latest(&self) -> Option<FusedMessage> {
+        if let Some(restated) = &self.restated {
+            return Some(restated.clone());
+        }
         self.entries
             .len()
             .checked_sub(1)
@@ -176,9 +194,11 @@ impl History {
             })
     }
 
-    /// The message at `t_ns` and its age: interpolated between the two
-    /// entries around it (age: time since the older one), the newest with
-    /// its age after it, an error before the oldest.
+    /// The message at `t_ns` and its age: the entry at exactly `t_ns` (what
+    /// was fused then, even if since repeated as degraded), interpolated
+    /// between the two entries around it (age: time since the older one),
+    /// the newest as believed now with its age after it, an error before
+    /// the oldest.
     pub fn at(&self, t_ns: u64) -> Result<(FusedMessage, u64), HistoryError> {
         let (Some(oldest), Some(newest_ns)) = (
             self.entries.front().map(|(t, _)| *t),
@@ -197,15 +217,21 @@ impl History {
                 oldest_ns: oldest,
             });
         }
-        if t_ns >= newest_ns {
-            let (_, newest) = self.entry(self.entries.len() - 1)?;
+        // At an instant with several entries (a fresh output and the
+        // degraded repeats of it), the first: what was fused then.
+        let first_at = self.entries.partition_point(|(t, _)| *t < t_ns);
+        if self.entries.get(first_at).is_some_and(|(t, _)| *t == t_ns) {
+            return Ok((self.entry(first_at)?.1, 0));
+        }
+        if t_ns > newest_ns {
+            let newest = match self.latest() {
+                Some(message) => message,
+                None => self.entry(self.entries.len() - 1)?.1,
+            };
             return Ok((newest, t_ns - newest_ns));
         }
         let after = self.entries.partition_point(|(t, _)| *t <= t_ns);
         let (ta, a) = self.entry(after - 1)?;
-        if ta == t_ns {
-            return Ok((a, 0));
-        }
         let (tb, b) = self.entry(after)?;
         Ok((interpolate(&a, ta, &b, tb, t_ns), t_ns - ta))
     }

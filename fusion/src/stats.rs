@@ -97,6 +97,8 @@ pub(crate) struct StreamState {
     pub stats: StreamStats,
     /// The newest sample had status bits set.
     pub faulted: bool,
+    /// Stamp of the flagged sample that made the stream faulted.
+    pub faulted_at_ns: Option<u64>,
     /// The source of the newest sample that passed its clock's check.
     pub source: Option<SourceIndex>,
 }
@@ -111,6 +113,7 @@ impl StreamState {
                 ..StreamStats::default()
             },
             faulted: false,
+            faulted_at_ns: None,
             source: None,
         }
     }
@@ -147,6 +150,7 @@ impl StreamState {
         if !status.is_valid() {
             self.stats.bad += 1;
             self.faulted = true;
+            self.faulted_at_ns = Some(timestamp_ns);
             return Ingest::Invalid(format!("status flags {status}"));
         }
         if let Some(reason) = malformed {
@@ -157,6 +161,7 @@ impl StreamState {
             self.stats.bad += 1;
             self.stats.implausible += 1;
             self.faulted = true;
+            self.faulted_at_ns = Some(timestamp_ns);
             return Ingest::Invalid(reason);
         }
         Ingest::Accepted
@@ -166,11 +171,19 @@ impl StreamState {
     pub fn record_good(&mut self, timestamp_ns: u64) {
         self.stats.good += 1;
         self.faulted = false;
+        self.faulted_at_ns = None;
         self.stats.last_good_ns = Some(
             self.stats
                 .last_good_ns
                 .map_or(timestamp_ns, |t| t.max(timestamp_ns)),
         );
+    }
+
+    /// Whether the stream was faulted at `instant_ns`: its newest sample is
+    /// flagged and stamped no later (a flag on a later reading does not
+    /// taint a set of earlier ones).
+    pub fn faulted_at(&self, instant_ns: u64) -> bool {
+        self.faulted && self.faulted_at_ns.is_none_or(|t| t <= instant_ns)
     }
 
     /// Whether no good sample arrived within `stale_after_ns` of `now_ns`.

@@ -98,6 +98,10 @@ pub struct IngestRouter {
     shm: Option<Arc<IceoryxTransport>>,
     devices: Vec<DeviceStreams>,
     active: BTreeMap<String, ActiveRoute>,
+    /// Routes a device just left, still delivering until the next
+    /// reconcile, so that nothing published during a switch is lost (the
+    /// engine drops what comes twice as a duplicate).
+    retiring: BTreeMap<String, ActiveRoute>,
     tx: SyncSender<Inbound>,
     /// Zenoh samples dropped because the ingest queue was full.
     overflow: Arc<AtomicU64>,
@@ -151,6 +155,7 @@ impl IngestRouter {
             shm,
             devices,
             active: BTreeMap::new(),
+            retiring: BTreeMap::new(),
             tx,
             overflow: Arc::new(AtomicU64::new(0)),
             route_fallbacks: 0,
@@ -181,14 +186,16 @@ impl IngestRouter {
     pub fn reconcile(&mut self) -> Result<(), TransportError> {
         let tokens = self.agent_tokens();
         let local = co_located_devices(&tokens, &self.me);
+        self.retire_old_routes();
         for streams in self.devices.clone() {
             let wanted = device_route(self.mode, self.shm.is_some(), &streams.device, &local);
             if self.active.get(&streams.device).map(|a| a.wanted) == Some(wanted) {
                 continue;
             }
             if let Some(old) = self.active.remove(&streams.device) {
-                old.stop.store(true, Ordering::Relaxed);
-                write(&self.zenoh_devices).remove(&streams.device);
+                // Kept delivering until the next reconcile: the new route
+                // is subscribed before the old one stops.
+                self.retiring.insert(streams.device.clone(), old);
             }
             let stop = Arc::new(AtomicBool::new(false));
             let route = match self.subscribe(&streams, wanted, &stop) {
@@ -215,6 +222,26 @@ impl IngestRouter {
         }
         self.lay_out_zenoh()?;
         self.lay_out_bus(&tokens)
+    }
+
+    /// Stops the routes devices left at the last reconcile.
+    fn retire_old_routes(&mut self) {
+        for (device, old) in std::mem::take(&mut self.retiring) {
+            old.stop.store(true, Ordering::Relaxed);
+            let still_zenoh = self
+                .active
+                .get(&device)
+                .is_some_and(|a| a.route == Route::Zenoh);
+            if old.route == Route::Zenoh && !still_zenoh {
+                write(&self.zenoh_devices).remove(&device);
+            }
+        }
+    }
+
+    /// Whether `device` is switching routes: both deliver until the next
+    /// reconcile.
+    pub fn switching(&self, device: &str) -> bool {
+        self.retiring.contains_key(device)
     }
 
     /// Devices that fell back to Zenoh because their iceoryx2 subscription
@@ -434,6 +461,9 @@ impl IngestRouter {
     /// Stops every subscription thread.
     pub fn stop(&mut self) {
         self.polled.clear();
+        for retiring in self.retiring.values() {
+            retiring.stop.store(true, Ordering::Relaxed);
+        }
         for active in self.active.values() {
             active.stop.store(true, Ordering::Relaxed);
         }

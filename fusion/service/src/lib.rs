@@ -179,10 +179,12 @@ pub fn run(
     Ok(summary)
 }
 
-/// Tells the node which transport each device is taken from now.
+/// Tells the node which transport each device is taken from now (either,
+/// while it switches: the engine drops the copy that comes twice).
 fn apply_routes(node: &mut FusionNode, router: &IngestRouter) {
     for (device, route) in router.routes() {
-        node.set_route(&device, Some(route));
+        let via = (!router.switching(&device)).then_some(route);
+        node.set_route(&device, via);
     }
 }
 

@@ -180,3 +180,32 @@ fn the_engine_keeps_one_history_per_output() {
         Err(HistoryError::BeforeOldest { .. })
     ));
 }
+
+#[test]
+fn at_an_instant_repeated_as_degraded_the_answer_is_what_was_fused_then() {
+    let mut h = history();
+    for k in 0..3u64 {
+        h.record(&pose_at(
+            T0 + k * 10 * MS,
+            [k as f64; 3],
+            &Rotation3::identity(),
+            0.0,
+        ));
+    }
+    // The device went degraded: its last output and an earlier one are
+    // repeated, stamps unchanged.
+    for k in [1u64, 2] {
+        let mut repeat = pose_at(T0 + k * 10 * MS, [k as f64; 3], &Rotation3::identity(), 0.0);
+        repeat.set_quality(Quality::Degraded);
+        h.record(&repeat);
+    }
+    for k in [1u64, 2] {
+        let (m, age) = h.at(T0 + k * 10 * MS).unwrap();
+        assert_eq!((m.quality(), age), (Quality::Ok, 0), "at {k}");
+    }
+    assert_eq!(
+        h.latest().map(|m| m.quality()),
+        Some(Quality::Degraded),
+        "now: degraded"
+    );
+}

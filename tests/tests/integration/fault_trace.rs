@@ -116,12 +116,15 @@ fn replay_with_faults(speed: u32) {
         "edge replay failed:\n{}",
         edge.log()
     );
+    let published = samples_published(&edge.log());
     let on_the_wire = every_pose_names_one_reading_per_actuator_within_half_a_period(&mut poses);
-    let report = health_once_everything_is_in(&mut health, &trace);
-    assert_eq!(
-        report.stream("route.j1.iceoryx2").map(|s| s.good),
-        Some(1),
-        "the default route of a co-located joint: {report:#?}"
+    let report = health_once_everything_is_in(&mut health, &trace, published);
+    // Once the agent has exited its joint is routed back to Zenoh; the
+    // samples show which way they came while it ran.
+    let via_shm = report.stream("ingest.iceoryx2").map_or(0, |s| s.good);
+    assert!(
+        via_shm * 2 > published,
+        "the default route of a co-located joint is shared memory: {report:#?}"
     );
     let out = python(
         "check_fault_trace.py",
@@ -181,45 +184,86 @@ fn every_pose_names_one_reading_per_actuator_within_half_a_period(
     ok
 }
 
-/// The first health report that has taken in every sample the edge
-/// published (each frame of the log that decodes is one), checked to
-/// account for each: accepted or refused on its stream, or a named drop.
-fn health_once_everything_is_in(health: &mut impl Subscriber, trace: &Trace) -> Health {
-    let frames = trace.expected["frames_written"].as_u64().unwrap();
-    let repeats = trace.expected["faults"]["duplicate"].as_u64().unwrap();
-    // The edge drops a repeated board counter; every other frame is a sample.
-    let published = frames - repeats;
+/// How many samples the agent says it published (its last log line).
+fn samples_published(log: &str) -> u64 {
+    let line = log
+        .lines()
+        .rfind(|l| l.contains("agent stopped"))
+        .unwrap_or_else(|| panic!("the agent never said what it published:\n{log}"));
+    let count = line.split("samples=").nth(1).and_then(|rest| {
+        rest.split(|c: char| !c.is_ascii_digit())
+            .next()
+            .and_then(|n| n.parse().ok())
+    });
+    count.unwrap_or_else(|| panic!("no sample count in {line:?}"))
+}
+
+/// The first health report that has taken in every sample the agent
+/// published, checked to account for each exactly once: accepted or
+/// refused on its stream, or dropped for a named reason before reaching
+/// one; and every forged stamp refused.
+fn health_once_everything_is_in(
+    health: &mut impl Subscriber,
+    trace: &Trace,
+    published: u64,
+) -> Health {
     let mut last = None;
+    let total = |report: &Health, names: &[&str]| -> u64 {
+        names
+            .iter()
+            .filter_map(|n| report.stream(n))
+            .map(|s| s.good + s.bad)
+            .sum()
+    };
     let report = eventually(Duration::from_secs(60), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
-        let total = |prefix: &str| -> u64 {
-            report
-                .streams
-                .iter()
-                .filter(|s| s.name.starts_with(prefix))
-                .map(|s| s.good + s.bad)
-                .sum()
-        };
-        let streams = total("in.j1/");
-        let dropped = total("drop.other_route") + total("drop.ingest_full");
+        let received = total(&report, &["ingest.zenoh", "ingest.iceoryx2"]);
         last = Some(report.clone());
-        (streams + dropped >= published).then_some(report)
+        let copies = total(&report, &["drop.duplicate", "drop.other_route"]);
+        (received.saturating_sub(copies) >= published).then_some(report)
     });
-    let report = report.unwrap_or_else(|| panic!("not every sample came in: {last:#?}"));
-    let count = |name: &str| report.stream(name).map_or(0, |s| s.good + s.bad);
-    let streams: u64 = (1..=4).map(|a| count(&format!("in.j1/a{a}"))).sum();
-    let copies = count("drop.other_route");
+    let report = report
+        .unwrap_or_else(|| panic!("not all {published} published samples came in: {last:#?}"));
+    let received = total(&report, &["ingest.zenoh", "ingest.iceoryx2"]);
+    // While the joint switches from Zenoh to shared memory both deliver;
+    // the engine counts the second copy as a duplicate, or the node drops
+    // it as the other route's (the agent itself drops repeated board
+    // counters, so fusion sees no other duplicates).
+    let copies = total(&report, &["drop.duplicate", "drop.other_route"]);
     assert_eq!(
-        streams, published,
-        "each sample published ends once on its stream (other-route copies: {copies}): {report:#?}"
+        received - copies,
+        published,
+        "no sample lost between the processes: {report:#?}"
+    );
+    let on_streams = total(&report, &["in.j1/a1", "in.j1/a2", "in.j1/a3", "in.j1/a4"]);
+    let dropped = total(
+        &report,
+        &[
+            "ingest.undecodable",
+            "drop.unknown_stream",
+            "drop.other_route",
+            "drop.not_ours",
+        ],
+    );
+    assert_eq!(
+        on_streams + dropped,
+        received,
+        "each sample received ends once: on its stream, or a named drop: {report:#?}"
     );
     let faults = &trace.expected["faults"];
-    let forged = faults["future"].as_u64().unwrap() + faults["past"].as_u64().unwrap();
-    let refused_stamps = count("drop.ahead") + count("drop.late");
+    let count = |kind: &str| faults[kind].as_u64().unwrap();
+    let refused = |name: &str| report.stream(name).map_or(0, |s| s.bad);
+    assert_eq!(
+        refused("drop.ahead"),
+        count("future"),
+        "every far-future stamp refused, nothing else: {report:#?}"
+    );
     assert!(
-        refused_stamps >= forged,
-        "every forged stamp refused ({forged}): {report:#?}"
+        refused("drop.late") >= count("past")
+            && refused("drop.late") + refused("drop.behind_set")
+                >= count("past") + count("delayed"),
+        "every far-past stamp refused as late, every delayed sample never fused: {report:#?}"
     );
     report
 }
