@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use softmesh_transport::ZenohMode;
+use tracing::info;
 
 use crate::agent::{run_agent, AgentError, AgentSummary};
 use crate::can::candump::CandumpReplay;
@@ -106,6 +107,19 @@ pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
         None => (RawAgentConfig::default(), PathBuf::from(".")),
     };
     apply_overrides(&mut raw, &args);
+    // A replayed log takes the place of the config's live buses; their
+    // first bus's board mapping decodes it.
+    let replay_boards = args
+        .replay_candump
+        .as_ref()
+        .map(|_| raw.can.first().map(|c| c.board.clone()).unwrap_or_default());
+    if args.replay_candump.is_some() && !raw.can.is_empty() {
+        info!(
+            buses = raw.can.len(),
+            "--replay-candump: the log replaces the config's live CAN buses"
+        );
+        raw.can.clear();
+    }
     let options = raw.options()?;
     let mut sources = if raw.can.is_empty()
         && raw.candump.is_empty()
@@ -117,8 +131,7 @@ pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
     } else {
         raw.sources(&base)?
     };
-    if let Some(log) = &args.replay_candump {
-        let boards = raw.can.first().map(|c| c.board.clone()).unwrap_or_default();
+    if let (Some(log), Some(boards)) = (&args.replay_candump, replay_boards) {
         let decoder = CanDecoder::new(log.display().to_string(), mapping(&boards)?);
         sources
             .add(CandumpReplay::open(log, decoder, pace(args.speed)?).map_err(ConfigError::from)?);

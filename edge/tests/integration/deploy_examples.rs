@@ -58,3 +58,45 @@ fn an_unknown_key_in_an_agent_config_is_an_error_naming_it() {
     let err = RawAgentConfig::from_toml_str("nod = \"x\"\n", Path::new("x.toml")).unwrap_err();
     assert!(err.to_string().contains("nod"), "{err}");
 }
+
+#[test]
+fn replaying_a_log_with_the_can_example_replaces_its_live_bus() {
+    // No SocketCAN here: opening can0 would fail. The log takes its place,
+    // decoded with the example's board mapping.
+    let dir = std::env::temp_dir().join(format!("softmesh-replay-example-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("trace.log");
+    let mut text = String::new();
+    for k in 0..10u64 {
+        for node in 1..=4u8 {
+            text.push_str(&format!(
+                "(1702468800.{:06}) can0 10{node}#88132C01{:02X}00\n",
+                k * 10_000 + u64::from(node) * 100,
+                k
+            ));
+        }
+    }
+    std::fs::write(&log, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_softmesh-edge"))
+        .args(["--config"])
+        .arg(example("joint-can.toml"))
+        .arg("--replay-candump")
+        .arg(&log)
+        .args(["--speed", "0", "--no-iceoryx2", "--site"])
+        .arg(format!("replayexample{}", std::process::id()))
+        .env("RUST_LOG", "info,zenoh=warn")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let logs = format!("{stdout}{stderr}");
+    assert!(
+        logs.contains("replaces the config's live CAN buses"),
+        "{logs}"
+    );
+    assert!(
+        logs.contains("samples=40"),
+        "every frame decoded with the example's mapping: {logs}"
+    );
+}
