@@ -13,7 +13,8 @@
 use std::collections::HashMap;
 
 use softmesh_schema::{
-    ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, Stamp, Validate,
+    ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, SampleStatus,
+    Stamp, Validate,
 };
 
 use crate::aging::{DeviceAging, StaleDevice};
@@ -28,6 +29,7 @@ use crate::history::HistoryError;
 use crate::joint_channel::{ActuatorInput, JointChannel};
 use crate::model::{ModelCalibration, ModelError};
 use crate::output::{FusedMessage, FusedOutput, Ingest};
+use crate::plausibility::pressure_flagged_alone;
 use crate::stats::{EngineStats, StreamState};
 
 /// Why an engine could not be built.
@@ -387,14 +389,28 @@ impl FusionEngine {
             return refused;
         }
         let (_, state) = &mut self.streams[stream];
-        let malformed = sample.validate().err().map(|e| e.to_string());
+        let pressure_flagged = pressure_flagged_alone(sample.status);
+        let malformed = match sample.validate() {
+            // A flagged pressure is not used, whatever its value.
+            Err(e) if !(pressure_flagged && f64::from(sample.range_m).is_finite()) => {
+                Some(e.to_string())
+            }
+            _ => None,
+        };
         let implausible = self.config.plausible.actuator_fault(sample);
         let stamp = &sample.stamp;
+        // A reading whose pressure alone is flagged still gives the pose.
+        let status = if pressure_flagged {
+            state.stats.pressure_flagged += 1;
+            SampleStatus::VALID
+        } else {
+            sample.status
+        };
         let verdict = state.admit(
             &stamp.source,
             stamp.sequence,
             stamp.timestamp_ns,
-            sample.status,
+            status,
             malformed,
             implausible,
         );
@@ -406,7 +422,7 @@ impl FusionEngine {
         let set = self.joints[joint].accept(
             index,
             InputRef::from(stamp),
-            f64::from(sample.pressure_pa),
+            (!pressure_flagged).then_some(f64::from(sample.pressure_pa)),
             f64::from(sample.range_m),
         );
         for set in set {
@@ -511,7 +527,18 @@ impl FusionEngine {
                 return;
             }
         };
-        self.emit_joint(joint, update.pose, update.wrench.ok());
+        let wrench = match update.wrench {
+            Some(Ok(wrench)) => Some(wrench),
+            Some(Err(_)) => {
+                self.emitter.counts.model_errors += 1;
+                None
+            }
+            None => {
+                self.emitter.counts.wrench_without_pressure += 1;
+                None
+            }
+        };
+        self.emit_joint(joint, update.pose, wrench);
     }
 
     /// Emits a joint's fresh pose (and wrench) and offers the pose to its
@@ -521,11 +548,8 @@ impl FusionEngine {
             FusedMessage::Pose(p) => p,
             _ => unreachable!("emit keeps the message kind"),
         };
-        match wrench {
-            Some(w) => {
-                self.emit_fresh(joint, FusedMessage::Wrench(w));
-            }
-            None => self.emitter.counts.model_errors += 1,
+        if let Some(w) = wrench {
+            self.emit_fresh(joint, FusedMessage::Wrench(w));
         }
         self.offer_to_chains(joint, &pose);
     }

@@ -28,16 +28,18 @@ pub(crate) struct ActuatorInput {
     pub after: Option<InputRef>,
     /// Laser chord l_m = range + offset [m] (the edge applies the offset).
     pub chord_m: f64,
-    /// Lag-compensated pressure [Pa].
-    pub pressure_pa: f64,
+    /// Lag-compensated pressure [Pa]; `None` when the board flagged the
+    /// pressure alone (the pose needs only the chord; no wrench then).
+    pub pressure_pa: Option<f64>,
 }
 
 /// The pose and wrench of one complete set.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct JointUpdate {
     pub pose: JointPose,
-    /// `Err` when the force model refused the set (the pose is still good).
-    pub wrench: Result<JointWrench, ModelError>,
+    /// `Err` when the force model refused the set (the pose is still good);
+    /// `None` when a reading's pressure was flagged (no wrench without it).
+    pub wrench: Option<Result<JointWrench, ModelError>>,
 }
 
 #[derive(Debug, Clone)]
@@ -100,11 +102,11 @@ impl JointChannel {
         &mut self,
         index: usize,
         input: InputRef,
-        pressure_pa: f64,
+        pressure_pa: Option<f64>,
         chord_m: f64,
     ) -> Vec<Vec<Pending<ActuatorInput>>> {
         let t = input.timestamp_ns;
-        let pressure_pa = self.compensators[index].update(t, pressure_pa);
+        let pressure_pa = pressure_pa.map(|p| self.compensators[index].update(t, p));
         let reading = ActuatorInput {
             input,
             after: None,
@@ -140,9 +142,13 @@ impl JointChannel {
         let n = set.len().min(JointPose::MAX_ACTUATORS);
         let mut chords = [0.0; JointPose::MAX_ACTUATORS];
         let mut pressures = [0.0; JointPose::MAX_ACTUATORS];
+        let mut every_pressure = true;
         for (i, p) in set.iter().take(n).enumerate() {
             chords[i] = p.sample.chord_m;
-            pressures[i] = p.sample.pressure_pa;
+            match p.sample.pressure_pa {
+                Some(pressure) => pressures[i] = pressure,
+                None => every_pressure = false,
+            }
         }
         let (chords, pressures) = (&chords[..n], &pressures[..n]);
         let inputs: Vec<InputRef> = set
@@ -158,20 +164,24 @@ impl JointChannel {
         } else {
             Quality::Ok
         };
-        let wrench = joint_wrench(
-            &config,
-            &arcs,
-            pressures,
-            &calibration.joint,
-            &calibration.actuator,
-        )
-        .map(|w| JointWrench {
-            stamp: stamp.clone(),
-            inputs: inputs.clone(),
-            quality,
-            force_z_n: w.force_z_n,
-            torque_x_nm: w.torque_x_nm,
-            torque_y_nm: w.torque_y_nm,
+        let wrench = every_pressure.then(|| {
+            joint_wrench(
+                &config,
+                &arcs,
+                pressures,
+                &calibration.joint,
+                &calibration.actuator,
+            )
+        });
+        let wrench = wrench.map(|w| {
+            w.map(|w| JointWrench {
+                stamp: stamp.clone(),
+                inputs: inputs.clone(),
+                quality,
+                force_z_n: w.force_z_n,
+                torque_x_nm: w.torque_x_nm,
+                torque_y_nm: w.torque_y_nm,
+            })
         });
         let pose = pose_message(&config, arcs, stamp, inputs, quality);
         Ok(JointUpdate { pose, wrench })
@@ -194,7 +204,10 @@ fn readings_at_instant(set: AlignedSet<ActuatorInput>) -> Vec<Pending<ActuatorIn
                         timestamp_ns: instant_ns,
                         sample: ActuatorInput {
                             chord_m: b.chord_m + w * (a.chord_m - b.chord_m),
-                            pressure_pa: b.pressure_pa + w * (a.pressure_pa - b.pressure_pa),
+                            pressure_pa: b
+                                .pressure_pa
+                                .zip(a.pressure_pa)
+                                .map(|(b, a)| b + w * (a - b)),
                             input: b.input,
                             after: Some(a.input),
                         },

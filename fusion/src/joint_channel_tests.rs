@@ -33,7 +33,7 @@ fn feed_free_running(j: &mut JointChannel, cycles: u64) -> Vec<Vec<Pending<Actua
             let source = SourceId::new(&format!("j1.a{}", k + 1)).unwrap();
             let input = InputRef::from(&Stamp::new(source, t_ms * MS, cycle));
             let (p, c) = (pressure_pa(k, t_ms as f64), chord_m(k, t_ms as f64));
-            sets.extend(j.accept(k, input, p, c));
+            sets.extend(j.accept(k, input, Some(p), c));
         }
     }
     sets
@@ -50,7 +50,7 @@ fn free_running_readings_are_brought_to_the_set_instant_and_name_both_samples() 
         for (k, p) in set.iter().enumerate() {
             assert_eq!(p.timestamp_ns, t, "brought to the instant");
             assert!((p.sample.chord_m - chord_m(k, t_ms)).abs() < 1e-12);
-            assert!((p.sample.pressure_pa - pressure_pa(k, t_ms)).abs() < 1e-6);
+            assert!((p.sample.pressure_pa.unwrap() - pressure_pa(k, t_ms)).abs() < 1e-6);
             let expected_after = (k > 0).then(|| p.sample.input.timestamp_ns + 10 * MS);
             assert_eq!(
                 p.sample.after.as_ref().map(|a| a.timestamp_ns),
@@ -88,7 +88,7 @@ fn free_running_readings_are_brought_to_the_set_instant_and_name_both_samples() 
             inputs, expected,
             "both samples of each interpolated reading"
         );
-        assert_eq!(update.wrench.unwrap().inputs, update.pose.inputs);
+        assert_eq!(update.wrench.unwrap().unwrap().inputs, update.pose.inputs);
     }
 }
 
@@ -105,8 +105,8 @@ fn the_interpolated_pressure_is_the_lag_compensated_one() {
     for (k, p) in set.iter().enumerate() {
         let ahead = pressure_pa(k, t_ms) + 0.02 * 50.0 * 1_000.0;
         assert!(
-            (p.sample.pressure_pa - ahead).abs() < 1e-6,
-            "actuator {k}: {} vs {ahead}",
+            (p.sample.pressure_pa.unwrap() - ahead).abs() < 1e-6,
+            "actuator {k}: {:?} vs {ahead}",
             p.sample.pressure_pa
         );
     }

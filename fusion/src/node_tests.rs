@@ -479,3 +479,49 @@ fn every_sample_lands_in_exactly_one_counter() {
         );
     }
 }
+
+#[test]
+fn a_reading_whose_pressure_alone_is_flagged_still_gives_the_pose_but_no_wrench() {
+    let mut node = engine();
+    let mut fused = Vec::new();
+    for (k, status) in [
+        SampleStatus::VALID,
+        SampleStatus::INVALID_PRESSURE,
+        SampleStatus::INVALID_RANGE,
+        SampleStatus::INVALID_PRESSURE | SampleStatus::SENSOR_FAULT,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let t = T0 + k as u64 * 10 * MS;
+        let mut cycle = cycle(t, k as u64 + 1);
+        cycle.samples[2].sample.status = status;
+        if status == SampleStatus::INVALID_PRESSURE {
+            // A flagged pressure may read anything: it is not used.
+            cycle.samples[2].sample.pressure_pa = -1e9;
+        }
+        send(&mut node, &cycle_key(), &codec::encode(&cycle).unwrap(), t).unwrap();
+        fused.extend(
+            transmitted(&mut node, t + 2 * MS)
+                .into_iter()
+                .map(|t| (k, t.message.kind(), t.message.quality())),
+        );
+    }
+    use softmesh_schema::Quality::Ok as OK;
+    assert_eq!(
+        fused,
+        [
+            (0, FusedKind::Pose, OK),
+            (0, FusedKind::Wrench, OK),
+            (1, FusedKind::Pose, OK),
+        ],
+        "a pressure flag costs the wrench only; a range flag or a fault costs the set"
+    );
+    let stats = node.engine().stats();
+    assert_eq!(stats.streams[2].pressure_flagged, 1);
+    assert_eq!(
+        stats.streams[2].bad, 2,
+        "the range flag and the fault refused"
+    );
+    assert_eq!(stats.fused.wrench_without_pressure, 1);
+}

@@ -4,7 +4,7 @@
 //! reason naming the value, counted as bad on its stream and marks the
 //! stream faulted (its device goes degraded), never fused as valid.
 
-use softmesh_schema::{ActuatorSample, ResistanceSample};
+use softmesh_schema::{ActuatorSample, ResistanceSample, SampleStatus};
 
 use crate::model::finger::normalised_resistance;
 use crate::model::FingerCalibration;
@@ -42,10 +42,11 @@ fn outside(value: f64, [lo, hi]: [f64; 2]) -> bool {
 
 impl PlausibleRanges {
     /// Why an actuator sample cannot be right, if it cannot.
+    /// A pressure the board flagged is not checked (it is not used).
     pub fn actuator_fault(&self, sample: &ActuatorSample) -> Option<String> {
         let pressure = f64::from(sample.pressure_pa);
         let chord = f64::from(sample.range_m);
-        if outside(pressure, self.pressure_pa) {
+        if !pressure_flagged_alone(sample.status) && outside(pressure, self.pressure_pa) {
             let [lo, hi] = self.pressure_pa;
             return Some(format!(
                 "pressure {pressure} Pa outside the physical range {lo}..{hi} Pa"
@@ -88,4 +89,10 @@ impl PlausibleRanges {
         }
         None
     }
+}
+
+/// Whether `status` flags the pressure and nothing else: the chord (and
+/// so the pose) is still usable.
+pub fn pressure_flagged_alone(status: SampleStatus) -> bool {
+    status == SampleStatus::INVALID_PRESSURE
 }

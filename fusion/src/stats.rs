@@ -22,6 +22,9 @@ pub struct StreamStats {
     pub out_of_order: u64,
     /// Of `bad`: finite values outside their physical range.
     pub implausible: u64,
+    /// Of `good`: readings whose pressure alone the board flagged (fused
+    /// for the pose, no wrench from their sets).
+    pub pressure_flagged: u64,
     /// Stamped further behind the source's newest stamp than
     /// `stale_after`: refused, no clock moved.
     pub late: u64,
@@ -66,6 +69,9 @@ pub struct FusedCounts {
     pub degraded_repeats: u64,
     /// Computations the model refused (nothing emitted).
     pub model_errors: u64,
+    /// Joint sets fused without a wrench because a reading's pressure was
+    /// flagged.
+    pub wrench_without_pressure: u64,
     /// Grasp classifications that failed (shape left empty).
     pub classify_errors: u64,
     /// Devices that went from fresh to stale or faulted.

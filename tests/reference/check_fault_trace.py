@@ -8,7 +8,10 @@ ok, from exactly that cycle's four readings, and equal to the model of
 their chords; for every other cycle, that no pose claims that instant with
 inputs outside it.
 
-Usage: python3 check_fault_trace.py ENDPOINT SITE TRACE.json
+Usage: python3 check_fault_trace.py ENDPOINT SITE TRACE.json [FIRST_K]
+
+Cycles before FIRST_K (default 0) are not checked: the start of a replay,
+before the agent's Zenoh session has learnt of the fusion's subscription.
 
 Prints one JSON object: {"complete", "exact", "missing": [k...],
 "wrong": [{"k", "why"}...], "incomplete_fused": [k...]}; exits 0 when
@@ -75,10 +78,11 @@ def check_cycle(cycle, pose, age, half_period_ns):
 
 
 def main(argv):
-    if len(argv) != 4:
+    if len(argv) not in (4, 5):
         print(__doc__, file=sys.stderr)
         return 2
     endpoint, site, trace_path = argv[1], argv[2], argv[3]
+    first_k = int(argv[4]) if len(argv) == 5 else 0
     with open(trace_path, encoding="utf-8") as f:
         trace = json.load(f)
     half = trace["period_ns"] // 2
@@ -89,6 +93,8 @@ def main(argv):
     result = {"complete": 0, "exact": 0, "missing": [], "wrong": [], "incomplete_fused": []}
     with zenoh.open(config) as session:
         for cycle in trace["cycles"]:
+            if cycle["k"] < first_k:
+                continue
             pose, age = query(session, site, cycle["stamp_ns"])
             if not cycle["complete"]:
                 if pose is not None and age == 0:

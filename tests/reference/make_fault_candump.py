@@ -15,7 +15,8 @@ routes), then FAULT_CYCLES cycles with these faults, seeded:
   reordered  a frame swaps places with the next line
   delayed    a frame is written 0.5 s of log time later, with its own stamp
              (a sample that late is refused: its cycle is incomplete)
-  status     the board flags its reading (status bits) (its cycle incomplete)
+  status     the board flags its range reading        (its cycle incomplete)
+  pressure   the board flags its pressure reading alone (the pose still comes)
   future     after a frame, a copy stamped one hour ahead
   past       after a frame, a copy stamped one hour back
   corrupted  a malformed line (bad hex) between frames
@@ -50,7 +51,7 @@ HOUR_US = 3_600_000_000
 DELAY_US = 500_000
 
 RATES = {"lost": 0.04, "duplicate": 0.03, "reordered": 0.05, "delayed": 0.01,
-         "status": 0.02, "future": 0.01, "past": 0.01, "corrupted": 0.01}
+         "status": 0.02, "pressure": 0.02, "future": 0.01, "past": 0.01, "corrupted": 0.01}
 
 
 def reading(k, slot):
@@ -80,6 +81,8 @@ def make_trace(lead_cycles, rng):
             fault = pick_fault(rng, faulty)
             if fault == "status":
                 status = 2  # the range is flagged: the pose cannot use it
+            if fault == "pressure":
+                status = 1  # the pressure alone is flagged: the pose still can
             values = {"pressure_kpa": pressure, "range_mm": range_mm, "seq": k % 256, "status": status}
             frame = (t_us, node, values)
             readings.append({"node": node, "timestamp_ns": t_us * 1000, "range_mm": range_mm,
