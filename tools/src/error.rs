@@ -32,6 +32,12 @@ pub enum ToolError {
     /// Output could not be serialised.
     #[error("cannot encode output: {0}")]
     Encode(#[from] serde_json::Error),
+    /// Nothing answered at the endpoints given.
+    #[error(
+        "cannot reach the mesh at {endpoints}: nothing answered within {waited_s} s \
+         (is the router or fusion process running and listening there?)"
+    )]
+    Unreachable { endpoints: String, waited_s: f64 },
     /// The mesh could not be reached or used.
     #[error(transparent)]
     Transport(#[from] softmesh_transport::TransportError),

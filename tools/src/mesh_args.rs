@@ -8,6 +8,10 @@ use softmesh_transport::{ZenohMode, ZenohSettings, ZenohTransport};
 
 use crate::ToolError;
 
+/// How long a command waits for an endpoint given with `--zenoh-connect`
+/// to answer before it fails (rather than report "0 messages").
+pub const CONNECT_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// How to reach a softmesh mesh.
 #[derive(Debug, Clone, Args)]
 pub struct MeshArgs {
@@ -15,6 +19,7 @@ pub struct MeshArgs {
     #[arg(long, default_value = "lab", global = true)]
     pub site: String,
     /// Zenoh endpoint to connect to (repeatable), e.g. tcp/127.0.0.1:7447.
+    /// The command fails (exit 1) if none answers within 10 s.
     #[arg(long = "zenoh-connect", value_name = "ENDPOINT", global = true)]
     pub connect: Vec<String>,
     /// Zenoh endpoint to listen on (repeatable).
@@ -56,6 +61,13 @@ impl MeshArgs {
                     .into(),
             ));
         }
-        Ok(ZenohTransport::open(&self.settings())?)
+        let zenoh = ZenohTransport::open(&self.settings())?;
+        if !self.connect.is_empty() && !zenoh.wait_for_link(CONNECT_WAIT) {
+            return Err(ToolError::Unreachable {
+                endpoints: self.connect.join(", "),
+                waited_s: CONNECT_WAIT.as_secs_f64(),
+            });
+        }
+        Ok(zenoh)
     }
 }

@@ -158,6 +158,23 @@ impl ZenohTransport {
         Ok(Self { session })
     }
 
+    /// Waits up to `timeout` until the session is linked to a router or a
+    /// peer; whether it is.
+    pub fn wait_for_link(&self, timeout: std::time::Duration) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let info = self.session.info();
+            let routers = info.routers_zid().wait().next().is_some();
+            if routers || info.peers_zid().wait().next().is_some() {
+                return true;
+            }
+            if std::time::Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+
     /// The underlying session, for liveliness, queryables and queries.
     pub fn session(&self) -> &zenoh::Session {
         &self.session

@@ -15,3 +15,4 @@ mod record_round_trip;
 mod record_support;
 mod record_truncated;
 mod synthetic_features;
+mod unreachable_mesh;
