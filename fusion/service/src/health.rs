@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use softmesh_fusion::node::NodeCounts;
 use softmesh_fusion::stats::EngineStats;
 use softmesh_schema::{Health, SourceId, Stamp, StreamHealth};
+use softmesh_transport::shm::ShmStats;
 
 use crate::ingest::Route;
 
@@ -25,6 +26,8 @@ pub struct ServiceHealth {
     pub routes: Vec<(String, Route)>,
     /// Devices that fell back to Zenoh because iceoryx2 failed.
     pub route_fallbacks: u64,
+    /// What the shared-memory transport cleaned up or failed to open.
+    pub shm: ShmStats,
 }
 
 impl ServiceHealth {
@@ -39,6 +42,7 @@ impl ServiceHealth {
             ingest_full: 0,
             routes: Vec::new(),
             route_fallbacks: 0,
+            shm: ShmStats::default(),
         }
     }
 
@@ -109,6 +113,24 @@ impl ServiceHealth {
         let accepted = stats.streams.iter().map(|s| s.good).sum();
         let refused = stats.streams.iter().map(|s| s.bad).sum();
         streams.push(self.entry("in.all".into(), accepted, refused, dt_s));
+        let shm = self.shm;
+        for (name, good, bad) in [
+            (
+                "shm.dead_nodes_cleaned",
+                shm.dead_nodes_removed,
+                shm.dead_nodes_failed,
+            ),
+            ("shm.stuck_services_removed", shm.stuck_services_removed, 0),
+            (
+                "shm.service_retries",
+                shm.service_retries,
+                shm.service_failures,
+            ),
+        ] {
+            if good + bad > 0 {
+                streams.push(self.entry(name.into(), good, bad, dt_s));
+            }
+        }
         let fallbacks = self.route_fallbacks;
         streams.push(self.entry("route.fallback".into(), 0, fallbacks, dt_s));
         for (device, route) in self.routes.clone() {
@@ -137,5 +159,35 @@ impl ServiceHealth {
             streams,
             buses: Vec::new(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shared_memory_cleanup_is_reported_only_when_it_happened() {
+        let mut health = ServiceHealth::new("fusion", 0);
+        let (stats, counts) = (EngineStats::default(), NodeCounts::default());
+        let quiet = health.snapshot(&stats, &counts, 1_000_000_000);
+        assert!(
+            quiet.streams.iter().all(|s| !s.name.starts_with("shm.")),
+            "{quiet:?}"
+        );
+        health.shm = ShmStats {
+            dead_nodes_removed: 2,
+            dead_nodes_failed: 1,
+            service_retries: 1,
+            ..ShmStats::default()
+        };
+        let report = health.snapshot(&stats, &counts, 2_000_000_000);
+        let cleaned = report.stream("shm.dead_nodes_cleaned").unwrap();
+        assert_eq!((cleaned.good, cleaned.bad), (2, 1));
+        assert_eq!(
+            report.stream("shm.service_retries").map(|s| s.good),
+            Some(1)
+        );
+        assert!(report.stream("shm.stuck_services_removed").is_none());
     }
 }

@@ -151,6 +151,9 @@ pub fn run(
             health.ingest_full = router.overflow();
             health.routes = router.routes();
             health.route_fallbacks = router.route_fallbacks();
+            if let Some(shm) = &shm {
+                health.shm = shm.stats();
+            }
             let (stats, counts) = {
                 let node = lock(&node);
                 (node.engine().stats(), node.counts().clone())
