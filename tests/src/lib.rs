@@ -203,6 +203,41 @@ pub fn spawn_fusion(config: &Path) -> Proc {
     )
 }
 
+/// Starts a fusion process for joint `j1` of `site`, listening on
+/// loopback `port`; `settings` are extra top-level lines of its config
+/// (`ingest = "auto"`, ...), `engine` extra lines of its `[engine]` table.
+pub fn spawn_joint_fusion(site: &str, port: u16, settings: &str, engine: &str) -> Proc {
+    let config = temp_file(
+        "fusion.toml",
+        &format!(
+            "{settings}\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n{engine}\n\
+             [[engine.joints]]\ndevice = \"j1\"\n",
+            endpoint(port)
+        ),
+    );
+    spawn_fusion(&config)
+}
+
+/// Subscribers to joint `j1`'s fused poses and to the fusion process's
+/// health reports on `site`.
+pub fn joint_poses_and_health(
+    observer: &softmesh_transport::ZenohTransport,
+    site: &str,
+) -> (
+    softmesh_transport::zenoh_bus::ZenohSubscriber,
+    softmesh_transport::zenoh_bus::ZenohSubscriber,
+) {
+    use softmesh_schema::{keys, FusedKind};
+    use softmesh_transport::Transport;
+    let poses = observer
+        .subscriber(&keys::fused(site, "j1", FusedKind::Pose).expect("valid key"))
+        .expect("pose subscriber");
+    let health = observer
+        .subscriber(&keys::health(site, "fusion").expect("valid key"))
+        .expect("health subscriber");
+    (poses, health)
+}
+
 /// A Zenoh session for the test itself (another process's view of the mesh).
 pub fn test_session(connect: &str) -> softmesh_transport::ZenohTransport {
     softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings::loopback(

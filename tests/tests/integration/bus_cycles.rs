@@ -10,20 +10,14 @@ use std::time::Duration;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, BusCycle, FusedKind, Health, JointPose};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, spawn_joint_fusion, test_session, unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport, ZenohTransport};
 
 /// A fusion process for joint j1 with `ingest` and `ingest_wait`.
 fn fusion(site: &str, port: u16, ingest: &str, ingest_wait: &str) -> Proc {
-    let config = temp_file(
-        "fusion.toml",
-        &format!(
-            "ingest = \"{ingest}\"\ningest_wait = \"{ingest_wait}\"\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
-            endpoint(port)
-        ),
-    );
-    spawn_fusion(&config)
+    let settings = format!("ingest = \"{ingest}\"\ningest_wait = \"{ingest_wait}\"");
+    spawn_joint_fusion(site, port, &settings, "")
 }
 
 /// The simulated joint j1, batched per bus, with `extra` arguments.

@@ -7,9 +7,10 @@
 use std::time::Duration;
 
 use softmesh_schema::codec;
-use softmesh_schema::{keys, FusedKind, Health, JointPose};
+use softmesh_schema::{keys, Health, JointPose};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, joint_poses_and_health, spawn_joint_fusion, test_session,
+    unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -26,21 +27,10 @@ fn a_spinning_fusion_loop_ingests_iceoryx2_samples_too() {
 fn ingests_over_iceoryx2(ingest_wait: &str) {
     let site = unique_site(&format!("iceoryx-{ingest_wait}"));
     let port = free_port();
-    let config = temp_file(
-        "fusion.toml",
-        &format!(
-            "ingest = \"auto\"\ningest_wait = \"{ingest_wait}\"\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
-            endpoint(port)
-        ),
-    );
-    let fusion = spawn_fusion(&config);
+    let settings = format!("ingest = \"auto\"\ningest_wait = \"{ingest_wait}\"");
+    let fusion = spawn_joint_fusion(&site, port, &settings, "");
     let observer = test_session(&endpoint(port));
-    let mut poses = observer
-        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
-        .unwrap();
-    let mut health = observer
-        .subscriber(&keys::health(&site, "fusion").unwrap())
-        .unwrap();
+    let (mut poses, mut health) = joint_poses_and_health(&observer, &site);
     let mut raw_on_zenoh = observer.subscriber(&keys::raw_all(&site).unwrap()).unwrap();
     let _edge = Proc::spawn(
         "edge",

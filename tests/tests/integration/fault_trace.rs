@@ -18,12 +18,12 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 use softmesh_schema::codec;
-use softmesh_schema::{keys, FusedKind, Health, JointPose, Quality};
+use softmesh_schema::{Health, JointPose, Quality};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, python, spawn_fusion, temp_file, test_session,
-    unique_site, Proc,
+    bin, endpoint, eventually, free_port, joint_poses_and_health, python, spawn_joint_fusion,
+    temp_file, test_session, unique_site, Proc,
 };
-use softmesh_transport::{Subscriber, Transport};
+use softmesh_transport::Subscriber;
 
 /// Clean cycles before the faults, per unit of replay speed: 3 s of wall
 /// time, for the fusion process to hear the agent and route its joint over
@@ -64,35 +64,20 @@ fn fault_trace(lead_cycles: u32) -> Trace {
     }
 }
 
-fn fusion_config(site: &str, port: u16) -> String {
-    // Everything default but the site, the port, a history long enough to
-    // ask for every cycle of the trace afterwards, and no pressure lag
-    // (the pose does not use pressure; the wrench is not checked here).
-    format!(
-        "[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\nhistory_s = 600\n\
-         [[engine.joints]]\ndevice = \"j1\"\n",
-        endpoint(port)
-    )
-}
-
 fn replay_with_faults(speed: u32) {
     let trace = fault_trace(LEAD_CYCLES_PER_SPEED * speed);
     let site = unique_site("faulttrace");
     let port = free_port();
-    let config = temp_file("fusion.toml", &fusion_config(&site, port));
-    let mut fusion = spawn_fusion(&config);
+    // Everything default but the site, the port and a history long enough
+    // to ask for every cycle of the trace afterwards.
+    let mut fusion = spawn_joint_fusion(&site, port, "", "history_s = 600");
     assert!(
         fusion.wait_for_log("fusion running", Duration::from_secs(120)),
         "fusion did not start:\n{}",
         fusion.log()
     );
     let observer = test_session(&endpoint(port));
-    let mut poses = observer
-        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
-        .unwrap();
-    let mut health = observer
-        .subscriber(&keys::health(&site, "fusion").unwrap())
-        .unwrap();
+    let (mut poses, mut health) = joint_poses_and_health(&observer, &site);
     let mut edge = Proc::spawn(
         "edge",
         &bin("softmesh-edge"),

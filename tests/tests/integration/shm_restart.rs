@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use softmesh_schema::codec;
 use softmesh_schema::{keys, FusedKind, JointPose, Quality};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, spawn_joint_fusion, test_session, unique_site, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -46,14 +46,7 @@ fn pose_of(poses: &mut impl Subscriber, quality: Quality, patience: Duration) ->
 fn an_edge_agent_killed_mid_run_comes_back_over_shared_memory_without_manual_cleanup() {
     let site = unique_site("shm-restart");
     let port = free_port();
-    let config = temp_file(
-        "fusion.toml",
-        &format!(
-            "ingest = \"auto\"\n[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
-            endpoint(port)
-        ),
-    );
-    let fusion = spawn_fusion(&config);
+    let fusion = spawn_joint_fusion(&site, port, "ingest = \"auto\"", "");
     let observer = test_session(&endpoint(port));
     let mut poses = observer
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
