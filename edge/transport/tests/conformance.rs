@@ -8,7 +8,9 @@ use std::time::{Duration, Instant};
 
 use softmesh_schema::keys;
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
-use softmesh_transport::{Publisher, Subscriber, Transport, ZenohSettings, ZenohTransport};
+use softmesh_transport::{Publisher, Subscriber, Transport, ZenohTransport};
+
+mod support;
 
 /// Opens a connected (publisher side, subscriber side) pair.
 trait Harness {
@@ -19,22 +21,10 @@ trait Harness {
 struct Zenoh;
 struct Iceoryx;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free loopback port")
-}
-
 impl Harness for Zenoh {
     type T = ZenohTransport;
     fn pair() -> (ZenohTransport, ZenohTransport) {
-        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-        let a = ZenohTransport::open(&ZenohSettings::loopback(vec![endpoint.clone()], vec![]))
-            .expect("listening session");
-        let b = ZenohTransport::open(&ZenohSettings::loopback(vec![], vec![endpoint]))
-            .expect("connecting session");
-        (a, b)
+        support::zenoh_pair()
     }
 }
 

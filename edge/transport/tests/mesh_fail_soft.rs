@@ -10,10 +10,11 @@ use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::{keys, ActuatorSample, KeyExpr, SampleStatus, SourceId, Stamp};
 use softmesh_transport::mesh::RetryPolicy;
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
-use softmesh_transport::{
-    Fanout, MeshError, MeshOutput, Subscriber, Transport, ZenohSettings, ZenohTransport,
-};
+use softmesh_transport::{Fanout, MeshError, MeshOutput, Subscriber, Transport};
 use zenoh::Wait;
+
+mod support;
+use support::zenoh_pair;
 
 /// Far beyond what any step needs; only a hung test hits it.
 const PATIENCE: Duration = Duration::from_secs(20);
@@ -22,23 +23,6 @@ fn unique_key(case: &str) -> KeyExpr {
     static NEXT: AtomicU32 = AtomicU32::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
     keys::raw(format!("soft{}x{n}", std::process::id()), case, "a1").expect("valid key")
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free loopback port")
-}
-
-/// A connected (publishing side, subscribing side) pair of Zenoh sessions.
-fn zenoh_pair() -> (ZenohTransport, ZenohTransport) {
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let a = ZenohTransport::open(&ZenohSettings::loopback(vec![endpoint.clone()], vec![]))
-        .expect("listening session");
-    let b = ZenohTransport::open(&ZenohSettings::loopback(vec![], vec![endpoint]))
-        .expect("connecting session");
-    (a, b)
 }
 
 /// Services that take a single publisher, so a second one cannot be made.

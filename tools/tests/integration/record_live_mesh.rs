@@ -3,7 +3,6 @@
 //! `softmesh replay` puts the same messages back on the mesh.
 
 use std::collections::BTreeSet;
-use std::net::TcpListener;
 use std::time::{Duration, Instant};
 
 use softmesh_schema::{keys, KeyExpr, MessageKind};
@@ -13,16 +12,7 @@ use softmesh_transport::{
 };
 use zenoh::Wait;
 
-use crate::record_support::{message, Watched};
-
-fn free_endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    format!("tcp/127.0.0.1:{port}")
-}
+use crate::record_support::{free_endpoint, message, Watched};
 
 fn listening_session(endpoint: &str) -> ZenohTransport {
     ZenohTransport::open(&ZenohSettings::loopback(vec![endpoint.to_owned()], vec![])).unwrap()

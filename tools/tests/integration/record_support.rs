@@ -356,3 +356,13 @@ impl Drop for Watched {
         }
     }
 }
+
+/// A loopback endpoint nothing listens on right now.
+pub fn free_endpoint() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    format!("tcp/127.0.0.1:{port}")
+}

@@ -2,22 +2,13 @@
 //! exit code 1 and a message naming the endpoint, instead of reporting
 //! "0 messages" as if the mesh were quiet.
 
-use std::net::TcpListener;
 use std::process::Command;
 
-fn nobody_listening() -> String {
-    // A port just freed: nothing listens there.
-    let port = TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    format!("tcp/127.0.0.1:{port}")
-}
+use crate::record_support::free_endpoint;
 
 #[test]
 fn watch_query_and_record_fail_when_their_endpoint_does_not_answer() {
-    let endpoint = nobody_listening();
+    let endpoint = free_endpoint();
     let output =
         std::env::temp_dir().join(format!("softmesh-unreachable-{}.mcap", std::process::id()));
     let commands: Vec<Vec<String>> = vec![
