@@ -114,29 +114,44 @@ const FENCE: &[u8] = b"fence";
 /// checks it), so no probe published before the fence can arrive after
 /// it, however late it is in flight; with iceoryx2 the probes are already
 /// in the buffer when `publish` returns and the fence simply queues last.
+/// Zenoh's publishers drop under congestion (by design, the mesh's choice
+/// for fresh sensor data), so a fence not seen within 500 ms is followed
+/// by a new one, and a subscriber is through when it has seen the newest.
 fn drain_through_fence<S: Subscriber>(publisher: &impl Publisher, subscribers: &mut [&mut S]) {
     static NEXT: AtomicU32 = AtomicU32::new(0);
-    let mut fence = FENCE.to_vec();
-    fence.extend_from_slice(&NEXT.fetch_add(1, Ordering::Relaxed).to_le_bytes());
-    publisher.publish(&fence).expect("fence");
-    // Waits for the fence itself, not for a time: only a fence lost
-    // outright (never seen here) can exhaust the 10 s.
+    let publish_fence = || {
+        let mut fence = FENCE.to_vec();
+        fence.extend_from_slice(&NEXT.fetch_add(1, Ordering::Relaxed).to_le_bytes());
+        publisher.publish(&fence).expect("fence");
+        fence
+    };
+    let mut newest = publish_fence();
+    // Only fences lost again and again (never seen here) exhaust the 10 s.
     let deadline = Instant::now() + Duration::from_secs(10);
-    for subscriber in subscribers.iter_mut() {
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            assert!(!left.is_zero(), "the fence never arrived");
-            let Some(e) = subscriber.recv_timeout(left).expect("recv") else {
-                continue;
-            };
-            if e.payload == fence {
-                break;
+    let mut through = vec![false; subscribers.len()];
+    let mut resend_at = Instant::now() + Duration::from_millis(500);
+    while through.iter().any(|done| !done) {
+        assert!(Instant::now() < deadline, "the fence never arrived");
+        if Instant::now() >= resend_at {
+            newest = publish_fence();
+            through.iter_mut().for_each(|done| *done = false);
+            resend_at = Instant::now() + Duration::from_millis(500);
+        }
+        for (subscriber, done) in subscribers.iter_mut().zip(&mut through) {
+            while !*done {
+                let Some(e) = subscriber
+                    .recv_timeout(Duration::from_millis(20))
+                    .expect("recv")
+                else {
+                    break;
+                };
+                assert!(
+                    e.payload == PROBE || e.payload.starts_with(FENCE),
+                    "only probes and earlier fences precede the fence, got {:?}",
+                    e.payload
+                );
+                *done = e.payload == newest;
             }
-            assert!(
-                e.payload == PROBE || e.payload.starts_with(FENCE),
-                "only probes and earlier fences precede the fence, got {:?}",
-                e.payload
-            );
         }
     }
 }
