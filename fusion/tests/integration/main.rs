@@ -11,4 +11,5 @@ mod engine_lag;
 mod engine_staleness;
 mod model_properties;
 mod model_reference_numbers;
+mod node_properties;
 mod support;
