@@ -25,6 +25,8 @@
 //! [`SourceClocks`] keeps the clocks of at most [`MAX_SOURCES`] sources,
 //! the least recently heard one replaced first.
 
+use std::collections::HashMap;
+
 use softmesh_schema::SourceId;
 
 /// Width of one window bucket [ns].
@@ -85,8 +87,10 @@ pub struct SourceClock {
 
 impl SourceClock {
     /// Notes one sample received at `received_ns` (host clock) stamped
-    /// `timestamp_ns` (source clock), without any check.
-    pub fn observe(&mut self, received_ns: u64, timestamp_ns: u64) {
+    /// `timestamp_ns` (source clock), without any check (tests build
+    /// clocks with it).
+    #[cfg(test)]
+    fn observe(&mut self, received_ns: u64, timestamp_ns: u64) {
         self.accept(received_ns, timestamp_ns);
     }
 
@@ -208,6 +212,8 @@ pub struct SourceClocks {
     bounds: StampBounds,
     /// (source, clock, last heard by receive time).
     sources: Vec<(SourceId, SourceClock, u64)>,
+    /// Where each source's clock is in `sources` (a lookup per sample).
+    index: HashMap<SourceId, SourceIndex>,
     /// Clocks that were replaced to make room (a source then starts afresh).
     pub evicted: u64,
 }
@@ -218,6 +224,7 @@ impl SourceClocks {
         Self {
             bounds,
             sources: Vec::new(),
+            index: HashMap::new(),
             evicted: 0,
         }
     }
@@ -237,20 +244,27 @@ impl SourceClocks {
     }
 
     fn index_of(&mut self, source: &SourceId, received_ns: u64) -> SourceIndex {
-        if let Some(i) = self.sources.iter().position(|(s, _, _)| s == source) {
-            return i as SourceIndex;
+        if let Some(&i) = self.index.get(source) {
+            return i;
         }
         let fresh = (source.clone(), SourceClock::default(), received_ns);
-        if self.sources.len() < MAX_SOURCES {
+        let slot = if self.sources.len() < MAX_SOURCES {
             self.sources.push(fresh);
-            return (self.sources.len() - 1) as SourceIndex;
-        }
-        let oldest = (0..self.sources.len())
-            .min_by_key(|&i| self.sources[i].2)
-            .unwrap_or(0);
-        self.sources[oldest] = fresh;
-        self.evicted += 1;
-        oldest as SourceIndex
+            self.sources.len() - 1
+        } else {
+            // Full: the least recently heard source makes room (a scan,
+            // only when a new source appears).
+            let oldest = (0..self.sources.len())
+                .min_by_key(|&i| self.sources[i].2)
+                .unwrap_or(0);
+            let (gone, _, _) = std::mem::replace(&mut self.sources[oldest], fresh);
+            self.index.remove(&gone);
+            self.evicted += 1;
+            oldest
+        };
+        let slot = slot as SourceIndex;
+        self.index.insert(source.clone(), slot);
+        slot
     }
 
     /// `now_ns` (host clock) on the time base of source `index`; `now_ns`

@@ -667,7 +667,7 @@ impl FusionEngine {
                 .collect()
         };
         let clocks = &self.clocks;
-        let faulted = sensors_where(&|s| s.faulted);
+        let faulted = sensors_where(&|s| s.is_faulted());
         let silent = sensors_where(&|s| s.is_silent(now.on(clocks, s.source), stale_after));
         let device = &mut self.agings[aging];
         let verdict = device.poll(now_ns, stale_after, repeat, !faulted.is_empty());

@@ -266,7 +266,7 @@ impl FusionNode {
     }
 
     fn fuses(&self, device: &str) -> bool {
-        self.outputs.iter().any(|o| o.device == device)
+        self.keys.by_device.contains_key(device)
     }
 
     fn ingest_cycle(&mut self, received_ns: u64, device: &str, cycle: &ActuatorCycle) {

@@ -101,10 +101,9 @@ pub struct EngineStats {
 pub(crate) struct StreamState {
     dedup: StreamDedup,
     pub stats: StreamStats,
-    /// The newest sample had status bits set.
-    pub faulted: bool,
-    /// Stamp of the flagged sample that made the stream faulted.
-    pub faulted_at_ns: Option<u64>,
+    /// The newest sample had status bits set (or an implausible value):
+    /// its stamp.
+    pub faulted_since_ns: Option<u64>,
     /// The source of the newest sample that passed its clock's check.
     pub source: Option<SourceIndex>,
 }
@@ -118,8 +117,7 @@ impl StreamState {
                 sensor: sensor.to_owned(),
                 ..StreamStats::default()
             },
-            faulted: false,
-            faulted_at_ns: None,
+            faulted_since_ns: None,
             source: None,
         }
     }
@@ -155,8 +153,7 @@ impl StreamState {
         }
         if !status.is_valid() {
             self.stats.bad += 1;
-            self.faulted = true;
-            self.faulted_at_ns = Some(timestamp_ns);
+            self.faulted_since_ns = Some(timestamp_ns);
             return Ingest::Invalid(format!("status flags {status}"));
         }
         if let Some(reason) = malformed {
@@ -166,8 +163,7 @@ impl StreamState {
         if let Some(reason) = implausible {
             self.stats.bad += 1;
             self.stats.implausible += 1;
-            self.faulted = true;
-            self.faulted_at_ns = Some(timestamp_ns);
+            self.faulted_since_ns = Some(timestamp_ns);
             return Ingest::Invalid(reason);
         }
         Ingest::Accepted
@@ -176,8 +172,7 @@ impl StreamState {
     /// Records a good sample at `timestamp_ns`.
     pub fn record_good(&mut self, timestamp_ns: u64) {
         self.stats.good += 1;
-        self.faulted = false;
-        self.faulted_at_ns = None;
+        self.faulted_since_ns = None;
         self.stats.last_good_ns = Some(
             self.stats
                 .last_good_ns
@@ -189,7 +184,12 @@ impl StreamState {
     /// flagged and stamped no later (a flag on a later reading does not
     /// taint a set of earlier ones).
     pub fn faulted_at(&self, instant_ns: u64) -> bool {
-        self.faulted && self.faulted_at_ns.is_none_or(|t| t <= instant_ns)
+        self.faulted_since_ns.is_some_and(|t| t <= instant_ns)
+    }
+
+    /// Whether the newest sample was flagged.
+    pub fn is_faulted(&self) -> bool {
+        self.faulted_since_ns.is_some()
     }
 
     /// Whether no good sample arrived within `stale_after_ns` of `now_ns`.
