@@ -204,8 +204,17 @@ pub enum CanErrorKind {
 pub struct SourceInfo {
     /// Human-readable, e.g. `candump replay of run1.log` or `serial /dev/ttyACM0`.
     pub name: String,
-    /// The (device, sensor) pairs it produces samples for.
-    pub streams: Vec<(DeviceName, SensorName)>,
+    /// The (device, sensor) pairs it produces actuator samples for.
+    pub actuator_streams: Vec<(DeviceName, SensorName)>,
+    /// The (device, sensor) pairs it produces finger (resistance) samples for.
+    pub finger_streams: Vec<(DeviceName, SensorName)>,
+}
+
+impl SourceInfo {
+    /// Every (device, sensor) pair it produces samples for.
+    pub fn streams(&self) -> impl Iterator<Item = &(DeviceName, SensorName)> {
+        self.actuator_streams.iter().chain(&self.finger_streams)
+    }
 }
 
 /// Why a source stopped. Bad input is never a `SourceError` (it is a

@@ -30,7 +30,7 @@ use crate::joint_channel::{ActuatorInput, JointChannel};
 use crate::model::{ModelCalibration, ModelError};
 use crate::output::{FusedMessage, FusedOutput, Ingest};
 use crate::plausibility::pressure_flagged_alone;
-use crate::stats::{EngineStats, StreamState};
+use crate::stats::{EngineStats, FusedCounts, StreamState};
 
 /// Why an engine could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -253,6 +253,9 @@ impl FusionEngine {
         received_ns: Option<u64>,
     ) -> Option<Ingest> {
         let received_ns = received_ns?;
+        if self.streams[stream].1.refuse_copy(stamp, received_ns) {
+            return Some(Ingest::Duplicate);
+        }
         let (source, check) = self
             .clocks
             .check(&stamp.source, received_ns, stamp.timestamp_ns);
@@ -268,7 +271,9 @@ impl FusionEngine {
                 return Some(Ingest::Ahead);
             }
         }
-        self.streams[stream].1.source = Some(source);
+        let state = &mut self.streams[stream].1;
+        state.source = Some(source);
+        state.remember(stamp, received_ns);
         None
     }
 
@@ -586,12 +591,16 @@ impl FusionEngine {
         self.emit_fresh(finger, FusedMessage::Shape(shape));
         self.emit_fresh(finger, FusedMessage::Contact(contact));
         let template = self.emitter.stamp(0);
-        let grasp =
-            self.grippers[gripper].take_grasp(&self.calibration, self.classifier.as_ref(), |t| {
+        let grasp = self.grippers[gripper].take_grasp(
+            side,
+            &self.calibration,
+            self.classifier.as_ref(),
+            |t| {
                 let mut stamp = template;
                 stamp.timestamp_ns = t;
                 stamp
-            });
+            },
+        );
         if let Some(update) = grasp {
             if update.classify_error.is_some() {
                 self.emitter.counts.classify_errors += 1;
@@ -698,7 +707,10 @@ impl FusionEngine {
                 .iter()
                 .map(|(route, s)| self.stream_stats(*route, s))
                 .collect(),
-            fused: self.emitter.counts.clone(),
+            fused: FusedCounts {
+                grasp_unpaired: self.grippers.iter().map(|g| g.unpaired_dropped).sum(),
+                ..self.emitter.counts.clone()
+            },
             stale_devices: self.stale_devices.clone(),
         }
     }

@@ -1,5 +1,18 @@
 //! One two-finger gripper inside the engine: each finger's shape and
 //! contact from its resistance samples, and the grasp from aligned pairs.
+//!
+//! A grasp pairs the two fingers of one row. Fingers read by one board
+//! (one source) pair by the row's identity, its sequence, whatever their
+//! stamps; fingers of two boards pair within the skew limit. The two
+//! fingers' streams may be delivered out of step with each other (two
+//! iceoryx2 services, or a batch of rows read at once), so each finger
+//! keeps its last [`UNPAIRED_DEPTH`] readings not yet paired: a reading
+//! pairs with the other finger's reading of its row whenever that one
+//! comes. Each stream arrives in order, so when a row pairs, every older
+//! reading still unpaired on either side has lost its partner for good
+//! and is dropped (counted in [`GripperChannel::unpaired_dropped`]).
+
+use std::collections::VecDeque;
 
 use softmesh_schema::{
     ContactState, FingerShape, GraspState, InputRef, Quality, ResistanceSample, SegmentState,
@@ -15,20 +28,23 @@ use crate::model::finger::{
 };
 use crate::model::{ModelCalibration, ModelError};
 
-/// The newest estimate of one finger.
+/// Readings of one finger kept waiting for the other finger's reading of
+/// their row (at 100 Hz, 0.32 s of one stream running ahead of the other).
+pub const UNPAIRED_DEPTH: usize = 32;
+
+/// One estimate of one finger, waiting for its pair.
 #[derive(Debug, Clone, PartialEq)]
 struct FingerReading {
     input: InputRef,
     ratios: Vec<f64>,
     estimate: FingerEstimate,
-    /// Not yet paired into a grasp.
-    unpaired: bool,
 }
 
 #[derive(Debug, Clone)]
 struct FingerChannel {
     compensator: PressureLagCompensator,
-    latest: Option<FingerReading>,
+    /// Readings not yet paired into a grasp, oldest first.
+    unpaired: VecDeque<FingerReading>,
     /// This finger's calibration (its own segment sensors) and its
     /// constants, worked out once.
     model: FingerModel,
@@ -58,6 +74,8 @@ pub(crate) struct GripperChannel {
     skew: SkewLimit,
     /// Sample period of each finger's stream.
     periods: [PeriodEstimate; 2],
+    /// Finger readings that never found their pair (see the module docs).
+    pub unpaired_dropped: u64,
 }
 
 fn segment_states(estimate: &FingerEstimate) -> Vec<SegmentState> {
@@ -85,7 +103,7 @@ impl GripperChannel {
                     config.finger_pressure_lag_s,
                     config.pressure_lag_filter_s,
                 ),
-                latest: None,
+                unpaired: VecDeque::new(),
                 model: FingerModel::new(&calibration.finger_for(&device.fingers[side]))?,
             })
         };
@@ -96,6 +114,7 @@ impl GripperChannel {
             points_per_segment: config.centreline_points_per_segment,
             skew: config.max_skew,
             periods: Default::default(),
+            unpaired_dropped: 0,
         })
     }
 
@@ -151,40 +170,39 @@ impl GripperChannel {
                     .collect(),
             },
         };
-        finger.latest = Some(FingerReading {
+        if finger.unpaired.len() == UNPAIRED_DEPTH {
+            finger.unpaired.pop_front();
+            self.unpaired_dropped += 1;
+        }
+        finger.unpaired.push_back(FingerReading {
             input,
             ratios,
             estimate,
-            unpaired: true,
         });
         Ok(update)
     }
 
-    /// The grasp of the two newest finger estimates, once per pair, when
-    /// both are unpaired and of one row: fingers read by one board (one
-    /// source) pair by sequence, the row's identity, whatever their stamps;
-    /// fingers of two boards pair within the skew limit. `stamp` builds the
-    /// stamp from the pair's newest timestamp.
+    /// The grasp of finger `side`'s newest reading and the other finger's
+    /// reading of the same row, if that has come (see the module docs).
+    /// `stamp` builds the stamp from the pair's newest timestamp.
     pub fn take_grasp(
         &mut self,
+        side: usize,
         calibration: &ModelCalibration,
         classifier: Option<&ShapeClassifier>,
         stamp: impl FnOnce(u64) -> Stamp,
     ) -> Option<GraspUpdate> {
-        let [a, b] = [&self.fingers[0].latest, &self.fingers[1].latest];
-        let (a, b) = (a.as_ref()?, b.as_ref()?);
-        if !(a.unpaired && b.unpaired) {
-            return None;
-        }
-        let (ta, tb) = (a.input.timestamp_ns, b.input.timestamp_ns);
-        let one_row = if a.input.source == b.input.source {
-            a.input.sequence == b.input.sequence
+        let newest = self.fingers[side].unpaired.len().checked_sub(1)?;
+        let other = 1 - side;
+        let partner = self.partner_of(&self.fingers[side].unpaired[newest].input, other)?;
+        let mine = self.take_paired(side, newest);
+        let theirs = self.take_paired(other, partner);
+        let (a, b) = if side == 0 {
+            (&mine, &theirs)
         } else {
-            ta.abs_diff(tb) <= self.skew.in_force_ns(&self.periods)
+            (&theirs, &mine)
         };
-        if !one_row {
-            return None;
-        }
+        let (ta, tb) = (a.input.timestamp_ns, b.input.timestamp_ns);
         let contact = [a.estimate.in_contact(), b.estimate.in_contact()];
         let both = contact[0] && contact[1];
         let (shape, classify_error) = match classifier.filter(|_| both) {
@@ -200,15 +218,43 @@ impl GripperChannel {
             size_m: grasp_size(&a.estimate, &b.estimate, &calibration.gripper),
             shape,
         };
-        for finger in &mut self.fingers {
-            if let Some(reading) = &mut finger.latest {
-                reading.unpaired = false;
-            }
-        }
         Some(GraspUpdate {
             grasp,
             classify_error,
         })
+    }
+
+    /// Where in finger `other`'s unpaired readings the one of `input`'s row
+    /// is: the same sequence from the same board, else the nearest in time
+    /// within the skew limit.
+    fn partner_of(&self, input: &InputRef, other: usize) -> Option<usize> {
+        let queue = &self.fingers[other].unpaired;
+        if let Some(found) = queue
+            .iter()
+            .position(|r| r.input.source == input.source && r.input.sequence == input.sequence)
+        {
+            return Some(found);
+        }
+        let skew = self.skew.in_force_ns(&self.periods);
+        queue
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.input.source != input.source)
+            .map(|(i, r)| (i, r.input.timestamp_ns.abs_diff(input.timestamp_ns)))
+            .filter(|&(_, gap)| gap <= skew)
+            .min_by_key(|&(_, gap)| gap)
+            .map(|(i, _)| i)
+    }
+
+    /// Takes reading `at` of finger `side` for a grasp, dropping the older
+    /// ones still unpaired: their partners can no longer come.
+    fn take_paired(&mut self, side: usize, at: usize) -> FingerReading {
+        let queue = &mut self.fingers[side].unpaired;
+        self.unpaired_dropped += at as u64;
+        queue.drain(..at);
+        queue
+            .pop_front()
+            .expect("the paired reading is in the queue")
     }
 }
 

@@ -25,6 +25,7 @@ pub mod calibration_file;
 mod chain_channel;
 pub mod classify;
 pub mod clock;
+pub mod copies;
 mod emitter;
 pub mod engine;
 pub mod engine_config;

@@ -322,27 +322,76 @@ fn a_jumped_sequence_does_not_silence_its_stream() {
 #[test]
 fn a_replay_started_again_is_fused_again_after_its_clock_rebases() {
     let mut node = engine();
-    run_cycles(&mut node, 0, 50);
+    // A log longer than the copy horizon (1.28 s): when it starts again,
+    // its first samples are not taken for copies of the first run's.
+    let cycles = 128;
+    run_cycles(&mut node, 0, cycles);
     // The same log again: stamps and sequences from the start, received
-    // from 0.6 s on.
+    // from 0.1 s after its end on.
+    let again = T0 + (cycles * 10 + 100) * MS;
     let mut fused = Vec::new();
-    for k in 0..50u64 {
+    for k in 0..cycles {
         let t = T0 + k * 10 * MS;
         let payload = codec::encode(&cycle(t, k + 1)).unwrap();
         node.handle_payload(Arrival {
             key: cycle_key().as_str(),
             payload: &payload,
-            received_ns: T0 + 600 * MS + k * 10 * MS,
+            received_ns: again + k * 10 * MS,
             via: Via::Zenoh,
         })
         .unwrap();
-        fused.extend(poses(&mut node, T0 + 600 * MS + k * 10 * MS));
+        fused.extend(poses(&mut node, again + k * 10 * MS));
     }
     // Per actuator the first REBASE_AFTER − 1 samples are late; the
     // (REBASE_AFTER)th re-bases its source's clock.
     let skipped = u64::from(crate::clock::REBASE_AFTER) - 1;
-    assert_eq!(fused.len() as u64, 50 - skipped, "{:?}", fused.len());
+    assert_eq!(fused.len() as u64, cycles - skipped, "{:?}", fused.len());
     assert_eq!(fused[0].stamp.timestamp_ns, T0 + skipped * 10 * MS);
+}
+
+#[test]
+fn copies_over_a_lagging_second_route_are_duplicates_and_never_rebase_the_clock() {
+    let mut node = engine();
+    // Every cycle comes twice: over iceoryx2 on time, and over Zenoh 0.7 s
+    // later (behind the source's progress by more than `stale_after_ms`,
+    // and by more sequences than the duplicate window holds), ten cycles
+    // at a time, as during a route switch under load.
+    let lag = 70u64;
+    let mut fused = Vec::new();
+    for k in 0..300u64 {
+        let t = T0 + k * 10 * MS;
+        let payload = codec::encode(&cycle(t, k + 1)).unwrap();
+        node.handle_payload(Arrival {
+            key: cycle_key().as_str(),
+            payload: &payload,
+            received_ns: t + 2 * MS,
+            via: Via::Iceoryx2,
+        })
+        .unwrap();
+        if k >= lag && k % 10 == 9 {
+            for c in k - lag - 9..=k - lag {
+                let copy = codec::encode(&cycle(T0 + c * 10 * MS, c + 1)).unwrap();
+                node.handle_payload(Arrival {
+                    key: cycle_key().as_str(),
+                    payload: &copy,
+                    received_ns: t + 3 * MS,
+                    via: Via::Zenoh,
+                })
+                .unwrap();
+            }
+        }
+        fused.extend(poses(&mut node, t + 4 * MS));
+    }
+    assert_eq!(fused.len(), 300, "every cycle fused once");
+    let stamps: Vec<u64> = fused.iter().map(|p| p.stamp.timestamp_ns).collect();
+    assert!(stamps.windows(2).all(|w| w[0] < w[1]), "{stamps:?}");
+    for stream in &node.engine().stats().streams {
+        assert_eq!(
+            (stream.good, stream.duplicates, stream.late, stream.restarts),
+            (300, 230, 0, 0),
+            "each copy a duplicate, none late, the clock never re-based: {stream:?}"
+        );
+    }
 }
 
 #[test]

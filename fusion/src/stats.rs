@@ -1,10 +1,11 @@
 //! Health counters of the engine, and the per-stream state behind them.
 
-use softmesh_schema::{SampleStatus, SourceId};
+use softmesh_schema::{SampleStatus, SourceId, Stamp};
 
 pub use crate::aging::StaleDevice;
 use crate::assembly::{SequenceVerdict, StreamDedup};
 use crate::clock::SourceIndex;
+use crate::copies::CopyMemory;
 use crate::output::Ingest;
 
 /// Counters of one input stream (`<device>/<sensor>`).
@@ -72,6 +73,9 @@ pub struct FusedCounts {
     /// Joint sets fused without a wrench because a reading's pressure was
     /// flagged.
     pub wrench_without_pressure: u64,
+    /// Finger readings that never met the other finger's reading of their
+    /// row (it was lost or refused): no grasp for that row.
+    pub grasp_unpaired: u64,
     /// Grasp classifications that failed (shape left empty).
     pub classify_errors: u64,
     /// Devices that went from fresh to stale or faulted.
@@ -100,6 +104,7 @@ pub struct EngineStats {
 #[derive(Debug, Clone)]
 pub(crate) struct StreamState {
     dedup: StreamDedup,
+    copies: CopyMemory,
     pub stats: StreamStats,
     /// The newest sample had status bits set (or an implausible value):
     /// its stamp.
@@ -112,6 +117,7 @@ impl StreamState {
     pub fn new(device: &str, sensor: &str) -> Self {
         Self {
             dedup: StreamDedup::default(),
+            copies: CopyMemory::default(),
             stats: StreamStats {
                 device: device.to_owned(),
                 sensor: sensor.to_owned(),
@@ -120,6 +126,26 @@ impl StreamState {
             faulted_since_ns: None,
             source: None,
         }
+    }
+
+    /// Whether the sample, received at `received_ns`, is a copy of one
+    /// this stream took before ([`crate::copies`]); counted as a duplicate.
+    /// Checked before the stamp meets its source's clock, so that copies
+    /// arriving late never vote for re-basing it.
+    pub fn refuse_copy(&mut self, stamp: &Stamp, received_ns: u64) -> bool {
+        let copy = self
+            .copies
+            .is_copy(stamp.sequence, stamp.timestamp_ns, received_ns);
+        if copy {
+            self.stats.duplicates += 1;
+        }
+        copy
+    }
+
+    /// Remembers a sample that passed its source's clock, to know its copy.
+    pub fn remember(&mut self, stamp: &Stamp, received_ns: u64) {
+        self.copies
+            .remember(stamp.sequence, stamp.timestamp_ns, received_ns);
     }
 
     /// The source's clock was re-based: its sequences start afresh.

@@ -181,7 +181,8 @@ impl Source for Scripted {
     fn info(&self) -> SourceInfo {
         SourceInfo {
             name: "scripted".into(),
-            streams: self.streams.clone(),
+            actuator_streams: self.streams.clone(),
+            finger_streams: Vec::new(),
         }
     }
 

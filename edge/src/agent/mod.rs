@@ -120,15 +120,24 @@ impl SourceSet {
         &self.infos
     }
 
-    /// Every `(device, sensor)` stream of the sources.
-    fn streams(&self) -> impl Iterator<Item = (String, String)> + '_ {
-        self.infos.iter().flat_map(|i| i.streams.iter().cloned())
+    /// Every `(device, sensor)` actuator stream of the sources.
+    fn actuator_streams(&self) -> impl Iterator<Item = (String, String)> + '_ {
+        self.infos
+            .iter()
+            .flat_map(|i| i.actuator_streams.iter().cloned())
+    }
+
+    /// Every `(device, sensor)` finger stream of the sources.
+    fn finger_streams(&self) -> impl Iterator<Item = (String, String)> + '_ {
+        self.infos
+            .iter()
+            .flat_map(|i| i.finger_streams.iter().cloned())
     }
 
     fn devices(&self) -> BTreeSet<String> {
         self.infos
             .iter()
-            .flat_map(|i| i.streams.iter().map(|(d, _)| d.clone()))
+            .flat_map(|i| i.streams().map(|(d, _)| d.clone()))
             .collect()
     }
 }
@@ -209,7 +218,7 @@ pub async fn run_agent(
     };
     declare_publishers(&mut output, &options, &sources, raw_fanout)?;
     for info in sources.infos() {
-        info!(source = %info.name, streams = info.streams.len(), "source ready");
+        info!(source = %info.name, streams = info.streams().count(), "source ready");
     }
     // Let Zenoh exchange declarations with the peers just connected, so a
     // replay that starts at once loses nothing to subscribers not yet known.
@@ -218,7 +227,7 @@ pub async fn run_agent(
     }
     let batching = Batching {
         joints: (options.batch_cycles || options.batch_bus)
-            .then(|| CycleBatcher::new(sources.streams())),
+            .then(|| CycleBatcher::new(sources.actuator_streams())),
         bus: options
             .batch_bus
             .then(|| keys::bus_cycle(&options.site, keys::to_segment(&options.node)))
@@ -283,9 +292,8 @@ fn open_shm() -> Option<IceoryxTransport> {
 /// Declares the publishers of every key the configured devices will
 /// publish on before the first sample, so no sample waits for a
 /// declaration: per-sensor keys (or the joints' cycle keys, or the bus
-/// key, as batching says) and the health key. Raw keys are declared for
-/// `ActuatorSample`s; a stream that turns out to carry another kind is
-/// declared again on its first message.
+/// key, as batching says), each finger's sample key (fingers are never
+/// batched) and the health key.
 fn declare_publishers(
     output: &mut MeshOutput,
     options: &AgentOptions,
@@ -307,10 +315,14 @@ fn declare_publishers(
             ));
         }
     } else {
-        for (device, sensor) in sources.streams() {
+        for (device, sensor) in sources.actuator_streams() {
             let key = keys::raw(&site, &device, &sensor)?;
             keys_wanted.push((key, MessageKind::ActuatorSample, raw));
         }
+    }
+    for (device, sensor) in sources.finger_streams() {
+        let key = keys::raw(&site, &device, &sensor)?;
+        keys_wanted.push((key, MessageKind::ResistanceSample, raw));
     }
     let health = keys::health(&site, keys::to_segment(&options.node))?;
     keys_wanted.push((health, MessageKind::Health, Fanout::ZENOH));

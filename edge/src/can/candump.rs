@@ -467,7 +467,8 @@ impl Source for CandumpReplay {
     fn info(&self) -> SourceInfo {
         SourceInfo {
             name: self.name.clone(),
-            streams: self.decoder.streams(),
+            actuator_streams: self.decoder.streams(),
+            finger_streams: Vec::new(),
         }
     }
 

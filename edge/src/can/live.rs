@@ -90,7 +90,8 @@ impl Source for LiveCan {
     fn info(&self) -> SourceInfo {
         SourceInfo {
             name: format!("SocketCAN {}", self.interface),
-            streams: self.decoder.streams(),
+            actuator_streams: self.decoder.streams(),
+            finger_streams: Vec::new(),
         }
     }
 

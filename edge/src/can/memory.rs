@@ -64,7 +64,8 @@ impl Source for MemoryFrameSource {
     fn info(&self) -> SourceInfo {
         SourceInfo {
             name: self.name.clone(),
-            streams: self.decoder.streams(),
+            actuator_streams: self.decoder.streams(),
+            finger_streams: Vec::new(),
         }
     }
 
@@ -116,7 +117,10 @@ mod tests {
             })
             .collect();
         assert_eq!(seqs, (0..10).collect::<Vec<_>>());
-        assert_eq!(source.info().streams, vec![("j1".into(), "a1".into())]);
+        assert_eq!(
+            source.info().actuator_streams,
+            vec![("j1".into(), "a1".into())]
+        );
     }
 
     #[tokio::test]

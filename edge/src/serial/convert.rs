@@ -55,7 +55,7 @@ impl std::fmt::Display for Quantity {
 /// How one CSV column is turned into an SI value.
 ///
 /// Serialized with a `kind` tag, e.g. in TOML
-/// `{ kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = 0.0 }`
+/// `{ kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = -15.0 }`
 /// or `{ kind = "milliohm" }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -213,16 +213,18 @@ impl ColumnConversion {
 
 impl AdcDivider {
     /// Placeholder divider of the two-finger gripper: 5 V supply, 10 Ω fixed
-    /// resistor, gain 20, no offset, 5 V / 1023-count ADC.
+    /// resistor, gain 20 after a −15 V offset, 5 V / 1023-count ADC.
     ///
-    /// These are of the right order for Ω-range liquid-metal segments (full
-    /// scale ≈ 0.53 Ω, resolution ≈ 0.5 mΩ per count near 0.25 Ω) but are NOT
-    /// measured values: calibrate them against the real board.
+    /// The offset subtracts most of a ~2 Ω segment's voltage, so the ADC
+    /// spans 1.76–2.50 Ω (about 0.7 mΩ per count): the fusion's default
+    /// R0 of 2 Ω sits inside it, stretched segments up to R/R0 = 1.25.
+    /// These are of the right order for Ω-range liquid-metal segments but
+    /// are NOT measured values: calibrate them against the real board.
     pub const GRIPPER_PLACEHOLDER: AdcDivider = AdcDivider {
         supply_v: 5.0,
         fixed_resistor_ohm: 10.0,
         gain: 20.0,
-        offset_v: 0.0,
+        offset_v: -15.0,
         adc_ref_v: 5.0,
         adc_max_count: 1023,
     };
@@ -371,10 +373,10 @@ mod tests {
 
     #[test]
     fn adc_divider_matches_hand_computed_resistance_at_512_counts() {
-        // V_adc = 512/1023·5 = 2.502443792 V; V_s = 0.125122190 V;
-        // R = 10 · 0.125122190 / (5 − 0.125122190) = 0.256667 Ω.
+        // V_adc = 512/1023·5 = 2.502443792 V; V_s = (2.502443792 + 15)/20
+        // = 0.875122190 V; R = 10 · 0.875122190 / (5 − 0.875122190) = 2.121571 Ω.
         let ohm = divider().to_si("512").unwrap();
-        assert!(close(f64::from(ohm), 0.256_667_2), "{ohm}");
+        assert!(close(f64::from(ohm), 2.121_571_2), "{ohm}");
     }
 
     #[test]
@@ -551,7 +553,7 @@ mod tests {
             c: ColumnConversion,
         }
         let parsed: Wrapper = toml::from_str(
-            r#"c = { kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = 0.0 }"#,
+            r#"c = { kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = -15.0 }"#,
         )
         .unwrap();
         assert_eq!(parsed.c, divider());

@@ -66,7 +66,7 @@ fn only_fault(events: &[SourceEvent]) -> &Fault {
 /// Resistance of the placeholder divider for `counts`, computed by hand
 /// with the formula of `convert` (independent of the decoder).
 fn placeholder_ohm(counts: u32) -> f32 {
-    let sensor_v = f64::from(counts) / 1023.0 * 5.0 / 20.0;
+    let sensor_v = (f64::from(counts) / 1023.0 * 5.0 + 15.0) / 20.0;
     (10.0 * sensor_v / (5.0 - sensor_v)) as f32
 }
 
@@ -90,8 +90,8 @@ fn header_then_row_yields_one_sample_per_finger_with_converted_values() {
     let (sensor_a, a) = got[0];
     let (sensor_b, b) = got[1];
     assert_eq!((sensor_a, sensor_b), ("finger_a", "finger_b"));
-    // 512 counts: V_adc 2.502444 V, V_sensor 0.125122 V, R = 0.256667 Ω.
-    assert!((a.resistances_ohm[0] - 0.256_667).abs() < 1e-6);
+    // 512 counts: V_adc 2.502444 V, V_sensor 0.875122 V, R = 2.121571 Ω.
+    assert!((a.resistances_ohm[0] - 2.121_571).abs() < 1e-6);
     assert_eq!(
         a.resistances_ohm,
         [

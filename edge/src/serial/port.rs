@@ -228,7 +228,8 @@ impl<O: PortOpener> Source for SerialBoard<O> {
         let device = self.settings.profile.device();
         SourceInfo {
             name: format!("serial {}", self.settings.path),
-            streams: self
+            actuator_streams: Vec::new(),
+            finger_streams: self
                 .settings
                 .profile
                 .fingers()

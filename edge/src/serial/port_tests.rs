@@ -212,12 +212,13 @@ async fn samples_carry_the_injected_receive_clock_and_the_path_source_id() {
 }
 
 #[test]
-fn info_names_the_port_and_both_fingers() {
+fn info_names_the_port_and_both_fingers_as_finger_streams() {
     let (board, _) = board(vec![]);
     let info = board.info();
     assert_eq!(info.name, "serial /dev/ttyACM0");
+    assert!(info.actuator_streams.is_empty());
     assert_eq!(
-        info.streams,
+        info.finger_streams,
         [
             ("gripper".to_owned(), "finger_a".to_owned()),
             ("gripper".to_owned(), "finger_b".to_owned())

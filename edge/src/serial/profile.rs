@@ -19,8 +19,9 @@
 //! pressure = "pressure"
 //!
 //! # Used for every segment / pressure column without its own entry below.
-//! # Placeholders of the right order for Ω-range liquid-metal segments: calibrate.
-//! segment_conversion = { kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = 0.0 }
+//! # Placeholders of the right order for Ω-range liquid-metal segments
+//! # (the ADC spans 1.76-2.50 ohm around the fusion's default R0 of 2 ohm): calibrate.
+//! segment_conversion = { kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = -15.0 }
 //! pressure_conversion = { kind = "kilopascal" }
 //!
 //! # Per-column overrides, e.g. one channel on a milliohm meter:
@@ -416,7 +417,7 @@ mod tests {
     const GRIPPER_TOML: &str = r#"
 device = "gripper"
 timestamp_column = "t_ms"
-segment_conversion = { kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = 0.0 }
+segment_conversion = { kind = "adc_divider", supply_v = 5.0, fixed_resistor_ohm = 10.0, gain = 20.0, offset_v = -15.0 }
 pressure_conversion = { kind = "kilopascal" }
 
 [[fingers]]

@@ -437,16 +437,22 @@ impl SimRobot {
 
 impl Source for SimRobot {
     fn info(&self) -> SourceInfo {
-        let mut streams: Vec<(DeviceName, SensorName)> = Vec::new();
+        let mut actuator_streams: Vec<(DeviceName, SensorName)> = Vec::new();
         for device in self.joint_devices() {
-            streams.extend((1..=ACTUATORS).map(|i| (device.clone(), format!("a{i}"))));
+            actuator_streams.extend((1..=ACTUATORS).map(|i| (device.clone(), format!("a{i}"))));
         }
-        if let Some(g) = &self.scenario.gripper {
-            streams.extend(g.fingers.iter().map(|f| (g.device.clone(), f.clone())));
-        }
+        let finger_streams = match &self.scenario.gripper {
+            Some(g) => g
+                .fingers
+                .iter()
+                .map(|f| (g.device.clone(), f.clone()))
+                .collect(),
+            None => Vec::new(),
+        };
         SourceInfo {
             name: format!("simulated robot (seed {})", self.scenario.seed),
-            streams,
+            actuator_streams,
+            finger_streams,
         }
     }
 

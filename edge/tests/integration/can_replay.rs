@@ -80,7 +80,7 @@ async fn replay_as_fast_as_possible_yields_every_frame_in_order_with_log_timesta
     )
     .unwrap();
     assert_eq!(
-        replay.info().streams,
+        replay.info().actuator_streams,
         vec![("j1".into(), "a1".into()), ("j1".into(), "a2".into())]
     );
     let events = drain(&mut replay).await;

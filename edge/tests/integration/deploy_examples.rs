@@ -34,8 +34,13 @@ fn gripper_on_serial_example_parses_and_opens_its_board() {
     let sources = raw
         .sources(Path::new("."))
         .expect("a serial source opens lazily");
-    let streams: Vec<_> = sources.infos()[0].streams.clone();
+    let streams = &sources.infos()[0].finger_streams;
     assert_eq!(streams.len(), 2, "{streams:?}");
+    // The example says its profile is the default one, written out.
+    assert_eq!(
+        raw.serial[0].profile,
+        softmesh_edge::serial::BoardProfileConfig::default()
+    );
 }
 
 #[test]
@@ -43,8 +48,7 @@ fn sim_example_parses_and_builds_the_demo_robot() {
     let raw = RawAgentConfig::from_file(&example("sim.toml")).unwrap();
     let sources = raw.sources(Path::new(".")).unwrap();
     let devices: std::collections::BTreeSet<_> = sources.infos()[0]
-        .streams
-        .iter()
+        .streams()
         .map(|(d, _)| d.clone())
         .collect();
     assert_eq!(

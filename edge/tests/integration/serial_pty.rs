@@ -199,7 +199,7 @@ fn good_row(index: usize) -> String {
 
 /// Ω of the placeholder divider (5 V, 10 Ω, gain 20, 5 V/1023 ADC), by hand.
 fn expected_ohm(counts: u32) -> f32 {
-    let sensor_v = f64::from(counts) / 1023.0 * 5.0 / 20.0;
+    let sensor_v = (f64::from(counts) / 1023.0 * 5.0 + 15.0) / 20.0;
     (10.0 * sensor_v / (5.0 - sensor_v)) as f32
 }
 

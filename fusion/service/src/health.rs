@@ -88,6 +88,8 @@ impl ServiceHealth {
         ] {
             streams.push(self.entry(format!("fused.{kind}"), count, 0, dt_s));
         }
+        let unpaired = f.grasp_unpaired;
+        streams.push(self.entry("fused.grasp_unpaired".into(), 0, unpaired, dt_s));
         let duplicates = stats.streams.iter().map(|s| s.duplicates).sum();
         let out_of_order = stats.streams.iter().map(|s| s.out_of_order).sum();
         streams.push(self.entry("drop.duplicate".into(), 0, duplicates, dt_s));

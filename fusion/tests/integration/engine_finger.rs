@@ -215,15 +215,47 @@ fn fingers_of_one_board_pair_by_row_even_when_rows_share_a_stamp_and_arrive_cros
     for (side, s) in [("finger_a", &a1), ("finger_a", &a2), ("finger_b", &b1)] {
         assert_eq!(e.ingest_resistance("gripper", side, s), Ingest::Accepted);
     }
-    assert!(
-        grasps(&poll(&mut e, T0)).is_empty(),
-        "a of row 2 never pairs with b of row 1"
+    let first = grasps(&poll(&mut e, T0));
+    assert_eq!(
+        first.len(),
+        1,
+        "row 1 pairs when its b comes, a of row 2 waits"
     );
+    let sequences: Vec<u64> = first[0].inputs.iter().map(|i| i.sequence).collect();
+    assert_eq!(sequences, [1, 1], "a of row 2 never pairs with b of row 1");
     e.ingest_resistance("gripper", "finger_b", &b2);
-    let g = grasps(&poll(&mut e, T0));
-    assert_eq!(g.len(), 1);
-    let sequences: Vec<u64> = g[0].inputs.iter().map(|i| i.sequence).collect();
+    let second = grasps(&poll(&mut e, T0));
+    assert_eq!(second.len(), 1);
+    let sequences: Vec<u64> = second[0].inputs.iter().map(|i| i.sequence).collect();
     assert_eq!(sequences, [2, 2], "one row");
+    assert_eq!(e.stats().fused.grasp_unpaired, 0);
+}
+
+#[test]
+fn a_row_whose_other_finger_never_comes_is_dropped_and_counted_when_a_later_row_pairs() {
+    let mut e = engine(GRIPPER);
+    let row = |sequence: u64| {
+        finger(
+            "board",
+            T0 + sequence * 10 * MS,
+            sequence,
+            P,
+            finger_resistances(P.into(), 0.5),
+        )
+    };
+    // Finger b of row 2 was lost; a runs ahead by three rows.
+    for s in [1, 2, 3, 4] {
+        e.ingest_resistance("gripper", "finger_a", &row(s));
+    }
+    for s in [1, 3, 4] {
+        e.ingest_resistance("gripper", "finger_b", &row(s));
+    }
+    let rows: Vec<Vec<u64>> = grasps(&poll(&mut e, T0 + 50 * MS))
+        .iter()
+        .map(|g| g.inputs.iter().map(|i| i.sequence).collect())
+        .collect();
+    assert_eq!(rows, [[1, 1], [3, 3], [4, 4]], "each grasp from one row");
+    assert_eq!(e.stats().fused.grasp_unpaired, 1, "a of row 2");
 }
 
 #[test]

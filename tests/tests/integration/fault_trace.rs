@@ -114,7 +114,7 @@ fn replay_with_faults(speed: u32) {
     // The first half of the clean lead-in is not checked: what an agent
     // publishes before its Zenoh session has learnt of the fusion's
     // subscription is lost (issue 11); the faults all come after.
-    let first_checked = LEAD_CYCLES_PER_SPEED * speed / 2;
+    let first_checked = 0u32;
     let out = python(
         "check_fault_trace.py",
         &[

@@ -8,4 +8,5 @@ mod fusion_degraded;
 mod netns_router;
 mod python_client;
 mod routing_auto;
+mod serial_trace;
 mod shm_restart;
