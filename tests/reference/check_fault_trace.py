@@ -10,8 +10,7 @@ inputs outside it.
 
 Usage: python3 check_fault_trace.py ENDPOINT SITE TRACE.json [FIRST_K]
 
-Cycles before FIRST_K (default 0) are not checked: the start of a replay,
-before the agent's Zenoh session has learnt of the fusion's subscription.
+Cycles before FIRST_K (default 0: every cycle) are not checked.
 
 Prints one JSON object: {"complete", "exact", "missing": [k...],
 "wrong": [{"k", "why"}...], "incomplete_fused": [k...]}; exits 0 when

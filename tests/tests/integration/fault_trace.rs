@@ -111,9 +111,10 @@ fn replay_with_faults(speed: u32) {
         via_shm * 2 > published,
         "the default route of a co-located joint is shared memory: {report:#?}"
     );
-    // The first half of the clean lead-in is not checked: what an agent
-    // publishes before its Zenoh session has learnt of the fusion's
-    // subscription is lost (issue 11); the faults all come after.
+    // Every cycle is checked, from the first: the agent declares its
+    // publishers before its first sample and lets Zenoh exchange
+    // declarations first, and the route switch to shared memory loses
+    // nothing.
     let first_checked = 0u32;
     let out = python(
         "check_fault_trace.py",
