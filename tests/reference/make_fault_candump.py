@@ -14,6 +14,7 @@ routes), then FAULT_CYCLES cycles with these faults, seeded:
   duplicate  a frame is written twice (the edge drops the repeat)
   reordered  a frame swaps places with the next line
   delayed    a frame is written 0.5 s of log time later, with its own stamp
+             (never in the last 0.5 s of the log)
              (a sample that late is refused: its cycle is incomplete)
   status     the board flags its range reading        (its cycle incomplete)
   pressure   the board flags its pressure reading alone (the pose still comes)
@@ -79,6 +80,9 @@ def make_trace(lead_cycles, rng):
             range_mm, pressure = reading(k, slot)
             status = 0
             fault = pick_fault(rng, faulty)
+            if fault == "delayed" and k >= lead_cycles + FAULT_CYCLES - DELAY_US // PERIOD_US:
+                # Too near the end to be written a full 0.5 s later.
+                fault = None
             if fault == "status":
                 status = 2  # the range is flagged: the pose cannot use it
             if fault == "pressure":

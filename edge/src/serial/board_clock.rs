@@ -28,8 +28,9 @@
 //! * **outlier** — a row whose board time goes back, or is more than
 //!   [`MAX_LEAD_NS`] ahead of where the estimate from earlier chunks says
 //!   the board is at its receive time, does not move the estimate: the row is **kept and
-//!   stamped with its receive time** (its values are good, only its clock
-//!   field is suspect) and counted ([`BoardClockStats::outliers`]). A row
+//!   stamped one board step after the row before it**, at most at its
+//!   receive time ([`BoardClock::stamp_rejected`]: its values are good, only
+//!   its clock field is suspect, and the stamps of a board keep increasing) and counted ([`BoardClockStats::outliers`]). A row
 //!   that is merely late (received after a stall) is not an outlier: it
 //!   raises no minimum, so it cannot move the estimate;
 //! * **restart** — [`REBASE_ROWS`] outliers in a row that agree with each
@@ -44,7 +45,7 @@
 //! taken on probation: if the next row goes back below it but fits the
 //! estimate as it was before it, the suspect row is retracted (the
 //! estimate restored, the row counted as an outlier and, when its chunk
-//! is still being stamped, stamped with its receive time). A fast row is
+//! is still being stamped, stamped like an outlier). A fast row is
 //! confirmed by the next row not going back.
 //!
 //! Rows read in one chunk were buffered together, so only the estimate
@@ -67,6 +68,8 @@ pub const MAX_LEAD_NS: i128 = 100_000_000;
 /// A row further ahead than this [ns] (20 ms, twice the gripper's row
 /// period) is on probation until the next row confirms it.
 pub const SUSPECT_LEAD_NS: i128 = 20_000_000;
+/// The step between rows before one is measured [ns] (10 ms: 100 Hz).
+const DEFAULT_STEP_NS: u64 = 10_000_000;
 /// Consecutive agreeing outliers that re-base the estimate.
 pub const REBASE_ROWS: u32 = 3;
 /// Period of the board's millisecond counter: `millis()` is a `u32`.
@@ -85,7 +88,8 @@ pub struct BoardClockStats {
     pub mapped_rows: u64,
     /// Times the counter wrapped past 2³² ms.
     pub wraps: u64,
-    /// Rows whose board time was rejected (stamped with their receive time).
+    /// Rows whose board time was rejected (stamped one step after the row
+    /// before them).
     pub outliers: u64,
     /// Times the estimate was re-based on a new timeline.
     pub rebases: u64,
@@ -97,7 +101,8 @@ pub enum RowTime {
     /// Board time [ns], unwrapped, on timeline `epoch`: stamped with
     /// [`BoardClock::stamp`] once the whole chunk has been judged.
     Board { board_ns: i128, epoch: u64 },
-    /// Stamped with its receive time (rejected board time).
+    /// Its board time was rejected: stamped with
+    /// [`BoardClock::stamp_rejected`].
     Received,
 }
 
@@ -157,6 +162,11 @@ pub struct BoardClock {
     /// Receive time of the first row of the current timeline.
     timeline_start_ns: Option<u64>,
     last_stamp_ns: Option<u64>,
+    /// The board time and timeline of the last row stamped from its board
+    /// time, and the step from the one before it [ns]: a rejected row is
+    /// stamped one step after the row before it.
+    last_stamped_board: Option<(i128, u64)>,
+    step_ns: Option<u64>,
     /// Timelines started so far (restarts and re-bases).
     epoch: u64,
     /// Final offsets of the last few ended timelines, for rows of a chunk
@@ -277,7 +287,33 @@ impl BoardClock {
             _ => mapped,
         };
         self.last_stamp_ns = Some(stamp);
+        if let Some((last_board_ns, last_epoch)) = self.last_stamped_board {
+            let step = board_ns - last_board_ns;
+            if last_epoch == epoch && step > 0 && step <= MAX_LEAD_NS {
+                self.step_ns = Some(step as u64);
+            }
+        }
+        self.last_stamped_board = Some((board_ns, epoch));
         self.stats.mapped_rows += 1;
+        stamp
+    }
+
+    /// The stamp of a row whose board time was rejected (an outlier, or a
+    /// suspect retracted): one board step (the last one seen between two
+    /// rows, 10 ms until one is) after the previous stamp, but not later
+    /// than its receive time, and strictly after the previous stamp. So the
+    /// stamps of a board keep increasing and such a row sits where its
+    /// board time should have put it, not at the end of its chunk's read.
+    /// Call in row order with [`BoardClock::stamp`].
+    pub fn stamp_rejected(&mut self, received_ns: u64) -> u64 {
+        let stamp = match self.last_stamp_ns {
+            Some(last) => last
+                .saturating_add(self.step_ns.unwrap_or(DEFAULT_STEP_NS))
+                .min(received_ns)
+                .max(last.saturating_add(1)),
+            None => received_ns,
+        };
+        self.last_stamp_ns = Some(stamp);
         stamp
     }
 
@@ -411,11 +447,13 @@ impl BoardClock {
                 let predicted = (i128::from(received_ns) - offset) as f64 * 1e-6;
                 format!(
                     "t_ms {t_ms} is far from the board time expected at its arrival \
-                     ({predicted:.0} ms, last {:.0} ms): row stamped with its receive time",
+                     ({predicted:.0} ms, last {:.0} ms): row stamped one board step after the row before it",
                     last as f64 * 1e-6
                 )
             }
-            None => format!("t_ms {t_ms} rejected: row stamped with its receive time"),
+            None => {
+                format!("t_ms {t_ms} rejected: row stamped one board step after the row before it")
+            }
         };
         (RowTime::Received, ClockNote::Outlier(detail))
     }

@@ -32,7 +32,7 @@
 //! [`BoardClock`] (see [`super::board_clock`]): the rows of one chunk come
 //! out as far apart as the board printed them, not all at the chunk's
 //! receive time. A row whose `t_ms` the estimate rejects is kept, stamped
-//! with its receive time and reported as `ClockOutlier`; a board clock
+//! one board step after the row before it (at most its receive time) and reported as `ClockOutlier`; a board clock
 //! that restarted without a new header is reported as `ClockRebase`.
 //! Without a timestamp column every row is stamped with its receive time.
 //! Both fingers of a row carry the same stamp, source and sequence (the
@@ -169,13 +169,21 @@ struct RowDecoder {
 }
 
 /// The samples of one row, at `out[first..first + count]`, to be stamped
-/// from board time `board_ns` of timeline `epoch`.
+/// once the chunk is judged.
 #[derive(Debug, Clone, Copy)]
 struct PendingStamp {
     first: usize,
     count: usize,
-    board_ns: i128,
-    epoch: u64,
+    time: PendingTime,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PendingTime {
+    /// From board time `board_ns` of timeline `epoch`.
+    Board { board_ns: i128, epoch: u64 },
+    /// Its board time was rejected: one board step after the row before,
+    /// at most its receive time ([`BoardClock::stamp_rejected`]).
+    Rejected { received_ns: u64 },
 }
 
 /// The SI values of one good row.
@@ -215,7 +223,10 @@ impl RowDecoder {
     /// with the offset estimate that includes all of them.
     fn stamp_pending(&mut self, out: &mut [SourceEvent]) {
         for row in self.pending.drain(..) {
-            let stamp = self.clock.stamp(row.board_ns, row.epoch);
+            let stamp = match row.time {
+                PendingTime::Board { board_ns, epoch } => self.clock.stamp(board_ns, epoch),
+                PendingTime::Rejected { received_ns } => self.clock.stamp_rejected(received_ns),
+            };
             for event in &mut out[row.first..row.first + row.count] {
                 if let SourceEvent::Resistance { sample, .. } = event {
                     sample.stamp.timestamp_ns = stamp;
@@ -408,12 +419,17 @@ impl RowDecoder {
             Some(t_ms) => self.judge_board_clock(number, received_ns, t_ms, out),
             None => RowTime::Received,
         };
-        if let RowTime::Board { board_ns, epoch } = time {
+        let pending = match (time, row.board_clock) {
+            (RowTime::Board { board_ns, epoch }, _) => Some(PendingTime::Board { board_ns, epoch }),
+            (RowTime::Received, Some(_)) => Some(PendingTime::Rejected { received_ns }),
+            // No board clock column: every row keeps its receive time.
+            (RowTime::Received, None) => None,
+        };
+        if let Some(time) = pending {
             self.pending.push(PendingStamp {
                 first: out.len(),
                 count: row.fingers.len(),
-                board_ns,
-                epoch,
+                time,
             });
         }
         self.stats.good_rows += 1;
@@ -460,13 +476,15 @@ impl RowDecoder {
                 epoch,
                 detail,
             } => {
-                // Still in this chunk: it keeps its receive-time stamp.
-                if let Some(at) = self
-                    .pending
-                    .iter()
-                    .rposition(|p| p.board_ns == board_ns && p.epoch == epoch)
-                {
-                    self.pending.remove(at);
+                // Still in this chunk: it is stamped as a rejected row.
+                let suspect = PendingTime::Board { board_ns, epoch };
+                if let Some(at) = self.pending.iter().rposition(|p| p.time == suspect) {
+                    let first = self.pending[at].first;
+                    let received_ns = match &out[first] {
+                        SourceEvent::Resistance { sample, .. } => sample.stamp.timestamp_ns,
+                        _ => received_ns,
+                    };
+                    self.pending[at].time = PendingTime::Rejected { received_ns };
                 }
                 self.fault(FaultKind::ClockOutlier, number, detail, out);
             }

@@ -34,18 +34,29 @@ fn board_clock_going_back_without_a_header_is_kept_reported_and_re_based() {
         .iter()
         .map(|(_, s)| s.stamp.timestamp_ns)
         .collect();
-    // The rows before the re-base: the old timeline, then receive time.
+    // The rows before the re-base: the old timeline, then one step after
+    // the row before, at most the receive time, so 1 ns apart here: a
+    // board's stamps strictly increase, the fingers of a row share one.
     assert_eq!(stamps[0], RECEIVED_NS);
-    assert_eq!(&stamps[2..6], [RECEIVED_NS; 4]);
+    assert_eq!(
+        &stamps[2..6],
+        [
+            RECEIVED_NS + 1,
+            RECEIVED_NS + 1,
+            RECEIVED_NS + 2,
+            RECEIVED_NS + 2
+        ]
+    );
     // The row that completed the new timeline is on it (its t_ms 30 is
-    // the latest, so it maps to the receive time).
-    assert_eq!(stamps[6], RECEIVED_NS + 1);
+    // the latest, so it maps to the receive time, then after the others).
+    assert_eq!(stamps[6], RECEIVED_NS + 3);
     let clock = decoder.stats().board_clock;
     assert_eq!((clock.outliers, clock.rebases), (2, 1));
 }
 
 #[test]
-fn a_t_ms_slightly_ahead_is_retracted_by_the_row_after_it_and_keeps_its_receive_time() {
+fn a_t_ms_slightly_ahead_is_retracted_by_the_row_after_it_and_stamped_one_step_after_the_row_before(
+) {
     let mut decoder = decoder();
     let text = format!(
         "{HEADER}\n{}\n{}\n{}\n{}\n",
@@ -67,8 +78,10 @@ fn a_t_ms_slightly_ahead_is_retracted_by_the_row_after_it_and_keeps_its_receive_
         [
             (1000.0, RECEIVED_NS - 20 * ms),
             (2000.0, RECEIVED_NS - 10 * ms),
+            // One step (10 ms) after the row before, which is its receive
+            // time; the row after it maps there too and goes 1 ns later.
             (3000.0, RECEIVED_NS),
-            (4000.0, RECEIVED_NS)
+            (4000.0, RECEIVED_NS + 1)
         ]
     );
     let clock = decoder.stats().board_clock;
@@ -141,4 +154,42 @@ fn both_fingers_of_a_row_carry_the_same_source_and_sequence_whatever_comes_betwe
         assert_eq!(b.stamp.sequence, k as u64);
         assert_eq!(a.stamp.timestamp_ns, b.stamp.timestamp_ns);
     }
+}
+
+#[test]
+fn a_garbage_t_ms_in_a_backlog_is_stamped_between_its_neighbours_not_at_the_read() {
+    // Rows 10 ms apart read 200 ms late in one chunk, the third with an
+    // hour-ahead t_ms: it sits one board step after the second row, and
+    // the board's stamps keep increasing.
+    let mut decoder = decoder();
+    let first = format!("{HEADER}\n{}\n", row(1000, [500; 6], 1));
+    feed_text(&mut decoder, &first);
+    let late = RECEIVED_NS + 220 * 1_000_000;
+    let text = format!(
+        "{}\n{}\n{}\n{}\n",
+        row(1010, [500; 6], 2),
+        row(1020, [500; 6], 3),
+        row(3_601_030, [500; 6], 4),
+        row(1040, [500; 6], 5)
+    );
+    let events = super::tests::feed_text_at(&mut decoder, &text, late);
+    // Young timeline: the suspect is retracted by the row after it (line 6).
+    assert_eq!(faults(&events), [(FaultKind::ClockOutlier, Some(6))]);
+    let stamps: Vec<u64> = samples(&events)
+        .iter()
+        .step_by(2)
+        .map(|(_, s)| s.stamp.timestamp_ns)
+        .collect();
+    let ms = 1_000_000;
+    assert_eq!(
+        stamps,
+        [
+            RECEIVED_NS + 10 * ms,
+            RECEIVED_NS + 20 * ms,
+            RECEIVED_NS + 30 * ms,
+            RECEIVED_NS + 40 * ms
+        ],
+        "not at the read, {} ms later",
+        (late - RECEIVED_NS) / ms
+    );
 }

@@ -26,8 +26,17 @@ pub(super) fn row(t_ms: u64, counts: [u32; 6], kpa: u32) -> String {
 }
 
 pub(super) fn feed_text(decoder: &mut BoardLineDecoder, text: &str) -> Vec<SourceEvent> {
+    feed_text_at(decoder, text, RECEIVED_NS)
+}
+
+/// Feeds `text` as one chunk read at `received_ns`.
+pub(super) fn feed_text_at(
+    decoder: &mut BoardLineDecoder,
+    text: &str,
+    received_ns: u64,
+) -> Vec<SourceEvent> {
     let mut out = Vec::new();
-    decoder.feed(text.as_bytes(), RECEIVED_NS, &mut out);
+    decoder.feed(text.as_bytes(), received_ns, &mut out);
     out
 }
 
