@@ -29,8 +29,9 @@ use crate::model::finger::{
 use crate::model::{ModelCalibration, ModelError};
 
 /// Readings of one finger kept waiting for the other finger's reading of
-/// their row (at 100 Hz, 0.32 s of one stream running ahead of the other).
-pub const UNPAIRED_DEPTH: usize = 32;
+/// their row: one stream may run 2.56 s ahead of the other at 100 Hz,
+/// 0.26 s at 1 kHz.
+pub const UNPAIRED_DEPTH: usize = 256;
 
 /// One estimate of one finger, waiting for its pair.
 #[derive(Debug, Clone, PartialEq)]
