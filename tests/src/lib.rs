@@ -253,21 +253,13 @@ pub fn test_session(connect: &str) -> softmesh_transport::ZenohTransport {
 /// remote subscribers, so `session`'s own subscribers do not answer for
 /// it. `false` if none appeared within `timeout`.
 pub fn wait_for_remote_subscriber(
-    session: &zenoh::Session,
+    session: &softmesh_transport::ZenohTransport,
     key: &softmesh_schema::KeyExpr,
     timeout: Duration,
 ) -> bool {
-    use zenoh::Wait;
-    let probe = session
-        .declare_publisher(key.as_str().to_owned())
-        .allowed_destination(zenoh::sample::Locality::Remote)
-        .wait()
-        .expect("probe publisher");
-    eventually(timeout, || {
-        let status = probe.matching_status().wait().expect("matching status");
-        status.matching().then_some(())
-    })
-    .is_some()
+    session
+        .wait_for_remote_subscriber(key, timeout)
+        .expect("matching probe")
 }
 
 /// Polls `check` until it returns `Some` or `timeout` passes.

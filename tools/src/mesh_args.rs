@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use softmesh_transport::{ZenohMode, ZenohSettings, ZenohTransport};
+use softmesh_transport::{Discovery, ZenohMode, ZenohSettings, ZenohTransport};
 
 use crate::ToolError;
 

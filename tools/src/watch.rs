@@ -8,8 +8,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use softmesh_schema::codec::{self, AnyMessage};
-use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
-use zenoh::Wait;
+use softmesh_transport::{Query, Subscriber, Transport, ZenohSettings, ZenohTransport};
 
 use crate::mesh_args::MeshArgs;
 use crate::render::describe;
@@ -126,39 +125,24 @@ pub fn run_watch(args: WatchArgs) -> Result<(), ToolError> {
 pub fn run_query(args: QueryArgs) -> Result<(), ToolError> {
     let key = key_arg(&args.key_expr)?;
     let zenoh = args.mesh.open()?;
-    let selector = match &args.at {
-        Some(at) => format!("{key}?at={at}"),
-        None => key.to_string(),
+    let (parameters, selector) = match &args.at {
+        Some(at) => (format!("at={at}"), format!("{key}?at={at}")),
+        None => (String::new(), key.to_string()),
     };
-    let replies = zenoh
-        .session()
-        .get(selector.clone())
-        .timeout(Duration::from_secs_f64(args.timeout.max(0.01)))
-        .wait()
-        .map_err(|e| ToolError::Failed(format!("query {selector}: {e}")))?;
-    let (mut answered, mut errors) = (0, Vec::new());
-    while let Ok(reply) = replies.recv() {
-        match reply.result() {
-            Ok(sample) => {
-                answered += 1;
-                let payload = sample.payload().to_bytes();
-                let age = sample
-                    .attachment()
-                    .map(|a| String::from_utf8_lossy(&a.to_bytes()).into_owned())
-                    .unwrap_or_default();
-                if args.json {
-                    println!("{}", render(&payload, true));
-                } else {
-                    println!(
-                        "{}  {}  ({age})",
-                        sample.key_expr(),
-                        render(&payload, false)
-                    );
-                }
-            }
-            Err(e) => errors.push(String::from_utf8_lossy(&e.payload().to_bytes()).into_owned()),
+    let timeout = Duration::from_secs_f64(args.timeout.max(0.01));
+    let replies = zenoh.get(&key, &parameters, timeout)?;
+    let answered = replies.answers.len();
+    for reply in &replies.answers {
+        if args.json {
+            println!("{}", render(&reply.payload, true));
+        } else {
+            let age = reply
+                .age_ns
+                .map_or_else(String::new, |age_ns| format!("age_ns={age_ns}"));
+            println!("{}  {}  ({age})", reply.key, render(&reply.payload, false));
         }
     }
+    let errors = replies.errors;
     for e in &errors {
         eprintln!("softmesh: {e}");
     }
@@ -190,10 +174,7 @@ pub fn run_router(args: RouterArgs) -> Result<(), ToolError> {
     } else {
         settings.listen.join(", ")
     };
-    eprintln!(
-        "zenoh router {} listening on {endpoints}",
-        router.session().zid()
-    );
+    eprintln!("zenoh router {} listening on {endpoints}", router.id());
     let stop = interrupt_flag();
     let deadline = args
         .duration

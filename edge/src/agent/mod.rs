@@ -19,11 +19,12 @@ use std::time::{Duration, Instant};
 use softmesh_schema::codec::MessageKind;
 use softmesh_schema::{keys, SchemaError, Validate};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::zenoh_bus::ZenohToken;
 use softmesh_transport::{
-    now_ns, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
+    now_ns, Discovery, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
 };
 use tokio::sync::mpsc;
-use tracing::{debug, error, info, warn};
+use tracing::{error, info, warn};
 
 pub use bus::BusBatcher;
 pub use cycles::{CycleBatcher, ReadyCycle};
@@ -322,31 +323,20 @@ fn declare_publishers(
     Ok(())
 }
 
+/// One presence token per device (`alive/<host>/<node>/<device>`), held
+/// until the agent stops; none without Zenoh.
 fn declare_liveliness(
     output: &MeshOutput,
     options: &AgentOptions,
     devices: &BTreeSet<String>,
-) -> Result<Vec<zenoh::liveliness::LivelinessToken>, AgentError> {
-    use zenoh::Wait;
+) -> Result<Vec<ZenohToken>, AgentError> {
     let Some(zenoh) = output.zenoh() else {
         return Ok(Vec::new());
     };
     let mut tokens = Vec::new();
     for device in devices {
         let key = keys::alive(&options.site, &options.host, &options.node, device)?;
-        let token = zenoh
-            .session()
-            .liveliness()
-            .declare_token(key.as_str().to_owned())
-            .wait()
-            .map_err(|e| TransportError::Declare {
-                transport: "zenoh",
-                role: "liveliness token",
-                key: key.as_str().to_owned(),
-                detail: e.to_string(),
-            })?;
-        debug!(%key, "liveliness token declared");
-        tokens.push(token);
+        tokens.push(zenoh.announce(&key)?);
     }
     Ok(tokens)
 }

@@ -45,4 +45,11 @@ pub enum TransportError {
         len: usize,
         max: usize,
     },
+    /// A query could not be sent.
+    #[error("{transport} cannot send the query {selector}: {detail}")]
+    Query {
+        transport: &'static str,
+        selector: String,
+        detail: String,
+    },
 }

@@ -1,24 +1,44 @@
-//! softmesh transport: how samples move between processes.
+//! softmesh transport: how processes find, feed and ask each other.
 //!
-//! One small trait, [`Transport`], with two implementations:
-//! [`zenoh_bus::ZenohTransport`] across machines (and between processes on
-//! one host when shared memory is not wanted) and [`shm::IceoryxTransport`]
-//! for co-located processes over iceoryx2 shared memory. Both carry opaque
-//! payloads (the schema codec's bytes) on exact keys
-//! (`softmesh/<site>/raw/<device>/<sensor>`); Zenoh also accepts wildcard
-//! subscriptions. The conformance suite in `tests/conformance.rs` runs the
-//! same checks against both.
+//! Three small roles, in the mesh's terms:
 //!
-//! Zenoh-only features (liveliness tokens, queryables, `get`) are used by the
-//! processes directly through [`zenoh_bus::ZenohTransport::session`].
+//! - **publish/subscribe** ([`Transport`], [`Publisher`], [`Subscriber`]):
+//!   opaque payloads (the schema codec's bytes) on exact keys
+//!   (`softmesh/<site>/raw/<device>/<sensor>`); Zenoh also accepts wildcard
+//!   subscriptions;
+//! - **discovery** ([`Discovery`], [`PresenceWatch`]): a process announces
+//!   itself with tokens (`softmesh/<site>/alive/<host>/<node>/<device>`)
+//!   that live until dropped, and watches the tokens under a key
+//!   expression: the set alive now and [`PresenceEvent`]s as they appear
+//!   and vanish;
+//! - **query** ([`Query`]): a process serves a key expression with a
+//!   handler that gets each [`QueryRequest`] (its key expression and the
+//!   selector's parameters, e.g. `at=-0.5;format=json`) and returns
+//!   [`QueryReply`]s (key, payload, encoding, age) or an error; any process
+//!   `get`s with a timeout and collects the [`Replies`].
+//!
+//! Two implementations: [`zenoh_bus::ZenohTransport`] implements all three,
+//! across machines (and between processes on one host when shared memory is
+//! not wanted); [`shm::IceoryxTransport`] implements publish/subscribe only,
+//! for co-located processes over iceoryx2 shared memory (presence and
+//! queries always go over Zenoh). The conformance suite in
+//! `tests/conformance.rs` runs the same publish/subscribe checks against
+//! both, and the discovery and query checks against Zenoh.
+//!
+//! No other softmesh crate names `zenoh::`: Zenoh's types stay behind these
+//! roles ([`key_match`] holds the key expression rules callers need).
 
 mod api;
 mod error;
+pub mod key_match;
 pub mod mesh;
 pub mod shm;
 pub mod zenoh_bus;
 
-pub use api::{Envelope, Publisher, Subscriber, Transport};
+pub use api::{
+    Discovery, Envelope, PresenceEvent, PresenceWatch, Publisher, Query, QueryReply, QueryRequest,
+    QueryResult, Replies, Subscriber, Transport,
+};
 pub use error::TransportError;
 pub use mesh::{Fanout, MeshError, MeshOutput, MeshStats, RetryPolicy};
 pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport};

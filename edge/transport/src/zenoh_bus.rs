@@ -1,5 +1,6 @@
-//! The Zenoh implementation of [`Transport`], and the Zenoh settings every
-//! softmesh process shares.
+//! The Zenoh implementation of [`Transport`], [`crate::Discovery`] (in
+//! `discovery`) and [`crate::Query`] (in `query`), and the Zenoh settings
+//! every softmesh process shares.
 
 use std::time::Duration;
 
@@ -11,6 +12,12 @@ use zenoh::sample::Sample;
 use zenoh::Wait;
 
 use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
+
+mod discovery;
+mod query;
+
+pub use discovery::{ZenohPresenceWatch, ZenohToken, PRESENCE_QUERY_TIMEOUT};
+pub use query::ZenohQueryServer;
 
 const NAME: &str = "zenoh";
 /// Messages a subscriber buffers before the oldest are dropped.
@@ -139,7 +146,9 @@ fn json(value: &impl Serialize) -> String {
     serde_json::to_string(value).unwrap_or_default()
 }
 
-/// A Zenoh session used as a [`Transport`].
+/// A Zenoh session used as a [`Transport`], a [`crate::Discovery`] (over
+/// liveliness tokens) and a [`crate::Query`] (over queryables and `get`).
+/// Clones share the session.
 #[derive(Clone)]
 pub struct ZenohTransport {
     session: zenoh::Session,
@@ -158,26 +167,52 @@ impl ZenohTransport {
         Ok(Self { session })
     }
 
-    /// Waits up to `timeout` until the session is linked to a router or a
-    /// peer; whether it is.
-    pub fn wait_for_link(&self, timeout: std::time::Duration) -> bool {
-        let deadline = std::time::Instant::now() + timeout;
-        loop {
-            let info = self.session.info();
-            let routers = info.routers_zid().wait().next().is_some();
-            if routers || info.peers_zid().wait().next().is_some() {
-                return true;
-            }
-            if std::time::Instant::now() >= deadline {
-                return false;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
+    /// Closes the session for every clone of this transport: its
+    /// declarations are withdrawn and new ones fail.
+    pub fn close(&self) -> Result<(), TransportError> {
+        self.session
+            .close()
+            .wait()
+            .map_err(|e| TransportError::Open {
+                transport: NAME,
+                detail: format!("closing the session: {e}"),
+            })
     }
 
-    /// The underlying session, for liveliness, queryables and queries.
-    pub fn session(&self) -> &zenoh::Session {
-        &self.session
+    /// This session's Zenoh id, for logs.
+    pub fn id(&self) -> String {
+        self.session.zid().to_string()
+    }
+
+    /// Waits up to `timeout` until a subscriber of another session matches
+    /// `key` (a process has subscribed and its declaration has reached this
+    /// one); this session's own subscribers do not count. Whether one did.
+    pub fn wait_for_remote_subscriber(
+        &self,
+        key: &KeyExpr,
+        timeout: Duration,
+    ) -> Result<bool, TransportError> {
+        let probe = self
+            .session
+            .declare_publisher(key.as_str().to_owned())
+            .allowed_destination(zenoh::sample::Locality::Remote)
+            .wait()
+            .map_err(|e| declare_err("publisher", key, e))?;
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let matching = probe
+                .matching_status()
+                .wait()
+                .map_err(|e| declare_err("matching listener", key, e))?
+                .matching();
+            if matching {
+                return Ok(true);
+            }
+            if std::time::Instant::now() >= deadline {
+                return Ok(false);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
     }
 
     /// Calls `deliver` with every message on `key` (wildcards allowed), on

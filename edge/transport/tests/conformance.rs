@@ -1,14 +1,21 @@
 //! One conformance suite, run against every transport.
 //!
 //! Each case opens two endpoints (as two processes would), on keys unique to
-//! the case, and checks one promise of the [`Transport`] trait.
+//! the case, and checks one promise of a role: publish/subscribe
+//! ([`Transport`]) against every implementation, discovery ([`Discovery`])
+//! and query ([`Query`]) against those that implement them (Zenoh; iceoryx2
+//! carries publish/subscribe only).
 
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use softmesh_schema::keys;
+use softmesh_schema::FusedKind;
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
-use softmesh_transport::{Publisher, Subscriber, Transport, ZenohTransport};
+use softmesh_transport::{
+    Discovery, PresenceEvent, PresenceWatch, Publisher, Query, QueryReply, QueryRequest,
+    QueryResult, Replies, Subscriber, Transport, ZenohTransport,
+};
 
 mod support;
 
@@ -18,6 +25,11 @@ trait Harness {
     fn pair() -> (Self::T, Self::T);
 }
 
+/// Opens one endpoint linked to nothing (for transports that link).
+trait LoneHarness: Harness {
+    fn lone() -> Self::T;
+}
+
 struct Zenoh;
 struct Iceoryx;
 
@@ -25,6 +37,12 @@ impl Harness for Zenoh {
     type T = ZenohTransport;
     fn pair() -> (ZenohTransport, ZenohTransport) {
         support::zenoh_pair()
+    }
+}
+
+impl LoneHarness for Zenoh {
+    fn lone() -> ZenohTransport {
+        support::zenoh_lone()
     }
 }
 
@@ -78,12 +96,16 @@ impl Harness for IceoryxPolling {
     }
 }
 
-/// A key no other test uses (per process id, transport and counter).
-fn unique_key(case: &str) -> softmesh_schema::KeyExpr {
+/// A site no other test uses (per process id and counter).
+fn unique_site() -> String {
     static NEXT: AtomicU32 = AtomicU32::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let site = format!("conf{}x{n}", std::process::id());
-    keys::raw(site, case, "s").expect("valid key")
+    format!("conf{}x{n}", std::process::id())
+}
+
+/// A key no other test uses.
+fn unique_key(case: &str) -> softmesh_schema::KeyExpr {
+    keys::raw(unique_site(), case, "s").expect("valid key")
 }
 
 /// Publishes probes until the subscriber sees one, so declarations have
@@ -351,3 +373,320 @@ fn iceoryx2_refuses_payloads_over_its_limit() {
         })
     ));
 }
+
+// Discovery and query, for the transports that implement them.
+
+/// A probe of what a watch saw: its events, in order.
+#[derive(Clone, Default)]
+struct EventLog(std::sync::Arc<std::sync::Mutex<Vec<PresenceEvent>>>);
+
+impl EventLog {
+    fn recorder(&self) -> impl Fn(&PresenceEvent) + Send + Sync + 'static {
+        let log = self.0.clone();
+        move |event| log.lock().unwrap().push(event.clone())
+    }
+
+    fn events(&self) -> Vec<PresenceEvent> {
+        self.0.lock().unwrap().clone()
+    }
+}
+
+/// Waits (10 s at most) until `watch` holds exactly `keys`.
+fn wait_present(watch: &impl PresenceWatch, keys: &[&str]) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while watch.present() != keys {
+        assert!(
+            Instant::now() < deadline,
+            "presence never became {keys:?}: {:?}",
+            watch.present()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn alive_key(site: &str, device: &str) -> softmesh_schema::KeyExpr {
+    keys::alive(site, "host1", "edge", device).expect("valid key")
+}
+
+fn a_token_appears_and_vanishes_for_watchers_started_before_and_after<H: Harness>()
+where
+    H::T: Discovery,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    let key = alive_key(&site, "j1");
+    let all = keys::alive_all(&site).unwrap();
+    let (before_log, after_log) = (EventLog::default(), EventLog::default());
+    let before = b.watch(&all, before_log.recorder()).unwrap();
+    assert!(before.present().is_empty());
+    let token = a.announce(&key).unwrap();
+    wait_present(&before, &[key.as_str()]);
+    let after = b.watch(&all, after_log.recorder()).unwrap();
+    wait_present(&after, &[key.as_str()]);
+    drop(token);
+    wait_present(&before, &[]);
+    wait_present(&after, &[]);
+    let lifetime = vec![
+        PresenceEvent::Appeared(key.as_str().to_owned()),
+        PresenceEvent::Vanished(key.as_str().to_owned()),
+    ];
+    assert_eq!(before_log.events(), lifetime, "{}", a.name());
+    assert_eq!(after_log.events(), lifetime, "{}", a.name());
+}
+
+fn a_watch_sees_only_tokens_under_its_key_expression<H: Harness>()
+where
+    H::T: Discovery,
+{
+    let (a, b) = H::pair();
+    let (mine, other) = (unique_site(), unique_site());
+    let keys_mine = [alive_key(&mine, "j1"), alive_key(&mine, "j2")];
+    let key_other = alive_key(&other, "j1");
+    let log = EventLog::default();
+    let watch = b
+        .watch(&keys::alive_all(&mine).unwrap(), log.recorder())
+        .unwrap();
+    let other_watch = b
+        .watch(&keys::alive_all(&other).unwrap(), |_: &PresenceEvent| {})
+        .unwrap();
+    let _tokens: Vec<_> = keys_mine
+        .iter()
+        .chain([&key_other])
+        .map(|k| a.announce(k).unwrap())
+        .collect();
+    // Sorted, whatever the order of announcing.
+    wait_present(&watch, &[keys_mine[0].as_str(), keys_mine[1].as_str()]);
+    // The other site's token has reached this side, and not the watch.
+    wait_present(&other_watch, &[key_other.as_str()]);
+    assert_eq!(
+        watch.present(),
+        [keys_mine[0].as_str(), keys_mine[1].as_str()]
+    );
+    assert!(log
+        .events()
+        .iter()
+        .all(|e| matches!(e, PresenceEvent::Appeared(k) if k != key_other.as_str())));
+}
+
+fn a_token_of_a_closed_process_vanishes<H: Harness>()
+where
+    H::T: Discovery,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    let key = alive_key(&site, "j1");
+    let watch = b
+        .watch(&keys::alive_all(&site).unwrap(), |_: &PresenceEvent| {})
+        .unwrap();
+    let token = a.announce(&key).unwrap();
+    wait_present(&watch, &[key.as_str()]);
+    // The process goes (its transport closes) with the token not dropped.
+    drop(a);
+    wait_present(&watch, &[]);
+    drop(token);
+}
+
+fn linked_endpoints_see_a_link_and_a_lone_one_none<H: LoneHarness>()
+where
+    H::T: Discovery,
+{
+    let (a, b) = H::pair();
+    assert!(a.wait_for_link(Duration::from_secs(10)));
+    assert!(b.wait_for_link(Duration::from_secs(10)));
+    drop(b);
+    let lone = H::lone();
+    assert!(!lone.wait_for_link(Duration::from_millis(100)));
+}
+
+/// A server's view of the fused keys of a site: `j1/pose` and `j2/pose`.
+fn pose_server(site: &str) -> impl Fn(&QueryRequest) -> QueryResult + Send + Sync + 'static {
+    let keys: Vec<_> = ["j1", "j2"]
+        .iter()
+        .map(|d| keys::fused(site, d, FusedKind::Pose).unwrap())
+        .collect();
+    move |request: &QueryRequest| {
+        if request.parameters.contains("fail") {
+            return Err(format!("cannot answer {}", request.parameters));
+        }
+        Ok(keys
+            .iter()
+            .filter(|k| request.asks_for(k))
+            .map(|k| QueryReply {
+                key: k.as_str().to_owned(),
+                payload: format!("{k}?{}", request.parameters).into_bytes(),
+                encoding: "test/pose".to_owned(),
+                age_ns: (!request.parameters.contains("ageless")).then_some(42),
+            })
+            .collect())
+    }
+}
+
+/// Asks until a server answers (its declaration has reached `client`),
+/// 10 s at most.
+fn get_answered<T: Query>(client: &T, key: &softmesh_schema::KeyExpr, parameters: &str) -> Replies {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let replies = client.get(key, parameters, Duration::from_secs(1)).unwrap();
+        if !replies.answers.is_empty() || !replies.errors.is_empty() {
+            return replies;
+        }
+        assert!(Instant::now() < deadline, "no server ever answered {key}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn a_served_key_answers_with_key_payload_encoding_and_age<H: Harness>()
+where
+    H::T: Query,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    let _server = a
+        .serve(&keys::fused_all(&site).unwrap(), pose_server(&site))
+        .unwrap();
+    let key = keys::fused(&site, "j1", FusedKind::Pose).unwrap();
+    let replies = get_answered(&b, &key, "");
+    assert_eq!(
+        replies,
+        Replies {
+            answers: vec![QueryReply {
+                key: key.as_str().to_owned(),
+                payload: format!("{key}?").into_bytes(),
+                encoding: "test/pose".to_owned(),
+                age_ns: Some(42),
+            }],
+            errors: vec![],
+        },
+        "{}",
+        a.name()
+    );
+    let ageless = get_answered(&b, &key, "ageless=1");
+    assert_eq!(ageless.answers[0].age_ns, None);
+}
+
+fn a_wildcard_query_gets_every_key_it_covers_and_the_parameters_arrive<H: Harness>()
+where
+    H::T: Query,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    let _server = a
+        .serve(&keys::fused_all(&site).unwrap(), pose_server(&site))
+        .unwrap();
+    let parameters = "at=-0.5;format=json";
+    let replies = get_answered(&b, &keys::fused_all(&site).unwrap(), parameters);
+    let mut got: Vec<(String, String)> = replies
+        .answers
+        .iter()
+        .map(|r| (r.key.clone(), String::from_utf8(r.payload.clone()).unwrap()))
+        .collect();
+    got.sort();
+    let expected: Vec<(String, String)> = ["j1", "j2"]
+        .iter()
+        .map(|d| {
+            let k = keys::fused(&site, d, FusedKind::Pose).unwrap();
+            (k.as_str().to_owned(), format!("{k}?{parameters}"))
+        })
+        .collect();
+    assert_eq!(got, expected, "{}", a.name());
+    assert!(replies.errors.is_empty());
+}
+
+fn a_handler_error_reaches_the_asker_as_an_error_reply<H: Harness>()
+where
+    H::T: Query,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    let _server = a
+        .serve(&keys::fused_all(&site).unwrap(), pose_server(&site))
+        .unwrap();
+    let key = keys::fused(&site, "j1", FusedKind::Pose).unwrap();
+    let replies = get_answered(&b, &key, "fail=1");
+    assert!(replies.answers.is_empty());
+    assert_eq!(replies.errors, ["cannot answer fail=1"], "{}", a.name());
+}
+
+fn a_query_nobody_serves_times_out_with_no_replies<H: Harness>()
+where
+    H::T: Query,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    // A server elsewhere on the mesh, for another site, answers nothing here.
+    let other = unique_site();
+    let _server = a
+        .serve(&keys::fused_all(&other).unwrap(), pose_server(&other))
+        .unwrap();
+    let key = keys::fused(&site, "j1", FusedKind::Pose).unwrap();
+    let replies = b.get(&key, "", Duration::from_millis(200)).unwrap();
+    assert_eq!(replies, Replies::default(), "{}", a.name());
+}
+
+fn a_dropped_server_stops_answering<H: Harness>()
+where
+    H::T: Query,
+{
+    let (a, b) = H::pair();
+    let site = unique_site();
+    let server = a
+        .serve(&keys::fused_all(&site).unwrap(), pose_server(&site))
+        .unwrap();
+    let key = keys::fused(&site, "j1", FusedKind::Pose).unwrap();
+    assert_eq!(get_answered(&b, &key, "").answers.len(), 1);
+    drop(server);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while b.get(&key, "", Duration::from_millis(200)).unwrap() != Replies::default() {
+        assert!(Instant::now() < deadline, "a dropped server still answers");
+    }
+}
+
+macro_rules! conformance_discovery_and_query {
+    ($module:ident, $harness:ty) => {
+        mod $module {
+            use super::*;
+            #[test]
+            fn a_token_appears_and_vanishes_for_watchers_started_before_and_after() {
+                super::a_token_appears_and_vanishes_for_watchers_started_before_and_after::<
+                    $harness,
+                >();
+            }
+            #[test]
+            fn a_watch_sees_only_tokens_under_its_key_expression() {
+                super::a_watch_sees_only_tokens_under_its_key_expression::<$harness>();
+            }
+            #[test]
+            fn a_token_of_a_closed_process_vanishes() {
+                super::a_token_of_a_closed_process_vanishes::<$harness>();
+            }
+            #[test]
+            fn linked_endpoints_see_a_link_and_a_lone_one_none() {
+                super::linked_endpoints_see_a_link_and_a_lone_one_none::<$harness>();
+            }
+            #[test]
+            fn a_served_key_answers_with_key_payload_encoding_and_age() {
+                super::a_served_key_answers_with_key_payload_encoding_and_age::<$harness>();
+            }
+            #[test]
+            fn a_wildcard_query_gets_every_key_it_covers_and_the_parameters_arrive() {
+                super::a_wildcard_query_gets_every_key_it_covers_and_the_parameters_arrive::<
+                    $harness,
+                >();
+            }
+            #[test]
+            fn a_handler_error_reaches_the_asker_as_an_error_reply() {
+                super::a_handler_error_reaches_the_asker_as_an_error_reply::<$harness>();
+            }
+            #[test]
+            fn a_query_nobody_serves_times_out_with_no_replies() {
+                super::a_query_nobody_serves_times_out_with_no_replies::<$harness>();
+            }
+            #[test]
+            fn a_dropped_server_stops_answering() {
+                super::a_dropped_server_stops_answering::<$harness>();
+            }
+        }
+    };
+}
+
+conformance_discovery_and_query!(zenoh_discovery_and_query, Zenoh);

@@ -11,7 +11,6 @@ use softmesh_schema::{keys, ActuatorSample, KeyExpr, SampleStatus, SourceId, Sta
 use softmesh_transport::mesh::RetryPolicy;
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{Fanout, MeshError, MeshOutput, Subscriber, Transport};
-use zenoh::Wait;
 
 mod support;
 use support::zenoh_pair;
@@ -132,7 +131,7 @@ fn a_failed_declaration_is_retried_after_its_backoff_not_on_every_message() {
 fn iceoryx2_publishes_while_the_zenoh_publisher_cannot_be_declared() {
     let key = unique_key("nozenoh");
     let (zenoh, _far) = zenoh_pair();
-    zenoh.session().close().wait().expect("session closes");
+    zenoh.close().expect("session closes");
     let shm = IceoryxTransport::open(ShmLimits::default()).unwrap();
     let mut shm_sub = IceoryxTransport::open(ShmLimits::default())
         .unwrap()

@@ -21,9 +21,10 @@ use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::node::{Answerable, Arrival, FusionNode, Transmit};
 use softmesh_schema::keys;
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
-use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError, ZenohTransport};
+use softmesh_transport::{
+    local_host, now_ns, Discovery, Fanout, MeshOutput, TransportError, ZenohTransport,
+};
 use tracing::{debug, info, warn};
-use zenoh::Wait;
 
 pub use config::{IngestWait, RawServiceConfig, ServiceConfig};
 pub use ingest::Route;
@@ -39,8 +40,6 @@ pub enum ServiceError {
     Transport(#[from] TransportError),
     #[error(transparent)]
     Engine(#[from] EngineError),
-    #[error("zenoh: {0}")]
-    Zenoh(String),
     #[error("invalid key: {0}")]
     Key(#[from] softmesh_schema::SchemaError),
 }
@@ -69,8 +68,7 @@ pub fn run(
     engine.set_classifier(config.classifier.clone());
     let node = Arc::new(Mutex::new(FusionNode::new(engine)?));
     let outputs = lock(&node).answerable().to_vec();
-    let _queryable = declare_state_queryable(zenoh.session(), &site, node.clone(), &outputs)
-        .map_err(|e| ServiceError::Zenoh(e.to_string()))?;
+    let _queryable = declare_state_queryable(&zenoh, &site, node.clone(), &outputs)?;
     let _tokens = declare_tokens(&zenoh, &site, &host, &config.node, &outputs)?;
     let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
     let me = routing::Identity {
@@ -273,25 +271,22 @@ fn input_streams(config: &ServiceConfig) -> Vec<DeviceStreams> {
     joints.chain(grippers).collect()
 }
 
+/// One presence token per device this process fuses, held while it runs
+/// (the ingest router knows them as its own, never as an agent's).
 fn declare_tokens(
     zenoh: &ZenohTransport,
     site: &str,
     host: &str,
     node: &str,
     outputs: &[Answerable],
-) -> Result<Vec<zenoh::liveliness::LivelinessToken>, ServiceError> {
+) -> Result<Vec<<ZenohTransport as Discovery>::Token>, ServiceError> {
     let devices: std::collections::BTreeSet<&str> =
         outputs.iter().map(|o| o.device.as_str()).collect();
     devices
         .into_iter()
         .map(|device| {
             let key = keys::alive(site, host, node, device)?;
-            zenoh
-                .session()
-                .liveliness()
-                .declare_token(key.as_str().to_owned())
-                .wait()
-                .map_err(|e| ServiceError::Zenoh(e.to_string()))
+            Ok(zenoh.announce(&key)?)
         })
         .collect()
 }

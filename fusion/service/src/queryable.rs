@@ -14,75 +14,61 @@ use softmesh_fusion::output::FusedMessage;
 use softmesh_fusion::query::ReplyFormat;
 use softmesh_schema::codec::{self, AnyMessage};
 use softmesh_schema::keys;
-use softmesh_transport::now_ns;
+use softmesh_transport::{
+    now_ns, Query, QueryReply, QueryRequest, QueryResult, TransportError, ZenohTransport,
+};
 use tracing::debug;
-use zenoh::query::{Query, Queryable};
-use zenoh::Wait;
 
-/// Declares the queryable on `softmesh/<site>/fused/**`, answered by `node`
-/// for the configured `outputs`.
+/// Serves `softmesh/<site>/fused/**`, answered by `node` for the
+/// configured `outputs`, until the returned server is dropped.
 pub fn declare_state_queryable(
-    session: &zenoh::Session,
+    zenoh: &ZenohTransport,
     site: &str,
     node: Arc<Mutex<FusionNode>>,
     outputs: &[Answerable],
-) -> zenoh::Result<Queryable<()>> {
-    let selector = keys::fused_all(site).map_err(|e| e.to_string())?;
-    // Each output's key as Zenoh sees it, matched against queries.
-    let zenoh_keys: Vec<(String, zenoh::key_expr::KeyExpr<'static>)> = outputs
-        .iter()
-        .filter_map(|o| {
-            let key = zenoh::key_expr::KeyExpr::try_from(o.key.as_str().to_owned()).ok()?;
-            Some((o.key.as_str().to_owned(), key))
-        })
-        .collect();
-    session
-        .declare_queryable(selector.as_str().to_owned())
-        .complete(true)
-        .callback(move |query| answer(&query, &node, &zenoh_keys))
-        .wait()
+) -> Result<<ZenohTransport as Query>::Server, TransportError> {
+    let selector = keys::fused_all(site).map_err(|e| TransportError::Key {
+        transport: "zenoh",
+        key: format!("softmesh/{site}/fused/**"),
+        detail: e.to_string(),
+    })?;
+    let keys: Vec<softmesh_schema::KeyExpr> = outputs.iter().map(|o| o.key.clone()).collect();
+    zenoh.serve(&selector, move |request| answer(request, &node, &keys))
 }
 
+/// The replies to one query: one per configured output it asks for that
+/// has data, or why there are none.
 fn answer(
-    query: &Query,
+    request: &QueryRequest,
     node: &Mutex<FusionNode>,
-    zenoh_keys: &[(String, zenoh::key_expr::KeyExpr<'static>)],
-) {
-    let matches = |key: &softmesh_schema::KeyExpr| {
-        zenoh_keys
-            .iter()
-            .any(|(k, z)| k == key.as_str() && query.key_expr().intersects(z))
-    };
+    keys: &[softmesh_schema::KeyExpr],
+) -> QueryResult {
+    let matches =
+        |key: &softmesh_schema::KeyExpr| keys.iter().any(|k| k == key) && request.asks_for(key);
     let answers = {
         let node = match node.lock() {
             Ok(node) => node,
             Err(poisoned) => poisoned.into_inner(),
         };
-        node.handle_query(now_ns(), query.parameters().as_str(), matches)
-    };
-    let answers = match answers {
-        Ok(answers) if answers.is_empty() => {
-            return reply_error(
-                query,
-                &format!("no fused output matches {}", query.key_expr()),
-            )
-        }
-        Ok(answers) => answers,
-        Err(e) => return reply_error(query, &e.to_string()),
-    };
-    let mut answered = 0;
+        node.handle_query(now_ns(), &request.parameters, matches)
+    }
+    .map_err(|e| e.to_string())?;
+    if answers.is_empty() {
+        return Err(format!("no fused output matches {}", request.key_expr));
+    }
+    let mut replies = Vec::new();
     let mut last_error = None;
     for answer in &answers {
-        match reply(query, answer) {
-            Ok(()) => answered += 1,
+        match reply(answer) {
+            Ok(reply) => replies.push(reply),
             Err(e) => last_error = Some(e),
         }
     }
-    if answered == 0 {
-        let reason = last_error.unwrap_or_else(|| "no data yet".to_owned());
-        reply_error(query, &reason);
+    debug!(key_expr = %request.key_expr, parameters = %request.parameters, answered = replies.len(), "state query");
+    if replies.is_empty() {
+        return Err(last_error.unwrap_or_else(|| "no data yet".to_owned()));
     }
-    debug!(selector = %query.selector(), answered, "state query");
+    Ok(replies)
 }
 
 /// The schema message inside a fused message.
@@ -102,7 +88,7 @@ pub fn into_any(message: FusedMessage) -> AnyMessage {
     }
 }
 
-fn reply(query: &Query, answer: &StateAnswer) -> Result<(), String> {
+fn reply(answer: &StateAnswer) -> Result<QueryReply, String> {
     let (message, age_ns) = answer.found.as_ref().map_err(Clone::clone)?;
     let any = to_any(message);
     let (payload, encoding) = match answer.format {
@@ -115,16 +101,10 @@ fn reply(query: &Query, answer: &StateAnswer) -> Result<(), String> {
             codec::json_encoding_name_of(any.kind()),
         ),
     };
-    query
-        .reply(answer.key.as_str().to_owned(), payload)
-        .encoding(encoding)
-        .attachment(format!("age_ns={age_ns}"))
-        .wait()
-        .map_err(|e| e.to_string())
-}
-
-fn reply_error(query: &Query, message: &str) {
-    if let Err(e) = query.reply_err(message.to_owned()).wait() {
-        debug!(error = %e, "could not send query error");
-    }
+    Ok(QueryReply {
+        key: answer.key.as_str().to_owned(),
+        payload,
+        encoding: encoding.to_string(),
+        age_ns: Some(*age_ns),
+    })
 }

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use softmesh_fusion_service::config::IngestTransport;
 use softmesh_fusion_service::RawServiceConfig;
+use softmesh_transport::{ZenohMode, ZenohSettings};
 
 #[test]
 fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
@@ -34,7 +35,19 @@ fn an_unknown_key_in_the_fusion_config_is_an_error_naming_it() {
 #[test]
 fn deploy_router_json5_is_a_valid_zenoh_router_config() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/router.json5");
-    let config = zenoh::Config::from_file(&path).expect("deploy/router.json5 is a Zenoh config");
-    let text = format!("{config}");
-    assert!(text.contains("router"), "{text}");
+    // As `zenohd -c` reads it: a router's config.
+    let text = std::fs::read_to_string(&path).expect("deploy/router.json5 is readable");
+    assert!(text.contains(r#"mode: "router""#), "{text}");
+    // As `softmesh router --config` reads it: Zenoh accepts the file, and
+    // its listen endpoint is kept.
+    let settings = ZenohSettings {
+        mode: ZenohMode::Router,
+        config_file: Some(path),
+        ..ZenohSettings::default()
+    };
+    let config = settings
+        .to_config()
+        .expect("deploy/router.json5 is a Zenoh config");
+    let resolved = format!("{config}");
+    assert!(resolved.contains("tcp/0.0.0.0:7447"), "{resolved}");
 }

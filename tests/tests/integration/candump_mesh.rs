@@ -183,7 +183,7 @@ fn a_replayed_joint_trace_gives_the_poses_of_softmesh_model_joint_chords() {
     // a guessed delay; 60 s is many times fusion's start-up.
     assert!(
         wait_for_remote_subscriber(
-            observer.session(),
+            &observer,
             &keys::raw(&site, "j1", "a1").unwrap(),
             Duration::from_secs(60)
         ),

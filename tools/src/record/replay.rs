@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use softmesh_schema::KeyExpr;
-use softmesh_transport::{Fanout, MeshOutput};
+use softmesh_transport::{key_match, Fanout, MeshOutput};
 
 use super::readout::RecordedMessage;
 use crate::ToolError;
@@ -37,14 +37,15 @@ pub fn due_after(first_log_ns: u64, log_ns: u64, speed: f64) -> Option<Duration>
 }
 
 /// Whether `topic` matches one of `filters` (every topic does when there are none).
+/// A topic that is not a valid key expression is never selected.
 pub fn selected(topic: &str, filters: &[KeyExpr]) -> bool {
-    let Ok(topic) = zenoh::key_expr::keyexpr::new(topic) else {
+    if !key_match::is_key_expr(topic) {
         return false;
-    };
+    }
     filters.is_empty()
-        || filters.iter().any(|filter| {
-            zenoh::key_expr::keyexpr::new(filter.as_str()).is_ok_and(|f| f.includes(topic))
-        })
+        || filters
+            .iter()
+            .any(|filter| key_match::includes(filter.as_str(), topic))
 }
 
 /// The messages of `messages` that `filters` select, in receive-time order.

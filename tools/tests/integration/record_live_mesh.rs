@@ -10,7 +10,6 @@ use softmesh_tools::record::read_recording_file;
 use softmesh_transport::{
     now_ns, Fanout, MeshOutput, Publisher, Subscriber, Transport, ZenohSettings, ZenohTransport,
 };
-use zenoh::Wait;
 
 use crate::record_support::{free_endpoint, message, Watched};
 
@@ -26,21 +25,9 @@ fn unique_site(what: &str) -> String {
 /// Waits until `zenoh` routes `key` to a subscriber (of another session):
 /// `false` if none has matched within `timeout`.
 fn wait_matching(zenoh: &ZenohTransport, key: &KeyExpr, timeout: Duration) -> bool {
-    let probe = zenoh
-        .session()
-        .declare_publisher(key.as_str().to_owned())
-        .wait()
-        .unwrap();
-    let deadline = Instant::now() + timeout;
-    loop {
-        if probe.matching_status().wait().unwrap().matching() {
-            return true;
-        }
-        if Instant::now() >= deadline {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    zenoh
+        .wait_for_remote_subscriber(key, timeout)
+        .expect("matching probe")
 }
 
 /// `(messages, undecodable)` of a `softmesh record` progress line.

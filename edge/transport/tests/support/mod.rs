@@ -20,3 +20,11 @@ pub fn zenoh_pair() -> (ZenohTransport, ZenohTransport) {
         .expect("connecting session");
     (a, b)
 }
+
+/// A Zenoh session on loopback that connects to nothing and that nothing
+/// connects to (multicast scouting off).
+#[allow(dead_code)]
+pub fn zenoh_lone() -> ZenohTransport {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    ZenohTransport::open(&ZenohSettings::loopback(vec![endpoint], vec![])).expect("lone session")
+}
