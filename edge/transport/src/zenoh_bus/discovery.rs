@@ -165,3 +165,64 @@ impl PresenceWatch for ZenohPresenceWatch {
         lock(&self.state).present.iter().cloned().collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> (WatchState, Arc<Mutex<Vec<PresenceEvent>>>) {
+        let events = Arc::new(Mutex::new(Vec::new()));
+        let log = events.clone();
+        let state = WatchState {
+            present: BTreeSet::new(),
+            vanished_during_query: Some(BTreeSet::new()),
+            on_change: Box::new(move |e| log.lock().unwrap().push(e.clone())),
+        };
+        (state, events)
+    }
+
+    #[test]
+    fn a_token_heard_twice_appears_once() {
+        let (mut state, events) = state();
+        state.appeared("a");
+        state.was_there("a");
+        state.appeared("a");
+        assert_eq!(
+            *events.lock().unwrap(),
+            [PresenceEvent::Appeared("a".into())]
+        );
+        assert_eq!(state.present.len(), 1);
+    }
+
+    #[test]
+    fn a_late_query_reply_does_not_bring_back_a_token_that_vanished() {
+        let (mut state, events) = state();
+        state.appeared("a");
+        state.vanished("a");
+        state.was_there("a");
+        assert!(state.present.is_empty());
+        assert_eq!(
+            *events.lock().unwrap(),
+            [
+                PresenceEvent::Appeared("a".into()),
+                PresenceEvent::Vanished("a".into())
+            ]
+        );
+    }
+
+    #[test]
+    fn a_token_that_vanished_and_came_back_during_the_query_stays() {
+        let (mut state, _) = state();
+        state.vanished("a");
+        state.appeared("a");
+        state.was_there("a");
+        assert!(state.present.contains("a"));
+    }
+
+    #[test]
+    fn a_vanish_of_an_unknown_token_is_no_event() {
+        let (mut state, events) = state();
+        state.vanished("a");
+        assert!(events.lock().unwrap().is_empty());
+    }
+}
