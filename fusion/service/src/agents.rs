@@ -3,12 +3,17 @@
 //! presence watch so the fusion loop reads them without waiting on the
 //! network.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
 use softmesh_schema::keys::{self, AliveToken};
 use softmesh_transport::{Discovery, PresenceWatch, TransportError, ZenohTransport};
 
 /// The live tokens of a site.
 pub struct AgentDirectory {
     watch: <ZenohTransport as Discovery>::Watch,
+    /// Tokens that appeared or vanished so far.
+    changes: Arc<AtomicU64>,
 }
 
 impl AgentDirectory {
@@ -21,8 +26,18 @@ impl AgentDirectory {
             key: String::new(),
             detail: e.to_string(),
         })?;
-        let watch = zenoh.watch(&selector, |_| {})?;
-        Ok(Self { watch })
+        let changes = Arc::new(AtomicU64::new(0));
+        let counter = changes.clone();
+        let watch = zenoh.watch(&selector, move |_| {
+            counter.fetch_add(1, Ordering::Relaxed);
+        })?;
+        Ok(Self { watch, changes })
+    }
+
+    /// How many tokens appeared or vanished since the watch began: a
+    /// caller that saw another number re-decides its routes.
+    pub fn changes(&self) -> u64 {
+        self.changes.load(Ordering::Relaxed)
     }
 
     /// The tokens alive now, by key; keys that are not agent tokens are

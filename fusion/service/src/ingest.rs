@@ -83,6 +83,8 @@ const POLL_BURST: usize = 256;
 pub struct IngestRouter {
     /// The site's agents (not watched with `ingest = "zenoh"`).
     agents: Option<AgentDirectory>,
+    /// The directory's change count at the last route decision.
+    agent_changes_seen: u64,
     /// iceoryx2 subscriptions to co-located agents' `bus/<node>` keys.
     bus_nodes: BTreeMap<String, Arc<AtomicBool>>,
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
@@ -143,6 +145,7 @@ impl IngestRouter {
             _ => Some(AgentDirectory::watch(&zenoh, site)?),
         };
         Ok(Self {
+            agent_changes_seen: 0,
             agents,
             bus_nodes: BTreeMap::new(),
             zenoh_bus: None,
@@ -184,9 +187,32 @@ impl IngestRouter {
     /// changes: a failing transport never stops the process or loses the
     /// device.
     pub fn reconcile(&mut self) -> Result<(), TransportError> {
+        self.retire_old_routes();
+        self.decide_routes()
+    }
+
+    /// Whether an agent appeared or vanished since the routes were last
+    /// decided.
+    pub fn agents_may_have_changed(&self) -> bool {
+        self.agents
+            .as_ref()
+            .is_some_and(|a| a.changes() != self.agent_changes_seen)
+    }
+
+    /// Re-decides the routes at once (an agent appeared or vanished: a new
+    /// agent's first samples then find their route), without retiring what
+    /// the last switch left delivering: that waits for the periodic
+    /// [`IngestRouter::reconcile`].
+    pub fn follow_agents(&mut self) -> Result<(), TransportError> {
+        self.decide_routes()
+    }
+
+    fn decide_routes(&mut self) -> Result<(), TransportError> {
+        if let Some(agents) = &self.agents {
+            self.agent_changes_seen = agents.changes();
+        }
         let tokens = self.agent_tokens();
         let local = co_located_devices(&tokens, &self.me);
-        self.retire_old_routes();
         for streams in self.devices.clone() {
             let wanted = device_route(self.mode, self.shm.is_some(), &streams.device, &local);
             if self.active.get(&streams.device).map(|a| a.wanted) == Some(wanted) {
@@ -195,7 +221,9 @@ impl IngestRouter {
             if let Some(old) = self.active.remove(&streams.device) {
                 // Kept delivering until the next reconcile: the new route
                 // is subscribed before the old one stops.
-                self.retiring.insert(streams.device.clone(), old);
+                if let Some(older) = self.retiring.insert(streams.device.clone(), old) {
+                    older.stop.store(true, Ordering::Relaxed);
+                }
             }
             let stop = Arc::new(AtomicBool::new(false));
             let route = match self.subscribe(&streams, wanted, &stop) {

@@ -162,12 +162,19 @@ pub fn run(
             }
             next_health = now + config.health_period;
         }
-        if now >= next_reconcile {
-            if let Err(e) = router.reconcile() {
+        let decided = if now >= next_reconcile {
+            next_reconcile = now + RECONCILE_PERIOD;
+            Some(router.reconcile())
+        } else if router.agents_may_have_changed() {
+            Some(router.follow_agents())
+        } else {
+            None
+        };
+        if let Some(result) = decided {
+            if let Err(e) = result {
                 warn!(error = %e, "could not update ingest routes");
             }
             apply_routes(&mut lock(&node), &router);
-            next_reconcile = now + RECONCILE_PERIOD;
         }
     }
     router.stop();

@@ -187,6 +187,7 @@ fn serial_board_through_the_mesh(speed: u32) {
     stop.store(true, Ordering::Relaxed);
     let raw = collector.join().unwrap();
     let raw_path = temp_file("raw.json", &serde_json::to_string(&raw).unwrap());
+    let health = every_sample_accounted(health, raw.len() as u64);
     let out = python(
         "check_serial_trace.py",
         &[
@@ -216,7 +217,7 @@ fn serial_board_through_the_mesh(speed: u32) {
         result["exact"].as_u64(),
         Some(kept),
         "every row the agent kept fused exactly, both fingers and the grasp from that row: \
-         {result}\nedge:\n{}\nfusion:\n{}",
+         {result}\nedge:\n{}\nfusion:\n{}\nits health: {health:#?}",
         edge.log(),
         fusion.log()
     );
@@ -225,13 +226,12 @@ fn serial_board_through_the_mesh(speed: u32) {
         out.status.success(),
         "a silent board's fingers and grasp answer degraded with their true age: {result}"
     );
-    every_sample_accounted(health, raw.len() as u64);
 }
 
 /// The fusion's health, once every sample the agent published is in: most
 /// came over shared memory (the default route of a co-located agent), and
 /// each ended once, on its stream or as a named drop.
-fn every_sample_accounted(mut health: impl Subscriber, published: u64) {
+fn every_sample_accounted(mut health: impl Subscriber, published: u64) -> Health {
     let total = |report: &Health, names: &[&str]| -> u64 {
         names
             .iter()
@@ -282,6 +282,7 @@ fn every_sample_accounted(mut health: impl Subscriber, published: u64) {
         accepted, published,
         "every sample taken once, none twice: {report:#?}"
     );
+    report
 }
 
 #[test]
