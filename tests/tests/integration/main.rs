@@ -10,3 +10,4 @@ mod python_client;
 mod routing_auto;
 mod serial_trace;
 mod shm_restart;
+mod three_hosts;
