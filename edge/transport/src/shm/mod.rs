@@ -3,15 +3,28 @@
 //!
 //! Each key is one publish-subscribe service of byte slices (the schema
 //! codec's bytes) plus an event service of the same name that wakes
-//! subscribers, so a waiting subscriber sleeps instead of spinning.
+//! subscribers, so a waiting subscriber sleeps instead of spinning. Many
+//! subscriptions can share one waiting thread ([`SubscriptionWaiter`],
+//! `waiter.rs`).
+//!
+//! Every sample carries its publisher's sequence number (the service's
+//! user header): a subscriber whose buffer was full lost the oldest
+//! samples to newer ones (iceoryx2's safe overflow), and the gap in the
+//! sequence says how many; each subscriber counts them
+//! ([`IceoryxSubscriber::overflow`]) from the first sample it receives of
+//! each publisher (what a publisher sent before that cannot be told from
+//! what it sent before the subscriber existed).
 //!
 //! Services and publishers are sized by the key and the payload kind
 //! ([`ShmLimits`], see `limits.rs`); what dead processes left behind is
 //! removed when the transport opens and before a failed service is tried
 //! again (`cleanup.rs`, counted in [`IceoryxTransport::stats`]).
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
+
+use iceoryx2::identifiers::UniquePublisherId;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -29,9 +42,11 @@ use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
 mod cleanup;
 mod limits;
+mod waiter;
 
 pub use cleanup::ShmStats;
 pub use limits::{ServiceLimits, ShmLimits};
+pub use waiter::{AttachmentId, SubscriptionWaiter};
 
 use cleanup::Counters;
 use limits::{BORROWED_PER_SUBSCRIBER, LOANED_PER_PUBLISHER};
@@ -152,6 +167,7 @@ fn open_services(
     let data = node
         .service_builder(name)
         .publish_subscribe::<[u8]>()
+        .user_header::<Sequence>()
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(limits.subscriber_buffer)
         .subscriber_max_borrowed_samples(BORROWED_PER_SUBSCRIBER)
@@ -170,8 +186,12 @@ fn open_services(
     Ok(Services { data, wake })
 }
 
+/// The user header of every sample: its publisher's sequence number, from
+/// 0, one per sample sent.
+type Sequence = u64;
+
 struct Services {
-    data: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [u8], ()>,
+    data: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [u8], Sequence>,
     wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
 }
 
@@ -179,20 +199,77 @@ struct Services {
 pub struct IceoryxPublisher {
     key: String,
     max_payload: usize,
-    publisher: RawPublisher<Ipc, [u8], ()>,
+    publisher: RawPublisher<Ipc, [u8], Sequence>,
     notifier: Notifier<Ipc>,
+    /// The sequence number of the next sample.
+    next_sequence: AtomicU64,
     _services: Services,
 }
 
 /// Receives from shared memory, sleeping on the key's event service (or,
 /// made by [`IceoryxTransport::polling_subscriber`], only polled).
 pub struct IceoryxSubscriber {
-    key: String,
-    subscriber: RawSubscriber<Ipc, [u8], ()>,
+    reader: ShmReader,
     /// `None` for a polling subscriber: publishers then have no listener to
     /// signal on this key for it.
     listener: Option<Listener<Ipc>>,
+}
+
+/// How many samples a subscriber lost because its buffer was full (the
+/// publisher overwrote the oldest): shared with whoever reports it.
+#[derive(Debug, Clone, Default)]
+pub struct OverflowCount(Arc<AtomicU64>);
+
+impl OverflowCount {
+    /// Samples lost so far.
+    pub fn get(&self) -> u64 {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    fn add(&self, lost: u64) {
+        self.0.fetch_add(lost, Ordering::Relaxed);
+    }
+}
+
+/// The data side of a subscription: copies samples out of shared memory
+/// and counts the ones its publishers overwrote before it took them.
+struct ShmReader {
+    key: String,
+    subscriber: RawSubscriber<Ipc, [u8], Sequence>,
+    sequences: PublisherSequences,
+    overflow: OverflowCount,
+    /// The last receive failed (logged once by whoever drains it).
+    failing: bool,
     _services: Services,
+}
+
+/// The newest sequence number seen from each publisher of a key.
+#[derive(Debug, Default)]
+struct PublisherSequences {
+    /// Most recently heard last; a restarted publisher is a new one.
+    newest: Vec<(UniquePublisherId, Sequence)>,
+}
+
+/// Publishers remembered per subscription: a key has a few at once (see
+/// [`ServiceLimits::max_publishers`]) plus the dead ones they replaced.
+const REMEMBERED_PUBLISHERS: usize = 16;
+
+impl PublisherSequences {
+    /// Records `sequence` from `origin`; returns how many of its samples
+    /// were skipped since the last one seen (none for a first sample or a
+    /// repeat).
+    fn observe(&mut self, origin: UniquePublisherId, sequence: Sequence) -> u64 {
+        let Some(i) = self.newest.iter().position(|(id, _)| *id == origin) else {
+            if self.newest.len() == REMEMBERED_PUBLISHERS {
+                self.newest.remove(0);
+            }
+            self.newest.push((origin, sequence));
+            return 0;
+        };
+        let (_, last) = self.newest.remove(i);
+        self.newest.push((origin, sequence.max(last)));
+        sequence.saturating_sub(last).saturating_sub(1)
+    }
 }
 
 /// How long a polling subscriber's `recv_timeout` sleeps between polls.
@@ -235,10 +312,8 @@ impl IceoryxTransport {
             .create()
             .map_err(|e| declare_err("subscriber", key, &e))?;
         Ok(IceoryxSubscriber {
-            key: key.as_str().to_owned(),
-            subscriber,
+            reader: ShmReader::new(key, subscriber, services),
             listener: None,
-            _services: services,
         })
     }
 }
@@ -275,6 +350,7 @@ impl Transport for IceoryxTransport {
             max_payload,
             publisher,
             notifier,
+            next_sequence: AtomicU64::new(0),
             _services: services,
         })
     }
@@ -293,10 +369,8 @@ impl Transport for IceoryxTransport {
             .create()
             .map_err(|e| err(&e))?;
         Ok(IceoryxSubscriber {
-            key: key.as_str().to_owned(),
-            subscriber,
+            reader: ShmReader::new(key, subscriber, services),
             listener: Some(listener),
-            _services: services,
         })
     }
 
@@ -328,10 +402,11 @@ impl Publisher for IceoryxPublisher {
             key: self.key.clone(),
             detail: format!("{e:?}"),
         };
-        let sample = self
+        let mut sample = self
             .publisher
             .loan_slice_uninit(payload.len())
             .map_err(|e| err(&e))?;
+        *sample.user_header_mut() = self.next_sequence.fetch_add(1, Ordering::Relaxed);
         sample
             .write_from_slice(payload)
             .send()
@@ -345,14 +420,39 @@ impl Publisher for IceoryxPublisher {
     }
 }
 
-impl IceoryxSubscriber {
-    fn receive(&self) -> Result<Option<Envelope>, TransportError> {
+impl ShmReader {
+    fn new(
+        key: &KeyExpr,
+        subscriber: RawSubscriber<Ipc, [u8], Sequence>,
+        services: Services,
+    ) -> Self {
+        Self {
+            key: key.as_str().to_owned(),
+            subscriber,
+            sequences: PublisherSequences::default(),
+            overflow: OverflowCount::default(),
+            failing: false,
+            _services: services,
+        }
+    }
+
+    /// The oldest sample held, copied out; samples its publisher sent
+    /// before it and this subscriber never got are counted as overflow.
+    fn receive(&mut self) -> Result<Option<Envelope>, TransportError> {
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(Envelope {
-                key: self.key.clone(),
-                payload: sample.payload().to_vec(),
-                received_ns: now_ns(),
-            })),
+            Ok(Some(sample)) => {
+                let lost = self
+                    .sequences
+                    .observe(sample.origin(), *sample.user_header());
+                if lost > 0 {
+                    self.overflow.add(lost);
+                }
+                Ok(Some(Envelope {
+                    key: self.key.clone(),
+                    payload: sample.payload().to_vec(),
+                    received_ns: now_ns(),
+                }))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(TransportError::Receive {
                 transport: NAME,
@@ -360,6 +460,24 @@ impl IceoryxSubscriber {
                 detail: format!("{e:?}"),
             }),
         }
+    }
+}
+
+impl IceoryxSubscriber {
+    /// The key this subscriber receives.
+    pub fn key(&self) -> &str {
+        &self.reader.key
+    }
+
+    /// Samples this subscriber lost so far because its buffer was full
+    /// when newer ones came (iceoryx2 overwrote the oldest); the handle
+    /// keeps counting after the subscriber moves to another thread.
+    pub fn overflow(&self) -> OverflowCount {
+        self.reader.overflow.clone()
+    }
+
+    fn receive(&mut self) -> Result<Option<Envelope>, TransportError> {
+        self.reader.receive()
     }
 }
 
@@ -384,7 +502,7 @@ impl Subscriber for IceoryxSubscriber {
                         .timed_wait(|_| {}, left)
                         .map_err(|e| TransportError::Receive {
                             transport: NAME,
-                            key: self.key.clone(),
+                            key: self.reader.key.clone(),
                             detail: format!("{e:?}"),
                         })?;
                 }
