@@ -28,6 +28,9 @@ pub struct ServiceHealth {
     pub route_fallbacks: u64,
     /// What the shared-memory transport cleaned up or failed to open.
     pub shm: ShmStats,
+    /// Samples lost in a full iceoryx2 subscriber buffer (the oldest
+    /// overwritten by newer ones), per stream with any.
+    pub shm_overflow: BTreeMap<String, u64>,
 }
 
 impl ServiceHealth {
@@ -43,6 +46,7 @@ impl ServiceHealth {
             routes: Vec::new(),
             route_fallbacks: 0,
             shm: ShmStats::default(),
+            shm_overflow: BTreeMap::new(),
         }
     }
 
@@ -110,6 +114,8 @@ impl ServiceHealth {
         streams.push(self.entry("drop.unpublished".into(), 0, unpublished, dt_s));
         let ingest_full = self.ingest_full;
         streams.push(self.entry("drop.ingest_full".into(), 0, ingest_full, dt_s));
+        let shm_overflow = self.shm_overflow.values().sum();
+        streams.push(self.entry("drop.shm_overflow".into(), 0, shm_overflow, dt_s));
         let accepted = stats.streams.iter().map(|s| s.good).sum();
         let refused = stats.streams.iter().map(|s| s.bad).sum();
         streams.push(self.entry("in.all".into(), accepted, refused, dt_s));
@@ -136,6 +142,9 @@ impl ServiceHealth {
         for (device, route) in self.routes.clone() {
             let name = format!("route.{device}.{}", route.as_str());
             streams.push(self.entry(name, 1, 0, dt_s));
+        }
+        for (stream, lost) in self.shm_overflow.clone() {
+            streams.push(self.entry(format!("shm_overflow.{stream}"), 0, lost, dt_s));
         }
         // Totals first: a report holds at most MAX_STREAMS entries, and a
         // process with many joints must not lose its totals to per-stream lines.
@@ -165,6 +174,26 @@ impl ServiceHealth {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shared_memory_overflow_is_totalled_and_named_per_stream() {
+        let mut health = ServiceHealth::new("fusion", 0);
+        let (stats, counts) = (EngineStats::default(), NodeCounts::default());
+        let quiet = health.snapshot(&stats, &counts, 1_000_000_000);
+        assert_eq!(quiet.stream("drop.shm_overflow").map(|s| s.bad), Some(0));
+        assert!(quiet
+            .streams
+            .iter()
+            .all(|s| !s.name.starts_with("shm_overflow.")));
+        health.shm_overflow = [("j1/a2".to_owned(), 5), ("bus/edge".to_owned(), 2)].into();
+        let report = health.snapshot(&stats, &counts, 2_000_000_000);
+        assert_eq!(report.stream("drop.shm_overflow").map(|s| s.bad), Some(7));
+        assert_eq!(report.stream("shm_overflow.j1/a2").map(|s| s.bad), Some(5));
+        assert_eq!(
+            report.stream("shm_overflow.bus/edge").map(|s| s.bad),
+            Some(2)
+        );
+    }
 
     #[test]
     fn shared_memory_cleanup_is_reported_only_when_it_happened() {

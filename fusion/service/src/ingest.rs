@@ -2,13 +2,18 @@
 //! over iceoryx2 when the device's agent runs on this host (its liveliness
 //! token names this host) and Zenoh otherwise, re-decided as agents come
 //! and go (the tokens are kept by a liveliness subscriber, so re-deciding
-//! never waits on the network). Every iceoryx2 subscription runs on its
-//! own thread (or, with `ingest_wait = "spin"`, is polled by the fusion
-//! loop itself); Zenoh
+//! never waits on the network). Every iceoryx2 subscription is drained by
+//! one thread waiting on all of them at once (an iceoryx2 WaitSet,
+//! [`SubscriptionWaiter`]: each ready subscription in publication order, no
+//! timeouts), or, with `ingest_wait = "spin"`, polled by the fusion loop
+//! itself; Zenoh
 //! subscriptions (one for the whole site while every device is on Zenoh,
 //! else one per Zenoh device) forward from Zenoh's receiving thread. All go
 //! into one bounded channel (Zenoh samples that find it full are dropped
-//! and counted); the engine drops a sample that arrives twice. A joint's
+//! and counted; the iceoryx2 thread waits for room, and what its
+//! subscribers' buffers then overwrite is counted per stream,
+//! [`IngestRouter::shm_overflow`]); the engine drops a sample that arrives
+//! twice. A joint's
 //! subscriptions include its `raw/<device>/cycle` key, where agents that
 //! batch per joint publish one ActuatorCycle per bus cycle.
 //!
@@ -22,13 +27,15 @@
 //! agent's Zenoh copy is not ingested twice.
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, RwLock};
-use std::time::Duration;
 
-use softmesh_schema::keys;
-use softmesh_transport::shm::IceoryxTransport;
+use softmesh_schema::{keys, KeyExpr, ParsedKey};
+use softmesh_transport::shm::{
+    AttachmentId, IceoryxSubscriber, IceoryxTransport, OverflowCount, SubscriptionWaiter,
+};
 use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
 use tracing::{info, warn};
@@ -64,14 +71,32 @@ struct ActiveRoute {
     route: Route,
     /// The route the plan wanted (differs after a fallback to Zenoh).
     wanted: Route,
-    /// Stops the route's iceoryx2 threads (or polled subscriptions).
-    stop: Arc<AtomicBool>,
+    /// The route's iceoryx2 subscriptions (none on Zenoh).
+    shm: Vec<ShmSubscription>,
+}
+
+/// One iceoryx2 subscription of the router: who drains it, and what its
+/// buffer overwrote.
+struct ShmSubscription {
+    drained_by: Drain,
+    /// `<device>/<sensor>`, `<device>/cycle` or `bus/<node>`.
+    stream: String,
+    overflow: OverflowCount,
+}
+
+/// Who takes a subscription's samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Drain {
+    /// The iceoryx2 waiting thread.
+    Waiter(AttachmentId),
+    /// The fusion loop (`ingest_wait = "spin"`), by [`Polled::id`].
+    Loop(u64),
 }
 
 /// An iceoryx2 subscription the fusion loop polls (`ingest_wait = "spin"`).
 struct Polled {
-    subscriber: softmesh_transport::shm::IceoryxSubscriber,
-    stop: Arc<AtomicBool>,
+    id: u64,
+    subscriber: IceoryxSubscriber,
     /// The last poll failed: logged once, not on every turn of the spin.
     failing: bool,
 }
@@ -84,7 +109,7 @@ pub struct IngestRouter {
     /// The site's agents (not watched with `ingest = "zenoh"`).
     agents: Option<AgentDirectory>,
     /// iceoryx2 subscriptions to co-located agents' `bus/<node>` keys.
-    bus_nodes: BTreeMap<String, Arc<AtomicBool>>,
+    bus_nodes: BTreeMap<String, ShmSubscription>,
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
     zenoh_bus: Option<ZenohCallbackSubscriber>,
     site: String,
@@ -94,6 +119,13 @@ pub struct IngestRouter {
     wait: IngestWait,
     /// The iceoryx2 subscriptions polled by the caller (spin mode only).
     polled: Vec<Polled>,
+    next_polled: u64,
+    /// The one thread draining every iceoryx2 subscription (event mode;
+    /// started with the first).
+    waiter: Option<SubscriptionWaiter>,
+    /// Samples overwritten in the buffers of iceoryx2 subscriptions since
+    /// dropped, per stream (the live ones count in their own handles).
+    overflow_retired: BTreeMap<String, u64>,
     zenoh: ZenohTransport,
     shm: Option<Arc<IceoryxTransport>>,
     devices: Vec<DeviceStreams>,
@@ -126,8 +158,6 @@ enum ZenohLayout {
     PerDevice(BTreeMap<String, ZenohCallbackSubscriber>),
 }
 
-const POLL: Duration = Duration::from_millis(100);
-
 impl IngestRouter {
     pub fn new(
         site: &str,
@@ -151,6 +181,9 @@ impl IngestRouter {
             mode,
             wait,
             polled: Vec::new(),
+            next_polled: 0,
+            waiter: None,
+            overflow_retired: BTreeMap::new(),
             zenoh,
             shm,
             devices,
@@ -197,28 +230,19 @@ impl IngestRouter {
                 // is subscribed before the old one stops.
                 self.retiring.insert(streams.device.clone(), old);
             }
-            let stop = Arc::new(AtomicBool::new(false));
-            let route = match self.subscribe(&streams, wanted, &stop) {
-                Ok(()) => wanted,
+            let (route, shm) = match self.subscribe(&streams, wanted) {
+                Ok(shm) => (wanted, shm),
                 Err(e) if wanted == Route::Iceoryx2 => {
                     self.route_fallbacks += 1;
                     warn!(device = %streams.device, error = %e,
                         "iceoryx2 subscription failed: ingesting over Zenoh instead");
-                    stop.store(true, Ordering::Relaxed);
-                    self.subscribe(&streams, Route::Zenoh, &stop)?;
-                    Route::Zenoh
+                    (Route::Zenoh, self.subscribe(&streams, Route::Zenoh)?)
                 }
                 Err(e) => return Err(e),
             };
             info!(device = %streams.device, route = route.as_str(), "ingesting");
-            self.active.insert(
-                streams.device.clone(),
-                ActiveRoute {
-                    route,
-                    wanted,
-                    stop,
-                },
-            );
+            self.active
+                .insert(streams.device.clone(), ActiveRoute { route, wanted, shm });
         }
         self.lay_out_zenoh()?;
         self.lay_out_bus(&tokens)
@@ -227,7 +251,7 @@ impl IngestRouter {
     /// Stops the routes devices left at the last reconcile.
     fn retire_old_routes(&mut self) {
         for (device, old) in std::mem::take(&mut self.retiring) {
-            old.stop.store(true, Ordering::Relaxed);
+            old.shm.into_iter().for_each(|s| self.release(s));
             let still_zenoh = self
                 .active
                 .get(&device)
@@ -283,13 +307,17 @@ impl IngestRouter {
             self.takes(device, Route::Iceoryx2)
                 && self.devices.iter().any(|d| d.device == device && d.cycles)
         });
-        self.bus_nodes.retain(|node, stop| {
-            let keep = wanted.contains(node);
-            if !keep {
-                stop.store(true, Ordering::Relaxed);
+        let gone: Vec<String> = self
+            .bus_nodes
+            .keys()
+            .filter(|node| !wanted.contains(*node))
+            .cloned()
+            .collect();
+        for node in gone {
+            if let Some(subscription) = self.bus_nodes.remove(&node) {
+                self.release(subscription);
             }
-            keep
-        });
+        }
         let Some(shm) = self.shm.clone() else {
             return Ok(());
         };
@@ -298,37 +326,114 @@ impl IngestRouter {
                 continue;
             }
             let key = key_of(keys::bus_cycle(&self.site, &node))?;
-            let stop = Arc::new(AtomicBool::new(false));
-            if let Err(e) = self.subscribe_shm(&shm, &key, &stop) {
-                // Counted like a device's fallback; tried again next reconcile.
-                self.route_fallbacks += 1;
-                warn!(%node, error = %e, "iceoryx2 bus-cycle subscription failed");
-                continue;
+            match self.subscribe_shm(&shm, &key) {
+                Ok(subscription) => {
+                    info!(%node, "ingesting bus cycles over iceoryx2");
+                    self.bus_nodes.insert(node, subscription);
+                }
+                Err(e) => {
+                    // Counted like a device's fallback; tried again next reconcile.
+                    self.route_fallbacks += 1;
+                    warn!(%node, error = %e, "iceoryx2 bus-cycle subscription failed");
+                }
             }
-            info!(%node, "ingesting bus cycles over iceoryx2");
-            self.bus_nodes.insert(node, stop);
         }
         Ok(())
     }
 
-    /// One iceoryx2 subscription on `key`: a forwarding thread, or polled
-    /// by the fusion loop (`ingest_wait = "spin"`).
+    /// One iceoryx2 subscription on `key`: attached to the waiting thread,
+    /// or polled by the fusion loop (`ingest_wait = "spin"`).
     fn subscribe_shm(
         &mut self,
         shm: &IceoryxTransport,
-        key: &softmesh_schema::KeyExpr,
-        stop: &Arc<AtomicBool>,
-    ) -> Result<(), TransportError> {
+        key: &KeyExpr,
+    ) -> Result<ShmSubscription, TransportError> {
+        let stream = stream_of(key);
         match self.wait {
-            IngestWait::Event => forward(shm.subscriber(key)?, Route::Iceoryx2, stop, &self.tx),
+            IngestWait::Event => {
+                let subscriber = shm.subscriber(key)?;
+                let overflow = subscriber.overflow();
+                let id = self.waiter()?.attach(subscriber)?;
+                Ok(ShmSubscription {
+                    drained_by: Drain::Waiter(id),
+                    stream,
+                    overflow,
+                })
+            }
             // No listener: the agent's notify skips this process.
-            IngestWait::Spin => self.polled.push(Polled {
-                subscriber: shm.polling_subscriber(key)?,
-                stop: stop.clone(),
-                failing: false,
-            }),
+            IngestWait::Spin => {
+                let subscriber = shm.polling_subscriber(key)?;
+                let overflow = subscriber.overflow();
+                let id = self.next_polled;
+                self.next_polled += 1;
+                self.polled.push(Polled {
+                    id,
+                    subscriber,
+                    failing: false,
+                });
+                Ok(ShmSubscription {
+                    drained_by: Drain::Loop(id),
+                    stream,
+                    overflow,
+                })
+            }
         }
-        Ok(())
+    }
+
+    /// The iceoryx2 waiting thread, started on first use. Its sink waits
+    /// for room in the ingest queue (never drops: a full iceoryx2 buffer
+    /// behind it is counted per stream instead) and stops when the fusion
+    /// loop is gone.
+    fn waiter(&mut self) -> Result<&mut SubscriptionWaiter, TransportError> {
+        if self.waiter.is_none() {
+            let tx = self.tx.clone();
+            let waiter = SubscriptionWaiter::spawn("iceoryx2-ingest", move |envelope| {
+                let inbound = Inbound {
+                    envelope,
+                    route: Route::Iceoryx2,
+                };
+                match tx.send(inbound) {
+                    Ok(()) => ControlFlow::Continue(()),
+                    Err(_) => ControlFlow::Break(()),
+                }
+            })?;
+            self.waiter = Some(waiter);
+        }
+        Ok(self.waiter.as_mut().expect("started above"))
+    }
+
+    /// Stops taking samples from `subscription`; what its buffer overwrote
+    /// stays counted for its stream.
+    fn release(&mut self, subscription: ShmSubscription) {
+        match subscription.drained_by {
+            Drain::Waiter(id) => {
+                if let Some(waiter) = &mut self.waiter {
+                    waiter.detach(id);
+                }
+            }
+            Drain::Loop(id) => self.polled.retain(|p| p.id != id),
+        }
+        *self
+            .overflow_retired
+            .entry(subscription.stream)
+            .or_default() += subscription.overflow.get();
+    }
+
+    /// Samples overwritten in a full iceoryx2 subscriber buffer (the oldest
+    /// lost to newer ones) so far, per stream with any.
+    pub fn shm_overflow(&self) -> BTreeMap<String, u64> {
+        let mut counts = self.overflow_retired.clone();
+        let live = self
+            .active
+            .values()
+            .chain(self.retiring.values())
+            .flat_map(|a| &a.shm)
+            .chain(self.bus_nodes.values());
+        for subscription in live {
+            *counts.entry(subscription.stream.clone()).or_default() += subscription.overflow.get();
+        }
+        counts.retain(|_, n| *n > 0);
+        counts
     }
 
     /// Makes the Zenoh subscriptions match the devices routed over Zenoh.
@@ -362,35 +467,39 @@ impl IngestRouter {
         Ok(())
     }
 
-    /// Subscribes to one device's raw keys: a thread per iceoryx2 service,
-    /// or a place among the Zenoh devices ([`IngestRouter::lay_out_zenoh`]).
+    /// Subscribes to one device's raw keys: one iceoryx2 subscription per
+    /// key (all of them or, on a failure, none), or a place among the Zenoh
+    /// devices ([`IngestRouter::lay_out_zenoh`]).
     fn subscribe(
         &mut self,
         streams: &DeviceStreams,
         route: Route,
-        stop: &Arc<AtomicBool>,
-    ) -> Result<(), TransportError> {
-        match (route, self.shm.clone()) {
-            (Route::Iceoryx2, Some(shm)) => {
-                let mut keys = streams
-                    .sensors
-                    .iter()
-                    .map(|sensor| key_of(keys::raw(&self.site, &streams.device, sensor)))
-                    .collect::<Result<Vec<_>, _>>()?;
-                // iceoryx2 services are exact keys: the cycle key is one
-                // more. (Zenoh's `raw/**` below already covers it.)
-                if streams.cycles {
-                    keys.push(key_of(keys::raw_cycle(&self.site, &streams.device))?);
+    ) -> Result<Vec<ShmSubscription>, TransportError> {
+        let Some(shm) = self.shm.clone().filter(|_| route == Route::Iceoryx2) else {
+            write(&self.zenoh_devices).insert(streams.device.clone());
+            return Ok(Vec::new());
+        };
+        let mut keys = streams
+            .sensors
+            .iter()
+            .map(|sensor| key_of(keys::raw(&self.site, &streams.device, sensor)))
+            .collect::<Result<Vec<_>, _>>()?;
+        // iceoryx2 services are exact keys: the cycle key is one more.
+        // (Zenoh's `raw/**` already covers it.)
+        if streams.cycles {
+            keys.push(key_of(keys::raw_cycle(&self.site, &streams.device))?);
+        }
+        let mut made = Vec::with_capacity(keys.len());
+        for key in keys {
+            match self.subscribe_shm(&shm, &key) {
+                Ok(subscription) => made.push(subscription),
+                Err(e) => {
+                    made.into_iter().for_each(|s| self.release(s));
+                    return Err(e);
                 }
-                for key in keys {
-                    self.subscribe_shm(&shm, &key, stop)?;
-                }
-            }
-            _ => {
-                write(&self.zenoh_devices).insert(streams.device.clone());
             }
         }
-        Ok(())
+        Ok(made)
     }
 
     /// A Zenoh subscription on `key` forwarding the samples of the devices
@@ -428,10 +537,9 @@ impl IngestRouter {
     }
 
     /// Appends what the polled iceoryx2 subscriptions hold (spin mode; at
-    /// most [`POLL_BURST`] each) to `out`, dropping stopped ones. A receive
-    /// error is logged when it starts and the subscription kept.
+    /// most [`POLL_BURST`] each) to `out`. A receive error is logged when
+    /// it starts and the subscription kept.
     pub fn poll_shm(&mut self, out: &mut Vec<Inbound>) {
-        self.polled.retain(|p| !p.stop.load(Ordering::Relaxed));
         for polled in &mut self.polled {
             for _ in 0..POLL_BURST {
                 match polled.subscriber.try_recv() {
@@ -458,20 +566,15 @@ impl IngestRouter {
         }
     }
 
-    /// Stops every subscription thread.
+    /// Stops every subscription and the iceoryx2 waiting thread. The
+    /// ingest queue's receiver must be drained or dropped first: the
+    /// waiting thread may be waiting for room in it.
     pub fn stop(&mut self) {
         self.polled.clear();
-        for retiring in self.retiring.values() {
-            retiring.stop.store(true, Ordering::Relaxed);
-        }
-        for active in self.active.values() {
-            active.stop.store(true, Ordering::Relaxed);
-        }
+        self.retiring.clear();
         self.active.clear();
-        for stop in self.bus_nodes.values() {
-            stop.store(true, Ordering::Relaxed);
-        }
         self.bus_nodes.clear();
+        self.waiter = None;
         self.zenoh_bus = None;
         self.zenoh_layout = ZenohLayout::None;
         write(&self.zenoh_devices).clear();
@@ -508,27 +611,141 @@ fn key_of(
     })
 }
 
-fn forward<S: Subscriber + 'static>(
-    mut subscriber: S,
-    route: Route,
-    stop: &Arc<AtomicBool>,
-    tx: &SyncSender<Inbound>,
-) {
-    let (stop, tx) = (stop.clone(), tx.clone());
-    std::thread::spawn(move || {
-        while !stop.load(Ordering::Relaxed) {
-            match subscriber.recv_timeout(POLL) {
-                Ok(Some(envelope)) => {
-                    if tx.send(Inbound { envelope, route }).is_err() {
-                        return;
-                    }
-                }
-                Ok(None) => {}
-                Err(e) => {
-                    warn!(error = %e, "subscriber failed; retrying");
-                    std::thread::sleep(POLL);
-                }
+/// The stream an iceoryx2 key carries, as health names it:
+/// `<device>/<sensor>`, `<device>/cycle` or `bus/<node>`.
+fn stream_of(key: &KeyExpr) -> String {
+    match KeyExpr::parse(key.as_str()) {
+        Ok(ParsedKey::Raw { device, sensor, .. }) => format!("{device}/{sensor}"),
+        Ok(ParsedKey::RawCycle { device, .. }) => format!("{device}/cycle"),
+        Ok(ParsedKey::BusCycle { node, .. }) => format!("bus/{node}"),
+        _ => key.as_str().to_owned(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::mpsc::{sync_channel, Receiver};
+    use std::time::Duration;
+
+    use softmesh_transport::shm::ShmLimits;
+    use softmesh_transport::{Publisher, ZenohSettings};
+
+    use super::*;
+
+    fn zenoh() -> ZenohTransport {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map(|a| a.port())
+            .expect("a free loopback port");
+        let listen = vec![format!("tcp/127.0.0.1:{port}")];
+        ZenohTransport::open(&ZenohSettings::loopback(listen, vec![])).expect("zenoh session")
+    }
+
+    fn shm() -> Arc<IceoryxTransport> {
+        Arc::new(IceoryxTransport::open(ShmLimits::default()).expect("iceoryx2 node"))
+    }
+
+    /// A router taking joint j1 (a1..a4) over iceoryx2, handing samples to
+    /// a queue of `queue` slots.
+    fn router(site: &str, wait: IngestWait, queue: usize) -> (IngestRouter, Receiver<Inbound>) {
+        let (tx, rx) = sync_channel(queue);
+        let me = Identity {
+            host: "test-host".into(),
+            node: "fusion".into(),
+        };
+        let devices = vec![DeviceStreams {
+            device: "j1".into(),
+            sensors: ["a1", "a2", "a3", "a4"].map(String::from).to_vec(),
+            cycles: true,
+        }];
+        let mode = (IngestTransport::Iceoryx2, wait);
+        let router =
+            IngestRouter::new(site, me, mode, zenoh(), Some(shm()), devices, tx).expect("router");
+        (router, rx)
+    }
+
+    fn site(case: &str) -> String {
+        format!("ingest{case}{}", std::process::id())
+    }
+
+    #[test]
+    fn a_full_shared_memory_buffer_is_counted_on_its_stream_and_the_rest_arrives_in_order() {
+        let site = site("overflow");
+        // One queue slot that nobody empties yet: the waiting thread
+        // stalls on it and j1/a2's subscriber buffer overflows behind it.
+        let (mut router, rx) = router(&site, IngestWait::Event, 1);
+        router.reconcile().unwrap();
+        let agent = shm();
+        let a2 = agent
+            .publisher(&keys::raw(&site, "j1", "a2").unwrap(), "test")
+            .unwrap();
+        let a3 = agent
+            .publisher(&keys::raw(&site, "j1", "a3").unwrap(), "test")
+            .unwrap();
+        // Counting starts at the first sample received from a publisher.
+        a2.publish(&0u32.to_le_bytes()).unwrap();
+        let first = rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("the first sample");
+        assert_eq!(first.envelope.payload, 0u32.to_le_bytes());
+        let sent = 1 + 3 * ShmLimits::default().streams.subscriber_buffer as u32;
+        for i in 1..sent {
+            a2.publish(&i.to_le_bytes()).unwrap();
+        }
+        a3.publish(&[7]).unwrap();
+        let (mut a2_got, mut a3_got) = (vec![0], 0);
+        while let Ok(inbound) = rx.recv_timeout(Duration::from_millis(500)) {
+            assert_eq!(inbound.route, Route::Iceoryx2);
+            if inbound.envelope.key.ends_with("/a2") {
+                let n = u32::from_le_bytes(inbound.envelope.payload[..4].try_into().unwrap());
+                a2_got.push(n);
+            } else {
+                a3_got += 1;
             }
         }
-    });
+        assert!(a2_got.windows(2).all(|w| w[0] < w[1]), "{a2_got:?}");
+        assert_eq!(a2_got.last(), Some(&(sent - 1)));
+        assert_eq!(a3_got, 1, "the other stream loses nothing");
+        let overflow = router.shm_overflow();
+        let lost = overflow.get("j1/a2").copied().unwrap_or(0);
+        assert!(lost > 0, "{overflow:?}");
+        assert_eq!(lost + a2_got.len() as u64, u64::from(sent));
+        assert_eq!(overflow.keys().collect::<Vec<_>>(), ["j1/a2"]);
+        router.stop();
+    }
+
+    #[test]
+    fn spin_mode_polls_the_same_subscriptions_and_counts_their_overflow() {
+        let site = site("spin");
+        let (mut router, _rx) = router(&site, IngestWait::Spin, 16);
+        router.reconcile().unwrap();
+        assert!(router.spins());
+        let agent = shm();
+        let a1 = agent
+            .publisher(&keys::raw(&site, "j1", "a1").unwrap(), "test")
+            .unwrap();
+        // Counting starts at the first sample received from a publisher.
+        a1.publish(&0u32.to_le_bytes()).unwrap();
+        let mut out = Vec::new();
+        router.poll_shm(&mut out);
+        assert_eq!(out.len(), 1);
+        let sent = 1 + ShmLimits::default().streams.subscriber_buffer as u32 + 10;
+        for i in 1..sent {
+            a1.publish(&i.to_le_bytes()).unwrap();
+        }
+        while out.len() < sent as usize {
+            let before = out.len();
+            router.poll_shm(&mut out);
+            if out.len() == before {
+                break;
+            }
+        }
+        let got: Vec<u32> = out
+            .iter()
+            .map(|i| u32::from_le_bytes(i.envelope.payload[..4].try_into().unwrap()))
+            .collect();
+        let want: Vec<u32> = std::iter::once(0).chain(11..sent).collect();
+        assert_eq!(got, want);
+        assert_eq!(router.shm_overflow().get("j1/a1"), Some(&10));
+    }
 }

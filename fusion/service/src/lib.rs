@@ -154,6 +154,7 @@ pub fn run(
             if let Some(shm) = &shm {
                 health.shm = shm.stats();
             }
+            health.shm_overflow = router.shm_overflow();
             let (stats, counts) = {
                 let node = lock(&node);
                 (node.engine().stats(), node.counts().clone())
@@ -172,6 +173,8 @@ pub fn run(
             next_reconcile = now + RECONCILE_PERIOD;
         }
     }
+    // The iceoryx2 waiting thread may wait for room in the queue.
+    drop(rx);
     router.stop();
     info!(
         received = summary.received,
