@@ -28,7 +28,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, RwLock};
 
@@ -126,6 +126,9 @@ pub struct IngestRouter {
     /// Samples overwritten in the buffers of iceoryx2 subscriptions since
     /// dropped, per stream (the live ones count in their own handles).
     overflow_retired: BTreeMap<String, u64>,
+    /// Set by [`IngestRouter::stop`]: the waiting thread stops waiting for
+    /// room in the ingest queue.
+    stopping: Arc<AtomicBool>,
     zenoh: ZenohTransport,
     shm: Option<Arc<IceoryxTransport>>,
     devices: Vec<DeviceStreams>,
@@ -184,6 +187,7 @@ impl IngestRouter {
             next_polled: 0,
             waiter: None,
             overflow_retired: BTreeMap::new(),
+            stopping: Arc::new(AtomicBool::new(false)),
             zenoh,
             shm,
             devices,
@@ -383,19 +387,16 @@ impl IngestRouter {
     /// The iceoryx2 waiting thread, started on first use. Its sink waits
     /// for room in the ingest queue (never drops: a full iceoryx2 buffer
     /// behind it is counted per stream instead) and stops when the fusion
-    /// loop is gone.
+    /// loop is gone or the router stops.
     fn waiter(&mut self) -> Result<&mut SubscriptionWaiter, TransportError> {
         if self.waiter.is_none() {
-            let tx = self.tx.clone();
+            let (tx, stopping) = (self.tx.clone(), self.stopping.clone());
             let waiter = SubscriptionWaiter::spawn("iceoryx2-ingest", move |envelope| {
                 let inbound = Inbound {
                     envelope,
                     route: Route::Iceoryx2,
                 };
-                match tx.send(inbound) {
-                    Ok(()) => ControlFlow::Continue(()),
-                    Err(_) => ControlFlow::Break(()),
-                }
+                enqueue_waiting(&tx, &stopping, inbound)
             })?;
             self.waiter = Some(waiter);
         }
@@ -566,10 +567,10 @@ impl IngestRouter {
         }
     }
 
-    /// Stops every subscription and the iceoryx2 waiting thread. The
-    /// ingest queue's receiver must be drained or dropped first: the
-    /// waiting thread may be waiting for room in it.
+    /// Stops every subscription and the iceoryx2 waiting thread (which
+    /// gives up waiting for room in the ingest queue).
     pub fn stop(&mut self) {
+        self.stopping.store(true, Ordering::Relaxed);
         self.polled.clear();
         self.retiring.clear();
         self.active.clear();
@@ -578,6 +579,39 @@ impl IngestRouter {
         self.zenoh_bus = None;
         self.zenoh_layout = ZenohLayout::None;
         write(&self.zenoh_devices).clear();
+    }
+}
+
+impl Drop for IngestRouter {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// How long the iceoryx2 thread sleeps while the ingest queue is full.
+const FULL_QUEUE_PAUSE: std::time::Duration = std::time::Duration::from_micros(50);
+
+/// Hands an iceoryx2 sample to the fusion loop, waiting while the queue is
+/// full (the subscribers' buffers take up the slack, and what they
+/// overwrite is counted); gives up when the loop is gone or the router
+/// stops.
+fn enqueue_waiting(
+    tx: &SyncSender<Inbound>,
+    stopping: &AtomicBool,
+    mut inbound: Inbound,
+) -> ControlFlow<()> {
+    loop {
+        match tx.try_send(inbound) {
+            Ok(()) => return ControlFlow::Continue(()),
+            Err(TrySendError::Disconnected(_)) => return ControlFlow::Break(()),
+            Err(TrySendError::Full(back)) => {
+                if stopping.load(Ordering::Relaxed) {
+                    return ControlFlow::Break(());
+                }
+                inbound = back;
+                std::thread::sleep(FULL_QUEUE_PAUSE);
+            }
+        }
     }
 }
 
@@ -712,6 +746,28 @@ mod tests {
         assert_eq!(lost + a2_got.len() as u64, u64::from(sent));
         assert_eq!(overflow.keys().collect::<Vec<_>>(), ["j1/a2"]);
         router.stop();
+    }
+
+    #[test]
+    fn stopping_while_the_ingest_queue_is_full_returns() {
+        let site = site("full");
+        let (mut router, rx) = router(&site, IngestWait::Event, 1);
+        router.reconcile().unwrap();
+        let agent = shm();
+        let a1 = agent
+            .publisher(&keys::raw(&site, "j1", "a1").unwrap(), "test")
+            .unwrap();
+        for i in 0..10u32 {
+            a1.publish(&i.to_le_bytes()).unwrap();
+        }
+        // The waiting thread fills the one slot and waits for room.
+        let first = rx.recv_timeout(Duration::from_secs(10)).expect("a sample");
+        assert_eq!(first.route, Route::Iceoryx2);
+        // Time for it to refill the slot and be waiting for room again.
+        std::thread::sleep(Duration::from_millis(200));
+        // Nobody reads any more; stop must not wait for room forever.
+        router.stop();
+        drop(rx);
     }
 
     #[test]

@@ -173,8 +173,6 @@ pub fn run(
             next_reconcile = now + RECONCILE_PERIOD;
         }
     }
-    // The iceoryx2 waiting thread may wait for room in the queue.
-    drop(rx);
     router.stop();
     info!(
         received = summary.received,
