@@ -98,6 +98,8 @@ struct Measurement {
     sets: u64,
     offered_samples_per_s: f64,
     target_samples_per_s: f64,
+    /// The most the benchmark's own publisher fell behind its schedule [ms].
+    publisher_behind_ms: f64,
 }
 
 impl Measurement {
@@ -183,6 +185,7 @@ fn row(
         load: load.name().into(),
         batched,
         offered_samples_per_s: pipeline.offered_samples_per_s,
+        publisher_behind_ms: pipeline.publisher_behind_ms,
         pipeline: pipeline_p,
         pipeline_delivered: pipeline.delivered(),
         bare: bare_p,
@@ -299,15 +302,17 @@ impl Session {
     /// Offers `rate` for `duration` and keeps what arrives.
     fn window(&mut self, rate: f64, duration: Duration) -> Result<Measurement, ToolError> {
         self.probe.start_recording();
-        let (sets, elapsed) = offer(&mut self.publisher, rate, duration);
+        let offered = offer(&mut self.publisher, rate, duration);
         std::thread::sleep(DRAIN);
         let latencies_ns = self.probe.take_recording();
         self.check_running()?;
         Ok(Measurement {
             latencies_ns,
-            sets,
-            offered_samples_per_s: (sets * ACTUATORS as u64) as f64 / elapsed.as_secs_f64(),
+            sets: offered.sets,
+            offered_samples_per_s: (offered.sets * ACTUATORS as u64) as f64
+                / offered.elapsed.as_secs_f64(),
             target_samples_per_s: rate,
+            publisher_behind_ms: offered.most_behind.as_secs_f64() * 1e3,
         })
     }
 

@@ -13,7 +13,7 @@ use softmesh_schema::{
     keys, ActuatorCycle, ActuatorSample, BusCycle, CycleEntry, DeviceCycle, JointPose, KeyExpr,
     Quality, SampleStatus, SourceId, Stamp,
 };
-use softmesh_transport::shm::IceoryxTransport;
+use softmesh_transport::shm::{IceoryxTransport, SubscriptionWaiter};
 use softmesh_transport::{now_ns, Fanout, MeshOutput, Subscriber, Transport, ZenohTransport};
 
 use crate::ToolError;
@@ -212,16 +212,31 @@ impl SetPublisher {
 /// Sensor names of a benchmark joint.
 const SENSORS: [&str; ACTUATORS] = ["a1", "a2", "a3", "a4"];
 
+/// What one [`offer`] did.
+#[derive(Debug, Clone, Copy)]
+pub struct Offered {
+    pub sets: u64,
+    pub elapsed: Duration,
+    /// The most a set was published after its scheduled time: the
+    /// publisher itself not running (a starved machine), which delays
+    /// that set's pose by as much whatever the pipeline does.
+    pub most_behind: Duration,
+}
+
 /// Offers `rate` samples/s for `duration`, one joint's set at a time
-/// evenly spaced (a bus delivers its boards' frames one after another);
-/// returns the sets published and the time taken.
-pub fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> (u64, Duration) {
+/// evenly spaced (a bus delivers its boards' frames one after another).
+pub fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> Offered {
     let interval = ACTUATORS as f64 / rate;
     let joints = publisher.joints();
     let start = Instant::now();
     let mut sets = 0u64;
+    let mut most_behind = Duration::ZERO;
     while start.elapsed() < duration {
-        let due = (start.elapsed().as_secs_f64() / interval) as u64 + 1;
+        let elapsed = start.elapsed();
+        let due = (elapsed.as_secs_f64() / interval) as u64 + 1;
+        // The oldest set still to publish was scheduled at `sets × interval`.
+        most_behind = most_behind
+            .max(elapsed.saturating_sub(Duration::from_secs_f64(sets as f64 * interval)));
         while sets < due {
             publisher.publish_set((sets % joints as u64) as usize);
             sets += 1;
@@ -229,7 +244,11 @@ pub fn offer(publisher: &mut SetPublisher, rate: f64, duration: Duration) -> (u6
         sleep_until(start + Duration::from_secs_f64(sets as f64 * interval));
     }
     publisher.flush();
-    (sets, start.elapsed())
+    Offered {
+        sets,
+        elapsed: start.elapsed(),
+        most_behind,
+    }
 }
 
 fn sleep_until(deadline: Instant) {
@@ -408,6 +427,8 @@ pub struct Probe {
     received: Arc<std::sync::atomic::AtomicU64>,
     echo_len: Arc<std::sync::atomic::AtomicUsize>,
     threads: Vec<JoinHandle<()>>,
+    /// The one thread waiting for every iceoryx2 pose key's events.
+    waiter: Option<SubscriptionWaiter>,
 }
 
 impl Probe {
@@ -420,8 +441,9 @@ impl Probe {
         Ok(probe)
     }
 
-    /// A probe on iceoryx2: the pose service of each joint, a thread
-    /// waiting for events on each, or (`spin`) one thread busy-polling all.
+    /// A probe on iceoryx2: the pose service of each joint, with one
+    /// thread waiting for events on all of them (as the fusion process
+    /// waits for its inputs), or (`spin`) one thread busy-polling all.
     pub fn iceoryx2(
         shm: &IceoryxTransport,
         site: &str,
@@ -443,9 +465,15 @@ impl Probe {
         if spin {
             probe.spawn_spinning(subscribers, echo);
         } else {
-            subscribers
-                .into_iter()
-                .for_each(|subscriber| probe.spawn(subscriber, echo));
+            let mut keeper = probe.keeper();
+            let mut waiter = SubscriptionWaiter::spawn("bench-probe", move |envelope| {
+                keeper.keep(echo, &envelope);
+                std::ops::ControlFlow::Continue(())
+            })?;
+            for subscriber in subscribers {
+                waiter.attach(subscriber)?;
+            }
+            probe.waiter = Some(waiter);
         }
         Ok(probe)
     }
@@ -478,6 +506,7 @@ impl Probe {
             received: Arc::new(std::sync::atomic::AtomicU64::new(0)),
             echo_len: Arc::new(std::sync::atomic::AtomicUsize::new(0)),
             threads: Vec::new(),
+            waiter: None,
         }
     }
 
@@ -522,6 +551,7 @@ impl Drop for Probe {
     /// for them, so no subscriber outlives the probe.
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+        self.waiter = None;
         for thread in self.threads.drain(..) {
             let _ = thread.join();
         }

@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use clap::Args;
 use softmesh_schema::{keys, FusedKind};
-use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SubscriptionWaiter};
 use softmesh_transport::{
     Publisher, Subscriber, Transport, ZenohMode, ZenohSettings, ZenohTransport,
 };
@@ -35,8 +35,8 @@ pub struct RelayArgs {
     #[arg(long)]
     pub echo_bytes: usize,
     /// iceoryx2: one thread busy-polls every subscription (as the fusion
-    /// loop with `ingest_wait = "spin"`) instead of a thread per
-    /// subscription waiting for events.
+    /// loop with `ingest_wait = "spin"`) instead of one thread waiting for
+    /// every subscription's events (as the fusion process's ingest).
     #[arg(long)]
     pub spin: bool,
     /// Zenoh mode: peer or client.
@@ -71,6 +71,8 @@ pub fn run(args: RelayArgs) -> Result<(), ToolError> {
         ..ZenohSettings::default()
     })?;
     let mut threads = Vec::new();
+    // Event-driven iceoryx2: its thread runs until this is dropped.
+    let mut waiter_kept = None;
     match args.transport.as_str() {
         "zenoh" => {
             let mut publishers = HashMap::new();
@@ -87,46 +89,42 @@ pub fn run(args: RelayArgs) -> Result<(), ToolError> {
         }
         "iceoryx2" => {
             let shm = Arc::new(IceoryxTransport::open(ShmLimits::default())?);
-            let mut relays = Vec::new();
+            let mut subscribers = Vec::new();
+            // Only samples of a joint's last actuator are echoed; the
+            // others are received and dropped, as fusion receives every
+            // sample.
+            let mut publishers = HashMap::new();
             for j in 1..=args.joints {
                 let device = format!("j{j}");
                 for a in 1..=4 {
-                    let sensor = format!("a{a}");
-                    let input = keys::raw(&args.site, &device, &sensor).map_err(key_err)?;
-                    let subscriber = if args.spin {
+                    let input = keys::raw(&args.site, &device, format!("a{a}")).map_err(key_err)?;
+                    subscribers.push(if args.spin {
                         shm.polling_subscriber(&input)?
                     } else {
                         shm.subscriber(&input)?
-                    };
-                    // Only the last actuator's thread echoes; the others
-                    // receive and drop, as fusion receives every sample.
-                    let mut publishers = HashMap::new();
-                    if sensor == LAST_ACTUATOR {
-                        let out =
-                            keys::fused(&args.site, &device, FusedKind::Pose).map_err(key_err)?;
-                        publishers.insert(device.clone(), shm.publisher(&out, "bench")?);
-                    }
-                    relays.push((subscriber, publishers));
+                    });
                 }
+                let out = keys::fused(&args.site, &device, FusedKind::Pose).map_err(key_err)?;
+                publishers.insert(device, shm.publisher(&out, "bench")?);
             }
             let echo = args.echo_bytes;
+            let mut buffer = Vec::with_capacity(echo);
             if args.spin {
                 let stop = stop.clone();
                 threads.push(std::thread::spawn(move || {
-                    let (mut subscribers, publishers): (Vec<_>, Vec<_>) =
-                        relays.into_iter().unzip();
-                    let mut buffer = Vec::with_capacity(echo);
-                    super::load::spin_until(&stop, &mut subscribers, |i, envelope| {
-                        relay_one(&envelope, &publishers[i], echo, &mut buffer);
+                    super::load::spin_until(&stop, &mut subscribers, |_, envelope| {
+                        relay_one(&envelope, &publishers, echo, &mut buffer);
                     });
                 }));
             } else {
-                for (subscriber, publishers) in relays {
-                    let stop = stop.clone();
-                    threads.push(std::thread::spawn(move || {
-                        relay_loop(subscriber, &stop, &publishers, echo)
-                    }));
+                let mut waiter = SubscriptionWaiter::spawn("bench-relay", move |envelope| {
+                    relay_one(&envelope, &publishers, echo, &mut buffer);
+                    std::ops::ControlFlow::Continue(())
+                })?;
+                for subscriber in subscribers {
+                    waiter.attach(subscriber)?;
                 }
+                waiter_kept = Some(waiter);
             }
         }
         other => {
@@ -138,6 +136,7 @@ pub fn run(args: RelayArgs) -> Result<(), ToolError> {
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
     }
+    drop(waiter_kept);
     for thread in threads {
         let _ = thread.join();
     }

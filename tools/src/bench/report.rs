@@ -51,6 +51,10 @@ pub struct LatencyRow {
     pub batched: bool,
     /// Raw samples per second offered.
     pub offered_samples_per_s: f64,
+    /// The most the benchmark's publisher fell behind its schedule in the
+    /// pipeline window [ms]: the machine not running it. A latency tail
+    /// about as long is the machine's, not the pipeline's.
+    pub publisher_behind_ms: f64,
     pub pipeline: Option<Percentiles>,
     /// Share of sample sets whose pose arrived.
     pub pipeline_delivered: f64,
@@ -235,8 +239,8 @@ impl BenchReport {
         );
         let _ = writeln!(
             t,
-            "  {:<13} {:<11} {:<8} {:>9} | {:>8} {:>8} {:>8} {:>9} {:>6} | {:>8} {:>8} {:>8} {:>6} | {:>5}  target",
-            "transport", "load", "batch", "samples/s", "p50", "p99", "p99.9", "max", "deliv", "bare p50", "p99", "max", "deliv", "ratio"
+            "  {:<13} {:<11} {:<8} {:>9} | {:>8} {:>8} {:>8} {:>9} {:>6} | {:>8} {:>8} {:>8} {:>6} | {:>5} {:>8}  target",
+            "transport", "load", "batch", "samples/s", "p50", "p99", "p99.9", "max", "deliv", "bare p50", "p99", "max", "deliv", "ratio", "pub late"
         );
         for r in &self.latency {
             let p = r.pipeline;
@@ -253,7 +257,7 @@ impl BenchReport {
             };
             let _ = writeln!(
                 t,
-                "  {:<13} {:<11} {:<8} {:>9.0} | {:>8} {:>8} {:>8} {:>9} {:>5.1}% | {:>8} {:>8} {:>8} {:>5.1}% | {:>5}  {}",
+                "  {:<13} {:<11} {:<8} {:>9.0} | {:>8} {:>8} {:>8} {:>9} {:>5.1}% | {:>8} {:>8} {:>8} {:>5.1}% | {:>5} {:>6.1}ms  {}",
                 r.transport,
                 r.load,
                 if r.batched { "cycle" } else { "sample" },
@@ -268,6 +272,7 @@ impl BenchReport {
                 us(b.map(|b| b.max_us)),
                 100.0 * r.bare_delivered,
                 r.ratio_p50.map(|x| format!("{x:.2}")).unwrap_or_else(|| "-".into()),
+                r.publisher_behind_ms,
                 target
             );
         }
@@ -408,6 +413,7 @@ mod tests {
                 load: "36x100Hz".into(),
                 batched: false,
                 offered_samples_per_s: 3600.0,
+                publisher_behind_ms: 0.4,
                 pipeline: Percentiles::of(&mut [50_000, 60_000, 200_000]),
                 pipeline_delivered: 1.0,
                 bare: Percentiles::of(&mut [10_000]),

@@ -231,7 +231,7 @@ impl FusionUnderLoad {
         let before = self.health.quiescent_report().ok_or_else(no_report)?;
         let usage_before = self.fusion.usage();
         let wire_before = loopback_bytes();
-        let (sets, elapsed) = offer(&mut self.publisher, rate, duration);
+        let super::load::Offered { sets, elapsed, .. } = offer(&mut self.publisher, rate, duration);
         std::thread::sleep(SETTLE);
         let after = self
             .health
