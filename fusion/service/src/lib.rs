@@ -152,6 +152,7 @@ pub fn run(
             if let Some(shm) = &shm {
                 health.shm = shm.stats();
             }
+            health.shm_overflow = router.shm_overflow();
             let (stats, counts) = {
                 let node = lock(&node);
                 (node.engine().stats(), node.counts().clone())
