@@ -259,7 +259,7 @@ impl IngestRouter {
                 // Kept delivering until the next reconcile: the new route
                 // is subscribed before the old one stops.
                 if let Some(older) = self.retiring.insert(streams.device.clone(), old) {
-                    older.stop.store(true, Ordering::Relaxed);
+                    older.shm.into_iter().for_each(|s| self.release(s));
                 }
             }
             let (route, shm) = match self.subscribe(&streams, wanted) {
