@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Parser;
-use softmesh_transport::ZenohMode;
+use softmesh_transport::ZenohArgs;
 use tracing::info;
 
 use crate::agent::{run_agent, AgentError, AgentSummary};
@@ -45,18 +45,8 @@ pub struct EdgeArgs {
     /// Node name [default: from the config, else edge].
     #[arg(long)]
     pub node: Option<String>,
-    /// Zenoh mode: peer, client or router.
-    #[arg(long, value_name = "MODE")]
-    pub zenoh_mode: Option<ZenohMode>,
-    /// Zenoh endpoint to connect to (repeatable), e.g. tcp/10.0.0.2:7447.
-    #[arg(long = "zenoh-connect", value_name = "ENDPOINT")]
-    pub zenoh_connect: Vec<String>,
-    /// Zenoh endpoint to listen on (repeatable), e.g. tcp/0.0.0.0:7447.
-    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
-    pub zenoh_listen: Vec<String>,
-    /// Enable Zenoh multicast scouting (off by default).
-    #[arg(long)]
-    pub zenoh_scouting: bool,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
     /// Do not publish on iceoryx2 shared memory.
     #[arg(long)]
     pub no_iceoryx2: bool,
@@ -76,6 +66,11 @@ pub struct EdgeArgs {
     /// Stop after this many seconds [default: run until the sources end or Ctrl-C].
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
+    /// Check the config and the options given without opening any bus,
+    /// port or log: print the resolved agent options and every source
+    /// with the streams it feeds, and exit (0, or 2 with the error).
+    #[arg(long)]
+    pub check_config: bool,
 }
 
 /// Errors of the command, with their exit codes.
@@ -97,8 +92,9 @@ impl CliError {
     }
 }
 
-/// Builds the agent from the arguments and runs it on the current runtime.
-pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
+/// Builds the agent from the arguments and runs it on the current runtime;
+/// with `--check-config`, prints what it would run instead (`None`).
+pub async fn run(args: EdgeArgs) -> Result<Option<AgentSummary>, CliError> {
     let (mut raw, base) = match &args.config {
         Some(path) => (
             RawAgentConfig::from_file(path)?,
@@ -121,12 +117,16 @@ pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
         raw.can.clear();
     }
     let options = raw.options()?;
-    let mut sources = if raw.can.is_empty()
+    let only_flag_sources = raw.can.is_empty()
         && raw.candump.is_empty()
         && raw.serial.is_empty()
         && raw.sim.is_none()
-        && (args.replay_candump.is_some() || args.sim.is_some())
-    {
+        && (args.replay_candump.is_some() || args.sim.is_some());
+    if args.check_config {
+        print_check(&args, &raw, &base, &options, only_flag_sources)?;
+        return Ok(None);
+    }
+    let mut sources = if only_flag_sources {
         crate::agent::SourceSet::default()
     } else {
         raw.sources(&base)?
@@ -140,7 +140,40 @@ pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
         sources.add(RawSim::preset(preset).robot(&base)?);
     }
     let shutdown = shutdown_signal(args.duration);
-    Ok(run_agent(options, sources, shutdown).await?)
+    Ok(Some(run_agent(options, sources, shutdown).await?))
+}
+
+/// `--check-config`: the resolved options and every source, validated,
+/// none opened.
+fn print_check(
+    args: &EdgeArgs,
+    raw: &RawAgentConfig,
+    base: &std::path::Path,
+    options: &crate::agent::AgentOptions,
+    only_flag_sources: bool,
+) -> Result<(), CliError> {
+    let mut lines = Vec::new();
+    if !only_flag_sources {
+        lines.extend(raw.plan(base)?.iter().map(|s| s.describe()));
+    }
+    if let Some(log) = &args.replay_candump {
+        pace(args.speed)?;
+        lines.push(format!(
+            "candump replay {} at speed {}",
+            log.display(),
+            args.speed
+        ));
+    }
+    if let Some(preset) = &args.sim {
+        let robot = RawSim::preset(preset).robot(base)?;
+        lines.push(crate::config::PlannedSource::Sim(Box::new(robot)).describe());
+    }
+    println!("{options:#?}");
+    println!("sources (validated, none opened):");
+    for line in lines {
+        println!("  {line}");
+    }
+    Ok(())
 }
 
 fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
@@ -150,14 +183,7 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
     if let Some(node) = &args.node {
         raw.node = Some(node.clone());
     }
-    if let Some(mode) = args.zenoh_mode {
-        raw.zenoh.mode = mode;
-    }
-    raw.zenoh.connect.extend(args.zenoh_connect.iter().cloned());
-    raw.zenoh.listen.extend(args.zenoh_listen.iter().cloned());
-    if args.zenoh_scouting {
-        raw.zenoh.multicast_scouting = true;
-    }
+    args.zenoh.apply_to(&mut raw.zenoh);
     if args.no_iceoryx2 {
         raw.iceoryx2 = Some(false);
     }

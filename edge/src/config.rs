@@ -230,29 +230,117 @@ impl RawAgentConfig {
     /// Opens every configured source; `base` resolves relative file names.
     pub fn sources(&self, base: &Path) -> Result<SourceSet, ConfigError> {
         let mut set = SourceSet::default();
+        for source in self.plan(base)? {
+            match source {
+                PlannedSource::LiveCan { interface, decoder } => {
+                    set.add(LiveCan::open(&interface, decoder)?)
+                }
+                PlannedSource::Candump {
+                    path,
+                    decoder,
+                    pace,
+                } => set.add(CandumpReplay::open(&path, decoder, pace)?),
+                PlannedSource::Serial(settings) => set.add(SerialBoard::new(settings)),
+                PlannedSource::Sim(robot) => set.add(*robot),
+            }
+        }
+        Ok(set)
+    }
+
+    /// Every source the config describes, validated (mappings, paces,
+    /// serial profiles, the simulator's scenario) but not opened: no bus,
+    /// port or log is touched. What `--check-config` checks, and what
+    /// [`RawAgentConfig::sources`] opens.
+    pub fn plan(&self, base: &Path) -> Result<Vec<PlannedSource>, ConfigError> {
+        let mut plan = Vec::new();
         for bus in &self.can {
-            let decoder = CanDecoder::new(bus.interface.clone(), mapping(&bus.board)?);
-            set.add(LiveCan::open(&bus.interface, decoder)?);
+            plan.push(PlannedSource::LiveCan {
+                interface: bus.interface.clone(),
+                decoder: CanDecoder::new(bus.interface.clone(), mapping(&bus.board)?),
+            });
         }
         for log in &self.candump {
             let path = base.join(&log.file);
-            let decoder = CanDecoder::new(path.display().to_string(), mapping(&log.board)?);
-            set.add(CandumpReplay::open(
-                &path,
-                decoder,
-                pace(log.speed.unwrap_or(1.0))?,
-            )?);
+            plan.push(PlannedSource::Candump {
+                decoder: CanDecoder::new(path.display().to_string(), mapping(&log.board)?),
+                pace: pace(log.speed.unwrap_or(1.0))?,
+                path,
+            });
         }
         for board in &self.serial {
-            set.add(SerialBoard::new(SerialSettings::try_from(board.clone())?));
+            plan.push(PlannedSource::Serial(SerialSettings::try_from(
+                board.clone(),
+            )?));
         }
         if let Some(sim) = &self.sim {
-            set.add(sim.robot(base)?);
+            plan.push(PlannedSource::Sim(Box::new(sim.robot(base)?)));
         }
-        if set.infos().is_empty() {
+        if plan.is_empty() {
             return Err(ConfigError::NoSource);
         }
-        Ok(set)
+        Ok(plan)
+    }
+}
+
+/// One source of a config, validated, not yet opened.
+pub enum PlannedSource {
+    LiveCan {
+        interface: String,
+        decoder: CanDecoder,
+    },
+    Candump {
+        path: PathBuf,
+        decoder: CanDecoder,
+        pace: ReplayPace,
+    },
+    Serial(SerialSettings),
+    Sim(Box<SimRobot>),
+}
+
+impl PlannedSource {
+    /// One line for `--check-config`: what the source is and what it feeds.
+    pub fn describe(&self) -> String {
+        let streams = |decoder: &CanDecoder| {
+            decoder
+                .streams()
+                .iter()
+                .map(|(d, s)| format!("{d}/{s}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        match self {
+            PlannedSource::LiveCan { interface, decoder } => {
+                format!("live CAN {interface}: {}", streams(decoder))
+            }
+            PlannedSource::Candump {
+                path,
+                decoder,
+                pace,
+            } => {
+                format!(
+                    "candump replay {} ({pace:?}): {}",
+                    path.display(),
+                    streams(decoder)
+                )
+            }
+            PlannedSource::Serial(settings) => {
+                let device = settings.profile.device();
+                let fingers: Vec<String> = settings
+                    .profile
+                    .fingers()
+                    .iter()
+                    .map(|f| format!("{device}/{}", f.sensor))
+                    .collect();
+                format!("serial {}: {}", settings.path, fingers.join(" "))
+            }
+            PlannedSource::Sim(robot) => {
+                use crate::source::Source;
+                let info = robot.info();
+                let streams: Vec<String> =
+                    info.streams().map(|(d, s)| format!("{d}/{s}")).collect();
+                format!("{}: {}", info.name, streams.join(" "))
+            }
+        }
     }
 }
 

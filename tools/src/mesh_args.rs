@@ -1,10 +1,8 @@
 //! Command-line options every mesh-facing subcommand shares: how to reach
 //! the mesh over Zenoh.
 
-use std::path::PathBuf;
-
 use clap::Args;
-use softmesh_transport::{Discovery, ZenohMode, ZenohSettings, ZenohTransport};
+use softmesh_transport::{Discovery, ZenohArgs, ZenohSettings, ZenohTransport};
 
 use crate::ToolError;
 
@@ -18,43 +16,22 @@ pub struct MeshArgs {
     /// Site segment of the keys [default: lab].
     #[arg(long, default_value = "lab", global = true)]
     pub site: String,
-    /// Zenoh endpoint to connect to (repeatable), e.g. tcp/127.0.0.1:7447.
-    /// The command fails (exit 1) if none answers within 10 s.
-    #[arg(long = "zenoh-connect", value_name = "ENDPOINT", global = true)]
-    pub connect: Vec<String>,
-    /// Zenoh endpoint to listen on (repeatable).
-    #[arg(long = "zenoh-listen", value_name = "ENDPOINT", global = true)]
-    pub listen: Vec<String>,
-    /// Zenoh mode: peer (default) or client.
-    #[arg(long = "zenoh-mode", value_name = "MODE", global = true)]
-    pub mode: Option<ZenohMode>,
-    /// Enable Zenoh multicast scouting to find peers without endpoints.
-    #[arg(long = "zenoh-scouting", global = true)]
-    pub scouting: bool,
-    /// A Zenoh JSON5 config file; the options above override it.
-    #[arg(long = "zenoh-config", value_name = "FILE", global = true)]
-    pub config: Option<PathBuf>,
+    /// How to reach it over Zenoh. With `--zenoh-connect` the command fails
+    /// (exit 1) if no endpoint answers within 10 s.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
 }
 
 impl MeshArgs {
     /// The Zenoh settings these options describe.
     pub fn settings(&self) -> ZenohSettings {
-        ZenohSettings {
-            mode: self.mode.unwrap_or_default(),
-            connect: self.connect.clone(),
-            listen: self.listen.clone(),
-            multicast_scouting: self.scouting,
-            config_file: self.config.clone(),
-        }
+        self.zenoh.settings()
     }
 
     /// Opens a Zenoh session on the mesh.
     pub fn open(&self) -> Result<ZenohTransport, ToolError> {
-        if self.connect.is_empty()
-            && self.listen.is_empty()
-            && !self.scouting
-            && self.config.is_none()
-        {
+        let z = &self.zenoh;
+        if z.connect.is_empty() && z.listen.is_empty() && !z.scouting && z.config_file.is_none() {
             return Err(ToolError::Usage(
                 "no way to reach the mesh: pass --zenoh-connect ENDPOINT (e.g. tcp/127.0.0.1:7447), \
                  --zenoh-scouting, or --zenoh-config FILE"
@@ -62,9 +39,9 @@ impl MeshArgs {
             ));
         }
         let zenoh = ZenohTransport::open(&self.settings())?;
-        if !self.connect.is_empty() && !zenoh.wait_for_link(CONNECT_WAIT) {
+        if !z.connect.is_empty() && !zenoh.wait_for_link(CONNECT_WAIT) {
             return Err(ToolError::Unreachable {
-                endpoints: self.connect.join(", "),
+                endpoints: z.connect.join(", "),
                 waited_s: CONNECT_WAIT.as_secs_f64(),
             });
         }

@@ -2,5 +2,6 @@
 mod can_dbc_layout;
 mod can_replay;
 mod candump_independent;
+mod check_config;
 mod deploy_examples;
 mod serial_pty;

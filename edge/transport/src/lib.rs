@@ -33,6 +33,7 @@ mod error;
 pub mod key_match;
 pub mod mesh;
 pub mod shm;
+mod zenoh_args;
 pub mod zenoh_bus;
 
 pub use api::{
@@ -41,6 +42,7 @@ pub use api::{
 };
 pub use error::TransportError;
 pub use mesh::{Fanout, MeshError, MeshOutput, MeshStats, RetryPolicy};
+pub use zenoh_args::ZenohArgs;
 pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport};
 
 /// Nanoseconds since the Unix epoch, now.

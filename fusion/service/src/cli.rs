@@ -5,7 +5,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use clap::Parser;
-use softmesh_transport::ZenohMode;
+use softmesh_transport::ZenohArgs;
 
 use crate::config::{IngestTransport, RawServiceConfig};
 use crate::{ServiceError, ServiceSummary};
@@ -26,15 +26,8 @@ pub struct FusionArgs {
     /// Config file (TOML); see deploy/fusion.toml for every key and its default.
     #[arg(long, value_name = "FILE")]
     pub config: PathBuf,
-    /// Zenoh mode, overriding the config: peer, client or router.
-    #[arg(long, value_name = "MODE")]
-    pub zenoh_mode: Option<ZenohMode>,
-    /// Zenoh endpoint to connect to (repeatable), e.g. tcp/10.0.0.2:7447.
-    #[arg(long = "zenoh-connect", value_name = "ENDPOINT")]
-    pub zenoh_connect: Vec<String>,
-    /// Zenoh endpoint to listen on (repeatable), e.g. tcp/0.0.0.0:7447.
-    #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
-    pub zenoh_listen: Vec<String>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
     /// Where raw samples come from: auto (default), zenoh or iceoryx2.
     #[arg(long, value_name = "TRANSPORT")]
     pub ingest: Option<IngestTransport>,
@@ -74,11 +67,7 @@ pub fn run(
     shutdown: Arc<AtomicBool>,
 ) -> Result<Option<ServiceSummary>, CliError> {
     let mut raw = RawServiceConfig::from_file(&args.config)?;
-    if let Some(mode) = args.zenoh_mode {
-        raw.zenoh.mode = mode;
-    }
-    raw.zenoh.connect.extend(args.zenoh_connect);
-    raw.zenoh.listen.extend(args.zenoh_listen);
+    args.zenoh.apply_to(&mut raw.zenoh);
     if let Some(ingest) = args.ingest {
         raw.ingest = Some(ingest);
     }
