@@ -7,7 +7,7 @@ use clap::Parser;
 use softmesh_transport::ZenohArgs;
 use tracing::info;
 
-use crate::agent::{run_agent, AgentError, AgentSummary};
+use crate::agent::{run_agent, AgentError, AgentSummary, Batching};
 use crate::can::candump::CandumpReplay;
 use crate::can::decoder::CanDecoder;
 use crate::config::{mapping, pace, ConfigError, RawAgentConfig, RawSim};
@@ -53,16 +53,13 @@ pub struct EdgeArgs {
     /// Publish raw samples on shared memory only (health and truth still go to Zenoh).
     #[arg(long)]
     pub no_zenoh_raw: bool,
-    /// Publish each joint's actuator samples of one bus cycle as one
-    /// ActuatorCycle on softmesh/<site>/raw/<device>/cycle instead of one
-    /// message per actuator [default: from the config, else off].
-    #[arg(long)]
-    pub batch_cycles: bool,
-    /// Publish every joint's cycle of one bus cycle together as one
-    /// BusCycle on softmesh/<site>/bus/<node> (one message per bus cycle;
-    /// implies --batch-cycles) [default: from the config, else off].
-    #[arg(long)]
-    pub batch_bus: bool,
+    /// How joints' actuator samples are grouped into messages: sample (one
+    /// ActuatorSample per softmesh/<site>/raw/<device>/<sensor>), joint (one
+    /// ActuatorCycle per joint and bus cycle on raw/<device>/cycle) or bus
+    /// (one BusCycle per bus cycle, every joint in it, on
+    /// softmesh/<site>/bus/<node>) [default: from the config, else sample].
+    #[arg(long, value_enum, value_name = "HOW")]
+    pub batching: Option<Batching>,
     /// Stop after this many seconds [default: run until the sources end or Ctrl-C].
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
@@ -190,11 +187,8 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
     if args.no_zenoh_raw {
         raw.raw_on_zenoh = Some(false);
     }
-    if args.batch_cycles {
-        raw.batch_cycles = Some(true);
-    }
-    if args.batch_bus {
-        raw.batch_bus = Some(true);
+    if let Some(batching) = args.batching {
+        raw.batching = Some(batching);
     }
 }
 
@@ -227,21 +221,18 @@ mod tests {
     }
 
     #[test]
-    fn batch_cycles_flag_turns_batching_on_over_the_config() {
+    fn the_batching_flag_overrides_the_config() {
         let argv = ["softmesh-edge", "--sim", "demo"];
-        assert!(!options(&argv, "").batch_cycles);
-        assert!(options(&argv, "batch_cycles = true\n").batch_cycles);
-        let argv = ["softmesh-edge", "--sim", "demo", "--batch-cycles"];
-        assert!(options(&argv, "").batch_cycles);
-        assert!(options(&argv, "batch_cycles = false\n").batch_cycles);
-    }
-
-    #[test]
-    fn batch_bus_flag_turns_bus_batching_on_over_the_config() {
-        let argv = ["softmesh-edge", "--sim", "demo"];
-        assert!(!options(&argv, "").batch_bus);
-        let argv = ["softmesh-edge", "--sim", "demo", "--batch-bus"];
-        let on = options(&argv, "batch_bus = false\n");
-        assert!(on.batch_bus && on.batch_cycles);
+        assert_eq!(options(&argv, "").batching, Batching::Sample);
+        assert_eq!(
+            options(&argv, "batching = \"joint\"\n").batching,
+            Batching::Joint
+        );
+        let argv = ["softmesh-edge", "--sim", "demo", "--batching", "bus"];
+        assert_eq!(
+            options(&argv, "batching = \"joint\"\n").batching,
+            Batching::Bus
+        );
+        assert!(EdgeArgs::try_parse_from(["softmesh-edge", "--batching", "cycle"]).is_err());
     }
 }

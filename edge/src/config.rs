@@ -8,7 +8,7 @@ use serde::Deserialize;
 use softmesh_schema::keys;
 use softmesh_transport::ZenohSettings;
 
-use crate::agent::{AgentOptions, SourceSet};
+use crate::agent::{AgentOptions, Batching, SourceSet};
 use crate::can::candump::{CandumpReplay, ReplayPace};
 use crate::can::decoder::CanDecoder;
 use crate::can::live::LiveCan;
@@ -35,14 +35,11 @@ pub struct RawAgentConfig {
     pub raw_on_zenoh: Option<bool>,
     /// Publish raw samples on iceoryx2 for co-located consumers. Default true.
     pub iceoryx2: Option<bool>,
-    /// Publish each joint's actuator samples of one bus cycle as one
-    /// ActuatorCycle on `raw/<device>/cycle` instead of one message per
-    /// actuator (see [`crate::agent::cycles`]). Default false.
-    pub batch_cycles: Option<bool>,
-    /// Batch per bus too: every joint's cycle of one bus cycle as one
-    /// BusCycle on `bus/<node>` (see [`crate::agent::bus`]; implies
-    /// `batch_cycles`). Default false.
-    pub batch_bus: Option<bool>,
+    /// How joints' actuator samples are grouped into messages: `sample`
+    /// (one per sensor, the default), `joint` (one ActuatorCycle per joint
+    /// and bus cycle on `raw/<device>/cycle`) or `bus` (one BusCycle per
+    /// bus cycle on `bus/<node>`); see [`crate::agent::Batching`].
+    pub batching: Option<Batching>,
     /// Zenoh settings (mode, endpoints, scouting).
     #[serde(default)]
     pub zenoh: ZenohSettings,
@@ -221,8 +218,7 @@ impl RawAgentConfig {
         options.health_period = Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1));
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
-        options.batch_bus = self.batch_bus.unwrap_or(false);
-        options.batch_cycles = self.batch_cycles.unwrap_or(false) || options.batch_bus;
+        options.batching = self.batching.unwrap_or_default();
         options.zenoh = Some(self.zenoh.clone());
         Ok(options)
     }
@@ -391,29 +387,25 @@ mod tests {
     }
 
     #[test]
-    fn batch_cycles_defaults_to_off_and_is_read_from_the_top_level() {
-        assert!(!options("").batch_cycles);
-        assert!(options("batch_cycles = true\n").batch_cycles);
-        assert!(!options("batch_cycles = false\n").batch_cycles);
-        let err = RawAgentConfig::from_toml_str("batch_cycles = 1\n", Path::new("x.toml"));
-        assert!(err.is_err());
-    }
-
-    #[test]
-    fn batch_bus_defaults_to_off_and_turns_joint_batching_on_too() {
-        let plain = options("");
-        assert!(!plain.batch_bus && !plain.batch_cycles);
-        let bus = options("batch_bus = true\n");
-        assert!(bus.batch_bus && bus.batch_cycles);
-        let both = options("batch_bus = true\nbatch_cycles = false\n");
-        assert!(
-            both.batch_bus && both.batch_cycles,
-            "bus batching needs joint cycles"
-        );
-        assert!(!options("batch_cycles = true\n").batch_bus);
-        assert!(
-            RawAgentConfig::from_toml_str("batch_bus = \"yes\"\n", Path::new("x.toml")).is_err()
-        );
+    fn batching_defaults_to_sample_and_is_one_of_three_words() {
+        assert_eq!(options("").batching, Batching::Sample);
+        for (text, want) in [
+            ("sample", Batching::Sample),
+            ("joint", Batching::Joint),
+            ("bus", Batching::Bus),
+        ] {
+            assert_eq!(options(&format!("batching = \"{text}\"\n")).batching, want);
+        }
+        for bad in [
+            "batching = \"cycle\"\n",
+            "batching = true\n",
+            "batch_bus = true\n",
+        ] {
+            assert!(
+                RawAgentConfig::from_toml_str(bad, Path::new("x.toml")).is_err(),
+                "{bad}"
+            );
+        }
     }
 
     #[test]
@@ -421,8 +413,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples");
         for name in ["joint-can.toml", "sim.toml"] {
             let raw = RawAgentConfig::from_file(&dir.join(name)).unwrap();
-            assert_eq!(raw.batch_cycles, Some(false), "{name}");
-            assert_eq!(raw.batch_bus, Some(false), "{name}");
+            assert_eq!(raw.batching, Some(Batching::Sample), "{name}");
         }
     }
 }

@@ -1,5 +1,5 @@
 //! Batching of every joint's cycle of one bus cycle into one
-//! [`BusCycle`] ([`super::AgentOptions::batch_bus`]).
+//! [`BusCycle`] ([`super::AgentOptions::batching`] `bus`).
 //!
 //! With bus batching on, the cycles the [`super::CycleBatcher`] makes ready
 //! are held and published together as one BusCycle on

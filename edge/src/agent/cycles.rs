@@ -1,5 +1,5 @@
 //! Batching of a joint's actuator samples per bus cycle
-//! ([`super::AgentOptions::batch_cycles`]).
+//! ([`super::AgentOptions::batching`] `joint` or `bus`).
 //!
 //! With batching on, the agent holds each device's actuator samples and
 //! publishes them as one [`ActuatorCycle`] on

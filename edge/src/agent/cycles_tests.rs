@@ -281,7 +281,11 @@ fn run_scripted(
     let mut options = AgentOptions::new("edge-test");
     options.site = site;
     options.zenoh = None;
-    options.batch_cycles = batch_cycles;
+    options.batching = if batch_cycles {
+        crate::agent::Batching::Joint
+    } else {
+        crate::agent::Batching::Sample
+    };
     options.health_period = Duration::from_millis(50);
     let mut sources = SourceSet::default();
     sources.add(Scripted {

@@ -3,9 +3,9 @@
 //!
 //! Sources run as tasks on the caller's tokio runtime; publishing runs on a
 //! dedicated thread (the transports' send calls are synchronous), fed by a
-//! bounded channel. With [`AgentOptions::batch_cycles`] on, each joint's
+//! bounded channel. With [`AgentOptions::batching`] `joint`, each joint's
 //! actuator samples of one bus cycle go out as one ActuatorCycle (see
-//! [`cycles`]); with [`AgentOptions::batch_bus`] also, every joint's cycle
+//! [`cycles`]); with `bus`, every joint's cycle
 //! of one bus cycle goes out as one BusCycle (see [`bus`]).
 
 pub mod bus;
@@ -71,15 +71,33 @@ pub struct AgentOptions {
     /// Publish raw samples on Zenoh (health and truth always go there).
     /// Off keeps raw samples on this host's shared memory only.
     pub raw_on_zenoh: bool,
-    /// Publish each device's actuator samples of one bus cycle as one
-    /// ActuatorCycle on `raw/<device>/cycle` instead of one ActuatorSample
-    /// per `raw/<device>/<sensor>` (same transports); see [`cycles`] for
-    /// when a cycle goes out. Default false.
-    pub batch_cycles: bool,
-    /// With `batch_cycles`: publish every joint's cycle of one bus cycle
-    /// together as one BusCycle on `bus/<node>` instead of one
-    /// ActuatorCycle per joint (see [`bus`]). Default false.
-    pub batch_bus: bool,
+    /// How actuator samples are grouped into messages. Default
+    /// [`Batching::Sample`].
+    pub batching: Batching,
+}
+
+/// How an agent groups its joints' actuator samples into messages (finger
+/// samples always go one by one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Batching {
+    /// One ActuatorSample per `raw/<device>/<sensor>` (the default).
+    #[default]
+    Sample,
+    /// One ActuatorCycle per joint and bus cycle on `raw/<device>/cycle`
+    /// (see [`cycles`] for when a cycle goes out).
+    Joint,
+    /// One BusCycle per bus cycle, every joint's cycle in it, on
+    /// `bus/<node>` (see [`bus`]).
+    Bus,
+}
+
+impl Batching {
+    /// Whether each joint's samples of a bus cycle are gathered (`joint`
+    /// and `bus`).
+    pub fn gathers_joint_cycles(self) -> bool {
+        self != Batching::Sample
+    }
 }
 
 impl AgentOptions {
@@ -93,8 +111,7 @@ impl AgentOptions {
             zenoh: Some(ZenohSettings::default()),
             iceoryx2: true,
             raw_on_zenoh: true,
-            batch_cycles: false,
-            batch_bus: false,
+            batching: Batching::Sample,
         }
     }
 }
@@ -181,9 +198,9 @@ async fn drive_source<S: Source>(mut source: S, tx: mpsc::Sender<AgentEvent>) {
 pub struct AgentSummary {
     /// Raw samples published (each entry of a cycle counts as one).
     pub samples: u64,
-    /// Joint cycles published (with `batch_cycles`), alone or in a BusCycle.
+    /// Joint cycles published (batching `joint` or `bus`), alone or in a BusCycle.
     pub cycles: u64,
-    /// BusCycles published (with `batch_bus`).
+    /// BusCycles published (batching `bus`).
     pub bus_cycles: u64,
     /// Truth messages published.
     pub truth: u64,
@@ -226,11 +243,14 @@ pub async fn run_agent(
     if output.zenoh().is_some() {
         tokio::time::sleep(ZENOH_SETTLE).await;
     }
-    let batching = Batching {
-        joints: (options.batch_cycles || options.batch_bus)
+    let batching = Batchers {
+        joints: options
+            .batching
+            .gathers_joint_cycles()
             .then(|| CycleBatcher::new(sources.actuator_streams())),
         bus: options
-            .batch_bus
+            .batching
+            .eq(&Batching::Bus)
             .then(|| keys::bus_cycle(&options.site, keys::to_segment(&options.node)))
             .transpose()?
             .map(|key| (key, BusBatcher::new())),
@@ -304,10 +324,10 @@ fn declare_publishers(
     let started = Instant::now();
     let site = options.site.clone();
     let mut keys_wanted = Vec::new();
-    if options.batch_bus {
+    if options.batching == Batching::Bus {
         let node = keys::to_segment(&options.node);
         keys_wanted.push((keys::bus_cycle(&site, node)?, MessageKind::BusCycle, raw));
-    } else if options.batch_cycles {
+    } else if options.batching == Batching::Joint {
         for device in sources.devices() {
             keys_wanted.push((
                 keys::raw_cycle(&site, &device)?,
@@ -359,9 +379,9 @@ const ZENOH_SETTLE: Duration = Duration::from_millis(500);
 /// Faults logged in full before the log is thinned to one in a hundred.
 const FAULT_LOG_BURST: u64 = 20;
 
-/// How the agent batches: per joint (and then, optionally, per bus on
-/// the agent's `bus/<node>` key).
-struct Batching {
+/// The agent's batchers: per joint (and then, optionally, per bus on the
+/// agent's `bus/<node>` key).
+struct Batchers {
     joints: Option<CycleBatcher>,
     bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
 }
@@ -448,7 +468,7 @@ fn publish_loop(
     node: &str,
     mut rx: mpsc::Receiver<AgentEvent>,
     mut sources_left: usize,
-    batching: Batching,
+    batching: Batchers,
 ) -> Result<AgentSummary, AgentError> {
     let mut state = Publishing {
         raw,

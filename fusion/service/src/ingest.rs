@@ -17,7 +17,7 @@
 //! subscriptions include its `raw/<device>/cycle` key, where agents that
 //! batch per joint publish one ActuatorCycle per bus cycle.
 //!
-//! Agents that batch per bus (`batch_bus = true`) publish one BusCycle per bus
+//! Agents that batch per bus (`batching = "bus"`) publish one BusCycle per bus
 //! cycle on `bus/<node>`, holding several devices. Its route is chosen per
 //! agent: iceoryx2 from every co-located agent (known from its liveliness
 //! tokens) serving a device routed over iceoryx2, and one Zenoh
@@ -62,7 +62,7 @@ pub struct DeviceStreams {
     pub sensors: Vec<String>,
     /// Whether the device's actuator samples may also come batched as
     /// ActuatorCycles on `raw/<device>/cycle` (joints; an agent with
-    /// `batch_cycles` on publishes nothing else for them).
+    /// `batching = "joint"` or `"bus"` publishes nothing else for them).
     pub cycles: bool,
 }
 

@@ -1,4 +1,4 @@
-//! An edge agent batching per bus (`--batch-bus`: one BusCycle per bus
+//! An edge agent batching per bus (`--batching bus`: one BusCycle per bus
 //! cycle on `softmesh/<site>/bus/<node>`) feeds a fusion process: over
 //! iceoryx2 when co-located (found through the agent's liveliness tokens,
 //! with raw samples kept off Zenoh), and over Zenoh when the fusion process
@@ -29,7 +29,8 @@ fn batching_edge(site: &str, port: u16, extra: &[&str]) -> Proc {
         site,
         "--node",
         "edge-bus",
-        "--batch-bus",
+        "--batching",
+        "bus",
         "--zenoh-connect",
     ]
     .iter()

@@ -97,8 +97,8 @@ fn measure(
     args.extend(ZenohLink::peer_of(port).args());
     match batch {
         Batch::Sample => {}
-        Batch::Cycle => args.push("--batch-cycles".into()),
-        Batch::Bus => args.push("--batch-bus".into()),
+        Batch::Cycle => args.extend(["--batching".into(), "joint".into()]),
+        Batch::Bus => args.extend(["--batching".into(), "bus".into()]),
     }
     let edge_log = ctx.dir.join(format!("{site}-edge.log"));
     let mut edge = Node::start("softmesh-edge", &ctx.edge_bin, &args, &edge_log)?;

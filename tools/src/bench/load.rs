@@ -33,9 +33,9 @@ pub const BUS_JOINTS: usize = 9;
 pub enum Batch {
     /// One message per sample (the agent's default).
     Sample,
-    /// One [`ActuatorCycle`] per joint (`batch_cycles`).
+    /// One [`ActuatorCycle`] per joint (`batching = "joint"`).
     Cycle,
-    /// One [`BusCycle`] per bus of [`BUS_JOINTS`] joints (`batch_bus`).
+    /// One [`BusCycle`] per bus of [`BUS_JOINTS`] joints (`batching = "bus"`).
     Bus,
 }
 
