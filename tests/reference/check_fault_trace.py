@@ -24,13 +24,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import models_reference  # noqa: E402
-
-try:
-    import zenoh
-except ImportError as error:  # pragma: no cover - depends on the machine
-    print(f"check_fault_trace.py needs eclipse-zenoh ({error}): pip install eclipse-zenoh",
-          file=sys.stderr)
-    sys.exit(3)
+from mesh_client import open_session, query_json  # noqa: E402
 
 POSITION_TOLERANCE_M = 1e-6
 
@@ -41,16 +35,7 @@ def f32(x):
 
 
 def query(session, site, t_ns):
-    replies = list(session.get(f"softmesh/{site}/fused/j1/pose?at={t_ns};format=json",
-                               timeout=5.0))
-    for reply in replies:
-        if reply.ok is None:
-            continue
-        sample = reply.ok
-        attachment = sample.attachment.to_string() if sample.attachment is not None else ""
-        age = int(attachment.split("=", 1)[1]) if attachment.startswith("age_ns=") else None
-        return json.loads(sample.payload.to_string()), age
-    return None, None
+    return query_json(session, f"softmesh/{site}/fused/j1/pose", t_ns)
 
 
 def check_cycle(cycle, pose, age, half_period_ns):
@@ -85,12 +70,8 @@ def main(argv):
     with open(trace_path, encoding="utf-8") as f:
         trace = json.load(f)
     half = trace["period_ns"] // 2
-    config = zenoh.Config()
-    config.insert_json5("mode", '"client"')
-    config.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    config.insert_json5("scouting/multicast/enabled", "false")
     result = {"complete": 0, "exact": 0, "missing": [], "wrong": [], "incomplete_fused": []}
-    with zenoh.open(config) as session:
+    with open_session(endpoint) as session:
         for cycle in trace["cycles"]:
             if cycle["k"] < first_k:
                 continue

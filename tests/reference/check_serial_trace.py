@@ -32,13 +32,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import models_reference  # noqa: E402
-
-try:
-    import zenoh
-except ImportError as error:  # pragma: no cover - depends on the machine
-    print(f"check_serial_trace.py needs eclipse-zenoh ({error}): pip install eclipse-zenoh",
-          file=sys.stderr)
-    sys.exit(3)
+from mesh_client import open_session, query_json as query  # noqa: E402
 
 R0_OHM = 2.0
 CURVATURE_TOLERANCE = 1e-6  # 1/m
@@ -62,18 +56,6 @@ def row_keys(row):
     """The resistances each finger of `row` publishes."""
     ohm = [ohm_of(c) for c in row["counts"]]
     return {FINGERS[0]: tuple(ohm[:3]), FINGERS[1]: tuple(ohm[3:])}
-
-
-def query(session, key, at_ns=None):
-    selector = f"{key}?format=json" + (f";at={at_ns}" if at_ns is not None else "")
-    for reply in session.get(selector, timeout=5.0):
-        if reply.ok is None:
-            continue
-        sample = reply.ok
-        attachment = sample.attachment.to_string() if sample.attachment is not None else ""
-        age = int(attachment.split("=", 1)[1]) if attachment.startswith("age_ns=") else None
-        return json.loads(sample.payload.to_string()), age
-    return None, None
 
 
 def same_input(ref, sample):
@@ -134,13 +116,9 @@ def main(argv):
     for sample in raw:
         key = (sample["sensor"], tuple(sample["resistances_ohm"]), sample["pressure_pa"])
         by_key.setdefault(key, []).append(sample)
-    config = zenoh.Config()
-    config.insert_json5("mode", '"client"')
-    config.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    config.insert_json5("scouting/multicast/enabled", "false")
     result = {"rows": 0, "exact": 0, "missing": [], "wrong": [], "dropped_published": [],
               "latest": {}}
-    with zenoh.open(config) as session:
+    with open_session(endpoint) as session:
         for row in rows:
             if row["fault"] == "garbage":
                 continue

@@ -20,7 +20,7 @@ use serde_json::Value;
 use softmesh_schema::codec;
 use softmesh_schema::{Health, JointPose, Quality};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, joint_poses_and_health, python, spawn_joint_fusion,
+    bin, endpoint, free_port, fusion_health, joint_poses_and_health, python, spawn_joint_fusion,
     temp_file, test_session, unique_site, Proc,
 };
 use softmesh_transport::Subscriber;
@@ -205,59 +205,20 @@ fn health_once_everything_is_in(
     trace: &Trace,
     published: u64,
 ) -> Health {
-    let mut last = None;
-    let total = |report: &Health, names: &[&str]| -> u64 {
-        names
-            .iter()
-            .filter_map(|n| report.stream(n))
-            .map(|s| s.good + s.bad)
-            .sum()
-    };
-    // The agent has exited: once a report has every sample in and the next
-    // one counts the same, nothing is still on its way (copies from a route
-    // switch make `received` pass `published` before the last sample).
-    let mut previous = None;
-    let report = eventually(Duration::from_secs(60), || {
-        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
-        let report: Health = codec::decode(&e.payload).unwrap();
-        let received = total(&report, &["ingest.zenoh", "ingest.iceoryx2"]);
-        last = Some(report.clone());
-        let settled = previous.replace(received) == Some(received);
-        (received >= published && settled).then_some(report)
-    });
-    let report = report
-        .unwrap_or_else(|| panic!("not all {published} published samples came in: {last:#?}"));
-    let received = total(&report, &["ingest.zenoh", "ingest.iceoryx2"]);
+    let report = fusion_health::once_settled(health, published);
     // While the joint switches from Zenoh to shared memory both deliver:
     // the later copy of a sample is refused (a duplicate, out of order or
     // late by then, or the other route's), never accepted twice.
     assert!(
-        received >= published,
+        fusion_health::received(&report) >= published,
         "no sample lost between the processes: {report:#?}"
     );
-    let accepted: u64 = (1..=4)
-        .filter_map(|a| report.stream(&format!("in.j1/a{a}")))
-        .map(|s| s.good)
-        .sum();
+    let streams = ["in.j1/a1", "in.j1/a2", "in.j1/a3", "in.j1/a4"];
     assert!(
-        accepted <= published,
+        fusion_health::accepted(&report, &streams) <= published,
         "no sample accepted twice: {report:#?}"
     );
-    let on_streams = total(&report, &["in.j1/a1", "in.j1/a2", "in.j1/a3", "in.j1/a4"]);
-    let dropped = total(
-        &report,
-        &[
-            "ingest.undecodable",
-            "drop.unknown_stream",
-            "drop.other_route",
-            "drop.not_ours",
-        ],
-    );
-    assert_eq!(
-        on_streams + dropped,
-        received,
-        "each sample received ends once: on its stream, or a named drop: {report:#?}"
-    );
+    fusion_health::assert_each_sample_ends_once(&report, &streams);
     let faults = &trace.expected["faults"];
     let count = |kind: &str| faults[kind].as_u64().unwrap();
     let refused = |name: &str| report.stream(name).map_or(0, |s| s.bad);

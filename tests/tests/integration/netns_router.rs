@@ -9,7 +9,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use softmesh_tests::{bin, eventually, temp_file, unique_site, Proc};
+use softmesh_tests::{bin, eventually, ip, temp_file, unique_site, Proc};
 
 /// Two namespaces and a veth pair between them; removed on drop.
 struct TestHosts {
@@ -19,22 +19,6 @@ struct TestHosts {
 
 const EDGE_ADDR: &str = "169.254.71.1";
 const FUSION_ADDR: &str = "169.254.71.2";
-
-fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip")
-        .args(args)
-        .output()
-        .map_err(|e| format!("cannot run ip: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "ip {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
 
 impl TestHosts {
     fn create() -> Result<Self, String> {

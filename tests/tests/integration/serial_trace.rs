@@ -18,14 +18,14 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 
 use serde_json::{json, Value};
 use softmesh_schema::codec;
 use softmesh_schema::{keys, Health, ResistanceSample};
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, python, spawn_fusion, temp_file, test_session,
+    bin, endpoint, free_port, fusion_health, python, spawn_fusion, temp_file, test_session,
     unique_site, workspace, Proc,
 };
 use softmesh_transport::{Subscriber, Transport};
@@ -232,54 +232,17 @@ fn serial_board_through_the_mesh(speed: u32) {
 /// came over shared memory (the default route of a co-located agent), and
 /// each ended once, on its stream or as a named drop.
 fn every_sample_accounted(mut health: impl Subscriber, published: u64) -> Health {
-    let total = |report: &Health, names: &[&str]| -> u64 {
-        names
-            .iter()
-            .filter_map(|n| report.stream(n))
-            .map(|s| s.good + s.bad)
-            .sum()
-    };
-    // Copies from the route switch make `received` pass `published` before
-    // the last sample: the report must also count what the one before did.
-    let last = Mutex::new(None);
-    let mut previous = None;
-    let report = eventually(Duration::from_secs(30), || {
-        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
-        let report: Health = codec::decode(&e.payload).unwrap();
-        *last.lock().unwrap() = Some(report.clone());
-        let received = total(&report, &["ingest.zenoh", "ingest.iceoryx2"]);
-        let settled = previous.replace(received) == Some(received);
-        (received >= published && settled).then_some(report)
-    })
-    .unwrap_or_else(|| panic!("not all {published} samples came in: {last:#?}"));
-    let received = total(&report, &["ingest.zenoh", "ingest.iceoryx2"]);
+    let report = fusion_health::once_settled(&mut health, published);
     let via_shm = report.stream("ingest.iceoryx2").map_or(0, |s| s.good);
     assert!(
         via_shm * 2 > published,
         "the default route of a co-located gripper is shared memory: {report:#?}"
     );
-    let on_streams = total(&report, &["in.gripper/finger_a", "in.gripper/finger_b"]);
-    let dropped = total(
-        &report,
-        &[
-            "ingest.undecodable",
-            "drop.unknown_stream",
-            "drop.other_route",
-            "drop.not_ours",
-        ],
-    );
+    let streams = ["in.gripper/finger_a", "in.gripper/finger_b"];
+    fusion_health::assert_each_sample_ends_once(&report, &streams);
     assert_eq!(
-        on_streams + dropped,
-        received,
-        "each sample received ends once: on its stream, or a named drop: {report:#?}"
-    );
-    let accepted: u64 = ["in.gripper/finger_a", "in.gripper/finger_b"]
-        .iter()
-        .filter_map(|n| report.stream(n))
-        .map(|s| s.good)
-        .sum();
-    assert_eq!(
-        accepted, published,
+        fusion_health::accepted(&report, &streams),
+        published,
         "every sample taken once, none twice: {report:#?}"
     );
     report

@@ -24,7 +24,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
 use serde_json::Value;
-use softmesh_tests::{bin, eventually, python, temp_file, unique_site, workspace, Proc};
+use softmesh_tests::{bin, eventually, ip, python, temp_file, unique_site, workspace, Proc};
 
 const EDGE_ADDR: &str = "169.254.81.1";
 /// The edge link's subnet (the viewer routes to the router's address on it).
@@ -32,22 +32,6 @@ const EDGE_NET: &str = "169.254.81.0/30";
 const FUSION_EDGE_SIDE: &str = "169.254.81.2";
 const VIEWER_ADDR: &str = "169.254.82.1";
 const FUSION_VIEWER_SIDE: &str = "169.254.82.2";
-
-fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip")
-        .args(args)
-        .output()
-        .map_err(|e| format!("cannot run ip: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "ip {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
 
 /// One test host: a network namespace and the host name its processes see.
 struct Host {
