@@ -11,6 +11,7 @@ use crate::agent::{run_agent, AgentError, AgentSummary};
 use crate::can::candump::CandumpReplay;
 use crate::can::decoder::CanDecoder;
 use crate::config::{mapping, pace, ConfigError, RawAgentConfig, RawSim};
+use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
 
 /// softmesh-edge: the agent beside the hardware.
 ///
@@ -42,6 +43,11 @@ pub struct EdgeArgs {
     /// Site segment of every key [default: from the config, else lab].
     #[arg(long)]
     pub site: Option<String>,
+    /// Domain of the mesh: scopes every key and shared-memory service, so
+    /// meshes with different domains never exchange samples [default: from
+    /// the config, else $SOFTMESH_DOMAIN, else none].
+    #[arg(long)]
+    pub domain: Option<String>,
     /// Node name [default: from the config, else edge].
     #[arg(long)]
     pub node: Option<String>,
@@ -107,6 +113,7 @@ pub async fn run(args: EdgeArgs) -> Result<AgentSummary, CliError> {
         None => (RawAgentConfig::default(), PathBuf::from(".")),
     };
     apply_overrides(&mut raw, &args);
+    apply_domain_env(&mut raw, std::env::var(DOMAIN_ENV).ok().as_deref());
     // A replayed log takes the place of the config's live buses; their
     // first bus's board mapping decodes it.
     let replay_boards = args
@@ -147,6 +154,9 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
     if let Some(site) = &args.site {
         raw.site = Some(site.clone());
     }
+    if let Some(domain) = &args.domain {
+        raw.domain = Some(domain.clone());
+    }
     if let Some(node) = &args.node {
         raw.node = Some(node.clone());
     }
@@ -170,6 +180,12 @@ fn apply_overrides(raw: &mut RawAgentConfig, args: &EdgeArgs) {
     if args.batch_bus {
         raw.batch_bus = Some(true);
     }
+}
+
+/// The domain from the environment ([`DOMAIN_ENV`]) when neither the flag
+/// nor the config set one.
+fn apply_domain_env(raw: &mut RawAgentConfig, env: Option<&str>) {
+    raw.domain = choose_domain(None, raw.domain.as_deref(), env).map(str::to_owned);
 }
 
 /// Completes on Ctrl-C, or after `duration` seconds when given.
@@ -198,6 +214,39 @@ mod tests {
             RawAgentConfig::from_toml_str(config, std::path::Path::new("x.toml")).unwrap();
         apply_overrides(&mut raw, &args);
         raw.options().unwrap()
+    }
+
+    #[test]
+    fn the_domain_comes_from_the_flag_then_the_config_then_the_environment() {
+        let domain = |argv: &[&str], config: &str, env: Option<&str>| {
+            let args = EdgeArgs::try_parse_from(argv).unwrap();
+            let mut raw =
+                RawAgentConfig::from_toml_str(config, std::path::Path::new("x.toml")).unwrap();
+            apply_overrides(&mut raw, &args);
+            apply_domain_env(&mut raw, env);
+            let mesh = raw.options().unwrap().mesh;
+            mesh.domain().map(|d| d.as_str().to_owned())
+        };
+        let flag = ["softmesh-edge", "--sim", "demo", "--domain", "f"];
+        let none = ["softmesh-edge", "--sim", "demo"];
+        assert_eq!(
+            domain(&flag, "domain = \"c\"\n", Some("e")).as_deref(),
+            Some("f")
+        );
+        assert_eq!(
+            domain(&none, "domain = \"c\"\n", Some("e")).as_deref(),
+            Some("c")
+        );
+        assert_eq!(domain(&none, "", Some("e")).as_deref(), Some("e"));
+        assert_eq!(domain(&none, "", Some("")), None);
+        assert_eq!(domain(&none, "", None), None);
+        let args = EdgeArgs::try_parse_from(["softmesh-edge", "--domain", "a b"]).unwrap();
+        let mut raw = RawAgentConfig::default();
+        apply_overrides(&mut raw, &args);
+        assert!(
+            matches!(raw.options(), Err(ConfigError::Name { what: "domain", .. })),
+            "a bad domain is a config error"
+        );
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde::Deserialize;
-use softmesh_schema::keys;
+use softmesh_schema::{keys, Mesh};
 use softmesh_transport::ZenohSettings;
 
 use crate::agent::{AgentOptions, SourceSet};
@@ -25,6 +25,12 @@ use crate::source::SourceError;
 pub struct RawAgentConfig {
     /// Site segment of every key. Default `lab`.
     pub site: Option<String>,
+    /// Domain of the mesh (like `ROS_DOMAIN_ID`): scopes every key and
+    /// shared-memory service (`softmesh.<domain>/<site>/...`), so meshes
+    /// with different domains on one host or network never exchange
+    /// samples. Default: `$SOFTMESH_DOMAIN` when the agent's command line
+    /// sets no `--domain`, else none (keys `softmesh/<site>/...`).
+    pub domain: Option<String>,
     /// Node name (health key, liveliness tokens). Default `edge`.
     pub node: Option<String>,
     /// Host name announced to consumers. Default: this machine's.
@@ -200,17 +206,23 @@ impl RawAgentConfig {
     pub fn options(&self) -> Result<AgentOptions, ConfigError> {
         let node = self.node.clone().unwrap_or_else(|| "edge".to_owned());
         let mut options = AgentOptions::new(&node);
-        if let Some(site) = &self.site {
-            options.site = site.clone();
-        }
+        let site = self.site.as_deref().unwrap_or(keys::DEFAULT_SITE);
         if let Some(host) = &self.host {
             options.host = host.clone();
         }
-        for (what, value) in [
-            ("site", &options.site),
-            ("node", &options.node),
-            ("host", &options.host),
-        ] {
+        for (what, value) in [("site", Some(site)), ("domain", self.domain.as_deref())] {
+            if let Some(value) = value.filter(|v| keys::validate_segment(what, v).is_err()) {
+                return Err(ConfigError::Name {
+                    what,
+                    value: value.to_owned(),
+                });
+            }
+        }
+        options.mesh = Mesh::new(site, self.domain.as_deref()).map_err(|_| ConfigError::Name {
+            what: "site",
+            value: site.to_owned(),
+        })?;
+        for (what, value) in [("node", &options.node), ("host", &options.host)] {
             if keys::validate_segment(what, value).is_err() {
                 return Err(ConfigError::Name {
                     what,
@@ -326,6 +338,26 @@ mod tests {
         assert!(
             RawAgentConfig::from_toml_str("batch_bus = \"yes\"\n", Path::new("x.toml")).is_err()
         );
+    }
+
+    #[test]
+    fn the_examples_document_the_domain_and_its_line_sets_the_mesh_domain() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples");
+        let commented = "# domain = \"7\"";
+        for name in ["joint-can.toml", "gripper-serial.toml", "sim.toml"] {
+            let path = dir.join(name);
+            let text = std::fs::read_to_string(&path).unwrap();
+            assert!(text.contains(commented), "{name} documents `domain`");
+            let plain = RawAgentConfig::from_toml_str(&text, &path).unwrap();
+            assert_eq!(plain.options().unwrap().mesh.domain(), None, "{name}");
+            let text = text.replace(commented, "domain = \"7\"");
+            let scoped = RawAgentConfig::from_toml_str(&text, &path).unwrap();
+            assert_eq!(
+                scoped.options().unwrap().mesh,
+                Mesh::new("lab", Some("7")).unwrap(),
+                "{name}"
+            );
+        }
     }
 
     #[test]

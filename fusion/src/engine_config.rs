@@ -9,6 +9,7 @@
 //!
 //! ```toml
 //! site = "lab"
+//! domain = "7"             # default: none (keys softmesh/<site>/...)
 //! source = "fusion"
 //! max_skew_ms = 4            # default: half the measured sample period
 //! stale_after_ms = 300
@@ -38,7 +39,7 @@ use crate::plausibility::{
 };
 
 use serde::{Deserialize, Serialize};
-use softmesh_schema::{keys, SchemaError, SourceId};
+use softmesh_schema::{keys, Mesh, SchemaError, SourceId};
 
 use crate::model::ModelCalibration;
 
@@ -140,6 +141,10 @@ pub enum EngineConfigError {
 pub struct EngineConfig {
     /// Site segment of every key. Default `"lab"`.
     pub site: Option<String>,
+    /// Domain of the mesh (like `ROS_DOMAIN_ID`): with one, every key is
+    /// `softmesh.<domain>/<site>/...` (see [`softmesh_schema::mesh`]).
+    /// Default: none. (The fusion process falls back to `$SOFTMESH_DOMAIN`.)
+    pub domain: Option<String>,
     /// Source id stamped on every fused message. Default `"fusion"`.
     pub source: Option<String>,
     /// Joints. Default: none.
@@ -263,7 +268,8 @@ pub struct ChainDevice {
 /// The configuration with every default filled in and every rule checked.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResolvedEngineConfig {
-    pub site: String,
+    /// The mesh (site and domain) every fused key is scoped by.
+    pub mesh: Mesh,
     pub source: SourceId,
     pub joints: Vec<JointDevice>,
     pub grippers: Vec<GripperDevice>,
@@ -293,15 +299,15 @@ impl EngineConfig {
         &self,
         calibration: &ModelCalibration,
     ) -> Result<ResolvedEngineConfig, EngineConfigError> {
-        let site = self.site.clone().unwrap_or_else(|| DEFAULT_SITE.to_owned());
-        keys::validate_segment("site", &site)?;
+        let site = self.site.as_deref().unwrap_or(DEFAULT_SITE);
+        let mesh = Mesh::new(site, self.domain.as_deref())?;
         let source = SourceId::new(self.source.as_deref().unwrap_or(DEFAULT_SOURCE))?;
         let joints = resolve_joints(&self.joints, calibration.joint.actuators)?;
         let grippers = resolve_grippers(&self.grippers)?;
         let chains = resolve_chains(&self.chains, &joints, calibration.chain.joint_count())?;
         check_unique_devices(&joints, &grippers, &chains)?;
         Ok(ResolvedEngineConfig {
-            site,
+            mesh,
             source,
             joints,
             grippers,
@@ -638,7 +644,7 @@ mod tests {
     #[test]
     fn empty_config_takes_every_default() {
         let c = resolve("").unwrap();
-        assert_eq!(c.site, "lab");
+        assert_eq!(c.mesh, Mesh::default());
         assert_eq!(c.source.as_str(), "fusion");
         assert_eq!(c.max_skew, SkewLimit::HalfPeriod);
         assert_eq!(c.stale_after_ns, 300_000_000);
@@ -747,6 +753,14 @@ mod tests {
             resolve("site = \"a/b\""),
             Err(EngineConfigError::Name(_))
         ));
+        assert!(matches!(
+            resolve("domain = \"a b\""),
+            Err(EngineConfigError::Name(_))
+        ));
+        assert_eq!(
+            resolve("site = \"s\"\ndomain = \"7\"").unwrap().mesh,
+            Mesh::new("s", Some("7")).unwrap()
+        );
         assert!(matches!(
             resolve("[[grippers]]\ndevice = \"g\"\nfingers = [\"a\"]\n"),
             Err(EngineConfigError::FingerCount { got: 1, .. })

@@ -22,8 +22,8 @@ use std::collections::{HashMap, VecDeque};
 use softmesh_schema::codec::{self, CodecError, MessageKind};
 use softmesh_schema::keys::{self, ParsedKey};
 use softmesh_schema::{
-    ActuatorCycle, ActuatorSample, BusCycle, DeviceCycle, FusedKind, KeyExpr, ResistanceSample,
-    SchemaError,
+    ActuatorCycle, ActuatorSample, BusCycle, DeviceCycle, FusedKind, KeyExpr, Mesh,
+    ResistanceSample, SchemaError,
 };
 
 use crate::engine::FusionEngine;
@@ -145,7 +145,7 @@ impl FusionNode {
     /// A node around `engine`, answering for every output its devices make.
     pub fn new(engine: FusionEngine) -> Result<Self, SchemaError> {
         let outputs = answerable_outputs(&engine)?;
-        let keys = FusedKeys::new(&engine.config().site, &outputs);
+        let keys = FusedKeys::new(&engine.config().mesh, &outputs);
         Ok(Self {
             engine,
             outputs,
@@ -353,12 +353,12 @@ fn decode<T: codec::WireMessage>(payload: &[u8]) -> Result<T, PayloadError> {
 /// allocates no key.
 #[derive(Debug)]
 struct FusedKeys {
-    site: String,
+    mesh: Mesh,
     by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]>,
 }
 
 impl FusedKeys {
-    fn new(site: &str, outputs: &[Answerable]) -> Self {
+    fn new(mesh: &Mesh, outputs: &[Answerable]) -> Self {
         let mut by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]> =
             HashMap::new();
         for output in outputs {
@@ -366,7 +366,7 @@ impl FusedKeys {
                 Some(output.key.clone());
         }
         Self {
-            site: site.to_owned(),
+            mesh: mesh.clone(),
             by_device,
         }
     }
@@ -380,7 +380,7 @@ impl FusedKeys {
             .and_then(|slots| slots[kind.index()].as_ref())
         {
             Some(key) => Ok(Cow::Borrowed(key)),
-            None => keys::fused(&self.site, device, kind).map(Cow::Owned),
+            None => keys::fused(&self.mesh, device, kind).map(Cow::Owned),
         }
     }
 }
@@ -388,13 +388,13 @@ impl FusedKeys {
 /// Every (device, kind) the engine's configured devices produce.
 fn answerable_outputs(engine: &FusionEngine) -> Result<Vec<Answerable>, SchemaError> {
     let config = engine.config();
-    let site = &config.site;
+    let mesh = &config.mesh;
     let mut list = Vec::new();
     let mut add = |device: &str, kind: FusedKind| -> Result<(), SchemaError> {
         list.push(Answerable {
             device: device.to_owned(),
             kind,
-            key: keys::fused(site, device, kind)?,
+            key: keys::fused(mesh, device, kind)?,
         });
         Ok(())
     };

@@ -111,7 +111,8 @@ impl FusedMessage {
 }
 
 /// A fused message and the device it belongs to; published under
-/// `softmesh/<site>/fused/<device>/<message.kind()>`.
+/// `softmesh/<site>/fused/<device>/<message.kind()>` (scoped by the mesh,
+/// see [`softmesh_schema::mesh`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FusedOutput {
     pub device: String,

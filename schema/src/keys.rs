@@ -13,6 +13,13 @@
 //! | `softmesh/<site>/fused/<device>/<kind>`  | fused outputs, see [`FusedKind`] |
 //! | `softmesh/<site>/health/<node>`          | [`crate::Health`]               |
 //! | `softmesh/<site>/truth/<device>/<what>`  | ground truth from test rigs     |
+//! | `softmesh/<site>/alive/<host>/<node>/<device>` | liveliness token of an agent |
+//!
+//! The first segment scopes the key by its mesh ([`crate::mesh`]): it is
+//! `softmesh` for a mesh without a domain (the layout above), and
+//! `softmesh.<domain>` for one with a domain, e.g.
+//! `softmesh.7/lab/raw/j1/a1`. Every builder takes a [`KeyScope`]: a
+//! [`Mesh`], or a plain site name for a mesh without a domain.
 
 use std::fmt;
 use std::str::FromStr;
@@ -20,6 +27,8 @@ use std::str::FromStr;
 use crate::codec::MessageKind;
 use crate::error::SchemaError;
 use crate::ids::check_name;
+use crate::mesh::{parse_root, root_segment};
+pub use crate::mesh::{KeyScope, Mesh};
 
 /// First segment of every softmesh key.
 pub const ROOT: &str = "softmesh";
@@ -246,16 +255,17 @@ impl KeyExpr {
             [root, site, category, rest @ ..] => (*root, *site, *category, rest),
             _ => return Err(invalid("too few segments")),
         };
-        if root != ROOT {
-            return Err(invalid("does not start with `softmesh/`"));
-        }
-        validate_segment("site", site)?;
-        let site = site.to_owned();
+        let Some(domain) = parse_root(root) else {
+            return Err(invalid(
+                "does not start with `softmesh/` or `softmesh.<domain>/`",
+            ));
+        };
+        let mesh = Mesh::new(site, domain)?;
         match (category, rest) {
             (RAW, [device, sensor]) if *sensor == CYCLE => {
                 validate_segment("device", device)?;
                 Ok(ParsedKey::RawCycle {
-                    site,
+                    mesh,
                     device: (*device).to_owned(),
                 })
             }
@@ -263,7 +273,7 @@ impl KeyExpr {
                 validate_segment("device", device)?;
                 validate_sensor(sensor)?;
                 Ok(ParsedKey::Raw {
-                    site,
+                    mesh,
                     device: (*device).to_owned(),
                     sensor: (*sensor).to_owned(),
                 })
@@ -271,7 +281,7 @@ impl KeyExpr {
             (FUSED, [device, kind]) => {
                 validate_segment("device", device)?;
                 Ok(ParsedKey::Fused {
-                    site,
+                    mesh,
                     device: (*device).to_owned(),
                     kind: kind.parse()?,
                 })
@@ -279,14 +289,14 @@ impl KeyExpr {
             (BUS, [node]) => {
                 validate_segment("node", node)?;
                 Ok(ParsedKey::BusCycle {
-                    site,
+                    mesh,
                     node: (*node).to_owned(),
                 })
             }
             (HEALTH, [node]) => {
                 validate_segment("node", node)?;
                 Ok(ParsedKey::Health {
-                    site,
+                    mesh,
                     node: (*node).to_owned(),
                 })
             }
@@ -294,7 +304,7 @@ impl KeyExpr {
                 validate_segment("device", device)?;
                 validate_segment("what", what)?;
                 Ok(ParsedKey::Truth {
-                    site,
+                    mesh,
                     device: (*device).to_owned(),
                     what: (*what).to_owned(),
                 })
@@ -332,51 +342,51 @@ impl From<KeyExpr> for String {
 /// A concrete key taken apart by [`KeyExpr::parse`].
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum ParsedKey {
-    /// `softmesh/<site>/raw/<device>/<sensor>`.
+    /// `<root>/<site>/raw/<device>/<sensor>`.
     Raw {
-        /// Site segment.
-        site: String,
+        /// The mesh the first two segments name.
+        mesh: Mesh,
         /// Device segment.
         device: String,
         /// Sensor segment.
         sensor: String,
     },
-    /// `softmesh/<site>/raw/<device>/cycle`: the device's
+    /// `<root>/<site>/raw/<device>/cycle`: the device's
     /// [`crate::ActuatorCycle`]s.
     RawCycle {
-        /// Site segment.
-        site: String,
+        /// The mesh the first two segments name.
+        mesh: Mesh,
         /// Device segment.
         device: String,
     },
-    /// `softmesh/<site>/bus/<node>`: the edge agent `node`'s
+    /// `<root>/<site>/bus/<node>`: the edge agent `node`'s
     /// [`crate::BusCycle`]s.
     BusCycle {
-        /// Site segment.
-        site: String,
+        /// The mesh the first two segments name.
+        mesh: Mesh,
         /// Node segment (the publishing agent).
         node: String,
     },
-    /// `softmesh/<site>/fused/<device>/<kind>`.
+    /// `<root>/<site>/fused/<device>/<kind>`.
     Fused {
-        /// Site segment.
-        site: String,
+        /// The mesh the first two segments name.
+        mesh: Mesh,
         /// Device segment.
         device: String,
         /// Output kind.
         kind: FusedKind,
     },
-    /// `softmesh/<site>/health/<node>`.
+    /// `<root>/<site>/health/<node>`.
     Health {
-        /// Site segment.
-        site: String,
+        /// The mesh the first two segments name.
+        mesh: Mesh,
         /// Node segment.
         node: String,
     },
-    /// `softmesh/<site>/truth/<device>/<what>`.
+    /// `<root>/<site>/truth/<device>/<what>`.
     Truth {
-        /// Site segment.
-        site: String,
+        /// The mesh the first two segments name.
+        mesh: Mesh,
         /// Device segment.
         device: String,
         /// Quantity segment.
@@ -385,49 +395,57 @@ pub enum ParsedKey {
 }
 
 impl ParsedKey {
+    /// The mesh the key belongs to.
+    pub fn mesh(&self) -> &Mesh {
+        match self {
+            Self::Raw { mesh, .. }
+            | Self::RawCycle { mesh, .. }
+            | Self::BusCycle { mesh, .. }
+            | Self::Fused { mesh, .. }
+            | Self::Health { mesh, .. }
+            | Self::Truth { mesh, .. } => mesh,
+        }
+    }
+
     /// The site segment.
     pub fn site(&self) -> &str {
-        match self {
-            Self::Raw { site, .. }
-            | Self::RawCycle { site, .. }
-            | Self::BusCycle { site, .. }
-            | Self::Fused { site, .. }
-            | Self::Health { site, .. }
-            | Self::Truth { site, .. } => site,
-        }
+        self.mesh().site().as_str()
     }
 
     /// Builds the key again (inverse of [`KeyExpr::parse`]).
     pub fn key_expr(&self) -> Result<KeyExpr, SchemaError> {
         match self {
             Self::Raw {
-                site,
+                mesh,
                 device,
                 sensor,
-            } => raw(site, device, sensor),
-            Self::RawCycle { site, device } => raw_cycle(site, device),
-            Self::BusCycle { site, node } => bus_cycle(site, node),
-            Self::Fused { site, device, kind } => fused(site, device, *kind),
-            Self::Health { site, node } => health(site, node),
-            Self::Truth { site, device, what } => truth(site, device, what),
+            } => raw(mesh, device, sensor),
+            Self::RawCycle { mesh, device } => raw_cycle(mesh, device),
+            Self::BusCycle { mesh, node } => bus_cycle(mesh, node),
+            Self::Fused { mesh, device, kind } => fused(mesh, device, *kind),
+            Self::Health { mesh, node } => health(mesh, node),
+            Self::Truth { mesh, device, what } => truth(mesh, device, what),
         }
     }
 }
 
-fn site_prefix(site: &str, category: &str) -> Result<String, SchemaError> {
+/// `<root>/<site>/<category>`: the one place a key's scope is written.
+fn site_prefix(scope: &(impl KeyScope + ?Sized), category: &str) -> Result<String, SchemaError> {
+    let site = scope.site_name();
     validate_segment("site", site)?;
-    Ok(format!("{ROOT}/{site}/{category}"))
+    let root = root_segment(scope.domain_name())?;
+    Ok(format!("{root}/{site}/{category}"))
 }
 
 /// `softmesh/<site>/raw/<device>/<sensor>`. The sensor name [`CYCLE`] is
 /// reserved ([`SchemaError::ReservedSegment`]): use [`raw_cycle`].
 pub fn raw(
-    site: impl AsRef<str>,
+    scope: impl KeyScope,
     device: impl AsRef<str>,
     sensor: impl AsRef<str>,
 ) -> Result<KeyExpr, SchemaError> {
     let (device, sensor) = (device.as_ref(), sensor.as_ref());
-    let prefix = site_prefix(site.as_ref(), RAW)?;
+    let prefix = site_prefix(&scope, RAW)?;
     validate_segment("device", device)?;
     validate_sensor(sensor)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{sensor}")))
@@ -435,123 +453,114 @@ pub fn raw(
 
 /// `softmesh/<site>/raw/<device>/cycle`: where a device's
 /// [`crate::ActuatorCycle`]s are published.
-pub fn raw_cycle(site: impl AsRef<str>, device: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+pub fn raw_cycle(scope: impl KeyScope, device: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     let device = device.as_ref();
-    let prefix = site_prefix(site.as_ref(), RAW)?;
+    let prefix = site_prefix(&scope, RAW)?;
     validate_segment("device", device)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{CYCLE}")))
 }
 
 /// `softmesh/<site>/bus/<node>`: where the edge agent `node` publishes
 /// its [`crate::BusCycle`]s.
-pub fn bus_cycle(site: impl AsRef<str>, node: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+pub fn bus_cycle(scope: impl KeyScope, node: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     let node = node.as_ref();
-    let prefix = site_prefix(site.as_ref(), BUS)?;
+    let prefix = site_prefix(&scope, BUS)?;
     validate_segment("node", node)?;
     Ok(KeyExpr(format!("{prefix}/{node}")))
 }
 
 /// Every agent's bus cycles at a site: `softmesh/<site>/bus/*`.
-pub fn bus_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
-    Ok(KeyExpr(format!("{}/*", site_prefix(site.as_ref(), BUS)?)))
+pub fn bus_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/*", site_prefix(&scope, BUS)?)))
 }
 
 /// `softmesh/<site>/fused/<device>/<kind>`.
 pub fn fused(
-    site: impl AsRef<str>,
+    scope: impl KeyScope,
     device: impl AsRef<str>,
     kind: FusedKind,
 ) -> Result<KeyExpr, SchemaError> {
     let device = device.as_ref();
-    let prefix = site_prefix(site.as_ref(), FUSED)?;
+    let prefix = site_prefix(&scope, FUSED)?;
     validate_segment("device", device)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{}", kind.as_str())))
 }
 
 /// `softmesh/<site>/health/<node>`.
-pub fn health(site: impl AsRef<str>, node: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+pub fn health(scope: impl KeyScope, node: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
     let node = node.as_ref();
-    let prefix = site_prefix(site.as_ref(), HEALTH)?;
+    let prefix = site_prefix(&scope, HEALTH)?;
     validate_segment("node", node)?;
     Ok(KeyExpr(format!("{prefix}/{node}")))
 }
 
 /// `softmesh/<site>/truth/<device>/<what>`.
 pub fn truth(
-    site: impl AsRef<str>,
+    scope: impl KeyScope,
     device: impl AsRef<str>,
     what: impl AsRef<str>,
 ) -> Result<KeyExpr, SchemaError> {
     let (device, what) = (device.as_ref(), what.as_ref());
-    let prefix = site_prefix(site.as_ref(), TRUTH)?;
+    let prefix = site_prefix(&scope, TRUTH)?;
     validate_segment("device", device)?;
     validate_segment("what", what)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{what}")))
 }
 
 /// Every raw sample at a site: `softmesh/<site>/raw/**`.
-pub fn raw_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
-    Ok(KeyExpr(format!("{}/**", site_prefix(site.as_ref(), RAW)?)))
+pub fn raw_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/**", site_prefix(&scope, RAW)?)))
 }
 
 /// Every raw sample of one device: `softmesh/<site>/raw/<device>/*` (its
 /// cycle key included).
 pub fn raw_device_all(
-    site: impl AsRef<str>,
+    scope: impl KeyScope,
     device: impl AsRef<str>,
 ) -> Result<KeyExpr, SchemaError> {
     let device = device.as_ref();
-    let prefix = site_prefix(site.as_ref(), RAW)?;
+    let prefix = site_prefix(&scope, RAW)?;
     validate_segment("device", device)?;
     Ok(KeyExpr(format!("{prefix}/{device}/*")))
 }
 
 /// Every fused output at a site: `softmesh/<site>/fused/**`.
-pub fn fused_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
-    Ok(KeyExpr(format!(
-        "{}/**",
-        site_prefix(site.as_ref(), FUSED)?
-    )))
+pub fn fused_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/**", site_prefix(&scope, FUSED)?)))
 }
 
 /// Every fused output of one device: `softmesh/<site>/fused/<device>/*`.
 pub fn fused_device_all(
-    site: impl AsRef<str>,
+    scope: impl KeyScope,
     device: impl AsRef<str>,
 ) -> Result<KeyExpr, SchemaError> {
     let device = device.as_ref();
-    let prefix = site_prefix(site.as_ref(), FUSED)?;
+    let prefix = site_prefix(&scope, FUSED)?;
     validate_segment("device", device)?;
     Ok(KeyExpr(format!("{prefix}/{device}/*")))
 }
 
 /// Every health report at a site: `softmesh/<site>/health/*`.
-pub fn health_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
-    Ok(KeyExpr(format!(
-        "{}/*",
-        site_prefix(site.as_ref(), HEALTH)?
-    )))
+pub fn health_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/*", site_prefix(&scope, HEALTH)?)))
 }
 
 /// Every ground-truth stream at a site: `softmesh/<site>/truth/**`.
-pub fn truth_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
-    Ok(KeyExpr(format!(
-        "{}/**",
-        site_prefix(site.as_ref(), TRUTH)?
-    )))
+pub fn truth_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/**", site_prefix(&scope, TRUTH)?)))
 }
 
 /// Liveliness token of an agent publishing one device:
 /// `softmesh/<site>/alive/<host>/<node>/<device>`. A token carries no
 /// payload, so the host and device live in the key.
 pub fn alive(
-    site: impl AsRef<str>,
+    scope: impl KeyScope,
     host: impl AsRef<str>,
     node: impl AsRef<str>,
     device: impl AsRef<str>,
 ) -> Result<KeyExpr, SchemaError> {
     let (host, node, device) = (host.as_ref(), node.as_ref(), device.as_ref());
-    let prefix = site_prefix(site.as_ref(), ALIVE)?;
+    let prefix = site_prefix(&scope, ALIVE)?;
     validate_segment("host", host)?;
     validate_segment("node", node)?;
     validate_segment("device", device)?;
@@ -559,11 +568,8 @@ pub fn alive(
 }
 
 /// Every liveliness token at a site: `softmesh/<site>/alive/**`.
-pub fn alive_all(site: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
-    Ok(KeyExpr(format!(
-        "{}/**",
-        site_prefix(site.as_ref(), ALIVE)?
-    )))
+pub fn alive_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/**", site_prefix(&scope, ALIVE)?)))
 }
 
 /// A parsed liveliness token key.
@@ -583,7 +589,9 @@ pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
     };
     let parts: Vec<&str> = key.split('/').collect();
     match parts.as_slice() {
-        [root, site, category, host, node, device] if *root == ROOT && *category == ALIVE => {
+        [root, site, category, host, node, device]
+            if parse_root(root).is_some() && *category == ALIVE =>
+        {
             for (role, value) in [
                 ("site", site),
                 ("host", host),
@@ -600,7 +608,7 @@ pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
             })
         }
         _ => Err(invalid(
-            "expected softmesh/<site>/alive/<host>/<node>/<device>",
+            "expected <root>/<site>/alive/<host>/<node>/<device>",
         )),
     }
 }

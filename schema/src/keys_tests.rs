@@ -119,7 +119,7 @@ mod builders {
         assert_eq!(
             KeyExpr::parse("softmesh/lab/fused/j1/wrench").unwrap(),
             ParsedKey::Fused {
-                site: "lab".into(),
+                mesh: Mesh::new("lab", None).unwrap(),
                 device: "j1".into(),
                 kind: FusedKind::Wrench
             }
@@ -160,7 +160,7 @@ mod cycle {
         assert_eq!(
             parsed,
             ParsedKey::RawCycle {
-                site: "lab".into(),
+                mesh: Mesh::new("lab", None).unwrap(),
                 device: "j1".into()
             }
         );
@@ -187,7 +187,7 @@ mod cycle {
         assert!(validate_sensor("cycles").is_ok());
         assert!(validate_sensor("Cycle").is_ok());
         let raw_parts = ParsedKey::Raw {
-            site: "lab".into(),
+            mesh: Mesh::new("lab", None).unwrap(),
             device: "j1".into(),
             sensor: CYCLE.into(),
         };
@@ -215,7 +215,7 @@ mod bus {
         assert_eq!(
             parsed,
             ParsedKey::BusCycle {
-                site: "lab".into(),
+                mesh: Mesh::new("lab", None).unwrap(),
                 node: "edge-1".into()
             }
         );
@@ -275,5 +275,145 @@ mod alive {
             );
         }
         assert_eq!(to_segment("robot-01.lab"), "robot-01.lab");
+    }
+}
+
+mod domain {
+    use super::*;
+    use crate::mesh::{choose_domain, Domain};
+
+    fn mesh(site: &str, domain: Option<&str>) -> Mesh {
+        Mesh::new(site, domain).unwrap()
+    }
+
+    #[test]
+    fn a_mesh_without_a_domain_keeps_the_classic_layout() {
+        let plain = mesh("lab", None);
+        assert_eq!(
+            raw(&plain, "j1", "a1").unwrap(),
+            raw("lab", "j1", "a1").unwrap()
+        );
+        assert_eq!(
+            raw(&plain, "j1", "a1").unwrap().as_str(),
+            "softmesh/lab/raw/j1/a1"
+        );
+        assert_eq!(
+            alive(&plain, "h", "edge", "j1").unwrap().as_str(),
+            "softmesh/lab/alive/h/edge/j1"
+        );
+        assert_eq!(
+            fused_all(Mesh::default()).unwrap().as_str(),
+            "softmesh/lab/fused/**"
+        );
+    }
+
+    #[test]
+    fn a_domain_scopes_every_key_in_its_first_segment() {
+        let seven = mesh("lab", Some("7"));
+        let scoped = [
+            raw(&seven, "j1", "a1").unwrap(),
+            raw_cycle(&seven, "j1").unwrap(),
+            bus_cycle(&seven, "edge-1").unwrap(),
+            bus_all(&seven).unwrap(),
+            fused(&seven, "j1", FusedKind::Pose).unwrap(),
+            fused_all(&seven).unwrap(),
+            fused_device_all(&seven, "j1").unwrap(),
+            health(&seven, "edge").unwrap(),
+            health_all(&seven).unwrap(),
+            truth(&seven, "j1", "pose").unwrap(),
+            truth_all(&seven).unwrap(),
+            raw_all(&seven).unwrap(),
+            raw_device_all(&seven, "j1").unwrap(),
+            alive(&seven, "h", "edge", "j1").unwrap(),
+            alive_all(&seven).unwrap(),
+        ];
+        for key in &scoped {
+            assert!(key.as_str().starts_with("softmesh.7/lab/"), "{key}");
+        }
+        assert_eq!(scoped[0].as_str(), "softmesh.7/lab/raw/j1/a1");
+        // The iceoryx2 service names are the keys: two domains never share one.
+        assert_ne!(
+            raw(&seven, "j1", "a1").unwrap(),
+            raw(mesh("lab", Some("8")), "j1", "a1").unwrap()
+        );
+        assert_ne!(
+            raw(&seven, "j1", "a1").unwrap(),
+            raw("lab", "j1", "a1").unwrap()
+        );
+    }
+
+    #[test]
+    fn the_classic_wildcards_do_not_reach_into_a_domain() {
+        // Zenoh's `*` matches one whole segment: `softmesh/**` and
+        // `softmesh/lab/**` cannot match `softmesh.7/...`.
+        let key = raw(mesh("lab", Some("7")), "j1", "a1").unwrap();
+        assert!(!key.as_str().starts_with("softmesh/"));
+        assert!(!key
+            .as_str()
+            .starts_with(raw_all("lab").unwrap().as_str().trim_end_matches("**")));
+    }
+
+    #[test]
+    fn parse_returns_the_mesh_and_inverts_the_scoped_builders() {
+        let m = mesh("site-b", Some("demo-1a.2"));
+        for key in [
+            raw(&m, "j1", "a1").unwrap(),
+            raw_cycle(&m, "j1").unwrap(),
+            bus_cycle(&m, "edge").unwrap(),
+            fused(&m, "gripper.finger_a", FusedKind::Shape).unwrap(),
+            health(&m, "fusion").unwrap(),
+            truth(&m, "j1", "pose").unwrap(),
+        ] {
+            let parsed = KeyExpr::parse(key.as_str()).unwrap();
+            assert_eq!(parsed.mesh(), &m, "{key}");
+            assert_eq!(parsed.site(), "site-b");
+            assert_eq!(parsed.key_expr().unwrap(), key);
+        }
+        let token = parse_alive(alive(&m, "h", "edge", "j1").unwrap().as_str()).unwrap();
+        assert_eq!(
+            (token.site.as_str(), token.node.as_str()),
+            ("site-b", "edge")
+        );
+        assert_eq!(
+            KeyExpr::parse("softmesh/lab/raw/j1/a1").unwrap().mesh(),
+            &Mesh::default()
+        );
+    }
+
+    #[test]
+    fn bad_domains_and_roots_are_refused_with_the_role_named() {
+        for bad in ["", "a/b", "*", "a b", "a$", &"x".repeat(65)] {
+            assert!(Mesh::new("lab", Some(bad)).is_err(), "{bad:?}");
+            assert!(Domain::new(bad).is_err(), "{bad:?}");
+        }
+        match Mesh::new("lab", Some("a b")) {
+            Err(SchemaError::InvalidKeySegment { role, .. }) => assert_eq!(role, "domain"),
+            other => panic!("unexpected {other:?}"),
+        }
+        for bad in [
+            "softmesh./lab/raw/j1/a1",
+            "softmeshx/lab/raw/j1/a1",
+            "softmesh.a b/lab/raw/j1/a1",
+            "other.7/lab/raw/j1/a1",
+        ] {
+            assert!(KeyExpr::parse(bad).is_err(), "{bad:?}");
+            assert!(parse_alive(&bad.replace("raw/j1/a1", "alive/h/n/d")).is_err());
+        }
+    }
+
+    #[test]
+    fn the_domain_comes_from_the_flag_then_the_config_then_the_environment() {
+        assert_eq!(choose_domain(Some("f"), Some("c"), Some("e")), Some("f"));
+        assert_eq!(choose_domain(None, Some("c"), Some("e")), Some("c"));
+        assert_eq!(choose_domain(None, None, Some("e")), Some("e"));
+        assert_eq!(choose_domain(None, None, Some(" e ")), Some("e"));
+        assert_eq!(choose_domain(None, None, Some("")), None);
+        assert_eq!(choose_domain(None, None, None), None);
+    }
+
+    #[test]
+    fn a_mesh_says_what_it_is() {
+        assert_eq!(mesh("lab", None).to_string(), "site lab");
+        assert_eq!(mesh("lab", Some("7")).to_string(), "site lab, domain 7");
     }
 }

@@ -31,6 +31,7 @@ pub mod fused;
 pub mod health;
 pub mod ids;
 pub mod keys;
+pub mod mesh;
 pub mod samples;
 pub mod units;
 pub mod validate;
@@ -47,6 +48,7 @@ pub use fused::{
 pub use health::{BusHealth, BusState, Health, StreamHealth};
 pub use ids::{SourceId, Stamp};
 pub use keys::{FusedKind, KeyExpr, ParsedKey, Site};
+pub use mesh::{Domain, KeyScope, Mesh};
 pub use samples::{
     ActuatorCycle, ActuatorSample, BusCycle, CycleEntry, DeviceCycle, ResistanceSample,
     SampleStatus,

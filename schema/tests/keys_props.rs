@@ -2,6 +2,7 @@
 
 use proptest::prelude::*;
 use softmesh_schema::keys::{self, FusedKind, KeyExpr, ParsedKey};
+use softmesh_schema::Mesh;
 
 fn segment() -> impl Strategy<Value = String> {
     "[A-Za-z0-9_.-]{1,64}"
@@ -26,22 +27,28 @@ fn fused_kind() -> impl Strategy<Value = FusedKind> {
     proptest::sample::select(FusedKind::ALL.to_vec())
 }
 
+/// A mesh: any site, with no domain or any domain.
+fn mesh() -> impl Strategy<Value = Mesh> {
+    (segment(), proptest::option::of(segment()))
+        .prop_map(|(site, domain)| Mesh::new(&site, domain.as_deref()).unwrap())
+}
+
 fn parsed_key() -> impl Strategy<Value = ParsedKey> {
     prop_oneof![
-        (segment(), segment(), sensor()).prop_map(|(site, device, sensor)| ParsedKey::Raw {
-            site,
+        (mesh(), segment(), sensor()).prop_map(|(mesh, device, sensor)| ParsedKey::Raw {
+            mesh,
             device,
             sensor
         }),
-        (segment(), segment()).prop_map(|(site, device)| ParsedKey::RawCycle { site, device }),
-        (segment(), segment(), fused_kind()).prop_map(|(site, device, kind)| ParsedKey::Fused {
-            site,
+        (mesh(), segment()).prop_map(|(mesh, device)| ParsedKey::RawCycle { mesh, device }),
+        (mesh(), segment(), fused_kind()).prop_map(|(mesh, device, kind)| ParsedKey::Fused {
+            mesh,
             device,
             kind
         }),
-        (segment(), segment()).prop_map(|(site, node)| ParsedKey::Health { site, node }),
-        (segment(), segment(), segment()).prop_map(|(site, device, what)| ParsedKey::Truth {
-            site,
+        (mesh(), segment()).prop_map(|(mesh, node)| ParsedKey::Health { mesh, node }),
+        (mesh(), segment(), segment()).prop_map(|(mesh, device, what)| ParsedKey::Truth {
+            mesh,
             device,
             what
         }),
@@ -52,7 +59,13 @@ proptest! {
     #[test]
     fn parse_of_built_key_returns_the_same_parts(parts in parsed_key()) {
         let key = parts.key_expr().unwrap();
-        prop_assert!(key.as_str().starts_with("softmesh/"));
+        match parts.mesh().domain() {
+            None => prop_assert!(key.as_str().starts_with("softmesh/")),
+            Some(d) => {
+                let prefix = format!("softmesh.{d}/");
+                prop_assert!(key.as_str().starts_with(&prefix));
+            }
+        }
         prop_assert!(!key.is_wildcard());
         prop_assert_eq!(KeyExpr::parse(key.as_str()).unwrap(), parts);
     }

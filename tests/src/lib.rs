@@ -114,6 +114,9 @@ impl Proc {
         let child = Command::new(bin)
             .args(args)
             .env("RUST_LOG", "info,zenoh=warn")
+            // A domain of the user's shell would put every test's
+            // processes on one mesh: each test names its own.
+            .env_remove("SOFTMESH_DOMAIN")
             .stdout(file.try_clone().expect("log file"))
             .stderr(file)
             .stdin(Stdio::null())

@@ -4,6 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
+use softmesh_schema::Mesh;
 use softmesh_transport::{ZenohMode, ZenohSettings, ZenohTransport};
 
 use crate::ToolError;
@@ -18,6 +20,10 @@ pub struct MeshArgs {
     /// Site segment of the keys [default: lab].
     #[arg(long, default_value = "lab", global = true)]
     pub site: String,
+    /// Domain of the mesh [default: $SOFTMESH_DOMAIN, else none]: with one,
+    /// the keys are softmesh.<domain>/<site>/...
+    #[arg(long, global = true)]
+    pub domain: Option<String>,
     /// Zenoh endpoint to connect to (repeatable), e.g. tcp/127.0.0.1:7447.
     /// The command fails (exit 1) if none answers within 10 s.
     #[arg(long = "zenoh-connect", value_name = "ENDPOINT", global = true)]
@@ -37,6 +43,14 @@ pub struct MeshArgs {
 }
 
 impl MeshArgs {
+    /// The mesh these options name: `--site`, and `--domain` else
+    /// `$SOFTMESH_DOMAIN`.
+    pub fn mesh(&self) -> Result<Mesh, ToolError> {
+        let env = std::env::var(DOMAIN_ENV).ok();
+        let domain = choose_domain(self.domain.as_deref(), None, env.as_deref());
+        Mesh::new(&self.site, domain).map_err(|e| ToolError::Usage(e.to_string()))
+    }
+
     /// The Zenoh settings these options describe.
     pub fn settings(&self) -> ZenohSettings {
         ZenohSettings {

@@ -181,7 +181,7 @@ pub(super) fn publish_cycles(
     ready: &mut Vec<ReadyCycle>,
 ) -> Result<(), AgentError> {
     for ReadyCycle { device, cycle } in ready.drain(..) {
-        let key = keys::raw_cycle(output.site(), &device)?;
+        let key = keys::raw_cycle(output.mesh(), &device)?;
         let published = output.publish(&key, &cycle, fanout);
         count_entries(tracker, summary, &device, &cycle, published.is_ok());
         match published {

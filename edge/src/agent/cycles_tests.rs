@@ -278,7 +278,7 @@ fn run_scripted(
         on_singles.clone(),
     );
     let mut options = AgentOptions::new("edge-test");
-    options.site = site;
+    options.mesh = softmesh_schema::Mesh::new(&site, None).unwrap();
     options.zenoh = None;
     options.batch_cycles = batch_cycles;
     options.health_period = Duration::from_millis(50);

@@ -17,7 +17,7 @@ use std::future::Future;
 use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::MessageKind;
-use softmesh_schema::{keys, SchemaError, Validate};
+use softmesh_schema::{keys, Mesh, SchemaError, Validate};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{
     now_ns, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
@@ -54,8 +54,9 @@ pub enum AgentError {
 /// Who the agent is and how it talks to the mesh.
 #[derive(Debug, Clone)]
 pub struct AgentOptions {
-    /// Site segment of every key (default `lab`).
-    pub site: String,
+    /// The mesh every key is scoped by: site (default `lab`) and domain
+    /// (default none).
+    pub mesh: Mesh,
     /// Node name: the health key and liveliness tokens.
     pub node: String,
     /// Host name announced in the liveliness tokens (co-located consumers
@@ -85,7 +86,7 @@ impl AgentOptions {
     /// Options with the documented defaults for a node name.
     pub fn new(node: &str) -> Self {
         Self {
-            site: keys::DEFAULT_SITE.to_owned(),
+            mesh: Mesh::default(),
             node: node.to_owned(),
             host: softmesh_transport::local_host(),
             health_period: Duration::from_secs(1),
@@ -195,7 +196,7 @@ pub async fn run_agent(
         None => None,
     };
     let shm = if options.iceoryx2 { open_shm() } else { None };
-    let mut output = MeshOutput::new(&options.site, zenoh, shm);
+    let mut output = MeshOutput::new(options.mesh.clone(), zenoh, shm);
     let tokens = declare_liveliness(&output, &options, &sources.devices())?;
     // Raw samples kept off Zenoh for shared memory that cannot open would
     // go nowhere: they go on Zenoh instead.
@@ -221,7 +222,7 @@ pub async fn run_agent(
             .then(|| CycleBatcher::new(sources.streams())),
         bus: options
             .batch_bus
-            .then(|| keys::bus_cycle(&options.site, keys::to_segment(&options.node)))
+            .then(|| keys::bus_cycle(&options.mesh, keys::to_segment(&options.node)))
             .transpose()?
             .map(|key| (key, BusBatcher::new())),
     };
@@ -293,26 +294,26 @@ fn declare_publishers(
     raw: Fanout,
 ) -> Result<(), AgentError> {
     let started = Instant::now();
-    let site = options.site.clone();
+    let mesh = &options.mesh;
     let mut keys_wanted = Vec::new();
     if options.batch_bus {
         let node = keys::to_segment(&options.node);
-        keys_wanted.push((keys::bus_cycle(&site, node)?, MessageKind::BusCycle, raw));
+        keys_wanted.push((keys::bus_cycle(mesh, node)?, MessageKind::BusCycle, raw));
     } else if options.batch_cycles {
         for device in sources.devices() {
             keys_wanted.push((
-                keys::raw_cycle(&site, &device)?,
+                keys::raw_cycle(mesh, &device)?,
                 MessageKind::ActuatorCycle,
                 raw,
             ));
         }
     } else {
         for (device, sensor) in sources.streams() {
-            let key = keys::raw(&site, &device, &sensor)?;
+            let key = keys::raw(mesh, &device, &sensor)?;
             keys_wanted.push((key, MessageKind::ActuatorSample, raw));
         }
     }
-    let health = keys::health(&site, keys::to_segment(&options.node))?;
+    let health = keys::health(mesh, keys::to_segment(&options.node))?;
     keys_wanted.push((health, MessageKind::Health, Fanout::ZENOH));
     let ready = keys_wanted
         .iter()
@@ -333,7 +334,7 @@ fn declare_liveliness(
     };
     let mut tokens = Vec::new();
     for device in devices {
-        let key = keys::alive(&options.site, &options.host, &options.node, device)?;
+        let key = keys::alive(&options.mesh, &options.host, &options.node, device)?;
         let token = zenoh
             .session()
             .liveliness()
@@ -457,7 +458,7 @@ fn publish_loop(
         bus: batching.bus,
         bus_ready: Vec::new(),
     };
-    let health_key = keys::health(output.site(), keys::to_segment(node))?;
+    let health_key = keys::health(output.mesh(), keys::to_segment(node))?;
     let mut outcome = Ok(());
     while sources_left > 0 {
         let Some(event) = rx.blocking_recv() else {
@@ -548,7 +549,7 @@ fn handle_event(
                 batcher.push(&device, &sensor, sample, Instant::now(), ready);
             }
             _ => {
-                let key = keys::raw(output.site(), &device, &sensor)?;
+                let key = keys::raw(output.mesh(), &device, &sensor)?;
                 publish_sample(
                     output, raw, tracker, summary, &key, &sample, &device, &sensor,
                 );
@@ -559,13 +560,13 @@ fn handle_event(
             sensor,
             sample,
         } => {
-            let key = keys::raw(output.site(), &device, &sensor)?;
+            let key = keys::raw(output.mesh(), &device, &sensor)?;
             publish_sample(
                 output, raw, tracker, summary, &key, &sample, &device, &sensor,
             );
         }
         SourceEvent::Truth(truth) => {
-            let key = keys::truth(output.site(), &truth.device, truth.message.kind().as_str())?;
+            let key = keys::truth(output.mesh(), &truth.device, truth.message.kind().as_str())?;
             let published = match &truth.message {
                 TruthMessage::Pose(m) => output.publish(&key, m, Fanout::ZENOH),
                 TruthMessage::Wrench(m) => output.publish(&key, m, Fanout::ZENOH),

@@ -15,7 +15,7 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::{self, AnyMessage, MessageKind, WireMessage};
-use softmesh_schema::KeyExpr;
+use softmesh_schema::{KeyExpr, Mesh};
 use tracing::{info, warn};
 
 use crate::shm::IceoryxTransport;
@@ -89,7 +89,7 @@ pub struct MeshStats {
 
 /// The two transports a process publishes on (either may be off).
 pub struct MeshOutput {
-    site: String,
+    mesh: Mesh,
     zenoh: Option<ZenohTransport>,
     shm: Option<IceoryxTransport>,
     publishers: HashMap<String, KeyPublishers>,
@@ -136,9 +136,11 @@ enum Leg {
 }
 
 impl MeshOutput {
-    pub fn new(site: &str, zenoh: Option<ZenohTransport>, shm: Option<IceoryxTransport>) -> Self {
+    /// Publishes the keys of `mesh` (its site and domain scope them, see
+    /// [`softmesh_schema::mesh`]).
+    pub fn new(mesh: Mesh, zenoh: Option<ZenohTransport>, shm: Option<IceoryxTransport>) -> Self {
         Self {
-            site: site.to_owned(),
+            mesh,
             zenoh,
             shm,
             publishers: HashMap::new(),
@@ -164,9 +166,9 @@ impl MeshOutput {
         self.shm.as_ref()
     }
 
-    /// The site every key of this output belongs to.
-    pub fn site(&self) -> &str {
-        &self.site
+    /// The mesh every key of this output belongs to: build its keys with it.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
     }
 
     /// Declaration failures and skipped messages so far.

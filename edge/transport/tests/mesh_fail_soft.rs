@@ -76,7 +76,12 @@ fn zenoh_publishes_while_the_iceoryx2_publisher_cannot_be_declared_and_iceoryx2_
         .subscriber(&key)
         .unwrap();
     let mut zenoh_sub = zenoh_far.subscriber(&key).unwrap();
-    let mut output = MeshOutput::new("soft", Some(zenoh), Some(shm)).with_retry(RetryPolicy {
+    let mut output = MeshOutput::new(
+        softmesh_schema::Mesh::new("soft", None).unwrap(),
+        Some(zenoh),
+        Some(shm),
+    )
+    .with_retry(RetryPolicy {
         first: Duration::from_millis(50),
         max: Duration::from_millis(50),
     });
@@ -109,7 +114,12 @@ fn a_failed_declaration_is_retried_after_its_backoff_not_on_every_message() {
     let squatter_side = IceoryxTransport::open(one_publisher_limits()).unwrap();
     let _squatter = squatter_side.publisher(&key, "test").unwrap();
     let shm = IceoryxTransport::open(one_publisher_limits()).unwrap();
-    let mut output = MeshOutput::new("soft", None, Some(shm)).with_retry(RetryPolicy {
+    let mut output = MeshOutput::new(
+        softmesh_schema::Mesh::new("soft", None).unwrap(),
+        None,
+        Some(shm),
+    )
+    .with_retry(RetryPolicy {
         first: Duration::from_secs(3600),
         max: Duration::from_secs(3600),
     });
@@ -138,7 +148,11 @@ fn iceoryx2_publishes_while_the_zenoh_publisher_cannot_be_declared() {
         .unwrap()
         .subscriber(&key)
         .unwrap();
-    let mut output = MeshOutput::new("soft", Some(zenoh), Some(shm));
+    let mut output = MeshOutput::new(
+        softmesh_schema::Mesh::new("soft", None).unwrap(),
+        Some(zenoh),
+        Some(shm),
+    );
     assert!(!output.declare(&key, MessageKind::ActuatorSample, Fanout::BOTH));
     assert_eq!(output.stats().zenoh_declare_failures, 1);
     let got = publish_until_received(&mut output, &key, Fanout::BOTH, &mut shm_sub);
@@ -155,7 +169,11 @@ fn a_key_declared_up_front_delivers_its_very_first_message() {
         .unwrap()
         .subscriber(&key)
         .unwrap();
-    let mut output = MeshOutput::new("soft", None, Some(shm));
+    let mut output = MeshOutput::new(
+        softmesh_schema::Mesh::new("soft", None).unwrap(),
+        None,
+        Some(shm),
+    );
     assert!(output.declare(&key, MessageKind::ActuatorSample, Fanout::BOTH));
     // The subscriber existed before the publisher, so the very first
     // message is delivered: no probe needed.

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use softmesh_schema::keys::{self, AliveToken};
+use softmesh_schema::Mesh;
 use softmesh_transport::{TransportError, ZenohTransport};
 use tracing::warn;
 use zenoh::sample::SampleKind;
@@ -26,8 +27,8 @@ impl AgentDirectory {
     /// Subscribes to the site's tokens (appearing and disappearing), after
     /// one query for those already declared, so the first routing decision
     /// already knows them.
-    pub fn watch(zenoh: &ZenohTransport, site: &str) -> Result<Self, TransportError> {
-        let selector = keys::alive_all(site).map_err(|e| TransportError::Key {
+    pub fn watch(zenoh: &ZenohTransport, mesh: &Mesh) -> Result<Self, TransportError> {
+        let selector = keys::alive_all(mesh).map_err(|e| TransportError::Key {
             transport: "zenoh",
             key: String::new(),
             detail: e.to_string(),

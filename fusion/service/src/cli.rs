@@ -5,6 +5,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use clap::Parser;
+use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
 use softmesh_transport::ZenohMode;
 
 use crate::config::{IngestTransport, RawServiceConfig};
@@ -35,6 +36,10 @@ pub struct FusionArgs {
     /// Zenoh endpoint to listen on (repeatable), e.g. tcp/0.0.0.0:7447.
     #[arg(long = "zenoh-listen", value_name = "ENDPOINT")]
     pub zenoh_listen: Vec<String>,
+    /// Domain of the mesh, overriding the config's `[engine] domain`
+    /// [default: the config's, else $SOFTMESH_DOMAIN, else none].
+    #[arg(long)]
+    pub domain: Option<String>,
     /// Where raw samples come from: auto (default), zenoh or iceoryx2.
     #[arg(long, value_name = "TRANSPORT")]
     pub ingest: Option<IngestTransport>,
@@ -68,6 +73,11 @@ impl CliError {
     }
 }
 
+/// The mesh's domain: the flag, else the config's, else the environment.
+fn apply_domain(raw: &mut RawServiceConfig, flag: Option<&str>, env: Option<&str>) {
+    raw.engine.domain = choose_domain(flag, raw.engine.domain.as_deref(), env).map(str::to_owned);
+}
+
 /// Loads the config, applies the overrides and runs until `shutdown`.
 pub fn run(
     args: FusionArgs,
@@ -82,6 +92,8 @@ pub fn run(
     if let Some(ingest) = args.ingest {
         raw.ingest = Some(ingest);
     }
+    let env = std::env::var(DOMAIN_ENV).ok();
+    apply_domain(&mut raw, args.domain.as_deref(), env.as_deref());
     let base = args
         .config
         .parent()
@@ -93,4 +105,31 @@ pub fn run(
         return Ok(None);
     }
     Ok(Some(crate::run(config, shutdown)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn domain(flag: Option<&str>, config: &str, env: Option<&str>) -> Option<String> {
+        let mut raw = RawServiceConfig::from_toml_str(config, Path::new("x.toml")).unwrap();
+        apply_domain(&mut raw, flag, env);
+        let config = raw.resolve(Path::new(".")).unwrap();
+        config.engine.mesh.domain().map(|d| d.as_str().to_owned())
+    }
+
+    #[test]
+    fn the_domain_comes_from_the_flag_then_the_config_then_the_environment() {
+        let with = "[engine]\ndomain = \"c\"\n";
+        assert_eq!(domain(Some("f"), with, Some("e")).as_deref(), Some("f"));
+        assert_eq!(domain(None, with, Some("e")).as_deref(), Some("c"));
+        assert_eq!(domain(None, "", Some("e")).as_deref(), Some("e"));
+        assert_eq!(domain(None, "", Some("")), None);
+        assert_eq!(domain(None, "", None), None);
+        let args =
+            FusionArgs::try_parse_from(["softmesh-fusion", "--config", "x.toml", "--domain", "7"])
+                .unwrap();
+        assert_eq!(args.domain.as_deref(), Some("7"));
+    }
 }

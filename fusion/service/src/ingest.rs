@@ -27,7 +27,7 @@ use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
-use softmesh_schema::keys;
+use softmesh_schema::{keys, Mesh};
 use softmesh_transport::shm::IceoryxTransport;
 use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
@@ -87,7 +87,8 @@ pub struct IngestRouter {
     bus_nodes: BTreeMap<String, Arc<AtomicBool>>,
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
     zenoh_bus: Option<ZenohCallbackSubscriber>,
-    site: String,
+    /// The mesh whose keys are subscribed.
+    mesh: Mesh,
     /// This process on the site: its own tokens are not agents.
     me: Identity,
     mode: IngestTransport,
@@ -130,7 +131,7 @@ const POLL: Duration = Duration::from_millis(100);
 
 impl IngestRouter {
     pub fn new(
-        site: &str,
+        mesh: &Mesh,
         me: Identity,
         (mode, wait): (IngestTransport, IngestWait),
         zenoh: ZenohTransport,
@@ -140,13 +141,13 @@ impl IngestRouter {
     ) -> Result<Self, TransportError> {
         let agents = match mode {
             IngestTransport::Zenoh => None,
-            _ => Some(AgentDirectory::watch(&zenoh, site)?),
+            _ => Some(AgentDirectory::watch(&zenoh, mesh)?),
         };
         Ok(Self {
             agents,
             bus_nodes: BTreeMap::new(),
             zenoh_bus: None,
-            site: site.to_owned(),
+            mesh: mesh.clone(),
             me,
             mode,
             wait,
@@ -274,7 +275,7 @@ impl IngestRouter {
             self.zenoh_bus = None;
         } else if self.zenoh_bus.is_none() {
             let (tx, overflow) = (self.tx.clone(), self.overflow.clone());
-            let key = key_of(keys::bus_all(&self.site))?;
+            let key = key_of(keys::bus_all(&self.mesh))?;
             self.zenoh_bus = Some(self.zenoh.subscribe_with(&key, move |envelope| {
                 enqueue_zenoh(&tx, &overflow, envelope)
             })?);
@@ -297,7 +298,7 @@ impl IngestRouter {
             if self.bus_nodes.contains_key(&node) {
                 continue;
             }
-            let key = key_of(keys::bus_cycle(&self.site, &node))?;
+            let key = key_of(keys::bus_cycle(&self.mesh, &node))?;
             let stop = Arc::new(AtomicBool::new(false));
             if let Err(e) = self.subscribe_shm(&shm, &key, &stop) {
                 // Counted like a device's fallback; tried again next reconcile.
@@ -340,7 +341,7 @@ impl IngestRouter {
         }
         if wanted.len() == self.devices.len() {
             if !matches!(self.zenoh_layout, ZenohLayout::SiteWide { .. }) {
-                let key = key_of(keys::raw_all(&self.site))?;
+                let key = key_of(keys::raw_all(&self.mesh))?;
                 self.zenoh_layout = ZenohLayout::SiteWide {
                     _subscription: self.zenoh_forwarder(&key)?,
                 };
@@ -354,7 +355,7 @@ impl IngestRouter {
         per_device.retain(|device, _| wanted.contains(device));
         for device in wanted {
             if let std::collections::btree_map::Entry::Vacant(slot) = per_device.entry(device) {
-                let key = key_of(keys::raw_device_all(&self.site, slot.key()))?;
+                let key = key_of(keys::raw_device_all(&self.mesh, slot.key()))?;
                 slot.insert(self.zenoh_forwarder(&key)?);
             }
         }
@@ -375,12 +376,12 @@ impl IngestRouter {
                 let mut keys = streams
                     .sensors
                     .iter()
-                    .map(|sensor| key_of(keys::raw(&self.site, &streams.device, sensor)))
+                    .map(|sensor| key_of(keys::raw(&self.mesh, &streams.device, sensor)))
                     .collect::<Result<Vec<_>, _>>()?;
                 // iceoryx2 services are exact keys: the cycle key is one
                 // more. (Zenoh's `raw/**` below already covers it.)
                 if streams.cycles {
-                    keys.push(key_of(keys::raw_cycle(&self.site, &streams.device))?);
+                    keys.push(key_of(keys::raw_cycle(&self.mesh, &streams.device))?);
                 }
                 for key in keys {
                     self.subscribe_shm(&shm, &key, stop)?;
@@ -402,7 +403,7 @@ impl IngestRouter {
     ) -> Result<ZenohCallbackSubscriber, TransportError> {
         let prefix = format!(
             "{}/",
-            key_of(keys::raw_all(&self.site))?
+            key_of(keys::raw_all(&self.mesh))?
                 .as_str()
                 .trim_end_matches("/**")
         );

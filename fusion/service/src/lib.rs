@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::node::{Answerable, Arrival, FusionNode, Transmit};
-use softmesh_schema::keys;
+use softmesh_schema::{keys, Mesh};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
 use softmesh_transport::{local_host, now_ns, Fanout, MeshOutput, TransportError, ZenohTransport};
 use tracing::{debug, info, warn};
@@ -61,7 +61,7 @@ pub fn run(
     config: ServiceConfig,
     shutdown: Arc<AtomicBool>,
 ) -> Result<ServiceSummary, ServiceError> {
-    let site = config.engine.site.clone();
+    let mesh = config.engine.mesh.clone();
     let host = local_host();
     let zenoh = ZenohTransport::open(&config.zenoh)?;
     let shm = Some(Arc::new(IceoryxTransport::open(ShmLimits::default())?));
@@ -69,16 +69,16 @@ pub fn run(
     engine.set_classifier(config.classifier.clone());
     let node = Arc::new(Mutex::new(FusionNode::new(engine)?));
     let outputs = lock(&node).answerable().to_vec();
-    let _queryable = declare_state_queryable(zenoh.session(), &site, node.clone(), &outputs)
+    let _queryable = declare_state_queryable(zenoh.session(), &mesh, node.clone(), &outputs)
         .map_err(|e| ServiceError::Zenoh(e.to_string()))?;
-    let _tokens = declare_tokens(&zenoh, &site, &host, &config.node, &outputs)?;
+    let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
     let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
     let me = routing::Identity {
         host: host.clone(),
         node: config.node.clone(),
     };
     let mut router = IngestRouter::new(
-        &site,
+        &mesh,
         me,
         (config.ingest, config.ingest_wait),
         zenoh.clone(),
@@ -93,8 +93,8 @@ pub fn run(
     } else {
         None
     };
-    let mut output = MeshOutput::new(&site, Some(zenoh.clone()), shm_output);
-    let health_key = keys::health(&site, &config.node)?;
+    let mut output = MeshOutput::new(mesh.clone(), Some(zenoh.clone()), shm_output);
+    let health_key = keys::health(&mesh, &config.node)?;
     let mut health = ServiceHealth::new(&config.node, now_ns());
     let mut summary = ServiceSummary::default();
     let mut fused = Vec::new();
@@ -102,7 +102,7 @@ pub fn run(
         Instant::now() + config.health_period,
         Instant::now() + RECONCILE_PERIOD,
     );
-    info!(node = %config.node, %site, host = %host, ingest_wait = ?config.ingest_wait, "fusion running");
+    info!(node = %config.node, %mesh, host = %host, ingest_wait = ?config.ingest_wait, "fusion running");
     if router.spins() {
         info!(
             "ingest_wait = spin: the fusion loop busy-polls shared memory and keeps one core busy"
@@ -275,7 +275,7 @@ fn input_streams(config: &ServiceConfig) -> Vec<DeviceStreams> {
 
 fn declare_tokens(
     zenoh: &ZenohTransport,
-    site: &str,
+    mesh: &Mesh,
     host: &str,
     node: &str,
     outputs: &[Answerable],
@@ -285,7 +285,7 @@ fn declare_tokens(
     devices
         .into_iter()
         .map(|device| {
-            let key = keys::alive(site, host, node, device)?;
+            let key = keys::alive(mesh, host, node, device)?;
             zenoh
                 .session()
                 .liveliness()

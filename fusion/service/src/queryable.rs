@@ -13,7 +13,7 @@ use softmesh_fusion::node::{Answerable, FusionNode, StateAnswer};
 use softmesh_fusion::output::FusedMessage;
 use softmesh_fusion::query::ReplyFormat;
 use softmesh_schema::codec::{self, AnyMessage};
-use softmesh_schema::keys;
+use softmesh_schema::{keys, Mesh};
 use softmesh_transport::now_ns;
 use tracing::debug;
 use zenoh::query::{Query, Queryable};
@@ -23,11 +23,11 @@ use zenoh::Wait;
 /// for the configured `outputs`.
 pub fn declare_state_queryable(
     session: &zenoh::Session,
-    site: &str,
+    mesh: &Mesh,
     node: Arc<Mutex<FusionNode>>,
     outputs: &[Answerable],
 ) -> zenoh::Result<Queryable<()>> {
-    let selector = keys::fused_all(site).map_err(|e| e.to_string())?;
+    let selector = keys::fused_all(mesh).map_err(|e| e.to_string())?;
     // Each output's key as Zenoh sees it, matched against queries.
     let zenoh_keys: Vec<(String, zenoh::key_expr::KeyExpr<'static>)> = outputs
         .iter()

@@ -12,7 +12,7 @@ fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
     let config = raw.resolve(path.parent().unwrap()).expect("and resolves");
     assert_eq!(config.node, "fusion");
     assert_eq!(config.ingest, IngestTransport::Auto);
-    assert_eq!(config.engine.site, "lab");
+    assert_eq!(config.engine.mesh, softmesh_schema::Mesh::default());
     let joints: Vec<_> = config
         .engine
         .joints
@@ -23,6 +23,24 @@ fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
     assert_eq!(config.engine.chains[0].joints, ["j1", "j2"]);
     assert_eq!(config.engine.grippers[0].device, "gripper");
     assert!(config.classifier.is_none());
+}
+
+#[test]
+fn the_documented_domain_line_of_deploy_fusion_toml_sets_the_mesh_domain() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fusion.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let commented = "# domain = \"7\"";
+    assert!(
+        text.contains(commented),
+        "deploy/fusion.toml documents `domain`"
+    );
+    let text = text.replace(commented, "domain = \"7\"");
+    let raw = RawServiceConfig::from_toml_str(&text, &path).expect("parses with a domain");
+    let config = raw.resolve(path.parent().unwrap()).expect("and resolves");
+    assert_eq!(
+        config.engine.mesh,
+        softmesh_schema::Mesh::new("lab", Some("7")).unwrap()
+    );
 }
 
 #[test]

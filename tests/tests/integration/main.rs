@@ -9,3 +9,4 @@ mod netns_router;
 mod python_client;
 mod routing_auto;
 mod shm_restart;
+mod two_demos;

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::{
     keys, ActuatorCycle, ActuatorSample, BusCycle, CycleEntry, DeviceCycle, JointPose, KeyExpr,
-    Quality, SampleStatus, SourceId, Stamp,
+    Mesh, Quality, SampleStatus, SourceId, Stamp,
 };
 use softmesh_transport::shm::IceoryxTransport;
 use softmesh_transport::{now_ns, Fanout, MeshOutput, Subscriber, Transport, ZenohTransport};
@@ -105,7 +105,7 @@ impl SetPublisher {
             .map(|b| keys::bus_cycle(site, format!("bench-bus-{b}")).map_err(key_err))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
-            output: MeshOutput::new(site, zenoh, shm),
+            output: MeshOutput::new(Mesh::new(site, None).map_err(key_err)?, zenoh, shm),
             fanout,
             sample_keys,
             cycle_keys,

@@ -436,7 +436,7 @@ mod tests {
         .expect("the bench's fusion config parses");
         let config = raw.resolve(Path::new(".")).expect("and resolves");
         assert_eq!(config.engine.joints.len(), 3);
-        assert_eq!(config.engine.site, "benchsite");
+        assert_eq!(config.engine.mesh.site().as_str(), "benchsite");
         assert!(!config.publish_iceoryx2);
         assert_eq!(
             config.ingest_wait,

@@ -2,6 +2,11 @@
 //! robot behind a real edge agent, the real fusion process and a viewer, in
 //! one process, talking over the real transports (iceoryx2 shared memory
 //! for raw samples, Zenoh on loopback for everything else); no router.
+//!
+//! Each run is its own mesh: unless `--site`, `--domain` or
+//! `$SOFTMESH_DOMAIN` names one, it picks a fresh domain
+//! (`demo-<pid>-<random>`), so demos running at once on one host never
+//! exchange samples over shared memory, and prints it.
 
 mod accuracy;
 mod training;
@@ -18,7 +23,8 @@ use softmesh_edge::config::{RawAgentConfig, RawSim};
 use softmesh_fusion_service::RawServiceConfig;
 use softmesh_schema::codec::decode_any;
 use softmesh_schema::keys::{self, ParsedKey};
-use softmesh_schema::KeyExpr;
+use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
+use softmesh_schema::{KeyExpr, Mesh};
 use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
 
 pub use accuracy::{Accuracy, ErrorSeries, Proportion};
@@ -40,9 +46,14 @@ pub struct DemoArgs {
     /// (a different seed; as fast as possible, before the run).
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
     pub train: f64,
-    /// Site segment of the keys.
-    #[arg(long, default_value = "lab")]
-    pub site: String,
+    /// Site segment of the keys [default: lab]. Given without --domain,
+    /// the demo runs on that site without a domain (keys softmesh/<site>/...).
+    #[arg(long)]
+    pub site: Option<String>,
+    /// Domain of the mesh [default: $SOFTMESH_DOMAIN, else a fresh one per
+    /// run unless --site is given]: keys are softmesh.<domain>/<site>/...
+    #[arg(long)]
+    pub domain: Option<String>,
     /// Zenoh port on 127.0.0.1 the fusion process listens on (0: any free port).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
@@ -65,12 +76,20 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
             args.duration
         )));
     }
-    keys::validate_segment("site", &args.site).map_err(|e| ToolError::Usage(e.to_string()))?;
+    let env = std::env::var(DOMAIN_ENV).ok();
+    let mesh = demo_mesh(
+        args.site.as_deref(),
+        choose_domain(args.domain.as_deref(), None, env.as_deref()),
+        fresh_domain,
+    )?;
     let port = match args.port {
         0 => free_port()?,
         p => p,
     };
     let endpoint = format!("tcp/127.0.0.1:{port}");
+    let fused_all = keys::fused_all(&mesh).map_err(|e| ToolError::Failed(e.to_string()))?;
+    eprintln!("softmesh demo: mesh {mesh}; Zenoh on {endpoint}");
+    eprintln!("  watch it: softmesh watch '{fused_all}' --zenoh-connect {endpoint}");
     // The robot is built from `seed`; tare, training and the run each get
     // their own noise and object jitter.
     let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
@@ -89,18 +108,17 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     let stop = interrupt_flag();
     let fusion_stop = Arc::new(AtomicBool::new(false));
     let fusion = start_fusion(
-        &args.site,
+        &mesh,
         &endpoint,
         trained.model,
         calibration,
         fusion_stop.clone(),
     )?;
     let viewer = ZenohTransport::open(&peer_of(&endpoint))?;
-    let mut fused = viewer
-        .subscriber(&keys::fused_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
+    let mut fused = viewer.subscriber(&fused_all)?;
     let mut truth = viewer
-        .subscriber(&keys::truth_all(&args.site).map_err(|e| ToolError::Failed(e.to_string()))?)?;
-    let edge = start_edge(&args, &endpoint, fusion_stop.clone())?;
+        .subscriber(&keys::truth_all(&mesh).map_err(|e| ToolError::Failed(e.to_string()))?)?;
+    let edge = start_edge(&args, &mesh, &endpoint, fusion_stop.clone())?;
     eprintln!(
         "  edge agent (simulated robot, seed {}) and fusion process running; Zenoh on {endpoint}",
         args.seed
@@ -128,8 +146,39 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
         return Err(ToolError::Failed(format!("edge agent: {e}")));
     }
     let elapsed = start.elapsed().as_secs_f64().min(args.duration);
-    view::print_summary(&accuracy, elapsed, interrupted, args.json);
+    view::print_summary(&accuracy, &mesh, elapsed, interrupted, args.json);
     Ok(())
+}
+
+/// The demo's mesh: `site` (default `lab`) in `domain`; with neither
+/// given, `lab` in a `fresh` domain, so that runs at once are apart.
+fn demo_mesh(
+    site: Option<&str>,
+    domain: Option<&str>,
+    fresh: impl FnOnce() -> String,
+) -> Result<Mesh, ToolError> {
+    let usage = |e: softmesh_schema::SchemaError| ToolError::Usage(e.to_string());
+    match (site, domain) {
+        (None, None) => Mesh::new(keys::DEFAULT_SITE, Some(&fresh())).map_err(usage),
+        (site, domain) => Mesh::new(site.unwrap_or(keys::DEFAULT_SITE), domain).map_err(usage),
+    }
+}
+
+/// `demo-<pid>-<4 random hex digits>`: unique among the processes of a
+/// host (the pid), and unlike a dead run's that had the same pid.
+fn fresh_domain() -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let mut hasher = std::collections::hash_map::RandomState::new().build_hasher();
+    hasher.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    format!(
+        "demo-{}-{:04x}",
+        std::process::id(),
+        hasher.finish() & 0xffff
+    )
 }
 
 /// A peer that connects to the fusion process and listens on an ephemeral
@@ -180,12 +229,17 @@ fn drain(
 }
 
 fn start_fusion(
-    site: &str,
+    mesh: &Mesh,
     endpoint: &str,
     classifier: softmesh_fusion::classify::ShapeClassifier,
     calibration: softmesh_fusion::model::ModelCalibration,
     stop: Arc<AtomicBool>,
 ) -> Result<std::thread::JoinHandle<()>, ToolError> {
+    let site = mesh.site();
+    let domain = mesh
+        .domain()
+        .map(|d| format!("domain = \"{d}\"\n"))
+        .unwrap_or_default();
     let text = format!(
         r#"
 node = "fusion"
@@ -194,7 +248,7 @@ ingest = "auto"
 listen = ["{endpoint}"]
 [engine]
 site = "{site}"
-[[engine.joints]]
+{domain}[[engine.joints]]
 device = "j1"
 [[engine.joints]]
 device = "j2"
@@ -226,11 +280,13 @@ type EdgeHandle = std::thread::JoinHandle<Result<(), String>>;
 
 fn start_edge(
     args: &DemoArgs,
+    mesh: &Mesh,
     endpoint: &str,
     stop: Arc<AtomicBool>,
 ) -> Result<EdgeHandle, ToolError> {
     let raw = RawAgentConfig {
-        site: Some(args.site.clone()),
+        site: Some(mesh.site().to_string()),
+        domain: mesh.domain().map(ToString::to_string),
         node: Some("edge-sim".into()),
         zenoh: peer_of(endpoint),
         sim: Some(RawSim {
@@ -270,4 +326,43 @@ fn start_edge(
                 .map_err(|e| e.to_string())
         })
         .map_err(|e| failed("edge thread")(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn with_no_site_or_domain_given_each_run_gets_a_fresh_domain_on_lab() {
+        let mesh = demo_mesh(None, None, || "fresh-1".into()).unwrap();
+        assert_eq!(mesh, Mesh::new("lab", Some("fresh-1")).unwrap());
+        let (a, b) = (fresh_domain(), fresh_domain());
+        assert_ne!(a, b, "two runs' domains differ");
+        assert!(
+            a.starts_with(&format!("demo-{}-", std::process::id())),
+            "{a}"
+        );
+        assert!(Mesh::new("lab", Some(&a)).is_ok(), "{a} is a valid domain");
+    }
+
+    #[test]
+    fn a_given_site_or_domain_is_used_as_told() {
+        let never = || -> String { panic!("no fresh domain when told") };
+        assert_eq!(
+            demo_mesh(Some("bench"), None, never).unwrap(),
+            Mesh::new("bench", None).unwrap()
+        );
+        assert_eq!(
+            demo_mesh(None, Some("7"), never).unwrap(),
+            Mesh::new("lab", Some("7")).unwrap()
+        );
+        assert_eq!(
+            demo_mesh(Some("s"), Some("7"), never).unwrap(),
+            Mesh::new("s", Some("7")).unwrap()
+        );
+        assert!(matches!(
+            demo_mesh(Some("a/b"), None, never),
+            Err(ToolError::Usage(_))
+        ));
+    }
 }

@@ -6,7 +6,7 @@ use std::io::Write;
 use std::time::Duration;
 
 use softmesh_schema::codec::AnyMessage;
-use softmesh_schema::FusedKind;
+use softmesh_schema::{FusedKind, Mesh};
 
 use super::accuracy::{Accuracy, ErrorSeries, Proportion};
 use crate::render::describe;
@@ -185,9 +185,17 @@ fn fmt_proportion(p: &Proportion) -> String {
 }
 
 /// Prints the accuracy summary (every figure measured in this run).
-pub fn print_summary(accuracy: &Accuracy, elapsed_s: f64, interrupted: bool, json: bool) {
+pub fn print_summary(
+    accuracy: &Accuracy,
+    mesh: &Mesh,
+    elapsed_s: f64,
+    interrupted: bool,
+    json: bool,
+) {
     if json {
         let summary = serde_json::json!({
+            "site": mesh.site().as_str(),
+            "domain": mesh.domain().map(|d| d.as_str()),
             "duration_s": elapsed_s,
             "interrupted": interrupted,
             "position_rmse_mm": accuracy.position.rmse().map(|r| r * 1e3),

@@ -57,7 +57,7 @@ pub fn run(args: &SeriesArgs) -> Result<String, ToolError> {
 /// The truth key of a fused key.
 fn truth_topic(key: &ParsedKey) -> Option<String> {
     match key {
-        ParsedKey::Fused { site, device, kind } => keys::truth(site, device, kind.as_str())
+        ParsedKey::Fused { mesh, device, kind } => keys::truth(mesh, device, kind.as_str())
             .ok()
             .map(KeyExpr::into_string),
         _ => None,

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{decode_any, keys, KeyExpr};
+use softmesh_schema::{decode_any, keys, KeyExpr, Mesh};
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
 
 use super::recorder::{RecordStats, Recorder};
@@ -30,20 +30,20 @@ enum Incoming {
 }
 
 /// The key expressions to subscribe to: `requested` as typed, or every
-/// raw, bus-cycle, fused, health and truth key of `site`.
-pub fn subscription_keys(requested: &[String], site: &str) -> Result<Vec<KeyExpr>, ToolError> {
+/// raw, bus-cycle, fused, health and truth key of `mesh`.
+pub fn subscription_keys(requested: &[String], mesh: &Mesh) -> Result<Vec<KeyExpr>, ToolError> {
     let bad_key = |text: &str, e| ToolError::Usage(format!("bad key expression {text:?}: {e}"));
     if requested.is_empty() {
         let all = [
-            keys::raw_all(site),
-            keys::bus_all(site),
-            keys::fused_all(site),
-            keys::health_all(site),
-            keys::truth_all(site),
+            keys::raw_all(mesh),
+            keys::bus_all(mesh),
+            keys::fused_all(mesh),
+            keys::health_all(mesh),
+            keys::truth_all(mesh),
         ];
         return all
             .into_iter()
-            .map(|key| key.map_err(|e| ToolError::Usage(format!("bad --site {site:?}: {e}"))))
+            .map(|key| key.map_err(|e| ToolError::Usage(format!("bad mesh ({mesh}): {e}"))))
             .collect();
     }
     requested

@@ -75,7 +75,7 @@ pub struct ReplayArgs {
 
 /// Records the mesh into an MCAP file until Ctrl-C or `--duration`.
 pub fn run_record(args: RecordArgs) -> Result<(), ToolError> {
-    let keys = subscription_keys(&args.keys, &args.mesh.site)?;
+    let keys = subscription_keys(&args.keys, &args.mesh.mesh()?)?;
     let duration = args
         .duration
         .map(|s| seconds("--duration", s))
@@ -135,7 +135,7 @@ pub fn run_replay(args: ReplayArgs) -> Result<(), ToolError> {
         return Ok(());
     }
     let zenoh = args.mesh.open()?;
-    let mut output = MeshOutput::new(&args.mesh.site, Some(zenoh), None);
+    let mut output = MeshOutput::new(args.mesh.mesh()?, Some(zenoh), None);
     let interrupted = interrupt_flag();
     replay::sleep_until(Instant::now() + start_delay, &interrupted);
     let mut passes = 0u64;

@@ -75,7 +75,11 @@ fn softmesh_record_captures_a_live_publisher_and_replay_republishes_it() {
     let pose_key = keys::fused(&site, "j1", softmesh_schema::FusedKind::Pose).unwrap();
     let raw_key = keys::raw(&site, "j1", "a1").unwrap();
     let junk_key = keys::raw(&site, "j1", "junk").unwrap();
-    let mut output = MeshOutput::new(&site, Some(zenoh.clone()), None);
+    let mut output = MeshOutput::new(
+        softmesh_schema::Mesh::new(&site, None).unwrap(),
+        Some(zenoh.clone()),
+        None,
+    );
     let garbage = zenoh.publisher(&junk_key, "x").unwrap();
     // Cannot flake: waits for the line the recorder prints once its
     // subscribers are declared and its Ctrl-C handler is set (well under a
