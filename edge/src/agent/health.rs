@@ -11,6 +11,7 @@
 //! | `fault.<kind>`               | every fault of that kind, whatever its stream  |
 //! | `fault.<origin>.<kind>`      | faults of that kind from one origin            |
 //! | `fault.other_streams`        | faults of origins beyond the cap or the room left |
+//! | `shm.other_mesh`             | shared-memory keys a second mesh (same site and domain on this host) was seen publishing on |
 //!
 //! `<origin>` is what [`Fault::origin_names`] says: `<device>/<sensor>` of
 //! the stream the bad input was for (a saturated channel of `finger_a`:
@@ -60,6 +61,8 @@ pub struct HealthTracker {
     untracked_origin_faults: u64,
     buses: BTreeMap<String, BusHealth>,
     mesh: MeshStats,
+    /// Shared-memory keys another mesh was seen publishing on.
+    other_mesh_keys: u64,
 }
 
 impl HealthTracker {
@@ -75,7 +78,14 @@ impl HealthTracker {
             untracked_origin_faults: 0,
             buses: BTreeMap::new(),
             mesh: MeshStats::default(),
+            other_mesh_keys: 0,
         }
+    }
+
+    /// How many shared-memory keys a second mesh was seen on so far
+    /// (reported as `shm.other_mesh` when nonzero).
+    pub fn record_other_mesh(&mut self, keys: u64) {
+        self.other_mesh_keys = keys;
     }
 
     /// The output's publisher failures so far (reported when nonzero).
@@ -200,6 +210,7 @@ impl HealthTracker {
             ("declare_failed.iceoryx2", self.mesh.shm_declare_failures),
             ("skipped.zenoh", self.mesh.zenoh_skipped),
             ("skipped.iceoryx2", self.mesh.shm_skipped),
+            ("shm.other_mesh", self.other_mesh_keys),
         ]
         .into_iter()
         .filter(|&(_, count)| count > 0)

@@ -224,3 +224,14 @@ fn publisher_failures_are_reported_first_and_only_when_there_are_some() {
         Some(2)
     );
 }
+
+#[test]
+fn keys_a_second_mesh_was_seen_on_are_a_health_line_only_when_seen() {
+    let mut tracker = HealthTracker::new("edge", 0);
+    tracker.record_sample("j1/a1");
+    assert_eq!(bad(&tracker.snapshot(S), "shm.other_mesh"), None);
+    tracker.record_other_mesh(3);
+    let health = tracker.snapshot(2 * S);
+    assert_eq!(bad(&health, "shm.other_mesh"), Some(3));
+    assert!(health.validate().is_ok());
+}

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::MessageKind;
 use softmesh_schema::{keys, Mesh, SchemaError, Validate};
-use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_transport::shm::{IceoryxTransport, OtherMeshWatch, ShmLimits};
 use softmesh_transport::{
     now_ns, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
 };
@@ -208,7 +208,15 @@ pub async fn run_agent(
         zenoh: options.raw_on_zenoh || shm_lost,
         shm: options.iceoryx2,
     };
-    declare_publishers(&mut output, &options, &sources, raw_fanout)?;
+    let shm_keys = declare_publishers(&mut output, &options, &sources, raw_fanout)?;
+    // Another mesh already on this host with the same names is seen now;
+    // one started later, at a health tick.
+    let mut other_mesh = output
+        .shm()
+        .map(|_| OtherMeshWatch::new(shm_keys.into_iter().map(|key| (key, 0)).collect()));
+    if let (Some(watch), Some(shm)) = (&mut other_mesh, output.shm()) {
+        watch.check(shm, &options.mesh.to_string());
+    }
     for info in sources.infos() {
         info!(source = %info.name, streams = info.streams.len(), "source ready");
     }
@@ -218,6 +226,7 @@ pub async fn run_agent(
         tokio::time::sleep(ZENOH_SETTLE).await;
     }
     let batching = Batching {
+        other_mesh,
         joints: (options.batch_cycles || options.batch_bus)
             .then(|| CycleBatcher::new(sources.streams())),
         bus: options
@@ -286,13 +295,14 @@ fn open_shm() -> Option<IceoryxTransport> {
 /// declaration: per-sensor keys (or the joints' cycle keys, or the bus
 /// key, as batching says) and the health key. Raw keys are declared for
 /// `ActuatorSample`s; a stream that turns out to carry another kind is
-/// declared again on its first message.
+/// declared again on its first message. Returns the keys published on
+/// shared memory.
 fn declare_publishers(
     output: &mut MeshOutput,
     options: &AgentOptions,
     sources: &SourceSet,
     raw: Fanout,
-) -> Result<(), AgentError> {
+) -> Result<Vec<softmesh_schema::KeyExpr>, AgentError> {
     let started = Instant::now();
     let mesh = &options.mesh;
     let mut keys_wanted = Vec::new();
@@ -320,7 +330,11 @@ fn declare_publishers(
         .filter(|(key, kind, fanout)| output.declare(key, *kind, *fanout))
         .count();
     info!(keys = keys_wanted.len(), ready, took = ?started.elapsed(), "publishers declared");
-    Ok(())
+    Ok(keys_wanted
+        .into_iter()
+        .filter(|(_, _, fanout)| fanout.shm)
+        .map(|(key, _, _)| key)
+        .collect())
 }
 
 fn declare_liveliness(
@@ -361,6 +375,8 @@ const FAULT_LOG_BURST: u64 = 20;
 /// How the agent batches: per joint (and then, optionally, per bus on
 /// the agent's `bus/<node>` key).
 struct Batching {
+    /// This agent's shared-memory keys, watched for a second mesh.
+    other_mesh: Option<OtherMeshWatch>,
     joints: Option<CycleBatcher>,
     bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
 }
@@ -374,6 +390,7 @@ struct Publishing {
     ready: Vec<ReadyCycle>,
     bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
     bus_ready: Vec<softmesh_schema::BusCycle>,
+    other_mesh: Option<OtherMeshWatch>,
 }
 
 impl Publishing {
@@ -457,6 +474,7 @@ fn publish_loop(
         ready: Vec::new(),
         bus: batching.bus,
         bus_ready: Vec::new(),
+        other_mesh: batching.other_mesh,
     };
     let health_key = keys::health(output.mesh(), keys::to_segment(node))?;
     let mut outcome = Ok(());
@@ -482,6 +500,10 @@ fn publish_loop(
                 break;
             }
             AgentEvent::HealthTick => {
+                if let (Some(watch), Some(shm)) = (&mut state.other_mesh, output.shm()) {
+                    watch.check(shm, &output.mesh().to_string());
+                    state.tracker.record_other_mesh(watch.keys_seen());
+                }
                 state.tracker.record_mesh(output.stats());
                 let report = state.tracker.snapshot(now_ns());
                 publish_health(&mut output, &health_key, &report, &mut state.summary);

@@ -28,6 +28,9 @@ pub struct ServiceHealth {
     pub route_fallbacks: u64,
     /// What the shared-memory transport cleaned up or failed to open.
     pub shm: ShmStats,
+    /// Devices a second mesh (same site and domain on this host) was seen
+    /// publishing on the iceoryx2 keys of.
+    pub other_mesh_devices: u64,
 }
 
 impl ServiceHealth {
@@ -43,6 +46,7 @@ impl ServiceHealth {
             routes: Vec::new(),
             route_fallbacks: 0,
             shm: ShmStats::default(),
+            other_mesh_devices: 0,
         }
     }
 
@@ -133,6 +137,10 @@ impl ServiceHealth {
         }
         let fallbacks = self.route_fallbacks;
         streams.push(self.entry("route.fallback".into(), 0, fallbacks, dt_s));
+        if self.other_mesh_devices > 0 {
+            let devices = self.other_mesh_devices;
+            streams.push(self.entry("shm.other_mesh".into(), 0, devices, dt_s));
+        }
         for (device, route) in self.routes.clone() {
             let name = format!("route.{device}.{}", route.as_str());
             streams.push(self.entry(name, 1, 0, dt_s));

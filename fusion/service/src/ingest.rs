@@ -28,7 +28,7 @@ use std::sync::{Arc, RwLock};
 use std::time::Duration;
 
 use softmesh_schema::{keys, Mesh};
-use softmesh_transport::shm::IceoryxTransport;
+use softmesh_transport::shm::{IceoryxTransport, OtherMeshWatch};
 use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
 use tracing::{info, warn};
@@ -112,6 +112,11 @@ pub struct IngestRouter {
     zenoh_devices: Arc<RwLock<HashSet<String>>>,
     /// How the Zenoh subscriptions are laid out now.
     zenoh_layout: ZenohLayout,
+    /// Watches the iceoryx2 routes' keys for a second mesh on the same names.
+    other_mesh: OtherMeshWatch,
+    /// Devices a second mesh was seen publishing on the iceoryx2 keys of:
+    /// taken over Zenoh from then on, so its samples are never fused.
+    other_mesh_devices: BTreeSet<String>,
 }
 
 /// The Zenoh subscriptions of the devices routed over Zenoh.
@@ -162,6 +167,8 @@ impl IngestRouter {
             route_fallbacks: 0,
             zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
             zenoh_layout: ZenohLayout::None,
+            other_mesh: OtherMeshWatch::new(Vec::new()),
+            other_mesh_devices: BTreeSet::new(),
         })
     }
 
@@ -188,8 +195,13 @@ impl IngestRouter {
         let tokens = self.agent_tokens();
         let local = co_located_devices(&tokens, &self.me);
         self.retire_old_routes();
+        self.find_other_mesh();
         for streams in self.devices.clone() {
-            let wanted = device_route(self.mode, self.shm.is_some(), &streams.device, &local);
+            let wanted = if self.other_mesh_devices.contains(&streams.device) {
+                Route::Zenoh
+            } else {
+                device_route(self.mode, self.shm.is_some(), &streams.device, &local)
+            };
             if self.active.get(&streams.device).map(|a| a.wanted) == Some(wanted) {
                 continue;
             }
@@ -223,6 +235,52 @@ impl IngestRouter {
         }
         self.lay_out_zenoh()?;
         self.lay_out_bus(&tokens)
+    }
+
+    /// Looks for a second mesh on the keys of the devices taken over
+    /// iceoryx2: within this mesh one agent publishes each, so a second
+    /// live publisher is another mesh with the same site and domain on this
+    /// host. Its devices go over Zenoh from the next decision on (warned
+    /// once per key, counted in [`IngestRouter::other_mesh_devices`]).
+    fn find_other_mesh(&mut self) {
+        let Some(shm) = self.shm.clone() else {
+            return;
+        };
+        let keys: Vec<(softmesh_schema::KeyExpr, usize)> = self
+            .devices
+            .iter()
+            .filter(|d| self.takes(&d.device, Route::Iceoryx2))
+            .flat_map(|d| {
+                let cycle = d
+                    .cycles
+                    .then(|| keys::raw_cycle(&self.mesh, &d.device).ok())
+                    .flatten();
+                d.sensors
+                    .iter()
+                    .filter_map(|sensor| keys::raw(&self.mesh, &d.device, sensor).ok())
+                    .chain(cycle)
+            })
+            .map(|key| (key, 1))
+            .collect();
+        let mesh = self.mesh.to_string();
+        for key in self.other_mesh.check_keys(&shm, &mesh, &keys) {
+            if let Ok(parsed) = softmesh_schema::KeyExpr::parse(key.as_str()) {
+                let device = match parsed {
+                    softmesh_schema::ParsedKey::Raw { device, .. }
+                    | softmesh_schema::ParsedKey::RawCycle { device, .. } => device,
+                    _ => continue,
+                };
+                if self.other_mesh_devices.insert(device.clone()) {
+                    warn!(%device, "a second mesh shares this device's iceoryx2 keys: ingesting it over Zenoh");
+                }
+            }
+        }
+    }
+
+    /// Devices whose iceoryx2 keys a second mesh was seen publishing on
+    /// (they are taken over Zenoh).
+    pub fn other_mesh_devices(&self) -> u64 {
+        self.other_mesh_devices.len() as u64
     }
 
     /// Stops the routes devices left at the last reconcile.

@@ -151,6 +151,7 @@ pub fn run(
             health.ingest_full = router.overflow();
             health.routes = router.routes();
             health.route_fallbacks = router.route_fallbacks();
+            health.other_mesh_devices = router.other_mesh_devices();
             if let Some(shm) = &shm {
                 health.shm = shm.stats();
             }

@@ -6,6 +6,7 @@ mod colocated_iceoryx2;
 mod fault_trace;
 mod fusion_degraded;
 mod netns_router;
+mod other_mesh;
 mod python_client;
 mod routing_auto;
 mod shm_restart;

@@ -28,9 +28,11 @@ use tracing::warn;
 use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
 mod cleanup;
+mod foreign;
 mod limits;
 
 pub use cleanup::ShmStats;
+pub use foreign::OtherMeshWatch;
 pub use limits::{ServiceLimits, ShmLimits};
 
 use cleanup::Counters;
