@@ -8,8 +8,11 @@ use clap::Parser;
 fn main() -> ExitCode {
     let cli = softmesh_tools::cli::Cli::parse();
     // Errors of in-process components (the demo's agent and fusion process)
-    // reach stderr; RUST_LOG=info shows their progress too.
-    softmesh_transport::init_logging("error");
+    // reach stderr, and the warning that a second mesh shares this host's
+    // shared-memory names; RUST_LOG=info shows their progress too.
+    softmesh_transport::init_logging(
+        "error,softmesh_transport::shm::foreign=warn,softmesh_fusion_service::ingest=warn",
+    );
     match softmesh_tools::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

@@ -195,7 +195,7 @@ impl IngestRouter {
         let tokens = self.agent_tokens();
         let local = co_located_devices(&tokens, &self.me);
         self.retire_old_routes();
-        self.find_other_mesh();
+        self.find_other_mesh(&local);
         for streams in self.devices.clone() {
             let wanted = if self.other_mesh_devices.contains(&streams.device) {
                 Route::Zenoh
@@ -237,19 +237,48 @@ impl IngestRouter {
         self.lay_out_bus(&tokens)
     }
 
-    /// Looks for a second mesh on the keys of the devices taken over
-    /// iceoryx2: within this mesh one agent publishes each, so a second
-    /// live publisher is another mesh with the same site and domain on this
-    /// host. Its devices go over Zenoh from the next decision on (warned
-    /// once per key, counted in [`IngestRouter::other_mesh_devices`]).
-    fn find_other_mesh(&mut self) {
+    /// Looks for a second mesh on the devices taken over iceoryx2 now;
+    /// true when it found one on a device not known before: call
+    /// [`IngestRouter::reconcile`] then to take it over Zenoh. Cheap (a
+    /// read of each key's shared memory), so it can run often.
+    pub fn watch_other_mesh(&mut self) -> bool {
+        let before = self.other_mesh_devices.len();
+        let taken: BTreeSet<String> = self
+            .devices
+            .iter()
+            .filter(|d| self.takes(&d.device, Route::Iceoryx2))
+            .map(|d| d.device.clone())
+            .collect();
+        self.find_other_mesh_on(&taken);
+        self.other_mesh_devices.len() > before
+    }
+
+    /// Looks for a second mesh on the keys of the devices the plan takes
+    /// over iceoryx2 (`local`: those with a co-located agent): within this
+    /// mesh one agent publishes each, so a second live publisher is
+    /// another mesh with the same site and domain on this host. Its
+    /// devices go over Zenoh from this decision on (warned once, counted in
+    /// [`IngestRouter::other_mesh_devices`]).
+    fn find_other_mesh(&mut self, local: &BTreeSet<String>) {
+        let planned: BTreeSet<String> = self
+            .devices
+            .iter()
+            .filter(|d| {
+                device_route(self.mode, self.shm.is_some(), &d.device, local) == Route::Iceoryx2
+            })
+            .map(|d| d.device.clone())
+            .collect();
+        self.find_other_mesh_on(&planned);
+    }
+
+    fn find_other_mesh_on(&mut self, devices: &BTreeSet<String>) {
         let Some(shm) = self.shm.clone() else {
             return;
         };
         let keys: Vec<(softmesh_schema::KeyExpr, usize)> = self
             .devices
             .iter()
-            .filter(|d| self.takes(&d.device, Route::Iceoryx2))
+            .filter(|d| devices.contains(&d.device) && !self.other_mesh_devices.contains(&d.device))
             .flat_map(|d| {
                 let cycle = d
                     .cycles

@@ -55,6 +55,8 @@ pub struct ServiceSummary {
 
 /// How often the ingest routes are re-decided from liveliness.
 const RECONCILE_PERIOD: Duration = Duration::from_secs(1);
+/// How often the shared-memory keys taken are looked at for a second mesh.
+const OTHER_MESH_PERIOD: Duration = Duration::from_millis(100);
 
 /// Runs until `shutdown` is set.
 pub fn run(
@@ -102,6 +104,7 @@ pub fn run(
         Instant::now() + config.health_period,
         Instant::now() + RECONCILE_PERIOD,
     );
+    let mut next_census = Instant::now() + OTHER_MESH_PERIOD;
     info!(node = %config.node, %mesh, host = %host, ingest_wait = ?config.ingest_wait, "fusion running");
     if router.spins() {
         info!(
@@ -164,6 +167,14 @@ pub fn run(
                 warn!(error = %e, "health not published");
             }
             next_health = now + config.health_period;
+        }
+        if now >= next_census {
+            // A second mesh appearing on a device's shared memory: moved
+            // to Zenoh at once, not at the next reconcile.
+            if router.watch_other_mesh() {
+                next_reconcile = now;
+            }
+            next_census = now + OTHER_MESH_PERIOD;
         }
         if now >= next_reconcile {
             if let Err(e) = router.reconcile() {

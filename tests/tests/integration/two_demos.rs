@@ -24,8 +24,9 @@ const SOLO_POSITION_RMSE_MM: f64 = 1.0;
 const SOLO_FINGERTIP_RMSE_MM: f64 = 1.5;
 const SOLO_CHAIN_JOINT_RMSE_MM: f64 = 1.75;
 
-fn demo(name: &str, seed: &str) -> Proc {
-    let args: Vec<String> = [
+/// `softmesh demo` for 12 s of robot, robot `seed`, and `extra` flags.
+fn demo(name: &str, seed: &str, extra: &[&str]) -> Proc {
+    let mut args: Vec<String> = [
         "demo",
         "--duration",
         "12",
@@ -38,6 +39,7 @@ fn demo(name: &str, seed: &str) -> Proc {
     ]
     .map(String::from)
     .to_vec();
+    args.extend(extra.iter().map(|a| (*a).to_owned()));
     Proc::spawn(name, &bin("softmesh"), &args)
 }
 
@@ -65,9 +67,32 @@ fn figure(summary: &Value, name: &str, demo: &str) -> f64 {
         .unwrap_or_else(|| panic!("{demo}: no {name} (nothing scored?): {summary}"))
 }
 
+/// The figures of a demo that ran alone.
+fn assert_solo_accuracy(name: &str, summary: &Value) {
+    assert!(
+        summary["position_samples"].as_u64().unwrap_or(0) > 0,
+        "{name}: joint poses were scored: {summary}"
+    );
+    let position = figure(summary, "position_rmse_mm", name);
+    let fingertip = figure(summary, "fingertip_rmse_mm", name);
+    let chain_joints = figure(summary, "chain_joint_rmse_mm", name);
+    assert!(
+        position < SOLO_POSITION_RMSE_MM,
+        "{name}: joint position RMSE {position:.2} mm, a solo demo gives ~0.64: {summary}"
+    );
+    assert!(
+        fingertip < SOLO_FINGERTIP_RMSE_MM,
+        "{name}: fingertip RMSE {fingertip:.2} mm, a solo demo gives ~0.65: {summary}"
+    );
+    assert!(
+        chain_joints < SOLO_CHAIN_JOINT_RMSE_MM,
+        "{name}: chain top-plate RMSE {chain_joints:.2} mm, a solo demo gives ~1.5: {summary}"
+    );
+}
+
 #[test]
 fn two_demos_at_once_with_default_flags_each_report_the_accuracy_of_one_demo() {
-    let mut first = demo("demo-a", "7");
+    let mut first = demo("demo-a", "7", &[]);
     // Not a timing assumption: waits for the first demo's own line (any
     // time up to the deadline), so the runs overlap by most of their 12 s.
     assert!(
@@ -75,7 +100,7 @@ fn two_demos_at_once_with_default_flags_each_report_the_accuracy_of_one_demo() {
         "the first demo starts its mesh:\n{}",
         first.log()
     );
-    let mut second = demo("demo-b", "11");
+    let mut second = demo("demo-b", "11", &[]);
     let summaries = [
         ("demo-a", summary(&mut first)),
         ("demo-b", summary(&mut second)),
@@ -84,25 +109,7 @@ fn two_demos_at_once_with_default_flags_each_report_the_accuracy_of_one_demo() {
         eprintln!("{name}: {summary}");
     }
     for (name, summary) in &summaries {
-        assert!(
-            summary["position_samples"].as_u64().unwrap_or(0) > 0,
-            "{name}: joint poses were scored: {summary}"
-        );
-        let position = figure(summary, "position_rmse_mm", name);
-        let fingertip = figure(summary, "fingertip_rmse_mm", name);
-        let chain_joints = figure(summary, "chain_joint_rmse_mm", name);
-        assert!(
-            position < SOLO_POSITION_RMSE_MM,
-            "{name}: joint position RMSE {position:.2} mm, a solo demo gives ~0.64: {summary}"
-        );
-        assert!(
-            fingertip < SOLO_FINGERTIP_RMSE_MM,
-            "{name}: fingertip RMSE {fingertip:.2} mm, a solo demo gives ~0.65: {summary}"
-        );
-        assert!(
-            chain_joints < SOLO_CHAIN_JOINT_RMSE_MM,
-            "{name}: chain top-plate RMSE {chain_joints:.2} mm, a solo demo gives ~1.5: {summary}"
-        );
+        assert_solo_accuracy(name, summary);
     }
     let domain = |s: &Value| s["domain"].as_str().map(str::to_owned);
     let (a, b) = (domain(&summaries[0].1), domain(&summaries[1].1));
@@ -110,4 +117,44 @@ fn two_demos_at_once_with_default_flags_each_report_the_accuracy_of_one_demo() {
         a.is_some() && b.is_some() && a != b,
         "each demo picked its own domain: {a:?} {b:?}"
     );
+}
+
+/// Two demos told to use the same site (and no domain) share the
+/// shared-memory names: each notices the other, warns naming a key and the
+/// remedy, keeps the other's samples out (taking its devices over Zenoh,
+/// where the two meshes are apart) and still reports a solo demo's
+/// accuracy. Without that, such runs gave fingertip RMSEs of 2–12 mm.
+#[test]
+fn two_demos_told_the_same_site_warn_and_still_each_report_the_accuracy_of_one_demo() {
+    let site = softmesh_tests::unique_site("samesite");
+    let mut first = demo("demo-a", "7", &["--site", &site]);
+    assert!(
+        first.wait_for_log("fusion process running", Duration::from_secs(240)),
+        "the first demo starts its mesh:\n{}",
+        first.log()
+    );
+    let mut second = demo("demo-b", "11", &["--site", &site]);
+    let summaries = [
+        ("demo-a", summary(&mut first)),
+        ("demo-b", summary(&mut second)),
+    ];
+    for (name, summary) in &summaries {
+        assert_solo_accuracy(name, summary);
+        assert_eq!(summary["site"].as_str(), Some(site.as_str()), "{summary}");
+        assert!(
+            summary["domain"].is_null(),
+            "told a site, no domain: {summary}"
+        );
+    }
+    for demo in [&first, &second] {
+        let log = demo.log();
+        let warning = log.lines().find(|l| l.contains("a second mesh publishes"));
+        assert!(
+            warning.is_some_and(
+                |w| w.contains(&format!("softmesh/{site}/raw/")) && w.contains("domain")
+            ),
+            "{} warns naming the key and the remedy:\n{log}",
+            demo.name
+        );
+    }
 }
