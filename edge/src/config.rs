@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde::Deserialize;
-use softmesh_schema::{keys, Mesh};
+use softmesh_schema::{keys, Mesh, SchemaError};
 use softmesh_transport::ZenohSettings;
 
 use crate::agent::{AgentOptions, SourceSet};
@@ -210,17 +210,14 @@ impl RawAgentConfig {
         if let Some(host) = &self.host {
             options.host = host.clone();
         }
-        for (what, value) in [("site", Some(site)), ("domain", self.domain.as_deref())] {
-            if let Some(value) = value.filter(|v| keys::validate_segment(what, v).is_err()) {
-                return Err(ConfigError::Name {
-                    what,
-                    value: value.to_owned(),
-                });
+        options.mesh = Mesh::new(site, self.domain.as_deref()).map_err(|e| match e {
+            SchemaError::InvalidKeySegment { role, value, .. } => {
+                ConfigError::Name { what: role, value }
             }
-        }
-        options.mesh = Mesh::new(site, self.domain.as_deref()).map_err(|_| ConfigError::Name {
-            what: "site",
-            value: site.to_owned(),
+            other => ConfigError::Name {
+                what: "site",
+                value: other.to_string(),
+            },
         })?;
         for (what, value) in [("node", &options.node), ("host", &options.host)] {
             if keys::validate_segment(what, value).is_err() {
