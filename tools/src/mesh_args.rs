@@ -2,6 +2,8 @@
 //! the mesh over Zenoh.
 
 use clap::Args;
+use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
+use softmesh_schema::Mesh;
 use softmesh_transport::{Discovery, ZenohArgs, ZenohSettings, ZenohTransport};
 
 use crate::ToolError;
@@ -16,6 +18,10 @@ pub struct MeshArgs {
     /// Site segment of the keys [default: lab].
     #[arg(long, default_value = "lab", global = true)]
     pub site: String,
+    /// Domain of the mesh [default: $SOFTMESH_DOMAIN, else none]: with one,
+    /// the keys are softmesh.<domain>/<site>/...
+    #[arg(long, global = true)]
+    pub domain: Option<String>,
     /// How to reach it over Zenoh. With `--zenoh-connect` the command fails
     /// (exit 1) if no endpoint answers within 10 s.
     #[command(flatten)]
@@ -23,6 +29,14 @@ pub struct MeshArgs {
 }
 
 impl MeshArgs {
+    /// The mesh these options name: `--site`, and `--domain` else
+    /// `$SOFTMESH_DOMAIN`.
+    pub fn mesh(&self) -> Result<Mesh, ToolError> {
+        let env = std::env::var(DOMAIN_ENV).ok();
+        let domain = choose_domain(self.domain.as_deref(), None, env.as_deref());
+        Mesh::new(&self.site, domain).map_err(|e| ToolError::Usage(e.to_string()))
+    }
+
     /// The Zenoh settings these options describe.
     pub fn settings(&self) -> ZenohSettings {
         self.zenoh.settings()

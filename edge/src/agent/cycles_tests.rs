@@ -279,7 +279,7 @@ fn run_scripted(
         on_singles.clone(),
     );
     let mut options = AgentOptions::new("edge-test");
-    options.site = site;
+    options.mesh = softmesh_schema::Mesh::new(&site, None).unwrap();
     options.zenoh = None;
     options.batching = if batch_cycles {
         crate::agent::Batching::Joint

@@ -17,8 +17,8 @@ use std::future::Future;
 use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::MessageKind;
-use softmesh_schema::{keys, SchemaError, Validate};
-use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
+use softmesh_schema::{keys, Mesh, SchemaError, Validate};
+use softmesh_transport::shm::{IceoryxTransport, OtherMeshWatch, ShmLimits};
 use softmesh_transport::zenoh_bus::ZenohToken;
 use softmesh_transport::{
     now_ns, Discovery, Fanout, MeshError, MeshOutput, TransportError, ZenohSettings, ZenohTransport,
@@ -55,8 +55,9 @@ pub enum AgentError {
 /// Who the agent is and how it talks to the mesh.
 #[derive(Debug, Clone)]
 pub struct AgentOptions {
-    /// Site segment of every key (default `lab`).
-    pub site: String,
+    /// The mesh every key is scoped by: site (default `lab`) and domain
+    /// (default none).
+    pub mesh: Mesh,
     /// Node name: the health key and liveliness tokens.
     pub node: String,
     /// Host name announced in the liveliness tokens (co-located consumers
@@ -104,7 +105,7 @@ impl AgentOptions {
     /// Options with the documented defaults for a node name.
     pub fn new(node: &str) -> Self {
         Self {
-            site: keys::DEFAULT_SITE.to_owned(),
+            mesh: Mesh::default(),
             node: node.to_owned(),
             host: softmesh_transport::local_host(),
             health_period: Duration::from_secs(1),
@@ -222,7 +223,7 @@ pub async fn run_agent(
         None => None,
     };
     let shm = if options.iceoryx2 { open_shm() } else { None };
-    let mut output = MeshOutput::new(&options.site, zenoh, shm);
+    let mut output = MeshOutput::new(options.mesh.clone(), zenoh, shm);
     let tokens = declare_liveliness(&output, &options, &sources.devices())?;
     // Raw samples kept off Zenoh for shared memory that cannot open would
     // go nowhere: they go on Zenoh instead.
@@ -234,7 +235,15 @@ pub async fn run_agent(
         zenoh: options.raw_on_zenoh || shm_lost,
         shm: options.iceoryx2,
     };
-    declare_publishers(&mut output, &options, &sources, raw_fanout)?;
+    let shm_keys = declare_publishers(&mut output, &options, &sources, raw_fanout)?;
+    // Another mesh already on this host with the same names is seen now;
+    // one started later, at a health tick.
+    let mut other_mesh = output
+        .shm()
+        .map(|_| OtherMeshWatch::new(shm_keys.into_iter().map(|key| (key, 0)).collect()));
+    if let (Some(watch), Some(shm)) = (&mut other_mesh, output.shm()) {
+        watch.check(shm, &options.mesh.to_string());
+    }
     for info in sources.infos() {
         info!(source = %info.name, streams = info.streams().count(), "source ready");
     }
@@ -244,6 +253,7 @@ pub async fn run_agent(
         tokio::time::sleep(ZENOH_SETTLE).await;
     }
     let batching = Batchers {
+        other_mesh,
         joints: options
             .batching
             .gathers_joint_cycles()
@@ -251,7 +261,7 @@ pub async fn run_agent(
         bus: options
             .batching
             .eq(&Batching::Bus)
-            .then(|| keys::bus_cycle(&options.site, keys::to_segment(&options.node)))
+            .then(|| keys::bus_cycle(&options.mesh, keys::to_segment(&options.node)))
             .transpose()?
             .map(|key| (key, BusBatcher::new())),
     };
@@ -314,45 +324,50 @@ fn open_shm() -> Option<IceoryxTransport> {
 /// publish on before the first sample, so no sample waits for a
 /// declaration: per-sensor keys (or the joints' cycle keys, or the bus
 /// key, as batching says), each finger's sample key (fingers are never
-/// batched) and the health key.
+/// batched) and the health key. Returns the keys published on shared
+/// memory.
 fn declare_publishers(
     output: &mut MeshOutput,
     options: &AgentOptions,
     sources: &SourceSet,
     raw: Fanout,
-) -> Result<(), AgentError> {
+) -> Result<Vec<softmesh_schema::KeyExpr>, AgentError> {
     let started = Instant::now();
-    let site = options.site.clone();
+    let mesh = &options.mesh;
     let mut keys_wanted = Vec::new();
     if options.batching == Batching::Bus {
         let node = keys::to_segment(&options.node);
-        keys_wanted.push((keys::bus_cycle(&site, node)?, MessageKind::BusCycle, raw));
+        keys_wanted.push((keys::bus_cycle(mesh, node)?, MessageKind::BusCycle, raw));
     } else if options.batching == Batching::Joint {
         for device in sources.devices() {
             keys_wanted.push((
-                keys::raw_cycle(&site, &device)?,
+                keys::raw_cycle(mesh, &device)?,
                 MessageKind::ActuatorCycle,
                 raw,
             ));
         }
     } else {
         for (device, sensor) in sources.actuator_streams() {
-            let key = keys::raw(&site, &device, &sensor)?;
+            let key = keys::raw(mesh, &device, &sensor)?;
             keys_wanted.push((key, MessageKind::ActuatorSample, raw));
         }
     }
     for (device, sensor) in sources.finger_streams() {
-        let key = keys::raw(&site, &device, &sensor)?;
+        let key = keys::raw(mesh, &device, &sensor)?;
         keys_wanted.push((key, MessageKind::ResistanceSample, raw));
     }
-    let health = keys::health(&site, keys::to_segment(&options.node))?;
+    let health = keys::health(mesh, keys::to_segment(&options.node))?;
     keys_wanted.push((health, MessageKind::Health, Fanout::ZENOH));
     let ready = keys_wanted
         .iter()
         .filter(|(key, kind, fanout)| output.declare(key, *kind, *fanout))
         .count();
     info!(keys = keys_wanted.len(), ready, took = ?started.elapsed(), "publishers declared");
-    Ok(())
+    Ok(keys_wanted
+        .into_iter()
+        .filter(|(_, _, fanout)| fanout.shm)
+        .map(|(key, _, _)| key)
+        .collect())
 }
 
 /// One presence token per device (`alive/<host>/<node>/<device>`), held
@@ -367,7 +382,7 @@ fn declare_liveliness(
     };
     let mut tokens = Vec::new();
     for device in devices {
-        let key = keys::alive(&options.site, &options.host, &options.node, device)?;
+        let key = keys::alive(&options.mesh, &options.host, &options.node, device)?;
         tokens.push(zenoh.announce(&key)?);
     }
     Ok(tokens)
@@ -382,6 +397,8 @@ const FAULT_LOG_BURST: u64 = 20;
 /// The agent's batchers: per joint (and then, optionally, per bus on the
 /// agent's `bus/<node>` key).
 struct Batchers {
+    /// This agent's shared-memory keys, watched for a second mesh.
+    other_mesh: Option<OtherMeshWatch>,
     joints: Option<CycleBatcher>,
     bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
 }
@@ -395,6 +412,7 @@ struct Publishing {
     ready: Vec<ReadyCycle>,
     bus: Option<(softmesh_schema::KeyExpr, BusBatcher)>,
     bus_ready: Vec<softmesh_schema::BusCycle>,
+    other_mesh: Option<OtherMeshWatch>,
 }
 
 impl Publishing {
@@ -478,8 +496,9 @@ fn publish_loop(
         ready: Vec::new(),
         bus: batching.bus,
         bus_ready: Vec::new(),
+        other_mesh: batching.other_mesh,
     };
-    let health_key = keys::health(output.site(), keys::to_segment(node))?;
+    let health_key = keys::health(output.mesh(), keys::to_segment(node))?;
     let mut outcome = Ok(());
     while sources_left > 0 {
         let Some(event) = rx.blocking_recv() else {
@@ -503,6 +522,10 @@ fn publish_loop(
                 break;
             }
             AgentEvent::HealthTick => {
+                if let (Some(watch), Some(shm)) = (&mut state.other_mesh, output.shm()) {
+                    watch.check(shm, &output.mesh().to_string());
+                    state.tracker.record_other_mesh(watch.keys_seen());
+                }
                 state.tracker.record_mesh(output.stats());
                 let report = state.tracker.snapshot(now_ns());
                 publish_health(&mut output, &health_key, &report, &mut state.summary);
@@ -570,7 +593,7 @@ fn handle_event(
                 batcher.push(&device, &sensor, sample, Instant::now(), ready);
             }
             _ => {
-                let key = keys::raw(output.site(), &device, &sensor)?;
+                let key = keys::raw(output.mesh(), &device, &sensor)?;
                 publish_sample(
                     output, raw, tracker, summary, &key, &sample, &device, &sensor,
                 );
@@ -581,13 +604,13 @@ fn handle_event(
             sensor,
             sample,
         } => {
-            let key = keys::raw(output.site(), &device, &sensor)?;
+            let key = keys::raw(output.mesh(), &device, &sensor)?;
             publish_sample(
                 output, raw, tracker, summary, &key, &sample, &device, &sensor,
             );
         }
         SourceEvent::Truth(truth) => {
-            let key = keys::truth(output.site(), &truth.device, truth.message.kind().as_str())?;
+            let key = keys::truth(output.mesh(), &truth.device, truth.message.kind().as_str())?;
             let published = match &truth.message {
                 TruthMessage::Pose(m) => output.publish(&key, m, Fanout::ZENOH),
                 TruthMessage::Wrench(m) => output.publish(&key, m, Fanout::ZENOH),

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use softmesh_schema::keys::{self, AliveToken};
+use softmesh_schema::Mesh;
 use softmesh_transport::{Discovery, PresenceWatch, TransportError, ZenohTransport};
 
 /// The live tokens of a site.
@@ -20,8 +21,8 @@ impl AgentDirectory {
     /// Watches the site's tokens (appearing and vanishing); returns once
     /// those already declared are known, so the first routing decision
     /// already has them.
-    pub fn watch(zenoh: &ZenohTransport, site: &str) -> Result<Self, TransportError> {
-        let selector = keys::alive_all(site).map_err(|e| TransportError::Key {
+    pub fn watch(zenoh: &ZenohTransport, mesh: &Mesh) -> Result<Self, TransportError> {
+        let selector = keys::alive_all(mesh).map_err(|e| TransportError::Key {
             transport: "zenoh",
             key: String::new(),
             detail: e.to_string(),

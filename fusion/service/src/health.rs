@@ -31,6 +31,9 @@ pub struct ServiceHealth {
     /// Samples lost in a full iceoryx2 subscriber buffer (the oldest
     /// overwritten by newer ones), per stream with any.
     pub shm_overflow: BTreeMap<String, u64>,
+    /// Devices a second mesh (same site and domain on this host) was seen
+    /// publishing on the iceoryx2 keys of.
+    pub other_mesh_devices: u64,
 }
 
 impl ServiceHealth {
@@ -47,6 +50,7 @@ impl ServiceHealth {
             route_fallbacks: 0,
             shm: ShmStats::default(),
             shm_overflow: BTreeMap::new(),
+            other_mesh_devices: 0,
         }
     }
 
@@ -141,6 +145,10 @@ impl ServiceHealth {
         }
         let fallbacks = self.route_fallbacks;
         streams.push(self.entry("route.fallback".into(), 0, fallbacks, dt_s));
+        if self.other_mesh_devices > 0 {
+            let devices = self.other_mesh_devices;
+            streams.push(self.entry("shm.other_mesh".into(), 0, devices, dt_s));
+        }
         for (device, route) in self.routes.clone() {
             let name = format!("route.{device}.{}", route.as_str());
             streams.push(self.entry(name, 1, 0, dt_s));

@@ -32,9 +32,10 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, RwLock};
 
-use softmesh_schema::{keys, KeyExpr, ParsedKey};
+use softmesh_schema::{keys, KeyExpr, Mesh, ParsedKey};
 use softmesh_transport::shm::{
-    AttachmentId, IceoryxSubscriber, IceoryxTransport, OverflowCount, SubscriptionWaiter,
+    AttachmentId, IceoryxSubscriber, IceoryxTransport, OtherMeshWatch, OverflowCount,
+    SubscriptionWaiter,
 };
 use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
 use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
@@ -114,7 +115,8 @@ pub struct IngestRouter {
     bus_nodes: BTreeMap<String, ShmSubscription>,
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
     zenoh_bus: Option<ZenohCallbackSubscriber>,
-    site: String,
+    /// The mesh whose keys are subscribed.
+    mesh: Mesh,
     /// This process on the site: its own tokens are not agents.
     me: Identity,
     mode: IngestTransport,
@@ -148,6 +150,11 @@ pub struct IngestRouter {
     zenoh_devices: Arc<RwLock<HashSet<String>>>,
     /// How the Zenoh subscriptions are laid out now.
     zenoh_layout: ZenohLayout,
+    /// Watches the iceoryx2 routes' keys for a second mesh on the same names.
+    other_mesh: OtherMeshWatch,
+    /// Devices a second mesh was seen publishing on the iceoryx2 keys of:
+    /// taken over Zenoh from then on, so its samples are never fused.
+    other_mesh_devices: BTreeSet<String>,
 }
 
 /// The Zenoh subscriptions of the devices routed over Zenoh.
@@ -165,7 +172,7 @@ enum ZenohLayout {
 
 impl IngestRouter {
     pub fn new(
-        site: &str,
+        mesh: &Mesh,
         me: Identity,
         (mode, wait): (IngestTransport, IngestWait),
         zenoh: ZenohTransport,
@@ -175,14 +182,14 @@ impl IngestRouter {
     ) -> Result<Self, TransportError> {
         let agents = match mode {
             IngestTransport::Zenoh => None,
-            _ => Some(AgentDirectory::watch(&zenoh, site)?),
+            _ => Some(AgentDirectory::watch(&zenoh, mesh)?),
         };
         Ok(Self {
             agent_changes_seen: 0,
             agents,
             bus_nodes: BTreeMap::new(),
             zenoh_bus: None,
-            site: site.to_owned(),
+            mesh: mesh.clone(),
             me,
             mode,
             wait,
@@ -201,6 +208,8 @@ impl IngestRouter {
             route_fallbacks: 0,
             zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
             zenoh_layout: ZenohLayout::None,
+            other_mesh: OtherMeshWatch::new(Vec::new()),
+            other_mesh_devices: BTreeSet::new(),
         })
     }
 
@@ -250,8 +259,13 @@ impl IngestRouter {
         }
         let tokens = self.agent_tokens();
         let local = co_located_devices(&tokens, &self.me);
+        self.find_other_mesh(&local);
         for streams in self.devices.clone() {
-            let wanted = device_route(self.mode, self.shm.is_some(), &streams.device, &local);
+            let wanted = if self.other_mesh_devices.contains(&streams.device) {
+                Route::Zenoh
+            } else {
+                device_route(self.mode, self.shm.is_some(), &streams.device, &local)
+            };
             if self.active.get(&streams.device).map(|a| a.wanted) == Some(wanted) {
                 continue;
             }
@@ -278,6 +292,81 @@ impl IngestRouter {
         }
         self.lay_out_zenoh()?;
         self.lay_out_bus(&tokens)
+    }
+
+    /// Looks for a second mesh on the devices taken over iceoryx2 now;
+    /// true when it found one on a device not known before: call
+    /// [`IngestRouter::reconcile`] then to take it over Zenoh. Cheap (a
+    /// read of each key's shared memory), so it can run often.
+    pub fn watch_other_mesh(&mut self) -> bool {
+        let before = self.other_mesh_devices.len();
+        let taken: BTreeSet<String> = self
+            .devices
+            .iter()
+            .filter(|d| self.takes(&d.device, Route::Iceoryx2))
+            .map(|d| d.device.clone())
+            .collect();
+        self.find_other_mesh_on(&taken);
+        self.other_mesh_devices.len() > before
+    }
+
+    /// Looks for a second mesh on the keys of the devices the plan takes
+    /// over iceoryx2 (`local`: those with a co-located agent): within this
+    /// mesh one agent publishes each, so a second live publisher is
+    /// another mesh with the same site and domain on this host. Its
+    /// devices go over Zenoh from this decision on (warned once, counted in
+    /// [`IngestRouter::other_mesh_devices`]).
+    fn find_other_mesh(&mut self, local: &BTreeSet<String>) {
+        let planned: BTreeSet<String> = self
+            .devices
+            .iter()
+            .filter(|d| {
+                device_route(self.mode, self.shm.is_some(), &d.device, local) == Route::Iceoryx2
+            })
+            .map(|d| d.device.clone())
+            .collect();
+        self.find_other_mesh_on(&planned);
+    }
+
+    fn find_other_mesh_on(&mut self, devices: &BTreeSet<String>) {
+        let Some(shm) = self.shm.clone() else {
+            return;
+        };
+        let keys: Vec<(softmesh_schema::KeyExpr, usize)> = self
+            .devices
+            .iter()
+            .filter(|d| devices.contains(&d.device) && !self.other_mesh_devices.contains(&d.device))
+            .flat_map(|d| {
+                let cycle = d
+                    .cycles
+                    .then(|| keys::raw_cycle(&self.mesh, &d.device).ok())
+                    .flatten();
+                d.sensors
+                    .iter()
+                    .filter_map(|sensor| keys::raw(&self.mesh, &d.device, sensor).ok())
+                    .chain(cycle)
+            })
+            .map(|key| (key, 1))
+            .collect();
+        let mesh = self.mesh.to_string();
+        for key in self.other_mesh.check_keys(&shm, &mesh, &keys) {
+            if let Ok(parsed) = softmesh_schema::KeyExpr::parse(key.as_str()) {
+                let device = match parsed {
+                    softmesh_schema::ParsedKey::Raw { device, .. }
+                    | softmesh_schema::ParsedKey::RawCycle { device, .. } => device,
+                    _ => continue,
+                };
+                if self.other_mesh_devices.insert(device.clone()) {
+                    warn!(%device, "a second mesh shares this device's iceoryx2 keys: ingesting it over Zenoh");
+                }
+            }
+        }
+    }
+
+    /// Devices whose iceoryx2 keys a second mesh was seen publishing on
+    /// (they are taken over Zenoh).
+    pub fn other_mesh_devices(&self) -> u64 {
+        self.other_mesh_devices.len() as u64
     }
 
     /// Stops the routes devices left at the last reconcile.
@@ -330,7 +419,7 @@ impl IngestRouter {
             self.zenoh_bus = None;
         } else if self.zenoh_bus.is_none() {
             let (tx, overflow) = (self.tx.clone(), self.overflow.clone());
-            let key = key_of(keys::bus_all(&self.site))?;
+            let key = key_of(keys::bus_all(&self.mesh))?;
             self.zenoh_bus = Some(self.zenoh.subscribe_with(&key, move |envelope| {
                 enqueue_zenoh(&tx, &overflow, envelope)
             })?);
@@ -357,7 +446,7 @@ impl IngestRouter {
             if self.bus_nodes.contains_key(&node) {
                 continue;
             }
-            let key = key_of(keys::bus_cycle(&self.site, &node))?;
+            let key = key_of(keys::bus_cycle(&self.mesh, &node))?;
             match self.subscribe_shm(&shm, &key) {
                 Ok(subscription) => {
                     info!(%node, "ingesting bus cycles over iceoryx2");
@@ -474,7 +563,7 @@ impl IngestRouter {
         }
         if wanted.len() == self.devices.len() {
             if !matches!(self.zenoh_layout, ZenohLayout::SiteWide { .. }) {
-                let key = key_of(keys::raw_all(&self.site))?;
+                let key = key_of(keys::raw_all(&self.mesh))?;
                 self.zenoh_layout = ZenohLayout::SiteWide {
                     _subscription: self.zenoh_forwarder(&key)?,
                 };
@@ -488,7 +577,7 @@ impl IngestRouter {
         per_device.retain(|device, _| wanted.contains(device));
         for device in wanted {
             if let std::collections::btree_map::Entry::Vacant(slot) = per_device.entry(device) {
-                let key = key_of(keys::raw_device_all(&self.site, slot.key()))?;
+                let key = key_of(keys::raw_device_all(&self.mesh, slot.key()))?;
                 slot.insert(self.zenoh_forwarder(&key)?);
             }
         }
@@ -511,12 +600,12 @@ impl IngestRouter {
         let mut keys = streams
             .sensors
             .iter()
-            .map(|sensor| key_of(keys::raw(&self.site, &streams.device, sensor)))
+            .map(|sensor| key_of(keys::raw(&self.mesh, &streams.device, sensor)))
             .collect::<Result<Vec<_>, _>>()?;
         // iceoryx2 services are exact keys: the cycle key is one more.
         // (Zenoh's `raw/**` already covers it.)
         if streams.cycles {
-            keys.push(key_of(keys::raw_cycle(&self.site, &streams.device))?);
+            keys.push(key_of(keys::raw_cycle(&self.mesh, &streams.device))?);
         }
         let mut made = Vec::with_capacity(keys.len());
         for key in keys {
@@ -540,7 +629,7 @@ impl IngestRouter {
     ) -> Result<ZenohCallbackSubscriber, TransportError> {
         let prefix = format!(
             "{}/",
-            key_of(keys::raw_all(&self.site))?
+            key_of(keys::raw_all(&self.mesh))?
                 .as_str()
                 .trim_end_matches("/**")
         );
@@ -721,8 +810,9 @@ mod tests {
             cycles: true,
         }];
         let mode = (IngestTransport::Iceoryx2, wait);
+        let mesh = Mesh::new(site, None).expect("a valid site");
         let router =
-            IngestRouter::new(site, me, mode, zenoh(), Some(shm()), devices, tx).expect("router");
+            IngestRouter::new(&mesh, me, mode, zenoh(), Some(shm()), devices, tx).expect("router");
         (router, rx)
     }
 

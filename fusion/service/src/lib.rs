@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::node::{Answerable, Arrival, FusionNode, Transmit};
-use softmesh_schema::keys;
+use softmesh_schema::{keys, Mesh};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
 use softmesh_transport::{
     local_host, now_ns, Discovery, Fanout, MeshOutput, TransportError, ZenohTransport,
@@ -54,13 +54,15 @@ pub struct ServiceSummary {
 
 /// How often the ingest routes are re-decided from liveliness.
 const RECONCILE_PERIOD: Duration = Duration::from_secs(1);
+/// How often the shared-memory keys taken are looked at for a second mesh.
+const OTHER_MESH_PERIOD: Duration = Duration::from_millis(100);
 
 /// Runs until `shutdown` is set.
 pub fn run(
     config: ServiceConfig,
     shutdown: Arc<AtomicBool>,
 ) -> Result<ServiceSummary, ServiceError> {
-    let site = config.engine.site.clone();
+    let mesh = config.engine.mesh.clone();
     let host = local_host();
     let zenoh = ZenohTransport::open(&config.zenoh)?;
     let shm = Some(Arc::new(IceoryxTransport::open(ShmLimits::default())?));
@@ -68,15 +70,15 @@ pub fn run(
     engine.set_classifier(config.classifier.clone());
     let node = Arc::new(Mutex::new(FusionNode::new(engine)?));
     let outputs = lock(&node).answerable().to_vec();
-    let _queryable = declare_state_queryable(&zenoh, &site, node.clone(), &outputs)?;
-    let _tokens = declare_tokens(&zenoh, &site, &host, &config.node, &outputs)?;
+    let _queryable = declare_state_queryable(&zenoh, &mesh, node.clone(), &outputs)?;
+    let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
     let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
     let me = routing::Identity {
         host: host.clone(),
         node: config.node.clone(),
     };
     let mut router = IngestRouter::new(
-        &site,
+        &mesh,
         me,
         (config.ingest, config.ingest_wait),
         zenoh.clone(),
@@ -91,8 +93,8 @@ pub fn run(
     } else {
         None
     };
-    let mut output = MeshOutput::new(&site, Some(zenoh.clone()), shm_output);
-    let health_key = keys::health(&site, &config.node)?;
+    let mut output = MeshOutput::new(mesh.clone(), Some(zenoh.clone()), shm_output);
+    let health_key = keys::health(&mesh, &config.node)?;
     let mut health = ServiceHealth::new(&config.node, now_ns());
     let mut summary = ServiceSummary::default();
     let mut fused = Vec::new();
@@ -100,7 +102,8 @@ pub fn run(
         Instant::now() + config.health_period,
         Instant::now() + RECONCILE_PERIOD,
     );
-    info!(node = %config.node, %site, host = %host, ingest_wait = ?config.ingest_wait, "fusion running");
+    let mut next_census = Instant::now() + OTHER_MESH_PERIOD;
+    info!(node = %config.node, %mesh, host = %host, ingest_wait = ?config.ingest_wait, "fusion running");
     if router.spins() {
         info!(
             "ingest_wait = spin: the fusion loop busy-polls shared memory and keeps one core busy"
@@ -149,6 +152,7 @@ pub fn run(
             health.ingest_full = router.overflow();
             health.routes = router.routes();
             health.route_fallbacks = router.route_fallbacks();
+            health.other_mesh_devices = router.other_mesh_devices();
             if let Some(shm) = &shm {
                 health.shm = shm.stats();
             }
@@ -162,6 +166,14 @@ pub fn run(
                 warn!(error = %e, "health not published");
             }
             next_health = now + config.health_period;
+        }
+        if now >= next_census {
+            // A second mesh appearing on a device's shared memory: moved
+            // to Zenoh at once, not at the next reconcile.
+            if router.watch_other_mesh() {
+                next_reconcile = now;
+            }
+            next_census = now + OTHER_MESH_PERIOD;
         }
         let decided = if now >= next_reconcile {
             next_reconcile = now + RECONCILE_PERIOD;
@@ -283,7 +295,7 @@ fn input_streams(config: &ServiceConfig) -> Vec<DeviceStreams> {
 /// (the ingest router knows them as its own, never as an agent's).
 fn declare_tokens(
     zenoh: &ZenohTransport,
-    site: &str,
+    mesh: &Mesh,
     host: &str,
     node: &str,
     outputs: &[Answerable],
@@ -293,7 +305,7 @@ fn declare_tokens(
     devices
         .into_iter()
         .map(|device| {
-            let key = keys::alive(site, host, node, device)?;
+            let key = keys::alive(mesh, host, node, device)?;
             Ok(zenoh.announce(&key)?)
         })
         .collect()

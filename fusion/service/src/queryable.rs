@@ -13,7 +13,7 @@ use softmesh_fusion::node::{Answerable, FusionNode, StateAnswer};
 use softmesh_fusion::output::FusedMessage;
 use softmesh_fusion::query::ReplyFormat;
 use softmesh_schema::codec::{self, AnyMessage};
-use softmesh_schema::keys;
+use softmesh_schema::{keys, Mesh};
 use softmesh_transport::{
     now_ns, Query, QueryReply, QueryRequest, QueryResult, TransportError, ZenohTransport,
 };
@@ -23,13 +23,13 @@ use tracing::debug;
 /// configured `outputs`, until the returned server is dropped.
 pub fn declare_state_queryable(
     zenoh: &ZenohTransport,
-    site: &str,
+    mesh: &Mesh,
     node: Arc<Mutex<FusionNode>>,
     outputs: &[Answerable],
 ) -> Result<<ZenohTransport as Query>::Server, TransportError> {
-    let selector = keys::fused_all(site).map_err(|e| TransportError::Key {
+    let selector = keys::fused_all(mesh).map_err(|e| TransportError::Key {
         transport: "zenoh",
-        key: format!("softmesh/{site}/fused/**"),
+        key: format!("{mesh}/fused/**"),
         detail: e.to_string(),
     })?;
     let keys: Vec<softmesh_schema::KeyExpr> = outputs.iter().map(|o| o.key.clone()).collect();

@@ -41,10 +41,12 @@ use tracing::warn;
 use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
 mod cleanup;
+mod foreign;
 mod limits;
 mod waiter;
 
 pub use cleanup::ShmStats;
+pub use foreign::OtherMeshWatch;
 pub use limits::{ServiceLimits, ShmLimits};
 pub use waiter::{AttachmentId, SubscriptionWaiter};
 
