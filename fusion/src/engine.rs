@@ -22,6 +22,7 @@ use crate::assembly::Pending;
 use crate::chain_channel::ChainChannel;
 use crate::classify::ShapeClassifier;
 use crate::clock::{SourceClocks, SourceIndex, StampCheck};
+use crate::device::{DeviceKind, InputStreams, GRIPPER_OUTPUTS};
 use crate::emitter::Emitter;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
@@ -181,32 +182,17 @@ impl FusionEngine {
     /// One ageing rule set per output device, in the order `agings`
     /// documents, each knowing the streams it is fed by.
     fn build_agings(&mut self) {
-        let mut agings: Vec<DeviceAging> = self
-            .joints
-            .iter()
-            .zip(&self.joint_streams)
-            .map(|(j, streams)| DeviceAging::new(&j.device.device, streams.clone()))
+        let fingers: Vec<[usize; 2]> = (0..self.grippers.len())
+            .map(|g| [self.finger_stream(g, 0), self.finger_stream(g, 1)])
             .collect();
-        for (gripper, channel) in self.grippers.iter().enumerate() {
-            let finger_streams: Vec<usize> = (0..2)
-                .map(|side| self.finger_stream(gripper, side))
-                .collect();
-            for (side, stream) in finger_streams.iter().enumerate() {
-                agings.push(DeviceAging::new(
-                    &channel.finger_devices[side],
-                    vec![*stream],
-                ));
-            }
-            agings.push(DeviceAging::new(&channel.device.device, finger_streams));
-        }
-        for chain in &self.chains {
-            let streams = chain
-                .joints()
-                .iter()
-                .flat_map(|&j| self.joint_streams[j].iter().copied())
-                .collect();
-            agings.push(DeviceAging::new(&chain.device.device, streams));
-        }
+        let inputs = InputStreams {
+            joints: &self.joint_streams,
+            fingers: &fingers,
+        };
+        let mut agings = Vec::new();
+        rules_of(&self.joints, &inputs, &mut agings);
+        rules_of(&self.grippers, &inputs, &mut agings);
+        rules_of(&self.chains, &inputs, &mut agings);
         let mut stream_agings = vec![Vec::new(); self.streams.len()];
         for (index, aging) in agings.iter().enumerate() {
             for &stream in &aging.streams {
@@ -227,12 +213,12 @@ impl FusionEngine {
 
     /// Aging index of finger `side` of gripper `gripper` (its grasp: side 2).
     fn gripper_aging(&self, gripper: usize, side: usize) -> usize {
-        self.joints.len() + 3 * gripper + side
+        self.joints.len() + GRIPPER_OUTPUTS * gripper + side
     }
 
     /// Aging index of chain `chain`.
     fn chain_aging(&self, chain: usize) -> usize {
-        self.joints.len() + 3 * self.grippers.len() + chain
+        self.joints.len() + GRIPPER_OUTPUTS * self.grippers.len() + chain
     }
 
     /// A good sample of `stream` at `timestamp_ns` reached its devices.
@@ -751,6 +737,20 @@ impl FusionEngine {
 
 /// A stream's name as a device's health names it: its sensor alone when the
 /// stream belongs to that device (`a4` of `j1`), else `device/sensor`.
+/// One ageing rule set per output device of every channel of one kind
+/// (see [`crate::device`]), appended to `agings` in channel order.
+fn rules_of<D: DeviceKind>(
+    channels: &[D],
+    inputs: &InputStreams<'_>,
+    agings: &mut Vec<DeviceAging>,
+) {
+    for (index, channel) in channels.iter().enumerate() {
+        for (device, streams) in channel.output_devices(index, inputs) {
+            agings.push(DeviceAging::new(&device, streams));
+        }
+    }
+}
+
 fn sensor_name(stream: &crate::stats::StreamStats, device: &str) -> String {
     if stream.device == device {
         stream.sensor.clone()

@@ -26,6 +26,7 @@ mod chain_channel;
 pub mod classify;
 pub mod clock;
 pub mod copies;
+mod device;
 mod emitter;
 pub mod engine;
 pub mod engine_config;
