@@ -24,7 +24,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import models_reference  # noqa: E402
-from mesh_client import open_session, query_json  # noqa: E402
+from mesh_client import open_session, query_json, why_not_ok_at_instant  # noqa: E402
 
 POSITION_TOLERANCE_M = 1e-6
 
@@ -40,12 +40,9 @@ def query(session, site, t_ns):
 
 def check_cycle(cycle, pose, age, half_period_ns):
     """Why `pose` is not this complete cycle's exact output, or None."""
-    if pose is None:
-        return "no answer"
-    if age != 0:
-        return f"no pose at the cycle's instant (nearest is {age} ns older)"
-    if pose["quality"] != "ok":
-        return f"quality {pose['quality']}"
+    why = why_not_ok_at_instant(pose, age, "pose", "cycle's instant")
+    if why:
+        return why
     got = sorted(i["timestamp_ns"] for i in pose["inputs"])
     want = sorted(r["timestamp_ns"] for r in cycle["readings"])
     if got != want:

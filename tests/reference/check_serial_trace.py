@@ -32,7 +32,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import models_reference  # noqa: E402
-from mesh_client import open_session, query_json as query  # noqa: E402
+from mesh_client import open_session, query_json as query, why_not_ok_at_instant  # noqa: E402
 
 R0_OHM = 2.0
 CURVATURE_TOLERANCE = 1e-6  # 1/m
@@ -64,12 +64,9 @@ def same_input(ref, sample):
 
 
 def check_shape(shape, age, sample, row):
-    if shape is None:
-        return "no shape"
-    if age != 0:
-        return f"no shape at the row's instant (nearest {age} ns older)"
-    if shape["quality"] != "ok":
-        return f"shape quality {shape['quality']}"
+    why = why_not_ok_at_instant(shape, age, "shape", "row's instant")
+    if why:
+        return why
     if len(shape["inputs"]) != 1 or not same_input(shape["inputs"][0], sample):
         return f"shape inputs {shape['inputs']}, the row's sample is {sample}"
     r_hats = [r / R0_OHM for r in sample["resistances_ohm"]]
@@ -88,12 +85,9 @@ def check_shape(shape, age, sample, row):
 
 
 def check_grasp(grasp, age, samples, shapes):
-    if grasp is None:
-        return "no grasp"
-    if age != 0:
-        return f"no grasp at the row's instant (nearest {age} ns older)"
-    if grasp["quality"] != "ok":
-        return f"grasp quality {grasp['quality']}"
+    why = why_not_ok_at_instant(grasp, age, "grasp", "row's instant")
+    if why:
+        return why
     inputs = grasp["inputs"]
     if len(inputs) != 2 or not all(same_input(i, s) for i, s in zip(inputs, samples)):
         return f"grasp inputs {inputs}, the row's samples are {samples}"

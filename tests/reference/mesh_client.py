@@ -35,3 +35,15 @@ def query_json(session, key, at_ns=None):
         age = int(attachment.split("=", 1)[1]) if attachment.startswith("age_ns=") else None
         return json.loads(sample.payload.to_string()), age
     return None, None
+
+
+def why_not_ok_at_instant(message, age, what, instant):
+    """Why `message` (with `age`, from query_json) is not a `what` fused
+    exactly at `instant` and marked ok, or None."""
+    if message is None:
+        return f"no {what}"
+    if age != 0:
+        return f"no {what} at the {instant} (nearest {age} ns older)"
+    if message["quality"] != "ok":
+        return f"{what} quality {message['quality']}"
+    return None

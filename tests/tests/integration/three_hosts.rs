@@ -132,48 +132,47 @@ impl ThreeHosts {
         Ok(())
     }
 
-    /// `program args` on `host`: in its network namespace, with its host
-    /// name, a private tmpfs on `/dev/shm` and on iceoryx2's directory.
+    /// The `ip` arguments that run `program args` on `host`: in its network
+    /// namespace, with its host name, a private tmpfs on `/dev/shm` and on
+    /// iceoryx2's directory.
+    fn ip_args(host: &Host, program: &Path, args: &[String]) -> Vec<String> {
+        let mut full: Vec<String> = [
+            "netns",
+            "exec",
+            &host.netns,
+            "unshare",
+            "--uts",
+            "--mount",
+            "--propagation",
+            "private",
+            "/bin/sh",
+            "-c",
+            "hostname \"$0\" && mount -t tmpfs softmesh-shm /dev/shm && \
+             mkdir -p /tmp/iceoryx2 && mount -t tmpfs softmesh-iox2 /tmp/iceoryx2 && \
+             exec \"$@\"",
+            &host.name,
+        ]
+        .map(String::from)
+        .to_vec();
+        full.push(program.display().to_string());
+        full.extend(args.iter().cloned());
+        full
+    }
+
+    /// `program args` on `host` (see [`ThreeHosts::ip_args`]).
     fn command(&self, host: &Host, program: &Path, args: &[String]) -> Command {
         let mut command = Command::new("ip");
-        command
-            .args(["netns", "exec", &host.netns])
-            .args(["unshare", "--uts", "--mount", "--propagation", "private"])
-            .args([
-                "/bin/sh",
-                "-c",
-                "hostname \"$0\" && mount -t tmpfs softmesh-shm /dev/shm && \
-                 mkdir -p /tmp/iceoryx2 && mount -t tmpfs softmesh-iox2 /tmp/iceoryx2 && \
-                 exec \"$@\"",
-                &host.name,
-            ])
-            .arg(program)
-            .args(args);
+        command.args(Self::ip_args(host, program, args));
         command
     }
 
     /// Like [`ThreeHosts::command`], as a managed process (killed on drop).
     fn spawn(&self, host: &Host, name: &str, program: &Path, args: &[String]) -> Proc {
-        let mut full: Vec<String> = vec![
-            "netns".into(),
-            "exec".into(),
-            host.netns.clone(),
-            "unshare".into(),
-            "--uts".into(),
-            "--mount".into(),
-            "--propagation".into(),
-            "private".into(),
-            "/bin/sh".into(),
-            "-c".into(),
-            "hostname \"$0\" && mount -t tmpfs softmesh-shm /dev/shm && \
-             mkdir -p /tmp/iceoryx2 && mount -t tmpfs softmesh-iox2 /tmp/iceoryx2 && \
-             exec \"$@\""
-                .into(),
-            host.name.clone(),
-            program.display().to_string(),
-        ];
-        full.extend(args.iter().cloned());
-        Proc::spawn(name, Path::new("/usr/sbin/ip"), &full)
+        Proc::spawn(
+            name,
+            Path::new("/usr/sbin/ip"),
+            &Self::ip_args(host, program, args),
+        )
     }
 }
 
