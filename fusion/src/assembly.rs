@@ -120,7 +120,16 @@ pub enum SequenceVerdict {
     Restarted,
 }
 
+/// A forward jump of the sequence longer than this is a counter that
+/// restarted higher, not samples lost (46 h at 100 Hz).
+pub const MAX_COUNTED_GAP: u64 = 1 << 24;
+
 /// The newest sequence of one source and which of the 63 before it were seen.
+///
+/// It also counts the sequences skipped: a jump from `n` to `n + k` misses
+/// `k − 1` samples, lost on the way unless they arrive late (within the
+/// window), which takes them off the count again. A counter restart starts
+/// a new count on top of the old one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SequenceWindow {
     newest: Option<u64>,
@@ -128,6 +137,8 @@ pub struct SequenceWindow {
     seen: u64,
     /// Latest timestamp of a fresh sample.
     newest_timestamp_ns: u64,
+    /// Sequences skipped and not (yet) seen late.
+    missing: u64,
 }
 
 impl SequenceWindow {
@@ -149,6 +160,12 @@ impl SequenceWindow {
         };
         if sequence > newest {
             let shift = sequence - newest;
+            if shift > MAX_COUNTED_GAP {
+                self.newest = Some(sequence);
+                self.seen = 1;
+                return SequenceVerdict::Restarted;
+            }
+            self.missing += shift - 1;
             self.seen = if shift >= SEQUENCE_WINDOW {
                 0
             } else {
@@ -161,7 +178,11 @@ impl SequenceWindow {
         let back = newest - sequence;
         if back < SEQUENCE_WINDOW && self.seen & (1 << back) != 0 {
             SequenceVerdict::Duplicate
-        } else if back >= SEQUENCE_WINDOW && timestamp_ns > self.newest_timestamp_ns {
+        } else if back < SEQUENCE_WINDOW {
+            // Late, into a gap: not lost after all (still not used).
+            self.fill(back);
+            SequenceVerdict::OutOfOrder
+        } else if timestamp_ns > self.newest_timestamp_ns {
             self.newest = Some(sequence);
             self.seen = 1;
             SequenceVerdict::Restarted
@@ -176,6 +197,27 @@ impl SequenceWindow {
     pub fn newest(&self) -> Option<u64> {
         self.newest
     }
+
+    /// Sequences skipped and not seen since.
+    pub fn missing(&self) -> u64 {
+        self.missing
+    }
+
+    /// Marks `sequence` seen if it lies in a gap of the window, without
+    /// moving the window (a sample refused for other reasons still
+    /// arrived: it is not lost).
+    pub fn fill_gap(&mut self, sequence: u64) {
+        if let Some(back) = self.newest.and_then(|n| n.checked_sub(sequence)) {
+            if back < SEQUENCE_WINDOW && self.seen & (1 << back) == 0 {
+                self.fill(back);
+            }
+        }
+    }
+
+    fn fill(&mut self, back: u64) {
+        self.seen |= 1 << back;
+        self.missing = self.missing.saturating_sub(1);
+    }
 }
 
 /// Sequence windows of the few sources one stream carries.
@@ -183,6 +225,8 @@ impl SequenceWindow {
 pub struct StreamDedup {
     /// Most recently used last.
     sources: Vec<(SourceId, SequenceWindow)>,
+    /// What sources no longer remembered had missing.
+    evicted_missing: u64,
 }
 
 impl StreamDedup {
@@ -197,7 +241,8 @@ impl StreamDedup {
             Some(index) => index,
             None => {
                 if self.sources.len() == SOURCES_PER_STREAM {
-                    self.sources.remove(0);
+                    let (_, evicted) = self.sources.remove(0);
+                    self.evicted_missing += evicted.missing();
                 }
                 self.sources
                     .push((source.clone(), SequenceWindow::default()));
@@ -208,6 +253,19 @@ impl StreamDedup {
         self.sources.push(entry);
         let last = self.sources.len() - 1;
         self.sources[last].1.observe(sequence, timestamp_ns)
+    }
+
+    /// Marks a sample that arrived but was refused before its sequence was
+    /// checked (stamped too late) as not lost.
+    pub fn fill_gap(&mut self, source: &SourceId, sequence: u64) {
+        if let Some((_, window)) = self.sources.iter_mut().find(|(s, _)| s == source) {
+            window.fill_gap(sequence);
+        }
+    }
+
+    /// Sequences skipped and not seen since, over the sources remembered.
+    pub fn missing(&self) -> u64 {
+        self.evicted_missing + self.sources.iter().map(|(_, w)| w.missing()).sum::<u64>()
     }
 }
 
@@ -254,6 +312,56 @@ mod tests {
         }
         assert_eq!(w.observe(99 - 63, 0), SequenceVerdict::Duplicate);
         assert_eq!(w.observe(99 - 64, 0), SequenceVerdict::OutOfOrder);
+    }
+
+    #[test]
+    fn skipped_sequences_count_as_missing_until_they_arrive_late() {
+        let mut w = SequenceWindow::default();
+        for s in [0, 1, 2, 6, 7] {
+            assert_eq!(w.observe(s, s), SequenceVerdict::Fresh);
+        }
+        assert_eq!(w.missing(), 3, "3, 4 and 5 skipped");
+        assert_eq!(w.observe(4, 4), SequenceVerdict::OutOfOrder);
+        assert_eq!(w.missing(), 2, "4 came late: not lost");
+        assert_eq!(w.observe(4, 4), SequenceVerdict::Duplicate, "and only once");
+        assert_eq!(w.missing(), 2);
+        w.fill_gap(5);
+        w.fill_gap(5);
+        w.fill_gap(100);
+        assert_eq!(
+            w.missing(),
+            1,
+            "5 arrived (refused later); 100 is not a gap"
+        );
+        assert_eq!(w.observe(200, 200), SequenceVerdict::Fresh);
+        assert_eq!(w.missing(), 1 + 192);
+    }
+
+    #[test]
+    fn a_huge_forward_jump_is_a_restart_not_a_loss() {
+        let mut w = SequenceWindow::default();
+        w.observe(5, 0);
+        let far = 5 + MAX_COUNTED_GAP + 1;
+        assert_eq!(w.observe(far, 10), SequenceVerdict::Restarted);
+        assert_eq!(w.missing(), 0);
+        assert_eq!(w.observe(far + 2, 20), SequenceVerdict::Fresh);
+        assert_eq!(w.missing(), 1);
+    }
+
+    #[test]
+    fn a_stream_keeps_the_missing_count_of_sources_it_forgot() {
+        let mut d = StreamDedup::default();
+        let ids: Vec<SourceId> = (0..=SOURCES_PER_STREAM)
+            .map(|i| SourceId::new(&format!("s{i}")).unwrap())
+            .collect();
+        d.observe(&ids[0], 1, 0);
+        d.observe(&ids[0], 4, 0);
+        for id in &ids[1..] {
+            d.observe(id, 1, 0);
+        }
+        assert_eq!(d.missing(), 2, "s0 is forgotten, its two lost are not");
+        d.fill_gap(&ids[1], 0);
+        assert_eq!(d.missing(), 2);
     }
 
     #[test]

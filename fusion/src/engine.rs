@@ -249,6 +249,7 @@ impl FusionEngine {
             StampCheck::InTime => {}
             StampCheck::Rebased => self.rebase_source(source),
             StampCheck::Late { .. } => {
+                self.streams[stream].1.note_late(stamp);
                 self.streams[stream].1.stats.late += 1;
                 return Some(Ingest::Late);
             }

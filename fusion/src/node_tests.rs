@@ -473,6 +473,72 @@ fn a_silent_serial_board_turns_its_fingers_and_grasp_degraded() {
 }
 
 #[test]
+fn samples_that_never_arrive_are_counted_lost_and_late_ones_are_not() {
+    let mut node = engine();
+    let key = keys::raw("lab", "j1", "a1").unwrap();
+    let mut late_by_stamp = None;
+    for k in 0..100u64 {
+        let t = T0 + k * 10 * MS;
+        match k % 10 {
+            // Never sent.
+            3 => continue,
+            // Sent two cycles late: out of order, not lost.
+            5 => {}
+            7 => {
+                let s5 = sample(0, t - 20 * MS, k - 1);
+                send(&mut node, &key, &codec::encode(&s5).unwrap(), t).unwrap();
+            }
+            _ => {}
+        }
+        if k % 10 == 5 {
+            continue;
+        }
+        if k == 50 {
+            // Its own copy stamped an hour back first: late, and then the
+            // genuine one: neither is lost.
+            let old = sample(0, t - 3_600_000 * MS, k + 1);
+            late_by_stamp = Some(old.clone());
+            send(&mut node, &key, &codec::encode(&old).unwrap(), t).unwrap();
+        }
+        let s = sample(0, t, k + 1);
+        send(&mut node, &key, &codec::encode(&s).unwrap(), t).unwrap();
+    }
+    assert!(late_by_stamp.is_some());
+    let a1 = &node.engine().stats().streams[0];
+    assert_eq!(a1.lost, 10, "one in ten never sent: {a1:?}");
+    assert_eq!((a1.out_of_order, a1.late), (10, 1), "{a1:?}");
+}
+
+#[test]
+fn a_sample_refused_as_too_late_fills_its_gap() {
+    let mut node = engine();
+    let key = keys::raw("lab", "j1", "a1").unwrap();
+    for k in (0..20u64).filter(|&k| k != 9) {
+        let t = T0 + k * 10 * MS;
+        send(
+            &mut node,
+            &key,
+            &codec::encode(&sample(0, t, k + 1)).unwrap(),
+            t,
+        )
+        .unwrap();
+    }
+    assert_eq!(node.engine().stats().streams[0].lost, 1);
+    // Sequence 10 (cycle 9) arrives stamped an hour back: refused as late,
+    // but it did arrive.
+    let late = sample(0, T0 - 3_600_000 * MS, 10);
+    send(
+        &mut node,
+        &key,
+        &codec::encode(&late).unwrap(),
+        T0 + 200 * MS,
+    )
+    .unwrap();
+    let a1 = &node.engine().stats().streams[0];
+    assert_eq!((a1.late, a1.lost), (1, 0), "{a1:?}");
+}
+
+#[test]
 fn every_sample_lands_in_exactly_one_counter() {
     let mut node = engine();
     let mut sent = [0u64; 4];
@@ -481,12 +547,17 @@ fn every_sample_lands_in_exactly_one_counter() {
         send(node, &key, &codec::encode(sample).unwrap(), rx - 2 * MS).unwrap();
         sent[i] += 1;
     };
+    // The cycles each stream never got: lost when sent cycles surround them.
+    let mut never_sent: Vec<(usize, u64)> = Vec::new();
     for k in 0..200u64 {
         let t = T0 + k * 10 * MS;
         for i in 0..4 {
             let s = sample(i, t, k + 1);
             match (k * 7 + i as u64) % 23 {
-                0 => continue,                                                         // lost
+                0 => {
+                    never_sent.push((i, k));
+                    continue;
+                }
                 1 => send_one(&mut node, i, &s, t + 2 * MS), // repeated below
                 2 => send_one(&mut node, i, &sample(i, t + 3_600_000 * MS, k + 1), t), // ahead
                 3 => send_one(&mut node, i, &sample(i, t - 3_600_000 * MS, k + 1), t), // late
@@ -525,6 +596,17 @@ fn every_sample_lands_in_exactly_one_counter() {
         assert!(
             s.superseded > 0,
             "lost partners leave samples behind: {s:?}"
+        );
+        // Exact unless a forged stamp re-based the clock (a new timeline:
+        // its gaps are not counted): never more than what was never sent.
+        let surrounded = never_sent
+            .iter()
+            .filter(|&&(stream, k)| stream == i && k > 0 && k < 199)
+            .count();
+        assert!(
+            s.lost > 0 && s.lost <= surrounded as u64,
+            "a{}: only samples never sent counted lost ({surrounded}): {s:?}",
+            i + 1
         );
     }
 }

@@ -46,6 +46,12 @@ pub struct StreamStats {
     pub pending: u64,
     /// Times the source's sequence counter restarted (accepted).
     pub restarts: u64,
+    /// Samples that never arrived: sequences the stream skipped and that
+    /// did not come late either (lost anywhere between the sensor board and
+    /// this engine; the edge agent's `sequence_gap` faults count those lost
+    /// on the bus). Not counted across a re-based clock or a restarted
+    /// counter, nor a sample arriving more than 64 sequences late.
+    pub lost: u64,
     /// Timestamp of the newest good sample.
     pub last_good_ns: Option<u64>,
     /// No good sample for `stale_after`, as of the last poll.
@@ -111,6 +117,8 @@ pub(crate) struct StreamState {
     pub faulted_since_ns: Option<u64>,
     /// The source of the newest sample that passed its clock's check.
     pub source: Option<SourceIndex>,
+    /// What the sequence windows had missing when they were forgotten.
+    lost_before_rebase: u64,
 }
 
 impl StreamState {
@@ -125,6 +133,7 @@ impl StreamState {
             },
             faulted_since_ns: None,
             source: None,
+            lost_before_rebase: 0,
         }
     }
 
@@ -150,7 +159,19 @@ impl StreamState {
 
     /// The source's clock was re-based: its sequences start afresh.
     pub fn forget_sequences(&mut self) {
+        self.lost_before_rebase += self.dedup.missing();
         self.dedup = StreamDedup::default();
+    }
+
+    /// A sample refused because it came too late still arrived: if its
+    /// sequence was counted lost, it is not any more.
+    pub fn note_late(&mut self, stamp: &Stamp) {
+        self.dedup.fill_gap(&stamp.source, stamp.sequence);
+        self.update_lost();
+    }
+
+    fn update_lost(&mut self) {
+        self.stats.lost = self.lost_before_rebase + self.dedup.missing();
     }
 
     /// Duplicate and order check, then status, validity and plausibility;
@@ -165,7 +186,9 @@ impl StreamState {
         malformed: Option<String>,
         implausible: Option<String>,
     ) -> Ingest {
-        match self.dedup.observe(source, sequence, timestamp_ns) {
+        let verdict = self.dedup.observe(source, sequence, timestamp_ns);
+        self.update_lost();
+        match verdict {
             SequenceVerdict::Duplicate => {
                 self.stats.duplicates += 1;
                 return Ingest::Duplicate;

@@ -122,6 +122,9 @@ impl ServiceHealth {
         streams.push(self.entry("drop.ingest_full".into(), 0, ingest_full, dt_s));
         let shm_overflow = self.shm_overflow.values().sum();
         streams.push(self.entry("drop.shm_overflow".into(), 0, shm_overflow, dt_s));
+        // Never arrived at all: not among the samples that entered.
+        let lost = stats.streams.iter().map(|s| s.lost).sum();
+        streams.push(self.entry("lost.all".into(), 0, lost, dt_s));
         let accepted = stats.streams.iter().map(|s| s.good).sum();
         let refused = stats.streams.iter().map(|s| s.bad).sum();
         streams.push(self.entry("in.all".into(), accepted, refused, dt_s));
@@ -161,6 +164,10 @@ impl ServiceHealth {
         for s in &stats.streams {
             let bad = s.bad + s.duplicates + s.out_of_order + s.late + s.ahead;
             streams.push(self.entry(format!("in.{}/{}", s.device, s.sensor), s.good, bad, dt_s));
+        }
+        for s in stats.streams.iter().filter(|s| s.lost > 0) {
+            let name = format!("lost.{}/{}", s.device, s.sensor);
+            streams.push(self.entry(name, 0, s.lost, dt_s));
         }
         for device in &stats.stale_devices {
             streams.push(self.entry(format!("stale.{}", device.device), 0, 1, dt_s));
@@ -202,6 +209,33 @@ mod tests {
         assert_eq!(
             report.stream("shm_overflow.bus/edge").map(|s| s.bad),
             Some(2)
+        );
+    }
+
+    #[test]
+    fn samples_that_never_arrived_are_totalled_and_named_per_stream() {
+        let mut health = ServiceHealth::new("fusion", 0);
+        let counts = NodeCounts::default();
+        let stream = |sensor: &str, lost| softmesh_fusion::stats::StreamStats {
+            device: "j1".into(),
+            sensor: sensor.into(),
+            good: 10,
+            lost,
+            ..Default::default()
+        };
+        let stats = EngineStats {
+            streams: vec![stream("a1", 0), stream("a2", 3)],
+            ..EngineStats::default()
+        };
+        let report = health.snapshot(&stats, &counts, 1_000_000_000);
+        assert_eq!(report.stream("lost.all").map(|s| s.bad), Some(3));
+        assert_eq!(report.stream("lost.j1/a2").map(|s| s.bad), Some(3));
+        assert!(report.stream("lost.j1/a1").is_none(), "no loss, no line");
+        let into_stream = report.stream("in.j1/a2").unwrap();
+        assert_eq!(
+            (into_stream.good, into_stream.bad),
+            (10, 0),
+            "lost is not refused"
         );
     }
 
