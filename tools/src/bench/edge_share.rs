@@ -114,5 +114,7 @@ fn measure(
         fusion_wait: fusion_wait.to_owned(),
         core_percent: 100.0 * core_share(before, after, wall),
         samples_per_s: f64::from(BOARDS) * f64::from(RATE_HZ),
+        edge_peak_rss_bytes: after.peak_rss_bytes,
+        fusion_peak_rss_bytes: fusion.usage().peak_rss_bytes,
     })
 }

@@ -131,6 +131,11 @@ pub struct EdgeRow {
     /// Share of one core, in percent.
     pub core_percent: f64,
     pub samples_per_s: f64,
+    /// Peak resident set of the edge agent over the replay [bytes]
+    /// (`VmHWM`, shared memory it maps included).
+    pub edge_peak_rss_bytes: u64,
+    /// Peak resident set of the co-located fusion process [bytes].
+    pub fusion_peak_rss_bytes: u64,
 }
 
 /// The in-process model timings [µs].
@@ -225,6 +230,26 @@ impl BenchReport {
                     verdict(e.core_percent <= 2.0)
                 );
             }
+            let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+            let edge_peak = self
+                .edge
+                .iter()
+                .map(|e| e.edge_peak_rss_bytes)
+                .max()
+                .unwrap_or(0);
+            let fusion_peak = self
+                .edge
+                .iter()
+                .map(|e| e.fusion_peak_rss_bytes)
+                .max()
+                .unwrap_or(0);
+            let _ = writeln!(
+                t,
+                "  peak RSS with iceoryx2 on: edge agent {:.1} MiB, fusion process (9 joints) {:.1} MiB   target <= 64 MiB   {}",
+                mib(edge_peak),
+                mib(fusion_peak),
+                verdict(mib(edge_peak) <= 64.0 && mib(fusion_peak) <= 64.0)
+            );
         }
         t
     }
