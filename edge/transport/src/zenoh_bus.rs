@@ -132,6 +132,9 @@ impl ZenohSettings {
         if !self.listen.is_empty() {
             entries.push(("listen/endpoints", json(&self.listen)));
         }
+        if self.config_file.is_none() {
+            entries.push(("connect/retry", RECONNECT_RETRY.to_owned()));
+        }
         for (key, value) in entries {
             config
                 .insert_json5(key, &value)
@@ -140,6 +143,15 @@ impl ZenohSettings {
         Ok(config)
     }
 }
+
+/// How often a process tries its `connect` endpoints again while one is
+/// unreachable (a router restarting, a host rebooting): from 100 ms,
+/// doubling to at most every 500 ms, so a link is back within about half a
+/// second of its peer (Zenoh's own default starts at 1 s and backs off to
+/// 4 s, which made a 1 s router outage cost 2 s of fused output). Used
+/// unless a `config_file` is given, whose `connect/retry` rules instead.
+pub const RECONNECT_RETRY: &str =
+    "{ period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2.0 }";
 
 /// A setting value as JSON for `insert_json5` (these types always serialise).
 fn json(value: &impl Serialize) -> String {
@@ -356,5 +368,44 @@ impl Subscriber for ZenohSubscriber {
             Ok(sample) => Ok(sample.map(Self::envelope)),
             Err(e) => Err(self.receive_err(e)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn retry_of(config: &zenoh::Config) -> serde_json::Value {
+        let text = config
+            .get_json("connect/retry")
+            .expect("connect/retry is a key");
+        serde_json::from_str(&text).expect("JSON")
+    }
+
+    #[test]
+    fn connections_are_retried_from_100_ms_up_to_every_500_ms() {
+        let config = ZenohSettings::loopback(vec![], vec![]).to_config().unwrap();
+        let retry = retry_of(&config);
+        assert_eq!(retry["period_init_ms"], 100, "{retry}");
+        assert_eq!(retry["period_max_ms"], 500, "{retry}");
+    }
+
+    #[test]
+    fn a_config_file_keeps_its_own_retry_settings() {
+        let dir = std::env::temp_dir().join(format!("softmesh-retry-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("zenoh.json5");
+        std::fs::write(
+            &file,
+            r#"{ connect: { retry: { period_init_ms: 2000, period_max_ms: 8000 } } }"#,
+        )
+        .unwrap();
+        let settings = ZenohSettings {
+            config_file: Some(file),
+            ..ZenohSettings::default()
+        };
+        let retry = retry_of(&settings.to_config().unwrap());
+        assert_eq!(retry["period_init_ms"], 2000, "{retry}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

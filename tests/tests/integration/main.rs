@@ -8,6 +8,7 @@ mod fusion_degraded;
 mod netns_router;
 mod other_mesh;
 mod python_client;
+mod router_restart;
 mod routing_auto;
 mod serial_trace;
 mod shm_restart;

@@ -1,0 +1,197 @@
+//! A Zenoh router stopped and restarted on the same port under a running
+//! mesh: an edge agent on another "host" (its raw samples over Zenoh, as a
+//! remote agent's are), the fusion process and a viewer, all clients of the
+//! router. Every process reconnects by itself; fused poses come back; the
+//! samples published while the router was away are counted as lost, and
+//! exactly those: received + lost = published.
+//!
+//! The time from the router's return to the first fresh pose is printed
+//! (the figure README's Reliability section quotes), not asserted: the
+//! limit below only catches a mesh that never recovers.
+
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+
+use softmesh_schema::{codec, keys, FusedKind, Health, JointPose};
+use softmesh_tests::fusion_health::received;
+use softmesh_tests::{
+    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site,
+    wait_for_remote_subscriber, Proc,
+};
+use softmesh_transport::{Subscriber, Transport};
+
+/// Start-up of the processes and the first fused pose, here many times
+/// what it takes.
+const START_UP: Duration = Duration::from_secs(120);
+/// The simulated robot runs this much longer than the outage [s]: time
+/// for start-up, poses before, and poses after.
+const SIM_MARGIN_S: f64 = 16.0;
+
+fn spawn_router(port: u16) -> Proc {
+    let router = Proc::spawn(
+        "router",
+        &bin("softmesh"),
+        &["router".into(), "--listen".into(), endpoint(port)],
+    );
+    let listening = eventually(Duration::from_secs(60), || {
+        TcpStream::connect(("127.0.0.1", port)).ok()
+    });
+    assert!(listening.is_some(), "the router listens on {port}");
+    router
+}
+
+fn client_zenoh(port: u16) -> String {
+    format!(
+        "[zenoh]\nmode = \"client\"\nconnect = [\"{}\"]\n",
+        endpoint(port)
+    )
+}
+
+/// The next fresh (quality ok) pose newer, by its fused sequence, than `after`.
+fn next_pose(poses: &mut impl Subscriber, after: u64, timeout: Duration) -> Option<JointPose> {
+    eventually(timeout, || {
+        let e = poses.recv_timeout(Duration::from_millis(50)).unwrap()?;
+        let pose: JointPose = codec::decode(&e.payload).unwrap();
+        let fresh = pose.quality == softmesh_schema::Quality::Ok;
+        (fresh && pose.stamp.sequence > after).then_some(pose)
+    })
+}
+
+/// The newest fused sequence among the poses already received.
+fn newest_received(poses: &mut impl Subscriber, newest: u64) -> u64 {
+    let mut newest = newest;
+    while let Some(e) = poses.try_recv().unwrap() {
+        let pose: JointPose = codec::decode(&e.payload).unwrap();
+        newest = newest.max(pose.stamp.sequence);
+    }
+    newest
+}
+
+/// `samples=<n>` of the edge agent's "agent stopped" line.
+fn samples_published(log: &str) -> u64 {
+    let line = log
+        .lines()
+        .find(|l| l.contains("agent stopped"))
+        .unwrap_or_else(|| panic!("the agent logged its end:\n{log}"));
+    let after = line
+        .split("samples=")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{line}"));
+    let digits: String = after.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().unwrap_or_else(|_| panic!("{line}"))
+}
+
+fn router_outage(outage: Duration) {
+    let site = unique_site("routerrestart");
+    let port = free_port();
+    let mut router = spawn_router(port);
+    let fusion_config = temp_file(
+        "fusion.toml",
+        &format!(
+            "{}[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
+            client_zenoh(port)
+        ),
+    );
+    let _fusion = Proc::spawn(
+        "fusion",
+        &bin("softmesh-fusion"),
+        &["--config".into(), fusion_config.display().to_string()],
+    );
+    let observer = test_session(&endpoint(port));
+    let mut poses = observer
+        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
+        .unwrap();
+    let mut health = observer
+        .subscriber(&keys::health(&site, "fusion").unwrap())
+        .unwrap();
+    // The agent starts once the fusion process's subscriptions are known
+    // at the router, so its first samples are not lost to start-up.
+    for sensor in ["a1", "a2", "a3", "a4"] {
+        let raw = keys::raw(&site, "j1", sensor).unwrap();
+        assert!(
+            wait_for_remote_subscriber(&observer, &raw, START_UP),
+            "fusion subscribed to {raw}"
+        );
+    }
+    let edge_config = temp_file(
+        "edge.toml",
+        &format!(
+            "site = \"{site}\"\nnode = \"edge-remote\"\nhost = \"robot-pc\"\niceoryx2 = false\n\
+             {}[sim]\npreset = \"joint\"\nduration_s = {}\n",
+            client_zenoh(port),
+            outage.as_secs_f64() + SIM_MARGIN_S
+        ),
+    );
+    let mut edge = Proc::spawn(
+        "edge",
+        &bin("softmesh-edge"),
+        &["--config".into(), edge_config.display().to_string()],
+    );
+    let first = next_pose(&mut poses, 0, START_UP).expect("a first pose");
+    std::thread::sleep(Duration::from_secs(2));
+    let before = next_pose(&mut poses, first.stamp.sequence, Duration::from_secs(30))
+        .expect("poses flow before the outage");
+    router.kill();
+    std::thread::sleep(outage);
+    // Everything received before the router came back is old.
+    let old = newest_received(&mut poses, before.stamp.sequence);
+    let _router = spawn_router(port);
+    let back = Instant::now();
+    let fresh = next_pose(&mut poses, old, Duration::from_secs(60))
+        .expect("fused poses come back after the router does");
+    eprintln!(
+        "router away {:.1} s: first fresh pose {:.0} ms after it listened again",
+        outage.as_secs_f64(),
+        back.elapsed().as_secs_f64() * 1e3
+    );
+    assert!(fresh.stamp.sequence > before.stamp.sequence);
+    let status = edge.wait(Duration::from_secs(120)).expect("the agent ends");
+    assert!(status.success(), "{}", edge.log());
+    let published = samples_published(&edge.log());
+    // Settled: two reports in a row count the same samples in.
+    let mut previous = None;
+    let mut last = None;
+    let report = eventually(Duration::from_secs(60), || {
+        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
+        let report: Health = codec::decode(&e.payload).unwrap();
+        let total = |name: &str| report.stream(name).map_or(0, |s| s.good + s.bad);
+        let counted = received(&report) + total("lost.all");
+        last = Some(report.clone());
+        (previous.replace(counted) == Some(counted) && counted >= published).then_some(report)
+    })
+    .unwrap_or_else(|| panic!("{published} published, never all counted: {last:#?}"));
+    let total = |name: &str| report.stream(name).map_or(0, |s| s.good + s.bad);
+    let lost = total("lost.all");
+    eprintln!(
+        "router away {:.1} s: {published} samples published, {} received, {lost} lost and counted",
+        outage.as_secs_f64(),
+        received(&report)
+    );
+    assert!(lost > 0, "the outage lost samples: {report:#?}");
+    assert_eq!(
+        received(&report) + lost,
+        published,
+        "every sample received or counted lost, none twice: {report:#?}"
+    );
+    let per_stream: u64 = ["a1", "a2", "a3", "a4"]
+        .iter()
+        .map(|s| total(&format!("lost.j1/{s}")))
+        .sum();
+    assert_eq!(per_stream, lost, "named per stream: {report:#?}");
+}
+
+#[test]
+fn a_router_away_for_one_second_costs_only_the_samples_it_missed_and_they_are_counted() {
+    router_outage(Duration::from_secs(1));
+}
+
+#[test]
+fn a_router_away_for_five_seconds_costs_only_the_samples_it_missed_and_they_are_counted() {
+    router_outage(Duration::from_secs(5));
+}
+
+#[test]
+#[ignore = "long fault case (about a minute): cargo test -p softmesh-tests --test integration -- --ignored router"]
+fn a_router_away_for_thirty_seconds_costs_only_the_samples_it_missed_and_they_are_counted() {
+    router_outage(Duration::from_secs(30));
+}
