@@ -43,7 +43,7 @@ pub use api::{
 pub use error::TransportError;
 pub use mesh::{Fanout, MeshError, MeshOutput, MeshStats, RetryPolicy};
 pub use zenoh_args::ZenohArgs;
-pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport};
+pub use zenoh_bus::{ZenohMode, ZenohSettings, ZenohTransport, RECONNECT_RETRY};
 
 /// Nanoseconds since the Unix epoch, now.
 pub fn now_ns() -> u64 {
