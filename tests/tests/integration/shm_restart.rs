@@ -86,3 +86,53 @@ fn an_edge_agent_killed_mid_run_comes_back_over_shared_memory_without_manual_cle
         "the restarted agent keeps running"
     );
 }
+
+#[test]
+fn a_fusion_process_killed_mid_run_comes_back_over_shared_memory_without_manual_cleanup() {
+    let site = unique_site("shm-fusion-restart");
+    let port = free_port();
+    let mut first = spawn_joint_fusion(&site, port, "ingest = \"auto\"", "");
+    let observer = test_session(&endpoint(port));
+    let mut poses = observer
+        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
+        .unwrap();
+    let mut agent = edge(&site, port);
+    pose_of(&mut poses, Quality::Ok, Duration::from_secs(120))
+        .expect("fused poses appear over shared memory");
+    first.kill(); // SIGKILL: its iceoryx2 subscribers and node stay behind
+                  // What was received so far came from the first process.
+    while poses.try_recv().unwrap().is_some() {}
+
+    let restarted_at = Instant::now();
+    let second = spawn_joint_fusion(&site, port, "ingest = \"auto\"", "");
+    let pose = pose_of(&mut poses, Quality::Ok, Duration::from_secs(120))
+        .expect("fused poses resume from the new fusion process, with no manual cleanup");
+    eprintln!(
+        "first fresh pose {:.2} s after the fusion process restarted",
+        restarted_at.elapsed().as_secs_f64()
+    );
+    assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
+    let logs = format!("{}\n{}", second.log(), agent.log());
+    assert!(
+        logs.contains("removed the stale resources of a dead node"),
+        "the dead fusion process's iceoryx2 node is removed and the removal logged:\n{logs}"
+    );
+    let mut health = observer
+        .subscriber(&keys::health(&site, "fusion").unwrap())
+        .unwrap();
+    let over_shm = eventually(Duration::from_secs(60), || {
+        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
+        let report: softmesh_schema::Health = codec::decode(&e.payload).unwrap();
+        let good = |name: &str| report.stream(name).map_or(0, |s| s.good);
+        (good("route.j1.iceoryx2") == 1 && good("ingest.iceoryx2") > 0).then_some(())
+    });
+    assert!(
+        over_shm.is_some(),
+        "the new process ingests the co-located agent over shared memory:\n{}",
+        second.log()
+    );
+    assert!(
+        agent.wait(Duration::from_millis(0)).is_none(),
+        "the agent kept running through the fusion process's death"
+    );
+}
