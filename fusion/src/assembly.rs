@@ -139,7 +139,17 @@ pub struct SequenceWindow {
     newest_timestamp_ns: u64,
     /// Sequences skipped and not (yet) seen late.
     missing: u64,
+    /// The source's clock was re-based since the last sample: a sequence
+    /// that goes on from the newest keeps counting, one that does not
+    /// starts a new window (a log replayed again from its start).
+    rebased: bool,
+    /// Sequences beyond the newest that arrived but were refused before
+    /// the window saw them (for their stamps): not lost when skipped.
+    arrived_ahead: [Option<u64>; ARRIVED_AHEAD],
 }
+
+/// Refused sequences beyond the newest remembered per source.
+const ARRIVED_AHEAD: usize = 8;
 
 impl SequenceWindow {
     /// Classifies the sample (`sequence`, `timestamp_ns`) and records it
@@ -153,10 +163,14 @@ impl SequenceWindow {
     }
 
     fn classify(&mut self, sequence: u64, timestamp_ns: u64) -> SequenceVerdict {
-        let Some(newest) = self.newest else {
-            self.newest = Some(sequence);
-            self.seen = 1;
-            return SequenceVerdict::Fresh;
+        let rebased = std::mem::take(&mut self.rebased);
+        let newest = match self.newest {
+            Some(newest) if !(rebased && sequence <= newest) => newest,
+            _ => {
+                self.newest = Some(sequence);
+                self.seen = 1;
+                return SequenceVerdict::Fresh;
+            }
         };
         if sequence > newest {
             let shift = sequence - newest;
@@ -166,6 +180,16 @@ impl SequenceWindow {
                 return SequenceVerdict::Restarted;
             }
             self.missing += shift - 1;
+            for slot in &mut self.arrived_ahead {
+                match *slot {
+                    Some(s) if s < sequence => {
+                        self.missing = self.missing.saturating_sub(1);
+                        *slot = None;
+                    }
+                    Some(s) if s == sequence => *slot = None,
+                    _ => {}
+                }
+            }
             self.seen = if shift >= SEQUENCE_WINDOW {
                 0
             } else {
@@ -203,14 +227,33 @@ impl SequenceWindow {
         self.missing
     }
 
+    /// The source's clock was re-based: the next sample starts a new
+    /// window unless its sequence goes on from the newest.
+    pub fn rebase(&mut self) {
+        self.rebased = true;
+    }
+
     /// Marks `sequence` seen if it lies in a gap of the window, without
     /// moving the window (a sample refused for other reasons still
     /// arrived: it is not lost).
     pub fn fill_gap(&mut self, sequence: u64) {
-        if let Some(back) = self.newest.and_then(|n| n.checked_sub(sequence)) {
-            if back < SEQUENCE_WINDOW && self.seen & (1 << back) == 0 {
+        let Some(newest) = self.newest else {
+            return;
+        };
+        match newest.checked_sub(sequence) {
+            Some(back) if back < SEQUENCE_WINDOW && self.seen & (1 << back) == 0 => {
                 self.fill(back);
             }
+            Some(_) => {}
+            None if sequence - newest <= MAX_COUNTED_GAP
+                && !self.arrived_ahead.contains(&Some(sequence)) =>
+            {
+                // The oldest remembered gives way.
+                self.arrived_ahead.sort_unstable();
+                self.arrived_ahead.rotate_left(1);
+                self.arrived_ahead[ARRIVED_AHEAD - 1] = Some(sequence);
+            }
+            None => {}
         }
     }
 
@@ -256,10 +299,17 @@ impl StreamDedup {
     }
 
     /// Marks a sample that arrived but was refused before its sequence was
-    /// checked (stamped too late) as not lost.
+    /// checked (for its stamp) as not lost.
     pub fn fill_gap(&mut self, source: &SourceId, sequence: u64) {
         if let Some((_, window)) = self.sources.iter_mut().find(|(s, _)| s == source) {
             window.fill_gap(sequence);
+        }
+    }
+
+    /// The clock of the stream's sources was re-based ([`SequenceWindow::rebase`]).
+    pub fn rebase(&mut self) {
+        for (_, window) in &mut self.sources {
+            window.rebase();
         }
     }
 
@@ -331,10 +381,40 @@ mod tests {
         assert_eq!(
             w.missing(),
             1,
-            "5 arrived (refused later); 100 is not a gap"
+            "5 arrived (refused later); 100 is not a gap yet"
         );
         assert_eq!(w.observe(200, 200), SequenceVerdict::Fresh);
-        assert_eq!(w.missing(), 1 + 192);
+        assert_eq!(
+            w.missing(),
+            1 + 192 - 1,
+            "100 arrived before it was skipped"
+        );
+        w.fill_gap(202);
+        assert_eq!(
+            w.observe(202, 202),
+            SequenceVerdict::Fresh,
+            "itself again: used"
+        );
+        assert_eq!(w.observe(203, 203), SequenceVerdict::Fresh);
+        assert_eq!(w.missing(), 1 + 192 - 1 + 1, "201 lost; 202 is not");
+    }
+
+    #[test]
+    fn after_a_rebase_a_continuing_sequence_keeps_counting_and_a_replay_starts_afresh() {
+        let mut w = SequenceWindow::default();
+        for s in [1, 2, 3] {
+            w.observe(s, s * 10);
+        }
+        w.rebase();
+        assert_eq!(w.observe(6, 60), SequenceVerdict::Fresh);
+        assert_eq!(w.missing(), 2, "4 and 5 lost across the re-base");
+        assert_eq!(w.observe(3, 30), SequenceVerdict::Duplicate);
+        w.rebase();
+        // The log again from its start: a new window, nothing lost.
+        for s in [1, 2, 3] {
+            assert_eq!(w.observe(s, s * 10), SequenceVerdict::Fresh);
+        }
+        assert_eq!(w.missing(), 2);
     }
 
     #[test]

@@ -249,11 +249,12 @@ impl FusionEngine {
             StampCheck::InTime => {}
             StampCheck::Rebased => self.rebase_source(source),
             StampCheck::Late { .. } => {
-                self.streams[stream].1.note_late(stamp);
+                self.streams[stream].1.note_refused(stamp);
                 self.streams[stream].1.stats.late += 1;
                 return Some(Ingest::Late);
             }
             StampCheck::Ahead { .. } => {
+                self.streams[stream].1.note_refused(stamp);
                 self.streams[stream].1.stats.ahead += 1;
                 return Some(Ingest::Ahead);
             }

@@ -597,15 +597,16 @@ fn every_sample_lands_in_exactly_one_counter() {
             s.superseded > 0,
             "lost partners leave samples behind: {s:?}"
         );
-        // Exact unless a forged stamp re-based the clock (a new timeline:
-        // its gaps are not counted): never more than what was never sent.
+        // Forged stamps re-base the clock now and then: the sequences go
+        // on, and so does the count.
         let surrounded = never_sent
             .iter()
             .filter(|&&(stream, k)| stream == i && k > 0 && k < 199)
             .count();
-        assert!(
-            s.lost > 0 && s.lost <= surrounded as u64,
-            "a{}: only samples never sent counted lost ({surrounded}): {s:?}",
+        assert_eq!(
+            s.lost,
+            surrounded as u64,
+            "a{}: exactly the samples never sent counted lost: {s:?}",
             i + 1
         );
     }

@@ -49,8 +49,9 @@ pub struct StreamStats {
     /// Samples that never arrived: sequences the stream skipped and that
     /// did not come late either (lost anywhere between the sensor board and
     /// this engine; the edge agent's `sequence_gap` faults count those lost
-    /// on the bus). Not counted across a re-based clock or a restarted
-    /// counter, nor a sample arriving more than 64 sequences late.
+    /// on the bus, and the fusion process's `drop.shm_overflow` those
+    /// overwritten in a full shared-memory buffer). Not counted across a
+    /// restarted counter, nor for a sample arriving more than 64 sequences late.
     pub lost: u64,
     /// Timestamp of the newest good sample.
     pub last_good_ns: Option<u64>,
@@ -117,8 +118,6 @@ pub(crate) struct StreamState {
     pub faulted_since_ns: Option<u64>,
     /// The source of the newest sample that passed its clock's check.
     pub source: Option<SourceIndex>,
-    /// What the sequence windows had missing when they were forgotten.
-    lost_before_rebase: u64,
 }
 
 impl StreamState {
@@ -133,7 +132,6 @@ impl StreamState {
             },
             faulted_since_ns: None,
             source: None,
-            lost_before_rebase: 0,
         }
     }
 
@@ -157,21 +155,21 @@ impl StreamState {
             .remember(stamp.sequence, stamp.timestamp_ns, received_ns);
     }
 
-    /// The source's clock was re-based: its sequences start afresh.
+    /// The source's clock was re-based: its sequences start afresh unless
+    /// they go on from where they were (then gaps across it still count).
     pub fn forget_sequences(&mut self) {
-        self.lost_before_rebase += self.dedup.missing();
-        self.dedup = StreamDedup::default();
+        self.dedup.rebase();
     }
 
-    /// A sample refused because it came too late still arrived: if its
-    /// sequence was counted lost, it is not any more.
-    pub fn note_late(&mut self, stamp: &Stamp) {
+    /// A sample refused for its stamp (too late, too far ahead) still
+    /// arrived: its sequence is not lost.
+    pub fn note_refused(&mut self, stamp: &Stamp) {
         self.dedup.fill_gap(&stamp.source, stamp.sequence);
         self.update_lost();
     }
 
     fn update_lost(&mut self) {
-        self.stats.lost = self.lost_before_rebase + self.dedup.missing();
+        self.stats.lost = self.dedup.missing();
     }
 
     /// Duplicate and order check, then status, validity and plausibility;

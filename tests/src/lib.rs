@@ -131,6 +131,11 @@ impl Proc {
         }
     }
 
+    /// The process id while it runs (not yet killed).
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
     /// What the process wrote so far.
     pub fn log(&self) -> String {
         std::fs::read_to_string(&self.log).unwrap_or_default()

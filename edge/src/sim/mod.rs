@@ -72,7 +72,8 @@ pub enum Pacing {
 /// How to run a scenario.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOptions {
-    /// Timestamp of simulated time 0 [ns since the Unix epoch]; `None`: now.
+    /// Timestamp of simulated time 0 [ns since the Unix epoch]; `None`:
+    /// when the first sample is due (real-time pacing) or now.
     pub start_ns: Option<u64>,
     pub pacing: Pacing,
 }
@@ -114,6 +115,9 @@ pub struct SimRobot {
     scenario: Scenario,
     pacing: Pacing,
     start_ns: u64,
+    /// `start_ns` was given; otherwise real-time pacing sets it when the
+    /// first sample is due.
+    start_fixed: bool,
     wall_start: Option<tokio::time::Instant>,
     manipulator: Option<Manipulator>,
     gripper: Option<Gripper>,
@@ -155,6 +159,7 @@ impl SimRobot {
             scenario,
             pacing: options.pacing,
             start_ns,
+            start_fixed: options.start_ns.is_some(),
             wall_start: None,
             can_index: 0,
             serial_index: 0,
@@ -428,9 +433,18 @@ impl SimRobot {
         if self.pacing != Pacing::RealTime {
             return;
         }
-        let start = *self
-            .wall_start
-            .get_or_insert_with(tokio::time::Instant::now);
+        let start = match self.wall_start {
+            Some(start) => start,
+            None => {
+                // Simulated time starts now, not when the robot was made
+                // (start-up before the first sample would otherwise put
+                // every stamp that far behind this host's clock).
+                if !self.start_fixed {
+                    self.start_ns = now_ns().saturating_sub((t_s * 1e9).round() as u64);
+                }
+                *self.wall_start.insert(tokio::time::Instant::now())
+            }
+        };
         tokio::time::sleep_until(start + Duration::from_secs_f64(t_s)).await;
     }
 }

@@ -558,6 +558,33 @@ async fn real_time_pacing_follows_the_wall_clock() {
     assert!(last.unwrap() >= START_NS + 100_000_000);
 }
 
+#[tokio::test]
+async fn real_time_stamps_start_when_the_first_sample_is_due_not_when_the_robot_was_made() {
+    let mut scenario = presets::preset("joint").unwrap();
+    scenario.duration_s = Some(0.02);
+    let options = SimOptions {
+        start_ns: None,
+        pacing: Pacing::RealTime,
+    };
+    let mut robot = SimRobot::new(scenario, options).unwrap();
+    // Start-up between making the robot and running it (a Zenoh session
+    // opening, say).
+    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
+    let due = super::now_ns();
+    let mut events = Vec::new();
+    robot.next_events(&mut events).await.unwrap();
+    let first = events.iter().find_map(|e| match e {
+        SourceEvent::Actuator { sample, .. } => Some(sample.stamp.timestamp_ns),
+        _ => None,
+    });
+    let first = first.expect("an actuator sample at t = 0");
+    assert!(
+        first >= due && first - due < 200_000_000,
+        "stamped {} ms after it was due",
+        (first as i64 - due as i64) / 1_000_000
+    );
+}
+
 #[test]
 fn contact_solver_reports_no_contact_without_an_object() {
     let gripper = demo_gripper(12);

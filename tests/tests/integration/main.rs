@@ -12,5 +12,6 @@ mod router_restart;
 mod routing_auto;
 mod serial_trace;
 mod shm_restart;
+mod stalled_edge;
 mod three_hosts;
 mod two_demos;
