@@ -8,8 +8,8 @@ use softmesh_transport::ZenohArgs;
 use tracing::info;
 
 use crate::agent::{run_agent, AgentError, AgentSummary, Batching};
-use crate::can::candump::CandumpReplay;
 use crate::can::decoder::CanDecoder;
+use crate::can::replay::CandumpReplay;
 use crate::config::{mapping, pace, ConfigError, RawAgentConfig, RawSim};
 use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
 

@@ -9,14 +9,15 @@ use softmesh_schema::{keys, Mesh, SchemaError};
 use softmesh_transport::ZenohSettings;
 
 use crate::agent::{AgentOptions, Batching, SourceSet};
-use crate::can::candump::{CandumpReplay, ReplayPace};
 use crate::can::decoder::CanDecoder;
 use crate::can::live::LiveCan;
 use crate::can::mapping::{CanMapping, MappingError, RawBoardMapping, RawCanMapping};
+use crate::can::replay::{CandumpReplay, ReplayPace};
 use crate::serial::config::{SerialConfig, SerialConfigError, SerialSettings};
 use crate::serial::port::SerialBoard;
 use crate::sim::scenario::{Scenario, ScenarioError};
-use crate::sim::{Pacing, SimError, SimOptions, SimRobot};
+use crate::sim::SimError;
+use crate::sim_source::{Pacing, SimSource};
 use crate::source::SourceError;
 
 /// The file as written: every key optional except the sources themselves.
@@ -112,16 +113,13 @@ impl RawSim {
     }
 
     /// The robot, ready to run.
-    pub fn robot(&self, base: &Path) -> Result<SimRobot, ConfigError> {
-        let options = SimOptions {
-            start_ns: None,
-            pacing: if self.realtime.unwrap_or(true) {
-                Pacing::RealTime
-            } else {
-                Pacing::AsFastAsPossible
-            },
+    pub fn robot(&self, base: &Path) -> Result<SimSource, ConfigError> {
+        let pacing = if self.realtime.unwrap_or(true) {
+            Pacing::RealTime
+        } else {
+            Pacing::AsFastAsPossible
         };
-        Ok(SimRobot::new(self.scenario(base)?, options)?)
+        Ok(SimSource::starting_now(self.scenario(base)?, pacing)?)
     }
 }
 
@@ -299,7 +297,7 @@ pub enum PlannedSource {
         pace: ReplayPace,
     },
     Serial(SerialSettings),
-    Sim(Box<SimRobot>),
+    Sim(Box<SimSource>),
 }
 
 impl PlannedSource {

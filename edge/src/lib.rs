@@ -10,4 +10,5 @@ pub mod cli;
 pub mod config;
 pub mod serial;
 pub mod sim;
+pub mod sim_source;
 pub mod source;

@@ -8,18 +8,24 @@
 //! error against truth is real. See [`scenario`] for what can be set and
 //! [`presets`] for the built-in runs.
 //!
-//! ```no_run
-//! use softmesh_edge::sim::{SimOptions, SimRobot};
-//! use softmesh_edge::source::Source;
+//! Sans-I/O: [`SimRobot::step`] advances simulated time and never waits
+//! or reads a clock (time 0 is [`SimOptions::start_ns`]). Running it in
+//! real time as a [`Source`](crate::source::Source) is the agent
+//! runtime's (wall-clock pacing).
 //!
-//! # async fn run() -> Result<(), Box<dyn std::error::Error>> {
+//! ```
+//! use softmesh_edge::sim::{SimOptions, SimRobot};
+//!
+//! # fn run() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut robot = SimRobot::preset("demo", SimOptions::default())?;
 //! let mut events = Vec::new();
-//! while robot.next_events(&mut events).await? {
+//! while robot.step(&mut events)? {
 //!     // publish `events`, show `robot.frames()` / `robot.lines()` ...
 //!     events.clear();
+//! #   break;
 //! }
 //! # Ok(()) }
+//! # run().unwrap();
 //! ```
 
 pub mod contact;
@@ -38,12 +44,11 @@ pub mod wire;
 mod tests;
 
 use std::collections::HashMap;
-use std::time::Duration;
 
 use softmesh_schema::{FusedKind, SourceId, Stamp};
 
 use crate::source::{
-    DeviceName, SensorName, Source, SourceError, SourceEvent, SourceInfo, TruthEvent, TruthMessage,
+    DeviceName, SensorName, SourceError, SourceEvent, SourceInfo, TruthEvent, TruthMessage,
 };
 
 use self::gripper::{Gripper, GripperSample, SegmentSensor};
@@ -59,22 +64,11 @@ const FRAME_SLOT_NS: u64 = 120_000;
 /// Source id of every truth message.
 const TRUTH_SOURCE: &str = "sim";
 
-/// How the simulation keeps time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Pacing {
-    /// Each step waits until the wall clock reaches its simulated time.
-    #[default]
-    RealTime,
-    /// Steps run back to back.
-    AsFastAsPossible,
-}
-
 /// How to run a scenario.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOptions {
-    /// Timestamp of simulated time 0 [ns since the Unix epoch]; `None`: now.
-    pub start_ns: Option<u64>,
-    pub pacing: Pacing,
+    /// Timestamp of simulated time 0 [ns since the Unix epoch].
+    pub start_ns: u64,
 }
 
 /// Why the simulation cannot go on.
@@ -108,13 +102,11 @@ pub struct TrueCalibration {
     pub fingers: Vec<(SensorName, Vec<SegmentSensor>)>,
 }
 
-/// The simulated robot; a [`Source`].
+/// The simulated robot, stepped through its scenario.
 #[derive(Debug)]
 pub struct SimRobot {
     scenario: Scenario,
-    pacing: Pacing,
     start_ns: u64,
-    wall_start: Option<tokio::time::Instant>,
     manipulator: Option<Manipulator>,
     gripper: Option<Gripper>,
     can_index: u64,
@@ -132,7 +124,7 @@ impl SimRobot {
     /// A robot running `scenario` (validated here).
     pub fn new(scenario: Scenario, options: SimOptions) -> Result<Self, SimError> {
         scenario.validate()?;
-        let start_ns = options.start_ns.unwrap_or_else(now_ns);
+        let start_ns = options.start_ns;
         let manipulator = scenario
             .manipulator
             .as_ref()
@@ -153,9 +145,7 @@ impl SimRobot {
                 .as_ref()
                 .map(|g| Gripper::new(g, scenario.seed, scenario.run_seed())),
             scenario,
-            pacing: options.pacing,
             start_ns,
-            wall_start: None,
             can_index: 0,
             serial_index: 0,
             board_seq: HashMap::new(),
@@ -423,20 +413,8 @@ impl SimRobot {
         Ok(())
     }
 
-    /// Waits (real-time pacing) until the wall clock reaches sim time `t_s`.
-    async fn pace(&mut self, t_s: f64) {
-        if self.pacing != Pacing::RealTime {
-            return;
-        }
-        let start = *self
-            .wall_start
-            .get_or_insert_with(tokio::time::Instant::now);
-        tokio::time::sleep_until(start + Duration::from_secs_f64(t_s)).await;
-    }
-}
-
-impl Source for SimRobot {
-    fn info(&self) -> SourceInfo {
+    /// What the robot produces, for the source that runs it.
+    pub fn info(&self) -> SourceInfo {
         let mut actuator_streams: Vec<(DeviceName, SensorName)> = Vec::new();
         for device in self.joint_devices() {
             actuator_streams.extend((1..=ACTUATORS).map(|i| (device.clone(), format!("a{i}"))));
@@ -455,14 +433,6 @@ impl Source for SimRobot {
             finger_streams,
         }
     }
-
-    async fn next_events(&mut self, out: &mut Vec<SourceEvent>) -> Result<bool, SourceError> {
-        let Some(t_s) = self.next_time_s() else {
-            return Ok(false);
-        };
-        self.pace(t_s).await;
-        Ok(self.step(out)?)
-    }
 }
 
 /// The mapping of a manipulator's boards with its true laser offsets.
@@ -475,10 +445,4 @@ fn calibrated_mapping(
         .map(|model| model.actuators().map(|a| a.range_offset_m))
         .collect();
     wire::can_mapping(scenario, &offsets)
-}
-
-fn now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }

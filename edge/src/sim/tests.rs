@@ -15,10 +15,7 @@ use crate::source::{SourceEvent, TruthMessage};
 const START_NS: u64 = 1_700_000_000_000_000_000;
 
 fn fast() -> SimOptions {
-    SimOptions {
-        start_ns: Some(START_NS),
-        pacing: Pacing::AsFastAsPossible,
-    }
+    SimOptions { start_ns: START_NS }
 }
 
 /// The demo preset, shortened to `duration_s` and reseeded.
@@ -536,26 +533,6 @@ fn scenarios_parse_from_toml_and_reject_unknown_keys() {
         presets::preset("nope"),
         Err(scenario::ScenarioError::UnknownPreset(_))
     ));
-}
-
-#[tokio::test]
-async fn real_time_pacing_follows_the_wall_clock() {
-    let mut scenario = presets::preset("joint").unwrap();
-    scenario.duration_s = Some(0.1);
-    let options = SimOptions {
-        start_ns: Some(START_NS),
-        pacing: Pacing::RealTime,
-    };
-    let mut robot = SimRobot::new(scenario, options).unwrap();
-    let started = std::time::Instant::now();
-    let mut events = Vec::new();
-    while robot.next_events(&mut events).await.unwrap() {}
-    assert!(started.elapsed() >= std::time::Duration::from_millis(95));
-    let last = events.iter().rev().find_map(|e| match e {
-        SourceEvent::Actuator { sample, .. } => Some(sample.stamp.timestamp_ns),
-        _ => None,
-    });
-    assert!(last.unwrap() >= START_NS + 100_000_000);
 }
 
 #[test]

@@ -5,7 +5,7 @@
 //! it is scored on is unseen.
 
 use softmesh_edge::config::RawSim;
-use softmesh_edge::sim::{Pacing, SimOptions, SimRobot};
+use softmesh_edge::sim::{SimOptions, SimRobot};
 use softmesh_edge::source::{SourceEvent, TruthMessage};
 use softmesh_fusion::classify::{cross_validate, features_from_ratios, ShapeClassifier};
 use softmesh_fusion::model::finger::normalised_resistance;
@@ -39,10 +39,7 @@ fn gripper_robot(seed: u64, run_seed: u64, duration_s: f64) -> Result<SimRobot, 
     let scenario = sim
         .scenario(std::path::Path::new("."))
         .map_err(|e| ToolError::Failed(format!("simulated gripper: {e}")))?;
-    let options = SimOptions {
-        start_ns: Some(0),
-        pacing: Pacing::AsFastAsPossible,
-    };
+    let options = SimOptions { start_ns: 0 };
     SimRobot::new(scenario, options).map_err(|e| ToolError::Failed(e.to_string()))
 }
 

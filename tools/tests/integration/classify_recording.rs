@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use crate::synthetic_features::{describe, softmesh, stdout_json, temp_path};
-use softmesh_edge::sim::{presets, Pacing, SimOptions, SimRobot};
+use softmesh_edge::sim::{presets, SimOptions, SimRobot};
 use softmesh_edge::source::{SourceEvent, TruthMessage};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{EngineConfig, FusedMessage, FusionEngine, ShapeClassifier};
@@ -22,10 +22,7 @@ struct SimRun {
 fn run_simulated_gripper(duration_s: f64) -> SimRun {
     let mut scenario = presets::preset("gripper").expect("gripper preset");
     scenario.duration_s = Some(duration_s);
-    let options = SimOptions {
-        start_ns: Some(0),
-        pacing: Pacing::AsFastAsPossible,
-    };
+    let options = SimOptions { start_ns: 0 };
     let mut robot = SimRobot::new(scenario, options).expect("simulated gripper");
     let mut run = SimRun {
         fingers: Vec::new(),
