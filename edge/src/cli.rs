@@ -4,14 +4,14 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Parser;
+use softmesh_codec::can::decoder::CanDecoder;
+use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
 use softmesh_transport::ZenohArgs;
 use tracing::info;
 
 use crate::agent::{run_agent, AgentError, AgentSummary, Batching};
-use crate::can::decoder::CanDecoder;
 use crate::can::replay::CandumpReplay;
 use crate::config::{mapping, pace, ConfigError, RawAgentConfig, RawSim};
-use softmesh_schema::mesh::{choose_domain, DOMAIN_ENV};
 
 /// softmesh-edge: the agent beside the hardware.
 ///

@@ -5,20 +5,20 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde::Deserialize;
+use softmesh_codec::can::decoder::CanDecoder;
+use softmesh_codec::can::mapping::{CanMapping, MappingError, RawBoardMapping, RawCanMapping};
+use softmesh_codec::source::SourceError;
 use softmesh_schema::{keys, Mesh, SchemaError};
+use softmesh_sim::scenario::{Scenario, ScenarioError};
+use softmesh_sim::SimError;
 use softmesh_transport::ZenohSettings;
 
 use crate::agent::{AgentOptions, Batching, SourceSet};
-use crate::can::decoder::CanDecoder;
 use crate::can::live::LiveCan;
-use crate::can::mapping::{CanMapping, MappingError, RawBoardMapping, RawCanMapping};
 use crate::can::replay::{CandumpReplay, ReplayPace};
 use crate::serial::config::{SerialConfig, SerialConfigError, SerialSettings};
 use crate::serial::port::SerialBoard;
-use crate::sim::scenario::{Scenario, ScenarioError};
-use crate::sim::SimError;
 use crate::sim_source::{Pacing, SimSource};
-use crate::source::SourceError;
 
 /// The file as written: every key optional except the sources themselves.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -98,7 +98,7 @@ impl RawSim {
     pub fn scenario(&self, base: &Path) -> Result<Scenario, ConfigError> {
         let mut scenario = match (&self.scenario_file, &self.preset) {
             (Some(file), _) => Scenario::from_file(&base.join(file))?,
-            (None, preset) => crate::sim::presets::preset(preset.as_deref().unwrap_or("demo"))?,
+            (None, preset) => softmesh_sim::presets::preset(preset.as_deref().unwrap_or("demo"))?,
         };
         if let Some(seed) = self.seed {
             scenario.seed = seed;
@@ -337,7 +337,7 @@ impl PlannedSource {
                 format!("serial {}: {}", settings.path, fingers.join(" "))
             }
             PlannedSource::Sim(robot) => {
-                use crate::source::Source;
+                use softmesh_codec::source::Source;
                 let info = robot.info();
                 let streams: Vec<String> =
                     info.streams().map(|(d, s)| format!("{d}/{s}")).collect();

@@ -10,9 +10,9 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use tokio::time::Instant;
 
-use crate::sim::scenario::Scenario;
-use crate::sim::{SimError, SimOptions, SimRobot};
-use crate::source::{Source, SourceError, SourceEvent, SourceInfo};
+use softmesh_codec::source::{Source, SourceError, SourceEvent, SourceInfo};
+use softmesh_sim::scenario::Scenario;
+use softmesh_sim::{SimError, SimOptions, SimRobot};
 
 /// How the simulation keeps time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -91,7 +91,7 @@ fn system_time_ns() -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::presets;
+    use softmesh_sim::presets;
 
     const START_NS: u64 = 1_700_000_000_000_000_000;
 

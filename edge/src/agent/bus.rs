@@ -26,12 +26,12 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+use softmesh_codec::source::DeviceName;
 use softmesh_schema::{BusCycle, DeviceCycle, KeyExpr};
 use softmesh_transport::{Fanout, MeshOutput};
 use tracing::warn;
 
 use super::{AgentSummary, HealthTracker, ReadyCycle};
-use crate::source::DeviceName;
 
 /// A joint whose last cycle is older than this no longer counts towards
 /// a complete bus cycle.

@@ -8,7 +8,7 @@
 //!
 //! - as soon as every actuator of the device has one: the cycle is
 //!   complete. The device's actuators are its streams in the sources'
-//!   [`crate::source::SourceInfo`];
+//!   [`softmesh_codec::source::SourceInfo`];
 //! - when a sample arrives for an actuator that already has one held: a
 //!   new cycle has begun, so the held (partial) one is published and the
 //!   sample starts the next;
@@ -27,12 +27,12 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
+use softmesh_codec::source::{DeviceName, SensorName};
 use softmesh_schema::{keys, ActuatorCycle, ActuatorSample, CycleEntry};
 use softmesh_transport::{Fanout, MeshOutput};
 use tracing::warn;
 
 use super::{AgentError, AgentSummary, HealthTracker};
-use crate::source::{DeviceName, SensorName};
 
 /// Longest a held sample waits for the rest of its cycle (checked on the
 /// agent's next event, see the module docs).
@@ -71,7 +71,7 @@ pub struct CycleBatcher {
 
 impl CycleBatcher {
     /// A batcher for the devices of `streams` (the `(device, sensor)`
-    /// pairs of the sources' [`crate::source::SourceInfo`]s). A device
+    /// pairs of the sources' [`softmesh_codec::source::SourceInfo`]s). A device
     /// that is not among them never completes a cycle by its set; its
     /// samples go out on a repeated actuator or after [`MAX_HOLD`].
     pub fn new(streams: impl IntoIterator<Item = (DeviceName, SensorName)>) -> Self {

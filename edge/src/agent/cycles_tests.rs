@@ -4,13 +4,13 @@
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 use std::sync::Arc;
 
+use softmesh_codec::source::{Source, SourceError, SourceEvent, SourceInfo};
 use softmesh_schema::{codec, SampleStatus, SourceId, Stamp};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::{Subscriber, Transport};
 
 use super::*;
 use crate::agent::{run_agent, AgentOptions, SourceSet};
-use crate::source::{Source, SourceError, SourceEvent, SourceInfo};
 
 const T0: u64 = 1_700_000_000_000_000_000;
 const MS: u64 = 1_000_000;

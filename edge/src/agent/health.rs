@@ -31,7 +31,7 @@ use softmesh_schema::health::{MAX_NAME_LEN, MAX_STREAMS};
 use softmesh_schema::{BusHealth, BusState, Health, SourceId, Stamp, StreamHealth};
 use softmesh_transport::MeshStats;
 
-use crate::source::{BusEvent, CanErrorKind, Fault, FaultKind};
+use softmesh_codec::source::{BusEvent, CanErrorKind, Fault, FaultKind};
 
 /// Most distinct fault origins tracked (the rest count as other streams).
 pub const MAX_FAULT_ORIGINS: usize = 32;

@@ -1,13 +1,13 @@
 //! Tests of [`HealthTracker`]: faults named by the stream they came from.
 
+use softmesh_codec::can::mapping::CanMapping;
+use softmesh_codec::can::protocol::{encode_board_frame, BoardFrame};
+use softmesh_codec::can::CanDecoder;
+use softmesh_codec::serial::{BoardLineDecoder, BoardProfile};
+use softmesh_codec::source::{FaultOrigin, SourceEvent};
 use softmesh_schema::{SourceId, Validate};
 
 use super::*;
-use crate::can::mapping::CanMapping;
-use crate::can::protocol::{encode_board_frame, BoardFrame};
-use crate::can::CanDecoder;
-use crate::serial::{BoardLineDecoder, BoardProfile};
-use crate::source::{FaultOrigin, SourceEvent};
 
 const S: u64 = 1_000_000_000;
 

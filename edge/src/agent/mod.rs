@@ -16,6 +16,9 @@ use std::collections::BTreeSet;
 use std::future::Future;
 use std::time::{Duration, Instant};
 
+use softmesh_codec::source::{
+    Fault, FaultKind, Source, SourceError, SourceEvent, SourceInfo, TruthMessage,
+};
 use softmesh_schema::codec::MessageKind;
 use softmesh_schema::{keys, Mesh, SchemaError, Validate};
 use softmesh_transport::shm::{IceoryxTransport, OtherMeshWatch, ShmLimits};
@@ -29,8 +32,6 @@ use tracing::{error, info, warn};
 pub use bus::BusBatcher;
 pub use cycles::{CycleBatcher, ReadyCycle};
 pub use health::HealthTracker;
-
-use crate::source::{Fault, FaultKind, Source, SourceError, SourceEvent, SourceInfo, TruthMessage};
 
 /// Why an agent stopped with an error.
 #[derive(Debug, thiserror::Error)]

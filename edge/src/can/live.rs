@@ -9,10 +9,10 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use socketcan::{EmbeddedFrame, Frame, SocketOptions};
 
-use super::bus_error::CAN_ERR_MASK;
-use super::decoder::CanDecoder;
-use super::protocol::{CanFrame, FrameKind, MAX_CLASSIC_LEN};
-use crate::source::{FaultKind, Source, SourceError, SourceEvent, SourceInfo};
+use softmesh_codec::can::bus_error::CAN_ERR_MASK;
+use softmesh_codec::can::decoder::CanDecoder;
+use softmesh_codec::can::protocol::{CanFrame, FrameKind, MAX_CLASSIC_LEN};
+use softmesh_codec::source::{FaultKind, Source, SourceError, SourceEvent, SourceInfo};
 
 /// Wait before reading again after the interface went down.
 const RETRY_AFTER_DOWN: Duration = Duration::from_secs(1);
@@ -213,7 +213,7 @@ fn from_socketcan(frame: &socketcan::CanFrame, timestamp_ns: u64) -> CanFrame {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::can::mapping::CanMapping;
+    use softmesh_codec::can::mapping::CanMapping;
 
     fn decoder() -> CanDecoder {
         CanDecoder::new("can0", CanMapping::joint("j1", &[1]).unwrap())

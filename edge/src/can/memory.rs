@@ -3,9 +3,9 @@
 
 use tokio::sync::mpsc;
 
-use super::decoder::CanDecoder;
-use super::protocol::CanFrame;
-use crate::source::{Source, SourceError, SourceEvent, SourceInfo};
+use softmesh_codec::can::decoder::CanDecoder;
+use softmesh_codec::can::protocol::CanFrame;
+use softmesh_codec::source::{Source, SourceError, SourceEvent, SourceInfo};
 
 /// Decodes frames received on a `tokio::sync::mpsc` channel; ends once
 /// every sender is dropped and the channel is drained.
@@ -84,8 +84,8 @@ impl Source for MemoryFrameSource {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::can::mapping::CanMapping;
-    use crate::can::protocol::{encode_board_frame, BoardFrame};
+    use softmesh_codec::can::mapping::CanMapping;
+    use softmesh_codec::can::protocol::{encode_board_frame, BoardFrame};
 
     fn board_frame(seq: u8) -> CanFrame {
         encode_board_frame(&BoardFrame {

@@ -7,10 +7,10 @@ use std::time::Duration;
 
 use tokio::time::Instant;
 
-use super::candump::{pace_times, parse_candump_log, CandumpError};
-use super::decoder::CanDecoder;
-use super::protocol::CanFrame;
-use crate::source::{Source, SourceError, SourceEvent, SourceInfo};
+use softmesh_codec::can::candump::{pace_times, parse_candump_log, CandumpError};
+use softmesh_codec::can::decoder::CanDecoder;
+use softmesh_codec::can::protocol::CanFrame;
+use softmesh_codec::source::{Source, SourceError, SourceEvent, SourceInfo};
 
 /// Most events one [`Source::next_events`] call of a replay returns, so an
 /// unpaced replay still hands its output over in bounded batches.

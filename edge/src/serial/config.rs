@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use softmesh_schema::{SchemaError, SourceId};
 use thiserror::Error;
 
-use super::profile::{BoardProfile, BoardProfileConfig, ProfileError};
+use softmesh_codec::serial::profile::{BoardProfile, BoardProfileConfig, ProfileError};
 
 /// Default baud rate of the finger board.
 pub const DEFAULT_BAUD: u32 = 115_200;

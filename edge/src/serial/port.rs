@@ -11,7 +11,7 @@
 //!
 //! Each read is timed with the receive clock and handed to the decoder,
 //! which stamps every row of it from the board's own clock column mapped
-//! onto that host time (see [`super::board_clock`]), so rows read together
+//! onto that host time (see [`softmesh_codec::serial::board_clock`]), so rows read together
 //! keep their spacing.
 //!
 //! Opening goes through a [`PortOpener`], so the reconnect logic can be
@@ -20,11 +20,13 @@
 use std::io;
 use std::time::{SystemTime, UNIX_EPOCH};
 
+use softmesh_codec::serial::csv::{BoardLineDecoder, DecoderStats};
+use softmesh_codec::source::{
+    Fault, FaultKind, FaultOrigin, Source, SourceError, SourceEvent, SourceInfo,
+};
 use tokio::io::{AsyncRead, AsyncReadExt};
 
 use super::config::{SerialConfig, SerialConfigError, SerialSettings};
-use super::csv::{BoardLineDecoder, DecoderStats};
-use crate::source::{Fault, FaultKind, FaultOrigin, Source, SourceError, SourceEvent, SourceInfo};
 
 /// Bytes requested per read.
 const READ_CHUNK_BYTES: usize = 4096;

@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 use proptest::prelude::*;
-use softmesh_edge::can::{decode_board_frame, BoardFrame, CanFrame, BOARD_ID_BASE, MAX_BOARDS};
+use softmesh_codec::can::{decode_board_frame, BoardFrame, CanFrame, BOARD_ID_BASE, MAX_BOARDS};
 
 /// One `SG_` line: `SG_ name : start|len@order sign (factor,offset) [min|max] "unit" rx`.
 #[derive(Debug, Clone, PartialEq)]

@@ -2,10 +2,9 @@
 
 use std::time::{Duration, Instant};
 
-use softmesh_edge::can::{
-    encode_board_frame, BoardFrame, CanDecoder, CanMapping, CandumpReplay, ReplayPace,
-};
-use softmesh_edge::source::{FaultKind, Source, SourceEvent};
+use softmesh_codec::can::{encode_board_frame, BoardFrame, CanDecoder, CanMapping};
+use softmesh_codec::source::{FaultKind, Source, SourceEvent};
+use softmesh_edge::can::{CandumpReplay, ReplayPace};
 
 const T0_NS: u64 = 1_702_468_800_000_000_000;
 
@@ -178,6 +177,6 @@ async fn replay_of_a_missing_file_is_an_io_error() {
     );
     assert!(matches!(
         result,
-        Err(softmesh_edge::source::SourceError::Io { .. })
+        Err(softmesh_codec::source::SourceError::Io { .. })
     ));
 }

@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde::Deserialize;
-use softmesh_edge::can::{CanDecoder, CanMapping, CandumpReplay, ReplayPace};
-use softmesh_edge::source::{FaultKind, Source, SourceEvent};
+use softmesh_codec::can::{CanDecoder, CanMapping};
+use softmesh_codec::source::{FaultKind, Source, SourceEvent};
+use softmesh_edge::can::{CandumpReplay, ReplayPace};
 
 const INSTALL_HINT: &str = "pip install cantools python-can";
 /// Exit code of make_candump.py when its Python packages are missing.

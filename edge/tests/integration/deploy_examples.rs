@@ -39,7 +39,7 @@ fn gripper_on_serial_example_parses_and_opens_its_board() {
     // The example says its profile is the default one, written out.
     assert_eq!(
         raw.serial[0].profile,
-        softmesh_edge::serial::BoardProfileConfig::default()
+        softmesh_codec::serial::BoardProfileConfig::default()
     );
 }
 

@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::time::Duration;
 
+use softmesh_codec::source::{Fault, FaultKind, Source, SourceEvent};
 use softmesh_edge::serial::{SerialBoard, SerialConfig, SerialSettings};
-use softmesh_edge::source::{Fault, FaultKind, Source, SourceEvent};
 use softmesh_schema::ResistanceSample;
 
 const HEADER: &str = "t_ms,a1,a2,a3,b1,b2,b3,pressure";

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use softmesh_edge::can::protocol::{encode_board_frame, BoardFrame};
+use softmesh_codec::can::protocol::{encode_board_frame, BoardFrame};
 
 use super::latency::REALISTIC_JOINTS;
 use super::load::Batch;

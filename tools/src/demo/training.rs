@@ -4,11 +4,11 @@
 //! seed) with other noise and object jitter (another run seed), so the run
 //! it is scored on is unseen.
 
+use softmesh_codec::source::{SourceEvent, TruthMessage};
 use softmesh_edge::config::RawSim;
-use softmesh_edge::sim::{SimOptions, SimRobot};
-use softmesh_edge::source::{SourceEvent, TruthMessage};
 use softmesh_fusion::classify::{cross_validate, features_from_ratios, ShapeClassifier};
 use softmesh_fusion::model::finger::normalised_resistance;
+use softmesh_sim::{SimOptions, SimRobot};
 use std::collections::BTreeMap;
 
 use softmesh_fusion::model::{ModelCalibration, SegmentCalibration};

@@ -6,9 +6,6 @@
 //! tilt), so its noiseless chords carry the exact configuration and fusion
 //! must reproduce the true frames to round-off.
 
-use softmesh_edge::sim::manipulator::{Manipulator, ManipulatorSample};
-use softmesh_edge::sim::scenario::ManipulatorScenario;
-use softmesh_edge::sim::{presets, truth};
 use softmesh_fusion::engine_config::parse_engine_config;
 use softmesh_fusion::model::joint::{configuration_from_chords, joint_pose};
 use softmesh_fusion::model::{chain_pose, ChainGeometry, ModelCalibration};
@@ -16,6 +13,9 @@ use softmesh_fusion::{FusedMessage, FusionEngine};
 use softmesh_schema::{
     ActuatorSample, ChainPose, JointFrame, JointPose, SampleStatus, SourceId, Stamp,
 };
+use softmesh_sim::manipulator::{Manipulator, ManipulatorSample};
+use softmesh_sim::scenario::ManipulatorScenario;
+use softmesh_sim::{presets, truth};
 
 /// Position agreement [m].
 const POSITION_TOLERANCE_M: f64 = 1e-6;

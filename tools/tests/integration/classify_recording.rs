@@ -6,11 +6,11 @@
 use std::path::Path;
 
 use crate::synthetic_features::{describe, softmesh, stdout_json, temp_path};
-use softmesh_edge::sim::{presets, SimOptions, SimRobot};
-use softmesh_edge::source::{SourceEvent, TruthMessage};
+use softmesh_codec::source::{SourceEvent, TruthMessage};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{EngineConfig, FusedMessage, FusionEngine, ShapeClassifier};
 use softmesh_schema::{keys, AnyMessage, GraspState, ResistanceSample};
+use softmesh_sim::{presets, SimOptions, SimRobot};
 use softmesh_tools::record::Recorder;
 
 /// The simulated gripper's raw finger samples and truth, in event order.

@@ -9,8 +9,8 @@ use super::manipulator::Manipulator;
 use super::noise::stream_rng;
 use super::scenario::{JointSensors, Scenario};
 use super::*;
-use crate::can::CanDecoder;
-use crate::source::{SourceEvent, TruthMessage};
+use softmesh_codec::can::CanDecoder;
+use softmesh_codec::source::{SourceEvent, TruthMessage};
 
 const START_NS: u64 = 1_700_000_000_000_000_000;
 
@@ -27,7 +27,13 @@ fn short_demo(seed: u64, duration_s: f64) -> Scenario {
 }
 
 /// Every event and wire record of a whole run.
-fn run(scenario: Scenario) -> (Vec<SourceEvent>, Vec<crate::can::CanFrame>, Vec<String>) {
+fn run(
+    scenario: Scenario,
+) -> (
+    Vec<SourceEvent>,
+    Vec<softmesh_codec::can::CanFrame>,
+    Vec<String>,
+) {
     let mut robot = SimRobot::new(scenario, fast()).unwrap();
     let (mut events, mut frames, mut lines) = (Vec::new(), Vec::new(), Vec::new());
     while robot.step(&mut events).unwrap() {

@@ -258,7 +258,7 @@ pub(crate) fn inward_normal(heading: f64) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::noise::stream_rng;
+    use crate::noise::stream_rng;
 
     fn finger() -> FingerModel {
         FingerModel::build(&FingerBuild::default(), 0.0, &mut stream_rng(5, 0))

@@ -1,7 +1,7 @@
 //! The wire data the simulated boards send, and the decoders that turn it
 //! back into samples — the same ones real input goes through.
 //!
-//! OSPJ boards: [`crate::can::protocol`] frames (classic id `0x100 + node`,
+//! OSPJ boards: [`softmesh_codec::can::protocol`] frames (classic id `0x100 + node`,
 //! DLC 6: pressure i16 × 0.01 kPa, range u16 × 0.01 mm, seq, status),
 //! decoded by [`CanDecoder`]. Gripper board: CSV lines
 //! `t_ms,a1,a2,a3,b1,b2,b3,pressure` (segments in ADC counts, pressure in
@@ -14,12 +14,14 @@ use softmesh_schema::SourceId;
 use super::gripper::GripperSample;
 use super::manipulator::BoardReading;
 use super::scenario::{GripperScenario, ManipulatorScenario};
-use crate::can::mapping::{ActuatorCalibration, BoardMapping, CanMapping, MappingError};
-use crate::can::protocol::{encode_board_frame, BoardFrame, CanFrame};
-use crate::can::CanDecoder;
-use crate::serial::convert::{AdcDivider, ColumnConversion};
-use crate::serial::profile::{BoardProfile, BoardProfileConfig, FingerColumnsConfig, ProfileError};
-use crate::serial::BoardLineDecoder;
+use softmesh_codec::can::mapping::{ActuatorCalibration, BoardMapping, CanMapping, MappingError};
+use softmesh_codec::can::protocol::{encode_board_frame, BoardFrame, CanFrame};
+use softmesh_codec::can::CanDecoder;
+use softmesh_codec::serial::convert::{AdcDivider, ColumnConversion};
+use softmesh_codec::serial::profile::{
+    BoardProfile, BoardProfileConfig, FingerColumnsConfig, ProfileError,
+};
+use softmesh_codec::serial::BoardLineDecoder;
 
 /// Resolution to which the simulated calibration knows each laser offset [mm].
 pub const OFFSET_CALIBRATION_MM: f64 = 0.1;

@@ -9,12 +9,14 @@
 //! [`presets`] for the built-in runs.
 //!
 //! Sans-I/O: [`SimRobot::step`] advances simulated time and never waits
-//! or reads a clock (time 0 is [`SimOptions::start_ns`]). Running it in
-//! real time as a [`Source`](crate::source::Source) is the agent
-//! runtime's (wall-clock pacing).
+//! or reads a clock (time 0 is [`SimOptions::start_ns`]); only
+//! [`Scenario::from_file`](scenario::Scenario::from_file) reads a file.
+//! Not here: running it in real time as a
+//! [`Source`](softmesh_codec::source::Source) — wall-clock pacing is the
+//! agent runtime's (`softmesh_edge::sim_source::SimSource`).
 //!
 //! ```
-//! use softmesh_edge::sim::{SimOptions, SimRobot};
+//! use softmesh_sim::{SimOptions, SimRobot};
 //!
 //! # fn run() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut robot = SimRobot::preset("demo", SimOptions::default())?;
@@ -47,7 +49,7 @@ use std::collections::HashMap;
 
 use softmesh_schema::{FusedKind, SourceId, Stamp};
 
-use crate::source::{
+use softmesh_codec::source::{
     DeviceName, SensorName, SourceError, SourceEvent, SourceInfo, TruthEvent, TruthMessage,
 };
 
@@ -56,8 +58,8 @@ use self::joint::{JointError, ACTUATORS};
 use self::manipulator::{Manipulator, ManipulatorSample};
 use self::scenario::{Scenario, ScenarioError};
 use self::wire::WireError;
-use crate::can::{CanDecoder, CanFrame, CanMapping};
-use crate::serial::BoardLineDecoder;
+use softmesh_codec::can::{CanDecoder, CanFrame, CanMapping};
+use softmesh_codec::serial::BoardLineDecoder;
 
 /// Time one classic CAN board frame takes on a 1 Mb/s bus [ns].
 const FRAME_SLOT_NS: u64 = 120_000;
