@@ -1,6 +1,6 @@
 //! Replay of a candump log file as a [`Source`]: reads the file, paces the
 //! frames by the log's timestamps (see [`pace_times`]) and decodes them.
-//! Parsing the log is [`super::candump`]'s.
+//! Parsing the log is [`softmesh_codec::can::candump`]'s.
 
 use std::path::Path;
 use std::time::Duration;
