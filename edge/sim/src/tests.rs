@@ -9,16 +9,13 @@ use super::manipulator::Manipulator;
 use super::noise::stream_rng;
 use super::scenario::{JointSensors, Scenario};
 use super::*;
-use crate::can::CanDecoder;
-use crate::source::{SourceEvent, TruthMessage};
+use softmesh_codec::can::CanDecoder;
+use softmesh_codec::source::{SourceEvent, TruthMessage};
 
 const START_NS: u64 = 1_700_000_000_000_000_000;
 
 fn fast() -> SimOptions {
-    SimOptions {
-        start_ns: Some(START_NS),
-        pacing: Pacing::AsFastAsPossible,
-    }
+    SimOptions { start_ns: START_NS }
 }
 
 /// The demo preset, shortened to `duration_s` and reseeded.
@@ -30,7 +27,13 @@ fn short_demo(seed: u64, duration_s: f64) -> Scenario {
 }
 
 /// Every event and wire record of a whole run.
-fn run(scenario: Scenario) -> (Vec<SourceEvent>, Vec<crate::can::CanFrame>, Vec<String>) {
+fn run(
+    scenario: Scenario,
+) -> (
+    Vec<SourceEvent>,
+    Vec<softmesh_codec::can::CanFrame>,
+    Vec<String>,
+) {
     let mut robot = SimRobot::new(scenario, fast()).unwrap();
     let (mut events, mut frames, mut lines) = (Vec::new(), Vec::new(), Vec::new());
     while robot.step(&mut events).unwrap() {
@@ -536,53 +539,6 @@ fn scenarios_parse_from_toml_and_reject_unknown_keys() {
         presets::preset("nope"),
         Err(scenario::ScenarioError::UnknownPreset(_))
     ));
-}
-
-#[tokio::test]
-async fn real_time_pacing_follows_the_wall_clock() {
-    let mut scenario = presets::preset("joint").unwrap();
-    scenario.duration_s = Some(0.1);
-    let options = SimOptions {
-        start_ns: Some(START_NS),
-        pacing: Pacing::RealTime,
-    };
-    let mut robot = SimRobot::new(scenario, options).unwrap();
-    let started = std::time::Instant::now();
-    let mut events = Vec::new();
-    while robot.next_events(&mut events).await.unwrap() {}
-    assert!(started.elapsed() >= std::time::Duration::from_millis(95));
-    let last = events.iter().rev().find_map(|e| match e {
-        SourceEvent::Actuator { sample, .. } => Some(sample.stamp.timestamp_ns),
-        _ => None,
-    });
-    assert!(last.unwrap() >= START_NS + 100_000_000);
-}
-
-#[tokio::test]
-async fn real_time_stamps_start_when_the_first_sample_is_due_not_when_the_robot_was_made() {
-    let mut scenario = presets::preset("joint").unwrap();
-    scenario.duration_s = Some(0.02);
-    let options = SimOptions {
-        start_ns: None,
-        pacing: Pacing::RealTime,
-    };
-    let mut robot = SimRobot::new(scenario, options).unwrap();
-    // Start-up between making the robot and running it (a Zenoh session
-    // opening, say).
-    tokio::time::sleep(std::time::Duration::from_millis(300)).await;
-    let due = super::now_ns();
-    let mut events = Vec::new();
-    robot.next_events(&mut events).await.unwrap();
-    let first = events.iter().find_map(|e| match e {
-        SourceEvent::Actuator { sample, .. } => Some(sample.stamp.timestamp_ns),
-        _ => None,
-    });
-    let first = first.expect("an actuator sample at t = 0");
-    assert!(
-        first >= due && first - due < 200_000_000,
-        "stamped {} ms after it was due",
-        (first as i64 - due as i64) / 1_000_000
-    );
 }
 
 #[test]

@@ -8,18 +8,26 @@
 //! error against truth is real. See [`scenario`] for what can be set and
 //! [`presets`] for the built-in runs.
 //!
-//! ```no_run
-//! use softmesh_edge::sim::{SimOptions, SimRobot};
-//! use softmesh_edge::source::Source;
+//! Sans-I/O: [`SimRobot::step`] advances simulated time and never waits
+//! or reads a clock (time 0 is [`SimOptions::start_ns`]); only
+//! [`Scenario::from_file`](scenario::Scenario::from_file) reads a file.
+//! Not here: running it in real time as a
+//! [`Source`](softmesh_codec::source::Source) — wall-clock pacing is the
+//! agent runtime's (`softmesh_edge::sim_source::SimSource`).
 //!
-//! # async fn run() -> Result<(), Box<dyn std::error::Error>> {
+//! ```
+//! use softmesh_sim::{SimOptions, SimRobot};
+//!
+//! # fn run() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut robot = SimRobot::preset("demo", SimOptions::default())?;
 //! let mut events = Vec::new();
-//! while robot.next_events(&mut events).await? {
+//! while robot.step(&mut events)? {
 //!     // publish `events`, show `robot.frames()` / `robot.lines()` ...
 //!     events.clear();
+//! #   break;
 //! }
 //! # Ok(()) }
+//! # run().unwrap();
 //! ```
 
 pub mod contact;
@@ -38,12 +46,11 @@ pub mod wire;
 mod tests;
 
 use std::collections::HashMap;
-use std::time::Duration;
 
 use softmesh_schema::{FusedKind, SourceId, Stamp};
 
-use crate::source::{
-    DeviceName, SensorName, Source, SourceError, SourceEvent, SourceInfo, TruthEvent, TruthMessage,
+use softmesh_codec::source::{
+    DeviceName, SensorName, SourceError, SourceEvent, SourceInfo, TruthEvent, TruthMessage,
 };
 
 use self::gripper::{Gripper, GripperSample, SegmentSensor};
@@ -51,31 +58,19 @@ use self::joint::{JointError, ACTUATORS};
 use self::manipulator::{Manipulator, ManipulatorSample};
 use self::scenario::{Scenario, ScenarioError};
 use self::wire::WireError;
-use crate::can::{CanDecoder, CanFrame, CanMapping};
-use crate::serial::BoardLineDecoder;
+use softmesh_codec::can::{CanDecoder, CanFrame, CanMapping};
+use softmesh_codec::serial::BoardLineDecoder;
 
 /// Time one classic CAN board frame takes on a 1 Mb/s bus [ns].
 const FRAME_SLOT_NS: u64 = 120_000;
 /// Source id of every truth message.
 const TRUTH_SOURCE: &str = "sim";
 
-/// How the simulation keeps time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Pacing {
-    /// Each step waits until the wall clock reaches its simulated time.
-    #[default]
-    RealTime,
-    /// Steps run back to back.
-    AsFastAsPossible,
-}
-
 /// How to run a scenario.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SimOptions {
-    /// Timestamp of simulated time 0 [ns since the Unix epoch]; `None`:
-    /// when the first sample is due (real-time pacing) or now.
-    pub start_ns: Option<u64>,
-    pub pacing: Pacing,
+    /// Timestamp of simulated time 0 [ns since the Unix epoch].
+    pub start_ns: u64,
 }
 
 /// Why the simulation cannot go on.
@@ -109,16 +104,11 @@ pub struct TrueCalibration {
     pub fingers: Vec<(SensorName, Vec<SegmentSensor>)>,
 }
 
-/// The simulated robot; a [`Source`].
+/// The simulated robot, stepped through its scenario.
 #[derive(Debug)]
 pub struct SimRobot {
     scenario: Scenario,
-    pacing: Pacing,
     start_ns: u64,
-    /// `start_ns` was given; otherwise real-time pacing sets it when the
-    /// first sample is due.
-    start_fixed: bool,
-    wall_start: Option<tokio::time::Instant>,
     manipulator: Option<Manipulator>,
     gripper: Option<Gripper>,
     can_index: u64,
@@ -136,7 +126,7 @@ impl SimRobot {
     /// A robot running `scenario` (validated here).
     pub fn new(scenario: Scenario, options: SimOptions) -> Result<Self, SimError> {
         scenario.validate()?;
-        let start_ns = options.start_ns.unwrap_or_else(now_ns);
+        let start_ns = options.start_ns;
         let manipulator = scenario
             .manipulator
             .as_ref()
@@ -157,10 +147,7 @@ impl SimRobot {
                 .as_ref()
                 .map(|g| Gripper::new(g, scenario.seed, scenario.run_seed())),
             scenario,
-            pacing: options.pacing,
             start_ns,
-            start_fixed: options.start_ns.is_some(),
-            wall_start: None,
             can_index: 0,
             serial_index: 0,
             board_seq: HashMap::new(),
@@ -202,6 +189,13 @@ impl SimRobot {
     /// Timestamp of simulated time 0 [ns].
     pub fn start_ns(&self) -> u64 {
         self.start_ns
+    }
+
+    /// Moves simulated time 0 to `start_ns`: for a runner that learns when
+    /// the robot really starts (its first step) only after making it.
+    /// Stamps already produced keep theirs.
+    pub fn set_start_ns(&mut self, start_ns: u64) {
+        self.start_ns = start_ns;
     }
 
     /// CAN frames sent during the last step.
@@ -428,29 +422,8 @@ impl SimRobot {
         Ok(())
     }
 
-    /// Waits (real-time pacing) until the wall clock reaches sim time `t_s`.
-    async fn pace(&mut self, t_s: f64) {
-        if self.pacing != Pacing::RealTime {
-            return;
-        }
-        let start = match self.wall_start {
-            Some(start) => start,
-            None => {
-                // Simulated time starts now, not when the robot was made
-                // (start-up before the first sample would otherwise put
-                // every stamp that far behind this host's clock).
-                if !self.start_fixed {
-                    self.start_ns = now_ns().saturating_sub((t_s * 1e9).round() as u64);
-                }
-                *self.wall_start.insert(tokio::time::Instant::now())
-            }
-        };
-        tokio::time::sleep_until(start + Duration::from_secs_f64(t_s)).await;
-    }
-}
-
-impl Source for SimRobot {
-    fn info(&self) -> SourceInfo {
+    /// What the robot produces, for the source that runs it.
+    pub fn info(&self) -> SourceInfo {
         let mut actuator_streams: Vec<(DeviceName, SensorName)> = Vec::new();
         for device in self.joint_devices() {
             actuator_streams.extend((1..=ACTUATORS).map(|i| (device.clone(), format!("a{i}"))));
@@ -469,14 +442,6 @@ impl Source for SimRobot {
             finger_streams,
         }
     }
-
-    async fn next_events(&mut self, out: &mut Vec<SourceEvent>) -> Result<bool, SourceError> {
-        let Some(t_s) = self.next_time_s() else {
-            return Ok(false);
-        };
-        self.pace(t_s).await;
-        Ok(self.step(out)?)
-    }
 }
 
 /// The mapping of a manipulator's boards with its true laser offsets.
@@ -489,10 +454,4 @@ fn calibrated_mapping(
         .map(|model| model.actuators().map(|a| a.range_offset_m))
         .collect();
     wire::can_mapping(scenario, &offsets)
-}
-
-fn now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }
