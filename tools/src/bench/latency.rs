@@ -141,32 +141,39 @@ fn per_sample_rows(ctx: &Context, hops: Hops) -> Result<Vec<LatencyRow>, ToolErr
     progress(&format!("latency {name} 36x100Hz: pipeline"));
     let mut session = Session::open(ctx, hops, false, Middle::Fusion)?;
     let realistic = session.window(REALISTIC_RATE, ctx.duration())?;
-    progress(&format!(
-        "latency {name} saturation: pipeline, doubling the rate"
-    ));
-    let saturated = session.saturate(ctx.duration())?;
+    // Real-time threads at full load starve each other: no saturation
+    // figure under --realtime.
+    let saturated = if ctx.realtime.is_none() {
+        progress(&format!(
+            "latency {name} saturation: pipeline, doubling the rate"
+        ));
+        Some(session.saturate(ctx.duration())?)
+    } else {
+        None
+    };
     let echo_bytes = session.probe.echo_bytes().max(sample_bytes());
     drop(session);
-    progress(&format!("latency {name}: bare transport at both rates"));
+    progress(&format!("latency {name}: bare transport"));
     let mut bare = Session::open(ctx, hops, false, Middle::Relay { echo_bytes })?;
     let bare_realistic = bare.window(REALISTIC_RATE, ctx.duration())?;
-    let bare_saturated = bare.window(saturated.target_samples_per_s, ctx.duration())?;
-    Ok(vec![
-        row(
-            hops,
-            Load::Realistic,
-            false,
-            realistic,
-            Some(bare_realistic),
-        ),
-        row(
+    let mut rows = vec![row(
+        hops,
+        Load::Realistic,
+        false,
+        realistic,
+        Some(bare_realistic),
+    )];
+    if let Some(saturated) = saturated {
+        let bare_saturated = bare.window(saturated.target_samples_per_s, ctx.duration())?;
+        rows.push(row(
             hops,
             Load::Saturation,
             false,
             saturated,
             Some(bare_saturated),
-        ),
-    ])
+        ));
+    }
+    Ok(rows)
 }
 
 fn row(

@@ -12,6 +12,7 @@ mod latency;
 mod load;
 mod models;
 mod nodes;
+mod realtime;
 pub mod relay;
 mod report;
 mod throughput;
@@ -73,6 +74,17 @@ pub struct BenchArgs {
     /// Print the report as JSON on stdout (the table goes to stderr).
     #[arg(long)]
     pub json: bool,
+    /// Run the benchmark and every process it starts under real-time
+    /// scheduling (SCHED_FIFO at this priority, 1-99), as a robot's
+    /// control processes would run: on a machine busy with other work the
+    /// latency tail is then the pipeline's, not the time-sharing
+    /// scheduler's. Needs root or CAP_SYS_NICE. The latency part's
+    /// saturation search is skipped under it (real-time threads at full
+    /// load starve each other and the kernel throttles them).
+    ///
+    /// Example: sudo target/release/softmesh bench --only latency --hops iceoryx2 --realtime 50
+    #[arg(long, value_name = "PRIORITY")]
+    pub realtime: Option<i32>,
 }
 
 /// What every measurement needs: the binaries and a scratch directory.
@@ -83,6 +95,8 @@ pub struct Context {
     pub dir: PathBuf,
     pub duration_s: f64,
     pub step_s: f64,
+    /// SCHED_FIFO priority the benchmark runs at (`--realtime`).
+    pub realtime: Option<i32>,
 }
 
 impl Context {
@@ -129,7 +143,7 @@ pub fn progress(line: &str) {
     eprintln!("softmesh bench: {line}");
 }
 
-fn machine() -> String {
+fn machine(realtime: Option<i32>) -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {
@@ -145,7 +159,14 @@ fn machine() -> String {
     } else {
         "release build"
     };
-    format!("{cpu}, {cores} cores, Linux {}, {build}", kernel.trim())
+    let scheduling = match realtime {
+        Some(p) => format!(", SCHED_FIFO priority {p}"),
+        None => String::new(),
+    };
+    format!(
+        "{cpu}, {cores} cores, Linux {}, {build}{scheduling}",
+        kernel.trim()
+    )
 }
 
 /// Runs the selected parts and prints the report.
@@ -158,6 +179,12 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
     if args.joints.iter().any(|&n| n == 0 || n > 4096) {
         return Err(ToolError::Usage(
             "--joints: each count must be 1..=4096".into(),
+        ));
+    }
+    if let Some(priority) = args.realtime {
+        realtime::run_at_fifo_priority(priority)?;
+        progress(&format!(
+            "running under SCHED_FIFO priority {priority}, and so does every process started"
         ));
     }
     let wants = |p: Part| args.only.is_empty() || args.only.contains(&p);
@@ -176,13 +203,14 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
         dir: dir.clone(),
         duration_s: args.duration,
         step_s: args.step,
+        realtime: args.realtime,
     };
     if cfg!(debug_assertions) {
         progress("this is a debug build: figures are not representative (use --release)");
     }
     progress(&format!("scratch directory {}", dir.display()));
     let mut report = BenchReport {
-        machine: machine(),
+        machine: machine(args.realtime),
         sample_bytes: load::sample_bytes(),
         cycle_bytes_per_sample: load::cycle_bytes() as f64 / load::ACTUATORS as f64,
         bus_bytes_per_sample: load::bus_cycle_bytes() as f64

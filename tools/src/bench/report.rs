@@ -272,7 +272,13 @@ impl BenchReport {
             let b = r.bare;
             let target = match (r.transport.as_str(), r.load.as_str()) {
                 ("iceoryx2" | "iceoryx2-spin", "36x100Hz") => p
-                    .map(|p| format!("p99 <= 100 µs {}", verdict(p.p99_us <= 100.0)))
+                    .map(|p| {
+                        format!(
+                            "p99 <= 100 µs {}, p99.9 <= 1 ms (no stall) {}",
+                            verdict(p.p99_us <= 100.0),
+                            verdict(p.p999_us <= 1000.0)
+                        )
+                    })
                     .unwrap_or_default(),
                 (_, "36x100Hz") => r
                     .ratio_p50
