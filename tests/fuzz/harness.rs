@@ -11,8 +11,11 @@ use softmesh_codec::serial::{BoardLineDecoder, BoardProfile};
 use softmesh_schema::codec::decode_any;
 use softmesh_schema::SourceId;
 
+/// What a target does with one input.
+pub type Target = fn(&[u8]);
+
 /// The targets, by the name of their corpus directory.
-pub const TARGETS: [(&str, fn(&[u8])); 6] = [
+pub const TARGETS: [(&str, Target); 6] = [
     ("wire", wire),
     ("candump", candump),
     ("serial_board", serial_board),
