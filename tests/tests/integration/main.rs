@@ -4,6 +4,7 @@ mod bus_cycles;
 mod candump_mesh;
 mod colocated_iceoryx2;
 mod fault_trace;
+mod flood;
 mod fusion_degraded;
 mod netns_router;
 mod other_mesh;
