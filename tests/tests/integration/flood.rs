@@ -109,7 +109,7 @@ fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounte
     let mut published = 0u64;
     let mut sequence = 0u64;
     let start = Instant::now();
-    let mut publish_set = |sequence: u64| {
+    let publish_set = |sequence: u64| {
         let now = wall_clock_ns();
         for (publisher, source) in publishers.iter().zip(&sources) {
             let sample = ActuatorSample {
