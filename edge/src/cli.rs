@@ -172,11 +172,12 @@ fn print_check(
         let robot = RawSim::preset(preset).robot(base)?;
         lines.push(crate::config::PlannedSource::Sim(Box::new(robot)).describe());
     }
-    println!("{options:#?}");
-    println!("sources (validated, none opened):");
+    let mut text = format!("{options:#?}\nsources (validated, none opened):\n");
     for line in lines {
-        println!("  {line}");
+        text.push_str(&format!("  {line}\n"));
     }
+    // A reader that stops early (`| head`) is no error.
+    let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes());
     Ok(())
 }
 

@@ -61,3 +61,21 @@ fn a_serial_config_is_checked_without_opening_the_port_and_a_bad_one_exits_2() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn a_reader_that_stops_early_is_no_error() {
+    // `softmesh-edge --check-config | head -1`: the pipe is closed before
+    // anything is written.
+    let config = example("joint-can.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_softmesh-edge"))
+        .args(["--config", config.to_str().unwrap(), "--check-config"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs softmesh-edge");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("it ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

@@ -90,7 +90,9 @@ pub fn run(
         .unwrap_or_else(|| PathBuf::from("."));
     let config = raw.resolve(&base)?;
     if args.check_config {
-        println!("{config:#?}");
+        // A reader that stops early (`| head`) is no error.
+        let text = format!("{config:#?}\n");
+        let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes());
         return Ok(None);
     }
     Ok(Some(crate::run(config, shutdown)?))

@@ -69,3 +69,21 @@ fn deploy_router_json5_is_a_valid_zenoh_router_config() {
     let resolved = format!("{config}");
     assert!(resolved.contains("tcp/0.0.0.0:7447"), "{resolved}");
 }
+
+#[test]
+fn check_config_into_a_reader_that_stops_early_is_no_error() {
+    // `softmesh-fusion --check-config | head -1`: the pipe is closed
+    // before anything is written.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fusion.toml");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_softmesh-fusion"))
+        .args(["--config", path.to_str().unwrap(), "--check-config"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs softmesh-fusion");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("it ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
