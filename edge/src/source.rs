@@ -47,6 +47,8 @@ pub enum TruthMessage {
     Pose(softmesh_schema::JointPose),
     Wrench(softmesh_schema::JointWrench),
     Shape(softmesh_schema::FingerShape),
+    /// Which segments a finger's contact holds back and where it touches.
+    Contact(softmesh_schema::ContactState),
     Grasp(softmesh_schema::GraspState),
     Chain(softmesh_schema::ChainPose),
 }
@@ -59,6 +61,7 @@ impl TruthMessage {
             TruthMessage::Pose(_) => FusedKind::Pose,
             TruthMessage::Wrench(_) => FusedKind::Wrench,
             TruthMessage::Shape(_) => FusedKind::Shape,
+            TruthMessage::Contact(_) => FusedKind::Contact,
             TruthMessage::Grasp(_) => FusedKind::Grasp,
             TruthMessage::Chain(_) => FusedKind::Chain,
         }

@@ -165,8 +165,10 @@ mod tests {
             },
             inputs: vec![],
             quality: Quality::Ok,
-            segments_in_contact: vec![false; 3],
+            segments_held_back: vec![false; 3],
             delta_curvature_per_m: vec![0.0; 3],
+            contact_segment: None,
+            contact_position_m: None,
         })
     }
 

@@ -51,7 +51,11 @@ pub struct RawFinger {
     pub c10_pa: Option<f64>,
     pub c01_pa: Option<f64>,
     pub max_pressure_pa: Option<f64>,
-    pub contact_threshold_fraction: Option<f64>,
+    pub axial_strain_per_pa: Option<f64>,
+    pub held_back_sigmas: Option<f64>,
+    pub resistance_noise_ohm: Option<f64>,
+    pub pressure_noise_pa: Option<f64>,
+    pub free_bending_error: Option<f64>,
     /// Number of segments when `segment` tables are not given.
     pub segments: Option<usize>,
     /// Defaults for every segment.
@@ -78,6 +82,10 @@ pub struct RawFingerSensors {
     pub lead_ohm: Option<Vec<f64>>,
     /// γ per segment.
     pub gamma: Option<Vec<f64>>,
+    /// Free-bending gain per segment (κ_free = gain · κ_p + quadratic · κ_p·|κ_p|).
+    pub free_bend_gain: Option<Vec<f64>>,
+    /// Free-bending quadratic term per segment [m].
+    pub free_bend_quadratic_m: Option<Vec<f64>>,
 }
 
 /// `[[finger.segment]]`.
@@ -87,6 +95,8 @@ pub struct RawSegment {
     pub r0_ohm: Option<f64>,
     pub lead_ohm: Option<f64>,
     pub gamma: Option<f64>,
+    pub free_bend_gain: Option<f64>,
+    pub free_bend_quadratic_m: Option<f64>,
 }
 
 /// `[gripper]`.
@@ -198,6 +208,7 @@ fn resolve_finger(raw: RawFinger) -> Result<FingerCalibration, ModelError> {
         r0_ohm: raw.r0_ohm.unwrap_or(d.segments[0].r0_ohm),
         lead_ohm: raw.lead_ohm.unwrap_or(d.segments[0].lead_ohm),
         gamma: raw.gamma.unwrap_or(d.segments[0].gamma),
+        ..d.segments[0]
     };
     let segments = if raw.segment.is_empty() {
         vec![base; raw.segments.unwrap_or(d.segments.len())]
@@ -214,6 +225,10 @@ fn resolve_finger(raw: RawFinger) -> Result<FingerCalibration, ModelError> {
                 r0_ohm: s.r0_ohm.unwrap_or(base.r0_ohm),
                 lead_ohm: s.lead_ohm.unwrap_or(base.lead_ohm),
                 gamma: s.gamma.unwrap_or(base.gamma),
+                free_bend_gain: s.free_bend_gain.unwrap_or(base.free_bend_gain),
+                free_bend_quadratic_m: s
+                    .free_bend_quadratic_m
+                    .unwrap_or(base.free_bend_quadratic_m),
             })
             .collect()
     };
@@ -226,9 +241,11 @@ fn resolve_finger(raw: RawFinger) -> Result<FingerCalibration, ModelError> {
         c10_pa: raw.c10_pa.unwrap_or(d.c10_pa),
         c01_pa: raw.c01_pa.unwrap_or(d.c01_pa),
         max_pressure_pa: raw.max_pressure_pa.unwrap_or(d.max_pressure_pa),
-        contact_threshold_fraction: raw
-            .contact_threshold_fraction
-            .unwrap_or(d.contact_threshold_fraction),
+        axial_strain_per_pa: raw.axial_strain_per_pa.unwrap_or(d.axial_strain_per_pa),
+        held_back_sigmas: raw.held_back_sigmas.unwrap_or(d.held_back_sigmas),
+        resistance_noise_ohm: raw.resistance_noise_ohm.unwrap_or(d.resistance_noise_ohm),
+        pressure_noise_pa: raw.pressure_noise_pa.unwrap_or(d.pressure_noise_pa),
+        free_bending_error: raw.free_bending_error.unwrap_or(d.free_bending_error),
         segments,
     })
 }
@@ -256,6 +273,18 @@ fn resolve_finger_sensors(
                     r0_ohm: pick("r0_ohm", &entry.r0_ohm, i, d.r0_ohm)?,
                     lead_ohm: pick("lead_ohm", &entry.lead_ohm, i, d.lead_ohm)?,
                     gamma: pick("gamma", &entry.gamma, i, d.gamma)?,
+                    free_bend_gain: pick(
+                        "free_bend_gain",
+                        &entry.free_bend_gain,
+                        i,
+                        d.free_bend_gain,
+                    )?,
+                    free_bend_quadratic_m: pick(
+                        "free_bend_quadratic_m",
+                        &entry.free_bend_quadratic_m,
+                        i,
+                        d.free_bend_quadratic_m,
+                    )?,
                 })
             })
             .collect::<Result<Vec<_>, ModelError>>()?;

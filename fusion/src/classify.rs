@@ -60,15 +60,23 @@ pub struct ShapeClassifier {
     points: Vec<(Vec<f64>, ShapeClass)>,
     /// Raw training features, kept for the model file.
     raw: Vec<Vec<f64>>,
+    /// True size over contact separation, per class (see
+    /// [`ShapeClassifier::size_from_separation`]).
+    size_scales: Vec<(ShapeClass, f64)>,
 }
 
 /// Accuracy of each k tried and the best k.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrossValidation {
-    /// Highest accuracy; the smallest such k on a tie.
+    /// Highest accuracy over groups (then over samples); the smallest such
+    /// k on a tie.
     pub best_k: usize,
     /// (k, fraction of held-out samples classified correctly), in the order given.
     pub accuracy: Vec<(usize, f64)>,
+    /// (k, groups whose majority verdict was right, groups), in the order
+    /// given: the trials to put a Wilson interval on, since the samples of
+    /// one grasp are not independent.
+    pub group_accuracy: Vec<(usize, u64, u64)>,
 }
 
 /// The model file.
@@ -81,6 +89,16 @@ struct ModelFile {
     mean: Vec<f64>,
     std: Vec<f64>,
     samples: Vec<ModelSample>,
+    /// True size over contact separation per class; absent: 1.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    size_scales: Vec<SizeScale>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SizeScale {
+    class: ShapeClass,
+    scale: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -196,7 +214,35 @@ impl ShapeClassifier {
             scale,
             points,
             raw,
+            size_scales: Vec::new(),
         }
+    }
+
+    /// The classifier with per-class size scales (true size over the
+    /// fingers' contact separation, from labelled grasps: see
+    /// [`fit_size_scales`]). Scales must be finite and positive.
+    pub fn with_size_scales(
+        mut self,
+        scales: Vec<(ShapeClass, f64)>,
+    ) -> Result<Self, ClassifyError> {
+        if !scales.iter().all(|(_, s)| s.is_finite() && *s > 0.0) {
+            return Err(ClassifyError::Inconsistent(
+                "size scales must be finite and positive",
+            ));
+        }
+        self.size_scales = scales;
+        Ok(self)
+    }
+
+    /// Object size of class `class` whose contact points are `separation_m`
+    /// apart: the fingers touch each shape at its own height, so the
+    /// separation is a shape-dependent share of the size. Without a scale
+    /// for the class, the separation itself.
+    pub fn size_from_separation(&self, class: ShapeClass, separation_m: f64) -> f64 {
+        self.size_scales
+            .iter()
+            .find(|(c, _)| *c == class)
+            .map_or(separation_m, |(_, s)| s * separation_m)
     }
 
     /// Number of neighbours voting.
@@ -273,6 +319,11 @@ impl ShapeClassifier {
                     class: *c,
                 })
                 .collect(),
+            size_scales: self
+                .size_scales
+                .iter()
+                .map(|&(class, scale)| SizeScale { class, scale })
+                .collect(),
         };
         Ok(serde_json::to_string_pretty(&file)?)
     }
@@ -313,7 +364,12 @@ impl ShapeClassifier {
                 "mean must be finite and std finite and positive",
             ));
         }
-        Ok(Self::from_parts(file.k, file.mean, file.std, &samples))
+        Self::from_parts(file.k, file.mean, file.std, &samples).with_size_scales(
+            file.size_scales
+                .into_iter()
+                .map(|s| (s.class, s.scale))
+                .collect(),
+        )
     }
 }
 
@@ -341,11 +397,51 @@ fn vote(neighbours: &[ShapeClass], k: usize) -> ShapeEstimate {
     }
 }
 
-/// Accuracy of each k under `folds`-fold cross-validation. Sample i is held
-/// out in fold i mod `folds` (deterministic, and stratified when the
-/// samples are listed class by class or interleaved).
+/// Per-class size scales from labelled grasps: for each class, the
+/// least-squares factor through the origin from contact separation to true
+/// size, Σ s·t / Σ s², over `(class, separation, true size)` triples.
+pub fn fit_size_scales(grasps: &[(ShapeClass, f64, f64)]) -> Vec<(ShapeClass, f64)> {
+    let mut sums: Vec<(ShapeClass, f64, f64)> = Vec::new();
+    for &(class, separation, size) in grasps {
+        if !(separation.is_finite() && size.is_finite() && separation > 0.0) {
+            continue;
+        }
+        match sums.iter_mut().find(|(c, _, _)| *c == class) {
+            Some(entry) => {
+                entry.1 += separation * size;
+                entry.2 += separation * separation;
+            }
+            None => sums.push((class, separation * size, separation * separation)),
+        }
+    }
+    sums.into_iter()
+        .filter(|(_, _, ss)| *ss > 0.0)
+        .map(|(c, st, ss)| (c, st / ss))
+        .filter(|(_, scale)| scale.is_finite() && *scale > 0.0)
+        .collect()
+}
+
+/// Accuracy of each k under `folds`-fold cross-validation with every sample
+/// its own group (sample i held out in fold i mod `folds`). Samples of one
+/// grasp are alike, so this over-states accuracy on new grasps: use
+/// [`cross_validate_grouped`] with the grasp of each sample.
 pub fn cross_validate(
     samples: &[(Vec<f64>, ShapeClass)],
+    ks: &[usize],
+    folds: usize,
+) -> Result<CrossValidation, ClassifyError> {
+    let groups: Vec<u64> = (0..samples.len() as u64).collect();
+    cross_validate_grouped(samples, &groups, ks, folds)
+}
+
+/// Accuracy of each k under `folds`-fold cross-validation grouped by
+/// `groups[i]` (e.g. the grasp sample i came from): group g is held out in
+/// fold (g's rank among the distinct groups) mod `folds`, so no model is
+/// tested on a group it was trained on. A group's verdict is the majority
+/// of its samples' predictions (ties to the class predicted first).
+pub fn cross_validate_grouped(
+    samples: &[(Vec<f64>, ShapeClass)],
+    groups: &[u64],
     ks: &[usize],
     folds: usize,
 ) -> Result<CrossValidation, ClassifyError> {
@@ -353,45 +449,116 @@ pub fn cross_validate(
     if ks.is_empty() {
         return Err(ClassifyError::NoKs);
     }
-    if folds < 2 || folds > samples.len() {
-        return Err(ClassifyError::BadFolds {
-            folds,
-            samples: samples.len(),
+    if groups.len() != samples.len() {
+        return Err(ClassifyError::FeatureMismatch {
+            index: 0,
+            expected: samples.len(),
+            got: groups.len(),
         });
     }
-    let accuracy = ks
+    let mut distinct: Vec<u64> = groups.to_vec();
+    distinct.sort_unstable();
+    distinct.dedup();
+    if folds < 2 || folds > distinct.len() {
+        return Err(ClassifyError::BadFolds {
+            folds,
+            samples: distinct.len(),
+        });
+    }
+    let fold_of: Vec<usize> = groups
         .iter()
-        .map(|&k| Ok((k, fold_accuracy(samples, k, folds)?)))
-        .collect::<Result<Vec<_>, ClassifyError>>()?;
-    let best_k = accuracy
-        .iter()
-        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
-        .map(|&(k, _)| k)
+        .map(|g| distinct.binary_search(g).unwrap_or(0) % folds)
+        .collect();
+    let mut accuracy = Vec::with_capacity(ks.len());
+    let mut group_accuracy = Vec::with_capacity(ks.len());
+    for &k in ks {
+        let predicted = held_out_predictions(samples, &fold_of, k, folds)?;
+        let correct = predicted
+            .iter()
+            .zip(samples)
+            .filter(|(p, (_, c))| *p == c)
+            .count();
+        accuracy.push((k, correct as f64 / samples.len() as f64));
+        let (right, total) = group_verdicts(samples, groups, &predicted, &distinct);
+        group_accuracy.push((k, right, total));
+    }
+    let score = |i: usize| {
+        let (_, right, total) = group_accuracy[i];
+        (right as f64 / total.max(1) as f64, accuracy[i].1)
+    };
+    let best = (0..ks.len())
+        .max_by(|&a, &b| {
+            let (ga, sa) = score(a);
+            let (gb, sb) = score(b);
+            ga.total_cmp(&gb)
+                .then(sa.total_cmp(&sb))
+                .then(ks[b].cmp(&ks[a]))
+        })
         .expect("ks is not empty");
-    Ok(CrossValidation { best_k, accuracy })
+    Ok(CrossValidation {
+        best_k: ks[best],
+        accuracy,
+        group_accuracy,
+    })
 }
 
-fn fold_accuracy(
+/// The class predicted for every sample by the model trained without its fold.
+fn held_out_predictions(
     samples: &[(Vec<f64>, ShapeClass)],
+    fold_of: &[usize],
     k: usize,
     folds: usize,
-) -> Result<f64, ClassifyError> {
-    let mut correct = 0usize;
+) -> Result<Vec<ShapeClass>, ClassifyError> {
+    let mut predicted = vec![ShapeClass::Circle; samples.len()];
     for fold in 0..folds {
-        let (held, train): (Vec<_>, Vec<_>) = samples
+        let train: Vec<(Vec<f64>, ShapeClass)> = samples
             .iter()
-            .enumerate()
-            .partition(|(i, _)| i % folds == fold);
-        let train: Vec<(Vec<f64>, ShapeClass)> =
-            train.into_iter().map(|(_, s)| s.clone()).collect();
-        let model = ShapeClassifier::train(&train, k)?;
-        for (_, (features, class)) in held {
-            if model.predict(features)?.class == *class {
-                correct += 1;
+            .zip(fold_of)
+            .filter(|(_, &f)| f != fold)
+            .map(|(s, _)| s.clone())
+            .collect();
+        let model = ShapeClassifier::train(&train, k.min(train.len()))?;
+        for (i, (features, _)) in samples.iter().enumerate() {
+            if fold_of[i] == fold {
+                predicted[i] = model.predict(features)?.class;
             }
         }
     }
-    Ok(correct as f64 / samples.len() as f64)
+    Ok(predicted)
+}
+
+/// Groups whose majority prediction equals their (first sample's) class,
+/// and the number of groups.
+fn group_verdicts(
+    samples: &[(Vec<f64>, ShapeClass)],
+    groups: &[u64],
+    predicted: &[ShapeClass],
+    distinct: &[u64],
+) -> (u64, u64) {
+    let mut right = 0;
+    for &group in distinct {
+        let members: Vec<usize> = (0..samples.len()).filter(|&i| groups[i] == group).collect();
+        let votes: Vec<ShapeClass> = members.iter().map(|&i| predicted[i]).collect();
+        if majority(&votes) == Some(samples[members[0]].1) {
+            right += 1;
+        }
+    }
+    (right, distinct.len() as u64)
+}
+
+/// The most frequent class (ties to the one seen first); `None` if empty.
+pub fn majority(classes: &[ShapeClass]) -> Option<ShapeClass> {
+    let mut tally: Vec<(ShapeClass, usize, usize)> = Vec::new();
+    for (rank, class) in classes.iter().enumerate() {
+        match tally.iter_mut().find(|(c, _, _)| c == class) {
+            Some(entry) => entry.1 += 1,
+            None => tally.push((*class, 1, rank)),
+        }
+    }
+    tally
+        .into_iter()
+        .max_by(|a, b| a.1.cmp(&b.1).then(b.2.cmp(&a.2)))
+        .map(|(c, _, _)| c)
 }
 
 #[cfg(test)]

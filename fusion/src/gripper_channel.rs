@@ -24,7 +24,8 @@ use crate::classify::{features_from_ratios, ClassifyError, ShapeClassifier};
 use crate::engine_config::{GripperDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
 use crate::model::finger::{
-    grasp_size, normalised_resistance, sample_centreline, FingerEstimate, FingerModel, PlanarPose,
+    contact_separation, normalised_resistance, sample_centreline, FingerEstimate, FingerModel,
+    PlanarPose,
 };
 use crate::model::{ModelCalibration, ModelError};
 
@@ -87,7 +88,7 @@ fn segment_states(estimate: &FingerEstimate) -> Vec<SegmentState> {
             pressure_curvature_per_m: s.pressure.curvature_per_m,
             resistance_curvature_per_m: s.resistance.curvature_per_m,
             delta_curvature_per_m: s.delta_curvature_per_m,
-            contact: s.contact,
+            held_back: s.held_back,
         })
         .collect()
 }
@@ -163,12 +164,15 @@ impl GripperChannel {
                 stamp,
                 inputs: vec![input.clone()],
                 quality: Quality::Ok,
-                segments_in_contact: estimate.segments.iter().map(|s| s.contact).collect(),
+                segments_held_back: estimate.segments.iter().map(|s| s.held_back).collect(),
                 delta_curvature_per_m: estimate
                     .segments
                     .iter()
                     .map(|s| s.delta_curvature_per_m)
                     .collect(),
+                // At most 16 segments (checked by the caller).
+                contact_segment: estimate.contact.map(|c| c.segment as u8),
+                contact_position_m: estimate.contact.map(|c| c.position_m),
             },
         };
         if finger.unpaired.len() == UNPAIRED_DEPTH {
@@ -210,13 +214,24 @@ impl GripperChannel {
             Some(model) => split(model.predict(&features_from_ratios(&a.ratios, &b.ratios))),
             None => (None, None),
         };
+        let cals = [
+            self.fingers[0].model.calibration(),
+            self.fingers[1].model.calibration(),
+        ];
+        let separation = contact_separation(&a.estimate, &b.estimate, cals, &calibration.gripper);
+        let size_m = match (classifier, shape) {
+            (Some(model), Some(estimate)) => {
+                separation.map(|s| model.size_from_separation(estimate.class, s))
+            }
+            _ => separation,
+        };
         let grasp = GraspState {
             stamp: stamp(ta.max(tb)),
             inputs: vec![a.input.clone(), b.input.clone()],
             quality: Quality::Ok,
             contact: both,
             fingers_in_contact: contact.to_vec(),
-            size_m: grasp_size(&a.estimate, &b.estimate, &calibration.gripper),
+            size_m,
             shape,
         };
         Some(GraspUpdate {

@@ -87,17 +87,25 @@ pub fn pack_into(
                     s.resistance_curvature_per_m,
                     s.delta_curvature_per_m,
                 ]);
-                w.bool(s.contact);
+                w.bool(s.held_back);
             }
             w.len(m.centreline_m.len());
             m.centreline_m.iter().for_each(|p| w.f64s(p));
             w.f64s(&m.tip_m);
         }
         FusedMessage::Contact(m) => {
-            w.len(m.segments_in_contact.len());
-            m.segments_in_contact.iter().for_each(|&c| w.bool(c));
+            w.len(m.segments_held_back.len());
+            m.segments_held_back.iter().for_each(|&c| w.bool(c));
             w.len(m.delta_curvature_per_m.len());
             w.f64s(&m.delta_curvature_per_m);
+            w.bool(m.contact_segment.is_some());
+            if let Some(segment) = m.contact_segment {
+                w.u8(segment);
+            }
+            w.bool(m.contact_position_m.is_some());
+            if let Some(position) = m.contact_position_m {
+                w.f64s(&[position]);
+            }
         }
         FusedMessage::Grasp(m) => {
             w.bool(m.contact);
@@ -168,7 +176,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
                         pressure_curvature_per_m: p,
                         resistance_curvature_per_m: res,
                         delta_curvature_per_m: delta,
-                        contact: r.bool()?,
+                        held_back: r.bool()?,
                     })
                 })
                 .collect::<Option<Vec<_>>>()?;
@@ -186,15 +194,23 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
         }
         3 => {
             let n = r.len()?;
-            let segments_in_contact = r.bool_vec(n)?;
+            let segments_held_back = r.bool_vec(n)?;
             let n = r.len()?;
             let delta_curvature_per_m = r.f64_vec(n)?;
+            let contact_segment = if r.bool()? { Some(r.u8()?) } else { None };
+            let contact_position_m = if r.bool()? {
+                Some(r.f64_array::<1>()?[0])
+            } else {
+                None
+            };
             FusedMessage::Contact(ContactState {
                 stamp,
                 inputs,
                 quality,
-                segments_in_contact,
+                segments_held_back,
                 delta_curvature_per_m,
+                contact_segment,
+                contact_position_m,
             })
         }
         4 => {

@@ -82,11 +82,11 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
                 torque_y_nm: w[2],
             })
         });
-    let segment = (f(), f(), f(), any::<bool>()).prop_map(|(p, r, d, contact)| SegmentState {
+    let segment = (f(), f(), f(), any::<bool>()).prop_map(|(p, r, d, held_back)| SegmentState {
         pressure_curvature_per_m: p,
         resistance_curvature_per_m: r,
         delta_curvature_per_m: d,
-        contact,
+        held_back,
     });
     let shape = (
         any_header(),
@@ -110,16 +110,21 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
         any_header(),
         prop::collection::vec(any::<bool>(), 0..4),
         prop::collection::vec(f(), 0..4),
+        (any::<Option<u8>>(), prop::option::of(f())),
     )
-        .prop_map(|((stamp, inputs, quality), segments_in_contact, delta)| {
-            FusedMessage::Contact(ContactState {
-                stamp,
-                inputs,
-                quality,
-                segments_in_contact,
-                delta_curvature_per_m: delta,
-            })
-        });
+        .prop_map(
+            |((stamp, inputs, quality), segments_held_back, delta, (segment, position))| {
+                FusedMessage::Contact(ContactState {
+                    stamp,
+                    inputs,
+                    quality,
+                    segments_held_back,
+                    delta_curvature_per_m: delta,
+                    contact_segment: segment,
+                    contact_position_m: position,
+                })
+            },
+        );
     let class = prop_oneof![
         Just(ShapeClass::Circle),
         Just(ShapeClass::Triangle),

@@ -139,7 +139,7 @@ fn segment(a: &SegmentState, b: &SegmentState, s: f64) -> SegmentState {
             s,
         ),
         delta_curvature_per_m: lerp(a.delta_curvature_per_m, b.delta_curvature_per_m, s),
-        contact: pick(&a.contact, &b.contact, s),
+        held_back: pick(&a.held_back, &b.held_back, s),
     }
 }
 

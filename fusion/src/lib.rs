@@ -44,7 +44,9 @@ pub mod plausibility;
 pub mod query;
 pub mod stats;
 
-pub use classify::{cross_validate, features_from_ratios, wilson_interval, ShapeClassifier};
+pub use classify::{
+    cross_validate, cross_validate_grouped, features_from_ratios, wilson_interval, ShapeClassifier,
+};
 pub use engine::{EngineError, FusionEngine};
 pub use engine_config::{EngineConfig, ResolvedEngineConfig};
 pub use history::{History, HistoryError};

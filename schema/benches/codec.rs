@@ -80,7 +80,7 @@ fn finger_shape() -> FingerShape {
             pressure_curvature_per_m: 9.8,
             resistance_curvature_per_m: 9.8 - f64::from(i),
             delta_curvature_per_m: f64::from(i),
-            contact: i > 1,
+            held_back: i > 1,
         })
         .collect();
     let centreline_m = (0..25)

@@ -162,11 +162,11 @@ fn joint_wrench() -> impl Strategy<Value = JointWrench> {
 }
 
 fn segment_state() -> impl Strategy<Value = SegmentState> {
-    (vec3(), any::<bool>()).prop_map(|([p, r, d], contact)| SegmentState {
+    (vec3(), any::<bool>()).prop_map(|([p, r, d], held_back)| SegmentState {
         pressure_curvature_per_m: p,
         resistance_curvature_per_m: r,
         delta_curvature_per_m: d,
-        contact,
+        held_back,
     })
 }
 
@@ -193,15 +193,20 @@ fn contact_state() -> impl Strategy<Value = ContactState> {
     (
         (stamp(), inputs(), quality()),
         vec((any::<bool>(), finite_f64()), 1..=16),
+        (any::<Option<u8>>(), proptest::option::of(0.0..1.0f64)),
     )
-        .prop_map(|((stamp, inputs, quality), segs)| {
-            let (segments_in_contact, delta_curvature_per_m) = segs.into_iter().unzip();
+        .prop_map(|((stamp, inputs, quality), segs, (segment, position))| {
+            let (segments_held_back, delta_curvature_per_m): (Vec<bool>, Vec<f64>) =
+                segs.into_iter().unzip();
+            let n = segments_held_back.len() as u8;
             ContactState {
                 stamp,
                 inputs,
                 quality,
-                segments_in_contact,
+                segments_held_back,
                 delta_curvature_per_m,
+                contact_segment: segment.map(|s| s % n),
+                contact_position_m: position,
             }
         })
 }
@@ -659,7 +664,7 @@ fn messages_at_every_upper_bound_round_trip() {
                 pressure_curvature_per_m: 1.0,
                 resistance_curvature_per_m: 0.5,
                 delta_curvature_per_m: 0.5,
-                contact: true
+                held_back: true
             };
             16
         ],
@@ -774,8 +779,10 @@ fn contact_state_with_mismatched_lengths_is_refused() {
         stamp: base_stamp(),
         inputs: vec![],
         quality: Quality::Ok,
-        segments_in_contact: vec![true, false, false],
+        segments_held_back: vec![true, false, false],
         delta_curvature_per_m: vec![0.2, 0.0],
+        contact_segment: None,
+        contact_position_m: None,
     };
     assert!(matches!(
         codec::encode(&contact),
@@ -786,6 +793,40 @@ fn contact_state_with_mismatched_lengths_is_refused() {
         }))
     ));
     assert!(codec::decode_any(&raw_encode(&contact)).is_err());
+}
+
+#[test]
+fn contact_state_with_a_contact_segment_beyond_its_segments_or_a_negative_position_is_refused() {
+    let good = ContactState {
+        stamp: base_stamp(),
+        inputs: vec![],
+        quality: Quality::Ok,
+        segments_held_back: vec![true, true, false],
+        delta_curvature_per_m: vec![0.2, 0.1, 0.0],
+        contact_segment: Some(2),
+        contact_position_m: Some(0.08),
+    };
+    assert!(codec::encode(&good).is_ok());
+    for bad in [
+        ContactState {
+            contact_segment: Some(3),
+            ..good.clone()
+        },
+        ContactState {
+            contact_position_m: Some(-0.01),
+            ..good.clone()
+        },
+        ContactState {
+            contact_position_m: Some(f64::NAN),
+            ..good.clone()
+        },
+    ] {
+        assert!(
+            matches!(codec::encode(&bad), Err(CodecError::Invalid(_))),
+            "{bad:?}"
+        );
+        assert!(codec::decode_any(&raw_encode(&bad)).is_err(), "{bad:?}");
+    }
 }
 
 #[test]

@@ -224,10 +224,11 @@ def finger_expected(c):
     want = ref.finger(c["pressure"], c["ratios"])
     skip = []
     if c["ratios"] is not None:
-        tau = 0.05 * ref.kappa_max()
+        z = ref.FINGER_DEFAULTS["held_back_sigmas"]
         for i, s in enumerate(want["segments"]):
+            tau = z * ref.delta_sigma(c["pressure"], c["ratios"][i])
             if abs(s["delta_curvature_per_m"] - tau) <= 1e-9 * max(1.0, tau):
-                skip.append("segments[%d].contact" % i)  # on the threshold
+                skip.append("segments[%d].held_back" % i)  # on the threshold
     return want, (), tuple(skip)
 
 

@@ -30,6 +30,13 @@ FINGER_DEFAULTS = {
     "gamma": 0.9,
     "r_lead_ohm": 0.0,
     "max_pressure_pa": 30000.0,
+    "r0_ohm": 2.0,
+    # bottom-layer strain per Pa and the noise-scaled held-back test
+    "axial_strain_per_pa": 1.7e-8,
+    "held_back_sigmas": 3.0,
+    "resistance_noise_ohm": 5e-4,
+    "pressure_noise_pa": 100.0,
+    "free_bending_error": 0.06,
 }
 
 A_M = 9.35e-3  # actuator a
@@ -205,12 +212,15 @@ def sensor_stretch(r_hat, gamma):
     return x
 
 
-def resistance_branch(r_hat, cfg=FINGER_DEFAULTS):
+def resistance_branch(r_hat, p=0.0, cfg=FINGER_DEFAULTS):
+    """The measured arc at pressure p: the bottom layer is l0 (1 + a p) long,
+    the sensor H0 above it l0 lam_s, so theta = (l0 lam_s - l_b) / H0."""
     l0 = cfg["length_m"] / cfg["segments"]
     h0, h1 = cfg["h0_m"], cfg["h1_m"]
     lam_s = sensor_stretch(r_hat, cfg["gamma"])
-    theta = l0 * (lam_s - 1.0) / h0
-    length = l0 + theta * (h1 + h0)
+    bottom = l0 * (1.0 + cfg["axial_strain_per_pa"] * p)
+    theta = (l0 * lam_s - bottom) / h0
+    length = bottom + theta * (h1 + h0)
     if not length > 0.0:
         # centreline would collapse (lam_s <= 1 - H0/(H1+H0)): no valid arc
         raise ModelError("normalised resistance %r gives a non-positive centreline length" % r_hat)
@@ -249,6 +259,21 @@ def kappa_max(cfg=FINGER_DEFAULTS):
     return pressure_branch(cfg["max_pressure_pa"], cfg)["kappa"]
 
 
+def delta_sigma(p, r_hat, cfg=FINGER_DEFAULTS):
+    """sigma of delta kappa without contact: resistance and pressure noise
+    through both branches (central differences) and the free-bending
+    model's relative error, in quadrature."""
+    sr = cfg["resistance_noise_ohm"] / cfg["r0_ohm"]
+    dkr = (resistance_branch(r_hat + sr, p, cfg)["kappa"] - resistance_branch(r_hat - sr, p, cfg)["kappa"]) / 2.0
+    sp = cfg["pressure_noise_pa"]
+    try:
+        dkp = (pressure_branch(p + sp, cfg)["kappa"] - pressure_branch(p - sp, cfg)["kappa"]) / 2.0
+    except ModelError:
+        dkp = 0.0
+    model = cfg["free_bending_error"] * abs(pressure_branch(p, cfg)["kappa"])
+    return math.sqrt(dkr * dkr + dkp * dkp + model * model)
+
+
 def finger(p, r_hats=None, cfg=FINGER_DEFAULTS):
     """Mirror of `softmesh model finger`: returns the JSON-shaped dict."""
     n = cfg["segments"]
@@ -261,24 +286,23 @@ def finger(p, r_hats=None, cfg=FINGER_DEFAULTS):
                     "pressure_curvature_per_m": pb["kappa"],
                     "resistance_curvature_per_m": None,
                     "delta_curvature_per_m": None,
-                    "contact": None,
+                    "held_back": None,
                 }
             )
         tip = integrate_shape([(pb["kappa"], pb["length"])] * n)
     else:
         if len(r_hats) != n:
             raise ModelError("need %d resistance ratios, got %d" % (n, len(r_hats)))
-        tau = 0.05 * kappa_max(cfg)
         shape = []
         for rh in r_hats:
-            rb = resistance_branch(rh, cfg)
+            rb = resistance_branch(rh, p, cfg)
             dk = pb["kappa"] - rb["kappa"]
             segs.append(
                 {
                     "pressure_curvature_per_m": pb["kappa"],
                     "resistance_curvature_per_m": rb["kappa"],
                     "delta_curvature_per_m": dk,
-                    "contact": dk > tau,
+                    "held_back": dk > cfg["held_back_sigmas"] * delta_sigma(p, rh, cfg),
                 }
             )
             shape.append((rb["kappa"], rb["length"]))
@@ -556,18 +580,20 @@ def self_test(verbose=True):
     kmax = kappa_max(cfg)
     ck.close("kappa_max", kmax, 1000.0 / 344.555, 1e-5)
     fr = finger(30e3, [1.0, 1.0, 1.0], cfg)
-    ck.true("contact when sensor unstretched at 30 kPa", all(s["contact"] for s in fr["segments"]))
+    ck.true("held back when sensor unstretched at 30 kPa", all(s["held_back"] for s in fr["segments"]))
+    # MODELS.md's forms (inextensible bottom layer) for the exact checks below
+    cfg = dict(cfg, axial_strain_per_pa=0.0)
     # R^ matching kappa_p: invert the resistance branch to a given kappa
     th = pb["theta"]  # any; find R^ whose kappa_r = kappa_p by bisection
     lo, hi = 1.0, 1.3
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if resistance_branch(mid, cfg)["kappa"] < pb["kappa"]:
+        if resistance_branch(mid, 30e3, cfg)["kappa"] < pb["kappa"]:
             lo = mid
         else:
             hi = mid
     fr = finger(30e3, [lo, lo, lo], cfg)
-    ck.true("no contact when kappa_r == kappa_p", not any(s["contact"] for s in fr["segments"]))
+    ck.true("not held back when kappa_r == kappa_p", not any(s["held_back"] for s in fr["segments"]))
     ck.close("delta ~0 when kappa_r == kappa_p", fr["segments"][0]["delta_curvature_per_m"], 0.0, 1e-9)
     # resistance branch shape equals pressure branch shape when kappa match
     # (same theta*(H1+H0)/l0 -> same length) -> tips agree

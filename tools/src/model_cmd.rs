@@ -57,7 +57,7 @@ struct SegmentOutput {
     pressure_curvature_per_m: f64,
     resistance_curvature_per_m: Option<f64>,
     delta_curvature_per_m: Option<f64>,
-    contact: Option<bool>,
+    held_back: Option<bool>,
 }
 
 /// Runs one `model` subcommand and writes its JSON to `out`.
@@ -185,7 +185,7 @@ fn finger(args: &FingerArgs) -> Result<FingerOutput, ToolError> {
                     pressure_curvature_per_m: a.curvature_per_m,
                     resistance_curvature_per_m: None,
                     delta_curvature_per_m: None,
-                    contact: None,
+                    held_back: None,
                 })
                 .collect(),
             tip_m: [tip.x_m, tip.y_m],
@@ -200,7 +200,7 @@ fn finger(args: &FingerArgs) -> Result<FingerOutput, ToolError> {
                 pressure_curvature_per_m: s.pressure.curvature_per_m,
                 resistance_curvature_per_m: Some(s.resistance.curvature_per_m),
                 delta_curvature_per_m: Some(s.delta_curvature_per_m),
-                contact: Some(s.contact),
+                held_back: Some(s.held_back),
             })
             .collect(),
         tip_m: [est.tip.x_m, est.tip.y_m],

@@ -97,14 +97,14 @@ pub fn describe(message: &AnyMessage) -> String {
                 .map(|s| format!("{:.2}", s.resistance_curvature_per_m))
                 .collect::<Vec<_>>()
                 .join(", "),
-            flags(&m.segments.iter().map(|s| s.contact).collect::<Vec<_>>()),
+            flags(&m.segments.iter().map(|s| s.held_back).collect::<Vec<_>>()),
             mm(m.tip_m[0]),
             mm(m.tip_m[1]),
             quality(m.quality)
         ),
         AnyMessage::ContactState(m) => format!(
             "contact {}  Δκ [{}] 1/m",
-            flags(&m.segments_in_contact),
+            flags(&m.segments_held_back),
             m.delta_curvature_per_m
                 .iter()
                 .map(|d| format!("{d:+.2}"))

@@ -615,6 +615,7 @@ fn handle_event(
                 TruthMessage::Pose(m) => output.publish(&key, m, Fanout::ZENOH),
                 TruthMessage::Wrench(m) => output.publish(&key, m, Fanout::ZENOH),
                 TruthMessage::Shape(m) => output.publish(&key, m, Fanout::ZENOH),
+                TruthMessage::Contact(m) => output.publish(&key, m, Fanout::ZENOH),
                 TruthMessage::Grasp(m) => output.publish(&key, m, Fanout::ZENOH),
                 TruthMessage::Chain(m) => output.publish(&key, m, Fanout::ZENOH),
             };

@@ -61,6 +61,9 @@ pub struct FingerTruth {
     pub curvature_per_m: Vec<f64>,
     /// Per segment: an element of it touches the object.
     pub contact: Vec<bool>,
+    /// Where the most distal loaded contact lies: its segment and its arc
+    /// length from the base along the unstretched finger [m]; `None` free.
+    pub contact_location: Option<(usize, f64)>,
     /// Per segment: strain-sensor stretch.
     pub stretch: Vec<f64>,
     /// Per segment: noiseless resistance [Ω].
@@ -204,6 +207,7 @@ impl Gripper {
             free_curvature_per_m: model.segment_curvatures(&free),
             curvature_per_m: model.segment_curvatures(&solution.pose),
             contact: segment_contacts(model, &solution),
+            contact_location: distal_contact(model, &solution),
             resistance_ohm: stretch
                 .iter()
                 .zip(&self.sensors[finger])
@@ -346,6 +350,22 @@ fn segment_contacts(model: &FingerModel, solution: &ContactSolution) -> Vec<bool
         flags[model.segment_of(c.element)] = true;
     }
     flags
+}
+
+/// The most distal loaded contact: its segment and arc length along the
+/// unstretched finger (element index plus the fraction along it).
+fn distal_contact(model: &FingerModel, solution: &ContactSolution) -> Option<(usize, f64)> {
+    let element_m = model.segment_length_m() * model.segments() as f64 / model.elements() as f64;
+    solution
+        .contacts
+        .iter()
+        .map(|c| {
+            (
+                model.segment_of(c.element),
+                (c.element as f64 + c.fraction) * element_m,
+            )
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// Square or triangle vertices in the palm frame, counter-clockwise.

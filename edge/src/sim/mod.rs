@@ -414,7 +414,10 @@ impl SimRobot {
             let shape = self.truth(&device, FusedKind::Shape, t_ns, |s| {
                 TruthMessage::Shape(truth::finger_shape(s, &sample.fingers[f]))
             })?;
-            out.push(shape);
+            let contact = self.truth(&device, FusedKind::Contact, t_ns, |s| {
+                TruthMessage::Contact(truth::contact_state(s, &sample.fingers[f]))
+            })?;
+            out.extend([shape, contact]);
         }
         let grasp = self.truth(&scenario.device, FusedKind::Grasp, t_ns, |s| {
             TruthMessage::Grasp(truth::grasp_state(s, sample))

@@ -131,6 +131,34 @@ fn circle_contact_lowers_touching_segment_stretch_without_penetration() {
     assert!(touched, "the circle was never touched");
 }
 
+#[test]
+fn the_truth_contact_is_the_most_distal_loaded_contact_and_holds_back_every_segment_before_it() {
+    let gripper = demo_gripper(4);
+    let circle = object(ShapeClass::Circle, 0.056, [0.0, 0.080]);
+    let stamp = || softmesh_schema::Stamp::new(softmesh_schema::SourceId::new("t").unwrap(), 0, 0);
+    let free = truth::contact_state(stamp(), &gripper.finger_truth(0, 30_000.0, None));
+    assert_eq!(
+        (free.contact_segment, free.contact_position_m),
+        (None, None)
+    );
+    assert_eq!(free.segments_held_back, [false; 3]);
+    let held = gripper.finger_truth(0, 30_000.0, Some(&circle));
+    let (segment, position) = held.contact_location.expect("the circle is touched");
+    // The most distal segment with a contact on it, and a position inside it.
+    assert_eq!(Some(segment), held.contact.iter().rposition(|&c| c));
+    let l = gripper.fingers()[0].segment_length_m();
+    assert!(
+        position > segment as f64 * l - 1e-12 && position <= (segment + 1) as f64 * l + 1e-12,
+        "{position} in segment {segment}"
+    );
+    let state = truth::contact_state(stamp(), &held);
+    assert_eq!(state.contact_segment, Some(segment as u8));
+    assert_eq!(state.contact_position_m, Some(position));
+    let expected: Vec<bool> = (0..3).map(|i| i <= segment).collect();
+    assert_eq!(state.segments_held_back, expected);
+    assert!(state.validate().is_ok());
+}
+
 /// Every centreline point (the contact surface: offset 0) lies outside.
 fn assert_outside(gripper: &Gripper, finger: usize, points: &[[f64; 2]], object: &PlacedObject) {
     let obstacle = gripper.obstacle_in_finger_frame(finger, object);
@@ -464,6 +492,7 @@ fn truth_messages_are_valid_and_cover_every_device() {
                     TruthMessage::Pose(m) => m.validate(),
                     TruthMessage::Wrench(m) => m.validate(),
                     TruthMessage::Shape(m) => m.validate(),
+                    TruthMessage::Contact(m) => m.validate(),
                     TruthMessage::Grasp(m) => m.validate(),
                     TruthMessage::Chain(m) => m.validate(),
                 };
@@ -481,6 +510,8 @@ fn truth_messages_are_valid_and_cover_every_device() {
         ("arm", "chain"),
         ("gripper.finger_a", "shape"),
         ("gripper.finger_b", "shape"),
+        ("gripper.finger_a", "contact"),
+        ("gripper.finger_b", "contact"),
         ("gripper", "grasp"),
     ] {
         assert!(

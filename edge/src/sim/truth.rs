@@ -2,8 +2,8 @@
 //! field by field.
 
 use softmesh_schema::{
-    ChainPose, FingerShape, GraspState, JointPose, JointWrench, Quality, SegmentState,
-    ShapeEstimate, Stamp,
+    ChainPose, ContactState, FingerShape, GraspState, JointPose, JointWrench, Quality,
+    SegmentState, ShapeEstimate, Stamp,
 };
 
 use super::gripper::{FingerTruth, GripperSample};
@@ -62,21 +62,33 @@ pub fn chain_pose(stamp: Stamp, sample: &ManipulatorSample) -> ChainPose {
     }
 }
 
+/// Per segment: whether a contact holds it back, i.e. a loaded contact
+/// lies on it or beyond it (its force bends every element before it).
+fn held_back(truth: &FingerTruth) -> Vec<bool> {
+    (0..truth.contact.len())
+        .map(|i| {
+            truth
+                .contact_location
+                .is_some_and(|(segment, _)| i <= segment)
+        })
+        .collect()
+}
+
 /// The true shape of a finger. Per segment, `pressure_curvature_per_m` is
 /// the curvature the finger would have at this pressure without contact,
 /// `resistance_curvature_per_m` its actual curvature, `delta` their
-/// difference and `contact` whether the segment touches the object.
+/// difference and `held_back` whether a contact lies on or beyond it.
 pub fn finger_shape(stamp: Stamp, truth: &FingerTruth) -> FingerShape {
     let segments = truth
         .free_curvature_per_m
         .iter()
         .zip(&truth.curvature_per_m)
-        .zip(&truth.contact)
-        .map(|((&free, &actual), &contact)| SegmentState {
+        .zip(held_back(truth))
+        .map(|((&free, &actual), held_back)| SegmentState {
             pressure_curvature_per_m: free,
             resistance_curvature_per_m: actual,
             delta_curvature_per_m: free - actual,
-            contact,
+            held_back,
         })
         .collect();
     let centreline_m = thin_out(&truth.centreline_m, MAX_CENTRELINE_POINTS);
@@ -87,6 +99,26 @@ pub fn finger_shape(stamp: Stamp, truth: &FingerTruth) -> FingerShape {
         segments,
         tip_m: *truth.centreline_m.last().unwrap_or(&[0.0, 0.0]),
         centreline_m,
+    }
+}
+
+/// The true contact of a finger: the segments held back, Δκ per segment,
+/// and the segment and position of the most distal loaded contact.
+pub fn contact_state(stamp: Stamp, truth: &FingerTruth) -> ContactState {
+    ContactState {
+        stamp,
+        inputs: Vec::new(),
+        quality: Quality::Ok,
+        segments_held_back: held_back(truth),
+        delta_curvature_per_m: truth
+            .free_curvature_per_m
+            .iter()
+            .zip(&truth.curvature_per_m)
+            .map(|(free, actual)| free - actual)
+            .collect(),
+        // A finger has at most 16 segments (schema bound).
+        contact_segment: truth.contact_location.map(|(s, _)| s as u8),
+        contact_position_m: truth.contact_location.map(|(_, p)| p),
     }
 }
 

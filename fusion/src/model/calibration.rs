@@ -15,6 +15,15 @@ pub struct SegmentCalibration {
     pub lead_ohm: f64,
     /// Share γ of the serpentine channel parallel to the stretch. Default 0.9.
     pub gamma: f64,
+    /// This segment's free-bending curve against the PVC pressure branch:
+    /// κ_free = `free_bend_gain` · κ_p + `free_bend_quadratic_m` · κ_p·|κ_p|.
+    /// A real segment bends more or less than the model (its chambers and
+    /// stiffness differ along the finger); fitted from free motion (see
+    /// [`crate::model::finger::fit_free_bending`]). Default 1 (and 0): the
+    /// PVC model itself.
+    pub free_bend_gain: f64,
+    /// Quadratic term of the free-bending curve [m]. Default 0.
+    pub free_bend_quadratic_m: f64,
 }
 
 impl Default for SegmentCalibration {
@@ -23,6 +32,8 @@ impl Default for SegmentCalibration {
             r0_ohm: 2.0,
             lead_ohm: 0.0,
             gamma: 0.9,
+            free_bend_gain: 1.0,
+            free_bend_quadratic_m: 0.0,
         }
     }
 }
@@ -41,11 +52,27 @@ pub struct FingerCalibration {
     pub c10_pa: f64,
     /// Mooney–Rivlin C01 [Pa]. Default 0.
     pub c01_pa: f64,
-    /// Maximum working pressure [Pa]; sets κ_max for the contact threshold.
-    /// Default 30 000.
+    /// Maximum working pressure [Pa]. Default 30 000.
     pub max_pressure_pa: f64,
-    /// Contact threshold τ as a fraction of κ_max. Default 0.05.
-    pub contact_threshold_fraction: f64,
+    /// Strain of the bottom (constraint) layer per pascal of pressure: the
+    /// layer is nearly, not fully, inextensible, and its stretch reads as
+    /// bend in the strain sensors H0 above it. Default 1.7e-8 (0.051 % at
+    /// 30 kPa; the papers give none: calibrate it).
+    pub axial_strain_per_pa: f64,
+    /// A segment is held back when Δκ exceeds this many standard deviations
+    /// of its noise (see [`FingerCalibration::resistance_noise_ohm`],
+    /// [`FingerCalibration::pressure_noise_pa`],
+    /// [`FingerCalibration::free_bending_error`]). Default 3.
+    pub held_back_sigmas: f64,
+    /// Noise σ of one segment's resistance reading [Ω] (ADC quantisation
+    /// included). Default 0.5 mΩ; `softmesh demo` measures it in the tare.
+    pub resistance_noise_ohm: f64,
+    /// Noise σ of the finger pressure reading [Pa]. Default 100.
+    pub pressure_noise_pa: f64,
+    /// σ of the free-bending model κ_p relative to κ_p (how far a real
+    /// finger's free bend departs from the PVC model, segment by segment).
+    /// Default 0.06.
+    pub free_bending_error: f64,
     /// One entry per sensing segment, base to tip. Default three segments.
     pub segments: Vec<SegmentCalibration>,
 }
@@ -59,7 +86,11 @@ impl Default for FingerCalibration {
             c10_pa: 120_000.0,
             c01_pa: 0.0,
             max_pressure_pa: 30_000.0,
-            contact_threshold_fraction: 0.05,
+            axial_strain_per_pa: 1.7e-8,
+            held_back_sigmas: 3.0,
+            resistance_noise_ohm: 5e-4,
+            pressure_noise_pa: 100.0,
+            free_bending_error: 0.06,
             segments: vec![SegmentCalibration::default(); 3],
         }
     }
@@ -84,10 +115,11 @@ impl FingerCalibration {
         positive("finger.c10_pa", self.c10_pa)?;
         non_negative("finger.c01_pa", self.c01_pa)?;
         positive("finger.max_pressure_pa", self.max_pressure_pa)?;
-        positive(
-            "finger.contact_threshold_fraction",
-            self.contact_threshold_fraction,
-        )?;
+        non_negative("finger.axial_strain_per_pa", self.axial_strain_per_pa)?;
+        positive("finger.held_back_sigmas", self.held_back_sigmas)?;
+        positive("finger.resistance_noise_ohm", self.resistance_noise_ohm)?;
+        positive("finger.pressure_noise_pa", self.pressure_noise_pa)?;
+        non_negative("finger.free_bending_error", self.free_bending_error)?;
         if self.segments.is_empty() || self.segments.len() > 16 {
             return Err(ModelError::InvalidCalibration(format!(
                 "a finger needs 1 to 16 segments, got {}",
@@ -96,6 +128,11 @@ impl FingerCalibration {
         }
         for segment in &self.segments {
             positive("segment.r0_ohm", segment.r0_ohm)?;
+            positive("segment.free_bend_gain", segment.free_bend_gain)?;
+            finite(
+                "segment.free_bend_quadratic_m",
+                segment.free_bend_quadratic_m,
+            )?;
             non_negative("segment.lead_ohm", segment.lead_ohm)?;
             if !(segment.gamma > 1.0 / 3.0 && segment.gamma <= 1.0) {
                 return Err(ModelError::InvalidCalibration(format!(

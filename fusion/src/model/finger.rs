@@ -1,5 +1,7 @@
 //! Finger model: piecewise variable curvature (PVC) from pressure and from
-//! segment resistances, contact per segment and the two-finger size estimate.
+//! segment resistances, which segments contact holds back (a noise-scaled
+//! test on Δκ), where along the finger the contact is, and the two-finger
+//! size estimate.
 //!
 //! Frame: the finger base is at the origin heading +y and bends toward +x.
 //! A [`PlanarPose`]'s heading is measured from +y toward +x.
@@ -29,7 +31,7 @@ pub struct PlanarPose {
     pub heading_rad: f64,
 }
 
-/// Both curvature branches of one segment and the contact decision.
+/// Both curvature branches of one segment and the held-back decision.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentEstimate {
     /// Free-bending arc predicted from pressure (wrong under contact).
@@ -38,8 +40,22 @@ pub struct SegmentEstimate {
     pub resistance: SegmentArc,
     /// Δκ = κ_p − κ_r [1/m]: how much contact holds the segment back.
     pub delta_curvature_per_m: f64,
-    /// Δκ above the contact threshold τ.
-    pub contact: bool,
+    /// Standard deviation of Δκ without contact [1/m]: the resistance and
+    /// pressure noise carried through both branches and the free-bending
+    /// model's error.
+    pub delta_sigma_per_m: f64,
+    /// Δκ above `held_back_sigmas` · σ: a contact at or beyond this
+    /// segment holds it back.
+    pub held_back: bool,
+}
+
+/// Where a contact touches one finger.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLocation {
+    /// Sensing segment holding the contact point (0 = base).
+    pub segment: usize,
+    /// Arc length from the base along the unstretched finger [m].
+    pub position_m: f64,
 }
 
 /// The state of one finger from one pressure and one resistance per segment.
@@ -49,12 +65,26 @@ pub struct FingerEstimate {
     pub segments: Vec<SegmentEstimate>,
     /// Fingertip of the measured (resistance-branch) shape, finger frame.
     pub tip: PlanarPose,
+    /// Where the object touches, when any segment is held back.
+    pub contact: Option<ContactLocation>,
 }
 
 impl FingerEstimate {
-    /// Whether any segment is in contact.
+    /// Whether the finger touches something (a segment is held back).
     pub fn in_contact(&self) -> bool {
-        self.segments.iter().any(|s| s.contact)
+        self.contact.is_some()
+    }
+
+    /// The contact point on the measured centreline, finger frame: the pose
+    /// reached at the contact position's share of each measured arc.
+    pub fn contact_point(&self, cal: &FingerCalibration) -> Option<PlanarPose> {
+        let contact = self.contact?;
+        let l0 = cal.segment_rest_length_m();
+        let arcs = self.segments.iter().enumerate().map(|(i, s)| {
+            let share = ((contact.position_m - i as f64 * l0) / l0).clamp(0.0, 1.0);
+            (s.resistance.curvature_per_m, s.resistance.length_m * share)
+        });
+        Some(tip_along(PlanarPose::default(), arcs))
     }
 
     /// The measured arcs (resistance branch), base to tip.
@@ -284,25 +314,59 @@ fn largest_cubic_root_trigonometric(gamma: f64, ratio: f64) -> f64 {
     }
 }
 
-/// Measured arc of one segment from its normalised resistance (resistance branch).
+/// Measured arc of one segment from its normalised resistance (resistance
+/// branch) at finger pressure `pressure_pa`.
 ///
-/// θ_r = l0·(λ_s − 1)/H0, L_r = l0 + θ_r·(H1 + H0), κ_r = θ_r / L_r.
+/// The bottom layer stretches with pressure by ε = `axial_strain_per_pa` · p,
+/// to l_b = l0·(1 + ε); the sensor, H0 above it, is l0·λ_s long, so
+/// θ_r = (l0·λ_s − l_b)/H0, L_r = l_b + θ_r·(H1 + H0), κ_r = θ_r / L_r
+/// (MODELS.md's form at ε = 0).
 pub fn resistance_arc(
     ratio: f64,
     segment: usize,
+    pressure_pa: f64,
     cal: &FingerCalibration,
 ) -> Result<SegmentArc, ModelError> {
-    Ok(arc_from_sensor_stretch(
-        sensor_stretch(ratio, segment, cal)?,
-        cal,
-    ))
+    let p = ensure_finite("finger pressure", pressure_pa)?;
+    let gamma = segment_calibration(segment, cal)?.gamma;
+    let min_ratio = min_sensor_ratio(gamma, cal);
+    let stretch = stretch_above_minimum(ratio, segment, gamma, min_ratio)?;
+    positive_arc(
+        arc_from_sensor_stretch(stretch, bottom_strain(p, cal), cal),
+        (segment, ratio, gamma, min_ratio),
+    )
 }
 
-/// θ_r, L_r and κ_r from the sensor stretch λ_s.
-fn arc_from_sensor_stretch(stretch: f64, cal: &FingerCalibration) -> SegmentArc {
+/// `arc` if its centreline length is positive (a bottom layer stretched by
+/// pressure can leave none at the smallest accepted R̂), else the range
+/// error of the segment `(index, R̂, γ, smallest R̂)`.
+fn positive_arc(
+    arc: SegmentArc,
+    (segment, ratio, gamma, min_ratio): (usize, f64, f64, f64),
+) -> Result<SegmentArc, ModelError> {
+    if arc.length_m > 0.0 && arc.curvature_per_m.is_finite() {
+        Ok(arc)
+    } else {
+        Err(ModelError::ResistanceOutOfRange {
+            segment,
+            ratio,
+            gamma,
+            min_ratio,
+        })
+    }
+}
+
+/// Strain of the bottom layer at relative pressure `pressure_pa`.
+pub fn bottom_strain(pressure_pa: f64, cal: &FingerCalibration) -> f64 {
+    cal.axial_strain_per_pa * pressure_pa
+}
+
+/// θ_r, L_r and κ_r from the sensor stretch λ_s and the bottom-layer strain ε.
+fn arc_from_sensor_stretch(stretch: f64, strain: f64, cal: &FingerCalibration) -> SegmentArc {
     let l0 = cal.segment_rest_length_m();
-    let bend_rad = l0 * (stretch - 1.0) / cal.constraint_thickness_m;
-    let length_m = l0 + bend_rad * (cal.centreline_offset_m + cal.constraint_thickness_m);
+    let bottom = l0 * (1.0 + strain);
+    let bend_rad = (l0 * stretch - bottom) / cal.constraint_thickness_m;
+    let length_m = bottom + bend_rad * (cal.centreline_offset_m + cal.constraint_thickness_m);
     SegmentArc {
         bend_rad,
         length_m,
@@ -310,15 +374,130 @@ fn arc_from_sensor_stretch(stretch: f64, cal: &FingerCalibration) -> SegmentArc 
     }
 }
 
-/// κ_max: the free-bending curvature at the maximum working pressure.
-pub fn max_curvature(cal: &FingerCalibration) -> Result<f64, ModelError> {
-    Ok(pressure_arc(cal.max_pressure_pa, cal)?.curvature_per_m)
+/// Segment `seg`'s free-bending curvature from the PVC pressure branch's
+/// κ_p: `free_bend_gain` · κ_p + `free_bend_quadratic_m` · κ_p·|κ_p|.
+pub fn free_curvature(kappa_p: f64, seg: &super::SegmentCalibration) -> f64 {
+    seg.free_bend_gain * kappa_p + seg.free_bend_quadratic_m * kappa_p * kappa_p.abs()
 }
 
-/// Contact threshold τ = fraction · κ_max [1/m].
-pub fn contact_threshold(cal: &FingerCalibration) -> Result<f64, ModelError> {
-    Ok(cal.contact_threshold_fraction * max_curvature(cal)?)
+/// Least-squares free-bending curve of one segment, `(gain, quadratic)`,
+/// from free-motion readings `(κ_p, κ_r)` (pressure-branch and measured
+/// curvature, no contact): κ_r ≈ gain · κ_p + quadratic · κ_p·|κ_p|.
+/// `None` when the readings cannot tell the two terms apart (fewer than
+/// two distinct pressures) or the gain is not positive.
+pub fn fit_free_bending(readings: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let (mut aa, mut ab, mut bb, mut ay, mut by) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(kp, kr) in readings {
+        if !(kp.is_finite() && kr.is_finite()) {
+            continue;
+        }
+        let (a, b) = (kp, kp * kp.abs());
+        aa += a * a;
+        ab += a * b;
+        bb += b * b;
+        ay += a * kr;
+        by += b * kr;
+    }
+    let det = aa * bb - ab * ab;
+    // NaN compares false, so it is refused too.
+    if det.is_nan() || det <= 1e-12 * aa * bb {
+        return None;
+    }
+    let gain = (ay * bb - by * ab) / det;
+    let quadratic = (aa * by - ab * ay) / det;
+    (gain > 0.0 && quadratic.is_finite()).then_some((gain, quadratic))
 }
+
+/// Standard deviation of Δκ of one segment without contact [1/m]: the
+/// resistance noise through the resistance branch (∂κ_r/∂R̂ · σ_R/R0), the
+/// pressure noise through the pressure branch (∂κ_p/∂p · σ_p) and the
+/// free-bending model's relative error (`free_bending_error` · |κ_p|),
+/// independent, added in quadrature. Derivatives by central differences.
+pub fn delta_curvature_sigma(
+    pressure_pa: f64,
+    ratio: f64,
+    segment: usize,
+    cal: &FingerCalibration,
+) -> Result<f64, ModelError> {
+    let seg = segment_calibration(segment, cal)?;
+    let ratio_sigma = cal.resistance_noise_ohm / seg.r0_ohm;
+    let kr = |r: f64| resistance_arc(r, segment, pressure_pa, cal).map(|a| a.curvature_per_m);
+    let dkr = (kr(ratio + ratio_sigma)? - kr(ratio - ratio_sigma)?) / 2.0;
+    let sp = cal.pressure_noise_pa;
+    let kp = |p: f64| pressure_arc(p, cal).map(|a| a.curvature_per_m);
+    let dkp = match (kp(pressure_pa + sp), kp(pressure_pa - sp)) {
+        (Ok(hi), Ok(lo)) => (free_curvature(hi, seg) - free_curvature(lo, seg)) / 2.0,
+        _ => 0.0,
+    };
+    let model = cal.free_bending_error * free_curvature(kp(pressure_pa)?, seg).abs();
+    Ok((dkr * dkr + dkp * dkp + model * model).sqrt())
+}
+
+/// Where a contact is from the Δκ pattern along the finger.
+///
+/// A force at arc position s_c bends every element before s_c back in
+/// proportion to its lever arm s_c − s (and none beyond), so segment i's
+/// mean Δκ is c · g_i(s_c), g_i = mean over the segment of max(s_c − s, 0).
+/// The position minimising Σ ((Δκ_i − c·g_i)/σ_i)², c ≥ 0 at its best for
+/// each s_c, over a grid of `CONTACT_GRID` points along (0, L]; `None` when
+/// no segment is held back. The segment is the one holding s_c. With one
+/// segment held back the pattern places the contact only within it: the
+/// segment's far end is reported.
+pub fn locate_contact(segments: &[SegmentEstimate], length_m: f64) -> Option<ContactLocation> {
+    if !segments.iter().any(|s| s.held_back) || segments.is_empty() {
+        return None;
+    }
+    let n = segments.len();
+    let l0 = length_m / n as f64;
+    let lever = |i: usize, sc: f64| -> f64 {
+        let (a, b) = (i as f64 * l0, (i + 1) as f64 * l0);
+        if sc <= a {
+            0.0
+        } else if sc >= b {
+            sc - 0.5 * (a + b)
+        } else {
+            (sc - a).powi(2) / (2.0 * l0)
+        }
+    };
+    let misfit = |sc: f64| -> f64 {
+        let (mut sgy, mut sgg) = (0.0, 0.0);
+        for (i, s) in segments.iter().enumerate() {
+            let w = 1.0 / s.delta_sigma_per_m.max(f64::MIN_POSITIVE).powi(2);
+            let g = lever(i, sc);
+            sgy += w * g * s.delta_curvature_per_m;
+            sgg += w * g * g;
+        }
+        let c = if sgg > 0.0 { (sgy / sgg).max(0.0) } else { 0.0 };
+        segments
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let r = s.delta_curvature_per_m - c * lever(i, sc);
+                r * r / s.delta_sigma_per_m.max(f64::MIN_POSITIVE).powi(2)
+            })
+            .sum()
+    };
+    let fits: Vec<(f64, f64)> = (1..=CONTACT_GRID)
+        .map(|k| length_m * k as f64 / CONTACT_GRID as f64)
+        .map(|sc| (sc, misfit(sc)))
+        .collect();
+    let best = fits.iter().map(|f| f.1).fold(f64::INFINITY, f64::min);
+    // Where the pattern cannot tell positions apart (one held-back
+    // segment fits any s_c inside it), the most distal of them.
+    let position_m = fits
+        .iter()
+        .rev()
+        .find(|f| f.1 <= best + 1e-9 * (1.0 + best))
+        .map(|f| f.0)?;
+    let segment = (((position_m / l0).ceil() as usize).max(1) - 1).min(n - 1);
+    Some(ContactLocation {
+        segment,
+        position_m,
+    })
+}
+
+/// Points along the finger [`locate_contact`] tries.
+pub const CONTACT_GRID: usize = 200;
 
 /// Moves along one arc of curvature `curvature` and length `length`.
 ///
@@ -435,11 +614,10 @@ pub fn estimate_finger(
 }
 
 /// One finger's calibration with what depends on it alone worked out once:
-/// the contact threshold τ and each segment's smallest accepted R̂.
+/// each segment's smallest accepted R̂.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FingerModel {
     calibration: FingerCalibration,
-    threshold_per_m: f64,
     /// (γ, smallest R̂) per segment.
     segments: Vec<(f64, f64)>,
 }
@@ -447,9 +625,9 @@ pub struct FingerModel {
 impl FingerModel {
     /// Works out the constants of `cal`.
     pub fn new(cal: &FingerCalibration) -> Result<Self, ModelError> {
+        cal.validate()?;
         Ok(Self {
             calibration: cal.clone(),
-            threshold_per_m: contact_threshold(cal)?,
             segments: cal
                 .segments
                 .iter()
@@ -463,11 +641,6 @@ impl FingerModel {
         &self.calibration
     }
 
-    /// Contact threshold τ [1/m].
-    pub fn contact_threshold_per_m(&self) -> f64 {
-        self.threshold_per_m
-    }
-
     /// What [`estimate_finger`] gives for this calibration.
     pub fn estimate(&self, pressure_pa: f64, ratios: &[f64]) -> Result<FingerEstimate, ModelError> {
         let cal = &self.calibration;
@@ -479,19 +652,26 @@ impl FingerModel {
             });
         }
         let pressure = pressure_arc(pressure_pa, cal)?;
+        let strain = bottom_strain(pressure_pa, cal);
         let segments = ratios
             .iter()
             .zip(&self.segments)
             .enumerate()
             .map(|(i, (&ratio, &(gamma, min_ratio)))| {
                 let stretch = stretch_above_minimum(ratio, i, gamma, min_ratio)?;
-                let resistance = arc_from_sensor_stretch(stretch, cal);
-                let delta = pressure.curvature_per_m - resistance.curvature_per_m;
+                let resistance = positive_arc(
+                    arc_from_sensor_stretch(stretch, strain, cal),
+                    (i, ratio, gamma, min_ratio),
+                )?;
+                let free = free_curvature(pressure.curvature_per_m, &cal.segments[i]);
+                let delta = free - resistance.curvature_per_m;
+                let sigma = delta_curvature_sigma(pressure_pa, ratio, i, cal)?;
                 Ok(SegmentEstimate {
                     pressure,
                     resistance,
                     delta_curvature_per_m: delta,
-                    contact: delta > self.threshold_per_m,
+                    delta_sigma_per_m: sigma,
+                    held_back: delta > cal.held_back_sigmas * sigma,
                 })
             })
             .collect::<Result<Vec<_>, ModelError>>()?;
@@ -502,7 +682,12 @@ impl FingerModel {
                 .iter()
                 .map(|s| (s.resistance.curvature_per_m, s.resistance.length_m)),
         );
-        Ok(FingerEstimate { tip, segments })
+        let contact = locate_contact(&segments, cal.length_m);
+        Ok(FingerEstimate {
+            tip,
+            segments,
+            contact,
+        })
     }
 }
 
@@ -534,19 +719,25 @@ pub fn finger_to_palm(
     }
 }
 
-/// Object size from the two fingertips (eq 32): |x_b − x_a| minus the pad
-/// thickness, while both fingers touch the object; `None` otherwise.
-pub fn grasp_size(
+/// Separation across the palm of the two fingers' contact points (eq 32
+/// with the contact points in place of the fingertips): |x_b − x_a| minus
+/// the pad thickness, while both fingers touch the object; `None`
+/// otherwise. `cal_a`, `cal_b` are the fingers' calibrations (their
+/// segment rest lengths place the contact points).
+///
+/// Where the fingers touch an object above or below its widest point, this
+/// is less than the object's size by a factor that depends on its shape;
+/// [`crate::classify::ShapeClassifier::size_from_separation`] turns it into
+/// a size with the object's class.
+pub fn contact_separation(
     a: &FingerEstimate,
     b: &FingerEstimate,
+    cals: [&FingerCalibration; 2],
     geometry: &GripperGeometry,
 ) -> Option<f64> {
-    if !(a.in_contact() && b.in_contact()) {
-        return None;
-    }
-    let tip_a = finger_to_palm(FingerSide::A, a.tip, geometry);
-    let tip_b = finger_to_palm(FingerSide::B, b.tip, geometry);
-    Some((tip_b.x_m - tip_a.x_m).abs() - geometry.pad_thickness_m)
+    let point_a = finger_to_palm(FingerSide::A, a.contact_point(cals[0])?, geometry);
+    let point_b = finger_to_palm(FingerSide::B, b.contact_point(cals[1])?, geometry);
+    Some((point_b.x_m - point_a.x_m).abs() - geometry.pad_thickness_m)
 }
 
 fn segment_calibration(
@@ -563,6 +754,82 @@ fn segment_calibration(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn held(delta: f64, sigma: f64) -> SegmentEstimate {
+        let arc = SegmentArc {
+            bend_rad: 0.0,
+            length_m: 0.1 / 3.0,
+            curvature_per_m: 0.0,
+        };
+        SegmentEstimate {
+            pressure: arc,
+            resistance: arc,
+            delta_curvature_per_m: delta,
+            delta_sigma_per_m: sigma,
+            held_back: delta > 3.0 * sigma,
+        }
+    }
+
+    /// Segment means of a lever-arm pattern c·max(s_c − s, 0) along a
+    /// finger of three segments, by numerical integration.
+    fn lever_pattern(contact_m: f64, c: f64) -> Vec<f64> {
+        let l0 = 0.1 / 3.0;
+        (0..3)
+            .map(|i| {
+                let steps = 1000;
+                (0..steps)
+                    .map(|k| {
+                        let s = (i as f64 + (k as f64 + 0.5) / steps as f64) * l0;
+                        c * (contact_m - s).max(0.0)
+                    })
+                    .sum::<f64>()
+                    / steps as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_free_bending_curve_is_fitted_back_from_its_readings() {
+        let seg = crate::model::SegmentCalibration {
+            free_bend_gain: 1.07,
+            free_bend_quadratic_m: -0.012,
+            ..Default::default()
+        };
+        let readings: Vec<(f64, f64)> = (-5..=30)
+            .map(|k| {
+                let kp = f64::from(k) * 0.1;
+                (kp, free_curvature(kp, &seg))
+            })
+            .collect();
+        let (gain, quadratic) = fit_free_bending(&readings).unwrap();
+        assert!((gain - 1.07).abs() < 1e-9 && (quadratic + 0.012).abs() < 1e-9);
+        // One pressure cannot separate the two terms.
+        assert_eq!(fit_free_bending(&[(1.0, 1.1), (1.0, 1.1)]), None);
+    }
+
+    #[test]
+    fn the_contact_is_located_where_the_delta_kappa_pattern_of_its_lever_arms_ends() {
+        for contact_m in [0.02, 0.05, 0.07, 0.09, 0.1] {
+            let segments: Vec<SegmentEstimate> = lever_pattern(contact_m, 40.0)
+                .into_iter()
+                .map(|d| held(d, 0.01))
+                .collect();
+            let found = locate_contact(&segments, 0.1).expect("held back");
+            let segment = ((contact_m / (0.1 / 3.0)).ceil() as usize - 1).min(2);
+            assert_eq!(found.segment, segment, "{contact_m}");
+            if segment == 0 {
+                // One held-back segment: only the segment is known.
+                continue;
+            }
+            assert!(
+                (found.position_m - contact_m).abs() <= 0.1 / CONTACT_GRID as f64,
+                "{contact_m}: {found:?}"
+            );
+        }
+        // Nothing held back: no contact, whatever the pattern.
+        let free: Vec<SegmentEstimate> = [0.02, 0.01, 0.0].iter().map(|&d| held(d, 0.01)).collect();
+        assert_eq!(locate_contact(&free, 0.1), None);
+    }
 
     #[test]
     fn newton_and_trigonometric_roots_agree_from_the_double_root_up() {

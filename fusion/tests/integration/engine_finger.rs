@@ -3,7 +3,7 @@
 
 use crate::support::*;
 use softmesh_fusion::classify::ShapeClassifier;
-use softmesh_fusion::model::finger::{estimate_finger, grasp_size, normalised_resistance};
+use softmesh_fusion::model::finger::{contact_separation, estimate_finger, normalised_resistance};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::{FusedMessage, FusedOutput, FusionEngine, Ingest};
 use softmesh_schema::{FusedKind, GraspState, SampleStatus, ShapeClass};
@@ -83,13 +83,13 @@ fn a_finger_sample_yields_shape_and_contact_under_gripper_dot_finger() {
     for (s, m) in shape.segments.iter().zip(&model.segments) {
         assert!((s.resistance_curvature_per_m - m.resistance.curvature_per_m).abs() < 1e-12);
         assert!((s.delta_curvature_per_m - m.delta_curvature_per_m).abs() < 1e-12);
-        assert!(s.contact);
+        assert!(s.held_back);
     }
     assert_eq!(shape.centreline_m.len(), 3 * 8 + 1);
     assert!((shape.tip_m[0] - model.tip.x_m).abs() < 1e-12);
     let last = shape.centreline_m.last().unwrap();
     assert!((last[0] - shape.tip_m[0]).abs() < 1e-12 && (last[1] - shape.tip_m[1]).abs() < 1e-12);
-    assert_eq!(contact.segments_in_contact, [true, true, true]);
+    assert_eq!(contact.segments_held_back, [true, true, true]);
     assert!(softmesh_schema::keys::validate_segment("device", "gripper.finger_a").is_ok());
 }
 
@@ -108,7 +108,7 @@ fn a_freely_bending_finger_reports_no_contact() {
     let FusedMessage::Contact(c) = of_kind(&out, "gripper.finger_b", FusedKind::Contact)[0] else {
         unreachable!()
     };
-    assert_eq!(c.segments_in_contact, [false, false, false]);
+    assert_eq!(c.segments_held_back, [false, false, false]);
     assert!(c.delta_curvature_per_m.iter().all(|d| d.abs() < 1e-3));
 }
 
@@ -128,7 +128,13 @@ fn gripper_size_is_reported_only_while_both_fingers_touch() {
             .collect();
         estimate_finger(P.into(), &r, &cal.finger).unwrap()
     };
-    let expected = grasp_size(&est(0.4), &est(0.4), &cal.gripper).unwrap();
+    let expected = contact_separation(
+        &est(0.4),
+        &est(0.4),
+        [&cal.finger, &cal.finger],
+        &cal.gripper,
+    )
+    .unwrap();
     assert!((both[0].size_m.unwrap() - expected).abs() < 1e-12);
 
     let one = grasps(&feed_fingers(&mut e, T0 + 20 * MS, 2, 0.4, 1.0));

@@ -195,7 +195,7 @@ proptest! {
         let cal = FingerCalibration::default();
         let pressure_err = matches!(pressure_arc(p, &cal), Err(ModelError::PressureOutOfRange { .. } | ModelError::NonFinite { .. }));
         prop_assert!(pressure_err);
-        let resistance_err = matches!(resistance_arc(ratio, 0, &cal), Err(ModelError::ResistanceOutOfRange { .. } | ModelError::NonFinite { .. }));
+        let resistance_err = matches!(resistance_arc(ratio, 0, 0.0, &cal), Err(ModelError::ResistanceOutOfRange { .. } | ModelError::NonFinite { .. }));
         prop_assert!(resistance_err);
     }
 

@@ -1,7 +1,7 @@
 //! Every reference number of `MODELS.md`, reproduced by the models.
 
 use softmesh_fusion::model::finger::{
-    centreline_stretch, contact_threshold, estimate_finger, pressure_arc,
+    centreline_stretch, estimate_finger, pressure_arc, resistance_arc,
     resistance_ratio_from_stretch,
 };
 use softmesh_fusion::model::joint::{
@@ -121,7 +121,11 @@ fn pressure_at_or_above_2_c10_is_a_range_error_not_nan() {
 
 #[test]
 fn free_bending_finger_shows_no_contact_and_held_back_segment_does() {
-    let cal = FingerCalibration::default();
+    // MODELS.md's forms: an inextensible bottom layer.
+    let cal = FingerCalibration {
+        axial_strain_per_pa: 0.0,
+        ..FingerCalibration::default()
+    };
     let p = 20e3;
     // The sensor stretch of free bending at this pressure: the sensor sits
     // H0 above the bottom arc, the centreline H1 + H0.
@@ -131,13 +135,77 @@ fn free_bending_finger_shows_no_contact_and_held_back_segment_does() {
     let free = resistance_ratio_from_stretch(stretch, 0.9);
     let held = resistance_ratio_from_stretch(1.0 + 0.3 * (stretch - 1.0), 0.9);
     let est = estimate_finger(p, &[free, held, free], &cal).unwrap();
-    let tau = contact_threshold(&cal).unwrap();
     assert!((est.segments[0].delta_curvature_per_m).abs() < 1e-9);
     assert_eq!(
-        est.segments.iter().map(|s| s.contact).collect::<Vec<_>>(),
+        est.segments.iter().map(|s| s.held_back).collect::<Vec<_>>(),
         [false, true, false]
     );
-    assert!(est.segments[1].delta_curvature_per_m > tau);
-    // τ = 0.05 · κ_p(30 kPa) = 0.05 / 0.344555 m.
-    assert!((tau - 0.05 / 0.344555).abs() < 1e-6);
+    let s = &est.segments[1];
+    assert!(s.delta_curvature_per_m > cal.held_back_sigmas * s.delta_sigma_per_m);
+}
+
+#[test]
+fn the_bottom_layers_axial_strain_is_not_read_as_bend() {
+    // A free-bending segment whose bottom layer stretches by ε = a·p: its
+    // sensor, H0 above, is l0·(1 + ε) + θ·H0 long. With the axial term the
+    // resistance branch returns the true θ; without it, θ + l0·ε/H0.
+    let cal = FingerCalibration::default();
+    let p = 30e3;
+    let eps = cal.axial_strain_per_pa * p;
+    assert!(
+        (eps - 5.1e-4).abs() < 1e-12,
+        "default strain at 30 kPa: {eps}"
+    );
+    let l0 = cal.segment_rest_length_m();
+    let theta = 0.1011;
+    let stretch = 1.0 + eps + theta * cal.constraint_thickness_m / l0;
+    let ratio = resistance_ratio_from_stretch(stretch, 0.9);
+    let arc = resistance_arc(ratio, 0, p, &cal).unwrap();
+    assert!((arc.bend_rad - theta).abs() < 1e-12, "{}", arc.bend_rad);
+    let length = l0 * (1.0 + eps) + theta * (cal.centreline_offset_m + cal.constraint_thickness_m);
+    assert!((arc.length_m - length).abs() < 1e-15);
+    let rigid = FingerCalibration {
+        axial_strain_per_pa: 0.0,
+        ..cal.clone()
+    };
+    let without = resistance_arc(ratio, 0, p, &rigid).unwrap();
+    let extra = l0 * eps / cal.constraint_thickness_m;
+    assert!((without.bend_rad - theta - extra).abs() < 1e-12);
+    // At zero pressure the bottom layer is at rest: MODELS.md's θ_r.
+    let at_rest = resistance_arc(ratio, 0, 0.0, &cal).unwrap();
+    assert!((at_rest.bend_rad - (stretch - 1.0) * l0 / cal.constraint_thickness_m).abs() < 1e-12);
+}
+
+#[test]
+fn held_back_is_decided_against_the_noise_of_delta_kappa_not_a_fixed_fraction() {
+    let quiet = FingerCalibration {
+        axial_strain_per_pa: 0.0,
+        free_bending_error: 0.0,
+        resistance_noise_ohm: 1e-5,
+        pressure_noise_pa: 1.0,
+        ..FingerCalibration::default()
+    };
+    let noisy = FingerCalibration {
+        free_bending_error: 0.2,
+        ..quiet.clone()
+    };
+    let p = 20e3;
+    let l0 = quiet.segment_rest_length_m();
+    let theta = pressure_arc(p, &quiet).unwrap().bend_rad;
+    // The base segment held back by 8 % of its free bend.
+    let stretch = 1.0 + 0.92 * theta * quiet.constraint_thickness_m / l0;
+    let ratio = resistance_ratio_from_stretch(stretch, 0.9);
+    let free = resistance_ratio_from_stretch(1.0 + theta * quiet.constraint_thickness_m / l0, 0.9);
+    let ratios = [ratio, free, free];
+    let q = estimate_finger(p, &ratios, &quiet).unwrap();
+    let n = estimate_finger(p, &ratios, &noisy).unwrap();
+    assert_eq!(
+        q.segments[0].delta_curvature_per_m,
+        n.segments[0].delta_curvature_per_m
+    );
+    // Within 3σ of a 20 % model error it is noise; against a quiet model it is contact.
+    assert!(q.segments[0].held_back && !n.segments[0].held_back);
+    assert!(n.segments[0].delta_sigma_per_m > 10.0 * q.segments[0].delta_sigma_per_m);
+    assert_eq!(q.contact.map(|c| c.segment), Some(0));
+    assert_eq!(n.contact, None);
 }

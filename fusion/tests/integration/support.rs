@@ -104,7 +104,10 @@ pub fn finger_resistances(pressure_pa: f64, share: f64) -> Vec<f32> {
     cal.segments
         .iter()
         .map(|seg| {
-            let stretch = 1.0 + share * free.bend_rad * cal.constraint_thickness_m / l0;
+            // The sensor's length: the bottom layer, stretched with pressure,
+            // plus the bend times H0.
+            let bottom = 1.0 + cal.axial_strain_per_pa * pressure_pa;
+            let stretch = bottom + share * free.bend_rad * cal.constraint_thickness_m / l0;
             (resistance_ratio_from_stretch(stretch, seg.gamma) * seg.r0_ohm + seg.lead_ohm) as f32
         })
         .collect()

@@ -65,7 +65,8 @@ const FINGER_SHAPE: usize = FUSED_HEAD
     + list(MAX_SEGMENTS, 3 * F64 + BYTE)
     + list(MAX_CENTRELINE_POINTS, 2 * F64)
     + 2 * F64;
-const CONTACT_STATE: usize = FUSED_HEAD + list(MAX_SEGMENTS, BYTE) + list(MAX_SEGMENTS, F64);
+const CONTACT_STATE: usize =
+    FUSED_HEAD + list(MAX_SEGMENTS, BYTE) + list(MAX_SEGMENTS, F64) + (BYTE + BYTE) + (BYTE + F64);
 const GRASP_STATE: usize =
     FUSED_HEAD + BYTE + list(MAX_FINGERS, BYTE) + (BYTE + F64) + (BYTE + BYTE + F64);
 const CHAIN_POSE: usize = FUSED_HEAD + list(ChainPose::MAX_JOINTS, FRAME) + FRAME;

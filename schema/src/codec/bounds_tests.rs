@@ -121,7 +121,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
                 pressure_curvature_per_m: 1.0,
                 resistance_curvature_per_m: 1.0,
                 delta_curvature_per_m: 1.0,
-                contact: true,
+                held_back: true,
             };
             MAX_SEGMENTS
         ],
@@ -132,8 +132,10 @@ fn fused_bounds_are_the_largest_fused_messages() {
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
-        segments_in_contact: vec![true; MAX_SEGMENTS],
+        segments_held_back: vec![true; MAX_SEGMENTS],
         delta_curvature_per_m: vec![1.0; MAX_SEGMENTS],
+        contact_segment: Some((MAX_SEGMENTS - 1) as u8),
+        contact_position_m: Some(1.0),
     });
     assert_bound(GraspState {
         stamp: stamp(),

@@ -26,8 +26,11 @@ pub struct SegmentState {
     pub resistance_curvature_per_m: f64,
     /// Δκ = κ_p − κ_r [1/m].
     pub delta_curvature_per_m: f64,
-    /// Δκ exceeded the contact threshold.
-    pub contact: bool,
+    /// The segment is held back: Δκ exceeds its noise-scaled threshold
+    /// (`z · σ(Δκ)`, see the fusion finger model). Every segment between
+    /// the base and a contact is held back, so this is *not* where the
+    /// object touches; [`ContactState::contact_segment`] is.
+    pub held_back: bool,
 }
 
 impl Validate for SegmentState {
@@ -84,7 +87,8 @@ impl Validate for FingerShape {
     }
 }
 
-/// Per-finger contact detection (published under the `contact` key).
+/// Per-finger contact detection (published under the `contact` key): which
+/// segments are held back, and where along the finger the contact is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactState {
@@ -95,22 +99,28 @@ pub struct ContactState {
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
     pub quality: Quality,
-    /// Contact flag per segment, base to tip; 1..=16 entries.
-    #[serde(deserialize_with = "segments_in_contact")]
-    pub segments_in_contact: Vec<bool>,
-    /// Δκ = κ_p − κ_r per segment [1/m]; same length as `segments_in_contact`.
+    /// Held-back flag per segment, base to tip (Δκ above its noise-scaled
+    /// threshold: the segment lies between the base and a contact); 1..=16
+    /// entries.
+    #[serde(deserialize_with = "segments_held_back")]
+    pub segments_held_back: Vec<bool>,
+    /// Δκ = κ_p − κ_r per segment [1/m]; same length as `segments_held_back`.
     #[serde(deserialize_with = "delta_curvature_per_m")]
     pub delta_curvature_per_m: Vec<f64>,
+    #[doc = meaning!(contact_segment)]
+    pub contact_segment: Option<u8>,
+    #[doc = meaning!(contact_position)]
+    pub contact_position_m: Option<f64>,
 }
 
-bounded_field!(segments_in_contact, "segments_in_contact", MAX_SEGMENTS);
+bounded_field!(segments_held_back, "segments_held_back", MAX_SEGMENTS);
 bounded_field!(delta_curvature_per_m, "delta_curvature_per_m", MAX_SEGMENTS);
 
 impl Validate for ContactState {
     fn validate(&self) -> Result<(), SchemaError> {
         validate_inputs(&self.inputs)?;
-        let n = self.segments_in_contact.len();
-        len_within("segments_in_contact", n, 1, MAX_SEGMENTS)?;
+        let n = self.segments_held_back.len();
+        len_within("segments_held_back", n, 1, MAX_SEGMENTS)?;
         len_within(
             "delta_curvature_per_m",
             self.delta_curvature_per_m.len(),
@@ -127,7 +137,21 @@ impl Validate for ContactState {
         finite_each(
             "delta_curvature_per_m",
             self.delta_curvature_per_m.iter().copied(),
-        )
+        )?;
+        if let Some(segment) = self.contact_segment {
+            if usize::from(segment) >= n {
+                return Err(SchemaError::OutOfRange {
+                    field: "contact_segment".into(),
+                    value: f64::from(segment),
+                    min: 0.0,
+                    max: (n - 1) as f64,
+                });
+            }
+        }
+        if let Some(position) = self.contact_position_m {
+            in_range("contact_position_m", position, 0.0, f64::MAX)?;
+        }
+        Ok(())
     }
 }
 

@@ -65,10 +65,27 @@ macro_rules! meaning {
     };
     (grasp_size) => {
         "Size of the object in the gripper [m] (circle: diameter; square and \
-         triangle: side length). Fusion estimates it as the fingertip \
-         separation across the palm minus the pad thickness, and only while \
-         every finger touches the object; the simulator's truth has it \
+         triangle: side length). Fusion estimates it from the contact point \
+         on each finger (ContactState::contact_position_m, in the palm frame, \
+         minus the pad thickness) and the object's class: a circle's diameter \
+         from the two points and their surface normals, a square's or \
+         triangle's side from the points' separation across the palm; only \
+         while every finger touches the object. The simulator's truth has it \
          whenever an object is in place."
+    };
+    (contact_segment) => {
+        "Where the object touches the finger: index of the sensing segment \
+         (0 = base) holding the contact point, the most distal held-back \
+         segment; `None` when no segment is held back. The simulator's truth \
+         is the most distal segment carrying a contact force."
+    };
+    (contact_position) => {
+        "Where the object touches the finger: arc length from the base along \
+         the finger's unstretched bottom layer to the contact point [m]; \
+         fusion fits it to the pattern of Δκ along the finger (a force at s_c \
+         holds every element before s_c back in proportion to its lever arm \
+         s_c − s). `None` when no segment is held back. The simulator's truth \
+         is the most distal loaded contact point."
     };
 }
 
@@ -96,3 +113,7 @@ pub const FINGER_CENTRELINE: &str = meaning!(finger_centreline);
 pub const FINGER_TIP: &str = meaning!(finger_tip);
 /// [`GraspState::size_m`](crate::GraspState::size_m).
 pub const GRASP_SIZE: &str = meaning!(grasp_size);
+/// [`ContactState::contact_segment`](crate::ContactState::contact_segment).
+pub const CONTACT_SEGMENT: &str = meaning!(contact_segment);
+/// [`ContactState::contact_position_m`](crate::ContactState::contact_position_m).
+pub const CONTACT_POSITION: &str = meaning!(contact_position);

@@ -278,7 +278,7 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
                 assert!(e < FINGER_TIP_M, "{key}: fingertip off by {e} m");
             }
             AnyMessage::FingerShape(w) => {
-                let flags = m["segments_in_contact"].as_array().unwrap();
+                let flags = m["segments_held_back"].as_array().unwrap();
                 assert_eq!(flags.len(), w.segments.len(), "{key}");
             }
             AnyMessage::GraspState(w) => {

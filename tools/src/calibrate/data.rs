@@ -183,7 +183,7 @@ impl CalibrationData {
         let is = |kind: FusedKind| what == kind.as_str();
         match message {
             AnyMessage::FingerShape(s) if is(FusedKind::Shape) => {
-                let contact = s.segments.iter().map(|seg| seg.contact).collect();
+                let contact = s.segments.iter().map(|seg| seg.held_back).collect();
                 self.truth_shapes
                     .entry(device)
                     .or_default()

@@ -2,7 +2,7 @@
 //! (C01 = 0) that makes the pressure branch agree with the resistance
 //! branch during free bending.
 
-use softmesh_fusion::model::finger::{contact_threshold, pressure_arc, resistance_arc};
+use softmesh_fusion::model::finger::{pressure_arc, resistance_arc};
 use softmesh_fusion::model::{FingerCalibration, ModelCalibration};
 
 use super::data::{CalibrationData, FingerId, FingerReading, TimeSeries};
@@ -154,7 +154,7 @@ fn candidates(
                 .zip(&cal.segments)
                 .enumerate()
                 .map(|(i, (&ohm, seg))| {
-                    resistance_arc((ohm - seg.lead_ohm) / seg.r0_ohm, i, cal)
+                    resistance_arc((ohm - seg.lead_ohm) / seg.r0_ohm, i, r.pressure_pa, cal)
                         .map(|a| a.curvature_per_m)
                 })
                 .collect();
@@ -240,7 +240,11 @@ fn quality_at(samples: &[&Candidate], c10_pa: f64, geometry: &FingerCalibration)
     }
 }
 
-/// The candidates whose |Δκ| stays below the contact threshold at `c10_pa`.
+/// Largest |Δκ| of a free-bending candidate, as a share of κ_p at the
+/// maximum working pressure.
+const FREE_BEND_TOLERANCE: f64 = 0.05;
+
+/// The candidates whose |Δκ| stays below [`FREE_BEND_TOLERANCE`] · κ_max at `c10_pa`.
 fn small_delta<'a>(
     all: &'a [Candidate],
     c10_pa: f64,
@@ -250,9 +254,10 @@ fn small_delta<'a>(
         c10_pa,
         ..geometry.clone()
     };
-    let Ok(tau) = contact_threshold(&cal) else {
+    let Ok(kappa_max) = pressure_arc(cal.max_pressure_pa, &cal) else {
         return Vec::new();
     };
+    let tau = FREE_BEND_TOLERANCE * kappa_max.curvature_per_m;
     all.iter()
         .filter(
             |c| match pressure_curvature(c.pressure_pa, c10_pa, geometry) {

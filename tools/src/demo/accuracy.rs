@@ -7,6 +7,8 @@ use softmesh_fusion::classify::wilson_interval;
 use softmesh_schema::codec::AnyMessage;
 use softmesh_schema::{FusedKind, Quality};
 
+use super::grasp_accuracy::GraspAccuracy;
+
 /// Truth within this distance in time of an estimate is its match.
 pub const MATCH_WINDOW_NS: u64 = 15_000_000;
 /// Truth kept per stream.
@@ -24,7 +26,7 @@ pub struct ErrorSeries {
 }
 
 impl ErrorSeries {
-    fn add(&mut self, error: f64, truth: f64) {
+    pub(crate) fn add(&mut self, error: f64, truth: f64) {
         if self.count == 0 {
             self.truth_min = truth;
             self.truth_max = truth;
@@ -67,7 +69,7 @@ pub struct Proportion {
 }
 
 impl Proportion {
-    fn add(&mut self, success: bool) {
+    pub(crate) fn add(&mut self, success: bool) {
         self.trials += 1;
         self.successes += u64::from(success);
     }
@@ -100,8 +102,11 @@ pub struct Accuracy {
     pub torque: ErrorSeries,
     /// Size error as a fraction of the true size.
     pub size: ErrorSeries,
+    /// Class per grasp estimate (samples of one grasp are not independent:
+    /// [`GraspAccuracy::class_over_grasps`] is the figure to quote).
     pub class: Proportion,
-    pub contact_segments: Proportion,
+    /// Contact location, held-back flags and class over grasps.
+    pub grasp: GraspAccuracy,
     /// Estimates with no truth near them in time.
     pub unmatched: u64,
     /// Estimates flagged degraded or invalid.
@@ -111,6 +116,9 @@ pub struct Accuracy {
 impl Accuracy {
     /// Remembers a truth message of `device`.
     pub fn add_truth(&mut self, device: &str, kind: FusedKind, message: AnyMessage) {
+        if let AnyMessage::GraspState(g) = &message {
+            self.grasp.add_truth_grasp(g);
+        }
         let series = self.truth.entry((device.to_owned(), kind)).or_default();
         series.push_back(message);
         if series.len() > TRUTH_KEPT {
@@ -133,11 +141,7 @@ impl Accuracy {
             self.not_ok += 1;
             return;
         }
-        let truth_kind = match kind {
-            FusedKind::Contact => FusedKind::Shape,
-            other => other,
-        };
-        let Some(truth) = self.truth_near(device, truth_kind, t).cloned() else {
+        let Some(truth) = self.truth_near(device, kind, t).cloned() else {
             self.unmatched += 1;
             return;
         };
@@ -165,6 +169,7 @@ impl Accuracy {
                         self.class.add(ec.class == tc.class);
                     }
                 }
+                self.grasp.add_grasp(e, t);
             }
             (AnyMessage::ChainPose(e), AnyMessage::ChainPose(t)) => {
                 if e.joints.len() != t.joints.len() {
@@ -181,10 +186,8 @@ impl Accuracy {
             (AnyMessage::FingerShape(e), AnyMessage::FingerShape(t)) => {
                 self.finger_tip.add(distance(&e.tip_m, &t.tip_m), 0.0);
             }
-            (AnyMessage::ContactState(e), AnyMessage::FingerShape(t)) => {
-                for (est, truth) in e.segments_in_contact.iter().zip(&t.segments) {
-                    self.contact_segments.add(*est == truth.contact);
-                }
+            (AnyMessage::ContactState(e), AnyMessage::ContactState(t)) => {
+                self.grasp.add_contact(e, t);
             }
             _ => self.unmatched += 1,
         }

@@ -9,6 +9,7 @@
 //! exchange samples over shared memory, and prints it.
 
 mod accuracy;
+mod grasp_accuracy;
 mod training;
 mod view;
 
@@ -28,6 +29,7 @@ use softmesh_schema::{KeyExpr, Mesh};
 use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
 
 pub use accuracy::{Accuracy, ErrorSeries, Proportion};
+pub use training::tare_calibration;
 use view::LiveView;
 
 use crate::watch::interrupt_flag;
@@ -93,7 +95,13 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     // The robot is built from `seed`; tare, training and the run each get
     // their own noise and object jitter.
     let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
-    eprintln!("softmesh demo: tared the finger sensors (R0 per segment at zero pressure)");
+    eprintln!(
+        "softmesh demo: tared the finger sensors (R0 per segment at zero pressure; \
+         resistance noise {:.2} mΩ) and fitted each segment's free-bending curve on \
+         the gripper closing on nothing (free-bending model error {:.1} %)",
+        calibration.finger.resistance_noise_ohm * 1e3,
+        calibration.finger.free_bending_error * 100.0
+    );
     eprintln!(
         "  training the shape classifier on {:.0} s of simulated grasps ...",
         args.train

@@ -8,7 +8,9 @@ use softmesh_edge::config::RawSim;
 use softmesh_edge::sim::{Pacing, SimOptions, SimRobot};
 use softmesh_edge::source::{SourceEvent, TruthMessage};
 use softmesh_fusion::classify::{cross_validate, features_from_ratios, ShapeClassifier};
-use softmesh_fusion::model::finger::normalised_resistance;
+use softmesh_fusion::model::finger::{
+    fit_free_bending, free_curvature, normalised_resistance, pressure_arc, resistance_arc,
+};
 use std::collections::BTreeMap;
 
 use softmesh_fusion::model::{ModelCalibration, SegmentCalibration};
@@ -29,6 +31,17 @@ const SUBSAMPLE: usize = 5;
 
 /// The simulated gripper of robot `seed`, run `run_seed`, as fast as possible.
 fn gripper_robot(seed: u64, run_seed: u64, duration_s: f64) -> Result<SimRobot, ToolError> {
+    gripper_robot_with(seed, run_seed, duration_s, false)
+}
+
+/// [`gripper_robot`]; with `no_objects`, every object is out of reach so
+/// the gripper opens and closes on nothing (free motion).
+fn gripper_robot_with(
+    seed: u64,
+    run_seed: u64,
+    duration_s: f64,
+    no_objects: bool,
+) -> Result<SimRobot, ToolError> {
     let sim = RawSim {
         preset: Some("gripper".into()),
         seed: Some(seed),
@@ -36,9 +49,19 @@ fn gripper_robot(seed: u64, run_seed: u64, duration_s: f64) -> Result<SimRobot, 
         duration_s: Some(duration_s),
         ..RawSim::default()
     };
-    let scenario = sim
+    let mut scenario = sim
         .scenario(std::path::Path::new("."))
         .map_err(|e| ToolError::Failed(format!("simulated gripper: {e}")))?;
+    if no_objects {
+        for grasp in scenario
+            .gripper
+            .iter_mut()
+            .flat_map(|g| g.grasps.iter_mut())
+        {
+            // Far above the fingertips: never touched.
+            grasp.centre_m = [0.0, OUT_OF_REACH_M];
+        }
+    }
     let options = SimOptions {
         start_ns: Some(0),
         pacing: Pacing::AsFastAsPossible,
@@ -48,12 +71,47 @@ fn gripper_robot(seed: u64, run_seed: u64, duration_s: f64) -> Result<SimRobot, 
 
 /// Time the tare averages over: the gripper starts open at zero pressure.
 const TARE_S: f64 = 0.3;
+/// Height of an object no finger reaches (its fingers are 0.1 m long) [m].
+const OUT_OF_REACH_M: f64 = 0.45;
+/// Free motion the free-bending curves are fitted on: two cycles of the
+/// gripper closing on nothing [s].
+const FREE_MOTION_S: f64 = 9.0;
+/// Free-motion readings below this pressure carry no bend to fit [Pa].
+const FREE_FIT_ABOVE_PA: f64 = 2_000.0;
+/// Smallest resistance noise σ the tare reports [Ω] (quantisation can hide it).
+const MIN_RESISTANCE_NOISE_OHM: f64 = 1e-5;
 
-/// Calibration with each finger's segment R0 tared: the mean resistance of
-/// the open gripper at zero pressure (where R̂ = 1 by definition).
+/// Running mean and variance of one segment's resistance.
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: u32,
+    sum: f64,
+    sum_sq: f64,
+}
+
+impl Moments {
+    fn add(&mut self, v: f64) {
+        self.n += 1;
+        self.sum += v;
+        self.sum_sq += v * v;
+    }
+    fn mean(&self) -> f64 {
+        self.sum / f64::from(self.n.max(1))
+    }
+    fn std(&self) -> f64 {
+        let n = f64::from(self.n.max(1));
+        (self.sum_sq / n - self.mean().powi(2)).max(0.0).sqrt()
+    }
+}
+
+/// Calibration of the demo's fingers as one would do it on new hardware:
+/// each segment's R0 tared (the mean resistance of the open gripper at zero
+/// pressure, where R̂ = 1 by definition) with the resistance noise measured
+/// over the same samples, then each segment's free-bending curve fitted on
+/// the gripper closing on nothing.
 pub fn tare_calibration(seed: u64, run_seed: u64) -> Result<ModelCalibration, ToolError> {
     let mut robot = gripper_robot(seed, run_seed, TARE_S)?;
-    let mut sums: BTreeMap<String, Vec<(f64, u32)>> = BTreeMap::new();
+    let mut sums: BTreeMap<String, Vec<Moments>> = BTreeMap::new();
     let mut events = Vec::new();
     while robot
         .step(&mut events)
@@ -62,33 +120,108 @@ pub fn tare_calibration(seed: u64, run_seed: u64) -> Result<ModelCalibration, To
         for event in events.drain(..) {
             if let SourceEvent::Resistance { sensor, sample, .. } = event {
                 let finger = sums.entry(sensor).or_default();
-                finger.resize(sample.resistances_ohm.len(), (0.0, 0));
-                for (sum, &r) in finger.iter_mut().zip(&sample.resistances_ohm) {
-                    sum.0 += f64::from(r);
-                    sum.1 += 1;
+                finger.resize(sample.resistances_ohm.len(), Moments::default());
+                for (m, &r) in finger.iter_mut().zip(&sample.resistances_ohm) {
+                    m.add(f64::from(r));
                 }
             }
         }
     }
     let mut calibration = ModelCalibration::default();
+    let mut noise = MIN_RESISTANCE_NOISE_OHM;
     for (sensor, segments) in sums {
         let tared = calibration
             .finger
             .segments
             .iter()
             .zip(&segments)
-            .map(|(default, &(sum, n))| SegmentCalibration {
-                r0_ohm: sum / f64::from(n.max(1)),
+            .map(|(default, m)| SegmentCalibration {
+                r0_ohm: m.mean(),
                 ..*default
             })
             .collect();
+        noise = segments.iter().map(Moments::std).fold(noise, f64::max);
         calibration.finger_sensors.insert(sensor, tared);
     }
+    calibration.finger.resistance_noise_ohm = noise;
+    fit_free_bending_curves(seed, run_seed, &mut calibration)?;
     calibration
         .validate()
         .map_err(|e| ToolError::Failed(format!("tared calibration: {e}")))?;
     Ok(calibration)
 }
+
+/// Fits each finger segment's free-bending curve (see
+/// [`softmesh_fusion::model::finger::fit_free_bending`]) on the gripper
+/// closing on nothing, keeping the default where a fit fails.
+fn fit_free_bending_curves(
+    seed: u64,
+    run_seed: u64,
+    calibration: &mut ModelCalibration,
+) -> Result<(), ToolError> {
+    let mut robot = gripper_robot_with(seed, run_seed, FREE_MOTION_S, true)?;
+    let mut readings: BTreeMap<String, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
+    let mut events = Vec::new();
+    while robot
+        .step(&mut events)
+        .map_err(|e| ToolError::Failed(e.to_string()))?
+    {
+        for event in events.drain(..) {
+            let SourceEvent::Resistance { sensor, sample, .. } = event else {
+                continue;
+            };
+            let p = f64::from(sample.pressure_pa);
+            if p < FREE_FIT_ABOVE_PA {
+                continue;
+            }
+            let finger = calibration.finger_for(&sensor);
+            let Ok(kappa_p) = pressure_arc(p, &finger).map(|a| a.curvature_per_m) else {
+                continue;
+            };
+            let per_segment = readings.entry(sensor).or_default();
+            per_segment.resize(sample.resistances_ohm.len(), Vec::new());
+            for (i, (&r, points)) in sample
+                .resistances_ohm
+                .iter()
+                .zip(per_segment.iter_mut())
+                .enumerate()
+            {
+                let measured = normalised_resistance(f64::from(r), i, &finger)
+                    .and_then(|ratio| resistance_arc(ratio, i, p, &finger));
+                if let Ok(arc) = measured {
+                    points.push((kappa_p, arc.curvature_per_m));
+                }
+            }
+        }
+    }
+    // The relative misfit of the fitted curves: what is left of the
+    // free-bending model's error.
+    let (mut misfit_sq, mut reference_sq) = (0.0, 0.0);
+    for (sensor, per_segment) in readings {
+        let mut segments = calibration.finger_for(&sensor).segments.clone();
+        for (seg, points) in segments.iter_mut().zip(&per_segment) {
+            if let Some((gain, quadratic)) = fit_free_bending(points) {
+                seg.free_bend_gain = gain;
+                seg.free_bend_quadratic_m = quadratic;
+                for &(kappa_p, kappa_r) in points {
+                    misfit_sq += (free_curvature(kappa_p, seg) - kappa_r).powi(2);
+                    reference_sq += kappa_r * kappa_r;
+                }
+            }
+        }
+        calibration.finger_sensors.insert(sensor, segments);
+    }
+    if reference_sq > 0.0 {
+        calibration.finger.free_bending_error = (misfit_sq / reference_sq)
+            .sqrt()
+            .max(MIN_FREE_BENDING_ERROR);
+    }
+    Ok(())
+}
+
+/// Smallest relative free-bending error the fit reports: the fit is made
+/// at one set of conditions, the run at others.
+const MIN_FREE_BENDING_ERROR: f64 = 0.01;
 
 /// Labelled six-segment features from a simulated run of the gripper:
 /// R̂ of both fingers while the truth says both touch an object.

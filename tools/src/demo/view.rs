@@ -124,11 +124,11 @@ impl LiveView {
             self.line("gripper", FusedKind::Grasp, true)
         );
         out += &format!(
-            "so far: position RMSE {}   size error {}   class {}   contact segments {}\n",
+            "so far: position RMSE {}   size error {}   class {}   contact location {}\n",
             fmt_mm(&accuracy.position),
             fmt_percent(accuracy.size.mean_abs()),
             fmt_proportion(&accuracy.class),
-            fmt_proportion(&accuracy.contact_segments),
+            fmt_proportion(&accuracy.grasp.contact_location),
         );
         out += "(Ctrl-C ends the demo early and prints the summary)\n";
         let mut stdout = std::io::stdout().lock();
@@ -192,6 +192,7 @@ pub fn print_summary(
     interrupted: bool,
     json: bool,
 ) {
+    let grasps = accuracy.grasp.class_over_grasps();
     if json {
         let summary = serde_json::json!({
             "site": mesh.site().as_str(),
@@ -214,9 +215,16 @@ pub fn print_summary(
             "class_accuracy": accuracy.class.value(),
             "class_wilson95": accuracy.class.wilson95(),
             "class_trials": accuracy.class.trials,
-            "contact_segment_accuracy": accuracy.contact_segments.value(),
-            "contact_segment_wilson95": accuracy.contact_segments.wilson95(),
-            "contact_segment_trials": accuracy.contact_segments.trials,
+            "class_over_grasps_accuracy": grasps.value(),
+            "class_over_grasps_wilson95": grasps.wilson95(),
+            "class_over_grasps_trials": grasps.trials,
+            "contact_location_accuracy": accuracy.grasp.contact_location.value(),
+            "contact_location_wilson95": accuracy.grasp.contact_location.wilson95(),
+            "contact_location_trials": accuracy.grasp.contact_location.trials,
+            "contact_position_mean_abs_error_mm": accuracy.grasp.contact_position.mean_abs().map(|v| v * 1e3),
+            "held_back_segment_accuracy": accuracy.grasp.held_back.value(),
+            "held_back_segment_wilson95": accuracy.grasp.held_back.wilson95(),
+            "held_back_segment_trials": accuracy.grasp.held_back.trials,
             "estimates_not_ok": accuracy.not_ok,
             "estimates_unmatched": accuracy.unmatched,
         });
@@ -280,13 +288,24 @@ pub fn print_summary(
         fmt_percent(accuracy.size.mean()),
         accuracy.size.count
     );
+    println!("  shape class over grasps {}", fmt_proportion(&grasps));
     println!(
-        "  shape class accuracy    {}",
+        "  shape class per sample  {}",
         fmt_proportion(&accuracy.class)
     );
     println!(
-        "  contact per segment     {}",
-        fmt_proportion(&accuracy.contact_segments)
+        "  contact location        {}  (segment per finger sample; position |error| {})",
+        fmt_proportion(&accuracy.grasp.contact_location),
+        accuracy
+            .grasp
+            .contact_position
+            .mean_abs()
+            .map(|v| format!("{:.1} mm", v * 1e3))
+            .unwrap_or_else(|| "-".into())
+    );
+    println!(
+        "  held-back segments      {}",
+        fmt_proportion(&accuracy.grasp.held_back)
     );
     println!(
         "  ({} estimates flagged degraded/invalid, {} without truth nearby)",

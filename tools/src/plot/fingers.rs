@@ -92,17 +92,17 @@ fn segment_pieces(shape: &FingerShape) -> Vec<Vec<(f64, f64)>> {
         .collect()
 }
 
-/// "contact: segments 2, 3", or "no contact".
+/// "held back: segments 1, 2", or "no contact".
 fn contact_text(shape: &FingerShape) -> String {
     let touching: Vec<String> = (1..)
         .zip(&shape.segments)
-        .filter(|(_, s)| s.contact)
+        .filter(|(_, s)| s.held_back)
         .map(|(i, _)| i.to_string())
         .collect();
     if touching.is_empty() {
         "no contact".into()
     } else {
-        format!("contact: segment {}", touching.join(", "))
+        format!("held back: segment {}", touching.join(", "))
     }
 }
 
@@ -189,7 +189,7 @@ fn draw_estimate(chart: &mut canvas::Chart<'_, '_>, shape: &FingerShape) -> Resu
         .iter()
         .zip(&shape.segments)
         .filter(|_| !whole)
-        .filter(|(_, s)| s.contact)
+        .filter(|(_, s)| s.held_back)
         .flat_map(|(piece, _)| piece.iter().copied())
         .collect();
     if !touching.is_empty() {

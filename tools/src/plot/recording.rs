@@ -134,7 +134,7 @@ pub enum FieldStep {
     Index(usize),
 }
 
-/// Parses `position_m[2]`, `tip.position_m[0]`, `segments[1].contact`.
+/// Parses `position_m[2]`, `tip.position_m[0]`, `segments[1].held_back`.
 pub fn parse_field_path(text: &str) -> Result<Vec<FieldStep>, ToolError> {
     let bad = |why: &str| ToolError::Usage(format!("bad --field {text:?}: {why}"));
     let mut steps = Vec::new();

@@ -269,7 +269,11 @@ fn finger_shape() -> Vec<Field> {
             Shape::Number,
         ),
         field("delta_curvature_per_m", "κ_p − κ_r [1/m]", Shape::Number),
-        field("contact", "Δκ exceeded the contact threshold", Shape::Bool),
+        field(
+            "held_back",
+            "Δκ above its noise-scaled threshold: a contact on or beyond the segment",
+            Shape::Bool,
+        ),
     ]);
     vec![
         stamp(),
@@ -295,14 +299,26 @@ fn contact_state() -> Vec<Field> {
         inputs(),
         quality(),
         field(
-            "segments_in_contact",
-            "contact per segment, base to tip",
+            "segments_held_back",
+            "held back per segment (Δκ above its noise-scaled threshold), base to tip",
             list(Shape::Bool, 1, MAX_FINGER_SEGMENTS),
         ),
         field(
             "delta_curvature_per_m",
             "Δκ per segment [1/m]",
             list(Shape::Number, 1, MAX_FINGER_SEGMENTS),
+        ),
+        field(
+            "contact_segment",
+            meaning::CONTACT_SEGMENT,
+            Shape::Nullable(Box::new(Shape::Unsigned {
+                max: Some(MAX_FINGER_SEGMENTS as u64 - 1),
+            })),
+        ),
+        field(
+            "contact_position_m",
+            meaning::CONTACT_POSITION,
+            Shape::Nullable(Box::new(Shape::Number)),
         ),
     ]
 }

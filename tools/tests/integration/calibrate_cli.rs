@@ -56,9 +56,11 @@ fn resistances(pressure_pa: f64, r0: [f64; 3], bend_share: [f64; 3]) -> Vec<f32>
     let stretch = centreline_stretch(pressure_pa, &cal).unwrap();
     let h0 = cal.constraint_thickness_m;
     let sensor_share = h0 / (h0 + cal.centreline_offset_m);
+    // The bottom layer stretches with pressure; the sensor above it too.
+    let bottom = 1.0 + cal.axial_strain_per_pa * pressure_pa;
     (0..3)
         .map(|i| {
-            let sensor = 1.0 + bend_share[i] * (stretch - 1.0) * sensor_share;
+            let sensor = bottom + bend_share[i] * (stretch - 1.0) * sensor_share;
             (r0[i] * resistance_ratio_from_stretch(sensor, cal.segments[i].gamma)) as f32
         })
         .collect()
@@ -69,7 +71,7 @@ fn truth_shape(t_ns: u64, contact: bool) -> AnyMessage {
         pressure_curvature_per_m: 0.0,
         resistance_curvature_per_m: 0.0,
         delta_curvature_per_m: 0.0,
-        contact: c,
+        held_back: c,
     };
     FingerShape {
         stamp: stamp("sim", t_ns, 1),

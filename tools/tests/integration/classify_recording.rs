@@ -53,6 +53,7 @@ fn truth_message(message: &TruthMessage) -> AnyMessage {
         TruthMessage::Pose(m) => m.into(),
         TruthMessage::Wrench(m) => m.into(),
         TruthMessage::Shape(m) => m.into(),
+        TruthMessage::Contact(m) => m.into(),
         TruthMessage::Grasp(m) => m.into(),
         TruthMessage::Chain(m) => m.into(),
     }

@@ -50,7 +50,7 @@ fn finger_shape(device: &str, t_ns: u64, pressure_pa: f64, held: f64) -> AnyMess
             pressure_curvature_per_m: free.curvature_per_m,
             resistance_curvature_per_m: a.curvature_per_m,
             delta_curvature_per_m: free.curvature_per_m - a.curvature_per_m,
-            contact: a.curvature_per_m < free.curvature_per_m,
+            held_back: a.curvature_per_m < free.curvature_per_m,
         })
         .collect();
     let tip = *centreline.last().unwrap();

@@ -108,7 +108,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
                     pressure_curvature_per_m: 10.0,
                     resistance_curvature_per_m: 9.5,
                     delta_curvature_per_m: 0.5,
-                    contact: false,
+                    held_back: false,
                 };
                 3
             ],
@@ -120,8 +120,10 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             stamp: stamp("finger-left", t_ns, seq),
             inputs: vec![],
             quality: Quality::Invalid,
-            segments_in_contact: vec![false, true, true],
+            segments_held_back: vec![false, true, true],
             delta_curvature_per_m: vec![0.1, 4.0, 5.5],
+            contact_segment: Some(2),
+            contact_position_m: Some(0.09),
         }
         .into(),
         MessageKind::GraspState => GraspState {
