@@ -6,6 +6,8 @@
 use serde::{Deserialize, Serialize};
 use softmesh_schema::{ShapeClass, ShapeEstimate};
 
+use crate::model::finger::FingerEstimate;
+
 /// `format` of a model file.
 pub const MODEL_FORMAT: &str = "softmesh-knn";
 /// `version` of a model file this code reads and writes.
@@ -63,6 +65,63 @@ pub struct ShapeClassifier {
     /// True size over contact separation, per class (see
     /// [`ShapeClassifier::size_from_separation`]).
     size_scales: Vec<(ShapeClass, f64)>,
+    /// What its feature vectors hold.
+    features: FeatureSet,
+}
+
+/// What a classifier's feature vectors hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureSet {
+    /// R̂ per segment, finger a then b ([`features_from_ratios`]): the
+    /// papers' 2N features.
+    #[default]
+    Ratios,
+    /// Per finger, the pattern of Δκ along it, the contact position and the
+    /// base segment's curvature ([`grasp_features`]).
+    Shape,
+}
+
+/// Added to Σ|Δκ| in [`grasp_features`]' pattern, so a finger barely held
+/// back gives a small pattern, not noise over noise [1/m].
+pub const PATTERN_FLOOR_PER_M: f64 = 1e-3;
+
+/// The features of a grasp in `set`, from each finger's R̂ and estimate.
+pub fn features_of(
+    set: FeatureSet,
+    ratios: [&[f64]; 2],
+    estimates: [&FingerEstimate; 2],
+) -> Vec<f64> {
+    match set {
+        FeatureSet::Ratios => features_from_ratios(ratios[0], ratios[1]),
+        FeatureSet::Shape => grasp_features(estimates[0], estimates[1]),
+    }
+}
+
+/// Per finger (a, then b): the pattern of Δκ along the finger (each
+/// segment's Δκ over Σ|Δκ| + [`PATTERN_FLOOR_PER_M`], so it does not scale
+/// with the force), the contact position along the finger [m] (0 with no
+/// contact) and the base segment's measured curvature κ_r: 2·(N + 2)
+/// features.
+pub fn grasp_features(a: &FingerEstimate, b: &FingerEstimate) -> Vec<f64> {
+    let finger = |e: &FingerEstimate| {
+        let total: f64 = e
+            .segments
+            .iter()
+            .map(|s| s.delta_curvature_per_m.abs())
+            .sum::<f64>()
+            + PATTERN_FLOOR_PER_M;
+        let pattern = e.segments.iter().map(|s| s.delta_curvature_per_m / total);
+        let position = e.contact.map_or(0.0, |c| c.position_m);
+        let base = e
+            .segments
+            .first()
+            .map_or(0.0, |s| s.resistance.curvature_per_m);
+        pattern.chain([position, base]).collect::<Vec<f64>>()
+    };
+    let mut out = finger(a);
+    out.extend(finger(b));
+    out
 }
 
 /// Accuracy of each k tried and the best k.
@@ -92,6 +151,9 @@ struct ModelFile {
     /// True size over contact separation per class; absent: 1.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     size_scales: Vec<SizeScale>,
+    /// What the feature vectors hold; absent: `ratios`.
+    #[serde(default)]
+    features: FeatureSet,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -215,7 +277,19 @@ impl ShapeClassifier {
             points,
             raw,
             size_scales: Vec::new(),
+            features: FeatureSet::Ratios,
         }
+    }
+
+    /// The classifier, its feature vectors holding `set`.
+    pub fn with_features(mut self, set: FeatureSet) -> Self {
+        self.features = set;
+        self
+    }
+
+    /// What its feature vectors hold.
+    pub fn feature_set(&self) -> FeatureSet {
+        self.features
     }
 
     /// The classifier with per-class size scales (true size over the
@@ -324,6 +398,7 @@ impl ShapeClassifier {
                 .iter()
                 .map(|&(class, scale)| SizeScale { class, scale })
                 .collect(),
+            features: self.features,
         };
         Ok(serde_json::to_string_pretty(&file)?)
     }
@@ -364,12 +439,14 @@ impl ShapeClassifier {
                 "mean must be finite and std finite and positive",
             ));
         }
-        Self::from_parts(file.k, file.mean, file.std, &samples).with_size_scales(
-            file.size_scales
-                .into_iter()
-                .map(|s| (s.class, s.scale))
-                .collect(),
-        )
+        Self::from_parts(file.k, file.mean, file.std, &samples)
+            .with_features(file.features)
+            .with_size_scales(
+                file.size_scales
+                    .into_iter()
+                    .map(|s| (s.class, s.scale))
+                    .collect(),
+            )
     }
 }
 
@@ -564,6 +641,62 @@ pub fn majority(classes: &[ShapeClass]) -> Option<ShapeClass> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cross_validation_grouped_by_grasp_never_tests_a_grasp_it_trained_on() {
+        use ShapeClass::*;
+        // Each grasp is a tight cluster of its own; the two grasps of a class
+        // lie far apart, so only a model that saw the same grasp gets its
+        // samples right with k = 1.
+        let mut samples = Vec::new();
+        let mut groups = Vec::new();
+        for (g, (class, centre)) in [
+            (Circle, 0.0),
+            (Circle, 10.0),
+            (Square, 5.0),
+            (Square, 15.0),
+            (Triangle, 20.0),
+            (Triangle, 2.5),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for i in 0..5 {
+                samples.push((vec![centre + 0.01 * f64::from(i)], class));
+                groups.push(g as u64);
+            }
+        }
+        let leaky = cross_validate(&samples, &[1], 3).unwrap();
+        assert_eq!(
+            leaky.accuracy[0].1, 1.0,
+            "interleaved folds test grasps they trained on"
+        );
+        let grouped = cross_validate_grouped(&samples, &groups, &[1], 3).unwrap();
+        assert!(grouped.accuracy[0].1 < 0.5, "{grouped:?}");
+        assert_eq!(grouped.group_accuracy[0].2, 6, "one trial per grasp");
+        assert!(cross_validate_grouped(&samples, &groups[..3], &[1], 3).is_err());
+    }
+
+    #[test]
+    fn size_scales_map_each_class_separation_to_its_size() {
+        use ShapeClass::*;
+        let scales = fit_size_scales(&[
+            (Circle, 0.05, 0.055),
+            (Circle, 0.06, 0.066),
+            (Square, 0.04, 0.04),
+            (Square, f64::NAN, 1.0),
+        ]);
+        let c = ShapeClassifier::train(&[(vec![0.0], Circle)], 1)
+            .unwrap()
+            .with_size_scales(scales)
+            .unwrap();
+        assert!((c.size_from_separation(Circle, 0.05) - 0.055).abs() < 1e-12);
+        assert!((c.size_from_separation(Square, 0.05) - 0.05).abs() < 1e-12);
+        assert_eq!(c.size_from_separation(Triangle, 0.05), 0.05);
+        let back = ShapeClassifier::from_json(&c.to_json().unwrap()).unwrap();
+        assert_eq!(back, c);
+        assert!(c.clone().with_size_scales(vec![(Circle, -1.0)]).is_err());
+    }
 
     #[test]
     fn wilson_matches_the_papers_interval() {

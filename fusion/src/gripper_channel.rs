@@ -20,7 +20,7 @@ use softmesh_schema::{
 };
 
 use crate::assembly::{PeriodEstimate, SkewLimit};
-use crate::classify::{features_from_ratios, ClassifyError, ShapeClassifier};
+use crate::classify::{features_of, ClassifyError, ShapeClassifier};
 use crate::engine_config::{GripperDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
 use crate::model::finger::{
@@ -211,7 +211,11 @@ impl GripperChannel {
         let contact = [a.estimate.in_contact(), b.estimate.in_contact()];
         let both = contact[0] && contact[1];
         let (shape, classify_error) = match classifier.filter(|_| both) {
-            Some(model) => split(model.predict(&features_from_ratios(&a.ratios, &b.ratios))),
+            Some(model) => split(model.predict(&features_of(
+                model.feature_set(),
+                [&a.ratios, &b.ratios],
+                [&a.estimate, &b.estimate],
+            ))),
             None => (None, None),
         };
         let cals = [

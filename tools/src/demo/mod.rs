@@ -46,7 +46,7 @@ pub struct DemoArgs {
     pub seed: u64,
     /// Simulated seconds of gripper grasps the shape classifier trains on
     /// (a different seed; as fast as possible, before the run).
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    #[arg(long, default_value_t = 180.0, value_name = "SECONDS")]
     pub train: f64,
     /// Site segment of the keys [default: lab]. Given without --domain,
     /// the demo runs on that site without a domain (keys softmesh/<site>/...).
@@ -107,11 +107,17 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
         args.train
     );
     let trained = training::train_classifier(args.seed, args.seed + 2, args.train, &calibration)?;
+    let (lo, hi) = trained.cv_grasps.wilson95().unwrap_or((0.0, 1.0));
     eprintln!(
-        "  {} labelled grasps, k = {} (5-fold cross-validation accuracy {:.1} %)",
+        "  {} labelled samples of {} grasps, k = {} (5-fold cross-validation grouped by grasp: \
+         {}/{} grasps right, 95 % CI {:.1}–{:.1} %)",
         trained.samples,
+        trained.cv_grasps.trials,
         trained.best_k,
-        trained.cv_accuracy * 100.0
+        trained.cv_grasps.successes,
+        trained.cv_grasps.trials,
+        lo * 100.0,
+        hi * 100.0
     );
     let stop = interrupt_flag();
     let fusion_stop = Arc::new(AtomicBool::new(false));

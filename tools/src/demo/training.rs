@@ -7,15 +7,19 @@
 use softmesh_edge::config::RawSim;
 use softmesh_edge::sim::{Pacing, SimOptions, SimRobot};
 use softmesh_edge::source::{SourceEvent, TruthMessage};
-use softmesh_fusion::classify::{cross_validate, features_from_ratios, ShapeClassifier};
+use softmesh_fusion::classify::{
+    cross_validate_grouped, fit_size_scales, grasp_features, FeatureSet, ShapeClassifier,
+};
 use softmesh_fusion::model::finger::{
-    fit_free_bending, free_curvature, normalised_resistance, pressure_arc, resistance_arc,
+    contact_separation, fit_free_bending, free_curvature, normalised_resistance, pressure_arc,
+    resistance_arc, FingerEstimate, FingerModel,
 };
 use std::collections::BTreeMap;
 
 use softmesh_fusion::model::{ModelCalibration, SegmentCalibration};
 use softmesh_schema::ShapeClass;
 
+use super::Proportion;
 use crate::ToolError;
 
 /// A trained classifier and how it was chosen.
@@ -23,7 +27,9 @@ pub struct TrainedClassifier {
     pub model: ShapeClassifier,
     pub samples: usize,
     pub best_k: usize,
-    pub cv_accuracy: f64,
+    /// Held-out grasps classified right (by the majority of their samples)
+    /// at `best_k`, over the grasps of the training run.
+    pub cv_grasps: Proportion,
 }
 
 /// One labelled feature vector every this many hold samples.
@@ -223,19 +229,56 @@ fn fit_free_bending_curves(
 /// at one set of conditions, the run at others.
 const MIN_FREE_BENDING_ERROR: f64 = 0.01;
 
-/// Labelled six-segment features from a simulated run of the gripper:
-/// R̂ of both fingers while the truth says both touch an object.
+/// Labelled grasp samples from a simulated run of the gripper.
+#[derive(Debug, Clone, Default)]
+pub struct GraspSamples {
+    /// Features ([`FeatureSet::Shape`]) and class, while the truth says both
+    /// fingers touch an object.
+    pub samples: Vec<(Vec<f64>, ShapeClass)>,
+    /// The grasp each sample came from (counted from 0 as objects come
+    /// into place), for cross-validation grouped by grasp.
+    pub grasps: Vec<u64>,
+    /// (class, contact separation, true size) where both fingers' contact
+    /// points are estimated.
+    pub sizes: Vec<(ShapeClass, f64, f64)>,
+}
+
+/// One finger's newest estimate in a training run.
+fn finger_estimate(
+    calibration: &ModelCalibration,
+    sensor: &str,
+    sample: &softmesh_schema::ResistanceSample,
+) -> Result<FingerEstimate, ToolError> {
+    let finger = calibration.finger_for(sensor);
+    let ratios: Result<Vec<f64>, _> = sample
+        .resistances_ohm
+        .iter()
+        .enumerate()
+        .map(|(i, &r)| normalised_resistance(f64::from(r), i, &finger))
+        .collect();
+    let ratios = ratios.map_err(|e| ToolError::Failed(e.to_string()))?;
+    FingerModel::new(&finger)
+        .and_then(|m| m.estimate(f64::from(sample.pressure_pa), &ratios))
+        .map_err(|e| ToolError::Failed(e.to_string()))
+}
+
+/// Labelled grasp samples (one every [`SUBSAMPLE`] held samples) from a
+/// simulated run of the gripper, estimated with `calibration`.
 pub fn simulated_grasp_features(
     seed: u64,
     run_seed: u64,
     duration_s: f64,
     calibration: &ModelCalibration,
-) -> Result<Vec<(Vec<f64>, ShapeClass)>, ToolError> {
+) -> Result<GraspSamples, ToolError> {
     let mut robot = gripper_robot(seed, run_seed, duration_s)?;
-    let (mut ratios_a, mut ratios_b): (Option<Vec<f64>>, Option<Vec<f64>>) = (None, None);
-    let mut data = Vec::new();
-    let mut held = 0usize;
+    let mut fingers: [Option<FingerEstimate>; 2] = [None, None];
+    let mut out = GraspSamples::default();
+    let (mut grasp, mut in_place, mut held) = (0u64, false, 0usize);
     let mut events = Vec::new();
+    let cals = [
+        calibration.finger_for("finger_a").into_owned(),
+        calibration.finger_for("finger_b").into_owned(),
+    ];
     while robot
         .step(&mut events)
         .map_err(|e| ToolError::Failed(e.to_string()))?
@@ -243,42 +286,45 @@ pub fn simulated_grasp_features(
         for event in events.drain(..) {
             match event {
                 SourceEvent::Resistance { sensor, sample, .. } => {
-                    let finger = calibration.finger_for(&sensor);
-                    let ratios: Result<Vec<f64>, _> = sample
-                        .resistances_ohm
-                        .iter()
-                        .enumerate()
-                        .map(|(i, &r)| normalised_resistance(f64::from(r), i, &finger))
-                        .collect();
-                    let ratios = ratios.map_err(|e| ToolError::Failed(e.to_string()))?;
-                    if sensor.ends_with('a') {
-                        ratios_a = Some(ratios);
-                    } else {
-                        ratios_b = Some(ratios);
-                    }
+                    let side = usize::from(!sensor.ends_with('a'));
+                    fingers[side] = Some(finger_estimate(calibration, &sensor, &sample)?);
                 }
                 SourceEvent::Truth(truth) => {
-                    let TruthMessage::Grasp(grasp) = truth.message else {
+                    let TruthMessage::Grasp(state) = truth.message else {
                         continue;
                     };
-                    let (Some(class), true) = (grasp.shape.map(|s| s.class), grasp.contact) else {
+                    let object = state.shape.map(|s| s.class).zip(state.size_m);
+                    if object.is_some() && !in_place {
+                        grasp += 1;
+                    }
+                    in_place = object.is_some();
+                    let (Some((class, size)), true) = (object, state.contact) else {
                         continue;
                     };
-                    if let (Some(a), Some(b)) = (&ratios_a, &ratios_b) {
-                        held += 1;
-                        if held.is_multiple_of(SUBSAMPLE) {
-                            data.push((features_from_ratios(a, b), class));
-                        }
+                    let [Some(a), Some(b)] = &fingers else {
+                        continue;
+                    };
+                    held += 1;
+                    if !held.is_multiple_of(SUBSAMPLE) {
+                        continue;
+                    }
+                    out.samples.push((grasp_features(a, b), class));
+                    out.grasps.push(grasp);
+                    if let Some(separation) =
+                        contact_separation(a, b, [&cals[0], &cals[1]], &calibration.gripper)
+                    {
+                        out.sizes.push((class, separation, size));
                     }
                 }
                 _ => {}
             }
         }
     }
-    Ok(data)
+    Ok(out)
 }
 
-/// Trains with k chosen by 5-fold cross-validation over 1, 3, 5, 7, 9.
+/// Trains with k chosen by 5-fold cross-validation grouped by grasp over
+/// [`KS`], and fits the per-class size scales on the same grasps.
 pub fn train_classifier(
     seed: u64,
     run_seed: u64,
@@ -286,26 +332,37 @@ pub fn train_classifier(
     calibration: &ModelCalibration,
 ) -> Result<TrainedClassifier, ToolError> {
     let data = simulated_grasp_features(seed, run_seed, duration_s, calibration)?;
-    if data.len() < 10 {
+    if data.samples.len() < 10 {
         return Err(ToolError::Failed(format!(
-            "the training run produced only {} held grasps",
-            data.len()
+            "the training run produced only {} held grasp samples",
+            data.samples.len()
         )));
     }
-    let cv =
-        cross_validate(&data, &[1, 3, 5, 7, 9], 5).map_err(|e| ToolError::Failed(e.to_string()))?;
-    let cv_accuracy = cv
-        .accuracy
+    let failed = |e: softmesh_fusion::classify::ClassifyError| ToolError::Failed(e.to_string());
+    let cv = cross_validate_grouped(&data.samples, &data.grasps, KS, FOLDS).map_err(failed)?;
+    let (_, right, total) = cv
+        .group_accuracy
         .iter()
-        .find(|(k, _)| *k == cv.best_k)
-        .map(|(_, a)| *a)
-        .unwrap_or(0.0);
-    let model =
-        ShapeClassifier::train(&data, cv.best_k).map_err(|e| ToolError::Failed(e.to_string()))?;
+        .copied()
+        .find(|(k, _, _)| *k == cv.best_k)
+        .unwrap_or((cv.best_k, 0, 0));
+    let model = ShapeClassifier::train(&data.samples, cv.best_k)
+        .map_err(failed)?
+        .with_features(FeatureSet::Shape)
+        .with_size_scales(fit_size_scales(&data.sizes))
+        .map_err(failed)?;
     Ok(TrainedClassifier {
         model,
-        samples: data.len(),
+        samples: data.samples.len(),
         best_k: cv.best_k,
-        cv_accuracy,
+        cv_grasps: Proportion {
+            successes: right,
+            trials: total,
+        },
     })
 }
+
+/// The k values cross-validation chooses from.
+const KS: &[usize] = &[1, 3, 5, 7, 9, 15];
+/// Folds of the cross-validation.
+const FOLDS: usize = 5;
