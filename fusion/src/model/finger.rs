@@ -439,12 +439,20 @@ pub fn delta_curvature_sigma(
 /// proportion to its lever arm s_c − s (and none beyond), so segment i's
 /// mean Δκ is c · g_i(s_c), g_i = mean over the segment of max(s_c − s, 0).
 /// The position minimising Σ ((Δκ_i − c·g_i)/σ_i)², c ≥ 0 at its best for
-/// each s_c, over a grid of `CONTACT_GRID` points along (0, L]; `None` when
-/// no segment is held back. The segment is the one holding s_c. With one
-/// segment held back the pattern places the contact only within it: the
-/// segment's far end is reported.
-pub fn locate_contact(segments: &[SegmentEstimate], length_m: f64) -> Option<ContactLocation> {
-    if !segments.iter().any(|s| s.held_back) || segments.is_empty() {
+/// each s_c, over a grid of `CONTACT_GRID` points along (0, L]. The segment
+/// is the one holding s_c. With one segment held back the pattern places
+/// the contact only within it: the segment's far end is reported.
+///
+/// A contact is there when a segment is held back, or when the fitted
+/// force's significance c/σ_c = Σ w·g·Δκ / √(Σ w·g²) (w = 1/σ_i²) exceeds
+/// `sigmas`: a force holds back every segment before it, so their Δκ
+/// together show a contact none of them shows alone. `None` otherwise.
+pub fn locate_contact(
+    segments: &[SegmentEstimate],
+    length_m: f64,
+    sigmas: f64,
+) -> Option<ContactLocation> {
+    if segments.is_empty() {
         return None;
     }
     let n = segments.len();
@@ -459,7 +467,8 @@ pub fn locate_contact(segments: &[SegmentEstimate], length_m: f64) -> Option<Con
             (sc - a).powi(2) / (2.0 * l0)
         }
     };
-    let misfit = |sc: f64| -> f64 {
+    // (misfit, significance of the fitted force) at s_c.
+    let fit = |sc: f64| -> (f64, f64) {
         let (mut sgy, mut sgg) = (0.0, 0.0);
         for (i, s) in segments.iter().enumerate() {
             let w = 1.0 / s.delta_sigma_per_m.max(f64::MIN_POSITIVE).powi(2);
@@ -468,27 +477,31 @@ pub fn locate_contact(segments: &[SegmentEstimate], length_m: f64) -> Option<Con
             sgg += w * g * g;
         }
         let c = if sgg > 0.0 { (sgy / sgg).max(0.0) } else { 0.0 };
-        segments
+        let misfit = segments
             .iter()
             .enumerate()
             .map(|(i, s)| {
                 let r = s.delta_curvature_per_m - c * lever(i, sc);
                 r * r / s.delta_sigma_per_m.max(f64::MIN_POSITIVE).powi(2)
             })
-            .sum()
+            .sum();
+        let significance = if sgg > 0.0 { sgy / sgg.sqrt() } else { 0.0 };
+        (misfit, significance)
     };
-    let fits: Vec<(f64, f64)> = (1..=CONTACT_GRID)
+    let fits: Vec<(f64, (f64, f64))> = (1..=CONTACT_GRID)
         .map(|k| length_m * k as f64 / CONTACT_GRID as f64)
-        .map(|sc| (sc, misfit(sc)))
+        .map(|sc| (sc, fit(sc)))
         .collect();
-    let best = fits.iter().map(|f| f.1).fold(f64::INFINITY, f64::min);
+    let best = fits.iter().map(|f| f.1 .0).fold(f64::INFINITY, f64::min);
     // Where the pattern cannot tell positions apart (one held-back
     // segment fits any s_c inside it), the most distal of them.
-    let position_m = fits
+    let &(position_m, (_, significance)) = fits
         .iter()
         .rev()
-        .find(|f| f.1 <= best + 1e-9 * (1.0 + best))
-        .map(|f| f.0)?;
+        .find(|f| f.1 .0 <= best + 1e-9 * (1.0 + best))?;
+    if !(segments.iter().any(|s| s.held_back) || significance > sigmas) {
+        return None;
+    }
     let segment = (((position_m / l0).ceil() as usize).max(1) - 1).min(n - 1);
     Some(ContactLocation {
         segment,
@@ -682,7 +695,7 @@ impl FingerModel {
                 .iter()
                 .map(|s| (s.resistance.curvature_per_m, s.resistance.length_m)),
         );
-        let contact = locate_contact(&segments, cal.length_m);
+        let contact = locate_contact(&segments, cal.length_m, cal.held_back_sigmas);
         Ok(FingerEstimate {
             tip,
             segments,
@@ -814,7 +827,7 @@ mod tests {
                 .into_iter()
                 .map(|d| held(d, 0.01))
                 .collect();
-            let found = locate_contact(&segments, 0.1).expect("held back");
+            let found = locate_contact(&segments, 0.1, 3.0).expect("held back");
             let segment = ((contact_m / (0.1 / 3.0)).ceil() as usize - 1).min(2);
             assert_eq!(found.segment, segment, "{contact_m}");
             if segment == 0 {
@@ -826,9 +839,18 @@ mod tests {
                 "{contact_m}: {found:?}"
             );
         }
-        // Nothing held back: no contact, whatever the pattern.
+        // Nothing held back and a pattern within the noise: no contact.
         let free: Vec<SegmentEstimate> = [0.02, 0.01, 0.0].iter().map(|&d| held(d, 0.01)).collect();
-        assert_eq!(locate_contact(&free, 0.1), None);
+        assert_eq!(locate_contact(&free, 0.1, 3.0), None);
+        // No segment held back alone (each Δκ under 3σ), but together the
+        // lever-arm pattern of a tip contact is 3.25σ: a contact at the tip.
+        let faint: Vec<SegmentEstimate> = lever_pattern(0.1, 0.33)
+            .into_iter()
+            .map(|d| held(d, 0.01))
+            .collect();
+        assert!(faint.iter().all(|s| !s.held_back), "{faint:?}");
+        let found = locate_contact(&faint, 0.1, 3.0).expect("the pattern together is significant");
+        assert_eq!(found.segment, 2);
     }
 
     #[test]

@@ -29,7 +29,6 @@ use softmesh_schema::{KeyExpr, Mesh};
 use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
 
 pub use accuracy::{Accuracy, ErrorSeries, Proportion};
-pub use training::tare_calibration;
 use view::LiveView;
 
 use crate::watch::interrupt_flag;
@@ -109,10 +108,10 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     let trained = training::train_classifier(args.seed, args.seed + 2, args.train, &calibration)?;
     let (lo, hi) = trained.cv_grasps.wilson95().unwrap_or((0.0, 1.0));
     eprintln!(
-        "  {} labelled samples of {} grasps, k = {} (5-fold cross-validation grouped by grasp: \
+        "  {} labelled grasps ({} samples), k = {} (cross-validation grouped by grasp: \
          {}/{} grasps right, 95 % CI {:.1}–{:.1} %)",
+        trained.grasps,
         trained.samples,
-        trained.cv_grasps.trials,
         trained.best_k,
         trained.cv_grasps.successes,
         trained.cv_grasps.trials,

@@ -26,6 +26,8 @@ use crate::ToolError;
 pub struct TrainedClassifier {
     pub model: ShapeClassifier,
     pub samples: usize,
+    /// Grasps the samples come from.
+    pub grasps: usize,
     pub best_k: usize,
     /// Held-out grasps classified right (by the majority of their samples)
     /// at `best_k`, over the grasps of the training run.
@@ -339,14 +341,28 @@ pub fn train_classifier(
         )));
     }
     let failed = |e: softmesh_fusion::classify::ClassifyError| ToolError::Failed(e.to_string());
-    let cv = cross_validate_grouped(&data.samples, &data.grasps, KS, FOLDS).map_err(failed)?;
-    let (_, right, total) = cv
-        .group_accuracy
-        .iter()
-        .copied()
-        .find(|(k, _, _)| *k == cv.best_k)
-        .unwrap_or((cv.best_k, 0, 0));
-    let model = ShapeClassifier::train(&data.samples, cv.best_k)
+    let mut grasps = data.grasps.clone();
+    grasps.dedup();
+    // A short training run holds few grasps: as many folds as it has, and
+    // k = 1 without cross-validation when it has one.
+    let folds = FOLDS.min(grasps.len());
+    let (best_k, cv_grasps) = if folds >= 2 {
+        let cv = cross_validate_grouped(&data.samples, &data.grasps, KS, folds).map_err(failed)?;
+        let (_, right, total) = cv
+            .group_accuracy
+            .iter()
+            .copied()
+            .find(|(k, _, _)| *k == cv.best_k)
+            .unwrap_or((cv.best_k, 0, 0));
+        let p = Proportion {
+            successes: right,
+            trials: total,
+        };
+        (cv.best_k, p)
+    } else {
+        (1, Proportion::default())
+    };
+    let model = ShapeClassifier::train(&data.samples, best_k.min(data.samples.len()))
         .map_err(failed)?
         .with_features(FeatureSet::Shape)
         .with_size_scales(fit_size_scales(&data.sizes))
@@ -354,11 +370,9 @@ pub fn train_classifier(
     Ok(TrainedClassifier {
         model,
         samples: data.samples.len(),
-        best_k: cv.best_k,
-        cv_grasps: Proportion {
-            successes: right,
-            trials: total,
-        },
+        grasps: grasps.len(),
+        best_k,
+        cv_grasps,
     })
 }
 
