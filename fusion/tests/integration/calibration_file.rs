@@ -75,3 +75,23 @@ fn each_finger_can_have_its_own_segment_sensors() {
         parse_calibration("[[finger.sensor]]\nname = \"finger_a\"\nr0_ohm = [2.1]\n").unwrap_err();
     assert!(err.to_string().contains("3 segments"), "{err}");
 }
+
+#[test]
+fn free_bending_curves_and_noise_levels_are_read_per_segment_and_per_finger() {
+    let text = "[finger]\nheld_back_sigmas = 2.5\nresistance_noise_ohm = 0.0002\n\
+                axial_strain_per_pa = 0.0\n\
+                [[finger.sensor]]\nname = \"finger_a\"\n\
+                free_bend_gain = [0.95, 1.1, 0.97]\nfree_bend_quadratic_m = [0.0, -0.01, 0.002]\n";
+    let cal = parse_calibration(text).unwrap();
+    assert_eq!(cal.finger.held_back_sigmas, 2.5);
+    assert_eq!(cal.finger.resistance_noise_ohm, 0.0002);
+    assert_eq!(cal.finger.axial_strain_per_pa, 0.0);
+    let a = cal.finger_for("finger_a");
+    let gains: Vec<f64> = a.segments.iter().map(|s| s.free_bend_gain).collect();
+    assert_eq!(gains, [0.95, 1.1, 0.97]);
+    assert_eq!(a.segments[1].free_bend_quadratic_m, -0.01);
+    // Another finger keeps the PVC model itself.
+    assert_eq!(cal.finger_for("finger_b").segments[0].free_bend_gain, 1.0);
+    assert!(parse_calibration("[[finger.segment]]\nfree_bend_gain = 0.0\n").is_err());
+    assert!(parse_calibration("[finger]\nheld_back_sigmas = -1.0\n").is_err());
+}
