@@ -6,6 +6,8 @@
 use serde::{Deserialize, Serialize};
 use softmesh_schema::{ShapeClass, ShapeEstimate};
 
+use crate::model::finger::FingerEstimate;
+
 /// `format` of a model file.
 pub const MODEL_FORMAT: &str = "softmesh-knn";
 /// `version` of a model file this code reads and writes.
@@ -60,15 +62,80 @@ pub struct ShapeClassifier {
     points: Vec<(Vec<f64>, ShapeClass)>,
     /// Raw training features, kept for the model file.
     raw: Vec<Vec<f64>>,
+    /// True size over contact separation, per class (see
+    /// [`ShapeClassifier::size_from_separation`]).
+    size_scales: Vec<(ShapeClass, f64)>,
+    /// What its feature vectors hold.
+    features: FeatureSet,
+}
+
+/// What a classifier's feature vectors hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureSet {
+    /// R̂ per segment, finger a then b ([`features_from_ratios`]): the
+    /// papers' 2N features.
+    #[default]
+    Ratios,
+    /// Per finger, the pattern of Δκ along it, the contact position and the
+    /// base segment's curvature ([`grasp_features`]).
+    Shape,
+}
+
+/// Added to Σ|Δκ| in [`grasp_features`]' pattern, so a finger barely held
+/// back gives a small pattern, not noise over noise [1/m].
+pub const PATTERN_FLOOR_PER_M: f64 = 1e-3;
+
+/// The features of a grasp in `set`, from each finger's R̂ and estimate.
+pub fn features_of(
+    set: FeatureSet,
+    ratios: [&[f64]; 2],
+    estimates: [&FingerEstimate; 2],
+) -> Vec<f64> {
+    match set {
+        FeatureSet::Ratios => features_from_ratios(ratios[0], ratios[1]),
+        FeatureSet::Shape => grasp_features(estimates[0], estimates[1]),
+    }
+}
+
+/// Per finger (a, then b): the pattern of Δκ along the finger (each
+/// segment's Δκ over Σ|Δκ| + [`PATTERN_FLOOR_PER_M`], so it does not scale
+/// with the force), the contact position along the finger [m] (0 with no
+/// contact) and the base segment's measured curvature κ_r: 2·(N + 2)
+/// features.
+pub fn grasp_features(a: &FingerEstimate, b: &FingerEstimate) -> Vec<f64> {
+    let finger = |e: &FingerEstimate| {
+        let total: f64 = e
+            .segments
+            .iter()
+            .map(|s| s.delta_curvature_per_m.abs())
+            .sum::<f64>()
+            + PATTERN_FLOOR_PER_M;
+        let pattern = e.segments.iter().map(|s| s.delta_curvature_per_m / total);
+        let position = e.contact.map_or(0.0, |c| c.position_m);
+        let base = e
+            .segments
+            .first()
+            .map_or(0.0, |s| s.resistance.curvature_per_m);
+        pattern.chain([position, base]).collect::<Vec<f64>>()
+    };
+    let mut out = finger(a);
+    out.extend(finger(b));
+    out
 }
 
 /// Accuracy of each k tried and the best k.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrossValidation {
-    /// Highest accuracy; the smallest such k on a tie.
+    /// Highest accuracy over groups (then over samples); the smallest such
+    /// k on a tie.
     pub best_k: usize,
     /// (k, fraction of held-out samples classified correctly), in the order given.
     pub accuracy: Vec<(usize, f64)>,
+    /// (k, groups whose majority verdict was right, groups), in the order
+    /// given: the trials to put a Wilson interval on, since the samples of
+    /// one grasp are not independent.
+    pub group_accuracy: Vec<(usize, u64, u64)>,
 }
 
 /// The model file.
@@ -81,6 +148,19 @@ struct ModelFile {
     mean: Vec<f64>,
     std: Vec<f64>,
     samples: Vec<ModelSample>,
+    /// True size over contact separation per class; absent: 1.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    size_scales: Vec<SizeScale>,
+    /// What the feature vectors hold; absent: `ratios`.
+    #[serde(default)]
+    features: FeatureSet,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SizeScale {
+    class: ShapeClass,
+    scale: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -196,7 +276,47 @@ impl ShapeClassifier {
             scale,
             points,
             raw,
+            size_scales: Vec::new(),
+            features: FeatureSet::Ratios,
         }
+    }
+
+    /// The classifier, its feature vectors holding `set`.
+    pub fn with_features(mut self, set: FeatureSet) -> Self {
+        self.features = set;
+        self
+    }
+
+    /// What its feature vectors hold.
+    pub fn feature_set(&self) -> FeatureSet {
+        self.features
+    }
+
+    /// The classifier with per-class size scales (true size over the
+    /// fingers' contact separation, from labelled grasps: see
+    /// [`fit_size_scales`]). Scales must be finite and positive.
+    pub fn with_size_scales(
+        mut self,
+        scales: Vec<(ShapeClass, f64)>,
+    ) -> Result<Self, ClassifyError> {
+        if !scales.iter().all(|(_, s)| s.is_finite() && *s > 0.0) {
+            return Err(ClassifyError::Inconsistent(
+                "size scales must be finite and positive",
+            ));
+        }
+        self.size_scales = scales;
+        Ok(self)
+    }
+
+    /// Object size of class `class` whose contact points are `separation_m`
+    /// apart: the fingers touch each shape at its own height, so the
+    /// separation is a shape-dependent share of the size. Without a scale
+    /// for the class, the separation itself.
+    pub fn size_from_separation(&self, class: ShapeClass, separation_m: f64) -> f64 {
+        self.size_scales
+            .iter()
+            .find(|(c, _)| *c == class)
+            .map_or(separation_m, |(_, s)| s * separation_m)
     }
 
     /// Number of neighbours voting.
@@ -273,6 +393,12 @@ impl ShapeClassifier {
                     class: *c,
                 })
                 .collect(),
+            size_scales: self
+                .size_scales
+                .iter()
+                .map(|&(class, scale)| SizeScale { class, scale })
+                .collect(),
+            features: self.features,
         };
         Ok(serde_json::to_string_pretty(&file)?)
     }
@@ -313,7 +439,14 @@ impl ShapeClassifier {
                 "mean must be finite and std finite and positive",
             ));
         }
-        Ok(Self::from_parts(file.k, file.mean, file.std, &samples))
+        Self::from_parts(file.k, file.mean, file.std, &samples)
+            .with_features(file.features)
+            .with_size_scales(
+                file.size_scales
+                    .into_iter()
+                    .map(|s| (s.class, s.scale))
+                    .collect(),
+            )
     }
 }
 
@@ -341,11 +474,51 @@ fn vote(neighbours: &[ShapeClass], k: usize) -> ShapeEstimate {
     }
 }
 
-/// Accuracy of each k under `folds`-fold cross-validation. Sample i is held
-/// out in fold i mod `folds` (deterministic, and stratified when the
-/// samples are listed class by class or interleaved).
+/// Per-class size scales from labelled grasps: for each class, the
+/// least-squares factor through the origin from contact separation to true
+/// size, Σ s·t / Σ s², over `(class, separation, true size)` triples.
+pub fn fit_size_scales(grasps: &[(ShapeClass, f64, f64)]) -> Vec<(ShapeClass, f64)> {
+    let mut sums: Vec<(ShapeClass, f64, f64)> = Vec::new();
+    for &(class, separation, size) in grasps {
+        if !(separation.is_finite() && size.is_finite() && separation > 0.0) {
+            continue;
+        }
+        match sums.iter_mut().find(|(c, _, _)| *c == class) {
+            Some(entry) => {
+                entry.1 += separation * size;
+                entry.2 += separation * separation;
+            }
+            None => sums.push((class, separation * size, separation * separation)),
+        }
+    }
+    sums.into_iter()
+        .filter(|(_, _, ss)| *ss > 0.0)
+        .map(|(c, st, ss)| (c, st / ss))
+        .filter(|(_, scale)| scale.is_finite() && *scale > 0.0)
+        .collect()
+}
+
+/// Accuracy of each k under `folds`-fold cross-validation with every sample
+/// its own group (sample i held out in fold i mod `folds`). Samples of one
+/// grasp are alike, so this over-states accuracy on new grasps: use
+/// [`cross_validate_grouped`] with the grasp of each sample.
 pub fn cross_validate(
     samples: &[(Vec<f64>, ShapeClass)],
+    ks: &[usize],
+    folds: usize,
+) -> Result<CrossValidation, ClassifyError> {
+    let groups: Vec<u64> = (0..samples.len() as u64).collect();
+    cross_validate_grouped(samples, &groups, ks, folds)
+}
+
+/// Accuracy of each k under `folds`-fold cross-validation grouped by
+/// `groups[i]` (e.g. the grasp sample i came from): group g is held out in
+/// fold (g's rank among the distinct groups) mod `folds`, so no model is
+/// tested on a group it was trained on. A group's verdict is the majority
+/// of its samples' predictions (ties to the class predicted first).
+pub fn cross_validate_grouped(
+    samples: &[(Vec<f64>, ShapeClass)],
+    groups: &[u64],
     ks: &[usize],
     folds: usize,
 ) -> Result<CrossValidation, ClassifyError> {
@@ -353,50 +526,177 @@ pub fn cross_validate(
     if ks.is_empty() {
         return Err(ClassifyError::NoKs);
     }
-    if folds < 2 || folds > samples.len() {
-        return Err(ClassifyError::BadFolds {
-            folds,
-            samples: samples.len(),
+    if groups.len() != samples.len() {
+        return Err(ClassifyError::FeatureMismatch {
+            index: 0,
+            expected: samples.len(),
+            got: groups.len(),
         });
     }
-    let accuracy = ks
+    let mut distinct: Vec<u64> = groups.to_vec();
+    distinct.sort_unstable();
+    distinct.dedup();
+    if folds < 2 || folds > distinct.len() {
+        return Err(ClassifyError::BadFolds {
+            folds,
+            samples: distinct.len(),
+        });
+    }
+    let fold_of: Vec<usize> = groups
         .iter()
-        .map(|&k| Ok((k, fold_accuracy(samples, k, folds)?)))
-        .collect::<Result<Vec<_>, ClassifyError>>()?;
-    let best_k = accuracy
-        .iter()
-        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
-        .map(|&(k, _)| k)
+        .map(|g| distinct.binary_search(g).unwrap_or(0) % folds)
+        .collect();
+    let mut accuracy = Vec::with_capacity(ks.len());
+    let mut group_accuracy = Vec::with_capacity(ks.len());
+    for &k in ks {
+        let predicted = held_out_predictions(samples, &fold_of, k, folds)?;
+        let correct = predicted
+            .iter()
+            .zip(samples)
+            .filter(|(p, (_, c))| *p == c)
+            .count();
+        accuracy.push((k, correct as f64 / samples.len() as f64));
+        let (right, total) = group_verdicts(samples, groups, &predicted, &distinct);
+        group_accuracy.push((k, right, total));
+    }
+    let score = |i: usize| {
+        let (_, right, total) = group_accuracy[i];
+        (right as f64 / total.max(1) as f64, accuracy[i].1)
+    };
+    let best = (0..ks.len())
+        .max_by(|&a, &b| {
+            let (ga, sa) = score(a);
+            let (gb, sb) = score(b);
+            ga.total_cmp(&gb)
+                .then(sa.total_cmp(&sb))
+                .then(ks[b].cmp(&ks[a]))
+        })
         .expect("ks is not empty");
-    Ok(CrossValidation { best_k, accuracy })
+    Ok(CrossValidation {
+        best_k: ks[best],
+        accuracy,
+        group_accuracy,
+    })
 }
 
-fn fold_accuracy(
+/// The class predicted for every sample by the model trained without its fold.
+fn held_out_predictions(
     samples: &[(Vec<f64>, ShapeClass)],
+    fold_of: &[usize],
     k: usize,
     folds: usize,
-) -> Result<f64, ClassifyError> {
-    let mut correct = 0usize;
+) -> Result<Vec<ShapeClass>, ClassifyError> {
+    let mut predicted = vec![ShapeClass::Circle; samples.len()];
     for fold in 0..folds {
-        let (held, train): (Vec<_>, Vec<_>) = samples
+        let train: Vec<(Vec<f64>, ShapeClass)> = samples
             .iter()
-            .enumerate()
-            .partition(|(i, _)| i % folds == fold);
-        let train: Vec<(Vec<f64>, ShapeClass)> =
-            train.into_iter().map(|(_, s)| s.clone()).collect();
-        let model = ShapeClassifier::train(&train, k)?;
-        for (_, (features, class)) in held {
-            if model.predict(features)?.class == *class {
-                correct += 1;
+            .zip(fold_of)
+            .filter(|(_, &f)| f != fold)
+            .map(|(s, _)| s.clone())
+            .collect();
+        let model = ShapeClassifier::train(&train, k.min(train.len()))?;
+        for (i, (features, _)) in samples.iter().enumerate() {
+            if fold_of[i] == fold {
+                predicted[i] = model.predict(features)?.class;
             }
         }
     }
-    Ok(correct as f64 / samples.len() as f64)
+    Ok(predicted)
+}
+
+/// Groups whose majority prediction equals their (first sample's) class,
+/// and the number of groups.
+fn group_verdicts(
+    samples: &[(Vec<f64>, ShapeClass)],
+    groups: &[u64],
+    predicted: &[ShapeClass],
+    distinct: &[u64],
+) -> (u64, u64) {
+    let mut right = 0;
+    for &group in distinct {
+        let members: Vec<usize> = (0..samples.len()).filter(|&i| groups[i] == group).collect();
+        let votes: Vec<ShapeClass> = members.iter().map(|&i| predicted[i]).collect();
+        if majority(&votes) == Some(samples[members[0]].1) {
+            right += 1;
+        }
+    }
+    (right, distinct.len() as u64)
+}
+
+/// The most frequent class (ties to the one seen first); `None` if empty.
+pub fn majority(classes: &[ShapeClass]) -> Option<ShapeClass> {
+    let mut tally: Vec<(ShapeClass, usize, usize)> = Vec::new();
+    for (rank, class) in classes.iter().enumerate() {
+        match tally.iter_mut().find(|(c, _, _)| c == class) {
+            Some(entry) => entry.1 += 1,
+            None => tally.push((*class, 1, rank)),
+        }
+    }
+    tally
+        .into_iter()
+        .max_by(|a, b| a.1.cmp(&b.1).then(b.2.cmp(&a.2)))
+        .map(|(c, _, _)| c)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cross_validation_grouped_by_grasp_never_tests_a_grasp_it_trained_on() {
+        use ShapeClass::*;
+        // Each grasp is a tight cluster of its own; the two grasps of a class
+        // lie far apart, so only a model that saw the same grasp gets its
+        // samples right with k = 1.
+        let mut samples = Vec::new();
+        let mut groups = Vec::new();
+        for (g, (class, centre)) in [
+            (Circle, 0.0),
+            (Circle, 10.0),
+            (Square, 5.0),
+            (Square, 15.0),
+            (Triangle, 20.0),
+            (Triangle, 2.5),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for i in 0..5 {
+                samples.push((vec![centre + 0.01 * f64::from(i)], class));
+                groups.push(g as u64);
+            }
+        }
+        let leaky = cross_validate(&samples, &[1], 3).unwrap();
+        assert_eq!(
+            leaky.accuracy[0].1, 1.0,
+            "interleaved folds test grasps they trained on"
+        );
+        let grouped = cross_validate_grouped(&samples, &groups, &[1], 3).unwrap();
+        assert!(grouped.accuracy[0].1 < 0.5, "{grouped:?}");
+        assert_eq!(grouped.group_accuracy[0].2, 6, "one trial per grasp");
+        assert!(cross_validate_grouped(&samples, &groups[..3], &[1], 3).is_err());
+    }
+
+    #[test]
+    fn size_scales_map_each_class_separation_to_its_size() {
+        use ShapeClass::*;
+        let scales = fit_size_scales(&[
+            (Circle, 0.05, 0.055),
+            (Circle, 0.06, 0.066),
+            (Square, 0.04, 0.04),
+            (Square, f64::NAN, 1.0),
+        ]);
+        let c = ShapeClassifier::train(&[(vec![0.0], Circle)], 1)
+            .unwrap()
+            .with_size_scales(scales)
+            .unwrap();
+        assert!((c.size_from_separation(Circle, 0.05) - 0.055).abs() < 1e-12);
+        assert!((c.size_from_separation(Square, 0.05) - 0.05).abs() < 1e-12);
+        assert_eq!(c.size_from_separation(Triangle, 0.05), 0.05);
+        let back = ShapeClassifier::from_json(&c.to_json().unwrap()).unwrap();
+        assert_eq!(back, c);
+        assert!(c.clone().with_size_scales(vec![(Circle, -1.0)]).is_err());
+    }
 
     #[test]
     fn wilson_matches_the_papers_interval() {

@@ -9,6 +9,7 @@
 //! exchange samples over shared memory, and prints it.
 
 mod accuracy;
+mod grasp_accuracy;
 mod training;
 mod view;
 
@@ -44,7 +45,7 @@ pub struct DemoArgs {
     pub seed: u64,
     /// Simulated seconds of gripper grasps the shape classifier trains on
     /// (a different seed; as fast as possible, before the run).
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    #[arg(long, default_value_t = 180.0, value_name = "SECONDS")]
     pub train: f64,
     /// Site segment of the keys [default: lab]. Given without --domain,
     /// the demo runs on that site without a domain (keys softmesh/<site>/...).
@@ -93,17 +94,29 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     // The robot is built from `seed`; tare, training and the run each get
     // their own noise and object jitter.
     let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
-    eprintln!("softmesh demo: tared the finger sensors (R0 per segment at zero pressure)");
+    eprintln!(
+        "softmesh demo: tared the finger sensors (R0 per segment at zero pressure; \
+         resistance noise {:.2} mΩ) and fitted each segment's free-bending curve on \
+         the gripper closing on nothing (free-bending model error {:.1} %)",
+        calibration.finger.resistance_noise_ohm * 1e3,
+        calibration.finger.free_bending_error * 100.0
+    );
     eprintln!(
         "  training the shape classifier on {:.0} s of simulated grasps ...",
         args.train
     );
     let trained = training::train_classifier(args.seed, args.seed + 2, args.train, &calibration)?;
+    let (lo, hi) = trained.cv_grasps.wilson95().unwrap_or((0.0, 1.0));
     eprintln!(
-        "  {} labelled grasps, k = {} (5-fold cross-validation accuracy {:.1} %)",
+        "  {} labelled grasps ({} samples), k = {} (cross-validation grouped by grasp: \
+         {}/{} grasps right, 95 % CI {:.1}–{:.1} %)",
+        trained.grasps,
         trained.samples,
         trained.best_k,
-        trained.cv_accuracy * 100.0
+        trained.cv_grasps.successes,
+        trained.cv_grasps.trials,
+        lo * 100.0,
+        hi * 100.0
     );
     let stop = interrupt_flag();
     let fusion_stop = Arc::new(AtomicBool::new(false));
