@@ -6,9 +6,12 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
+use std::collections::BTreeMap;
+
 use crate::model::{
-    ActuatorCalibration, ChainGeometry, FingerCalibration, GripperGeometry, JointGeometry,
-    JointWorkspace, ModelCalibration, ModelError, SegmentCalibration,
+    ActuatorCalibration, ActuatorUnit, ChainGeometry, EstimatorNoise, FingerCalibration,
+    GripperGeometry, JointGeometry, JointWorkspace, ModelCalibration, ModelError,
+    SegmentCalibration,
 };
 
 /// Why a calibration file was refused.
@@ -39,6 +42,37 @@ pub struct CalibrationFile {
     pub actuator: Option<RawActuator>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chain: Option<RawChain>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<RawEstimator>,
+}
+
+/// `[estimator]`: sensor noise and motion model of the joint state
+/// estimator, for every actuator not listed in `[[actuator.joint]]`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEstimator {
+    pub range_noise_m: Option<f64>,
+    pub range_resolution_m: Option<f64>,
+    pub pressure_noise_pa: Option<f64>,
+    pub chord_acceleration_psd: Option<f64>,
+    pub pressure_acceleration_psd: Option<f64>,
+    pub pressure_rate_decay_s: Option<f64>,
+}
+
+/// `[[actuator.joint]]`: one joint's own actuators, each list in actuator
+/// order (one value per actuator); a missing list takes `[actuator]`'s and
+/// `[estimator]`'s values.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawJointActuators {
+    /// The joint's device name, e.g. `j1`.
+    pub device: String,
+    pub stiffness_n_per_mm: Option<Vec<[f64; 3]>>,
+    pub stiffness_std_fraction: Option<Vec<f64>>,
+    pub effective_area_m2: Option<Vec<f64>>,
+    pub range_offset_m: Option<Vec<f64>>,
+    pub range_noise_m: Option<Vec<f64>>,
+    pub pressure_noise_pa: Option<Vec<f64>>,
 }
 
 /// `[finger]`.
@@ -119,6 +153,11 @@ pub struct RawActuator {
     pub diameter_m: Option<f64>,
     pub stiffness_n_per_mm: Option<[f64; 3]>,
     pub attenuation_per_deg: Option<[f64; 2]>,
+    /// Effective area [m²]; absent: the geometric value of the edges.
+    pub effective_area_m2: Option<f64>,
+    /// Actuators of individual joints (`[[actuator.joint]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joint: Vec<RawJointActuators>,
 }
 
 /// `[chain]`.
@@ -160,6 +199,8 @@ impl CalibrationFile {
         let joint = self.joint.clone().unwrap_or_default();
         let raw_finger = self.finger.clone().unwrap_or_default();
         let finger = resolve_finger(raw_finger.clone())?;
+        let raw_actuator = self.actuator.clone().unwrap_or_default();
+        let estimator = resolve_estimator(self.estimator.clone().unwrap_or_default());
         let resolved = ModelCalibration {
             finger_sensors: resolve_finger_sensors(&raw_finger.sensor, &finger)?,
             finger,
@@ -179,7 +220,14 @@ impl CalibrationFile {
                     .axial_travel_m
                     .unwrap_or(defaults.workspace.axial_travel_m),
             },
-            actuator: resolve_actuator(self.actuator.clone().unwrap_or_default()),
+            actuator: resolve_actuator(raw_actuator.clone()),
+            estimator,
+            joint_actuators: resolve_joint_actuators(
+                &raw_actuator.joint,
+                &resolve_actuator(raw_actuator.clone()),
+                &estimator,
+                joint.actuators.unwrap_or(defaults.joint.actuators),
+            )?,
             chain: resolve_chain(self.chain.clone().unwrap_or_default())?,
         };
         resolved.validate()?;
@@ -287,7 +335,83 @@ fn resolve_actuator(raw: RawActuator) -> ActuatorCalibration {
         diameter_m: raw.diameter_m.unwrap_or(d.diameter_m),
         stiffness_n_per_mm: raw.stiffness_n_per_mm.unwrap_or(d.stiffness_n_per_mm),
         attenuation_per_deg: raw.attenuation_per_deg.unwrap_or(d.attenuation_per_deg),
+        effective_area_m2: raw.effective_area_m2,
     }
+}
+
+fn resolve_estimator(raw: RawEstimator) -> EstimatorNoise {
+    let d = EstimatorNoise::default();
+    EstimatorNoise {
+        range_noise_m: raw.range_noise_m.unwrap_or(d.range_noise_m),
+        range_resolution_m: raw.range_resolution_m.unwrap_or(d.range_resolution_m),
+        pressure_noise_pa: raw.pressure_noise_pa.unwrap_or(d.pressure_noise_pa),
+        chord_acceleration_psd: raw
+            .chord_acceleration_psd
+            .unwrap_or(d.chord_acceleration_psd),
+        pressure_acceleration_psd: raw
+            .pressure_acceleration_psd
+            .unwrap_or(d.pressure_acceleration_psd),
+        pressure_rate_decay_s: raw.pressure_rate_decay_s.unwrap_or(d.pressure_rate_decay_s),
+    }
+}
+
+fn resolve_joint_actuators(
+    raw: &[RawJointActuators],
+    shared: &ActuatorCalibration,
+    noise: &EstimatorNoise,
+    n: usize,
+) -> Result<BTreeMap<String, Vec<ActuatorUnit>>, ModelError> {
+    let mut joints = BTreeMap::new();
+    for entry in raw {
+        let length = |what: &str, len: Option<usize>| match len {
+            Some(len) if len != n => Err(ModelError::InvalidCalibration(format!(
+                "actuator.joint {}: {what} has {len} values for {n} actuators",
+                entry.device
+            ))),
+            _ => Ok(()),
+        };
+        length(
+            "stiffness_n_per_mm",
+            entry.stiffness_n_per_mm.as_ref().map(Vec::len),
+        )?;
+        for (what, list) in [
+            ("stiffness_std_fraction", &entry.stiffness_std_fraction),
+            ("effective_area_m2", &entry.effective_area_m2),
+            ("range_offset_m", &entry.range_offset_m),
+            ("range_noise_m", &entry.range_noise_m),
+            ("pressure_noise_pa", &entry.pressure_noise_pa),
+        ] {
+            length(what, list.as_ref().map(Vec::len))?;
+        }
+        let at = |list: &Option<Vec<f64>>, i: usize| list.as_ref().map(|v| v[i]);
+        let units = (0..n)
+            .map(|i| ActuatorUnit {
+                actuator: ActuatorCalibration {
+                    stiffness_n_per_mm: entry
+                        .stiffness_n_per_mm
+                        .as_ref()
+                        .map_or(shared.stiffness_n_per_mm, |v| v[i]),
+                    effective_area_m2: at(&entry.effective_area_m2, i).or(shared.effective_area_m2),
+                    ..*shared
+                },
+                range_offset_m: at(&entry.range_offset_m, i).unwrap_or(0.0),
+                noise: EstimatorNoise {
+                    range_noise_m: at(&entry.range_noise_m, i).unwrap_or(noise.range_noise_m),
+                    pressure_noise_pa: at(&entry.pressure_noise_pa, i)
+                        .unwrap_or(noise.pressure_noise_pa),
+                    ..*noise
+                },
+                stiffness_std_fraction: at(&entry.stiffness_std_fraction, i).unwrap_or(0.0),
+            })
+            .collect();
+        if joints.insert(entry.device.clone(), units).is_some() {
+            return Err(ModelError::InvalidCalibration(format!(
+                "actuator.joint {} is listed twice",
+                entry.device
+            )));
+        }
+    }
+    Ok(joints)
 }
 
 fn resolve_chain(raw: RawChain) -> Result<ChainGeometry, ModelError> {

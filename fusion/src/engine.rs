@@ -109,7 +109,7 @@ impl FusionEngine {
             joints: config
                 .joints
                 .iter()
-                .map(|j| JointChannel::new(j.clone(), &config))
+                .map(|j| JointChannel::new(j.clone(), &config, &calibration))
                 .collect(),
             grippers: config
                 .grippers

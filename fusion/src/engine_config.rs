@@ -168,8 +168,15 @@ pub struct EngineConfig {
     /// disables the lag compensation. Default 0.45.
     pub pressure_lag_s: Option<f64>,
     /// Time constant of the low-pass on the pressure derivative [s], for
-    /// joints and fingers. Default 0.05.
+    /// fingers, and for joints with `joint_estimator = "derivative"`.
+    /// Default 0.05.
     pub pressure_lag_filter_s: Option<f64>,
+    /// How each joint actuator's chord and pressure are estimated:
+    /// `"kalman"` (default; a causal Kalman filter with the pressure lag as
+    /// a state and the calibration's noise levels, which also gives the
+    /// published standard deviations) or `"derivative"` (sample by sample,
+    /// p̂ = y + τ·ẏ with a low-passed derivative; no uncertainty).
+    pub joint_estimator: Option<JointEstimatorKind>,
     /// First-order time constant of the finger pressure sensors [s].
     /// Default 0 (no compensation).
     pub finger_pressure_lag_s: Option<f64>,
@@ -266,6 +273,17 @@ pub struct ChainDevice {
 }
 
 /// The configuration with every default filled in and every rule checked.
+/// How a joint's actuator readings are estimated (`joint_estimator`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointEstimatorKind {
+    /// [`crate::joint_estimator`]: Kalman filters of chords and pressures.
+    #[default]
+    Kalman,
+    /// [`crate::lag`]: unfiltered chords, derivative lag compensation.
+    Derivative,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResolvedEngineConfig {
     /// The mesh (site and domain) every fused key is scoped by.
@@ -278,6 +296,7 @@ pub struct ResolvedEngineConfig {
     pub stale_after_ns: u64,
     pub pressure_lag_s: f64,
     pub pressure_lag_filter_s: f64,
+    pub joint_estimator: JointEstimatorKind,
     pub finger_pressure_lag_s: f64,
     pub history_ns: u64,
     pub centreline_points_per_segment: usize,
@@ -332,6 +351,7 @@ impl EngineConfig {
                 self.pressure_lag_filter_s,
                 DEFAULT_PRESSURE_LAG_FILTER_S,
             )?,
+            joint_estimator: self.joint_estimator.unwrap_or_default(),
             finger_pressure_lag_s: seconds(
                 "finger_pressure_lag_s",
                 self.finger_pressure_lag_s,

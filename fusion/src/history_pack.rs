@@ -3,7 +3,7 @@
 //! A 100-joint robot at 100 Hz fuses 2,000 messages a second; ten seconds of
 //! them as `FusedMessage` values cost about 1.2 kB a joint cycle (the enum's
 //! largest variant, a heap `Vec` of inputs, a `String` per source id). Packed,
-//! a pose takes about 200 bytes and a wrench about 60: source ids become
+//! a pose takes about 225 bytes and a wrench about 85: source ids become
 //! indices into the history's [`SourceTable`], input timestamps become
 //! varint deltas from the message's own, counts and sequences varints, and
 //! every `f64` its 8 exact bytes (NaN and infinities included), so
@@ -74,11 +74,19 @@ pub fn pack_into(
         FusedMessage::Pose(m) => {
             w.f64s(&[m.length_m, m.curvature_per_m, m.bend_rad, m.direction_rad]);
             w.f64s(&m.position_m);
+            w.f64s(&m.position_std_m);
             m.rotation.iter().for_each(|row| w.f64s(row));
             w.len(m.arc_lengths_m.len());
             w.f64s(&m.arc_lengths_m);
         }
-        FusedMessage::Wrench(m) => w.f64s(&[m.force_z_n, m.torque_x_nm, m.torque_y_nm]),
+        FusedMessage::Wrench(m) => w.f64s(&[
+            m.force_z_n,
+            m.torque_x_nm,
+            m.torque_y_nm,
+            m.force_z_std_n,
+            m.torque_x_std_nm,
+            m.torque_y_std_nm,
+        ]),
         FusedMessage::Shape(m) => {
             w.len(m.segments.len());
             for s in &m.segments {
@@ -132,6 +140,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
         0 => {
             let [length_m, curvature_per_m, bend_rad, direction_rad] = r.f64_array()?;
             let position_m = r.f64_array()?;
+            let position_std_m = r.f64_array()?;
             let rotation = [r.f64_array()?, r.f64_array()?, r.f64_array()?];
             let n = r.len()?;
             let arc_lengths_m = r.f64_vec(n)?;
@@ -144,12 +153,14 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
                 bend_rad,
                 direction_rad,
                 position_m,
+                position_std_m,
                 rotation,
                 arc_lengths_m,
             })
         }
         1 => {
-            let [force_z_n, torque_x_nm, torque_y_nm] = r.f64_array()?;
+            let [force_z_n, torque_x_nm, torque_y_nm, force_z_std_n, torque_x_std_nm, torque_y_std_nm] =
+                r.f64_array()?;
             FusedMessage::Wrench(JointWrench {
                 stamp,
                 inputs,
@@ -157,6 +168,9 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
                 force_z_n,
                 torque_x_nm,
                 torque_y_nm,
+                force_z_std_n,
+                torque_x_std_nm,
+                torque_y_std_nm,
             })
         }
         2 => {

@@ -66,6 +66,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
                     bend_rad: s[2],
                     direction_rad: s[3],
                     position_m,
+                    position_std_m: [0.0; 3],
                     rotation,
                     arc_lengths_m: arcs,
                 })
@@ -80,6 +81,9 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
                 force_z_n: w[0],
                 torque_x_nm: w[1],
                 torque_y_nm: w[2],
+                force_z_std_n: 0.0,
+                torque_x_std_nm: 0.0,
+                torque_y_std_nm: 0.0,
             })
         });
     let segment = (f(), f(), f(), any::<bool>()).prop_map(|(p, r, d, contact)| SegmentState {
@@ -206,17 +210,18 @@ fn joint_pose(t: u64, inputs: usize) -> FusedMessage {
         bend_rad: 0.15,
         direction_rad: 0.7,
         position_m: [0.001, 0.002, 0.049],
+        position_std_m: [0.0; 3],
         rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         arc_lengths_m: vec![0.048, 0.049, 0.051, 0.052],
     })
 }
 
 #[test]
-fn a_four_actuator_pose_packs_into_200_bytes_or_fewer() {
+fn a_four_actuator_pose_packs_into_225_bytes_or_fewer() {
     let mut table = SourceTable::default();
     let first = pack(&joint_pose(1_765_000_000_000_000_000, 4), &mut table).expect("fits");
     let next = pack(&joint_pose(1_765_000_000_010_000_000, 4), &mut table).expect("fits");
-    assert!(first.len() <= 200, "{} bytes", first.len());
+    assert!(first.len() <= 225, "{} bytes", first.len());
     assert_eq!(
         first.len(),
         next.len(),

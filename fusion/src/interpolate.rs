@@ -113,6 +113,7 @@ fn pose(a: &JointPose, b: &JointPose, s: f64) -> JointPose {
         bend_rad: lerp(a.bend_rad, b.bend_rad, s),
         direction_rad: lerp_angle(a.direction_rad, b.direction_rad, s),
         position_m: lerp3(a.position_m, b.position_m, s),
+        position_std_m: lerp3(a.position_std_m, b.position_std_m, s),
         rotation: slerp_rotation(&a.rotation, &b.rotation, s),
         arc_lengths_m: lerp_vec(&a.arc_lengths_m, &b.arc_lengths_m, s, |x, y, s| {
             lerp(*x, *y, s)
@@ -126,6 +127,9 @@ fn wrench(a: &JointWrench, b: &JointWrench, s: f64) -> JointWrench {
         force_z_n: lerp(a.force_z_n, b.force_z_n, s),
         torque_x_nm: lerp(a.torque_x_nm, b.torque_x_nm, s),
         torque_y_nm: lerp(a.torque_y_nm, b.torque_y_nm, s),
+        force_z_std_n: lerp(a.force_z_std_n, b.force_z_std_n, s),
+        torque_x_std_nm: lerp(a.torque_x_std_nm, b.torque_x_std_nm, s),
+        torque_y_std_nm: lerp(a.torque_y_std_nm, b.torque_y_std_nm, s),
         ..pick(a, b, s)
     }
 }

@@ -1,6 +1,8 @@
-//! One joint inside the engine: lag compensation of its pressures, alignment
-//! of its actuator samples, and the pose and wrench of each complete set
-//! (its ageing is the engine's, as for every device: [`crate::aging`]).
+//! One joint inside the engine: state estimation of its chords and
+//! pressures ([`crate::joint_estimator`], or the derivative lag compensator
+//! of [`crate::lag`]), alignment of its actuator samples, and the pose and
+//! wrench of each complete set with their standard deviations (its ageing is
+//! the engine's, as for every device: [`crate::aging`]).
 //!
 //! A set of free-running boards is fused from each actuator's chord and
 //! lag-compensated pressure brought to the set's instant
@@ -10,13 +12,15 @@
 use softmesh_schema::{InputRef, JointPose, JointWrench, Quality, Stamp};
 
 use crate::assembly::{ActuatorAligner, AlignCounts, AlignedSet, Pending, Reading};
-use crate::engine_config::{JointDevice, ResolvedEngineConfig};
+use crate::engine_config::{JointDevice, JointEstimatorKind, ResolvedEngineConfig};
+use crate::joint_estimator::{ChordFilter, Estimate, PressureFilter};
+use crate::joint_uncertainty::{propagate, ActuatorSpread};
 use crate::lag::PressureLagCompensator;
 use crate::model::joint::{
-    configuration_from_chords, joint_wrench, plate_position, plate_rotation, within_workspace,
-    JointConfiguration,
+    configuration_from_chords, joint_wrench_of_actuators, plate_position, plate_rotation,
+    within_workspace, JointConfiguration,
 };
-use crate::model::{ModelCalibration, ModelError};
+use crate::model::{ActuatorCalibration, ActuatorUnit, ModelCalibration, ModelError};
 
 /// One actuator reading ready for fusion.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,11 +30,82 @@ pub(crate) struct ActuatorInput {
     pub input: InputRef,
     /// For a reading brought to a set's instant: the sample after it.
     pub after: Option<InputRef>,
-    /// Laser chord l_m = range + offset [m] (the edge applies the offset).
+    /// Estimated laser chord l_m = range + offset [m] (the edge applies the
+    /// offset, the calibration's per-actuator correction is added here).
     pub chord_m: f64,
-    /// Lag-compensated pressure [Pa]; `None` when the board flagged the
-    /// pressure alone (the pose needs only the chord; no wrench then).
-    pub pressure_pa: Option<f64>,
+    /// Its standard deviation [m].
+    pub chord_std_m: f64,
+    /// Estimated (lag-compensated) chamber pressure and its standard
+    /// deviation [Pa]; `None` when the board flagged the pressure alone
+    /// (the pose needs only the chord; no wrench then).
+    pub pressure_pa: Option<Estimate>,
+}
+
+/// How one actuator's readings become estimates.
+#[derive(Debug, Clone)]
+enum ActuatorEstimator {
+    Kalman {
+        chord: ChordFilter,
+        pressure: PressureFilter,
+    },
+    Derivative {
+        compensator: PressureLagCompensator,
+        chord_std_m: f64,
+        pressure_std_pa: f64,
+    },
+}
+
+impl ActuatorEstimator {
+    fn new(kind: JointEstimatorKind, config: &ResolvedEngineConfig, unit: &ActuatorUnit) -> Self {
+        match kind {
+            JointEstimatorKind::Kalman => Self::Kalman {
+                chord: ChordFilter::new(&unit.noise),
+                pressure: PressureFilter::new(config.pressure_lag_s, &unit.noise),
+            },
+            JointEstimatorKind::Derivative => Self::Derivative {
+                compensator: PressureLagCompensator::new(
+                    config.pressure_lag_s,
+                    config.pressure_lag_filter_s,
+                ),
+                chord_std_m: unit.noise.range_variance_m2().sqrt(),
+                pressure_std_pa: unit.noise.pressure_noise_pa,
+            },
+        }
+    }
+
+    fn chord(&mut self, t: u64, chord_m: f64) -> Estimate {
+        match self {
+            Self::Kalman { chord, .. } => chord.update(t, chord_m),
+            Self::Derivative { chord_std_m, .. } => Estimate {
+                value: chord_m,
+                std: *chord_std_m,
+            },
+        }
+    }
+
+    fn pressure(&mut self, t: u64, pressure_pa: f64) -> Estimate {
+        match self {
+            Self::Kalman { pressure, .. } => pressure.update(t, pressure_pa),
+            Self::Derivative {
+                compensator,
+                pressure_std_pa,
+                ..
+            } => Estimate {
+                value: compensator.update(t, pressure_pa),
+                std: *pressure_std_pa,
+            },
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            Self::Kalman { chord, pressure } => {
+                chord.reset();
+                pressure.reset();
+            }
+            Self::Derivative { compensator, .. } => compensator.reset(),
+        }
+    }
 }
 
 /// The pose and wrench of one complete set.
@@ -46,13 +121,16 @@ pub(crate) struct JointUpdate {
 pub(crate) struct JointChannel {
     pub device: JointDevice,
     aligner: ActuatorAligner<ActuatorInput>,
-    compensators: Vec<PressureLagCompensator>,
+    estimators: Vec<ActuatorEstimator>,
+    /// Each actuator's own calibration, in actuator order.
+    units: Vec<ActuatorUnit>,
 }
 
 /// A `JointPose` of a configuration (the emitter sets source and sequence).
 fn pose_message(
     config: &JointConfiguration,
     arcs: Vec<f64>,
+    position_std_m: [f64; 3],
     stamp: Stamp,
     inputs: Vec<InputRef>,
     quality: Quality,
@@ -68,31 +146,40 @@ fn pose_message(
         bend_rad: config.bend_rad,
         direction_rad: config.direction_rad,
         position_m: plate_position(config).into(),
+        position_std_m,
         rotation: std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])),
         arc_lengths_m: arcs,
     }
 }
 
 impl JointChannel {
-    pub fn new(device: JointDevice, config: &ResolvedEngineConfig) -> Self {
+    pub fn new(
+        device: JointDevice,
+        config: &ResolvedEngineConfig,
+        calibration: &ModelCalibration,
+    ) -> Self {
         let n = device.actuators.len();
+        let mut units = calibration.actuators_for(&device.device).into_owned();
+        units.resize(n, units.last().copied().unwrap_or_default());
         Self {
             aligner: ActuatorAligner::new(n, config.max_skew),
-            compensators: vec![
-                PressureLagCompensator::new(
-                    config.pressure_lag_s,
-                    config.pressure_lag_filter_s
-                );
-                n
-            ],
+            estimators: units
+                .iter()
+                .map(|unit| ActuatorEstimator::new(config.joint_estimator, config, unit))
+                .collect(),
+            units,
             device,
         }
     }
 
-    /// Forgets actuator `index`'s waiting samples and the last set: its
-    /// source's clock was re-based, so earlier stamps are current again.
+    /// Forgets actuator `index`'s waiting samples, the last set and its
+    /// filter state: its source's clock was re-based, so earlier stamps are
+    /// current again.
     pub fn restart_alignment(&mut self, index: usize) {
         self.aligner.restart(index);
+        if let Some(estimator) = self.estimators.get_mut(index) {
+            estimator.reset();
+        }
     }
 
     /// Takes a good sample of actuator `index`; returns the sets it
@@ -106,11 +193,17 @@ impl JointChannel {
         chord_m: f64,
     ) -> Vec<Vec<Pending<ActuatorInput>>> {
         let t = input.timestamp_ns;
-        let pressure_pa = pressure_pa.map(|p| self.compensators[index].update(t, p));
+        let Some(estimator) = self.estimators.get_mut(index) else {
+            return Vec::new();
+        };
+        let offset = self.units.get(index).map_or(0.0, |u| u.range_offset_m);
+        let chord = estimator.chord(t, chord_m + offset);
+        let pressure_pa = pressure_pa.map(|p| estimator.pressure(t, p));
         let reading = ActuatorInput {
             input,
             after: None,
-            chord_m,
+            chord_m: chord.value,
+            chord_std_m: chord.std,
             pressure_pa,
         };
         let sets = self.aligner.push(index, t, reading);
@@ -128,7 +221,8 @@ impl JointChannel {
     }
 
     /// Pose and wrench of a complete set, stamped at its instant (the newest
-    /// of its readings' times).
+    /// of its readings' times), with the standard deviations its readings'
+    /// and calibration's uncertainty give them.
     /// `faulted`: some stream of the joint currently has status bits.
     pub fn fuse(
         &mut self,
@@ -138,26 +232,36 @@ impl JointChannel {
         faulted: bool,
     ) -> Result<JointUpdate, ModelError> {
         // A joint has at most `JointPose::MAX_ACTUATORS` actuators (the
-        // calibration checks it): chords and pressures stay on the stack.
-        let n = set.len().min(JointPose::MAX_ACTUATORS);
-        let mut chords = [0.0; JointPose::MAX_ACTUATORS];
-        let mut pressures = [0.0; JointPose::MAX_ACTUATORS];
+        // calibration checks it): the readings stay on the stack.
+        const MAX: usize = JointPose::MAX_ACTUATORS;
+        let n = set.len().min(MAX).min(self.units.len());
+        let mut chords = [0.0; MAX];
+        let mut pressures = [0.0; MAX];
+        let mut spread = [ActuatorSpread::default(); MAX];
+        let mut actuators = [ActuatorCalibration::default(); MAX];
         let mut every_pressure = true;
         for (i, p) in set.iter().take(n).enumerate() {
             chords[i] = p.sample.chord_m;
+            spread[i].chord_std_m = p.sample.chord_std_m;
+            spread[i].stiffness_std_fraction = self.units[i].stiffness_std_fraction;
+            actuators[i] = self.units[i].actuator;
             match p.sample.pressure_pa {
-                Some(pressure) => pressures[i] = pressure,
+                Some(pressure) => {
+                    pressures[i] = pressure.value;
+                    spread[i].pressure_std_pa = pressure.std;
+                }
                 None => every_pressure = false,
             }
         }
         let (chords, pressures) = (&chords[..n], &pressures[..n]);
+        let (spread, actuators) = (&spread[..n], &actuators[..n]);
         let inputs: Vec<InputRef> = set
             .iter()
             .flat_map(|p| std::iter::once(&p.sample.input).chain(&p.sample.after))
             .cloned()
             .collect();
         let (config, arcs) = configuration_from_chords(chords, &calibration.joint)?;
-        let quality = if !within_workspace(&config, &calibration.actuator, &calibration.workspace) {
+        let quality = if !within_workspace(&config, &actuators[0], &calibration.workspace) {
             Quality::Invalid
         } else if faulted {
             Quality::Degraded
@@ -165,14 +269,15 @@ impl JointChannel {
             Quality::Ok
         };
         let wrench = every_pressure.then(|| {
-            joint_wrench(
-                &config,
-                &arcs,
-                pressures,
-                &calibration.joint,
-                &calibration.actuator,
-            )
+            joint_wrench_of_actuators(&config, &arcs, pressures, &calibration.joint, actuators)
         });
+        let std = propagate(
+            chords,
+            every_pressure.then_some(pressures),
+            spread,
+            &calibration.joint,
+            actuators,
+        );
         let wrench = wrench.map(|w| {
             w.map(|w| JointWrench {
                 stamp: stamp.clone(),
@@ -181,9 +286,12 @@ impl JointChannel {
                 force_z_n: w.force_z_n,
                 torque_x_nm: w.torque_x_nm,
                 torque_y_nm: w.torque_y_nm,
+                force_z_std_n: std.force_z_n,
+                torque_x_std_nm: std.torque_x_nm,
+                torque_y_std_nm: std.torque_y_nm,
             })
         });
-        let pose = pose_message(&config, arcs, stamp, inputs, quality);
+        let pose = pose_message(&config, arcs, std.position_m, stamp, inputs, quality);
         Ok(JointUpdate { pose, wrench })
     }
 }
@@ -204,10 +312,11 @@ fn readings_at_instant(set: AlignedSet<ActuatorInput>) -> Vec<Pending<ActuatorIn
                         timestamp_ns: instant_ns,
                         sample: ActuatorInput {
                             chord_m: b.chord_m + w * (a.chord_m - b.chord_m),
-                            pressure_pa: b
-                                .pressure_pa
-                                .zip(a.pressure_pa)
-                                .map(|(b, a)| b + w * (a - b)),
+                            chord_std_m: b.chord_std_m + w * (a.chord_std_m - b.chord_std_m),
+                            pressure_pa: b.pressure_pa.zip(a.pressure_pa).map(|(b, a)| Estimate {
+                                value: b.value + w * (a.value - b.value),
+                                std: b.std + w * (a.std - b.std),
+                            }),
                             input: b.input,
                             after: Some(a.input),
                         },

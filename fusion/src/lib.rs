@@ -14,6 +14,9 @@
 //!   around the engine: keyed payloads with their receive times, queries
 //!   and time in; keyed fused messages and query answers out.
 //! - [`clock`]: each source's clock, against which every stamp is checked.
+//! - [`joint_estimator`], [`joint_uncertainty`]: the causal Kalman filters
+//!   of each joint actuator's chord and pressure, and the standard deviations
+//!   of pose and wrench they and the calibration give.
 //! - [`lag`], [`assembly`], [`classify`], [`history`]: its parts, usable alone
 //!   (pressure lag compensation, duplicate filtering and set alignment, the
 //!   KNN shape classifier and Wilson interval, time-indexed history).
@@ -36,6 +39,8 @@ mod history_pack;
 mod history_ring;
 pub mod interpolate;
 mod joint_channel;
+pub mod joint_estimator;
+pub mod joint_uncertainty;
 pub mod lag;
 pub mod model;
 pub mod node;

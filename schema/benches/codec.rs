@@ -58,6 +58,7 @@ fn joint_pose() -> JointPose {
         bend_rad: 0.17246,
         direction_rad: std::f64::consts::PI,
         position_m: [-0.004301, 0.0, 0.0497525],
+        position_std_m: [0.0; 3],
         rotation: [[0.985, 0.0, -0.1716], [0.0, 1.0, 0.0], [0.1716, 0.0, 0.985]],
         arc_lengths_m: vec![0.055, 0.05, 0.045, 0.05],
     }
@@ -71,6 +72,9 @@ fn joint_wrench() -> JointWrench {
         force_z_n: 12.5,
         torque_x_nm: 0.031,
         torque_y_nm: -0.027,
+        force_z_std_n: 0.0,
+        torque_x_std_nm: 0.0,
+        torque_y_std_nm: 0.0,
     }
 }
 

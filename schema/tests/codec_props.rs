@@ -126,12 +126,18 @@ fn joint_pose() -> impl Strategy<Value = JointPose> {
     (
         (stamp(), inputs(), quality()),
         [finite_f64(), finite_f64(), finite_f64(), finite_f64()],
-        vec3(),
+        (vec3(), std3()),
         rotation(),
         vec(finite_f64(), 3..=16),
     )
         .prop_map(
-            |((stamp, inputs, quality), [l, k, b, d], position_m, rotation, arc_lengths_m)| {
+            |(
+                (stamp, inputs, quality),
+                [l, k, b, d],
+                (position_m, position_std_m),
+                rotation,
+                arc_lengths_m,
+            )| {
                 JointPose {
                     stamp,
                     inputs,
@@ -141,6 +147,7 @@ fn joint_pose() -> impl Strategy<Value = JointPose> {
                     bend_rad: b,
                     direction_rad: d,
                     position_m,
+                    position_std_m,
                     rotation,
                     arc_lengths_m,
                 }
@@ -148,17 +155,25 @@ fn joint_pose() -> impl Strategy<Value = JointPose> {
         )
 }
 
+/// Three standard deviations: finite and not negative.
+fn std3() -> impl Strategy<Value = [f64; 3]> {
+    [finite_f64(), finite_f64(), finite_f64()].prop_map(|v| v.map(f64::abs))
+}
+
 fn joint_wrench() -> impl Strategy<Value = JointWrench> {
-    ((stamp(), inputs(), quality()), vec3()).prop_map(|((stamp, inputs, quality), [f, tx, ty])| {
-        JointWrench {
+    ((stamp(), inputs(), quality()), vec3(), std3()).prop_map(
+        |((stamp, inputs, quality), [f, tx, ty], [sf, sx, sy])| JointWrench {
             stamp,
             inputs,
             quality,
             force_z_n: f,
             torque_x_nm: tx,
             torque_y_nm: ty,
-        }
-    })
+            force_z_std_n: sf,
+            torque_x_std_nm: sx,
+            torque_y_std_nm: sy,
+        },
+    )
 }
 
 fn segment_state() -> impl Strategy<Value = SegmentState> {
@@ -531,7 +546,7 @@ proptest! {
             _ => "stamp",
         };
         let prefix = format!(
-            "{{\"schema\":\"{}\",\"version\":1,\"{first}\":",
+            "{{\"schema\":\"{}\",\"version\":2,\"{first}\":",
             msg.kind().schema_name()
         );
         prop_assert!(json.starts_with(&prefix), "{}", json);
@@ -574,7 +589,7 @@ proptest! {
         bytes[0] = version;
         let err = codec::decode_any(&bytes).unwrap_err();
         prop_assert!(
-            matches!(err, CodecError::UnsupportedVersion { found, supported: 1 } if found == u64::from(version)),
+            matches!(err, CodecError::UnsupportedVersion { found, supported: SCHEMA_VERSION } if found == u64::from(version)),
             "{:?}", err
         );
         let expected = format!("version {version}");
@@ -727,6 +742,9 @@ fn one_past_every_upper_bound_is_refused_by_encode_and_decode() {
         force_z_n: 1.0,
         torque_x_nm: 0.0,
         torque_y_nm: 0.0,
+        force_z_std_n: 0.0,
+        torque_x_std_nm: 0.0,
+        torque_y_std_nm: 0.0,
     };
     both_refuse(&wrench, "inputs", 64);
     let chain = ChainPose {

@@ -28,6 +28,7 @@ pub fn joint_pose(stamp: Stamp, truth: &JointTruth) -> JointPose {
             0.0
         },
         position_m: truth.position_m,
+        position_std_m: [0.0; 3],
         rotation: truth.rotation,
         arc_lengths_m: truth.arc_lengths_m.to_vec(),
     }
@@ -48,6 +49,9 @@ pub fn joint_wrench(stamp: Stamp, truth: &JointTruth) -> JointWrench {
         force_z_n: r[2][2] * w.force_z_n,
         torque_x_nm: r[0][0] * w.torque_x_nm + r[1][0] * w.torque_y_nm,
         torque_y_nm: r[0][1] * w.torque_x_nm + r[1][1] * w.torque_y_nm,
+        force_z_std_n: 0.0,
+        torque_x_std_nm: 0.0,
+        torque_y_std_nm: 0.0,
     }
 }
 

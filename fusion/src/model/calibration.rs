@@ -159,6 +159,9 @@ pub struct ActuatorCalibration {
     /// Attenuation f(α) = f0 + f1·α with α in degrees: `[f0, f1]`.
     /// Default `[0.971, -0.0188]`.
     pub attenuation_per_deg: [f64; 2],
+    /// Effective area A_eff [m²]; `None`: the geometric value
+    /// √3·(2a² + 5ab + 2b²)/6 of the edges (1037.02 mm² by default).
+    pub effective_area_m2: Option<f64>,
 }
 
 impl Default for ActuatorCalibration {
@@ -170,6 +173,7 @@ impl Default for ActuatorCalibration {
             diameter_m: 0.041,
             stiffness_n_per_mm: [2.7148, 0.0511, 0.0005],
             attenuation_per_deg: [0.971, -0.0188],
+            effective_area_m2: None,
         }
     }
 }
@@ -187,7 +191,111 @@ impl ActuatorCalibration {
         for c in self.attenuation_per_deg {
             finite("actuator.attenuation_per_deg", c)?;
         }
+        if let Some(area) = self.effective_area_m2 {
+            positive("actuator.effective_area_m2", area)?;
+        }
         Ok(())
+    }
+}
+
+/// Noise levels of one actuator's sensors and the motion model of the
+/// joint state estimator ([`crate::joint_estimator`]). Defaults: the
+/// VL6180X range sensor (σ 0.5 mm, 1 mm steps) and FXPS7550 pressure
+/// sensor (σ 150 Pa) of the OSPJ boards.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorNoise {
+    /// Range reading noise σ [m]. Default 0.0005.
+    pub range_noise_m: f64,
+    /// Range reading resolution (quantisation step) [m]; adds step²/12 to
+    /// the variance. Default 0.001.
+    pub range_resolution_m: f64,
+    /// Pressure reading noise σ [Pa]. Default 150.
+    pub pressure_noise_pa: f64,
+    /// Spectral density of the chords' white acceleration [m²/s³]: how fast
+    /// the filter lets a chord change. Default 1e-5 (about 1 Hz of
+    /// bandwidth at the default noise and 100 Hz).
+    pub chord_acceleration_psd: f64,
+    /// Spectral density of the chamber pressures' white acceleration
+    /// [Pa²/s³]. Default 1e7.
+    pub pressure_acceleration_psd: f64,
+    /// Correlation time of the pressure rate [s]: how long a rate is
+    /// trusted to persist (shorter: less overshoot on a step, more lag on a
+    /// ramp). Default 5.
+    pub pressure_rate_decay_s: f64,
+}
+
+impl Default for EstimatorNoise {
+    fn default() -> Self {
+        Self {
+            range_noise_m: 0.0005,
+            range_resolution_m: 0.001,
+            pressure_noise_pa: 150.0,
+            chord_acceleration_psd: 1e-5,
+            pressure_acceleration_psd: 1e7,
+            pressure_rate_decay_s: 5.0,
+        }
+    }
+}
+
+impl EstimatorNoise {
+    /// Variance of one chord reading: noise plus quantisation [m²].
+    pub fn range_variance_m2(&self) -> f64 {
+        self.range_noise_m * self.range_noise_m
+            + self.range_resolution_m * self.range_resolution_m / 12.0
+    }
+
+    /// Checks every value is in its physical range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        non_negative("estimator.range_noise_m", self.range_noise_m)?;
+        non_negative("estimator.range_resolution_m", self.range_resolution_m)?;
+        positive("estimator.pressure_noise_pa", self.pressure_noise_pa)?;
+        positive(
+            "estimator.chord_acceleration_psd",
+            self.chord_acceleration_psd,
+        )?;
+        positive(
+            "estimator.pressure_acceleration_psd",
+            self.pressure_acceleration_psd,
+        )?;
+        positive(
+            "estimator.pressure_rate_decay_s",
+            self.pressure_rate_decay_s,
+        )?;
+        if self.range_variance_m2() <= 0.0 {
+            return Err(ModelError::InvalidCalibration(
+                "estimator: range_noise_m and range_resolution_m cannot both be 0".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One actuator of one joint calibrated on its own: its force model, a
+/// correction of its laser chord and its sensor noise.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ActuatorUnit {
+    /// Stiffness, area, attenuation and geometry of this actuator.
+    pub actuator: ActuatorCalibration,
+    /// Added to the chord the edge reports (range + the edge's offset) [m].
+    /// Default 0.
+    pub range_offset_m: f64,
+    /// Its sensors' noise.
+    pub noise: EstimatorNoise,
+    /// Relative 1σ uncertainty of its stiffness (from the fit), carried
+    /// into the published wrench uncertainty. Default 0.
+    pub stiffness_std_fraction: f64,
+}
+
+impl ActuatorUnit {
+    /// Checks every value is in its physical range.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.actuator.validate()?;
+        finite("actuator.range_offset_m", self.range_offset_m)?;
+        non_negative(
+            "actuator.stiffness_std_fraction",
+            self.stiffness_std_fraction,
+        )?;
+        self.noise.validate()
     }
 }
 
@@ -215,9 +323,12 @@ impl Default for JointGeometry {
 }
 
 impl JointGeometry {
+    /// Most actuators in a joint.
+    pub const MAX_ACTUATORS: usize = 16;
+
     /// Checks every value is in its physical range.
     pub fn validate(&self) -> Result<(), ModelError> {
-        if !(3..=16).contains(&self.actuators) {
+        if !(3..=Self::MAX_ACTUATORS).contains(&self.actuators) {
             return Err(ModelError::InvalidCalibration(format!(
                 "joint.actuators must be 3 to 16, got {}",
                 self.actuators
@@ -266,6 +377,13 @@ pub struct ModelCalibration {
     pub gripper: GripperGeometry,
     pub joint: JointGeometry,
     pub actuator: ActuatorCalibration,
+    /// Noise of every actuator's sensors unless a joint lists its own.
+    pub estimator: EstimatorNoise,
+    /// Actuators of individual joints, by joint device name (`j1`), in
+    /// actuator order: each one's stiffness, area, chord correction and
+    /// noise differ. A joint not listed uses `actuator` and `estimator`
+    /// for every actuator.
+    pub joint_actuators: std::collections::BTreeMap<String, Vec<ActuatorUnit>>,
     pub workspace: JointWorkspace,
     pub chain: super::ChainGeometry,
 }
@@ -283,9 +401,38 @@ impl ModelCalibration {
         }
     }
 
+    /// The actuators of joint `device`, in order: its own when listed,
+    /// otherwise `joint.actuators` copies of the shared calibration.
+    pub fn actuators_for(&self, device: &str) -> std::borrow::Cow<'_, [ActuatorUnit]> {
+        match self.joint_actuators.get(device) {
+            Some(units) => std::borrow::Cow::Borrowed(units.as_slice()),
+            None => std::borrow::Cow::Owned(vec![
+                ActuatorUnit {
+                    actuator: self.actuator,
+                    noise: self.estimator,
+                    ..ActuatorUnit::default()
+                };
+                self.joint.actuators
+            ]),
+        }
+    }
+
     /// Checks every part.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.finger.validate()?;
+        self.estimator.validate()?;
+        for (device, units) in &self.joint_actuators {
+            if units.len() != self.joint.actuators {
+                return Err(ModelError::InvalidCalibration(format!(
+                    "joint {device} lists {} actuators but joints have {}",
+                    units.len(),
+                    self.joint.actuators
+                )));
+            }
+            for unit in units {
+                unit.validate()?;
+            }
+        }
         for (sensor, segments) in &self.finger_sensors {
             if segments.len() != self.finger.segments.len() {
                 return Err(ModelError::InvalidCalibration(format!(

@@ -293,8 +293,17 @@ pub fn within_workspace(
         && (config.length_m - actuator.rest_length_m).abs() <= workspace.axial_travel_m
 }
 
-/// Effective area A_eff = √3·(2a² + 5ab + 2b²)/6 [m²].
+/// Effective area [m²]: the calibrated one, else the geometric
+/// A_eff = √3·(2a² + 5ab + 2b²)/6.
 pub fn effective_area(actuator: &ActuatorCalibration) -> f64 {
+    if let Some(area) = actuator.effective_area_m2 {
+        return area;
+    }
+    geometric_area(actuator)
+}
+
+/// The geometric effective area √3·(2a² + 5ab + 2b²)/6 of the edges [m²].
+pub fn geometric_area(actuator: &ActuatorCalibration) -> f64 {
     let (a, b) = (actuator.short_edge_m, actuator.long_edge_m);
     3f64.sqrt() * (2.0 * a * a + 5.0 * a * b + 2.0 * b * b) / 6.0
 }
@@ -346,7 +355,33 @@ pub fn joint_wrench(
     geometry: &JointGeometry,
     actuator: &ActuatorCalibration,
 ) -> Result<JointWrench, ModelError> {
+    let actuators = [*actuator; JointGeometry::MAX_ACTUATORS];
+    let n = arc_lengths_m.len().min(JointGeometry::MAX_ACTUATORS);
+    joint_wrench_of_actuators(
+        config,
+        arc_lengths_m,
+        pressures_pa,
+        geometry,
+        &actuators[..n],
+    )
+}
+
+/// [`joint_wrench`] with each actuator's own calibration, in actuator order.
+pub fn joint_wrench_of_actuators(
+    config: &JointConfiguration,
+    arc_lengths_m: &[f64],
+    pressures_pa: &[f64],
+    geometry: &JointGeometry,
+    actuators: &[ActuatorCalibration],
+) -> Result<JointWrench, ModelError> {
     check_lengths("actuator arc length", arc_lengths_m, geometry)?;
+    if actuators.len() != arc_lengths_m.len() {
+        return Err(ModelError::CountMismatch {
+            what: "actuator calibrations",
+            expected: arc_lengths_m.len(),
+            got: actuators.len(),
+        });
+    }
     if pressures_pa.len() != arc_lengths_m.len() {
         return Err(ModelError::CountMismatch {
             what: "actuator pressures",
@@ -357,7 +392,12 @@ pub fn joint_wrench(
     let n = arc_lengths_m.len();
     let half_ds = 0.5 * geometry.pitch_diameter_m;
     let (mut fz, mut tx, mut ty, mut bending) = (0.0, 0.0, 0.0, 0.0);
-    for (i, (&l, &p)) in arc_lengths_m.iter().zip(pressures_pa).enumerate() {
+    for (i, ((&l, &p), actuator)) in arc_lengths_m
+        .iter()
+        .zip(pressures_pa)
+        .zip(actuators)
+        .enumerate()
+    {
         let load = actuator_load(p, l, config.bend_rad, actuator)?;
         let (cos, sin) = actuator_direction(i, n);
         fz += load.force_n;

@@ -15,8 +15,8 @@ pub mod finger;
 pub mod joint;
 
 pub use calibration::{
-    ActuatorCalibration, FingerCalibration, GripperGeometry, JointGeometry, JointWorkspace,
-    ModelCalibration, SegmentCalibration,
+    ActuatorCalibration, ActuatorUnit, EstimatorNoise, FingerCalibration, GripperGeometry,
+    JointGeometry, JointWorkspace, ModelCalibration, SegmentCalibration,
 };
 pub use chain::{chain_pose, ChainFrames, ChainGeometry};
 pub use error::ModelError;

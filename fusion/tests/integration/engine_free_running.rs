@@ -68,7 +68,7 @@ fn reading_at(pose: &JointPose, i: usize, t_ns: u64, f: fn(usize, u64) -> f32) -
 
 #[test]
 fn free_running_boards_fuse_every_cycle_from_readings_brought_to_its_instant() {
-    let mut e = engine(&format!("pressure_lag_s = 0\n{ONE_JOINT}"));
+    let mut e = engine(ONE_JOINT_SAMPLE_BY_SAMPLE);
     feed(&mut e);
     let out = poll(&mut e, stamp(3, CYCLES - 1));
     let poses = poses(&out, "j1");

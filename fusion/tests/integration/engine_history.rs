@@ -17,6 +17,7 @@ fn pose_at(t_ns: u64, position: [f64; 3], rotation: &Rotation3<f64>, bend: f64) 
         bend_rad: bend,
         direction_rad: 0.0,
         position_m: position,
+        position_std_m: [0.0; 3],
         rotation: std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])),
         arc_lengths_m: vec![0.05; 4],
     })
@@ -157,7 +158,7 @@ fn late_entries_are_kept_in_time_order() {
 
 #[test]
 fn the_engine_keeps_one_history_per_output() {
-    let mut e = engine(ONE_JOINT);
+    let mut e = engine(ONE_JOINT_SAMPLE_BY_SAMPLE);
     feed_set(&mut e, "j1", T0, 1, [0.05; 4], [0.0; 4]);
     feed_set(&mut e, "j1", T0 + 10 * MS, 2, [0.052; 4], [0.0; 4]);
     poll(&mut e, T0 + 10 * MS);

@@ -25,7 +25,7 @@ use softmesh_schema::{
     codec, keys, ActuatorSample, InputRef, JointPose, Quality, SampleStatus, SourceId, Stamp,
 };
 
-use crate::support::{config, MS, ONE_JOINT, T0};
+use crate::support::{config, MS, ONE_JOINT_SAMPLE_BY_SAMPLE, T0};
 
 const CYCLES: u64 = 60;
 const PERIOD_NS: u64 = 10 * MS;
@@ -217,7 +217,8 @@ fn chord_brought_to(
 /// cycles and the counters.
 fn check_trace(trace: &Trace) -> Result<(), TestCaseError> {
     let calibration = ModelCalibration::default();
-    let engine = FusionEngine::new(config(ONE_JOINT), calibration.clone()).unwrap();
+    let engine =
+        FusionEngine::new(config(ONE_JOINT_SAMPLE_BY_SAMPLE), calibration.clone()).unwrap();
     let mut node = FusionNode::new(engine).unwrap();
     let mut delivered = [0u64; 4];
     let mut poses: Vec<JointPose> = Vec::new();

@@ -16,6 +16,11 @@ pub const T0: u64 = 1_700_000_000_000_000_000;
 pub const ONE_JOINT: &str = "[[joints]]\ndevice = \"j1\"\n";
 pub const TWO_JOINT_CHAIN: &str = "[[joints]]\ndevice = \"j1\"\n[[joints]]\ndevice = \"j2\"\n\
     [[chains]]\ndevice = \"arm\"\njoints = [\"j1\", \"j2\"]\n";
+/// `ONE_JOINT` estimated sample by sample (no Kalman filtering of chords
+/// and pressures, no lag compensation), for tests that check the models'
+/// exact answer to each set of readings.
+pub const ONE_JOINT_SAMPLE_BY_SAMPLE: &str =
+    "joint_estimator = \"derivative\"\npressure_lag_s = 0\n[[joints]]\ndevice = \"j1\"\n";
 pub const GRIPPER: &str = "[[grippers]]\ndevice = \"gripper\"\n";
 
 pub fn config(text: &str) -> ResolvedEngineConfig {

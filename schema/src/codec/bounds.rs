@@ -59,8 +59,8 @@ const BUS_CYCLE: usize = list(
     string(MAX_SEGMENT_LEN) + ACTUATOR_CYCLE,
 );
 const JOINT_POSE: usize =
-    FUSED_HEAD + 4 * F64 + 3 * F64 + 9 * F64 + list(JointPose::MAX_ACTUATORS, F64);
-const JOINT_WRENCH: usize = FUSED_HEAD + 3 * F64;
+    FUSED_HEAD + 4 * F64 + 3 * F64 + 3 * F64 + 9 * F64 + list(JointPose::MAX_ACTUATORS, F64);
+const JOINT_WRENCH: usize = FUSED_HEAD + 3 * F64 + 3 * F64;
 const FINGER_SHAPE: usize = FUSED_HEAD
     + list(MAX_SEGMENTS, 3 * F64 + BYTE)
     + list(MAX_CENTRELINE_POINTS, 2 * F64)

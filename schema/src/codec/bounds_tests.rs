@@ -94,6 +94,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
         bend_rad: 1.0,
         direction_rad: 1.0,
         position_m: frame.position_m,
+        position_std_m: [0.0; 3],
         rotation: frame.rotation,
         arc_lengths_m: vec![1.0; JointPose::MAX_ACTUATORS],
     });
@@ -104,6 +105,9 @@ fn fused_bounds_are_the_largest_fused_messages() {
         force_z_n: 1.0,
         torque_x_nm: 1.0,
         torque_y_nm: 1.0,
+        force_z_std_n: 0.0,
+        torque_x_std_nm: 0.0,
+        torque_y_std_nm: 0.0,
     });
     assert_bound(ChainPose {
         stamp: stamp(),
@@ -185,8 +189,8 @@ fn every_encoding_name_names_its_kind_and_nothing_else_does() {
     for other in [
         "test",
         "application/postcard",
-        "application/postcard; schema=softmesh.Nope; version=1",
-        "application/json; schema=softmesh.ActuatorSample; version=1",
+        "application/postcard; schema=softmesh.Nope; version=2",
+        "application/json; schema=softmesh.ActuatorSample; version=2",
     ] {
         assert_eq!(kind_of_encoding(other), None, "{other}");
     }

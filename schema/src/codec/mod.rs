@@ -3,7 +3,7 @@
 //! Binary layout (see `schema/WIRE.md` for every message's body):
 //!
 //! ```text
-//! byte 0   schema version (SCHEMA_VERSION = 1)
+//! byte 0   schema version (SCHEMA_VERSION = 2)
 //! byte 1   MessageKind code
 //! byte 2.. postcard body, nothing after it
 //! ```
@@ -16,7 +16,7 @@
 //!
 //! The JSON form is an object with `"schema"` and `"version"` keys followed
 //! by the message fields, e.g.
-//! `{"schema":"softmesh.ActuatorSample","version":1,"stamp":{...},...}`.
+//! `{"schema":"softmesh.ActuatorSample","version":2,"stamp":{...},...}`.
 
 mod any;
 mod bounds;
@@ -36,7 +36,10 @@ pub use json::{from_json, to_json};
 pub use kind::MessageKind;
 
 /// Version byte written by this crate and the only one it accepts.
-pub const SCHEMA_VERSION: u8 = 1;
+///
+/// 2: `JointPose.position_std_m` and `JointWrench`'s `*_std_*` fields
+/// (the joint estimator's uncertainty).
+pub const SCHEMA_VERSION: u8 = 2;
 /// Bytes before the postcard body: version and kind.
 pub const HEADER_LEN: usize = 2;
 /// Media type of the binary form (without parameters).
@@ -140,7 +143,7 @@ pub enum CodecError {
 }
 
 /// Media type tag for transports, e.g.
-/// `application/postcard; schema=softmesh.ActuatorSample; version=1`.
+/// `application/postcard; schema=softmesh.ActuatorSample; version=2`.
 pub fn encoding_name<M: WireMessage>() -> String {
     encoding_name_of(M::KIND)
 }

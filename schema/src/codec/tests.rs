@@ -28,7 +28,7 @@ fn example_actuator_sample() -> ActuatorSample {
 
 /// The exact bytes printed in `WIRE.md`.
 const EXAMPLE_BYTES: [u8; 29] = [
-    0x01, 0x01, // version 1, kind ActuatorSample
+    0x02, 0x01, // version 2, kind ActuatorSample
     0x05, 0x6a, 0x31, 0x2e, 0x61, 0x31, // source "j1.a1"
     0x80, 0x80, 0xa8, 0xb1, 0xe3, 0x9f, 0xe7, 0xcb, 0x17, // timestamp_ns
     0xc0, 0xc4, 0x07, // sequence 123456
@@ -56,6 +56,7 @@ fn joint_pose() -> JointPose {
         bend_rad: 0.17246,
         direction_rad: std::f64::consts::PI,
         position_m: [-0.004301, 0.0, 0.0497525],
+        position_std_m: [0.0; 3],
         rotation: JointFrame::IDENTITY.rotation,
         arc_lengths_m: vec![0.055, 0.05, 0.045, 0.05],
     }
@@ -94,11 +95,11 @@ fn realistic_actuator_sample_fits_in_32_bytes_with_header() {
 fn encoding_names_tag_schema_and_version() {
     assert_eq!(
         encoding_name::<ActuatorSample>(),
-        "application/postcard; schema=softmesh.ActuatorSample; version=1"
+        "application/postcard; schema=softmesh.ActuatorSample; version=2"
     );
     assert_eq!(
         json_encoding_name::<Health>(),
-        "application/json; schema=softmesh.Health; version=1"
+        "application/json; schema=softmesh.Health; version=2"
     );
     assert_eq!(JSON_ENCODING, "application/json");
 }
@@ -145,25 +146,25 @@ fn header_only_input_is_a_malformed_body() {
 }
 
 #[test]
-fn version_2_is_rejected_naming_seen_and_supported_versions() {
+fn version_3_is_rejected_naming_seen_and_supported_versions() {
     let mut bytes = EXAMPLE_BYTES;
-    bytes[0] = 2;
+    bytes[0] = 3;
     let err = decode::<ActuatorSample>(&bytes).unwrap_err();
     assert!(matches!(
         err,
         CodecError::UnsupportedVersion {
-            found: 2,
-            supported: 1
+            found: 3,
+            supported: SCHEMA_VERSION
         }
     ));
     let text = err.to_string();
     assert!(
-        text.contains("version 2") && text.contains("version 1"),
+        text.contains("version 3") && text.contains("version 2"),
         "{text}"
     );
     assert!(matches!(
         decode_any(&bytes),
-        Err(CodecError::UnsupportedVersion { found: 2, .. })
+        Err(CodecError::UnsupportedVersion { found: 3, .. })
     ));
 }
 
@@ -252,6 +253,34 @@ fn encode_refuses_non_finite_values_naming_the_field() {
         }
         other => panic!("unexpected {other:?}"),
     }
+}
+
+#[test]
+fn negative_or_non_finite_standard_deviations_are_refused() {
+    let mut pose = joint_pose();
+    pose.position_std_m = [0.001, 0.001, 0.0005];
+    assert_eq!(decode::<JointPose>(&encode(&pose).unwrap()).unwrap(), pose);
+    pose.position_std_m[1] = -1e-6;
+    assert!(matches!(
+        encode(&pose),
+        Err(CodecError::Invalid(SchemaError::OutOfRange { field, .. })) if field == "position_std_m"
+    ));
+    let mut wrench = crate::JointWrench {
+        stamp: stamp("j1"),
+        inputs: vec![],
+        quality: Quality::Ok,
+        force_z_n: 1.0,
+        torque_x_nm: 0.0,
+        torque_y_nm: 0.0,
+        force_z_std_n: 0.4,
+        torque_x_std_nm: 0.01,
+        torque_y_std_nm: 0.01,
+    };
+    let json = to_json(&wrench).unwrap();
+    assert!(json.contains(r#""force_z_std_n":0.4"#), "{json}");
+    assert_eq!(from_json::<crate::JointWrench>(&json).unwrap(), wrench);
+    wrench.torque_y_std_nm = f64::NAN;
+    assert!(encode(&wrench).is_err());
 }
 
 #[test]
@@ -444,7 +473,7 @@ fn json_form_has_schema_and_version_then_flat_fields() {
     let json = to_json(&example_actuator_sample()).unwrap();
     assert_eq!(
         json,
-        r#"{"schema":"softmesh.ActuatorSample","version":1,"stamp":{"source":"j1.a1","timestamp_ns":1700000000000000000,"sequence":123456},"pressure_pa":20000.0,"range_m":0.0485,"status":0}"#
+        r#"{"schema":"softmesh.ActuatorSample","version":2,"stamp":{"source":"j1.a1","timestamp_ns":1700000000000000000,"sequence":123456},"pressure_pa":20000.0,"range_m":0.0485,"status":0}"#
     );
     assert_eq!(
         from_json::<ActuatorSample>(&json).unwrap(),
@@ -488,12 +517,12 @@ fn json_enums_are_snake_case() {
 #[test]
 fn json_envelope_is_checked() {
     let json = to_json(&example_actuator_sample()).unwrap();
-    let v2 = json.replace(r#""version":1"#, r#""version":2"#);
+    let v1 = json.replace(r#""version":2"#, r#""version":1"#);
     assert!(matches!(
-        from_json::<ActuatorSample>(&v2),
+        from_json::<ActuatorSample>(&v1),
         Err(CodecError::UnsupportedVersion {
-            found: 2,
-            supported: 1
+            found: 1,
+            supported: 2
         })
     ));
     assert!(matches!(
@@ -510,12 +539,12 @@ fn json_envelope_is_checked() {
         from_json::<ActuatorSample>(&no_schema),
         Err(CodecError::MissingEnvelopeField { field: "schema" })
     ));
-    let no_version = json.replace(r#""version":1,"#, "");
+    let no_version = json.replace(r#""version":2,"#, "");
     assert!(matches!(
         from_json::<ActuatorSample>(&no_version),
         Err(CodecError::MissingEnvelopeField { field: "version" })
     ));
-    let text_version = json.replace(r#""version":1"#, r#""version":"1""#);
+    let text_version = json.replace(r#""version":2"#, r#""version":"2""#);
     assert!(matches!(
         from_json::<ActuatorSample>(&text_version),
         Err(CodecError::InvalidEnvelopeField {

@@ -6,8 +6,13 @@ use super::{validate_inputs, InputRef, Quality};
 use crate::error::SchemaError;
 use crate::ids::Stamp;
 use crate::validate::{
-    bounded_field, each, finite, finite_each, finite_rows, len_within, Validate,
+    bounded_field, each, finite, finite_each, finite_rows, in_range, len_within, Validate,
 };
+
+/// A standard deviation: finite and not negative.
+fn standard_deviation(field: &str, value: f64) -> Result<(), SchemaError> {
+    in_range(field, value, 0.0, f64::MAX)
+}
 
 /// Configuration and pose of one joint, in the joint's base frame (origin at
 /// the base-plate centre, z along the unbent axis, x toward actuator 1).
@@ -39,6 +44,9 @@ pub struct JointPose {
     pub direction_rad: f64,
     #[doc = meaning!(joint_position)]
     pub position_m: [f64; 3],
+    /// Standard deviation of each axis of `position_m` [m] (≥ 0; 0 when
+    /// unknown or exact, as in simulator truth).
+    pub position_std_m: [f64; 3],
     #[doc = meaning!(joint_rotation)]
     pub rotation: [[f64; 3]; 3],
     /// Arc length of each actuator [m]; 3..=16 entries.
@@ -63,6 +71,9 @@ impl Validate for JointPose {
         finite("bend_rad", self.bend_rad)?;
         finite("direction_rad", self.direction_rad)?;
         finite_each("position_m", self.position_m)?;
+        for value in self.position_std_m {
+            standard_deviation("position_std_m", value)?;
+        }
         finite_rows("rotation", &self.rotation)?;
         len_within(
             "arc_lengths_m",
@@ -92,6 +103,12 @@ pub struct JointWrench {
     pub torque_x_nm: f64,
     #[doc = meaning!(wrench_torque_y)]
     pub torque_y_nm: f64,
+    /// Standard deviation of `force_z_n` [N] (≥ 0; 0 when unknown or exact).
+    pub force_z_std_n: f64,
+    /// Standard deviation of `torque_x_nm` [N·m] (≥ 0).
+    pub torque_x_std_nm: f64,
+    /// Standard deviation of `torque_y_nm` [N·m] (≥ 0).
+    pub torque_y_std_nm: f64,
 }
 
 impl Validate for JointWrench {
@@ -99,7 +116,10 @@ impl Validate for JointWrench {
         validate_inputs(&self.inputs)?;
         finite("force_z_n", self.force_z_n)?;
         finite("torque_x_nm", self.torque_x_nm)?;
-        finite("torque_y_nm", self.torque_y_nm)
+        finite("torque_y_nm", self.torque_y_nm)?;
+        standard_deviation("force_z_std_n", self.force_z_std_n)?;
+        standard_deviation("torque_x_std_nm", self.torque_x_std_nm)?;
+        standard_deviation("torque_y_std_nm", self.torque_y_std_nm)
     }
 }
 

@@ -239,6 +239,7 @@ mod tests {
             bend_rad: 0.0,
             direction_rad: 0.0,
             position_m: [x, 0.0, 0.05],
+            position_std_m: [0.0; 3],
             rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             arc_lengths_m: vec![0.05; 4],
         })

@@ -206,6 +206,7 @@ mod tests {
             bend_rad: 0.0,
             direction_rad: 0.0,
             position_m: [0.0, 0.0, z],
+            position_std_m: [0.0; 3],
             rotation: JointFrame::IDENTITY.rotation,
             arc_lengths_m: vec![0.05; 4],
         }

@@ -130,6 +130,7 @@ fn joint_pose(t_ns: u64, c: &JointConfiguration, arcs: &[f64]) -> AnyMessage {
         bend_rad: c.bend_rad,
         direction_rad: c.direction_rad,
         position_m: plate_position(c).into(),
+        position_std_m: [0.0; 3],
         rotation: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
         arc_lengths_m: arcs.to_vec(),
     }
@@ -183,6 +184,9 @@ fn joint_messages() -> Vec<(String, AnyMessage)> {
             force_z_n: force,
             torque_x_nm: 0.0,
             torque_y_nm: 0.0,
+            force_z_std_n: 0.0,
+            torque_x_std_nm: 0.0,
+            torque_y_std_nm: 0.0,
         };
         let key = keys::truth("lab", "j1", "wrench").unwrap().into_string();
         messages.push((key, wrench.into()));

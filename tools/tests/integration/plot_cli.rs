@@ -105,6 +105,7 @@ fn joint_pose(source: &str, t_ns: u64, c: JointConfiguration) -> AnyMessage {
         bend_rad: c.bend_rad,
         direction_rad: c.direction_rad,
         position_m: plate_position(&c).into(),
+        position_std_m: [0.0; 3],
         rotation: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
         arc_lengths_m: vec![0.05; 4],
     }

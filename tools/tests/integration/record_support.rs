@@ -86,6 +86,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             bend_rad: 0.17246,
             direction_rad: std::f64::consts::PI,
             position_m: [-0.004301, 0.0, 0.0497525],
+            position_std_m: [0.0; 3],
             rotation: JointFrame::IDENTITY.rotation,
             arc_lengths_m: vec![0.055, 0.05, 0.045, 0.05],
         }
@@ -97,6 +98,9 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             force_z_n: -3.5,
             torque_x_nm: 0.01,
             torque_y_nm: -0.02,
+            force_z_std_n: 0.0,
+            torque_x_std_nm: 0.0,
+            torque_y_std_nm: 0.0,
         }
         .into(),
         MessageKind::FingerShape => FingerShape {
