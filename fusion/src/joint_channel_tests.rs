@@ -225,3 +225,43 @@ fn the_kalman_estimator_is_the_default_and_filters_the_chords() {
         "a 3 mm outlier moves the filtered chord {filtered}"
     );
 }
+
+#[test]
+fn each_actuators_own_calibration_is_used_for_the_wrench_and_the_chord() {
+    use crate::calibration_file::parse_calibration;
+    use crate::model::joint::{configuration_from_chords, joint_wrench_of_actuators};
+    let cal = parse_calibration(
+        "[[actuator.joint]]\ndevice = \"j1\"\n\
+         stiffness_n_per_mm = [[2.0, 0.05, 0.0005], [2.5, 0.05, 0.0005], [3.0, 0.05, 0.0005], [3.5, 0.05, 0.0005]]\n\
+         range_offset_m = [0.001, 0.0, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let config = parse_engine_config(
+        "joint_estimator = \"derivative\"\npressure_lag_s = 0\n[[joints]]\ndevice = \"j1\"\n",
+        &cal,
+    )
+    .unwrap();
+    let mut j = JointChannel::new(config.joints[0].clone(), &config, &cal);
+    let chords = [0.054, 0.051, 0.049, 0.052];
+    let pressures = [24_000.0, 18_000.0, 15_000.0, 21_000.0];
+    let mut update = None;
+    for k in 0..4 {
+        let source = SourceId::new(&format!("j1.a{}", k + 1)).unwrap();
+        let input = InputRef::from(&Stamp::new(source, 0, 0));
+        for set in j.accept(k, input, Some(pressures[k]), chords[k]) {
+            let stamp = Stamp::new(SourceId::new("fusion").unwrap(), 0, 0);
+            update = Some(j.fuse(&set, &cal, stamp, false).unwrap());
+        }
+    }
+    let corrected = [0.055, 0.051, 0.049, 0.052];
+    let (c, arcs) = configuration_from_chords(&corrected, &cal.joint).unwrap();
+    let units = cal.actuators_for("j1");
+    let actuators: Vec<_> = units.iter().map(|u| u.actuator).collect();
+    let want = joint_wrench_of_actuators(&c, &arcs, &pressures, &cal.joint, &actuators).unwrap();
+    let got = update.unwrap().wrench.unwrap().unwrap();
+    assert!(
+        (got.force_z_n - want.force_z_n).abs() < 1e-9,
+        "{got:?} vs {want:?}"
+    );
+    assert!((got.torque_x_nm - want.torque_x_nm).abs() < 1e-12);
+}

@@ -28,6 +28,7 @@ pub mod gripper;
 pub mod joint;
 pub mod manipulator;
 mod noise;
+pub mod paper_scenario;
 pub mod presets;
 pub mod scenario;
 pub mod truth;

@@ -7,6 +7,8 @@
 //!   runs forever.
 //! - `joint`: one joint (nodes 1–4) with the same kind of program and loads.
 //! - `gripper`: the gripper alone.
+//! - `paper`: `demo` under paper-like loads, about ±20 N and ±0.5 N·m
+//!   ([`super::paper_scenario`]).
 
 use softmesh_schema::ShapeClass;
 
@@ -16,7 +18,7 @@ use super::scenario::{
 };
 
 /// Names of the presets.
-pub const PRESETS: [&str; 3] = ["demo", "joint", "gripper"];
+pub const PRESETS: [&str; 4] = ["demo", "joint", "gripper", "paper"];
 
 /// The preset called `name`.
 pub fn preset(name: &str) -> Result<Scenario, ScenarioError> {
@@ -27,6 +29,17 @@ pub fn preset(name: &str) -> Result<Scenario, ScenarioError> {
             duration_s: None,
             rates: Rates::default(),
             manipulator: Some(manipulator(2)),
+            gripper: Some(gripper()),
+        },
+        "paper" => Scenario {
+            seed: 2024,
+            run_seed: None,
+            duration_s: None,
+            rates: Rates::default(),
+            manipulator: Some(ManipulatorScenario {
+                loads: super::paper_scenario::paper_loads(2),
+                ..manipulator(2)
+            }),
             gripper: Some(gripper()),
         },
         "joint" => Scenario {

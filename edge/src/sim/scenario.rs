@@ -92,7 +92,7 @@ pub enum ScenarioError {
         source: std::io::Error,
     },
     /// No preset of that name.
-    #[error("unknown scenario preset {0:?} (known: demo, joint, gripper)")]
+    #[error("unknown scenario preset {0:?} (known: demo, joint, gripper, paper)")]
     UnknownPreset(String),
     /// A value is outside its valid range.
     #[error("scenario field {field}: {reason}")]

@@ -75,3 +75,53 @@ fn each_finger_can_have_its_own_segment_sensors() {
         parse_calibration("[[finger.sensor]]\nname = \"finger_a\"\nr0_ohm = [2.1]\n").unwrap_err();
     assert!(err.to_string().contains("3 segments"), "{err}");
 }
+
+#[test]
+fn a_joint_can_list_each_actuators_own_stiffness_area_offset_and_noise() {
+    let text = r#"
+[actuator]
+stiffness_n_per_mm = [2.7, 0.05, 0.0005]
+[[actuator.joint]]
+device = "j1"
+stiffness_n_per_mm = [[2.5, 0.05, 0.0005], [2.6, 0.05, 0.0005], [2.8, 0.05, 0.0005], [2.9, 0.05, 0.0005]]
+stiffness_std_fraction = [0.01, 0.01, 0.02, 0.02]
+effective_area_m2 = [1.0e-3, 1.01e-3, 1.02e-3, 1.03e-3]
+range_offset_m = [0.0, 0.0005, -0.0005, 0.0]
+pressure_noise_pa = [100.0, 150.0, 200.0, 250.0]
+[estimator]
+range_noise_m = 0.0004
+"#;
+    let cal = parse_calibration(text).unwrap();
+    let j1 = cal.actuators_for("j1");
+    assert_eq!(j1.len(), 4);
+    assert_eq!(j1[2].actuator.stiffness_n_per_mm, [2.8, 0.05, 0.0005]);
+    assert_eq!(j1[1].actuator.effective_area_m2, Some(1.01e-3));
+    assert_eq!(j1[2].range_offset_m, -0.0005);
+    assert_eq!(j1[3].noise.pressure_noise_pa, 250.0);
+    assert_eq!(j1[3].noise.range_noise_m, 0.0004, "unlisted: [estimator]'s");
+    assert_eq!(j1[3].stiffness_std_fraction, 0.02);
+    // A joint not listed shares [actuator] and [estimator].
+    let j2 = cal.actuators_for("j2");
+    assert_eq!(j2.len(), 4);
+    assert_eq!(j2[0].actuator, cal.actuator);
+    assert_eq!(j2[0].noise, cal.estimator);
+    assert_eq!(j2[0].range_offset_m, 0.0);
+}
+
+#[test]
+fn a_single_actuator_file_still_loads_and_per_actuator_lists_are_checked() {
+    let old = "[actuator]\nstiffness_n_per_mm = [2.7148, 0.0511, 0.0005]\n";
+    let cal = parse_calibration(old).unwrap();
+    assert!(cal.joint_actuators.is_empty());
+    assert_eq!(cal.actuators_for("j1")[3].actuator, cal.actuator);
+    let short = "[[actuator.joint]]\ndevice = \"j1\"\nrange_offset_m = [0.0, 0.0]\n";
+    let err = parse_calibration(short).unwrap_err().to_string();
+    assert!(
+        err.contains("range_offset_m has 2 values for 4 actuators"),
+        "{err}"
+    );
+    let twice = "[[actuator.joint]]\ndevice = \"j1\"\n[[actuator.joint]]\ndevice = \"j1\"\n";
+    assert!(parse_calibration(twice).is_err());
+    let negative = "[estimator]\npressure_noise_pa = -1.0\n";
+    assert!(parse_calibration(negative).is_err());
+}

@@ -25,7 +25,7 @@ impl<T> Default for TimeSeries<T> {
 }
 
 impl<T> TimeSeries<T> {
-    fn push(&mut self, t_ns: u64, value: T) {
+    pub(crate) fn push(&mut self, t_ns: u64, value: T) {
         self.points.push((t_ns, value));
     }
 
@@ -163,7 +163,7 @@ impl CalibrationData {
     }
 
     /// Files one actuator sample of `<device>/<sensor>` at its own stamp.
-    fn add_actuator(&mut self, device: String, sensor: &str, s: &ActuatorSample) {
+    pub(crate) fn add_actuator(&mut self, device: String, sensor: &str, s: &ActuatorSample) {
         let Some(index) = actuator_index(sensor) else {
             return;
         };
@@ -210,7 +210,7 @@ impl CalibrationData {
         }
     }
 
-    fn sort(&mut self) {
+    pub(crate) fn sort(&mut self) {
         self.fingers.values_mut().for_each(TimeSeries::sort);
         self.actuators.values_mut().for_each(TimeSeries::sort);
         self.truth_shapes.values_mut().for_each(TimeSeries::sort);

@@ -15,8 +15,9 @@
 //! Segment γ is not fitted. Every fit prints its residual RMS, R² (where it
 //! means something) and sample count.
 
-mod data;
+pub(crate) mod data;
 mod finger_fit;
+pub(crate) mod free_motion_fit;
 mod joint_fit;
 mod output;
 mod quality;
@@ -25,6 +26,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFile};
+use softmesh_fusion::engine_config::DEFAULT_PRESSURE_LAG_S;
 use softmesh_fusion::model::ModelCalibration;
 
 use crate::ToolError;
@@ -151,6 +153,10 @@ fn fit_all(data: &CalibrationData, base: &ModelCalibration) -> output::Fits {
     }
     match joint_fit::range_offsets(data) {
         Ok(offsets) => fits.offsets = offsets,
+        Err(skip) => fits.skipped.push(skip),
+    }
+    match free_motion_fit::fit_free_motion(data, base, DEFAULT_PRESSURE_LAG_S) {
+        Ok(joints) => fits.free_motion = joints,
         Err(skip) => fits.skipped.push(skip),
     }
     match joint_fit::fit_stiffness(data, &base.actuator) {

@@ -1,9 +1,12 @@
 //! What calibration writes and prints: the updated calibration file, the
 //! quality of every fit, and the edge-side range offsets as TOML.
 
-use softmesh_fusion::calibration_file::{CalibrationFile, RawFinger, RawFingerSensors};
+use softmesh_fusion::calibration_file::{
+    CalibrationFile, RawFinger, RawFingerSensors, RawJointActuators,
+};
 
 use super::finger_fit::{C10Fit, TareFit};
+use super::free_motion_fit::JointStiffnessFit;
 use super::joint_fit::{OffsetFit, StiffnessFit};
 use super::quality::Skipped;
 
@@ -14,6 +17,8 @@ pub struct Fits {
     pub c10: Option<C10Fit>,
     pub offsets: Vec<OffsetFit>,
     pub stiffness: Option<StiffnessFit>,
+    /// Per-actuator stiffness of each joint, from free motion.
+    pub free_motion: Vec<JointStiffnessFit>,
     pub skipped: Vec<Skipped>,
 }
 
@@ -24,13 +29,19 @@ impl Fits {
             && self.c10.is_none()
             && self.offsets.is_empty()
             && self.stiffness.is_none()
+            && self.free_motion.is_empty()
     }
 }
 
 /// `base` with the fitted values written in: `[[finger.sensor]] r0_ohm`
 /// per tared finger (its other keys kept), `finger.c10_pa` (and
-/// `c01_pa = 0`), `actuator.stiffness_n_per_mm`.
+/// `c01_pa = 0`), `actuator.stiffness_n_per_mm`, and per joint fitted from
+/// free motion `[[actuator.joint]] stiffness_n_per_mm` and
+/// `stiffness_std_fraction`.
 pub fn calibration_file(mut base: CalibrationFile, fits: &Fits) -> CalibrationFile {
+    for joint in &fits.free_motion {
+        set_joint_stiffness(&mut base, joint);
+    }
     if !fits.tares.is_empty() || fits.c10.is_some() {
         let finger = base.finger.get_or_insert_with(RawFinger::default);
         for tare in &fits.tares {
@@ -47,6 +58,28 @@ pub fn calibration_file(mut base: CalibrationFile, fits: &Fits) -> CalibrationFi
             .stiffness_n_per_mm = Some(stiffness.stiffness_n_per_mm);
     }
     base
+}
+
+/// Writes one joint's per-actuator stiffness into `base`.
+pub fn set_joint_stiffness(base: &mut CalibrationFile, joint: &JointStiffnessFit) {
+    let actuator = base.actuator.get_or_insert_with(Default::default);
+    let n = joint.scale.len();
+    let stiffness = (0..n).map(|i| joint.stiffness_n_per_mm(i)).collect();
+    let std = (0..n)
+        .map(|i| (joint.scale_std[i] / joint.scale[i].abs().max(1e-12)).abs())
+        .collect();
+    match actuator.joint.iter_mut().find(|j| j.device == joint.device) {
+        Some(entry) => {
+            entry.stiffness_n_per_mm = Some(stiffness);
+            entry.stiffness_std_fraction = Some(std);
+        }
+        None => actuator.joint.push(RawJointActuators {
+            device: joint.device.clone(),
+            stiffness_n_per_mm: Some(stiffness),
+            stiffness_std_fraction: Some(std),
+            ..RawJointActuators::default()
+        }),
+    }
 }
 
 fn set_sensor_r0(finger: &mut RawFinger, tare: &TareFit) {
@@ -93,6 +126,25 @@ pub fn report(fits: &Fits) -> Vec<String> {
             offset.actuator + 1,
             offset.offset_mm,
             offset.quality
+        ));
+    }
+    for joint in &fits.free_motion {
+        let each: Vec<String> = (0..joint.scale.len())
+            .map(|i| {
+                format!(
+                    "a{} {:.4} ± {:.4} N/mm ({:+.1} %)",
+                    i + 1,
+                    joint.stiffness_n_per_mm(i)[0],
+                    joint.scale_std[i] * joint.base_n_per_mm[0],
+                    (joint.scale[i] - 1.0) * 100.0
+                )
+            })
+            .collect();
+        lines.push(format!(
+            "{} per-actuator stiffness from free motion (c0, ±1σ, against the base): {}; {}",
+            joint.device,
+            each.join(", "),
+            joint.quality
         ));
     }
     if let Some(stiffness) = &fits.stiffness {

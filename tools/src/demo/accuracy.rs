@@ -67,7 +67,7 @@ pub struct Proportion {
 }
 
 impl Proportion {
-    fn add(&mut self, success: bool) {
+    pub(super) fn add(&mut self, success: bool) {
         self.trials += 1;
         self.successes += u64::from(success);
     }
@@ -102,6 +102,8 @@ pub struct Accuracy {
     pub size: ErrorSeries,
     pub class: Proportion,
     pub contact_segments: Proportion,
+    /// 1σ coverage of the joints' published uncertainty.
+    pub joint_coverage: super::joint_accuracy::JointCoverage,
     /// Estimates with no truth near them in time.
     pub unmatched: u64,
     /// Estimates flagged degraded or invalid.
@@ -146,6 +148,7 @@ impl Accuracy {
                 self.position
                     .add(distance(&e.position_m, &t.position_m), t.length_m);
                 self.joint_length_sum += t.length_m;
+                self.joint_coverage.add_pose(e, t);
             }
             (AnyMessage::JointWrench(e), AnyMessage::JointWrench(t)) => {
                 self.force_z.add(e.force_z_n - t.force_z_n, t.force_z_n);
@@ -153,6 +156,7 @@ impl Accuracy {
                     .add(e.torque_x_nm - t.torque_x_nm, t.torque_x_nm);
                 self.torque
                     .add(e.torque_y_nm - t.torque_y_nm, t.torque_y_nm);
+                self.joint_coverage.add_wrench(e, t);
             }
             (AnyMessage::GraspState(e), AnyMessage::GraspState(t)) => {
                 if let (Some(es), Some(ts)) = (e.size_m, t.size_m) {

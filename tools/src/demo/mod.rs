@@ -9,6 +9,8 @@
 //! exchange samples over shared memory, and prints it.
 
 mod accuracy;
+mod joint_accuracy;
+mod joint_calibration;
 mod training;
 mod view;
 
@@ -63,6 +65,19 @@ pub struct DemoArgs {
     /// Print the final summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// The simulated scenario: `demo` (the two-joint arm with light loads and
+    /// the gripper) or `paper` (the same robot under paper-like loads, about
+    /// ±20 N and ±0.5 N·m).
+    #[arg(long, default_value = "demo", value_name = "NAME")]
+    pub scenario: String,
+    /// Use this calibration file instead of calibrating the simulated robot
+    /// first (e.g. one `softmesh calibrate` wrote).
+    #[arg(long, value_name = "FILE.toml")]
+    pub calibration: Option<std::path::PathBuf>,
+    /// Simulated seconds of free motion (no load, gripper open) the joint
+    /// calibration fits each actuator's stiffness on, before the run.
+    #[arg(long, default_value_t = 20.0, value_name = "SECONDS")]
+    pub calibration_run: f64,
 }
 
 fn failed(what: &str) -> impl Fn(String) -> ToolError + '_ {
@@ -92,8 +107,23 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     eprintln!("  watch it: softmesh watch '{fused_all}' --zenoh-connect {endpoint}");
     // The robot is built from `seed`; tare, training and the run each get
     // their own noise and object jitter.
-    let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
-    eprintln!("softmesh demo: tared the finger sensors (R0 per segment at zero pressure)");
+    let calibration =
+        match &args.calibration {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| ToolError::File {
+                    path: path.clone(),
+                    detail: e.to_string(),
+                })?;
+                let calibration = softmesh_fusion::calibration_file::parse_calibration(&text)
+                    .map_err(|e| ToolError::File {
+                        path: path.clone(),
+                        detail: e.to_string(),
+                    })?;
+                eprintln!("softmesh demo: calibration from {}", path.display());
+                calibration
+            }
+            None => calibrate_robot(&args)?,
+        };
     eprintln!(
         "  training the shape classifier on {:.0} s of simulated grasps ...",
         args.train
@@ -148,6 +178,40 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
     let elapsed = start.elapsed().as_secs_f64().min(args.duration);
     view::print_summary(&accuracy, &mesh, elapsed, interrupted, args.json);
     Ok(())
+}
+
+/// What a user does with a new robot before using it: tare the finger
+/// sensors, then a short free-motion run fitted for each actuator's
+/// stiffness (`softmesh calibrate`'s free-motion fit).
+fn calibrate_robot(args: &DemoArgs) -> Result<softmesh_fusion::model::ModelCalibration, ToolError> {
+    let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
+    eprintln!("softmesh demo: tared the finger sensors (R0 per segment at zero pressure)");
+    let fits = joint_calibration::calibrate_joints(
+        &args.scenario,
+        args.seed,
+        args.seed + 4,
+        args.calibration_run,
+        &calibration,
+    )?;
+    eprintln!(
+        "  calibrated each actuator's stiffness on {:.0} s of free motion:",
+        args.calibration_run
+    );
+    for fit in &fits {
+        let scales: Vec<String> = fit
+            .scale
+            .iter()
+            .zip(&fit.scale_std)
+            .map(|(s, sd)| format!("{:+.1} ± {:.1} %", (s - 1.0) * 100.0, sd * 100.0))
+            .collect();
+        eprintln!(
+            "    {}: {} against the nominal k(Δl); {}",
+            fit.device,
+            scales.join(", "),
+            fit.quality
+        );
+    }
+    Ok(joint_calibration::with_joint_stiffness(calibration, &fits))
 }
 
 /// The demo's mesh: `site` (default `lab`) in `domain`; with neither
@@ -290,7 +354,7 @@ fn start_edge(
         node: Some("edge-sim".into()),
         zenoh: peer_of(endpoint),
         sim: Some(RawSim {
-            preset: Some("demo".into()),
+            preset: Some(args.scenario.clone()),
             seed: Some(args.seed),
             run_seed: Some(args.seed + 3),
             duration_s: Some(args.duration + 1.0),

@@ -217,6 +217,9 @@ pub fn print_summary(
             "contact_segment_accuracy": accuracy.contact_segments.value(),
             "contact_segment_wilson95": accuracy.contact_segments.wilson95(),
             "contact_segment_trials": accuracy.contact_segments.trials,
+            "position_1sigma_coverage": accuracy.joint_coverage.position.value(),
+            "force_z_1sigma_coverage": accuracy.joint_coverage.force_z.value(),
+            "torque_1sigma_coverage": accuracy.joint_coverage.torque.value(),
             "estimates_not_ok": accuracy.not_ok,
             "estimates_unmatched": accuracy.unmatched,
         });
@@ -273,6 +276,13 @@ pub fn print_summary(
             .rmse()
             .map(|r| format!("{:.1} N·mm", r * 1e3))
             .unwrap_or_else(|| "-".into())
+    );
+    let coverage = &accuracy.joint_coverage;
+    println!(
+        "  1σ band holds           position {}, F_z {}, torque {} of errors (target 60–76 %)",
+        super::joint_accuracy::percent(&coverage.position),
+        super::joint_accuracy::percent(&coverage.force_z),
+        super::joint_accuracy::percent(&coverage.torque),
     );
     println!(
         "  object size error       {} mean |error|, {} mean  ({} estimates)",

@@ -232,6 +232,11 @@ fn joint_pose() -> Vec<Field> {
             Shape::Number,
         ),
         field("position_m", meaning::JOINT_POSITION, vector(3)),
+        field(
+            "position_std_m",
+            "standard deviation of each axis of position_m [m] (0: unknown or exact)",
+            vector(3),
+        ),
         field("rotation", meaning::JOINT_ROTATION, rotation()),
         field(
             "arc_lengths_m",
@@ -253,6 +258,21 @@ fn joint_wrench() -> Vec<Field> {
         field("force_z_n", meaning::WRENCH_FORCE_Z, Shape::Number),
         field("torque_x_nm", meaning::WRENCH_TORQUE_X, Shape::Number),
         field("torque_y_nm", meaning::WRENCH_TORQUE_Y, Shape::Number),
+        field(
+            "force_z_std_n",
+            "standard deviation of force_z_n [N] (0: unknown or exact)",
+            Shape::Number,
+        ),
+        field(
+            "torque_x_std_nm",
+            "standard deviation of torque_x_nm [N·m]",
+            Shape::Number,
+        ),
+        field(
+            "torque_y_std_nm",
+            "standard deviation of torque_y_nm [N·m]",
+            Shape::Number,
+        ),
     ]
 }
 

@@ -145,7 +145,9 @@ fn the_engine_on_the_ideal_simulators_chords_publishes_its_true_joint_and_chain_
     let scenario = ideal_manipulator();
     let calibration = calibration(&scenario);
     let devices: Vec<&str> = scenario.joints.iter().map(|j| j.device.as_str()).collect();
-    let mut text = String::new();
+    // Sample by sample (no filtering): each ideal sample is a different
+    // pose a second apart, and the test checks the models' exact answer.
+    let mut text = String::from("joint_estimator = \"derivative\"\npressure_lag_s = 0\n");
     for device in &devices {
         text.push_str(&format!("[[joints]]\ndevice = \"{device}\"\n"));
     }
