@@ -159,6 +159,8 @@ connect = ["{connect}"]
 [engine]
 site = "{site}"
 pressure_lag_s = 0.0
+# sample by sample: each fused pose is checked against the model of its own readings
+joint_estimator = "derivative"
 [[engine.joints]]
 device = "j1"
 "#

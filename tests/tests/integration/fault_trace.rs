@@ -68,9 +68,15 @@ fn replay_with_faults(speed: u32) {
     let trace = fault_trace(LEAD_CYCLES_PER_SPEED * speed);
     let site = unique_site("faulttrace");
     let port = free_port();
-    // Everything default but the site, the port and a history long enough
-    // to ask for every cycle of the trace afterwards.
-    let mut fusion = spawn_joint_fusion(&site, port, "", "history_s = 600");
+    // Everything default but the site, the port, a history long enough to
+    // ask for every cycle of the trace afterwards, and sample-by-sample
+    // estimation (each pose is checked against the model of its readings).
+    let mut fusion = spawn_joint_fusion(
+        &site,
+        port,
+        "",
+        "history_s = 600\njoint_estimator = \"derivative\"",
+    );
     assert!(
         fusion.wait_for_log("fusion running", Duration::from_secs(120)),
         "fusion did not start:\n{}",

@@ -210,7 +210,7 @@ fn start_fusion_host(hosts: &ThreeHosts, site: &str, devices: &str) -> (Proc, Pr
         "fusion.toml",
         &format!(
             "[zenoh]\nmode = \"client\"\nconnect = [\"{}\"]\n[engine]\nsite = \"{site}\"\n\
-             history_s = 600\n{devices}",
+             history_s = 600\njoint_estimator = \"derivative\"\n{devices}",
             router_endpoint()
         ),
     );
