@@ -9,6 +9,10 @@
 //!   [20 kPa, 1 MPa];
 //! * range offsets per actuator, where truth joint poses are recorded:
 //!   printed as an edge-config snippet (they are edge-side calibration);
+//! * each joint actuator's stiffness from free motion (no force sensor, no
+//!   truth: the wrench balances to zero; `[[actuator.joint]]
+//!   stiffness_n_per_mm` and `stiffness_std_fraction`; see
+//!   [`free_motion_fit`]);
 //! * the stiffness polynomial, where a truth wrench is recorded, with the
 //!   attenuation f(α) held at the base's.
 //!

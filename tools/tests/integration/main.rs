@@ -1,5 +1,6 @@
 //! The crate's integration tests, one test binary (one link) for all of them.
 mod calibrate_cli;
+mod calibrate_free_motion;
 mod chain_truth;
 mod classify_cli;
 mod classify_recording;
