@@ -212,9 +212,8 @@ pub struct EstimatorNoise {
     /// Pressure reading noise σ [Pa]. Default 150.
     pub pressure_noise_pa: f64,
     /// Spectral density of the chords' white acceleration [m²/s³]: how fast
-    /// the filter lets a chord change. Default 2e-6 (about 0.7 Hz of
-    /// bandwidth at the default noise and 100 Hz; on the demo, 1e-5 and 4e-7
-    /// both gave larger position and F_z errors).
+    /// the filter lets a chord change. Default 1e-5 (about 1 Hz of
+    /// bandwidth at the default noise and 100 Hz).
     pub chord_acceleration_psd: f64,
     /// Spectral density of the chamber pressures' white acceleration
     /// [Pa²/s³]. Default 1e7.
@@ -231,7 +230,7 @@ impl Default for EstimatorNoise {
             range_noise_m: 0.0005,
             range_resolution_m: 0.001,
             pressure_noise_pa: 150.0,
-            chord_acceleration_psd: 2e-6,
+            chord_acceleration_psd: 1e-5,
             pressure_acceleration_psd: 1e7,
             pressure_rate_decay_s: 5.0,
         }
