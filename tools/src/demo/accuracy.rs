@@ -107,6 +107,8 @@ pub struct Accuracy {
     pub class: Proportion,
     /// Contact location, held-back flags and class over grasps.
     pub grasp: GraspAccuracy,
+    /// 1σ coverage of the joints' published uncertainty.
+    pub joint_coverage: super::joint_accuracy::JointCoverage,
     /// Estimates with no truth near them in time.
     pub unmatched: u64,
     /// Estimates flagged degraded or invalid.
@@ -150,6 +152,7 @@ impl Accuracy {
                 self.position
                     .add(distance(&e.position_m, &t.position_m), t.length_m);
                 self.joint_length_sum += t.length_m;
+                self.joint_coverage.add_pose(e, t);
             }
             (AnyMessage::JointWrench(e), AnyMessage::JointWrench(t)) => {
                 self.force_z.add(e.force_z_n - t.force_z_n, t.force_z_n);
@@ -157,6 +160,7 @@ impl Accuracy {
                     .add(e.torque_x_nm - t.torque_x_nm, t.torque_x_nm);
                 self.torque
                     .add(e.torque_y_nm - t.torque_y_nm, t.torque_y_nm);
+                self.joint_coverage.add_wrench(e, t);
             }
             (AnyMessage::GraspState(e), AnyMessage::GraspState(t)) => {
                 if let (Some(es), Some(ts)) = (e.size_m, t.size_m) {
@@ -242,6 +246,7 @@ mod tests {
             bend_rad: 0.0,
             direction_rad: 0.0,
             position_m: [x, 0.0, 0.05],
+            position_std_m: [0.0; 3],
             rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             arc_lengths_m: vec![0.05; 4],
         })
