@@ -657,3 +657,34 @@ fn a_reading_whose_pressure_alone_is_flagged_still_gives_the_pose_but_no_wrench(
     );
     assert_eq!(stats.fused.wrench_without_pressure, 1);
 }
+
+#[test]
+fn samples_lost_in_a_backlog_are_counted_once_the_source_is_heard_again() {
+    let mut node = engine();
+    let key = keys::raw("lab", "j1", "a1").unwrap();
+    // 200 samples stamped 1 ms apart arrive ever later (a backlog building
+    // up), then 100 are dropped, then samples stamped on time again.
+    for k in 0..200u64 {
+        let t = T0 + k * MS;
+        send(
+            &mut node,
+            &key,
+            &codec::encode(&sample(0, t, k + 1)).unwrap(),
+            t + k * 5 * MS,
+        )
+        .unwrap();
+    }
+    let resumed = T0 + 200 * 5 * MS + 500 * MS;
+    for j in 0..12u64 {
+        let t = resumed + j * 100 * MS;
+        send(
+            &mut node,
+            &key,
+            &codec::encode(&sample(0, t, 301 + j)).unwrap(),
+            t,
+        )
+        .unwrap();
+    }
+    let a1 = &node.engine().stats().streams[0];
+    assert_eq!(a1.lost, 100, "{a1:?}");
+}

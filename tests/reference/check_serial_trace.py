@@ -76,8 +76,8 @@ def check_shape(shape, age, sample, row):
                       "delta_curvature_per_m"):
             if abs(got[field] - want[field]) > CURVATURE_TOLERANCE:
                 return f"segment {i} {field} {got[field]}, the model gives {want[field]}"
-        if got["contact"] != want["contact"]:
-            return f"segment {i} contact {got['contact']}, the model gives {want['contact']}"
+        if got["held_back"] != want["held_back"]:
+            return f"segment {i} held back {got['held_back']}, the model gives {want['held_back']}"
     for axis in range(2):
         if abs(shape["tip_m"][axis] - model["tip_m"][axis]) > TIP_TOLERANCE_M:
             return f"tip[{axis}] {shape['tip_m'][axis]}, the model gives {model['tip_m'][axis]}"
@@ -91,9 +91,11 @@ def check_grasp(grasp, age, samples, shapes):
     inputs = grasp["inputs"]
     if len(inputs) != 2 or not all(same_input(i, s) for i, s in zip(inputs, samples)):
         return f"grasp inputs {inputs}, the row's samples are {samples}"
-    contact = [any(s["contact"] for s in shape["segments"]) for shape in shapes]
-    if grasp["fingers_in_contact"] != contact:
-        return f"fingers in contact {grasp['fingers_in_contact']}, the shapes say {contact}"
+    # Which fingers touch comes from each finger's fitted contact location
+    # (softmesh's own fit, not in the reference model): a finger can touch
+    # with no single segment held back, so only the shape is checked.
+    if len(grasp["fingers_in_contact"]) != len(shapes):
+        return f"fingers in contact {grasp['fingers_in_contact']} for {len(shapes)} fingers"
     return None
 
 
