@@ -225,7 +225,6 @@ pub async fn run_agent(
     };
     let shm = if options.iceoryx2 { open_shm() } else { None };
     let mut output = MeshOutput::new(options.mesh.clone(), zenoh, shm);
-    let tokens = declare_liveliness(&output, &options, &sources.devices())?;
     // Raw samples kept off Zenoh for shared memory that cannot open would
     // go nowhere: they go on Zenoh instead.
     let shm_lost = options.iceoryx2 && output.shm().is_none();
@@ -237,6 +236,12 @@ pub async fn run_agent(
         shm: options.iceoryx2,
     };
     let shm_keys = declare_publishers(&mut output, &options, &sources, raw_fanout)?;
+    // Announced once its publishers exist: a fusion process routing a
+    // device over iceoryx2 on the token then finds this agent's publisher
+    // on each key, so a second mesh's publisher beside it is seen at once
+    // (before, the token came first and for up to 0.7 s a second mesh's
+    // publisher could pass for this agent's).
+    let tokens = declare_liveliness(&output, &options, &sources.devices())?;
     // Another mesh already on this host with the same names is seen now;
     // one started later, at a health tick.
     let mut other_mesh = output
