@@ -248,6 +248,21 @@ pub fn joint_poses_and_health(
     (poses, health)
 }
 
+/// The number of raw samples an edge agent published, from the
+/// `samples=<n>` of its "agent stopped" log line.
+pub fn agent_samples_published(log: &str) -> u64 {
+    let line = log
+        .lines()
+        .find(|l| l.contains("agent stopped"))
+        .unwrap_or_else(|| panic!("the agent logged its end:\n{log}"));
+    let after = line
+        .split("samples=")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{line}"));
+    let digits: String = after.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().unwrap_or_else(|_| panic!("{line}"))
+}
+
 /// A Zenoh session for the test itself (another process's view of the mesh).
 pub fn test_session(connect: &str) -> softmesh_transport::ZenohTransport {
     softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings::loopback(

@@ -14,7 +14,8 @@ use softmesh_schema::{
     Stamp,
 };
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, spawn_fusion, temp_file, test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, joint_poses_and_health, spawn_fusion, temp_file,
+    test_session, unique_site, Proc,
 };
 use softmesh_transport::{Publisher, Subscriber, Transport};
 
@@ -66,12 +67,7 @@ fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounte
     );
     let fusion = spawn_fusion(&config);
     let observer = test_session(&endpoint(port));
-    let mut poses = observer
-        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
-        .unwrap();
-    let mut health = observer
-        .subscriber(&keys::health(&site, "fusion").unwrap())
-        .unwrap();
+    let (mut poses, mut health) = joint_poses_and_health(&observer, &site);
     let _edge = Proc::spawn(
         "edge",
         &bin("softmesh-edge"),

@@ -12,13 +12,13 @@
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{codec, keys, FusedKind, Health, JointPose};
+use softmesh_schema::{codec, keys, Health, JointPose};
 use softmesh_tests::fusion_health::received;
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, temp_file, test_session, unique_site,
-    wait_for_remote_subscriber, Proc,
+    agent_samples_published, bin, endpoint, eventually, free_port, joint_poses_and_health,
+    temp_file, test_session, unique_site, wait_for_remote_subscriber, Proc,
 };
-use softmesh_transport::{Subscriber, Transport};
+use softmesh_transport::Subscriber;
 
 /// Start-up of the processes and the first fused pose, here many times
 /// what it takes.
@@ -67,20 +67,6 @@ fn newest_received(poses: &mut impl Subscriber, newest: u64) -> u64 {
     newest
 }
 
-/// `samples=<n>` of the edge agent's "agent stopped" line.
-fn samples_published(log: &str) -> u64 {
-    let line = log
-        .lines()
-        .find(|l| l.contains("agent stopped"))
-        .unwrap_or_else(|| panic!("the agent logged its end:\n{log}"));
-    let after = line
-        .split("samples=")
-        .nth(1)
-        .unwrap_or_else(|| panic!("{line}"));
-    let digits: String = after.chars().take_while(char::is_ascii_digit).collect();
-    digits.parse().unwrap_or_else(|_| panic!("{line}"))
-}
-
 fn router_outage(outage: Duration) {
     let site = unique_site("routerrestart");
     let port = free_port();
@@ -98,12 +84,7 @@ fn router_outage(outage: Duration) {
         &["--config".into(), fusion_config.display().to_string()],
     );
     let observer = test_session(&endpoint(port));
-    let mut poses = observer
-        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
-        .unwrap();
-    let mut health = observer
-        .subscriber(&keys::health(&site, "fusion").unwrap())
-        .unwrap();
+    let (mut poses, mut health) = joint_poses_and_health(&observer, &site);
     // The agent starts once the fusion process's subscriptions are known
     // at the router, so its first samples are not lost to start-up.
     for sensor in ["a1", "a2", "a3", "a4"] {
@@ -147,7 +128,7 @@ fn router_outage(outage: Duration) {
     assert!(fresh.stamp.sequence > before.stamp.sequence);
     let status = edge.wait(Duration::from_secs(120)).expect("the agent ends");
     assert!(status.success(), "{}", edge.log());
-    let published = samples_published(&edge.log());
+    let published = agent_samples_published(&edge.log());
     // Settled: two reports in a row count the same samples in.
     let mut previous = None;
     let mut last = None;

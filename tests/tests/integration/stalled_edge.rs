@@ -10,13 +10,13 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{codec, keys, FusedKind, Health, JointPose, Quality};
+use softmesh_schema::{codec, Health, JointPose, Quality};
 use softmesh_tests::fusion_health::received;
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, spawn_joint_fusion, temp_file, test_session, unique_site,
-    Proc,
+    agent_samples_published, bin, endpoint, eventually, free_port, joint_poses_and_health,
+    spawn_joint_fusion, temp_file, test_session, unique_site, Proc,
 };
-use softmesh_transport::{Subscriber, Transport};
+use softmesh_transport::Subscriber;
 
 fn pose_of(poses: &mut impl Subscriber, quality: Quality, patience: Duration) -> Option<JointPose> {
     eventually(patience, || {
@@ -34,20 +34,6 @@ fn signal(pid: u32, name: &str) {
     assert!(status.success(), "kill -{name} {pid}");
 }
 
-/// `samples=<n>` of the edge agent's "agent stopped" line.
-fn samples_published(log: &str) -> u64 {
-    let line = log
-        .lines()
-        .find(|l| l.contains("agent stopped"))
-        .unwrap_or_else(|| panic!("the agent logged its end:\n{log}"));
-    let after = line
-        .split("samples=")
-        .nth(1)
-        .unwrap_or_else(|| panic!("{line}"));
-    let digits: String = after.chars().take_while(char::is_ascii_digit).collect();
-    digits.parse().unwrap_or_else(|_| panic!("{line}"))
-}
-
 fn wall_clock_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -60,12 +46,7 @@ fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_f
     let port = free_port();
     let _fusion = spawn_joint_fusion(&site, port, "ingest = \"auto\"", "");
     let observer = test_session(&endpoint(port));
-    let mut poses = observer
-        .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
-        .unwrap();
-    let mut health = observer
-        .subscriber(&keys::health(&site, "fusion").unwrap())
-        .unwrap();
+    let (mut poses, mut health) = joint_poses_and_health(&observer, &site);
     let config = temp_file(
         "edge.toml",
         &format!(
@@ -103,7 +84,7 @@ fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_f
     );
     let status = edge.wait(Duration::from_secs(120)).expect("the agent ends");
     assert!(status.success(), "{}", edge.log());
-    let published = samples_published(&edge.log());
+    let published = agent_samples_published(&edge.log());
     let mut previous = None;
     let mut last = None;
     let report = eventually(Duration::from_secs(60), || {
