@@ -706,6 +706,7 @@ impl FusionEngine {
     /// A stream's counters, with what its joint's aligner made of them.
     fn stream_stats(&self, route: Route, state: &StreamState) -> crate::stats::StreamStats {
         let mut stats = state.stats.clone();
+        stats.lost = state.lost();
         if let Route::Actuator { joint, index } = route {
             let channel = &self.joints[joint];
             if let Some(counts) = channel.align_counts(index) {

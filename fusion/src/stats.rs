@@ -165,11 +165,11 @@ impl StreamState {
     /// arrived: its sequence is not lost.
     pub fn note_refused(&mut self, stamp: &Stamp) {
         self.dedup.fill_gap(&stamp.source, stamp.sequence);
-        self.update_lost();
     }
 
-    fn update_lost(&mut self) {
-        self.stats.lost = self.dedup.missing();
+    /// Samples that never arrived so far ([`StreamStats::lost`]).
+    pub fn lost(&self) -> u64 {
+        self.dedup.missing()
     }
 
     /// Duplicate and order check, then status, validity and plausibility;
@@ -184,9 +184,7 @@ impl StreamState {
         malformed: Option<String>,
         implausible: Option<String>,
     ) -> Ingest {
-        let verdict = self.dedup.observe(source, sequence, timestamp_ns);
-        self.update_lost();
-        match verdict {
+        match self.dedup.observe(source, sequence, timestamp_ns) {
             SequenceVerdict::Duplicate => {
                 self.stats.duplicates += 1;
                 return Ingest::Duplicate;

@@ -29,17 +29,29 @@ pub fn received(report: &Health) -> u64 {
 /// so one report alone does not say that nothing is still on its way.
 /// Panics, with the last report, if none does within 60 s.
 pub fn once_settled(health: &mut impl Subscriber, published: u64) -> Health {
+    once_counted(health, published, received)
+}
+
+/// The first health report whose `counted` (what a test accounts a
+/// published sample by: received, lost, ...) reaches `published` and
+/// equals the report before it. Panics, with the last report, if none
+/// does within 60 s.
+pub fn once_counted(
+    health: &mut impl Subscriber,
+    published: u64,
+    counted: impl Fn(&Health) -> u64,
+) -> Health {
     let mut last = None;
     let mut previous = None;
     eventually(Duration::from_secs(60), || {
         let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
         let report: Health = codec::decode(&e.payload).unwrap();
-        let now = received(&report);
+        let now = counted(&report);
         last = Some(report.clone());
         let settled = previous.replace(now) == Some(now);
         (now >= published && settled).then_some(report)
     })
-    .unwrap_or_else(|| panic!("not all {published} published samples came in: {last:#?}"))
+    .unwrap_or_else(|| panic!("{published} published, never all counted: {last:#?}"))
 }
 
 /// That every sample `report` received ended once: accepted or refused on

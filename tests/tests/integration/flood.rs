@@ -10,9 +10,9 @@
 use std::time::{Duration, Instant};
 
 use softmesh_schema::{
-    codec, keys, ActuatorSample, FusedKind, Health, JointPose, Quality, SampleStatus, SourceId,
-    Stamp,
+    codec, keys, ActuatorSample, Health, JointPose, Quality, SampleStatus, SourceId, Stamp,
 };
+use softmesh_tests::fusion_health::once_counted;
 use softmesh_tests::{
     bin, endpoint, eventually, free_port, joint_poses_and_health, spawn_fusion, temp_file,
     test_session, unique_site, Proc,
@@ -39,18 +39,6 @@ fn wall_clock_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64)
-}
-
-/// The next health report that `done` accepts.
-fn report_where(health: &mut impl Subscriber, done: impl Fn(&Health) -> bool) -> Health {
-    let mut last = None;
-    eventually(Duration::from_secs(60), || {
-        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
-        let report: Health = codec::decode(&e.payload).unwrap();
-        last = Some(report.clone());
-        done(&report).then_some(report)
-    })
-    .unwrap_or_else(|| panic!("no such report: {last:#?}"))
 }
 
 #[test]
@@ -99,9 +87,6 @@ fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounte
     let rss_before = rss_kib(pid);
     fresh(&mut poses);
 
-    let mut j2_poses = observer
-        .subscriber(&keys::fused(&site, "j2", FusedKind::Pose).unwrap())
-        .unwrap();
     let publishers: Vec<_> = (1..=4)
         .map(|i| {
             let key = keys::raw(&site, "j2", format!("a{i}")).unwrap();
@@ -160,26 +145,14 @@ fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounte
         rss_before,
         rss_after
     );
-    let mut newest_fused = 0;
-    while let Some(e) = j2_poses.try_recv().unwrap() {
-        let pose: JointPose = codec::decode(&e.payload).unwrap();
-        newest_fused = pose
-            .inputs
-            .iter()
-            .map(|i| i.sequence)
-            .max()
-            .unwrap_or(0)
-            .max(newest_fused);
-    }
-    eprintln!("flood: j2's newest fused sequence {newest_fused}, the last published {sequence}");
     let total = |r: &Health, name: &str| r.stream(name).map_or(0, |s| s.good + s.bad);
     let flood_streams = |r: &Health, prefix: &str| -> u64 {
         (1..=4)
             .map(|i| total(r, &format!("{prefix}.j2/a{i}")))
             .sum()
     };
-    let report = report_where(&mut health, |r| {
-        flood_streams(r, "in") + flood_streams(r, "lost") >= published
+    let report = once_counted(&mut health, published, |r| {
+        flood_streams(r, "in") + flood_streams(r, "lost")
     });
     eprintln!(
         "flood: {} of the flood's samples taken in, {} lost and counted (ingest queue full: {}, refused as ahead: {})",

@@ -12,8 +12,8 @@
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{codec, keys, Health, JointPose};
-use softmesh_tests::fusion_health::received;
+use softmesh_schema::{codec, keys, JointPose};
+use softmesh_tests::fusion_health::{once_counted, received};
 use softmesh_tests::{
     agent_samples_published, bin, endpoint, eventually, free_port, joint_poses_and_health,
     temp_file, test_session, unique_site, wait_for_remote_subscriber, Proc,
@@ -130,17 +130,9 @@ fn router_outage(outage: Duration) {
     assert!(status.success(), "{}", edge.log());
     let published = agent_samples_published(&edge.log());
     // Settled: two reports in a row count the same samples in.
-    let mut previous = None;
-    let mut last = None;
-    let report = eventually(Duration::from_secs(60), || {
-        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
-        let report: Health = codec::decode(&e.payload).unwrap();
-        let total = |name: &str| report.stream(name).map_or(0, |s| s.good + s.bad);
-        let counted = received(&report) + total("lost.all");
-        last = Some(report.clone());
-        (previous.replace(counted) == Some(counted) && counted >= published).then_some(report)
-    })
-    .unwrap_or_else(|| panic!("{published} published, never all counted: {last:#?}"));
+    let report = once_counted(&mut health, published, |r| {
+        received(r) + r.stream("lost.all").map_or(0, |s| s.good + s.bad)
+    });
     let total = |name: &str| report.stream(name).map_or(0, |s| s.good + s.bad);
     let lost = total("lost.all");
     eprintln!(

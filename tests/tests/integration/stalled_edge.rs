@@ -10,8 +10,8 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{codec, Health, JointPose, Quality};
-use softmesh_tests::fusion_health::received;
+use softmesh_schema::{codec, JointPose, Quality};
+use softmesh_tests::fusion_health::{once_counted, received};
 use softmesh_tests::{
     agent_samples_published, bin, endpoint, eventually, free_port, joint_poses_and_health,
     spawn_joint_fusion, temp_file, test_session, unique_site, Proc,
@@ -85,18 +85,10 @@ fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_f
     let status = edge.wait(Duration::from_secs(120)).expect("the agent ends");
     assert!(status.success(), "{}", edge.log());
     let published = agent_samples_published(&edge.log());
-    let mut previous = None;
-    let mut last = None;
-    let report = eventually(Duration::from_secs(60), || {
-        let e = health.recv_timeout(Duration::from_millis(200)).unwrap()?;
-        let report: Health = codec::decode(&e.payload).unwrap();
-        let bad = |name: &str| report.stream(name).map_or(0, |s| s.bad);
-        let once = received(&report) - bad("drop.duplicate") - bad("drop.other_route");
-        let counted = once + bad("lost.all");
-        last = Some(report.clone());
-        (previous.replace(counted) == Some(counted) && counted >= published).then_some(report)
-    })
-    .unwrap_or_else(|| panic!("{published} published, never all counted: {last:#?}"));
+    let report = once_counted(&mut health, published, |r| {
+        let bad = |name: &str| r.stream(name).map_or(0, |s| s.bad);
+        received(r) - bad("drop.duplicate") - bad("drop.other_route") + bad("lost.all")
+    });
     let bad = |name: &str| report.stream(name).map_or(0, |s| s.bad);
     eprintln!(
         "agent stopped 2 s: {published} published, {} received ({} twice), {} lost ({} of them overwritten in shared memory)",
