@@ -6,6 +6,11 @@
 //! gaps in the flood's sequences); its memory after the flood is what it
 //! was before, within 10 % (the queues are bounded, and the `?at=` history,
 //! 1 s here, has let go of the flood's poses).
+//!
+//! The opt-in case floods as fast as four publishing threads can (100,000
+//! samples/s and more on a quiet machine, debug build): what the flooding
+//! publisher's Zenoh send queue drops are gaps, counted lost once each
+//! stream is heard again at a board's rate.
 
 use std::time::{Duration, Instant};
 
@@ -21,10 +26,34 @@ use softmesh_transport::{Publisher, Subscriber, Transport};
 
 const FLOOD: Duration = Duration::from_secs(3);
 /// Sets of four samples a second: 10,000 samples/s, 25 times a joint's
-/// 400/s and about what issue 13's Python flood reached (9,472/s). As fast
-/// as a publisher can (60,000/s and more here) samples go missing with no
-/// counter anywhere: open, see README's Reliability section.
+/// 400/s and about what issue 13's Python flood reached (9,472/s): at this
+/// rate nothing is lost on the way, so every sample is taken in. The
+/// opt-in unpaced case floods faster than the fusion process takes in.
 const FLOOD_SETS_PER_S: f64 = 2_500.0;
+/// After the flood each stream goes on as a board's would, at 100 Hz.
+const RESUMED_PERIOD: Duration = Duration::from_millis(10);
+
+/// How the flood is published.
+#[derive(Clone, Copy)]
+enum Flood {
+    /// One thread, sets of four samples on schedule.
+    Paced { sets_per_s: f64 },
+    /// One thread per actuator stream, each as fast as it can.
+    Unpaced,
+}
+
+impl Flood {
+    /// Samples each stream publishes at 100 Hz after the flood. An unpaced
+    /// flood leaves seconds of backlog in the link's socket buffers, and
+    /// while it drains the flooding publisher's Zenoh queue drops what it
+    /// is given: its streams go on for 5 s, long enough to be heard again.
+    fn resumed_samples(self) -> usize {
+        match self {
+            Flood::Paced { .. } => 2 * softmesh_fusion::clock::REBASE_AFTER as usize + 4,
+            Flood::Unpaced => 500,
+        }
+    }
+}
 
 fn rss_kib(pid: u32) -> u64 {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
@@ -43,6 +72,77 @@ fn wall_clock_ns() -> u64 {
 
 #[test]
 fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounted_for() {
+    flood_beside_a_running_joint(Flood::Paced {
+        sets_per_s: FLOOD_SETS_PER_S,
+    });
+}
+
+#[test]
+#[ignore = "opt-in fault case, machine-dependent rate: cargo test -p softmesh-tests --test integration -- --ignored flood"]
+fn an_unpaced_flood_loses_samples_only_where_they_are_counted_lost() {
+    flood_beside_a_running_joint(Flood::Unpaced);
+}
+
+/// Publishes `sample` numbered `sequence` of `source`, stamped now.
+fn publish_sample(
+    publisher: &softmesh_transport::zenoh_bus::ZenohPublisher,
+    source: &SourceId,
+    sequence: u64,
+) {
+    let sample = ActuatorSample {
+        stamp: Stamp::new(source.clone(), wall_clock_ns(), sequence),
+        pressure_pa: 10_000.0,
+        range_m: 0.05,
+        status: SampleStatus::VALID,
+    };
+    publisher.publish(&codec::encode(&sample).unwrap()).unwrap();
+}
+
+/// Floods the four streams of `publishers` (one source each) for
+/// [`FLOOD`]; the last sequence published on each.
+fn publish_flood(
+    flood: Flood,
+    publishers: &[softmesh_transport::zenoh_bus::ZenohPublisher],
+    sources: &[SourceId],
+) -> Vec<u64> {
+    let start = Instant::now();
+    match flood {
+        Flood::Paced { sets_per_s } => {
+            let mut sequence = 0u64;
+            while start.elapsed() < FLOOD {
+                sequence += 1;
+                for (publisher, source) in publishers.iter().zip(sources) {
+                    publish_sample(publisher, source, sequence);
+                }
+                // On schedule: sets_per_s sets a second (sleeping when ahead).
+                let due = start + Duration::from_secs_f64(sequence as f64 / sets_per_s);
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+            }
+            vec![sequence; publishers.len()]
+        }
+        Flood::Unpaced => std::thread::scope(|scope| {
+            let threads: Vec<_> = publishers
+                .iter()
+                .zip(sources)
+                .map(|(publisher, source)| {
+                    scope.spawn(move || {
+                        let mut sequence = 0u64;
+                        while start.elapsed() < FLOOD {
+                            sequence += 1;
+                            publish_sample(publisher, source, sequence);
+                        }
+                        sequence
+                    })
+                })
+                .collect();
+            threads.into_iter().map(|t| t.join().unwrap()).collect()
+        }),
+    }
+}
+
+fn flood_beside_a_running_joint(flood: Flood) {
     let site = unique_site("flood");
     let port = free_port();
     let config = temp_file(
@@ -96,51 +196,34 @@ fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounte
     let sources: Vec<SourceId> = (1..=4)
         .map(|i| SourceId::new(&format!("flood.a{i}")).unwrap())
         .collect();
-    let mut published = 0u64;
-    let mut sequence = 0u64;
     let start = Instant::now();
-    let publish_set = |sequence: u64| {
-        let now = wall_clock_ns();
-        for (publisher, source) in publishers.iter().zip(&sources) {
-            let sample = ActuatorSample {
-                stamp: Stamp::new(source.clone(), now, sequence),
-                pressure_pa: 10_000.0,
-                range_m: 0.05,
-                status: SampleStatus::VALID,
-            };
-            publisher.publish(&codec::encode(&sample).unwrap()).unwrap();
-        }
-        4
-    };
-    while start.elapsed() < FLOOD {
-        sequence += 1;
-        published += publish_set(sequence);
-        // On schedule: FLOOD_SETS_PER_S sets a second (sleeping when ahead).
-        let due = start + Duration::from_secs_f64(sequence as f64 / FLOOD_SETS_PER_S);
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
-    }
+    let mut last = publish_flood(flood, &publishers, &sources);
     let flood_s = start.elapsed().as_secs_f64();
+    let flooded: u64 = last.iter().sum();
     let during = fresh(&mut poses);
-    // Sets after a pause close every gap the flood left (what Zenoh's send
-    // queue could not take it dropped). Their stamps run ahead of the
-    // backlog the fusion process last took from this source, so the first
-    // few are refused (`drop.ahead`) until its clock re-bases on them:
-    // more than REBASE_AFTER sets, then one that is taken.
+    // Then each stream goes on as a board's would, at 100 Hz: its next
+    // samples close every gap the flood left (what Zenoh's send queue
+    // could not take it dropped). Their stamps run ahead of the backlog
+    // the fusion process last took from this source, so the first few are
+    // refused (`drop.ahead`) until its clock re-bases on them: more than
+    // REBASE_AFTER, then those that are taken.
     std::thread::sleep(Duration::from_millis(500));
-    for _ in 0..=softmesh_fusion::clock::REBASE_AFTER + 2 {
-        std::thread::sleep(Duration::from_millis(100));
-        sequence += 1;
-        published += publish_set(sequence);
+    for _ in 0..flood.resumed_samples() {
+        for ((publisher, source), sequence) in publishers.iter().zip(&sources).zip(&mut last) {
+            *sequence += 1;
+            publish_sample(publisher, source, *sequence);
+        }
+        std::thread::sleep(RESUMED_PERIOD);
     }
+    let published: u64 = last.iter().sum();
     std::thread::sleep(Duration::from_secs(1));
     let rss_after = rss_kib(pid);
     eprintln!(
-        "flood: {published} samples in {flood_s:.1} s ({:.0}/s, {:.0}x a joint's 400/s); \
+        "flood: {flooded} samples in {flood_s:.1} s ({:.0}/s, {:.0}x a joint's 400/s), then {} at 100 Hz; \
          j1 fused {during} fresh poses meanwhile ({:.0}/s); fusion RSS {} KiB before, {} KiB after",
-        published as f64 / flood_s,
-        published as f64 / flood_s / 400.0,
+        flooded as f64 / flood_s,
+        flooded as f64 / flood_s / 400.0,
+        published - flooded,
         during as f64 / flood_s,
         rss_before,
         rss_after
