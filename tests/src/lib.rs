@@ -136,6 +136,16 @@ impl Proc {
         self.child.as_ref().map(Child::id)
     }
 
+    /// The process's resident memory now [KiB] (`VmRSS`); `None` once it
+    /// is killed or gone.
+    pub fn rss_kib(&self) -> Option<u64> {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.pid()?)).ok()?;
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmRSS:"))
+            .and_then(|v| v.split_whitespace().next()?.parse().ok())
+    }
+
     /// What the process wrote so far.
     pub fn log(&self) -> String {
         std::fs::read_to_string(&self.log).unwrap_or_default()

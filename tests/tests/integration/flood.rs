@@ -55,15 +55,6 @@ impl Flood {
     }
 }
 
-fn rss_kib(pid: u32) -> u64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next()?.parse().ok())
-        .unwrap_or(0)
-}
-
 fn wall_clock_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -183,8 +174,7 @@ fn flood_beside_a_running_joint(flood: Flood) {
     })
     .expect("j1 is fused");
     std::thread::sleep(Duration::from_secs(2));
-    let pid = fusion.pid().expect("fusion runs");
-    let rss_before = rss_kib(pid);
+    let rss_before = fusion.rss_kib().expect("fusion runs");
     fresh(&mut poses);
 
     let publishers: Vec<_> = (1..=4)
@@ -217,7 +207,7 @@ fn flood_beside_a_running_joint(flood: Flood) {
     }
     let published: u64 = last.iter().sum();
     std::thread::sleep(Duration::from_secs(1));
-    let rss_after = rss_kib(pid);
+    let rss_after = fusion.rss_kib().expect("fusion runs");
     eprintln!(
         "flood: {flooded} samples in {flood_s:.1} s ({:.0}/s, {:.0}x a joint's 400/s), then {} at 100 Hz; \
          j1 fused {during} fresh poses meanwhile ({:.0}/s); fusion RSS {} KiB before, {} KiB after",

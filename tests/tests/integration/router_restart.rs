@@ -78,7 +78,7 @@ fn router_outage(outage: Duration) {
             client_zenoh(port)
         ),
     );
-    let _fusion = Proc::spawn(
+    let fusion = Proc::spawn(
         "fusion",
         &bin("softmesh-fusion"),
         &["--config".into(), fusion_config.display().to_string()],
@@ -112,6 +112,7 @@ fn router_outage(outage: Duration) {
     std::thread::sleep(Duration::from_secs(2));
     let before = next_pose(&mut poses, first.stamp.sequence, Duration::from_secs(30))
         .expect("poses flow before the outage");
+    let rss_before = (fusion.rss_kib(), edge.rss_kib());
     router.kill();
     std::thread::sleep(outage);
     // Everything received before the router came back is old.
@@ -126,6 +127,16 @@ fn router_outage(outage: Duration) {
         back.elapsed().as_secs_f64() * 1e3
     );
     assert!(fresh.stamp.sequence > before.stamp.sequence);
+    std::thread::sleep(Duration::from_secs(2));
+    let rss_after = (fusion.rss_kib(), edge.rss_kib());
+    eprintln!(
+        "router away {:.1} s: RSS fusion {:?} KiB before, {:?} KiB 2 s after; edge {:?} / {:?} KiB",
+        outage.as_secs_f64(),
+        rss_before.0,
+        rss_after.0,
+        rss_before.1,
+        rss_after.1
+    );
     let status = edge.wait(Duration::from_secs(120)).expect("the agent ends");
     assert!(status.success(), "{}", edge.log());
     let published = agent_samples_published(&edge.log());

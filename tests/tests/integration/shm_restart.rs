@@ -57,6 +57,7 @@ fn an_edge_agent_killed_mid_run_comes_back_over_shared_memory_without_manual_cle
     // many times that.
     pose_of(&mut poses, Quality::Ok, Duration::from_secs(120))
         .expect("fused poses appear over shared memory");
+    let fusion_rss_before = fusion.rss_kib();
     first.kill(); // SIGKILL: nothing of its iceoryx2 resources is released
                   // The fusion process notices: the joint's repeats turn degraded (after
                   // 300 ms without fresh samples), so an Ok pose from now on is fresh.
@@ -70,6 +71,12 @@ fn an_edge_agent_killed_mid_run_comes_back_over_shared_memory_without_manual_cle
     eprintln!(
         "first fresh pose {:.2} s after the restart",
         restarted_at.elapsed().as_secs_f64()
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    eprintln!(
+        "edge agent killed: fusion RSS {:?} KiB before, {:?} KiB 1 s after the agent is back",
+        fusion_rss_before,
+        fusion.rss_kib()
     );
     assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
     let logs = format!("{}\n{}", second.log(), fusion.log());
@@ -99,6 +106,7 @@ fn a_fusion_process_killed_mid_run_comes_back_over_shared_memory_without_manual_
     let mut agent = edge(&site, port);
     pose_of(&mut poses, Quality::Ok, Duration::from_secs(120))
         .expect("fused poses appear over shared memory");
+    let agent_rss_before = agent.rss_kib();
     first.kill(); // SIGKILL: its iceoryx2 subscribers and node stay behind
                   // What was received so far came from the first process.
     while poses.try_recv().unwrap().is_some() {}
@@ -110,6 +118,12 @@ fn a_fusion_process_killed_mid_run_comes_back_over_shared_memory_without_manual_
     eprintln!(
         "first fresh pose {:.2} s after the fusion process restarted",
         restarted_at.elapsed().as_secs_f64()
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    eprintln!(
+        "fusion process killed: agent RSS {:?} KiB before, {:?} KiB 1 s after fusion is back",
+        agent_rss_before,
+        agent.rss_kib()
     );
     assert!(pose.length_m > 0.03 && pose.length_m < 0.08, "{pose:?}");
     let logs = format!("{}\n{}", second.log(), agent.log());

@@ -44,7 +44,7 @@ fn wall_clock_ns() -> u64 {
 fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_for() {
     let site = unique_site("stallededge");
     let port = free_port();
-    let _fusion = spawn_joint_fusion(&site, port, "ingest = \"auto\"", "");
+    let fusion = spawn_joint_fusion(&site, port, "ingest = \"auto\"", "");
     let observer = test_session(&endpoint(port));
     let (mut poses, mut health) = joint_poses_and_health(&observer, &site);
     let config = temp_file(
@@ -63,6 +63,7 @@ fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_f
     pose_of(&mut poses, Quality::Ok, Duration::from_secs(120)).expect("a first fresh pose");
     std::thread::sleep(Duration::from_secs(1));
     let pid = edge.pid().expect("the agent runs");
+    let rss_before = (fusion.rss_kib(), edge.rss_kib());
     signal(pid, "STOP");
     let stopped = Instant::now();
     pose_of(&mut poses, Quality::Degraded, Duration::from_secs(60))
@@ -81,6 +82,14 @@ fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_f
         "agent stopped 2 s: first fresh pose {:.0} ms after SIGCONT, measured {:.1} s before it",
         resumed.elapsed().as_secs_f64() * 1e3,
         resumed_ns.saturating_sub(pose.stamp.timestamp_ns) as f64 * 1e-9,
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    eprintln!(
+        "agent stopped 2 s: RSS fusion {:?} KiB before, {:?} KiB 1 s after; agent {:?} / {:?} KiB",
+        rss_before.0,
+        fusion.rss_kib(),
+        rss_before.1,
+        edge.rss_kib()
     );
     let status = edge.wait(Duration::from_secs(120)).expect("the agent ends");
     assert!(status.success(), "{}", edge.log());
