@@ -10,6 +10,7 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 pub mod fusion_health;
+pub mod hosts;
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
@@ -151,17 +152,20 @@ impl Proc {
         std::fs::read_to_string(&self.log).unwrap_or_default()
     }
 
-    /// Waits for the process to exit by itself.
+    /// Waits for the process to exit by itself; looks at least once, so
+    /// a zero `timeout` asks whether it has exited already.
     pub fn wait(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
         let deadline = Instant::now() + timeout;
         let child = self.child.as_mut()?;
-        while Instant::now() < deadline {
+        loop {
             if let Ok(Some(status)) = child.try_wait() {
                 return Some(status);
             }
+            if Instant::now() >= deadline {
+                return None;
+            }
             std::thread::sleep(Duration::from_millis(20));
         }
-        None
     }
 
     /// Waits until the process's log contains `needle`; `false` if it has

@@ -8,6 +8,7 @@ mod flood;
 mod fusion_degraded;
 mod netns_router;
 mod other_mesh;
+mod packet_loss;
 mod python_client;
 mod router_restart;
 mod routing_auto;

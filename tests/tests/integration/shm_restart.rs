@@ -89,7 +89,7 @@ fn an_edge_agent_killed_mid_run_comes_back_over_shared_memory_without_manual_cle
         "every iceoryx2 service opened:\n{logs}"
     );
     assert!(
-        second.wait(Duration::from_millis(0)).is_none(),
+        second.wait(Duration::ZERO).is_none(),
         "the restarted agent keeps running"
     );
 }
@@ -146,7 +146,7 @@ fn a_fusion_process_killed_mid_run_comes_back_over_shared_memory_without_manual_
         second.log()
     );
     assert!(
-        agent.wait(Duration::from_millis(0)).is_none(),
+        agent.wait(Duration::ZERO).is_none(),
         "the agent kept running through the fusion process's death"
     );
 }

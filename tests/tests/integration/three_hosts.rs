@@ -19,214 +19,15 @@
 //! `ip` or `unshare`, or the kernel refuses).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
 use serde_json::Value;
-use softmesh_tests::{bin, eventually, ip, python, temp_file, unique_site, workspace, Proc};
+use softmesh_tests::hosts::{self, hosts_or_skip, Host};
+use softmesh_tests::{bin, eventually, python, temp_file, unique_site, workspace};
 
-const EDGE_ADDR: &str = "169.254.81.1";
-/// The edge link's subnet (the viewer routes to the router's address on it).
-const EDGE_NET: &str = "169.254.81.0/30";
-const FUSION_EDGE_SIDE: &str = "169.254.81.2";
-const VIEWER_ADDR: &str = "169.254.82.1";
-const FUSION_VIEWER_SIDE: &str = "169.254.82.2";
-
-/// One test host: a network namespace and the host name its processes see.
-struct Host {
-    netns: String,
-    name: String,
-}
-
-/// Three hosts, edge and viewer each wired to fusion; removed on drop.
-struct ThreeHosts {
-    edge: Host,
-    fusion: Host,
-    viewer: Host,
-}
-
-impl ThreeHosts {
-    fn create() -> Result<Self, String> {
-        static NEXT: AtomicU32 = AtomicU32::new(0);
-        let tag = format!(
-            "{}{}",
-            std::process::id() % 10_000,
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        );
-        let host = |role: &str| Host {
-            netns: format!("sm3{role}{tag}"),
-            name: format!("{role}-host-{tag}"),
-        };
-        let hosts = ThreeHosts {
-            edge: host("e"),
-            fusion: host("f"),
-            viewer: host("v"),
-        };
-        // The first namespace tells whether they can be made here at all;
-        // past it, any failure is a failure of the test, not a skip.
-        ip(&["netns", "add", &hosts.edge.netns])?;
-        let fail = |e: String| -> ! { panic!("making the test hosts failed: {e}") };
-        for h in [&hosts.fusion, &hosts.viewer] {
-            ip(&["netns", "add", &h.netns]).unwrap_or_else(|e| fail(e));
-        }
-        for h in [&hosts.edge, &hosts.fusion, &hosts.viewer] {
-            ip(&["-n", &h.netns, "link", "set", "lo", "up"]).unwrap_or_else(|e| fail(e));
-        }
-        for (other, addr, fusion_addr, side) in [
-            (&hosts.edge, EDGE_ADDR, FUSION_EDGE_SIDE, "e"),
-            (&hosts.viewer, VIEWER_ADDR, FUSION_VIEWER_SIDE, "v"),
-        ] {
-            let (near, far) = (format!("sm3{side}{tag}a"), format!("sm3{side}{tag}b"));
-            ip(&["link", "add", &near, "type", "veth", "peer", "name", &far])
-                .unwrap_or_else(|e| fail(e));
-            ip(&["link", "set", &near, "netns", &other.netns]).unwrap_or_else(|e| fail(e));
-            ip(&["link", "set", &far, "netns", &hosts.fusion.netns]).unwrap_or_else(|e| fail(e));
-            for (ns, dev, a) in [
-                (&other.netns, &near, addr),
-                (&hosts.fusion.netns, &far, fusion_addr),
-            ] {
-                ip(&["-n", ns, "addr", "add", &format!("{a}/30"), "dev", dev])
-                    .unwrap_or_else(|e| fail(e));
-                ip(&["-n", ns, "link", "set", dev, "up"]).unwrap_or_else(|e| fail(e));
-            }
-        }
-        // The viewer reaches the router on the fusion host's edge-side
-        // address too: route it through the viewer's link.
-        ip(&[
-            "-n",
-            &hosts.viewer.netns,
-            "route",
-            "add",
-            EDGE_NET,
-            "via",
-            FUSION_VIEWER_SIDE,
-        ])
-        .unwrap_or_else(|e| fail(e));
-        hosts.check_isolation().unwrap_or_else(|e| fail(e));
-        Ok(hosts)
-    }
-
-    /// That a process on a host sees the host's own name and an empty
-    /// `/dev/shm`: the namespaces really were made.
-    fn check_isolation(&self) -> Result<(), String> {
-        let out = self
-            .command(
-                &self.edge,
-                Path::new("/bin/sh"),
-                &["-c".into(), "hostname; ls -A /dev/shm | wc -l".into()],
-            )
-            .output()
-            .map_err(|e| format!("cannot run ip netns exec unshare: {e}"))?;
-        let text = String::from_utf8_lossy(&out.stdout);
-        let mut lines = text.lines();
-        if !out.status.success()
-            || lines.next() != Some(self.edge.name.as_str())
-            || lines.next() != Some("0")
-        {
-            return Err(format!(
-                "a host of its own could not be made (UTS and mount namespaces): {text} {}",
-                String::from_utf8_lossy(&out.stderr)
-            ));
-        }
-        Ok(())
-    }
-
-    /// The `ip` arguments that run `program args` on `host`: in its network
-    /// namespace, with its host name, a private tmpfs on `/dev/shm` and on
-    /// iceoryx2's directory.
-    fn ip_args(host: &Host, program: &Path, args: &[String]) -> Vec<String> {
-        let mut full: Vec<String> = [
-            "netns",
-            "exec",
-            &host.netns,
-            "unshare",
-            "--uts",
-            "--mount",
-            "--propagation",
-            "private",
-            "/bin/sh",
-            "-c",
-            "hostname \"$0\" && mount -t tmpfs softmesh-shm /dev/shm && \
-             mkdir -p /tmp/iceoryx2 && mount -t tmpfs softmesh-iox2 /tmp/iceoryx2 && \
-             exec \"$@\"",
-            &host.name,
-        ]
-        .map(String::from)
-        .to_vec();
-        full.push(program.display().to_string());
-        full.extend(args.iter().cloned());
-        full
-    }
-
-    /// `program args` on `host` (see [`ThreeHosts::ip_args`]).
-    fn command(&self, host: &Host, program: &Path, args: &[String]) -> Command {
-        let mut command = Command::new("ip");
-        command.args(Self::ip_args(host, program, args));
-        command
-    }
-
-    /// Like [`ThreeHosts::command`], as a managed process (killed on drop).
-    fn spawn(&self, host: &Host, name: &str, program: &Path, args: &[String]) -> Proc {
-        Proc::spawn(
-            name,
-            Path::new("/usr/sbin/ip"),
-            &Self::ip_args(host, program, args),
-        )
-    }
-}
-
-impl Drop for ThreeHosts {
-    fn drop(&mut self) {
-        for h in [&self.edge, &self.fusion, &self.viewer] {
-            let _ = ip(&["netns", "del", &h.netns]);
-        }
-    }
-}
-
-fn router_endpoint() -> String {
-    format!("tcp/{FUSION_EDGE_SIDE}:7447")
-}
-
-/// The router and the fusion process on the fusion host, both defaults but
-/// for the site, the router to connect to and `devices` (extra config).
-fn start_fusion_host(hosts: &ThreeHosts, site: &str, devices: &str) -> (Proc, Proc) {
-    let mut router = hosts.spawn(
-        &hosts.fusion,
-        "router",
-        &bin("softmesh"),
-        &[
-            "router".into(),
-            "--listen".into(),
-            "tcp/0.0.0.0:7447".into(),
-        ],
-    );
-    assert!(
-        router.wait_for_log("listening on", Duration::from_secs(60)),
-        "the router did not start listening:\n{}",
-        router.log()
-    );
-    let config = temp_file(
-        "fusion.toml",
-        &format!(
-            "[zenoh]\nmode = \"client\"\nconnect = [\"{}\"]\n[engine]\nsite = \"{site}\"\n\
-             history_s = 600\njoint_estimator = \"derivative\"\n{devices}",
-            router_endpoint()
-        ),
-    );
-    let mut fusion = hosts.spawn(
-        &hosts.fusion,
-        "fusion",
-        &bin("softmesh-fusion"),
-        &["--config".into(), config.display().to_string()],
-    );
-    assert!(
-        fusion.wait_for_log("fusion running", Duration::from_secs(120)),
-        "fusion did not start:\n{}",
-        fusion.log()
-    );
-    (router, fusion)
-}
+/// The engine settings the exact check needs: every pose kept for `?at=`,
+/// and the estimator `check_fault_trace.py` computes (the derivative one).
+const EXACT: &str = "history_s = 600\njoint_estimator = \"derivative\"\n";
 
 fn fault_trace(dir: &Path, stem: &str) -> (PathBuf, PathBuf) {
     let (log, json) = (
@@ -245,22 +46,14 @@ fn fault_trace(dir: &Path, stem: &str) -> (PathBuf, PathBuf) {
     (log, json)
 }
 
-fn hosts_or_skip() -> Option<ThreeHosts> {
-    match ThreeHosts::create() {
-        Ok(hosts) => Some(hosts),
-        Err(why) => {
-            eprintln!("SKIPPED: test hosts of their own are not permitted here: {why}");
-            None
-        }
-    }
-}
-
 #[test]
 fn a_remote_agent_on_default_settings_is_fused_exactly_through_a_router() {
     let Some(hosts) = hosts_or_skip() else { return };
     let site = unique_site("threehosts");
-    let (_router, fusion) =
-        start_fusion_host(&hosts, &site, "[[engine.joints]]\ndevice = \"j1\"\n");
+    let (_router, fusion) = hosts.start_fusion_host(
+        &site,
+        &format!("{EXACT}[[engine.joints]]\ndevice = \"j1\"\n"),
+    );
     let dir = temp_file("placeholder", "").parent().unwrap().to_owned();
     let (log, json) = fault_trace(&dir, &site);
     let mut edge = hosts.spawn(
@@ -275,7 +68,7 @@ fn a_remote_agent_on_default_settings_is_fused_exactly_through_a_router() {
             "--zenoh-mode".into(),
             "client".into(),
             "--zenoh-connect".into(),
-            router_endpoint(),
+            hosts::router_endpoint(),
         ],
     );
     let status = edge.wait(Duration::from_secs(300));
@@ -291,7 +84,7 @@ fn a_remote_agent_on_default_settings_is_fused_exactly_through_a_router() {
             Path::new("python3"),
             &[
                 script.display().to_string(),
-                router_endpoint(),
+                hosts::router_endpoint(),
                 site.clone(),
                 json.display().to_string(),
             ],
@@ -332,7 +125,7 @@ fn a_co_located_and_a_remote_agent_each_come_over_their_own_route() {
     let Some(hosts) = hosts_or_skip() else { return };
     let site = unique_site("threehostroutes");
     let devices = "[[engine.joints]]\ndevice = \"j1\"\n[[engine.grippers]]\ndevice = \"gripper\"\n";
-    let (_router, fusion) = start_fusion_host(&hosts, &site, devices);
+    let (_router, fusion) = hosts.start_fusion_host(&site, &format!("{EXACT}{devices}"));
     let agent = |host: &Host, name: &str, preset: &str| {
         hosts.spawn(
             host,
@@ -348,7 +141,7 @@ fn a_co_located_and_a_remote_agent_each_come_over_their_own_route() {
                 "--zenoh-mode".into(),
                 "client".into(),
                 "--zenoh-connect".into(),
-                router_endpoint(),
+                hosts::router_endpoint(),
             ],
         )
     };
@@ -373,7 +166,7 @@ fn a_co_located_and_a_remote_agent_each_come_over_their_own_route() {
                     "--zenoh-mode".into(),
                     "client".into(),
                     "--zenoh-connect".into(),
-                    router_endpoint(),
+                    hosts::router_endpoint(),
                 ],
             )
             .output()
