@@ -116,7 +116,10 @@ impl Proc {
         let file = std::fs::File::create(&log).expect("log file");
         let child = Command::new(bin)
             .args(args)
-            .env("RUST_LOG", "info,zenoh=warn")
+            .env(
+                "RUST_LOG",
+                std::env::var("SOFTMESH_TEST_LOG").unwrap_or("info,zenoh=warn".into()),
+            )
             // A domain of the user's shell would put every test's
             // processes on one mesh: each test names its own.
             .env_remove("SOFTMESH_DOMAIN")

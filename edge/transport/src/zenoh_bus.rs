@@ -5,11 +5,16 @@
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
+use softmesh_schema::codec::{self, MessageKind};
 use softmesh_schema::KeyExpr;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Sample;
 use zenoh::Wait;
+use zenoh_ext::{
+    AdvancedPublisher, AdvancedPublisherBuilderExt, AdvancedSubscriber,
+    AdvancedSubscriberBuilderExt, CacheConfig, MissDetectionConfig, RecoveryConfig,
+};
 
 use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
@@ -88,7 +93,28 @@ pub struct ZenohSettings {
     /// override it.
     #[serde(default)]
     pub config_file: Option<std::path::PathBuf>,
+    /// Samples each publisher of raw samples or bus cycles keeps for the
+    /// fusion processes that missed them (a router restarting, a link
+    /// down), which ask for them again: unset, [`DEFAULT_PUBLISHER_CACHE`]
+    /// (2 s of a 100 Hz stream); 0 keeps none (nothing is recovered).
+    /// Fused and health publishers keep none. See
+    /// [`ZenohSettings::publisher_cache_samples`].
+    #[serde(default)]
+    pub publisher_cache: Option<usize>,
 }
+
+/// Samples a publisher keeps for recovery unless `publisher_cache` says
+/// otherwise: 2 s of a stream at a board's 100 Hz.
+pub const DEFAULT_PUBLISHER_CACHE: usize = 200;
+/// Most samples a publisher may be told to keep (a bound on its memory).
+pub const MAX_PUBLISHER_CACHE: usize = 100_000;
+/// How often a publisher with a cache tells its subscribers the last
+/// sequence it published (only when it published since), so that one that
+/// missed the last samples of a burst asks for them too.
+pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(500);
+/// How long a subscriber waits for a publisher's cache to answer before it
+/// delivers what it holds without the missed samples.
+pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(1);
 
 impl ZenohSettings {
     /// Peer settings that listen on `listen` (an ephemeral loopback port
@@ -104,6 +130,21 @@ impl ZenohSettings {
             listen,
             connect,
             ..Self::default()
+        }
+    }
+
+    /// Samples each publisher keeps for recovery (the `publisher_cache`
+    /// setting or its default); an error above [`MAX_PUBLISHER_CACHE`].
+    pub fn publisher_cache_samples(&self) -> Result<usize, TransportError> {
+        match self.publisher_cache {
+            None => Ok(DEFAULT_PUBLISHER_CACHE),
+            Some(n) if n <= MAX_PUBLISHER_CACHE => Ok(n),
+            Some(n) => Err(TransportError::Open {
+                transport: NAME,
+                detail: format!(
+                    "publisher_cache = {n}: at most {MAX_PUBLISHER_CACHE} samples per publisher"
+                ),
+            }),
         }
     }
 
@@ -164,19 +205,25 @@ fn json(value: &impl Serialize) -> String {
 #[derive(Clone)]
 pub struct ZenohTransport {
     session: zenoh::Session,
+    /// Samples each publisher keeps for recovery (0: plain publishers).
+    publisher_cache: usize,
 }
 
 impl ZenohTransport {
     /// Opens a session with these settings.
     pub fn open(settings: &ZenohSettings) -> Result<Self, TransportError> {
         let config = settings.to_config()?;
+        let publisher_cache = settings.publisher_cache_samples()?;
         let session = zenoh::open(config)
             .wait()
             .map_err(|e| TransportError::Open {
                 transport: NAME,
                 detail: e.to_string(),
             })?;
-        Ok(Self { session })
+        Ok(Self {
+            session,
+            publisher_cache,
+        })
     }
 
     /// Closes the session for every clone of this transport: its
@@ -239,6 +286,9 @@ impl ZenohTransport {
         let subscriber = self
             .session
             .declare_subscriber(key.as_str().to_owned())
+            .advanced()
+            .recovery(RecoveryConfig::default().heartbeat())
+            .query_timeout(RECOVERY_TIMEOUT)
             .callback(move |sample| deliver(ZenohSubscriber::envelope(sample)))
             .wait()
             .map_err(|e| declare_err("subscriber", key, e))?;
@@ -251,13 +301,21 @@ impl ZenohTransport {
 /// A callback subscription ([`ZenohTransport::subscribe_with`]); dropping
 /// it undeclares the subscriber.
 pub struct ZenohCallbackSubscriber {
-    _subscriber: zenoh::pubsub::Subscriber<()>,
+    _subscriber: AdvancedSubscriber<()>,
 }
 
 /// Publishes on one key through Zenoh.
 pub struct ZenohPublisher {
     key: String,
-    publisher: zenoh::pubsub::Publisher<'static>,
+    publisher: KeyPublisher,
+}
+
+/// A plain Zenoh publisher, or one that keeps a cache of its last samples
+/// and numbers them, so that subscribers detect what they missed and ask
+/// the cache for it.
+enum KeyPublisher {
+    Plain(zenoh::pubsub::Publisher<'static>),
+    Cached(AdvancedPublisher<'static>),
 }
 
 /// Receives through Zenoh into a bounded ring (oldest dropped when full).
@@ -275,13 +333,24 @@ impl Transport for ZenohTransport {
     }
 
     fn publisher(&self, key: &KeyExpr, encoding: &str) -> Result<ZenohPublisher, TransportError> {
-        let publisher = self
+        let builder = self
             .session
             .declare_publisher(key.as_str().to_owned())
             .encoding(encoding)
-            .congestion_control(CongestionControl::Drop)
-            .wait()
-            .map_err(|e| declare_err("publisher", key, e))?;
+            .congestion_control(CongestionControl::Drop);
+        let raw = codec::kind_of_encoding(encoding).is_some_and(MessageKind::carries_raw_samples);
+        let publisher = if self.publisher_cache == 0 || !raw {
+            builder.wait().map(KeyPublisher::Plain)
+        } else {
+            builder
+                .cache(CacheConfig::default().max_samples(self.publisher_cache))
+                .sample_miss_detection(
+                    MissDetectionConfig::default().sporadic_heartbeat(HEARTBEAT_PERIOD),
+                )
+                .wait()
+                .map(KeyPublisher::Cached)
+        }
+        .map_err(|e| declare_err("publisher", key, e))?;
         Ok(ZenohPublisher {
             key: key.as_str().to_owned(),
             publisher,
@@ -322,14 +391,15 @@ impl Publisher for ZenohPublisher {
 
     /// The buffer becomes Zenoh's payload as it is (no copy).
     fn publish_owned(&self, payload: Vec<u8>) -> Result<(), TransportError> {
-        self.publisher
-            .put(payload)
-            .wait()
-            .map_err(|e| TransportError::Publish {
-                transport: NAME,
-                key: self.key.clone(),
-                detail: e.to_string(),
-            })
+        match &self.publisher {
+            KeyPublisher::Plain(publisher) => publisher.put(payload).wait(),
+            KeyPublisher::Cached(publisher) => publisher.put(payload).wait(),
+        }
+        .map_err(|e| TransportError::Publish {
+            transport: NAME,
+            key: self.key.clone(),
+            detail: e.to_string(),
+        })
     }
 
     fn key(&self) -> &str {

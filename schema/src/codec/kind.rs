@@ -47,6 +47,12 @@ impl MessageKind {
         Self::Health,
     ];
 
+    /// Whether messages of this kind carry raw sensor samples (what an
+    /// edge agent publishes), as opposed to fused estimates or health.
+    pub const fn carries_raw_samples(self) -> bool {
+        (self as u8) < Self::JointPose.code()
+    }
+
     /// The wire code.
     pub const fn code(self) -> u8 {
         self as u8
@@ -108,6 +114,23 @@ impl From<MessageKind> for u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_the_sample_kinds_carry_raw_samples() {
+        let raw: Vec<MessageKind> = MessageKind::ALL
+            .into_iter()
+            .filter(|k| k.carries_raw_samples())
+            .collect();
+        assert_eq!(
+            raw,
+            [
+                MessageKind::ActuatorSample,
+                MessageKind::ResistanceSample,
+                MessageKind::ActuatorCycle,
+                MessageKind::BusCycle
+            ]
+        );
+    }
 
     #[test]
     fn kind_codes_are_the_documented_stable_values() {

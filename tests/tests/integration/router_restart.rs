@@ -2,8 +2,10 @@
 //! mesh: an edge agent on another "host" (its raw samples over Zenoh, as a
 //! remote agent's are), the fusion process and a viewer, all clients of the
 //! router. Every process reconnects by itself; fused poses come back; the
-//! samples published while the router was away are counted as lost, and
-//! exactly those: received + lost = published.
+//! fusion process asks the agent's publisher caches for what it missed
+//! (2 s of samples by default, `publisher_cache`), so the `?at=` history
+//! holds poses fused from samples of the outage; what the caches no longer
+//! held is counted lost, and exactly that: received + lost = published.
 //!
 //! The time from the router's return to the first fresh pose is printed
 //! (the figure README's Reliability section quotes), not asserted: the
@@ -18,7 +20,7 @@ use softmesh_tests::{
     agent_samples_published, bin, endpoint, eventually, free_port, joint_poses_and_health,
     temp_file, test_session, unique_site, wait_for_remote_subscriber, Proc,
 };
-use softmesh_transport::Subscriber;
+use softmesh_transport::{Query, Subscriber};
 
 /// Start-up of the processes and the first fused pose, here many times
 /// what it takes.
@@ -38,6 +40,42 @@ fn spawn_router(port: u16) -> Proc {
     });
     assert!(listening.is_some(), "the router listens on {port}");
     router
+}
+
+/// What an outage costs, given the agent's publisher cache.
+#[derive(Clone, Copy, PartialEq)]
+enum Expect {
+    /// The cache outlasts the outage: every sample is recovered.
+    NoneLost,
+    /// The outage outlasts the cache: its last part is recovered, the rest
+    /// counted lost.
+    SomeLost,
+}
+
+fn wall_clock_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// How old the fused data behind the pose the fusion process's history
+/// gives for `at_ns` (`?at=`) was then: the time since the newest pose
+/// fused at or before `at_ns` (between two, the history interpolates).
+fn history_age_at(
+    observer: &softmesh_transport::ZenohTransport,
+    site: &str,
+    at_ns: u64,
+) -> Duration {
+    let key = keys::fused(site, "j1", softmesh_schema::FusedKind::Pose).unwrap();
+    let replies = observer
+        .get(&key, &format!("at={at_ns}"), Duration::from_secs(10))
+        .unwrap();
+    let reply = replies
+        .answers
+        .first()
+        .unwrap_or_else(|| panic!("a pose for at={at_ns}: {:?}", replies.errors));
+    let age_ns = reply.age_ns.expect("replies carry their age");
+    Duration::from_nanos(age_ns)
 }
 
 fn client_zenoh(port: u16) -> String {
@@ -67,14 +105,16 @@ fn newest_received(poses: &mut impl Subscriber, newest: u64) -> u64 {
     newest
 }
 
-fn router_outage(outage: Duration) {
+/// Runs the mesh through a router outage of `outage`; `edge_zenoh` is
+/// more of the agent's `[zenoh]` section.
+fn router_outage(outage: Duration, edge_zenoh: &str, expect: Expect) {
     let site = unique_site("routerrestart");
     let port = free_port();
     let mut router = spawn_router(port);
     let fusion_config = temp_file(
         "fusion.toml",
         &format!(
-            "{}[engine]\nsite = \"{site}\"\n[[engine.joints]]\ndevice = \"j1\"\n",
+            "{}[engine]\nsite = \"{site}\"\nhistory_s = 120\n[[engine.joints]]\ndevice = \"j1\"\n",
             client_zenoh(port)
         ),
     );
@@ -98,7 +138,7 @@ fn router_outage(outage: Duration) {
         "edge.toml",
         &format!(
             "site = \"{site}\"\nnode = \"edge-remote\"\nhost = \"robot-pc\"\niceoryx2 = false\n\
-             {}[sim]\npreset = \"joint\"\nduration_s = {}\n",
+             {}{edge_zenoh}[sim]\npreset = \"joint\"\nduration_s = {}\n",
             client_zenoh(port),
             outage.as_secs_f64() + SIM_MARGIN_S
         ),
@@ -117,6 +157,9 @@ fn router_outage(outage: Duration) {
     std::thread::sleep(outage);
     // Everything received before the router came back is old.
     let old = newest_received(&mut poses, before.stamp.sequence);
+    // The last moment of the outage: within any cache's reach once the
+    // agent is back.
+    let outage_end_ns = wall_clock_ns() - 100_000_000;
     let _router = spawn_router(port);
     let back = Instant::now();
     let fresh = next_pose(&mut poses, old, Duration::from_secs(60))
@@ -151,7 +194,20 @@ fn router_outage(outage: Duration) {
         outage.as_secs_f64(),
         received(&report)
     );
-    assert!(lost > 0, "the outage lost samples: {report:#?}");
+    let age = history_age_at(&observer, &site, outage_end_ns);
+    eprintln!(
+        "router away {:.1} s: ?at= 0.1 s before its return answers from a pose fused {:.1} ms before",
+        outage.as_secs_f64(),
+        age.as_secs_f64() * 1e3
+    );
+    assert!(
+        age < Duration::from_millis(50),
+        "the history holds poses of the outage, fused from recovered samples: {age:?} old"
+    );
+    match expect {
+        Expect::NoneLost => assert_eq!(lost, 0, "every sample recovered: {report:#?}"),
+        Expect::SomeLost => assert!(lost > 0, "the outage outlasted the cache: {report:#?}"),
+    }
     assert_eq!(
         received(&report) + lost,
         published,
@@ -165,17 +221,21 @@ fn router_outage(outage: Duration) {
 }
 
 #[test]
-fn a_router_away_for_one_second_costs_only_the_samples_it_missed_and_they_are_counted() {
-    router_outage(Duration::from_secs(1));
+fn a_router_away_for_one_second_costs_no_sample_the_agent_keeps_five_seconds_of() {
+    router_outage(
+        Duration::from_secs(1),
+        "publisher_cache = 500\n",
+        Expect::NoneLost,
+    );
 }
 
 #[test]
-fn a_router_away_for_five_seconds_costs_only_the_samples_it_missed_and_they_are_counted() {
-    router_outage(Duration::from_secs(5));
+fn a_router_away_for_five_seconds_costs_only_what_the_default_cache_no_longer_holds() {
+    router_outage(Duration::from_secs(5), "", Expect::SomeLost);
 }
 
 #[test]
 #[ignore = "long fault case (about a minute): cargo test -p softmesh-tests --test integration -- --ignored router"]
-fn a_router_away_for_thirty_seconds_costs_only_the_samples_it_missed_and_they_are_counted() {
-    router_outage(Duration::from_secs(30));
+fn a_router_away_for_thirty_seconds_costs_only_what_the_default_cache_no_longer_holds() {
+    router_outage(Duration::from_secs(30), "", Expect::SomeLost);
 }
