@@ -106,7 +106,9 @@ pub struct Proc {
 }
 
 impl Proc {
-    /// Starts `bin` with `args`, stderr and stdout to a log file.
+    /// Starts `bin` with `args`, stderr and stdout to a log file, logging
+    /// at `info` (`SOFTMESH_TEST_LOG` sets its `RUST_LOG` instead, e.g.
+    /// `SOFTMESH_TEST_LOG=debug,zenoh_ext=trace`).
     pub fn spawn(name: &str, bin: &Path, args: &[String]) -> Proc {
         let log = std::env::temp_dir().join(format!(
             "softmesh-{name}-{}-{}.log",
