@@ -32,6 +32,7 @@ mod api;
 mod error;
 pub mod key_match;
 pub mod mesh;
+pub mod security;
 pub mod shm;
 mod zenoh_args;
 pub mod zenoh_bus;

@@ -88,6 +88,16 @@ pub struct ZenohSettings {
     /// override it.
     #[serde(default)]
     pub config_file: Option<std::path::PathBuf>,
+    /// This node belongs to a secured site (README, "Security"): it refuses
+    /// to start unless it is a TLS client of the router with its
+    /// certificates, no listener and no scouting
+    /// ([`ZenohSettings::check_secured`]). Default false.
+    #[serde(default)]
+    pub secured: bool,
+    /// `[zenoh.tls]`: the site CA, this node's certificate and key (mutual
+    /// TLS); with them Zenoh speaks TLS only. Default: none.
+    #[serde(default)]
+    pub tls: Option<crate::security::TlsFiles>,
 }
 
 impl ZenohSettings {
@@ -134,6 +144,19 @@ impl ZenohSettings {
         }
         if self.config_file.is_none() {
             entries.push(("connect/retry", RECONNECT_RETRY.to_owned()));
+        }
+        if let Some(tls) = &self.tls {
+            let path = |p: &std::path::Path| json(&p.display().to_string());
+            entries.extend([
+                // TLS links only: a plain TCP or UDP endpoint is refused.
+                ("transport/link/protocols", json(&["tls"])),
+                ("transport/link/tls/root_ca_certificate", path(&tls.root_ca)),
+                ("transport/link/tls/connect_certificate", path(&tls.cert)),
+                ("transport/link/tls/connect_private_key", path(&tls.key)),
+                ("transport/link/tls/listen_certificate", path(&tls.cert)),
+                ("transport/link/tls/listen_private_key", path(&tls.key)),
+                ("transport/link/tls/enable_mtls", json(&true)),
+            ]);
         }
         for (key, value) in entries {
             config
