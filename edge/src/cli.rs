@@ -106,6 +106,8 @@ pub async fn run(args: EdgeArgs) -> Result<Option<AgentSummary>, CliError> {
         None => (RawAgentConfig::default(), PathBuf::from(".")),
     };
     apply_overrides(&mut raw, &args);
+    // `[zenoh.tls]` files are named relative to the config file.
+    raw.zenoh = raw.zenoh.relative_to(&base);
     apply_domain_env(&mut raw, std::env::var(DOMAIN_ENV).ok().as_deref());
     // A replayed log takes the place of the config's live buses; their
     // first bus's board mapping decodes it.

@@ -177,6 +177,8 @@ pub enum ConfigError {
     NoSource,
     #[error(transparent)]
     Source(#[from] SourceError),
+    #[error(transparent)]
+    Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
 }
 
 impl RawAgentConfig {
@@ -226,6 +228,7 @@ impl RawAgentConfig {
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
         options.batching = self.batching.unwrap_or_default();
+        self.zenoh.check_secured()?;
         options.zenoh = Some(self.zenoh.clone());
         Ok(options)
     }

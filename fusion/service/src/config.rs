@@ -122,6 +122,8 @@ pub enum ConfigError {
     Engine(#[from] EngineConfigError),
     #[error("node name {0:?} is not a valid key segment (letters, digits, _ . -)")]
     Node(String),
+    #[error(transparent)]
+    Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
 }
 
 fn read(path: &Path) -> Result<String, ConfigError> {
@@ -151,6 +153,9 @@ impl RawServiceConfig {
         if softmesh_schema::keys::validate_segment("node", &node).is_err() {
             return Err(ConfigError::Node(node));
         }
+        // `[zenoh.tls]` files are named relative to this file.
+        let zenoh = self.zenoh.clone().relative_to(base);
+        zenoh.check_secured()?;
         let calibration = match &self.calibration_file {
             Some(file) => {
                 let path = base.join(file);
@@ -175,7 +180,7 @@ impl RawServiceConfig {
             ingest: self.ingest.unwrap_or_default(),
             ingest_wait: self.ingest_wait.unwrap_or_default(),
             publish_iceoryx2: self.publish_iceoryx2.unwrap_or(true),
-            zenoh: self.zenoh.clone(),
+            zenoh,
             engine: self.engine.resolve(&calibration)?,
             calibration,
             classifier,
