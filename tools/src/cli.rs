@@ -72,6 +72,11 @@ pub enum Command {
     ///
     /// Example: target/release/softmesh bench --json > bench.json
     Bench(crate::bench::BenchArgs),
+    /// Secure a site: CA, node certificates, and configs with TLS and roles.
+    ///
+    /// Example: softmesh secure init --site lab --out site/ --node edge:robot-can --node fusion:brain
+    #[command(subcommand)]
+    Secure(crate::secure::SecureCommand),
     /// The bare transport's relay that `softmesh bench` starts.
     #[command(hide = true)]
     BenchRelay(crate::bench::relay::RelayArgs),

@@ -12,6 +12,7 @@ mod model_cmd;
 pub mod plot;
 pub mod record;
 mod render;
+pub mod secure;
 pub mod stats;
 pub mod watch;
 
@@ -33,6 +34,7 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Classify(command) => classify::run(command),
         cli::Command::Stats(command) => stats::run(command),
         cli::Command::Plot(command) => plot::run(command),
+        cli::Command::Secure(command) => secure::run(command),
     }
 }
 
