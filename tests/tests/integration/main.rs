@@ -11,6 +11,7 @@ mod other_mesh;
 mod python_client;
 mod router_restart;
 mod routing_auto;
+mod secured_site;
 mod serial_trace;
 mod shm_restart;
 mod stalled_edge;
