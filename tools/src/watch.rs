@@ -175,6 +175,13 @@ pub fn run_router(args: RouterArgs) -> Result<(), ToolError> {
         settings.listen.join(", ")
     };
     eprintln!("zenoh router {} listening on {endpoints}", router.id());
+    if args.config.is_none() {
+        eprintln!(
+            "warning: plain TCP, no authentication, no access control: anyone who reaches \
+             this port may publish and serve anything (for a secured site see README, \
+             \"Security\": softmesh secure init)"
+        );
+    }
     let stop = interrupt_flag();
     let deadline = args
         .duration

@@ -75,15 +75,18 @@ pub fn router_json5(policy: &SitePolicy, layout: &Layout) -> Result<String, serd
 fn zenoh_table(node: &NodeIdentity, layout: &Layout) -> String {
     let (cert, key) = cert_files(node);
     format!(
-        "[zenoh]\n\
-         secured = true                  # refuse to start unless all of the below holds\n\
-         mode = \"client\"                 # through the router only (its access control)\n\
+        "# A secured node refuses to start unless it is a TLS client of the router\n\
+         # with these files, listens on nothing and does not scout.\n\
+         [zenoh]\n\
+         secured = true\n\
+         mode = \"client\"\n\
          connect = [\"{endpoint}\"]\n\
          listen = []\n\
          multicast_scouting = false\n\n\
-         [zenoh.tls]                     # relative to this file\n\
+         # PEM files relative to this file; {cert} has the common name {cn}.\n\
+         [zenoh.tls]\n\
          root_ca = \"ca.pem\"\n\
-         cert = \"{cert}\"                # common name {cn}\n\
+         cert = \"{cert}\"\n\
          key = \"{key}\"\n",
         endpoint = layout.router_endpoint,
         cn = node.common_name(),
@@ -108,8 +111,10 @@ pub fn edge_toml(mesh: &Mesh, node: &NodeIdentity, layout: &Layout) -> String {
         "# softmesh-edge {cn} of the secured site, written by `softmesh secure init`.\n\
          # Add its sources ([[can]], [[serial]] or [sim], see deploy/examples/), then\n\
          #   softmesh-edge --config {file}\n\n\
-         {scope}node = \"{name}\"                # must stay the certificate's: the router grants\n\
-         \x20                               # health/<node>, bus/<node> and its tokens by it\n\n\
+         {scope}\
+         # The certificate's node name: the router grants health/<node>, bus/<node>\n\
+         # and the liveliness tokens alive/*/<node>/* by it.\n\
+         node = \"{name}\"\n\n\
          {zenoh}",
         cn = node.common_name(),
         file = under(layout.out, &format!("{}.toml", node.file_stem())),
@@ -126,7 +131,9 @@ pub fn fusion_toml(mesh: &Mesh, node: &NodeIdentity, layout: &Layout) -> String 
         "# softmesh-fusion {cn} of the secured site, written by `softmesh secure init`.\n\
          # Add its devices at the end ([[engine.joints]], ..., see deploy/fusion.toml), then\n\
          #   softmesh-fusion --config {file}\n\n\
-         node = \"{name}\"                # must stay the certificate's (health/<node>, tokens)\n\n\
+         # The certificate's node name: the router grants health/<node> and the\n\
+         # liveliness tokens alive/*/<node>/* by it.\n\
+         node = \"{name}\"\n\n\
          {zenoh}\n\
          [engine]\n\
          {scope}",
@@ -159,11 +166,11 @@ pub fn client_json5(node: &NodeIdentity, layout: &Layout) -> String {
     });
     let what = match node.role {
         Role::Admin => "may do everything",
-        _ => "may subscribe to and query fused/**, health/**, truth/**; nothing else",
+        _ => "may subscribe to and query fused/**, health/**, truth/**, nothing else",
     };
     format!(
-        "// Zenoh client {cn} of the secured site ({what}), written by\n\
-         // `softmesh secure init`. Paths are relative to the working directory.\n\
+        "// Zenoh client {cn} of the secured site, written by `softmesh secure init`:\n\
+         // it {what}. Paths are relative to the working directory.\n\
          //   python: zenoh.open(zenoh.Config.from_file(\"{file}\"))\n\
          //   softmesh watch 'softmesh/<site>/fused/**' --zenoh-config {file} --zenoh-mode client\n\
          {}\n",

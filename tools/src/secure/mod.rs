@@ -188,3 +188,116 @@ fn write_file(path: &Path, text: &str, secret: bool) -> Result<(), ToolError> {
     file.write_all(text.as_bytes())
         .map_err(|e| file_error(path, e))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `deploy/secure/`'s worked example, as deploy/README.md writes it.
+    fn deploy_example(out: &Path) -> InitArgs {
+        InitArgs {
+            site: "lab".into(),
+            domain: None,
+            out: out.to_owned(),
+            nodes: [
+                "edge:robot-can",
+                "fusion:brain",
+                "viewer:laptop",
+                "admin:ops",
+            ]
+            .map(String::from)
+            .to_vec(),
+            truth: vec![],
+            router_addresses: vec!["192.168.1.20".into(), "brain.lab".into()],
+            port: 7447,
+            valid_days: 365,
+        }
+    }
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("softmesh-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    const EXAMPLE_CONFIGS: [&str; 5] = [
+        "router.json5",
+        "edge-robot-can.toml",
+        "fusion-brain.toml",
+        "viewer-laptop.json5",
+        "admin-ops.json5",
+    ];
+
+    #[test]
+    fn deploy_secure_holds_the_configs_secure_init_writes() {
+        let dir = temp_dir("secure-example");
+        init(&deploy_example(&dir)).unwrap();
+        let deploy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/secure");
+        for name in EXAMPLE_CONFIGS {
+            let written = std::fs::read_to_string(dir.join(name)).unwrap();
+            // The example was written with `--out deploy/secure` from the
+            // repository's root.
+            let written = written.replace(&dir.display().to_string(), "deploy/secure");
+            let committed = std::fs::read_to_string(deploy.join(name))
+                .unwrap_or_else(|e| panic!("deploy/secure/{name}: {e}"));
+            assert_eq!(
+                committed, written,
+                "deploy/secure/{name} is stale: regenerate it (deploy/README.md)"
+            );
+        }
+        let edge = std::fs::read_to_string(dir.join("edge-robot-can.toml")).unwrap();
+        let edge =
+            softmesh_edge::config::RawAgentConfig::from_toml_str(&edge, Path::new("e")).unwrap();
+        let edge = edge.zenoh.relative_to(&dir);
+        assert_eq!(
+            edge.check_secured(),
+            Ok(()),
+            "the edge config is secured as written"
+        );
+        let fusion = std::fs::read_to_string(dir.join("fusion-brain.toml")).unwrap()
+            + "[[engine.joints]]\ndevice = \"j1\"\n";
+        let fusion = softmesh_fusion_service::config::RawServiceConfig::from_toml_str(
+            &fusion,
+            Path::new("f"),
+        )
+        .unwrap()
+        .resolve(&dir)
+        .expect("the fusion config resolves, secured, with a device added");
+        assert!(fusion.zenoh.secured);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_second_init_keeps_the_ca_so_new_certificates_are_trusted_by_the_old_nodes() {
+        let dir = temp_dir("secure-rotate");
+        init(&deploy_example(&dir)).unwrap();
+        let ca = std::fs::read_to_string(dir.join("ca.pem")).unwrap();
+        let cert = std::fs::read_to_string(dir.join("edge-robot-can.pem")).unwrap();
+        init(&deploy_example(&dir)).unwrap();
+        assert_eq!(std::fs::read_to_string(dir.join("ca.pem")).unwrap(), ca);
+        assert_ne!(
+            std::fs::read_to_string(dir.join("edge-robot-can.pem")).unwrap(),
+            cert,
+            "the node's certificate is new"
+        );
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(dir.join("edge-robot-can.key"))
+            .unwrap()
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o077, 0, "a private key is its owner's only");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn bad_node_specs_and_truth_publishers_are_usage_errors() {
+        let dir = temp_dir("secure-bad");
+        let mut args = deploy_example(&dir);
+        args.nodes.push("pilot:x".into());
+        assert!(matches!(init(&args), Err(ToolError::Usage(m)) if m.contains("pilot")));
+        let mut args = deploy_example(&dir);
+        args.truth.push("laptop".into());
+        assert!(matches!(init(&args), Err(ToolError::Usage(_))));
+        assert!(!dir.exists(), "nothing is written for refused arguments");
+    }
+}
