@@ -515,30 +515,42 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
         dir: expired_dir,
         endpoint: files.endpoint.clone(),
     };
-    let no_cert = temp_file(
-        "no-cert.json5",
-        &format!(
-            r#"{{ mode: "client", connect: {{ endpoints: ["{}"] }},
-                 scouting: {{ multicast: {{ enabled: false }} }},
-                 transport: {{ link: {{ tls: {{ root_ca_certificate: "{}" }} }} }} }}"#,
-            files.endpoint,
-            dir.join("ca.pem").display()
-        ),
+    // A TLS client config that trusts the site's CA, with or without a
+    // client certificate: with one it is admitted (so the file is right),
+    // without one it must not be.
+    let tls_client = |cert: &str| {
+        let config = temp_file(
+            "tls-client.json5",
+            &format!(
+                r#"{{ mode: "client", connect: {{ endpoints: ["{}"] }},
+                     scouting: {{ multicast: {{ enabled: false }} }},
+                     transport: {{ link: {{ tls: {{ root_ca_certificate: "{}"{cert} }} }} }} }}"#,
+                files.endpoint,
+                dir.join("ca.pem").display()
+            ),
+        );
+        ZenohSettings {
+            mode: ZenohMode::Client,
+            config_file: Some(config),
+            ..ZenohSettings::default()
+        }
+    };
+    let with_cert = format!(
+        r#", enable_mtls: true, connect_certificate: "{}", connect_private_key: "{}""#,
+        dir.join("viewer-laptop.pem").display(),
+        dir.join("viewer-laptop.key").display()
     );
+    ZenohTransport::open(&tls_client(&with_cert))
+        .expect("the hand-written TLS client config with the viewer's certificate connects")
+        .close()
+        .unwrap();
     let refused: [(&str, ZenohSettings); 4] = [
         ("another CA's certificate", other_ca.client("viewer-laptop")),
         (
             "an expired certificate",
             expired_files.client("viewer-laptop"),
         ),
-        (
-            "no certificate",
-            ZenohSettings {
-                mode: ZenohMode::Client,
-                config_file: Some(no_cert),
-                ..ZenohSettings::default()
-            },
-        ),
+        ("no certificate", tls_client("")),
         (
             "plain TCP",
             ZenohSettings {
@@ -549,10 +561,18 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
         ),
     ];
     for (what, settings) in refused {
-        assert!(
-            ZenohTransport::open(&settings).is_err(),
-            "a client with {what} opened a session with the secured router"
-        );
+        match ZenohTransport::open(&settings) {
+            Ok(_) => panic!("a client with {what} opened a session with the secured router"),
+            // Refused by the router, not by its own config.
+            Err(e) => {
+                let e = e.to_string();
+                assert!(
+                    !e.contains("zenoh setting") && !e.contains("config file"),
+                    "{what}: {e}"
+                );
+                eprintln!("a client with {what}: {e}");
+            }
+        }
     }
     // A peer with scouting on, pointed at the router over TCP, meets nothing.
     let peer = ZenohTransport::open(&ZenohSettings {
