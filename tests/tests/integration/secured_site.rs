@@ -1,10 +1,10 @@
-//! A secured site as `softmesh secure init` writes it, on loopback (one
-//! host, distinct ports: network namespaces add nothing to what is checked
-//! here, since every node reaches the router by address): the router with
-//! mutual TLS and the roles' access control, the simulated robot's edge
-//! agent and the fusion process as clients, probes holding the edge,
-//! fusion and admin certificates, and a Python viewer (eclipse-zenoh with
-//! the viewer's TLS config).
+//! A secured site as `softmesh secure init` writes it, on two of the
+//! project's own test hosts (network namespaces, see `hosts`; loopback
+//! where they cannot be made): the router with mutual TLS and the roles'
+//! access control and the fusion process on one, the simulated robot's
+//! edge agent on the other, both clients of the router; in the test's own
+//! namespace probes holding the edge, fusion and admin certificates, and a
+//! Python viewer (eclipse-zenoh with the viewer's TLS config).
 //!
 //! - The denial matrix: for each role × {put raw, put fused, put truth,
 //!   serve a queryable, subscribe to fused, query fused, declare a
@@ -17,9 +17,12 @@
 //!   simulator's truth, and no forged payload ever arrives on it.
 //! - A client without a certificate, with one of another CA, with an
 //!   expired one, or over plain TCP cannot open a session; a peer with
-//!   scouting on beside the router gets none of the site's data.
+//!   scouting on beside the router, and one pointed at its port over TCP,
+//!   get none of the site's data.
 //! - A config that says `secured = true` but is not is refused on start
 //!   (exit 2) with what is missing.
+
+mod hosts;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -27,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use softmesh_schema::codec::{decode_any, AnyMessage};
 use softmesh_schema::{keys, FusedKind, KeyExpr};
-use softmesh_tests::{bin, free_port, run, temp_file, unique_site, workspace, Proc};
+use softmesh_tests::{bin, free_port, run, temp_file, unique_site, workspace};
 use softmesh_transport::security::TlsFiles;
 use softmesh_transport::{
     Discovery, PresenceWatch, Publisher, Query, QueryReply, Subscriber, Transport, ZenohMode,
@@ -36,9 +39,10 @@ use softmesh_transport::{
 
 /// Documented accuracy of a joint's position (README, "Accuracy").
 const POSITION_M: f64 = 0.005;
-/// How long a probe keeps trying an action before it counts as denied;
-/// far beyond what an allowed one needs on a loaded 2-core machine.
-const PROBE_WINDOW: Duration = Duration::from_secs(3);
+/// How long a probe keeps trying an action before it counts as denied
+/// (every action of a row is tried at once); far beyond what an allowed
+/// one needs on a loaded 2-core machine.
+const PROBE_WINDOW: Duration = Duration::from_secs(6);
 
 /// The seven actions of the matrix, in its column order.
 const ACTIONS: [&str; 7] = [
@@ -69,7 +73,7 @@ struct SiteFiles {
 }
 
 impl SiteFiles {
-    fn init(site: &str, port: u16, dir: &Path) -> SiteFiles {
+    fn init(site: &str, router: &str, port: u16, dir: &Path) -> SiteFiles {
         let out = run(
             &bin("softmesh"),
             &[
@@ -80,7 +84,7 @@ impl SiteFiles {
                 "--out",
                 &dir.display().to_string(),
                 "--router-address",
-                "127.0.0.1",
+                router,
                 "--port",
                 &port.to_string(),
                 "--node",
@@ -106,7 +110,7 @@ impl SiteFiles {
         );
         SiteFiles {
             dir: dir.to_owned(),
-            endpoint: format!("tls/127.0.0.1:{port}"),
+            endpoint: format!("tls/{router}:{port}"),
         }
     }
 
@@ -280,21 +284,34 @@ fn probe_row(
             }
         })
     };
-    let query_deadline = Instant::now() + PROBE_WINDOW;
-    let mut queried = false;
-    while !queried && Instant::now() < query_deadline {
-        queried = !probe
-            .get(&j1_pose, "", Duration::from_millis(500))
-            .unwrap()
-            .answers
-            .is_empty();
-    }
-    // The probe's own forged puts reach its own subscriber inside its
-    // session: only the fusion process's poses count.
-    let subscribed = received_real_pose(&mut subscription);
-    let served = observer.asked(&k.fused);
-    let token = observer.sees_token(&token_key);
-    let [raw, fused, truth] = puts.arrived();
+    // Every check waits up to the window, all at once: a denied action
+    // costs one window per row, not one per action.
+    let (subscribed, queried, served, token, [raw, fused, truth]) = std::thread::scope(|s| {
+        let queried = s.spawn(|| {
+            let deadline = Instant::now() + PROBE_WINDOW;
+            while Instant::now() < deadline {
+                let replies = probe.get(&j1_pose, "", Duration::from_millis(500)).unwrap();
+                if !replies.answers.is_empty() {
+                    return true;
+                }
+            }
+            false
+        });
+        // The probe's own forged puts reach its own subscriber inside its
+        // session: only the fusion process's poses count.
+        let subscribed = s.spawn(|| received_real_pose(&mut subscription));
+        let served = s.spawn(|| observer.asked(&k.fused));
+        let token = s.spawn(|| observer.sees_token(&token_key));
+        let puts = puts.arrived();
+        let join = |h: std::thread::ScopedJoinHandle<'_, bool>| h.join().unwrap();
+        (
+            join(subscribed),
+            join(queried),
+            join(served),
+            join(token),
+            puts,
+        )
+    });
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     putter.join().unwrap();
     probe.close().unwrap();
@@ -324,8 +341,8 @@ fn viewer_row(files: &SiteFiles, observer: &Observer, site: &str) -> [bool; 7] {
     let config = files.dir.join("viewer-laptop.json5");
     let script = workspace().join("tests/reference/secured_viewer.py");
     // The script holds its declarations this long; the observer's checks
-    // below take at most 3 windows.
-    let hold_s = (PROBE_WINDOW.as_secs_f64() * 3.0 + 2.0).to_string();
+    // below run at once, for one window.
+    let hold_s = (PROBE_WINDOW.as_secs_f64() + 2.0).to_string();
     let child = std::process::Command::new("python3")
         .arg(&script)
         .args([
@@ -340,9 +357,12 @@ fn viewer_row(files: &SiteFiles, observer: &Observer, site: &str) -> [bool; 7] {
         .expect("python3 is required: pip install -r tests/requirements.txt");
     let k = probe_keys(site, "viewer");
     let token_key = keys::alive(site, "probehost", "laptop", "probe").unwrap();
-    let served = observer.asked(&k.fused);
-    let token = observer.sees_token(&token_key);
-    let [raw, fused, truth] = puts.arrived();
+    let (served, token, [raw, fused, truth]) = std::thread::scope(|s| {
+        let served = s.spawn(|| observer.asked(&k.fused));
+        let token = s.spawn(|| observer.sees_token(&token_key));
+        let puts = puts.arrived();
+        (served.join().unwrap(), token.join().unwrap(), puts)
+    });
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -420,8 +440,10 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
     let site = unique_site("secured");
     let port = free_port();
     let dir = temp_file("x", "").with_file_name("site");
-    let files = SiteFiles::init(&site, port, &dir);
-    let _router = Proc::spawn(
+    let place = hosts::Placement::create();
+    let router_addr = place.router_address();
+    let files = SiteFiles::init(&site, router_addr, port, &dir);
+    let _router = place.spawn_on_brain(
         "router",
         &bin("softmesh"),
         &[
@@ -450,8 +472,15 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
         truth_seen: BTreeMap::new(),
         checked: 0,
     };
-    let _fusion = softmesh_tests::spawn_fusion(&fusion_config(&files));
-    let _edge = Proc::spawn(
+    let _fusion = place.spawn_on_brain(
+        "fusion",
+        &bin("softmesh-fusion"),
+        &[
+            "--config".into(),
+            fusion_config(&files).display().to_string(),
+        ],
+    );
+    let _edge = place.spawn_on_robot(
         "edge",
         &bin("softmesh-edge"),
         &[
@@ -502,7 +531,7 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
     assert!(wrong.is_empty(), "denial matrix:\n{}", wrong.join("\n"));
 
     // Clients the router must not admit.
-    let other_ca = SiteFiles::init(&site, port, &dir.with_file_name("other-site"));
+    let other_ca = SiteFiles::init(&site, router_addr, port, &dir.with_file_name("other-site"));
     let expired_dir = dir.with_file_name("expired");
     std::fs::create_dir_all(&expired_dir).unwrap();
     let ca =
@@ -555,7 +584,7 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
             "plain TCP",
             ZenohSettings {
                 mode: ZenohMode::Client,
-                connect: vec![format!("tcp/127.0.0.1:{port}")],
+                connect: vec![format!("tcp/{router_addr}:{port}")],
                 ..ZenohSettings::default()
             },
         ),
@@ -574,9 +603,23 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
             }
         }
     }
-    // A peer with scouting on, pointed at the router over TCP, meets nothing.
+    // A peer with scouting on beside the router meets nothing (the router
+    // does not scout, every node is a client that listens on nothing)...
+    let mut beside = place.spawn_on_brain(
+        "scouting peer",
+        &bin("softmesh"),
+        &[
+            "watch".into(),
+            format!("softmesh/{site}/**"),
+            "--json".into(),
+            "--zenoh-scouting".into(),
+            "--duration".into(),
+            PROBE_WINDOW.as_secs_f64().to_string(),
+        ],
+    );
+    // ...and neither does one pointed at the router's port over TCP.
     let peer = ZenohTransport::open(&ZenohSettings {
-        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        connect: vec![format!("tcp/{router_addr}:{port}")],
         listen: vec![format!("tcp/127.0.0.1:{}", free_port())],
         multicast_scouting: true,
         ..ZenohSettings::default()
@@ -587,7 +630,18 @@ fn a_secured_site_allows_each_role_exactly_its_actions_and_refuses_other_clients
         .unwrap();
     assert!(
         peer_sub.recv_timeout(PROBE_WINDOW).unwrap().is_none(),
-        "a scouting peer beside the router got the site's fused data"
+        "a peer connecting to the router over TCP got the site's fused data"
+    );
+    let status = beside.wait(PROBE_WINDOW * 10);
+    let log = beside.log();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the scouting peer ran: {status:?}\n{log}"
+    );
+    // `--json` prints one line per message, then the count.
+    assert!(
+        !log.lines().any(|l| l.starts_with('{')) && log.contains("\n0 messages"),
+        "a scouting peer beside the router got the site's data:\n{log}"
     );
     accuracy.check();
     assert!(accuracy.checked > 20);
