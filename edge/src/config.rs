@@ -228,7 +228,11 @@ impl RawAgentConfig {
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
         options.batching = self.batching.unwrap_or_default();
-        self.zenoh.check_secured()?;
+        let identity = softmesh_transport::security::NodeIdentity {
+            role: softmesh_transport::security::Role::Edge,
+            node: options.node.clone(),
+        };
+        self.zenoh.check_secured_as(&identity)?;
         options.zenoh = Some(self.zenoh.clone());
         Ok(options)
     }

@@ -155,7 +155,10 @@ impl RawServiceConfig {
         }
         // `[zenoh.tls]` files are named relative to this file.
         let zenoh = self.zenoh.clone().relative_to(base);
-        zenoh.check_secured()?;
+        zenoh.check_secured_as(&softmesh_transport::security::NodeIdentity {
+            role: softmesh_transport::security::Role::Fusion,
+            node: node.clone(),
+        })?;
         let calibration = match &self.calibration_file {
             Some(file) => {
                 let path = base.join(file);

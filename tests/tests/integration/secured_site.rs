@@ -685,4 +685,55 @@ fn a_node_that_says_secured_but_is_not_refuses_to_start_and_says_what_is_missing
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("no connect endpoint"), "{stderr}");
+
+    // Another node's certificate: the router would grant the wrong rights.
+    let dir = temp_file("x", "").with_file_name("site");
+    SiteFiles::init(&site, "127.0.0.1", free_port(), &dir);
+    let fusion = std::fs::read_to_string(dir.join("fusion-brain.toml"))
+        .unwrap()
+        .replace("node = \"brain\"", "node = \"other\"")
+        + "[[engine.joints]]\ndevice = \"j1\"\n";
+    let config = dir.join("fusion-other.toml");
+    std::fs::write(&config, fusion).unwrap();
+    let out = run(
+        &bin("softmesh-fusion"),
+        &["--config", &config.display().to_string(), "--check-config"],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("is for fusion.brain, not this node's fusion.other"),
+        "{stderr}"
+    );
+    let edge = dir.join("edge-sim.toml");
+    let out = run(
+        &bin("softmesh-edge"),
+        &[
+            "--config",
+            &edge.display().to_string(),
+            "--sim",
+            "demo",
+            "--check-config",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(
+        &bin("softmesh-edge"),
+        &[
+            "--config",
+            &edge.display().to_string(),
+            "--node",
+            "brain",
+            "--sim",
+            "demo",
+            "--check-config",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("not this node's edge.brain"), "{stderr}");
 }

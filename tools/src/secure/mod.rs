@@ -249,10 +249,11 @@ mod tests {
         let edge =
             softmesh_edge::config::RawAgentConfig::from_toml_str(&edge, Path::new("e")).unwrap();
         let edge = edge.zenoh.relative_to(&dir);
+        let robot_can = NodeIdentity::parse("edge:robot-can").unwrap();
         assert_eq!(
-            edge.check_secured(),
+            edge.check_secured_as(&robot_can),
             Ok(()),
-            "the edge config is secured as written"
+            "the edge config is secured as written, with robot-can's certificate"
         );
         let fusion = std::fs::read_to_string(dir.join("fusion-brain.toml")).unwrap()
             + "[[engine.joints]]\ndevice = \"j1\"\n";

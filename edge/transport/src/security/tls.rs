@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::NodeIdentity;
 use crate::{ZenohMode, ZenohSettings};
 
 /// `[zenoh.tls]`: the PEM files of a node of a secured site, relative to
@@ -68,6 +69,13 @@ pub enum SecurityGap {
     MissingFile { what: &'static str, path: PathBuf },
     /// A Zenoh config file, whose settings the check cannot vouch for.
     ConfigFile(PathBuf),
+    /// A certificate whose common name is not this node's (the router
+    /// would grant it another node's rights, or none).
+    NotThisNode {
+        cert: PathBuf,
+        found: Option<String>,
+        expected: String,
+    },
 }
 
 impl fmt::Display for SecurityGap {
@@ -97,6 +105,19 @@ impl fmt::Display for SecurityGap {
             SecurityGap::MissingFile { what, path } => {
                 write!(f, "tls {what} {} cannot be read", path.display())
             }
+            SecurityGap::NotThisNode {
+                cert,
+                found,
+                expected,
+            } => write!(
+                f,
+                "tls cert {} is {}, not this node's {expected} (its role and node name)",
+                cert.display(),
+                match found {
+                    Some(cn) => format!("for {cn}"),
+                    None => "not a PEM certificate with a common name".to_owned(),
+                },
+            ),
             SecurityGap::ConfigFile(path) => write!(
                 f,
                 "config_file {}: a secured node takes its Zenoh settings from [zenoh] only",
@@ -125,8 +146,32 @@ impl ZenohSettings {
     /// site around the router's TLS and access control (see
     /// [`SecurityGap`]); `Ok` when none (or when not secured).
     pub fn check_secured(&self) -> Result<(), UnsecuredConfig> {
+        as_result(self.secured_gaps())
+    }
+
+    /// [`ZenohSettings::check_secured`], and the certificate must be
+    /// `node`'s: its common name `<role>.<node>`.
+    pub fn check_secured_as(&self, node: &NodeIdentity) -> Result<(), UnsecuredConfig> {
+        let mut gaps = self.secured_gaps();
+        if let (true, Some(tls)) = (self.secured, &self.tls) {
+            if let Ok(pem) = std::fs::read(&tls.cert) {
+                let found = common_name(&pem);
+                let expected = node.common_name();
+                if found.as_deref() != Some(expected.as_str()) {
+                    gaps.push(SecurityGap::NotThisNode {
+                        cert: tls.cert.clone(),
+                        found,
+                        expected,
+                    });
+                }
+            }
+        }
+        as_result(gaps)
+    }
+
+    fn secured_gaps(&self) -> Vec<SecurityGap> {
         if !self.secured {
-            return Ok(());
+            return Vec::new();
         }
         let mut gaps = Vec::new();
         if self.mode != ZenohMode::Client {
@@ -162,11 +207,7 @@ impl ZenohSettings {
                 }
             }
         }
-        if gaps.is_empty() {
-            Ok(())
-        } else {
-            Err(UnsecuredConfig { gaps })
-        }
+        gaps
     }
 
     /// These settings with the TLS files' relative paths taken from
@@ -175,6 +216,22 @@ impl ZenohSettings {
         self.tls = self.tls.map(|t| t.relative_to(base));
         self
     }
+}
+
+fn as_result(gaps: Vec<SecurityGap>) -> Result<(), UnsecuredConfig> {
+    if gaps.is_empty() {
+        Ok(())
+    } else {
+        Err(UnsecuredConfig { gaps })
+    }
+}
+
+/// The subject common name of the first certificate in `pem`.
+fn common_name(pem: &[u8]) -> Option<String> {
+    let (_, pem) = x509_parser::pem::parse_x509_pem(pem).ok()?;
+    let cert = pem.parse_x509().ok()?;
+    let name = cert.subject().iter_common_name().next()?.as_str().ok()?;
+    Some(name.to_owned())
 }
 
 #[cfg(test)]
