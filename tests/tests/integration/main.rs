@@ -12,6 +12,7 @@ mod packet_loss;
 mod python_client;
 mod router_restart;
 mod routing_auto;
+mod secured_site;
 mod serial_trace;
 mod shm_restart;
 mod stalled_edge;
