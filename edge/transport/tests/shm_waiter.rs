@@ -85,7 +85,7 @@ fn a_polling_subscriber_counts_what_its_full_buffer_overwrote() {
 }
 
 #[test]
-fn a_second_publisher_on_the_key_is_counted_on_its_own() {
+fn a_second_publisher_is_kept_out_while_the_first_sends_and_followed_once_it_is_silent() {
     let (a, b, c) = (open(), open(), open());
     let key = unique_key("second", "s");
     let mut subscriber = b.polling_subscriber(&key).unwrap();
@@ -99,18 +99,23 @@ fn a_second_publisher_on_the_key_is_counted_on_its_own() {
         first.publish(&numbered(i)).unwrap();
     }
     assert_eq!(drain(&mut subscriber), [0, 1, 2, 3, 4]);
-    // A restarted agent beside its predecessor: its sequence numbers start
-    // at 0 again, which is neither a gap nor a loss of the first's.
+    // A second mesh on the same names: its samples never mix in while the
+    // first publisher still sends, and are counted.
     let second = c.publisher(&key, "test").unwrap();
     for i in 0..3 {
         second.publish(&numbered(100 + i)).unwrap();
     }
     first.publish(&numbered(5)).unwrap();
-    // Each publisher's samples in its order (iceoryx2 takes the
-    // publishers' queues in turn, so not in global order).
-    let mut got = drain(&mut subscriber);
-    got.sort_unstable();
-    assert_eq!(got, [5, 100, 101, 102]);
+    assert_eq!(drain(&mut subscriber), [5]);
+    assert_eq!(b.stats().foreign_samples, 3);
+    // The first falls silent (an agent that died): a restarted agent's new
+    // publisher is followed from then on; its sequence numbers start at 0
+    // again, which is neither a gap nor a loss of the first's.
+    std::thread::sleep(softmesh_transport::shm::OWNER_SILENCE + Duration::from_millis(100));
+    for i in 3..6 {
+        second.publish(&numbered(100 + i)).unwrap();
+    }
+    assert_eq!(drain(&mut subscriber), [103, 104, 105]);
     assert_eq!(subscriber.overflow().get(), 0);
 }
 

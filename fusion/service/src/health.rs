@@ -136,6 +136,7 @@ impl ServiceHealth {
                 shm.dead_nodes_failed,
             ),
             ("shm.stuck_services_removed", shm.stuck_services_removed, 0),
+            ("drop.shm_foreign", 0, shm.foreign_samples),
             (
                 "shm.service_retries",
                 shm.service_retries,

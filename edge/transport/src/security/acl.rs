@@ -354,8 +354,10 @@ mod tests {
             allowed(&acl, "edge.can", "ingress", "put"),
             [
                 "softmesh/lab/bus/can",
+                "softmesh/lab/bus/can/@adv/**",
                 "softmesh/lab/health/can",
-                "softmesh/lab/raw/**"
+                "softmesh/lab/raw/**",
+                "softmesh/lab/raw/**/@adv/**"
             ]
         );
         assert!(allowed(&acl, "edge.sim", "ingress", "put")
@@ -364,9 +366,20 @@ mod tests {
             allowed(&acl, "edge.can", "ingress", "liveliness_token"),
             ["softmesh/lab/alive/*/can/*"]
         );
-        for message in ["declare_subscriber", "query", "declare_queryable", "reply"] {
+        for message in ["declare_subscriber", "query"] {
             assert!(
                 allowed(&acl, "edge.can", "ingress", message).is_empty(),
+                "{message}"
+            );
+        }
+        // It serves only its publishers' recovery caches.
+        for message in ["declare_queryable", "reply"] {
+            assert_eq!(
+                allowed(&acl, "edge.can", "ingress", message),
+                [
+                    "softmesh/lab/bus/can/@adv/**",
+                    "softmesh/lab/raw/**/@adv/**"
+                ],
                 "{message}"
             );
         }
@@ -386,7 +399,12 @@ mod tests {
         );
         assert_eq!(
             allowed(&acl, "fusion.brain", "egress", "put"),
-            ["softmesh/lab/bus/*", "softmesh/lab/raw/**"]
+            [
+                "softmesh/lab/bus/*",
+                "softmesh/lab/bus/*/@adv/**",
+                "softmesh/lab/raw/**",
+                "softmesh/lab/raw/**/@adv/**"
+            ]
         );
         for message in ["put", "declare_queryable", "reply", "liveliness_token"] {
             assert!(

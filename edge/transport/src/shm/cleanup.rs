@@ -26,6 +26,7 @@ pub(crate) struct Counters {
     stuck_services_removed: AtomicU64,
     service_retries: AtomicU64,
     service_failures: AtomicU64,
+    foreign_samples: AtomicU64,
 }
 
 /// A snapshot of [`Counters`], for health reports and tests.
@@ -42,6 +43,10 @@ pub struct ShmStats {
     pub service_retries: u64,
     /// Services that failed again after cleanup: their port was not made.
     pub service_failures: u64,
+    /// Samples a subscription dropped because another publisher than the
+    /// one it follows sent them while that one was still sending (a second
+    /// mesh on the same names, until it is routed over Zenoh).
+    pub foreign_samples: u64,
 }
 
 impl Counters {
@@ -53,11 +58,16 @@ impl Counters {
             stuck_services_removed: get(&self.stuck_services_removed),
             service_retries: get(&self.service_retries),
             service_failures: get(&self.service_failures),
+            foreign_samples: get(&self.foreign_samples),
         }
     }
 
     pub(crate) fn retried(&self) {
         self.service_retries.fetch_add(1, Ordering::Relaxed);
+    }
+
+    pub(crate) fn dropped_foreign(&self) {
+        self.foreign_samples.fetch_add(1, Ordering::Relaxed);
     }
 
     pub(crate) fn failed(&self) {

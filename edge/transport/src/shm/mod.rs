@@ -239,6 +239,8 @@ struct ShmReader {
     key: String,
     subscriber: RawSubscriber<Ipc, [u8], Sequence>,
     sequences: PublisherSequences,
+    owner: PublisherOwner,
+    counters: Arc<Counters>,
     overflow: OverflowCount,
     /// The last receive failed (logged once by whoever drains it).
     failing: bool,
@@ -271,6 +273,48 @@ impl PublisherSequences {
         let (_, last) = self.newest.remove(i);
         self.newest.push((origin, sequence.max(last)));
         sequence.saturating_sub(last).saturating_sub(1)
+    }
+}
+
+/// How long the publisher a subscription follows must have been silent
+/// before another publisher's samples are taken instead (an agent that
+/// restarted: its new publisher is another one).
+pub const OWNER_SILENCE: Duration = Duration::from_millis(500);
+
+/// The one publisher a subscription takes samples from. Within one mesh a
+/// key has one publisher; a second one sending while the first still does
+/// is a second mesh on the same names (two demos told the same site), whose
+/// samples must not mix in during the moment before the fusion process's
+/// census moves the device to Zenoh.
+#[derive(Debug)]
+struct PublisherOwner<Id = UniquePublisherId> {
+    /// The publisher followed and when it last sent (host ns).
+    followed: Option<(Id, u64)>,
+}
+
+impl<Id> Default for PublisherOwner<Id> {
+    fn default() -> Self {
+        Self { followed: None }
+    }
+}
+
+impl<Id: PartialEq + Copy> PublisherOwner<Id> {
+    /// Whether a sample from `origin` received at `now_ns` is taken: from
+    /// the publisher followed, or from another once the followed one was
+    /// silent for [`OWNER_SILENCE`] (which it then follows).
+    fn admits(&mut self, origin: Id, now_ns: u64) -> bool {
+        match self.followed {
+            Some((followed, last_ns))
+                if followed != origin
+                    && now_ns.saturating_sub(last_ns) < OWNER_SILENCE.as_nanos() as u64 =>
+            {
+                false
+            }
+            _ => {
+                self.followed = Some((origin, now_ns));
+                true
+            }
+        }
     }
 }
 
@@ -314,7 +358,7 @@ impl IceoryxTransport {
             .create()
             .map_err(|e| declare_err("subscriber", key, &e))?;
         Ok(IceoryxSubscriber {
-            reader: ShmReader::new(key, subscriber, services),
+            reader: ShmReader::new(key, subscriber, services, self.counters.clone()),
             listener: None,
         })
     }
@@ -371,7 +415,7 @@ impl Transport for IceoryxTransport {
             .create()
             .map_err(|e| err(&e))?;
         Ok(IceoryxSubscriber {
-            reader: ShmReader::new(key, subscriber, services),
+            reader: ShmReader::new(key, subscriber, services, self.counters.clone()),
             listener: Some(listener),
         })
     }
@@ -427,21 +471,50 @@ impl ShmReader {
         key: &KeyExpr,
         subscriber: RawSubscriber<Ipc, [u8], Sequence>,
         services: Services,
+        counters: Arc<Counters>,
     ) -> Self {
         Self {
             key: key.as_str().to_owned(),
             subscriber,
             sequences: PublisherSequences::default(),
+            owner: PublisherOwner::default(),
+            counters,
             overflow: OverflowCount::default(),
             failing: false,
             _services: services,
         }
     }
 
-    /// The oldest sample held, copied out; samples its publisher sent
-    /// before it and this subscriber never got are counted as overflow.
+    /// The oldest sample held from the publisher this subscription
+    /// follows ([`PublisherOwner`]; another's are dropped, counted and
+    /// logged once), copied out; samples its publisher sent before it and
+    /// this subscriber never got are counted as overflow.
     fn receive(&mut self) -> Result<Option<Envelope>, TransportError> {
-        match self.subscriber.receive() {
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) if !self.owner.admits(sample.origin(), now_ns()) => {
+                    if self.counters.snapshot().foreign_samples == 0 {
+                        warn!(
+                            key = %self.key,
+                            "iceoryx2: samples of a second publisher on this key dropped \
+                             (a second mesh with the same site and domain on this host?)"
+                        );
+                    }
+                    self.counters.dropped_foreign();
+                }
+                other => return self.take(other),
+            }
+        }
+    }
+
+    fn take(
+        &mut self,
+        received: Result<
+            Option<iceoryx2::sample::Sample<Ipc, [u8], Sequence>>,
+            iceoryx2::port::ReceiveError,
+        >,
+    ) -> Result<Option<Envelope>, TransportError> {
+        match received {
             Ok(Some(sample)) => {
                 let lost = self
                     .sequences
@@ -511,5 +584,34 @@ impl Subscriber for IceoryxSubscriber {
                 None => std::thread::sleep(left.min(POLLING_STEP)),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn a_second_publisher_is_refused_while_the_followed_one_still_sends() {
+        let mut owner = PublisherOwner::<u32>::default();
+        assert!(owner.admits(1, 0), "the first publisher heard is followed");
+        assert!(owner.admits(1, 10 * MS));
+        assert!(!owner.admits(2, 20 * MS), "a second mesh's sample");
+        assert!(owner.admits(1, 30 * MS), "the followed one goes on");
+        assert!(!owner.admits(2, 30 * MS + OWNER_SILENCE.as_nanos() as u64 - 1));
+    }
+
+    #[test]
+    fn another_publisher_is_followed_once_the_first_fell_silent() {
+        let mut owner = PublisherOwner::<u32>::default();
+        assert!(owner.admits(1, 0));
+        let later = OWNER_SILENCE.as_nanos() as u64;
+        assert!(
+            owner.admits(2, later),
+            "an agent restarted: its new publisher is taken"
+        );
+        assert!(!owner.admits(1, later + MS), "and followed from then on");
     }
 }
