@@ -9,7 +9,7 @@ Prints one JSON object on stdout:
      "schema_encoding", "message_encoding", "messages"}, ...],
      "statistics": {...}, "problems": [...]}
 
-Every message is decoded as JSON and checked against its channel's JSON
+Every softmesh message is decoded as JSON and checked against its channel's JSON
 Schema (a small validator for the keywords softmesh schemas use, written
 here so the check does not share code with the Rust writer), against the
 schema name, and its publish_time against the message stamp. Exits 1 when
@@ -106,6 +106,10 @@ def check_message(schema, channel, message, problems):
     where = f"{channel.topic} #{message.sequence}"
     if schema is None:
         problems.append(f"{where}: channel has no schema")
+        return
+    if schema.encoding == "protobuf" and schema.name.startswith("foxglove."):
+        # The Foxglove 3D channels: Foxglove's own protobuf schemas, checked
+        # by tests/reference/foxglove/check_recording.cjs, not here.
         return
     try:
         decoded = json.loads(message.data)

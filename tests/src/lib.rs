@@ -10,6 +10,7 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 pub mod fusion_health;
+pub mod node;
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {

@@ -39,11 +39,21 @@ pub enum Command {
     ///
     /// Example: softmesh watch 'softmesh/lab/fused/**' --zenoh-connect tcp/127.0.0.1:7447
     Watch(crate::watch::WatchArgs),
+    /// Serve the fused state live to Foxglove (WebSocket protocol).
+    ///
+    /// The 3D panel shows joint plates, the chain, finger centrelines
+    /// coloured by contact, the grasped object and joint wrenches; every
+    /// fused key is also a plain JSON channel for plots. In Foxglove: Open
+    /// connection, Foxglove WebSocket, ws://127.0.0.1:8765; then import the
+    /// layout deploy/foxglove-layout.json.
+    ///
+    /// Example: softmesh view --zenoh-connect tcp/127.0.0.1:7447
+    View(crate::foxglove::ViewArgs),
     /// Ask the fusion process for the latest state, or the state at a time.
     ///
     /// Example: softmesh query softmesh/lab/fused/j1/pose --at -0.5 --json
     Query(crate::watch::QueryArgs),
-    /// Record the mesh to an MCAP file (Foxglove and rosbag2 read it).
+    /// Record the mesh to an MCAP file (Foxglove opens it, 3D panel included).
     Record(crate::record::RecordArgs),
     /// Play an MCAP recording back onto the mesh.
     Replay(crate::record::ReplayArgs),

@@ -7,6 +7,7 @@ pub mod cli;
 pub mod demo;
 mod error;
 mod feature_table;
+pub mod foxglove;
 pub mod mesh_args;
 mod model_cmd;
 pub mod plot;
@@ -23,6 +24,7 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Model(model) => model_cmd::run(model, &mut std::io::stdout().lock()),
         cli::Command::Demo(args) => demo::run(args),
         cli::Command::Watch(args) => watch::run_watch(args),
+        cli::Command::View(args) => foxglove::run_view(args),
         cli::Command::Query(args) => watch::run_query(args),
         cli::Command::Router(args) => watch::run_router(args),
         cli::Command::Bench(args) => bench::run(args),

@@ -5,6 +5,7 @@ mod candump_mesh;
 mod colocated_iceoryx2;
 mod fault_trace;
 mod flood;
+mod foxglove_view;
 mod fusion_degraded;
 mod netns_router;
 mod other_mesh;

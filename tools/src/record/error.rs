@@ -22,4 +22,7 @@ pub enum RecordingError {
         /// Why the codec refused it.
         source: CodecError,
     },
+    /// A Foxglove message could not be encoded.
+    #[error("cannot encode a Foxglove message: {0}")]
+    Foxglove(String),
 }

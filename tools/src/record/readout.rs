@@ -16,6 +16,7 @@ use std::path::Path;
 use mcap::records::{op, Channel, MessageHeader, Record};
 use softmesh_schema::{from_json_any, AnyMessage};
 
+use super::json_schema::SCHEMA_ENCODING;
 use super::RecordingError;
 
 /// Opcode and length before every record body.
@@ -45,6 +46,9 @@ pub struct RecordingReadout {
     /// Records that could not be used: damaged chunks or records, messages
     /// on unknown channels, payloads that are not a softmesh message.
     pub bad: usize,
+    /// Messages of channels in another schema encoding than softmesh's
+    /// JSON Schema (the `foxglove.*` 3D channels), skipped.
+    pub other: usize,
 }
 
 /// Reads the recording in `path`.
@@ -121,7 +125,8 @@ struct Walker {
     /// The data end record was read: what follows is the summary section,
     /// which repeats what the data section said.
     data_ended: bool,
-    schema_names: HashMap<u16, String>,
+    /// Name and encoding of each schema.
+    schemas: HashMap<u16, (String, String)>,
     channels: HashMap<u16, Channel>,
     readout: RecordingReadout,
 }
@@ -159,7 +164,8 @@ impl Walker {
     fn inner(&mut self, record: Record<'_>) {
         match record {
             Record::Schema { header, .. } => {
-                self.schema_names.insert(header.id, header.name);
+                self.schemas
+                    .insert(header.id, (header.name, header.encoding));
             }
             Record::Channel(channel) => {
                 self.channels.insert(channel.id, channel);
@@ -170,10 +176,22 @@ impl Walker {
     }
 
     fn message(&mut self, header: &MessageHeader, data: &[u8]) {
+        if self.is_other(header) {
+            self.readout.other += 1;
+            return;
+        }
         match self.decode(header, data) {
             Some(message) => self.readout.messages.push(message),
             None => self.readout.bad += 1,
         }
+    }
+
+    /// The message is on a known channel of a schema that is not softmesh's.
+    fn is_other(&self, header: &MessageHeader) -> bool {
+        self.channels
+            .get(&header.channel_id)
+            .and_then(|channel| self.schemas.get(&channel.schema_id))
+            .is_some_and(|(_, encoding)| encoding != SCHEMA_ENCODING)
     }
 
     /// The softmesh message in `data`, when its channel and schema are known
@@ -182,7 +200,7 @@ impl Walker {
         let channel = self.channels.get(&header.channel_id)?;
         let json = std::str::from_utf8(data).ok()?;
         let message = from_json_any(json).ok()?;
-        let schema_name = self.schema_names.get(&channel.schema_id)?;
+        let (schema_name, _) = self.schemas.get(&channel.schema_id)?;
         if schema_name != message.kind().schema_name() {
             return None;
         }

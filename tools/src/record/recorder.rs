@@ -9,12 +9,22 @@
 //! `timestamp_ns`. Chunks are uncompressed and small ([`CHUNK_SIZE`]), and
 //! [`Recorder::flush`] closes the current chunk, so a file cut off mid-write
 //! keeps every chunk closed before the cut.
+//!
+//! Beside them, every fused message is also drawn for Foxglove's 3D panel
+//! (see [`crate::foxglove`]): protobuf messages in Foxglove's own schemas on
+//! [`TRANSFORMS_TOPIC`] (`foxglove.FrameTransforms`) and [`SCENE_TOPIC`]
+//! (`foxglove.SceneUpdate`), at the same log and publish times.
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::{Seek, Write};
 
+use foxglove::schemas::{FrameTransforms, SceneUpdate};
+use foxglove::Encode;
 use mcap::records::MessageHeader;
-use softmesh_schema::{AnyMessage, MessageKind};
+use softmesh_schema::keys::ParsedKey;
+use softmesh_schema::{AnyMessage, KeyExpr, MessageKind};
+
+use crate::foxglove::{SceneBuilder, SCENE_TOPIC, TRANSFORMS_TOPIC};
 
 use super::json_schema::{json_schema_bytes, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use super::RecordingError;
@@ -33,7 +43,7 @@ pub struct RecordStats {
     pub messages: u64,
     /// JSON payload bytes written.
     pub bytes: u64,
-    /// Channels (distinct topics) declared.
+    /// Channels of softmesh keys declared (the Foxglove 3D channels aside).
     pub channels: usize,
 }
 
@@ -48,6 +58,9 @@ pub struct Recorder<W: Write + Seek> {
     writer: mcap::Writer<W>,
     schemas: HashMap<MessageKind, u16>,
     channels: HashMap<String, ChannelSlot>,
+    /// Foxglove schemas by name.
+    foxglove_schemas: HashMap<String, u16>,
+    scene: SceneBuilder,
     stats: RecordStats,
 }
 
@@ -63,6 +76,8 @@ impl<W: Write + Seek> Recorder<W> {
             writer,
             schemas: HashMap::new(),
             channels: HashMap::new(),
+            foxglove_schemas: HashMap::new(),
+            scene: SceneBuilder::default(),
             stats: RecordStats::default(),
         })
     }
@@ -90,7 +105,92 @@ impl<W: Write + Seek> Recorder<W> {
             .write_to_known_channel(&header, json.as_bytes())?;
         self.stats.messages += 1;
         self.stats.bytes += json.len() as u64;
+        if let Ok(ParsedKey::Fused { device, .. }) = KeyExpr::parse(topic) {
+            self.record_foxglove(&device, received_ns, message)?;
+        }
         Ok(())
+    }
+
+    /// Writes the Foxglove 3D messages the fused `message` of `device`
+    /// turns into.
+    fn record_foxglove(
+        &mut self,
+        device: &str,
+        received_ns: u64,
+        message: &AnyMessage,
+    ) -> Result<(), RecordingError> {
+        let update = self.scene.update(device, message);
+        let publish_time = message.stamp().timestamp_ns;
+        if let Some(transforms) = &update.transforms {
+            self.write_foxglove::<FrameTransforms>(
+                TRANSFORMS_TOPIC,
+                transforms,
+                received_ns,
+                publish_time,
+            )?;
+        }
+        if let Some(scene) = &update.scene {
+            self.write_foxglove::<SceneUpdate>(SCENE_TOPIC, scene, received_ns, publish_time)?;
+        }
+        Ok(())
+    }
+
+    fn write_foxglove<M: Encode>(
+        &mut self,
+        topic: &str,
+        message: &M,
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), RecordingError> {
+        let mut data = Vec::with_capacity(message.encoded_len().unwrap_or(256));
+        message
+            .encode(&mut data)
+            .map_err(|e| RecordingError::Foxglove(e.to_string()))?;
+        let (channel_id, sequence) = self.foxglove_channel_for::<M>(topic)?;
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time,
+            publish_time,
+        };
+        self.writer.write_to_known_channel(&header, &data)?;
+        Ok(())
+    }
+
+    /// The channel of a Foxglove `topic` carrying `M` (declaring it, and
+    /// its schema, on first use) and its next sequence number.
+    fn foxglove_channel_for<M: Encode>(
+        &mut self,
+        topic: &str,
+    ) -> Result<(u16, u32), RecordingError> {
+        if !self.channels.contains_key(topic) {
+            let schema = M::get_schema()
+                .ok_or_else(|| RecordingError::Foxglove(format!("{topic}: no schema")))?;
+            let schema_id = match self.foxglove_schemas.get(&schema.name) {
+                Some(&id) => id,
+                None => {
+                    let id =
+                        self.writer
+                            .add_schema(&schema.name, &schema.encoding, &schema.data)?;
+                    self.foxglove_schemas.insert(schema.name.clone(), id);
+                    id
+                }
+            };
+            let id = self.writer.add_channel(
+                schema_id,
+                topic,
+                &M::get_message_encoding(),
+                &BTreeMap::new(),
+            )?;
+            self.channels.insert(
+                topic.to_owned(),
+                ChannelSlot {
+                    id,
+                    next_sequence: 0,
+                },
+            );
+        }
+        Ok(self.next_in(topic))
     }
 
     /// Closes the current chunk and flushes the output, so everything
@@ -136,15 +236,21 @@ impl<W: Write + Seek> Recorder<W> {
                     next_sequence: 0,
                 },
             );
-            self.stats.channels = self.channels.len();
+            self.stats.channels += 1;
         }
+        Ok(self.next_in(topic))
+    }
+
+    /// The id of the declared channel of `topic` and its next sequence
+    /// number (counted on).
+    fn next_in(&mut self, topic: &str) -> (u16, u32) {
         let slot = self
             .channels
             .get_mut(topic)
-            .expect("the channel was declared above");
+            .expect("the channel was declared before");
         let sequence = slot.next_sequence;
         slot.next_sequence = slot.next_sequence.wrapping_add(1);
-        Ok((slot.id, sequence))
+        (slot.id, sequence)
     }
 
     fn schema_for(&mut self, kind: MessageKind) -> Result<u16, RecordingError> {

@@ -8,6 +8,7 @@ mod demo_smoke;
 mod manova_statsmodels;
 mod model_reference;
 mod plot_cli;
+mod record_foxglove;
 mod record_garbage;
 mod record_live_mesh;
 mod record_python_reader;

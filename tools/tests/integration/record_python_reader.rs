@@ -57,15 +57,30 @@ fn mcap_recording_is_read_by_the_python_mcap_package_with_every_channel_schema()
         serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(summary["problem_count"], 0, "{text}");
     let total = ROUNDS * MessageKind::ALL.len() as u64;
-    assert_eq!(summary["messages"], total, "{text}");
-    assert_eq!(summary["statistics"]["message_count"], total, "{text}");
+    let channels = summary["channels"].as_array().unwrap();
+    // Beside one JSON channel per key, the two Foxglove 3D channels
+    // (protobuf; checked against Foxglove's schemas by the foxglove tests).
+    let foxglove: Vec<&Value> = channels
+        .iter()
+        .filter(|c| c["schema_encoding"] == "protobuf")
+        .collect();
+    assert_eq!(foxglove.len(), 2, "{text}");
+    let foxglove_messages: u64 = foxglove
+        .iter()
+        .map(|c| c["messages"].as_u64().unwrap())
+        .sum();
+    assert_eq!(summary["messages"], total + foxglove_messages, "{text}");
     assert_eq!(
-        summary["statistics"]["schema_count"],
-        MessageKind::ALL.len(),
+        summary["statistics"]["message_count"],
+        total + foxglove_messages,
         "{text}"
     );
-    let channels = summary["channels"].as_array().unwrap();
-    assert_eq!(channels.len(), MessageKind::ALL.len(), "{text}");
+    assert_eq!(
+        summary["statistics"]["schema_count"],
+        MessageKind::ALL.len() + 2,
+        "{text}"
+    );
+    assert_eq!(channels.len(), MessageKind::ALL.len() + 2, "{text}");
     for kind in MessageKind::ALL {
         let channel = channels
             .iter()

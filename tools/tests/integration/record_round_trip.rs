@@ -56,9 +56,26 @@ fn each_kind_has_one_jsonschema_schema_and_each_key_one_json_channel() {
     let summary = mcap::Summary::read(&bytes)
         .unwrap()
         .expect("a finished file has a summary");
-    assert_eq!(summary.channels.len(), MessageKind::ALL.len());
-    assert_eq!(summary.schemas.len(), MessageKind::ALL.len());
-    for channel in summary.channels.values() {
+    // Beside them, the two Foxglove 3D channels in Foxglove's protobuf schemas.
+    let (foxglove, softmesh): (Vec<_>, Vec<_>) = summary
+        .channels
+        .values()
+        .partition(|c| c.message_encoding == "protobuf");
+    let mut foxglove: Vec<(&str, &str)> = foxglove
+        .iter()
+        .map(|c| (c.topic.as_str(), c.schema.as_ref().unwrap().name.as_str()))
+        .collect();
+    foxglove.sort();
+    assert_eq!(
+        foxglove,
+        [
+            ("/softmesh/scene", "foxglove.SceneUpdate"),
+            ("/softmesh/transforms", "foxglove.FrameTransforms")
+        ]
+    );
+    assert_eq!(softmesh.len(), MessageKind::ALL.len());
+    assert_eq!(summary.schemas.len(), MessageKind::ALL.len() + 2);
+    for channel in softmesh {
         assert_eq!(channel.message_encoding, "json");
         let schema = channel.schema.as_ref().expect("every channel has a schema");
         assert_eq!(schema.encoding, "jsonschema");
@@ -68,7 +85,13 @@ fn each_kind_has_one_jsonschema_schema_and_each_key_one_json_channel() {
         assert_eq!(stored, json_schema(kind));
     }
     let stats = summary.stats.expect("statistics are written");
-    assert_eq!(stats.message_count, 2 * MessageKind::ALL.len() as u64);
+    let softmesh_messages: u64 = summary
+        .channels
+        .values()
+        .filter(|c| c.message_encoding == "json")
+        .map(|c| stats.channel_message_counts[&c.id])
+        .sum();
+    assert_eq!(softmesh_messages, 2 * MessageKind::ALL.len() as u64);
     assert!(
         !summary.chunk_indexes.is_empty(),
         "the file is chunked and indexed"
@@ -79,11 +102,19 @@ fn each_kind_has_one_jsonschema_schema_and_each_key_one_json_channel() {
 fn the_mcap_crate_strict_reader_agrees_with_the_recovery_reader() {
     let sent = every_kind(2);
     let bytes = record_in_memory(&sent);
-    let strict: Vec<mcap::Message> = mcap::MessageStream::new(&bytes)
+    let all: Vec<mcap::Message> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .collect::<Result<_, _>>()
         .unwrap();
+    // The recovery reader gives softmesh messages and counts the Foxglove
+    // 3D channels' messages as other.
+    let (strict, foxglove): (Vec<_>, Vec<_>) = all
+        .into_iter()
+        .partition(|m| m.channel.message_encoding == "json");
     let recovered = read_recording(&bytes).unwrap();
+    assert_eq!(recovered.bad, 0);
+    assert_eq!(recovered.other, foxglove.len());
+    assert!(!foxglove.is_empty());
     assert_eq!(strict.len(), recovered.messages.len());
     for (s, r) in strict.iter().zip(&recovered.messages) {
         assert_eq!(s.channel.topic, r.topic);
