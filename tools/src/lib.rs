@@ -16,7 +16,7 @@ mod render;
 pub mod stats;
 pub mod watch;
 
-pub use error::ToolError;
+pub use error::{error_report, ToolError};
 
 /// Runs one parsed command line.
 pub fn run(cli: cli::Cli) -> Result<(), ToolError> {

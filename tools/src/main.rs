@@ -17,7 +17,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             let err = anyhow::Error::from(err);
-            eprintln!("softmesh: error: {err:#}");
+            eprintln!("softmesh: error: {}", softmesh_tools::error_report(&err));
             ExitCode::from(softmesh_tools::exit_code(&err))
         }
     }

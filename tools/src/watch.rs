@@ -19,7 +19,9 @@ use crate::ToolError;
 pub struct WatchArgs {
     /// Key expression, e.g. 'softmesh/lab/fused/**' or softmesh/lab/raw/j1/a1.
     pub key_expr: String,
-    /// Print each message as one line of JSON (the schema's JSON form).
+    /// Print each message as one line of JSON: {"key", "age_ns", "message"}
+    /// (age: receive time minus the message stamp; message: the schema's
+    /// JSON form).
     #[arg(long)]
     pub json: bool,
     /// Stop after this many messages.
@@ -41,7 +43,8 @@ pub struct QueryArgs {
     /// before now (-0.5). Default: the latest state.
     #[arg(long, value_name = "TIME", allow_hyphen_values = true)]
     pub at: Option<String>,
-    /// Print each reply as JSON.
+    /// Print each reply as one line of JSON: {"key", "age_ns", "message"}
+    /// (age: as the fusion process reports it).
     #[arg(long)]
     pub json: bool,
     /// How long to wait for replies [s].
@@ -79,15 +82,49 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     flag
 }
 
-/// Renders one payload as a line.
-fn render(payload: &[u8], json: bool) -> String {
+/// Renders one payload as a line of text.
+fn render(payload: &[u8]) -> String {
     match codec::decode_any(payload) {
-        Ok(message) if json => message
-            .to_json()
-            .unwrap_or_else(|e| format!("(cannot render: {e})")),
         Ok(message) => format!("{:<16} {}", kind_name(&message), describe(&message)),
         Err(e) => format!("(undecodable, {} bytes: {e})", payload.len()),
     }
+}
+
+/// One payload as one JSON object: `{"key", "age_ns", "message"}`, with the
+/// message in its JSON form; a payload that is not a softmesh message gives
+/// `"message": null` and an `"error"` saying why. `age_ns` is how old the
+/// data was when it was received (`null` when unknown).
+pub fn json_line(key: &str, age_ns: Option<u64>, payload: &[u8]) -> String {
+    let message = codec::decode_any(payload).and_then(|m| m.to_json());
+    let mut line = serde_json::Map::new();
+    line.insert("key".into(), key.into());
+    line.insert("age_ns".into(), age_ns.into());
+    match message.map(|json| serde_json::from_str::<serde_json::Value>(&json)) {
+        Ok(Ok(message)) => {
+            line.insert("message".into(), message);
+        }
+        Ok(Err(e)) => {
+            line.insert("message".into(), serde_json::Value::Null);
+            line.insert("error".into(), e.to_string().into());
+        }
+        Err(e) => {
+            line.insert("message".into(), serde_json::Value::Null);
+            line.insert(
+                "error".into(),
+                format!("undecodable, {} bytes: {e}", payload.len()).into(),
+            );
+        }
+    }
+    serde_json::Value::Object(line).to_string()
+}
+
+/// How old a payload's data is at `now_ns`: now minus its stamp (0 for a
+/// stamp ahead of this host's clock); `None` for a payload that does not
+/// decode.
+fn age_at(payload: &[u8], now_ns: u64) -> Option<u64> {
+    codec::decode_any(payload)
+        .ok()
+        .map(|m| now_ns.saturating_sub(m.stamp().timestamp_ns))
 }
 
 fn kind_name(message: &AnyMessage) -> &'static str {
@@ -110,11 +147,11 @@ pub fn run_watch(args: WatchArgs) -> Result<(), ToolError> {
         }
         if let Some(envelope) = subscriber.recv_timeout(Duration::from_millis(100))? {
             seen += 1;
-            let line = render(&envelope.payload, args.json);
             if args.json {
-                println!("{line}");
+                let age_ns = age_at(&envelope.payload, softmesh_transport::now_ns());
+                println!("{}", json_line(&envelope.key, age_ns, &envelope.payload));
             } else {
-                println!("{}  {line}", envelope.key);
+                println!("{}  {}", envelope.key, render(&envelope.payload));
             }
         }
     }
@@ -134,24 +171,27 @@ pub fn run_query(args: QueryArgs) -> Result<(), ToolError> {
     let answered = replies.answers.len();
     for reply in &replies.answers {
         if args.json {
-            println!("{}", render(&reply.payload, true));
+            println!("{}", json_line(&reply.key, reply.age_ns, &reply.payload));
         } else {
             let age = reply
                 .age_ns
                 .map_or_else(String::new, |age_ns| format!("age_ns={age_ns}"));
-            println!("{}  {}  ({age})", reply.key, render(&reply.payload, false));
+            println!("{}  {}  ({age})", reply.key, render(&reply.payload));
         }
     }
     let errors = replies.errors;
+    if answered == 0 {
+        // Every error once, in the one message the failure prints.
+        let why = if errors.is_empty() {
+            "no reply: is softmesh-fusion running and reachable with these --zenoh-* options?"
+                .to_owned()
+        } else {
+            errors.join("; ")
+        };
+        return Err(ToolError::Failed(format!("{selector}: {why}")));
+    }
     for e in &errors {
         eprintln!("softmesh: {e}");
-    }
-    if answered == 0 {
-        let why = errors.first().cloned().unwrap_or_else(|| {
-            "no reply: is softmesh-fusion running and reachable with these --zenoh-* options?"
-                .into()
-        });
-        return Err(ToolError::Failed(format!("{selector}: {why}")));
     }
     Ok(())
 }

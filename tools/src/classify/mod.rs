@@ -42,6 +42,7 @@ pub enum ClassifyCommand {
     /// (R̂ from --calibration), every 5th kept.
     ///
     /// Example: softmesh classify train grasps.csv --output knn.json --folds 5
+    ///
     /// Example: softmesh classify train sim.mcap --calibration cal.toml --output knn.json
     Train(TrainArgs),
     /// Score a model on labelled data: confusion matrix and accuracy.

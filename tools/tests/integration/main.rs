@@ -5,6 +5,8 @@ mod chain_truth;
 mod classify_cli;
 mod classify_recording;
 mod demo_smoke;
+mod help_text;
+mod json_output;
 mod manova_statsmodels;
 mod model_reference;
 mod plot_cli;
