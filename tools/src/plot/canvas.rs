@@ -9,7 +9,9 @@ use std::sync::OnceLock;
 
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
+use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
+use plotters_backend::{BackendCoord, DrawingErrorKind};
 
 use crate::ToolError;
 
@@ -197,7 +199,57 @@ pub fn dashed(
     points: Vec<(f64, f64)>,
     style: ShapeStyle,
 ) -> DashedLineSeries<std::vec::IntoIter<(f64, f64)>, i32> {
-    DashedLineSeries::new(points, 8, 5, style)
+    DashedLineSeries::new(points, DASH_PX.0, DASH_PX.1, style)
+}
+
+/// Dash and gap lengths of [`dashed`] lines [px].
+const DASH_PX: (i32, i32) = (8, 5);
+
+/// A short legend sample of a [`dashed`] line: two dashes and the gap
+/// between them.
+pub fn legend_dashes(colour: RGBColor, width: u32) -> impl Fn((i32, i32)) -> DashSample {
+    move |(x, y)| {
+        let (dash, gap) = DASH_PX;
+        DashSample {
+            ends: [
+                (x, y),
+                (x + dash, y),
+                (x + dash + gap, y),
+                (x + 2 * dash + gap, y),
+            ],
+            style: colour.stroke_width(width),
+        }
+    }
+}
+
+/// Two dashes, each from one point of `ends` to the next.
+pub struct DashSample {
+    ends: [(i32, i32); 4],
+    style: ShapeStyle,
+}
+
+impl<'a> PointCollection<'a, (i32, i32)> for &'a DashSample {
+    type Point = &'a (i32, i32);
+    type IntoIter = &'a [(i32, i32)];
+
+    fn point_iter(self) -> Self::IntoIter {
+        &self.ends
+    }
+}
+
+impl<DB: DrawingBackend> Drawable<DB> for DashSample {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        points: I,
+        backend: &mut DB,
+        _: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        let points: Vec<BackendCoord> = points.collect();
+        for dash in points.chunks_exact(2) {
+            backend.draw_line(dash[0], dash[1], &self.style)?;
+        }
+        Ok(())
+    }
 }
 
 /// A short legend sample line.
@@ -208,6 +260,25 @@ pub fn legend_line(colour: RGBColor, width: u32) -> impl Fn((i32, i32)) -> PathE
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_dashed_legend_sample_has_a_gap_like_the_dashed_line() {
+        let (w, h) = (40u32, 10u32);
+        let mut pixels = vec![255u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+            root.draw(&legend_dashes(RED, 1)((5, 5))).unwrap();
+            root.present().unwrap();
+        }
+        let at = |x: u32| {
+            let i = ((5 * w + x) * 3) as usize;
+            [pixels[i], pixels[i + 1], pixels[i + 2]]
+        };
+        let (dash, gap) = (DASH_PX.0 as u32, DASH_PX.1 as u32);
+        assert_eq!(at(5 + dash / 2), [255, 0, 0], "first dash");
+        assert_eq!(at(5 + dash + gap / 2), [255, 255, 255], "the gap");
+        assert_eq!(at(5 + dash + gap + dash / 2), [255, 0, 0], "second dash");
+    }
 
     #[test]
     fn bounds_hold_every_point_and_pad_degenerate_spans() {

@@ -161,7 +161,9 @@ pub fn parse_field_path(text: &str) -> Result<Vec<FieldStep>, ToolError> {
 
 /// The number at `path` in `message`'s JSON form (booleans count 0 or 1);
 /// the error says what was found instead.
-pub fn field_value(message: &AnyMessage, path: &[FieldStep]) -> Result<f64, String> {
+/// The number at `path` in the message's JSON form (a boolean as 0 or 1);
+/// `None` where the field is null (a nullable field with no value then).
+pub fn field_value(message: &AnyMessage, path: &[FieldStep]) -> Result<Option<f64>, String> {
     let json = message.to_json().map_err(|e| e.to_string())?;
     let root: Value = serde_json::from_str(&json).map_err(|e| e.to_string())?;
     let mut value = &root;
@@ -178,8 +180,12 @@ pub fn field_value(message: &AnyMessage, path: &[FieldStep]) -> Result<f64, Stri
         };
     }
     match value {
-        Value::Number(n) => n.as_f64().ok_or_else(|| format!("{n} is not a number")),
-        Value::Bool(b) => Ok(f64::from(u8::from(*b))),
+        Value::Number(n) => n
+            .as_f64()
+            .map(Some)
+            .ok_or_else(|| format!("{n} is not a number")),
+        Value::Bool(b) => Ok(Some(f64::from(u8::from(*b)))),
+        Value::Null => Ok(None),
         other => Err(format!("{other} is not a number")),
     }
 }
@@ -237,9 +243,9 @@ mod tests {
     fn field_values_come_from_the_json_form() {
         let msg = pose(5, 0.049);
         let z = field_value(&msg, &parse_field_path("position_m[2]").unwrap()).unwrap();
-        assert_eq!(z, 0.049);
+        assert_eq!(z, Some(0.049));
         let r = field_value(&msg, &parse_field_path("rotation[1][1]").unwrap()).unwrap();
-        assert_eq!(r, 1.0);
+        assert_eq!(r, Some(1.0));
         let missing = field_value(&msg, &parse_field_path("nope").unwrap()).unwrap_err();
         assert!(missing.contains("position_m"), "{missing}");
         assert!(field_value(&msg, &parse_field_path("position_m[3]").unwrap()).is_err());

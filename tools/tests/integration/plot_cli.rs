@@ -349,3 +349,36 @@ fn bad_plot_arguments_exit_with_code_2() {
         assert!(!result.stderr.is_empty(), "{args:?}: no message");
     }
 }
+
+#[test]
+fn plot_series_skips_and_counts_null_values_of_a_nullable_field_and_labels_its_unit() {
+    // Grasps alternate a size with none (fingers not both touching).
+    let path = temp_path("series-nullable.mcap");
+    std::fs::write(
+        &path,
+        crate::record_support::record_in_memory(&crate::record_support::every_kind(6)),
+    )
+    .unwrap();
+    let png = temp_path("series-nullable.png");
+    let args = [
+        "plot",
+        "series",
+        s(&path),
+        "--key",
+        "softmesh/lab/fused/gripper/grasp",
+        "--field",
+        "size_m",
+        "--output",
+        s(&png),
+    ];
+    let out = softmesh(&args);
+    assert!(out.status.success(), "{}", describe(&out));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(
+            "drew 3 points of softmesh/lab/fused/gripper/grasp size_m [mm] (3 null values skipped)"
+        ),
+        "{stderr}"
+    );
+    plot(&args, &png);
+}
