@@ -57,6 +57,14 @@ pub enum Command {
     Record(crate::record::RecordArgs),
     /// Play an MCAP recording back onto the mesh.
     Replay(crate::record::ReplayArgs),
+    /// Rewrite a recording cut off mid-write into a whole MCAP file.
+    ///
+    /// Every schema, channel and message before the cut, as recorded, then
+    /// a fresh summary and footer: any MCAP reader (Foxglove, Python's
+    /// seeking reader) opens the result.
+    ///
+    /// Example: softmesh recover cut.mcap -o ok.mcap
+    Recover(crate::record::RecoverArgs),
     /// Fit calibration from recordings and write a calibration file.
     Calibrate(crate::calibrate::CalibrateArgs),
     /// Train or evaluate the KNN shape classifier.

@@ -31,6 +31,7 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::BenchRelay(args) => bench::relay::run(args),
         cli::Command::Record(args) => record::run_record(args),
         cli::Command::Replay(args) => record::run_replay(args),
+        cli::Command::Recover(args) => record::run_recover(args),
         cli::Command::Calibrate(args) => calibrate::run(args),
         cli::Command::Classify(command) => classify::run(command),
         cli::Command::Stats(command) => stats::run(command),

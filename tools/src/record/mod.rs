@@ -12,6 +12,7 @@ pub mod json_schema;
 mod live;
 mod readout;
 mod recorder;
+mod recover;
 mod replay;
 
 use std::path::{Path, PathBuf};
@@ -31,6 +32,7 @@ pub use error::RecordingError;
 pub use live::{progress_line, subscription_keys};
 pub use readout::{read_recording, read_recording_file, RecordedMessage, RecordingReadout};
 pub use recorder::{RecordStats, Recorder, CHUNK_SIZE};
+pub use recover::{recover, Recovered};
 pub use replay::{check_speed, due_after, playlist, selected, PlaybackStats};
 
 /// `softmesh record`
@@ -71,6 +73,55 @@ pub struct ReplayArgs {
     pub start_delay: f64,
     #[command(flatten)]
     pub mesh: MeshArgs,
+}
+
+/// `softmesh recover`
+#[derive(Debug, Args)]
+pub struct RecoverArgs {
+    /// The recording cut off mid-write.
+    #[arg(value_name = "CUT.mcap")]
+    pub file: PathBuf,
+    /// The whole MCAP file to write (replaced if it exists; not the input).
+    #[arg(long, short = 'o', value_name = "OK.mcap")]
+    pub output: PathBuf,
+}
+
+/// Rewrites a cut-off recording into a whole one.
+pub fn run_recover(args: RecoverArgs) -> Result<(), ToolError> {
+    let same_file = std::fs::canonicalize(&args.file)
+        .ok()
+        .zip(std::fs::canonicalize(&args.output).ok())
+        .is_some_and(|(a, b)| a == b);
+    if same_file {
+        return Err(ToolError::Usage(format!(
+            "--output {} is the input: write the recovered file elsewhere",
+            args.output.display()
+        )));
+    }
+    let bytes = std::fs::read(&args.file).map_err(|e| file_error(&args.file, e))?;
+    let out = DurableFile::create(&args.output).map_err(|e| file_error(&args.output, e))?;
+    let (mut out, recovered) = recover(&bytes, out).map_err(|e| match e {
+        RecordingError::NotMcap(_) => file_error(&args.file, e),
+        other => file_error(&args.output, other),
+    })?;
+    out.sync().map_err(|e| file_error(&args.output, e))?;
+    let mut line = format!(
+        "recovered {} messages on {} channels from {} into {}",
+        recovered.messages,
+        recovered.channels,
+        args.file.display(),
+        args.output.display()
+    );
+    line.push_str(if recovered.truncated {
+        " (the input is cut off: everything before the cut)"
+    } else {
+        " (the input was whole)"
+    });
+    if recovered.bad > 0 {
+        line.push_str(&format!("; {} bad records skipped", recovered.bad));
+    }
+    eprintln!("{line}");
+    Ok(())
 }
 
 /// Records the mesh into an MCAP file until Ctrl-C or `--duration`.

@@ -59,10 +59,36 @@ pub fn read_recording_file(path: &Path) -> Result<RecordingReadout, RecordingErr
 /// Reads every message out of the MCAP bytes `file`. Fails only when the
 /// bytes are not an MCAP file at all.
 pub fn read_recording(file: &[u8]) -> Result<RecordingReadout, RecordingError> {
+    let mut decoder = Decoder::default();
+    let walk = walk_records(file, |record| decoder.inner(record))?;
+    let mut readout = decoder.readout;
+    readout.truncated = walk.truncated;
+    readout.bad += walk.bad;
+    Ok(readout)
+}
+
+/// How a walk over a file's records ended.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(super) struct Walk {
+    /// The file ends before its footer and closing magic.
+    pub truncated: bool,
+    /// Damaged chunks or records skipped.
+    pub bad: usize,
+}
+
+/// Calls `visit` with every record of the data section of the MCAP bytes
+/// `file`, in file order, those inside chunks included (a chunk only when
+/// the whole chunk reads back, its CRC included), up to the footer or the
+/// first record cut off. Fails only when the bytes are not an MCAP file.
+pub(super) fn walk_records(
+    file: &[u8],
+    mut visit: impl FnMut(Record<'_>),
+) -> Result<Walk, RecordingError> {
     let body = file
         .strip_prefix(mcap::MAGIC)
         .ok_or(RecordingError::NotMcap("no MCAP magic at the start"))?;
-    let mut walker = Walker::default();
+    let mut walk = Walk::default();
+    let mut data_ended = false;
     let mut rest = body;
     loop {
         match split_record(rest) {
@@ -71,22 +97,46 @@ pub fn read_recording(file: &[u8]) -> Result<RecordingReadout, RecordingError> {
                 rest: after,
                 ..
             } => {
-                walker.readout.truncated = after != mcap::MAGIC;
-                return Ok(walker.readout);
+                walk.truncated = after != mcap::MAGIC;
+                return Ok(walk);
             }
             Framed::Record {
                 opcode,
                 body,
                 rest: after,
             } => {
-                walker.top_level(opcode, body);
+                // After the data end record comes the summary section,
+                // which repeats what the data section said.
+                data_ended |= opcode == op::DATA_END;
+                if !data_ended {
+                    top_level(opcode, body, &mut walk, &mut visit);
+                }
                 rest = after;
             }
             Framed::Cut => {
-                walker.readout.truncated = true;
-                return Ok(walker.readout);
+                walk.truncated = true;
+                return Ok(walk);
             }
         }
+    }
+}
+
+/// One record of the data section: a chunk's records, or the record.
+fn top_level(opcode: u8, body: &[u8], walk: &mut Walk, visit: &mut impl FnMut(Record<'_>)) {
+    match mcap::parse_record(opcode, body) {
+        Ok(Record::Chunk { header, data }) => {
+            let records: Result<Vec<Record<'_>>, mcap::McapError> =
+                match mcap::read::ChunkReader::new(header, &data) {
+                    Ok(reader) => reader.collect(),
+                    Err(e) => Err(e),
+                };
+            match records {
+                Ok(records) => records.into_iter().for_each(visit),
+                Err(_) => walk.bad += 1,
+            }
+        }
+        Ok(record) => visit(record),
+        Err(_) => walk.bad += 1,
     }
 }
 
@@ -119,47 +169,16 @@ fn split_record(bytes: &[u8]) -> Framed<'_> {
     }
 }
 
-/// Channels and schema names seen so far, and what was read.
+/// Channels and schemas seen so far, and what was read.
 #[derive(Default)]
-struct Walker {
-    /// The data end record was read: what follows is the summary section,
-    /// which repeats what the data section said.
-    data_ended: bool,
+struct Decoder {
     /// Name and encoding of each schema.
     schemas: HashMap<u16, (String, String)>,
     channels: HashMap<u16, Channel>,
     readout: RecordingReadout,
 }
 
-impl Walker {
-    /// Handles one record of the data section.
-    fn top_level(&mut self, opcode: u8, body: &[u8]) {
-        if opcode == op::DATA_END {
-            self.data_ended = true;
-        }
-        if self.data_ended {
-            return;
-        }
-        match mcap::parse_record(opcode, body) {
-            Ok(Record::Chunk { header, data }) => self.chunk(header, &data),
-            Ok(record) => self.inner(record),
-            Err(_) => self.readout.bad += 1,
-        }
-    }
-
-    /// Uses a chunk's records only when the whole chunk reads back.
-    fn chunk(&mut self, header: mcap::records::ChunkHeader, data: &[u8]) {
-        let records: Result<Vec<Record<'_>>, mcap::McapError> =
-            match mcap::read::ChunkReader::new(header, data) {
-                Ok(reader) => reader.collect(),
-                Err(e) => Err(e),
-            };
-        match records {
-            Ok(records) => records.into_iter().for_each(|r| self.inner(r)),
-            Err(_) => self.readout.bad += 1,
-        }
-    }
-
+impl Decoder {
     /// Handles a schema, channel or message record; ignores the rest.
     fn inner(&mut self, record: Record<'_>) {
         match record {

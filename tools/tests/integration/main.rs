@@ -14,6 +14,7 @@ mod record_foxglove;
 mod record_garbage;
 mod record_live_mesh;
 mod record_python_reader;
+mod record_recover;
 mod record_replay;
 mod record_round_trip;
 mod record_support;
