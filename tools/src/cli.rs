@@ -73,6 +73,9 @@ pub enum Command {
     /// Statistics of labelled feature vectors.
     #[command(subcommand)]
     Stats(crate::stats::StatsCommand),
+    /// Export what a recording holds in other forms (features as CSV).
+    #[command(subcommand)]
+    Export(crate::export::ExportCommand),
     /// Draw PNG pictures: finger centrelines, joint and chain pose, time series.
     #[command(subcommand)]
     Plot(crate::plot::PlotCommand),

@@ -1,11 +1,14 @@
 //! Labelled feature tables in CSV: a header row, numeric feature columns and
 //! one label column. Shared by `softmesh stats` and `softmesh classify`.
 //!
-//! The format is deliberately plain: fields are separated by commas and
-//! trimmed; a field wrapped in double quotes loses them, but quoted commas
-//! are not supported. Blank lines and lines starting with `#` are skipped.
-//! Every error names the file and the 1-based line.
+//! RFC 4180 CSV through the `csv` crate: fields separated by commas and
+//! trimmed, quoted where they hold a comma, a quote or a line break (a
+//! quoted field may; `""` is a quote). Blank lines and lines starting with
+//! `#` are skipped, a leading byte-order mark too. Every error names the
+//! file and the 1-based line. [`write_feature_csv`] writes what
+//! [`parse_feature_csv`] reads.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::ToolError;
@@ -53,15 +56,16 @@ fn file_error(path: &Path, detail: String) -> ToolError {
 
 /// Parses CSV text; the error is a message that starts with the line.
 pub fn parse_feature_csv(text: &str, label_column: Option<&str>) -> Result<FeatureTable, String> {
-    let mut lines = content_lines(text);
+    let records = records(text)?;
+    let mut lines = records.iter();
     let (header_line, header) = lines.next().ok_or("empty file: no header row")?;
-    let names = header_names(header_line, header)?;
+    let names = header_names(*header_line, header)?;
     let mut data = lines.peekable();
-    let first_data = data.peek().map(|(_, text)| split_fields(text));
-    let label_index = label_column_index(&names, label_column, first_data.as_deref())
+    let first_data = data.peek().map(|(_, fields)| fields.as_slice());
+    let label_index = label_column_index(&names, label_column, first_data)
         .map_err(|e| format!("line {header_line}: {e}"))?;
     let rows = data
-        .map(|(line, text)| parse_row(line, text, &names, label_index))
+        .map(|(line, fields)| parse_row(*line, fields, &names, label_index))
         .collect::<Result<Vec<_>, String>>()?;
     if rows.is_empty() {
         return Err(format!("line {header_line}: header but no data rows"));
@@ -80,39 +84,87 @@ pub fn parse_feature_csv(text: &str, label_column: Option<&str>) -> Result<Featu
     })
 }
 
-/// Non-blank, non-comment lines with their 1-based numbers (BOM stripped).
-fn content_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.trim_start_matches('\u{feff}')
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .filter(|(_, l)| {
-            let t = l.trim();
-            !t.is_empty() && !t.starts_with('#')
-        })
+/// Writes a feature table `parse_feature_csv` reads back: the header
+/// (`feature_names`, then `label_name`), then one row per sample, fields
+/// quoted where they need it; numbers in their shortest exact form.
+pub fn write_feature_csv<W: Write>(
+    out: W,
+    feature_names: &[String],
+    label_name: &str,
+    rows: &[(Vec<f64>, String)],
+) -> Result<W, csv::Error> {
+    let mut writer = csv::WriterBuilder::new()
+        .quote_style(csv::QuoteStyle::Necessary)
+        .from_writer(out);
+    writer.write_record(feature_names.iter().map(String::as_str).chain([label_name]))?;
+    for (features, label) in rows {
+        let fields = features.iter().map(|v| v.to_string());
+        writer.write_record(fields.chain([label.clone()]))?;
+    }
+    writer
+        .into_inner()
+        .map_err(|e| csv::Error::from(e.into_error()))
 }
 
-fn split_fields(line: &str) -> Vec<&str> {
-    line.split(',').map(unquote).collect()
+/// The records of `text` with their 1-based line numbers, fields trimmed
+/// (and a field quoted after its leading blanks unquoted); blank lines,
+/// `#` comments and a byte-order mark skipped.
+fn records(text: &str) -> Result<Vec<(usize, Vec<String>)>, String> {
+    let text = text.trim_start_matches('\u{feff}');
+    // The reader's own line count leaves out comment lines, and a record's
+    // position is where the reader stood before the blank and comment lines
+    // it skipped: count lines here, past those.
+    let line_at = |p: &csv::Position| {
+        let mut start = usize::try_from(p.byte()).map_or(text.len(), |b| b.min(text.len()));
+        while let Some(end) = text[start..].find('\n') {
+            let line = &text[start..start + end];
+            if !(line.trim().is_empty() || line.starts_with('#')) {
+                break;
+            }
+            start += end + 1;
+        }
+        1 + text.as_bytes()[..start]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut records = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| match e.position() {
+            Some(p) => format!("line {}: {e}", line_at(p)),
+            None => e.to_string(),
+        })?;
+        if record.iter().all(str::is_empty) {
+            continue;
+        }
+        let line = record.position().map_or(0, line_at);
+        records.push((line, record.iter().map(|f| unquote(f).to_owned()).collect()));
+    }
+    Ok(records)
 }
 
+/// A field hand-written as `, "text"` (blank before the quote, so not a
+/// CSV quoted field) without its quotes.
 fn unquote(field: &str) -> &str {
-    let t = field.trim();
-    t.strip_prefix('"')
+    field
+        .strip_prefix('"')
         .and_then(|s| s.strip_suffix('"'))
         .map(str::trim)
-        .unwrap_or(t)
+        .unwrap_or(field)
 }
 
-fn header_names(line: usize, header: &str) -> Result<Vec<String>, String> {
-    let names: Vec<String> = split_fields(header)
-        .into_iter()
-        .map(str::to_owned)
-        .collect();
+fn header_names(line: usize, header: &[String]) -> Result<Vec<String>, String> {
+    let names = header.to_vec();
     if names.len() < 2 {
         return Err(format!(
             "line {line}: header needs feature columns and a label column, got {:?}",
-            header.trim()
+            header.join(",")
         ));
     }
     for (i, name) in names.iter().enumerate() {
@@ -129,7 +181,7 @@ fn header_names(line: usize, header: &str) -> Result<Vec<String>, String> {
 fn label_column_index(
     names: &[String],
     requested: Option<&str>,
-    first_row: Option<&[&str]>,
+    first_row: Option<&[String]>,
 ) -> Result<usize, String> {
     if let Some(name) = requested {
         return names.iter().position(|n| n == name).ok_or_else(|| {
@@ -160,11 +212,10 @@ fn label_column_index(
 
 fn parse_row(
     line: usize,
-    text: &str,
+    fields: &[String],
     names: &[String],
     label_index: usize,
 ) -> Result<LabelledRow, String> {
-    let fields = split_fields(text);
     if fields.len() != names.len() {
         return Err(format!(
             "line {line}: {} fields, the header has {} columns",
@@ -172,7 +223,7 @@ fn parse_row(
             names.len()
         ));
     }
-    let label = fields[label_index];
+    let label = &fields[label_index];
     if label.is_empty() {
         return Err(format!(
             "line {line}: missing label in column {:?}",
@@ -189,7 +240,7 @@ fn parse_row(
     Ok(LabelledRow {
         line,
         features,
-        label: label.to_owned(),
+        label: label.clone(),
     })
 }
 
@@ -247,6 +298,32 @@ mod tests {
                 label: "circle".into()
             }]
         );
+    }
+
+    #[test]
+    fn quoted_fields_keep_their_commas_and_quotes() {
+        let text = "x,\"size, mm\",label\n1,2,\"round, \"\"big\"\"\"\n";
+        let t = parse_feature_csv(text, None).unwrap();
+        assert_eq!(t.feature_names, vec!["x", "size, mm"]);
+        assert_eq!(t.rows[0].label, "round, \"big\"");
+        assert_eq!(t.rows[0].features, vec![1.0, 2.0]);
+    }
+
+    #[test]
+    fn what_is_written_reads_back_with_labels_that_need_quotes() {
+        let names = vec!["a1".to_owned(), "b, 1".to_owned()];
+        let rows = vec![
+            (vec![1.0, 0.1 + 0.2], "circle".to_owned()),
+            (vec![-2.5e-7, 3.0], "odd \"one\", here".to_owned()),
+        ];
+        let bytes = write_feature_csv(Vec::new(), &names, "label", &rows).unwrap();
+        let text = String::from_utf8(bytes).unwrap();
+        assert!(text.starts_with("a1,\"b, 1\",label\n"), "{text}");
+        let t = parse_feature_csv(&text, None).unwrap();
+        assert_eq!(t.feature_names, names);
+        let back: Vec<(Vec<f64>, String)> =
+            t.rows.into_iter().map(|r| (r.features, r.label)).collect();
+        assert_eq!(back, rows);
     }
 
     #[test]

@@ -6,6 +6,7 @@ pub mod classify;
 pub mod cli;
 pub mod demo;
 mod error;
+pub mod export;
 mod feature_table;
 pub mod foxglove;
 pub mod mesh_args;
@@ -35,6 +36,7 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Calibrate(args) => calibrate::run(args),
         cli::Command::Classify(command) => classify::run(command),
         cli::Command::Stats(command) => stats::run(command),
+        cli::Command::Export(command) => export::run(command),
         cli::Command::Plot(command) => plot::run(command),
     }
 }

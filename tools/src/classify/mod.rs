@@ -195,7 +195,7 @@ fn read_model(path: &Path) -> Result<ShapeClassifier, ToolError> {
 }
 
 /// The calibration in `path`, or the built-in one.
-fn read_calibration(path: Option<&Path>) -> Result<ModelCalibration, ToolError> {
+pub(crate) fn read_calibration(path: Option<&Path>) -> Result<ModelCalibration, ToolError> {
     let Some(path) = path else {
         return Ok(ModelCalibration::default());
     };

@@ -94,7 +94,9 @@ pub struct MultivariateTest {
 /// Sizes that set the degrees of freedom.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Dimensions {
-    /// p: features.
+    /// p: features (`feature_count` in JSON: the report's `features` are
+    /// their names).
+    #[serde(rename = "feature_count")]
     pub features: usize,
     /// q = g − 1.
     pub hypothesis_df: usize,

@@ -20,8 +20,8 @@ pub use manova::{one_way_manova, Group, Manova, ManovaError, MultivariateTest, S
 pub enum StatsCommand {
     /// One-way MANOVA: do the groups' mean feature vectors differ?
     ///
-    /// Reads a CSV file (recordings are not read: export features to CSV
-    /// first) with a header row, numeric feature columns and one label
+    /// Reads a CSV file (for a recording, `softmesh export features REC.mcap
+    /// -o F.csv` first) with a header row, numeric feature columns and one label
     /// column. Prints the group means, the eigenvalues of W⁻¹B (W within-,
     /// B between-group SSCP) and Wilks' lambda, Pillai's trace, the
     /// Hotelling-Lawley trace and Roy's greatest root with their F

@@ -203,3 +203,52 @@ fn classify_train_on_a_recording_without_finger_samples_exits_2() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("ResistanceSample"), "{}", describe(&out));
 }
+
+#[test]
+fn exported_features_feed_stats_manova_and_train_the_classifier_as_the_recording_does() {
+    let run = run_simulated_gripper(20.0);
+    let recording = temp_path("export-gripper.mcap");
+    write_recording(&run, &recording);
+    let csv = temp_path("export-features.csv");
+    let exported = softmesh(&[
+        "export",
+        "features",
+        recording.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(exported.status.success(), "{}", describe(&exported));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("a1,a2,a3,b1,b2,b3,label\n"), "{text}");
+
+    let manova = stdout_json(&softmesh(&[
+        "stats",
+        "manova",
+        csv.to_str().unwrap(),
+        "--json",
+    ]));
+    let rows = text.lines().count() as u64 - 1;
+    assert_eq!(manova["samples"], rows, "{manova:#}");
+    assert_eq!(manova["group_column"], "label", "{manova:#}");
+    assert_eq!(manova["features"][5], "b3", "{manova:#}");
+    assert_eq!(manova["feature_count"], 6, "{manova:#}");
+    assert_eq!(manova["groups"].as_array().unwrap().len(), 3, "{manova:#}");
+
+    // The same samples, to the last bit: the same cross-validation.
+    let train = |data: &Path, model: &str| {
+        let model = temp_path(model);
+        stdout_json(&softmesh(&[
+            "classify",
+            "train",
+            data.to_str().unwrap(),
+            "--output",
+            model.to_str().unwrap(),
+            "--json",
+        ]))["cross_validation"]
+            .clone()
+    };
+    let from_recording = train(&recording, "export-knn-rec.json");
+    let from_csv = train(&csv, "export-knn-csv.json");
+    assert!(from_recording["samples"].as_u64().unwrap() >= 10);
+    assert_eq!(from_csv, from_recording);
+}
