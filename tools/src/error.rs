@@ -63,6 +63,11 @@ impl ToolError {
     }
 }
 
+/// Writing the output failed because its reader went away (a closed pipe).
+pub fn is_broken_pipe(err: &ToolError) -> bool {
+    matches!(err, ToolError::Output(e) if e.kind() == std::io::ErrorKind::BrokenPipe)
+}
+
 /// The text `softmesh` prints for `err`: the error and each cause it does
 /// not already say (so "cannot read X: No such file" is not followed by
 /// "No such file" again), without source locations of the machine the

@@ -17,7 +17,7 @@ mod render;
 pub mod stats;
 pub mod watch;
 
-pub use error::{error_report, ToolError};
+pub use error::{error_report, is_broken_pipe, ToolError};
 
 /// Runs one parsed command line.
 pub fn run(cli: cli::Cli) -> Result<(), ToolError> {

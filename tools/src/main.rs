@@ -1,5 +1,6 @@
 //! `softmesh`: thin entry point. Parses the command line, runs it, maps the
-//! outcome to an exit code (0 ok, 1 failure, 2 bad input).
+//! outcome to an exit code (0 ok, 1 failure, 2 bad input; 0 and no message
+//! when stdout's reader went away).
 
 use std::process::ExitCode;
 
@@ -15,6 +16,9 @@ fn main() -> ExitCode {
     );
     match softmesh_tools::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // A reader that stopped reading (`softmesh watch ... | head`) ends
+        // the command quietly.
+        Err(err) if softmesh_tools::is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             let err = anyhow::Error::from(err);
             eprintln!("softmesh: error: {}", softmesh_tools::error_report(&err));

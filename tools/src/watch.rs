@@ -1,6 +1,7 @@
 //! `softmesh watch`, `softmesh query` and `softmesh router`: the mesh seen
 //! from any host reachable over Zenoh.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -140,6 +141,7 @@ pub fn run_watch(args: WatchArgs) -> Result<(), ToolError> {
         .duration
         .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     let mut seen = 0u64;
+    let mut out = std::io::stdout().lock();
     eprintln!("watching {key} (Ctrl-C to stop)");
     while !stop.load(Ordering::Relaxed) {
         if deadline.is_some_and(|d| Instant::now() >= d) || args.count.is_some_and(|n| seen >= n) {
@@ -149,9 +151,13 @@ pub fn run_watch(args: WatchArgs) -> Result<(), ToolError> {
             seen += 1;
             if args.json {
                 let age_ns = age_at(&envelope.payload, softmesh_transport::now_ns());
-                println!("{}", json_line(&envelope.key, age_ns, &envelope.payload));
+                writeln!(
+                    out,
+                    "{}",
+                    json_line(&envelope.key, age_ns, &envelope.payload)
+                )?;
             } else {
-                println!("{}  {}", envelope.key, render(&envelope.payload));
+                writeln!(out, "{}  {}", envelope.key, render(&envelope.payload))?;
             }
         }
     }
@@ -169,14 +175,19 @@ pub fn run_query(args: QueryArgs) -> Result<(), ToolError> {
     let timeout = Duration::from_secs_f64(args.timeout.max(0.01));
     let replies = zenoh.get(&key, &parameters, timeout)?;
     let answered = replies.answers.len();
+    let mut out = std::io::stdout().lock();
     for reply in &replies.answers {
         if args.json {
-            println!("{}", json_line(&reply.key, reply.age_ns, &reply.payload));
+            writeln!(
+                out,
+                "{}",
+                json_line(&reply.key, reply.age_ns, &reply.payload)
+            )?;
         } else {
             let age = reply
                 .age_ns
                 .map_or_else(String::new, |age_ns| format!("age_ns={age_ns}"));
-            println!("{}  {}  ({age})", reply.key, render(&reply.payload));
+            writeln!(out, "{}  {}  ({age})", reply.key, render(&reply.payload))?;
         }
     }
     let errors = replies.errors;

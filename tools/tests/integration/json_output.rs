@@ -157,3 +157,32 @@ fn watch_json_gives_each_message_s_key_age_and_message_on_its_own_line() {
         }
     }
 }
+
+#[test]
+fn query_into_a_closed_pipe_ends_quietly() {
+    let site = unique_site("qpipe");
+    let endpoint = free_endpoint();
+    let zenoh = listening_session(&endpoint);
+    let j1 = keys::fused(&site, "j1", FusedKind::Pose).unwrap();
+    let _server = zenoh
+        .serve(&keys::fused_all(&site).unwrap(), move |_| {
+            Ok(vec![pose_reply(&j1, 5_000)])
+        })
+        .unwrap();
+    let pattern = format!("softmesh/{site}/fused/**");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_softmesh"))
+        .args(["query", &pattern, "--json", "--zenoh-connect", &endpoint])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes away before the reply is written (as `| head` does).
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("error"),
+        "{stderr}"
+    );
+}
