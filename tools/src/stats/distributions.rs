@@ -1,27 +1,11 @@
 //! The F distribution, through the regularised incomplete beta function
-//! I_x(a, b), evaluated by its continued fraction with the modified Lentz
-//! method, and ln Γ by the Lanczos approximation.
+//! I_x(a, b) of `statrs` (a kept crate, instead of a hand-written continued
+//! fraction and ln Γ). The survival function is I at the complementary
+//! point, not 1 − cdf, so small p-values keep their relative precision;
+//! `tests/reference/manova_statsmodels.py` checks the p-values against
+//! statsmodels.
 
-/// Relative precision the continued fraction stops at.
-const CF_EPSILON: f64 = 1e-15;
-/// Smallest magnitude the Lentz recurrences may divide by.
-const CF_TINY: f64 = 1e-300;
-/// Terms tried before giving up (convergence takes O(√max(a, b)) terms).
-const CF_MAX_TERMS: usize = 100_000;
-
-/// Lanczos approximation, g = 7, nine coefficients (≈ 15 significant digits).
-const LANCZOS_G: f64 = 7.0;
-const LANCZOS_COEFFICIENTS: [f64; 9] = [
-    0.999_999_999_999_809_9,
-    676.520_368_121_885_1,
-    -1_259.139_216_722_402_8,
-    771.323_428_777_653_1,
-    -176.615_029_162_140_6,
-    12.507_343_278_686_905,
-    -0.138_571_095_265_720_12,
-    9.984_369_578_019_572e-6,
-    1.505_632_735_149_311_6e-7,
-];
+use statrs::function::beta::checked_beta_reg;
 
 /// Why a distribution function has no value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -30,33 +14,6 @@ pub enum DistributionError {
     DegreesOfFreedom { num: f64, den: f64 },
     #[error("beta parameters must be finite and positive, got ({a}, {b})")]
     BetaParameters { a: f64, b: f64 },
-    #[error(
-        "the incomplete beta continued fraction did not converge for a = {a}, b = {b}, x = {x}"
-    )]
-    NoConvergence { a: f64, b: f64, x: f64 },
-}
-
-/// ln Γ(x) for x > 0.
-pub fn ln_gamma(x: f64) -> f64 {
-    if x < 0.5 {
-        // Reflection: Γ(x) Γ(1 − x) = π / sin(πx).
-        let pi = std::f64::consts::PI;
-        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let z = x - 1.0;
-    let series = LANCZOS_COEFFICIENTS[1..]
-        .iter()
-        .enumerate()
-        .fold(LANCZOS_COEFFICIENTS[0], |sum, (i, c)| {
-            sum + c / (z + (i + 1) as f64)
-        });
-    let t = z + LANCZOS_G + 0.5;
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (z + 0.5) * t.ln() - t + series.ln()
-}
-
-/// ln B(a, b).
-fn ln_beta(a: f64, b: f64) -> f64 {
-    ln_gamma(a) + ln_gamma(b) - ln_gamma(a + b)
 }
 
 /// Regularised incomplete beta I_x(a, b) for a, b > 0; x is clamped to [0, 1].
@@ -70,46 +27,7 @@ pub fn regularized_incomplete_beta(x: f64, a: f64, b: f64) -> Result<f64, Distri
     if x >= 1.0 {
         return Ok(1.0);
     }
-    // The continued fraction converges fast below the mean-ish point
-    // (a + 1)/(a + b + 2); above it use I_x(a, b) = 1 − I_{1−x}(b, a).
-    if x < (a + 1.0) / (a + b + 2.0) {
-        beta_series_front(x, a, b)
-    } else {
-        Ok(1.0 - beta_series_front(1.0 - x, b, a)?)
-    }
-}
-
-/// x^a (1 − x)^b / (a B(a, b)) times the continued fraction.
-fn beta_series_front(x: f64, a: f64, b: f64) -> Result<f64, DistributionError> {
-    let ln_front = a * x.ln() + b * (1.0 - x).ln() - ln_beta(a, b);
-    Ok(ln_front.exp() * incomplete_beta_fraction(x, a, b)? / a)
-}
-
-/// The continued fraction 1/(1 + d₁/(1 + d₂/(1 + …))) of I_x(a, b), with
-/// d₂ₘ₊₁ = −(a + m)(a + b + m)x / ((a + 2m)(a + 2m + 1)) and
-/// d₂ₘ = m(b − m)x / ((a + 2m − 1)(a + 2m)), by the modified Lentz method.
-fn incomplete_beta_fraction(x: f64, a: f64, b: f64) -> Result<f64, DistributionError> {
-    let guard = |v: f64| if v.abs() < CF_TINY { CF_TINY } else { v };
-    // First partial fraction 1/(1 + …): numerator 1.
-    let mut c = 1.0;
-    let mut d = 1.0 / guard(1.0 - (a + b) * x / (a + 1.0));
-    let mut value = d;
-    for m in 1..=CF_MAX_TERMS {
-        let m_f = m as f64;
-        let even = m_f * (b - m_f) * x / ((a + 2.0 * m_f - 1.0) * (a + 2.0 * m_f));
-        d = 1.0 / guard(1.0 + even * d);
-        c = guard(1.0 + even / c);
-        value *= d * c;
-        let odd = -(a + m_f) * (a + b + m_f) * x / ((a + 2.0 * m_f) * (a + 2.0 * m_f + 1.0));
-        d = 1.0 / guard(1.0 + odd * d);
-        c = guard(1.0 + odd / c);
-        let delta = d * c;
-        value *= delta;
-        if (delta - 1.0).abs() < CF_EPSILON {
-            return Ok(value);
-        }
-    }
-    Err(DistributionError::NoConvergence { a, b, x })
+    checked_beta_reg(a, b, x).map_err(|_| DistributionError::BetaParameters { a, b })
 }
 
 fn check_degrees_of_freedom(num: f64, den: f64) -> Result<(), DistributionError> {
@@ -148,15 +66,6 @@ mod tests {
             (got - want).abs() <= tol * want.abs().max(1e-300),
             "got {got}, want {want}"
         );
-    }
-
-    #[test]
-    fn ln_gamma_matches_factorials_and_half_integers() {
-        assert!(ln_gamma(1.0).abs() < 1e-14 && ln_gamma(2.0).abs() < 1e-14);
-        close(ln_gamma(10.0), 362_880.0_f64.ln(), 1e-14);
-        close(ln_gamma(0.5), std::f64::consts::PI.sqrt().ln(), 1e-13);
-        close(ln_gamma(0.1), 9.513_507_698_668_732_f64.ln(), 1e-13);
-        close(ln_gamma(100.0), 359.134_205_369_575_4, 1e-14);
     }
 
     #[test]
