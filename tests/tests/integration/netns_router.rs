@@ -142,7 +142,10 @@ fn edge_and_fusion_on_two_hosts_talk_through_a_router() {
         (out.status.success() && text.contains("\"softmesh.JointPose\"")).then_some(text)
     })
     .expect("the edge's host gets the fused pose from the fusion host through the router");
-    let pose: serde_json::Value = serde_json::from_str(answer.lines().next().unwrap()).unwrap();
+    // `query --json`: one {key, age_ns, message} object per reply.
+    let reply: serde_json::Value = serde_json::from_str(answer.lines().next().unwrap()).unwrap();
+    assert_eq!(reply["key"], key.as_str(), "{reply}");
+    let pose = &reply["message"];
     let z = pose["position_m"][2].as_f64().unwrap();
     assert!(z > 0.03 && z < 0.08, "{pose}");
 }

@@ -1,17 +1,21 @@
-//! `softmesh plot fingers`: each finger's centreline in its own frame (base
-//! at the origin heading +y, bending toward +x), one colour per segment,
-//! contact segments marked, the truth centreline dashed.
+//! `softmesh plot fingers`: a gripper's two fingers as one picture with
+//! their object ([`super::gripper`]); other fingers each in their own frame
+//! (base at the origin heading +y, bending toward +x), one colour per
+//! segment, contact segments marked, the truth centreline dashed.
 
 use plotters::prelude::*;
 use softmesh_schema::{AnyMessage, FingerShape, FusedKind};
 
 use super::canvas::{self, colour, dashed, legend_line, render_png, Area, Bounds, CONTACT, TRUTH};
+use super::gripper::{two_fingers_of_one_gripper, GripperPicture};
 use super::recording::{file_error, nearest, Recording};
-use super::SnapshotArgs;
+use super::FingersArgs;
 use crate::ToolError;
 
 /// Pixels per finger panel.
 const PANEL_PX: (u32, u32) = (520, 640);
+/// Pixels of a gripper's picture.
+const GRIPPER_PX: (u32, u32) = (900, 700);
 const MM_PER_M: f64 = 1e3;
 
 /// What one finger's panel shows.
@@ -24,7 +28,14 @@ struct FingerPanel<'a> {
 }
 
 /// Draws the picture and says what it drew.
-pub fn run(args: &SnapshotArgs) -> Result<String, ToolError> {
+pub fn run(fingers: &FingersArgs) -> Result<String, ToolError> {
+    let args = &fingers.snapshot;
+    if !(fingers.finger_spacing.is_finite() && fingers.finger_spacing > 0.0) {
+        return Err(ToolError::Usage(format!(
+            "--finger-spacing must be a positive length in metres, not {}",
+            fingers.finger_spacing
+        )));
+    }
     let recording = Recording::load(&args.recording)?;
     let t_ns = recording.instant(args.at)?;
     let panels = finger_panels(&recording, t_ns);
@@ -33,6 +44,23 @@ pub fn run(args: &SnapshotArgs) -> Result<String, ToolError> {
             &args.recording,
             "no finger shapes recorded (FingerShape on softmesh/<site>/fused/<device>/shape \
              or truth/<device>/shape)",
+        ));
+    }
+    let devices: Vec<&str> = panels.iter().map(|p| p.device).collect();
+    if let Some((gripper, pair)) = two_fingers_of_one_gripper(&devices) {
+        let picture = GripperPicture::at(&recording, gripper, pair, fingers.finger_spacing, t_ns);
+        render_png(&args.output, GRIPPER_PX, |root| {
+            picture.draw(root, &recording, t_ns)
+        })?;
+        let object = if picture.grasp.and_then(|g| picture.object(g)).is_some() {
+            " with the object"
+        } else {
+            ""
+        };
+        return Ok(format!(
+            "drew {gripper}'s two fingers{object} at {:.3} s into {}",
+            recording.seconds(t_ns),
+            args.output.display()
         ));
     }
     let count = panels.len() as u32;

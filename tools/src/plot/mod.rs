@@ -12,6 +12,7 @@
 mod canvas;
 mod chain;
 mod fingers;
+mod gripper;
 mod recording;
 mod series;
 
@@ -27,8 +28,13 @@ pub enum PlotCommand {
     /// Finger centrelines per segment from the fused finger shapes nearest
     /// a time; contact segments marked, the truth shape dashed.
     ///
+    /// Two fingers of one gripper (`<gripper>.<finger>`) are drawn as one
+    /// picture in the palm frame with the object they hold (the fused
+    /// grasp's size at their contact height, the truth's dashed); other
+    /// fingers one panel each.
+    ///
     /// Example: softmesh plot fingers run.mcap --output fingers.png --at 2.5
-    Fingers(SnapshotArgs),
+    Fingers(FingersArgs),
     /// Joint plates and chain tip in side views x–z and y–z, from the chain
     /// pose (or the joint poses) nearest a time; the truth dashed.
     ///
@@ -55,6 +61,16 @@ pub struct SnapshotArgs {
     /// its last [default: the end of the recording].
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub at: Option<f64>,
+}
+
+/// Arguments of `softmesh plot fingers`.
+#[derive(Debug, Args)]
+pub struct FingersArgs {
+    #[command(flatten)]
+    pub snapshot: SnapshotArgs,
+    /// Distance between a gripper's finger bases [m] (the simulator's 0.07).
+    #[arg(long, default_value_t = 0.070, value_name = "METRES")]
+    pub finger_spacing: f64,
 }
 
 /// Arguments of `softmesh plot series`.

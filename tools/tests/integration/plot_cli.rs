@@ -382,3 +382,64 @@ fn plot_series_skips_and_counts_null_values_of_a_nullable_field_and_labels_its_u
     );
     plot(&args, &png);
 }
+
+/// Two fingers holding an object of `size_m`: shapes, contacts and grasps.
+fn gripper_recording(name: &str, size_m: f64) -> PathBuf {
+    use softmesh_schema::{ContactState, GraspState, ShapeClass, ShapeEstimate};
+    let mut messages = Vec::new();
+    for step in 0..5u64 {
+        let t = T0_NS + step * STEP_NS;
+        for device in ["gripper.finger_a", "gripper.finger_b"] {
+            let fused = keys::fused("lab", device, FusedKind::Shape).unwrap();
+            messages.push((fused.into_string(), finger_shape(device, t, 20_000.0, 0.4)));
+            let contact = ContactState {
+                stamp: stamp(device, t, 1),
+                inputs: vec![],
+                quality: Quality::Ok,
+                segments_held_back: vec![true, true, false],
+                delta_curvature_per_m: vec![1.0, 1.0, 0.0],
+                contact_segment: Some(2),
+                contact_position_m: Some(0.045),
+            };
+            let key = keys::fused("lab", device, FusedKind::Contact).unwrap();
+            messages.push((key.into_string(), contact.into()));
+        }
+        let grasp = GraspState {
+            stamp: stamp("gripper", t, 1),
+            inputs: vec![],
+            quality: Quality::Ok,
+            contact: true,
+            fingers_in_contact: vec![true, true],
+            size_m: Some(size_m),
+            shape: Some(ShapeEstimate {
+                class: ShapeClass::Circle,
+                confidence: 0.9,
+            }),
+        };
+        let key = keys::fused("lab", "gripper", FusedKind::Grasp).unwrap();
+        messages.push((key.into_string(), grasp.into()));
+    }
+    write_recording(name, &messages)
+}
+
+#[test]
+fn plot_fingers_draws_a_gripper_s_two_fingers_as_one_picture_with_its_object() {
+    let (small, large) = (
+        gripper_recording("gripper-30mm.mcap", 0.030),
+        gripper_recording("gripper-50mm.mcap", 0.050),
+    );
+    let (a, b) = (temp_path("gripper-a.png"), temp_path("gripper-b.png"));
+    let draw = |rec: &PathBuf, png: &PathBuf| {
+        let args = ["plot", "fingers", s(rec), "--output", s(png)];
+        let out = softmesh(&args);
+        assert!(out.status.success(), "{}", describe(&out));
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(
+            stderr.contains("drew gripper's two fingers with the object"),
+            "{stderr}"
+        );
+        plot(&args, png)
+    };
+    // The object's size changes the picture.
+    assert_ne!(draw(&small, &a), draw(&large, &b));
+}
