@@ -9,7 +9,9 @@ use plotters::prelude::*;
 use softmesh_fusion::model::joint::{plate_position, JointConfiguration};
 use softmesh_schema::{AnyMessage, ChainPose, FusedKind, JointPose};
 
-use super::canvas::{self, colour, dashed, legend_line, render_png, Area, Bounds, TRUTH};
+use super::canvas::{
+    self, colour, dashed, legend_dashes, legend_line, render_png, Area, Bounds, TRUTH,
+};
 use super::recording::{file_error, nearest, DeviceStreams, Recording};
 use super::SnapshotArgs;
 use crate::ToolError;
@@ -28,6 +30,8 @@ struct Skeleton {
     points: Vec<[f64; 3]>,
     /// Plate (and tip) markers.
     plates: Vec<[f64; 3]>,
+    /// The name written beside each marker of `plates`.
+    plate_names: Vec<String>,
 }
 
 /// Draws the picture and says what it drew.
@@ -108,6 +112,7 @@ fn chain_skeletons(
             .map(|j| j.position_m)
             .chain([chain.tip.position_m])
             .collect();
+        let plate_names = chain_marker_names(chain.joints.len());
         Skeleton {
             label,
             truth,
@@ -116,8 +121,18 @@ fn chain_skeletons(
                 .chain(plates.iter().copied())
                 .collect(),
             plates,
+            plate_names,
         }
     })
+}
+
+/// The names of a chain's markers: each joint's top plate, base to tip,
+/// then the tool frame.
+fn chain_marker_names(joints: usize) -> Vec<String> {
+    (1..=joints)
+        .map(|i| format!("plate {i}"))
+        .chain(["tip".to_owned()])
+        .collect()
 }
 
 fn joint_skeletons(
@@ -126,11 +141,12 @@ fn joint_skeletons(
 ) -> Vec<Skeleton> {
     skeletons_of(devices, t_ns, as_joint, |pose, label, truth, colour| {
         Skeleton {
-            label,
             truth,
             colour,
             points: backbone(pose),
             plates: vec![pose.position_m],
+            plate_names: vec![format!("{label} plate")],
+            label,
         }
     })
 }
@@ -197,13 +213,15 @@ fn draw_skeleton(
     } else {
         chart.draw_series(LineSeries::new(line, skeleton.colour.stroke_width(3)))
     };
-    drawn
+    let series = drawn
         .map_err(canvas::drawing)?
-        .label(skeleton.label.clone())
-        .legend(legend_line(
-            skeleton.colour,
-            if skeleton.truth { 2 } else { 3 },
-        ));
+        .label(skeleton.label.clone());
+    // The legend sample is dashed where the line is.
+    if skeleton.truth {
+        series.legend(legend_dashes(skeleton.colour, 2));
+    } else {
+        series.legend(legend_line(skeleton.colour, 3));
+    }
     let marker = |p: &[f64; 3]| {
         let size = if skeleton.truth { 6 } else { 4 };
         Circle::new(
@@ -215,5 +233,36 @@ fn draw_skeleton(
     chart
         .draw_series(skeleton.plates.iter().map(marker))
         .map_err(canvas::drawing)?;
+    // The estimate's markers are named (the truth's sit beside them).
+    if !skeleton.truth {
+        let name_at = |(p, name): (&[f64; 3], &String)| {
+            EmptyElement::at(project(p, horizontal))
+                + Text::new(
+                    name.clone(),
+                    (8, -16),
+                    (canvas::FONT, 13).into_font().color(&skeleton.colour),
+                )
+        };
+        chart
+            .draw_series(
+                skeleton
+                    .plates
+                    .iter()
+                    .zip(&skeleton.plate_names)
+                    .map(name_at),
+            )
+            .map_err(canvas::drawing)?;
+    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chain_marker_names;
+
+    #[test]
+    fn a_chain_s_markers_are_named_plate_by_plate_then_tip() {
+        assert_eq!(chain_marker_names(2), ["plate 1", "plate 2", "tip"]);
+        assert_eq!(chain_marker_names(0), ["tip"]);
+    }
 }

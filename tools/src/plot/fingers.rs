@@ -6,7 +6,9 @@
 use plotters::prelude::*;
 use softmesh_schema::{AnyMessage, FingerShape, FusedKind};
 
-use super::canvas::{self, colour, dashed, legend_line, render_png, Area, Bounds, CONTACT, TRUTH};
+use super::canvas::{
+    self, colour, dashed, legend_dashes, legend_line, render_png, Area, Bounds, CONTACT, TRUTH,
+};
 use super::gripper::{two_fingers_of_one_gripper, GripperPicture};
 use super::recording::{file_error, nearest, Recording};
 use super::FingersArgs;
@@ -188,7 +190,7 @@ fn draw_finger(
             .draw_series(dashed(mm(&truth.centreline_m), TRUTH.stroke_width(2)))
             .map_err(canvas::drawing)?
             .label("truth")
-            .legend(legend_line(TRUTH, 2));
+            .legend(legend_dashes(TRUTH, 2));
     }
     if let Some((shape, _)) = panel.fused {
         draw_estimate(&mut chart, shape)?;
