@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 pub mod fusion_health;
 pub mod node;
+pub mod python;
 
 /// The workspace root.
 pub fn workspace() -> PathBuf {
@@ -313,7 +314,7 @@ pub fn temp_file(name: &str, text: &str) -> PathBuf {
 /// with an install hint when Python or a package is missing.
 pub fn python(script: &str, args: &[&str]) -> Output {
     let path = workspace().join("tests/reference").join(script);
-    let out = Command::new("python3")
+    let out = Command::new(python::python3())
         .arg(&path)
         .args(args)
         .output()

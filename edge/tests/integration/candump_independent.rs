@@ -63,7 +63,7 @@ fn script() -> PathBuf {
 fn run_reference_script(dir: &Path) -> (PathBuf, Expected) {
     let log = dir.join("ospj.log");
     let json = dir.join("ospj.json");
-    let output = Command::new("python3")
+    let output = Command::new(softmesh_tests::python::python3())
         .arg(script())
         .arg(&log)
         .arg(&json)

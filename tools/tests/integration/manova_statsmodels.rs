@@ -24,7 +24,7 @@ fn workspace_root() -> PathBuf {
 }
 
 fn statsmodels_manova(file: &str) -> serde_json::Value {
-    let out = Command::new("python3")
+    let out = Command::new(softmesh_tests::python::python3())
         .arg("tests/reference/manova_statsmodels.py")
         .arg(file)
         .current_dir(workspace_root())

@@ -18,7 +18,7 @@ fn workspace_root() -> PathBuf {
 }
 
 fn python3(args: &[&str]) -> Output {
-    Command::new("python3")
+    Command::new(softmesh_tests::python::python3())
         .args(args)
         .current_dir(workspace_root())
         .output()

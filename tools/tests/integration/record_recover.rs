@@ -15,7 +15,7 @@ use crate::record_support::every_kind;
 use crate::synthetic_features::{describe, softmesh, temp_path};
 
 fn read_mcap_py(path: &std::path::Path) -> Output {
-    Command::new("python3")
+    Command::new(softmesh_tests::python::python3())
         .arg(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../tests/reference/read_mcap.py"
