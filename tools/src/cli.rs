@@ -39,14 +39,32 @@ pub enum Command {
     ///
     /// Example: softmesh watch 'softmesh/lab/fused/**' --zenoh-connect tcp/127.0.0.1:7447
     Watch(crate::watch::WatchArgs),
+    /// Serve the fused state live to Foxglove (WebSocket protocol).
+    ///
+    /// The 3D panel shows joint plates, the chain, finger centrelines
+    /// coloured by contact, the grasped object and joint wrenches; every
+    /// fused key is also a plain JSON channel for plots. In Foxglove: Open
+    /// connection, Foxglove WebSocket, ws://127.0.0.1:8765; then import the
+    /// layout deploy/foxglove-layout.json.
+    ///
+    /// Example: softmesh view --zenoh-connect tcp/127.0.0.1:7447
+    View(crate::foxglove::ViewArgs),
     /// Ask the fusion process for the latest state, or the state at a time.
     ///
     /// Example: softmesh query softmesh/lab/fused/j1/pose --at -0.5 --json
     Query(crate::watch::QueryArgs),
-    /// Record the mesh to an MCAP file (Foxglove and rosbag2 read it).
+    /// Record the mesh to an MCAP file (Foxglove opens it, 3D panel included).
     Record(crate::record::RecordArgs),
     /// Play an MCAP recording back onto the mesh.
     Replay(crate::record::ReplayArgs),
+    /// Rewrite a recording cut off mid-write into a whole MCAP file.
+    ///
+    /// Every schema, channel and message before the cut, as recorded, then
+    /// a fresh summary and footer: any MCAP reader (Foxglove, Python's
+    /// seeking reader) opens the result.
+    ///
+    /// Example: softmesh recover cut.mcap -o ok.mcap
+    Recover(crate::record::RecoverArgs),
     /// Fit calibration from recordings and write a calibration file.
     Calibrate(crate::calibrate::CalibrateArgs),
     /// Train or evaluate the KNN shape classifier.
@@ -55,6 +73,9 @@ pub enum Command {
     /// Statistics of labelled feature vectors.
     #[command(subcommand)]
     Stats(crate::stats::StatsCommand),
+    /// Export what a recording holds in other forms (features as CSV).
+    #[command(subcommand)]
+    Export(crate::export::ExportCommand),
     /// Draw PNG pictures: finger centrelines, joint and chain pose, time series.
     #[command(subcommand)]
     Plot(crate::plot::PlotCommand),

@@ -6,7 +6,9 @@ pub mod classify;
 pub mod cli;
 pub mod demo;
 mod error;
+pub mod export;
 mod feature_table;
+pub mod foxglove;
 pub mod mesh_args;
 mod model_cmd;
 pub mod plot;
@@ -16,7 +18,7 @@ pub mod secure;
 pub mod stats;
 pub mod watch;
 
-pub use error::ToolError;
+pub use error::{error_report, is_broken_pipe, ToolError};
 
 /// Runs one parsed command line.
 pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
@@ -24,15 +26,18 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Model(model) => model_cmd::run(model, &mut std::io::stdout().lock()),
         cli::Command::Demo(args) => demo::run(args),
         cli::Command::Watch(args) => watch::run_watch(args),
+        cli::Command::View(args) => foxglove::run_view(args),
         cli::Command::Query(args) => watch::run_query(args),
         cli::Command::Router(args) => watch::run_router(args),
         cli::Command::Bench(args) => bench::run(args),
         cli::Command::BenchRelay(args) => bench::relay::run(args),
         cli::Command::Record(args) => record::run_record(args),
         cli::Command::Replay(args) => record::run_replay(args),
+        cli::Command::Recover(args) => record::run_recover(args),
         cli::Command::Calibrate(args) => calibrate::run(args),
         cli::Command::Classify(command) => classify::run(command),
         cli::Command::Stats(command) => stats::run(command),
+        cli::Command::Export(command) => export::run(command),
         cli::Command::Plot(command) => plot::run(command),
         cli::Command::Secure(command) => secure::run(command),
     }

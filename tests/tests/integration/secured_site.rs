@@ -343,7 +343,7 @@ fn viewer_row(files: &SiteFiles, observer: &Observer, site: &str) -> [bool; 7] {
     // The script holds its declarations this long; the observer's checks
     // below run at once, for one window.
     let hold_s = (PROBE_WINDOW.as_secs_f64() + 2.0).to_string();
-    let child = std::process::Command::new("python3")
+    let child = std::process::Command::new(softmesh_tests::python::python3())
         .arg(&script)
         .args([
             config.display().to_string(),

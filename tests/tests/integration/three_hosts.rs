@@ -81,7 +81,7 @@ fn a_remote_agent_on_default_settings_is_fused_exactly_through_a_router() {
     let out = hosts
         .command(
             &hosts.viewer,
-            Path::new("python3"),
+            &softmesh_tests::python::python3(),
             &[
                 script.display().to_string(),
                 hosts::router_endpoint(),

@@ -42,6 +42,7 @@ pub enum ClassifyCommand {
     /// (R̂ from --calibration), every 5th kept.
     ///
     /// Example: softmesh classify train grasps.csv --output knn.json --folds 5
+    ///
     /// Example: softmesh classify train sim.mcap --calibration cal.toml --output knn.json
     Train(TrainArgs),
     /// Score a model on labelled data: confusion matrix and accuracy.
@@ -194,7 +195,7 @@ fn read_model(path: &Path) -> Result<ShapeClassifier, ToolError> {
 }
 
 /// The calibration in `path`, or the built-in one.
-fn read_calibration(path: Option<&Path>) -> Result<ModelCalibration, ToolError> {
+pub(crate) fn read_calibration(path: Option<&Path>) -> Result<ModelCalibration, ToolError> {
     let Some(path) = path else {
         return Ok(ModelCalibration::default());
     };
