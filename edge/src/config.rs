@@ -179,6 +179,8 @@ pub enum ConfigError {
     Source(#[from] SourceError),
     #[error(transparent)]
     Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
+    #[error(transparent)]
+    Endpoint(#[from] softmesh_transport::zenoh_bus::BadEndpoint),
 }
 
 impl RawAgentConfig {
@@ -232,6 +234,7 @@ impl RawAgentConfig {
             role: softmesh_transport::security::Role::Edge,
             node: options.node.clone(),
         };
+        self.zenoh.check_endpoints()?;
         self.zenoh.check_secured_as(&identity)?;
         options.zenoh = Some(self.zenoh.clone());
         Ok(options)

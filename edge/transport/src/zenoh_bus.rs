@@ -19,9 +19,11 @@ use zenoh_ext::{
 use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
 mod discovery;
+mod endpoint;
 mod query;
 
 pub use discovery::{ZenohPresenceWatch, ZenohToken, PRESENCE_QUERY_TIMEOUT};
+pub use endpoint::{check_endpoint, BadEndpoint};
 pub use query::ZenohQueryServer;
 
 const NAME: &str = "zenoh";

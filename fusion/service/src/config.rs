@@ -71,6 +71,12 @@ pub struct RawServiceConfig {
     pub ingest: Option<IngestTransport>,
     /// How shared-memory samples are waited for. Default `event`.
     pub ingest_wait: Option<IngestWait>,
+    /// Samples the ingest queue holds between the transports' receiving
+    /// threads and the fusion loop (a burst, or a loop busy answering a
+    /// query). A Zenoh sample that finds it full is dropped and counted
+    /// (`drop.ingest_full`); iceoryx2 samples wait in shared memory
+    /// instead. Default [`DEFAULT_INGEST_QUEUE`]; 1 to [`MAX_INGEST_QUEUE`].
+    pub ingest_queue: Option<usize>,
     /// Publish fused outputs on iceoryx2 too. Default true.
     pub publish_iceoryx2: Option<bool>,
     /// Zenoh settings (mode, endpoints, scouting).
@@ -88,6 +94,8 @@ pub struct ServiceConfig {
     pub health_period: Duration,
     pub ingest: IngestTransport,
     pub ingest_wait: IngestWait,
+    /// Samples the ingest queue holds ([`RawServiceConfig::ingest_queue`]).
+    pub ingest_queue: usize,
     pub publish_iceoryx2: bool,
     pub zenoh: ZenohSettings,
     pub engine: ResolvedEngineConfig,
@@ -122,9 +130,19 @@ pub enum ConfigError {
     Engine(#[from] EngineConfigError),
     #[error("node name {0:?} is not a valid key segment (letters, digits, _ . -)")]
     Node(String),
+    #[error("ingest_queue = {0}: give 1 to {MAX_INGEST_QUEUE} samples")]
+    IngestQueue(usize),
     #[error(transparent)]
     Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
+    #[error(transparent)]
+    Endpoint(#[from] softmesh_transport::zenoh_bus::BadEndpoint),
 }
+
+/// Samples the ingest queue holds by default: 18 s of a full bus's 36
+/// boards at 100 Hz.
+pub const DEFAULT_INGEST_QUEUE: usize = 64 * 1024;
+/// The largest ingest queue a config may ask for.
+pub const MAX_INGEST_QUEUE: usize = 1 << 20;
 
 fn read(path: &Path) -> Result<String, ConfigError> {
     std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
@@ -153,8 +171,13 @@ impl RawServiceConfig {
         if softmesh_schema::keys::validate_segment("node", &node).is_err() {
             return Err(ConfigError::Node(node));
         }
+        let ingest_queue = self.ingest_queue.unwrap_or(DEFAULT_INGEST_QUEUE);
+        if !(1..=MAX_INGEST_QUEUE).contains(&ingest_queue) {
+            return Err(ConfigError::IngestQueue(ingest_queue));
+        }
         // `[zenoh.tls]` files are named relative to this file.
         let zenoh = self.zenoh.clone().relative_to(base);
+        zenoh.check_endpoints()?;
         zenoh.check_secured_as(&softmesh_transport::security::NodeIdentity {
             role: softmesh_transport::security::Role::Fusion,
             node: node.clone(),
@@ -182,6 +205,7 @@ impl RawServiceConfig {
             health_period: Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1)),
             ingest: self.ingest.unwrap_or_default(),
             ingest_wait: self.ingest_wait.unwrap_or_default(),
+            ingest_queue,
             publish_iceoryx2: self.publish_iceoryx2.unwrap_or(true),
             zenoh,
             engine: self.engine.resolve(&calibration)?,

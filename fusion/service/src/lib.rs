@@ -72,7 +72,7 @@ pub fn run(
     let outputs = lock(&node).answerable().to_vec();
     let _queryable = declare_state_queryable(&zenoh, &mesh, node.clone(), &outputs)?;
     let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
-    let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
+    let (tx, rx) = sync_channel::<Inbound>(config.ingest_queue);
     let me = routing::Identity {
         host: host.clone(),
         node: config.node.clone(),

@@ -13,6 +13,11 @@ fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
     let config = raw.resolve(path.parent().unwrap()).expect("and resolves");
     assert_eq!(config.node, "fusion");
     assert_eq!(config.ingest, IngestTransport::Auto);
+    assert_eq!(
+        config.ingest_queue,
+        softmesh_fusion_service::config::DEFAULT_INGEST_QUEUE,
+        "the documented ingest queue is the default"
+    );
     assert_eq!(config.engine.mesh, softmesh_schema::Mesh::default());
     let joints: Vec<_> = config
         .engine
@@ -48,6 +53,35 @@ fn the_documented_domain_line_of_deploy_fusion_toml_sets_the_mesh_domain() {
 fn an_unknown_key_in_the_fusion_config_is_an_error_naming_it() {
     let err = RawServiceConfig::from_toml_str("nodes = \"x\"\n", Path::new("x.toml")).unwrap_err();
     assert!(err.to_string().contains("nodes"), "{err}");
+}
+
+#[test]
+fn an_ingest_queue_of_no_samples_or_too_many_is_refused_naming_the_bounds() {
+    for size in [0, softmesh_fusion_service::config::MAX_INGEST_QUEUE + 1] {
+        let raw = RawServiceConfig::from_toml_str(
+            &format!("ingest_queue = {size}\n"),
+            Path::new("x.toml"),
+        )
+        .unwrap();
+        let err = raw.resolve(Path::new(".")).unwrap_err();
+        assert!(err.to_string().contains("ingest_queue"), "{err}");
+    }
+    let raw = RawServiceConfig::from_toml_str("ingest_queue = 8\n", Path::new("x.toml")).unwrap();
+    assert_eq!(raw.resolve(Path::new(".")).unwrap().ingest_queue, 8);
+}
+
+#[test]
+fn an_impossible_zenoh_endpoint_in_the_config_is_refused_before_zenoh_sees_it() {
+    let raw = RawServiceConfig::from_toml_str(
+        "[zenoh]\nconnect = [\"tcp/999.1.1.1:7447\"]\n",
+        Path::new("x.toml"),
+    )
+    .unwrap();
+    let err = raw.resolve(Path::new(".")).unwrap_err().to_string();
+    assert!(
+        err.contains("bad Zenoh endpoint") && err.contains("not an IPv4 address"),
+        "{err}"
+    );
 }
 
 #[test]
