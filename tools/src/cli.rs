@@ -47,6 +47,17 @@ pub enum Command {
     Record(crate::record::RecordArgs),
     /// Play an MCAP recording back onto the mesh.
     Replay(crate::record::ReplayArgs),
+    /// Re-fuse a recording's raw samples (e.g. with a new calibration) into a new recording.
+    ///
+    /// As fast as possible and deterministic: time comes from the recorded
+    /// receive times, so the same input gives a byte-identical output.
+    ///
+    /// Example: softmesh refuse run.mcap --calibration new.toml -o run-new.mcap
+    Refuse(crate::refuse::RefuseArgs),
+    /// Score a recording's fused messages against its simulator truth (the demo's figures).
+    ///
+    /// Example: softmesh score run-new.mcap --json
+    Score(crate::demo::ScoreArgs),
     /// Fit calibration from recordings and write a calibration file.
     Calibrate(crate::calibrate::CalibrateArgs),
     /// Train or evaluate the KNN shape classifier.

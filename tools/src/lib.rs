@@ -11,6 +11,7 @@ pub mod mesh_args;
 mod model_cmd;
 pub mod plot;
 pub mod record;
+pub mod refuse;
 mod render;
 pub mod stats;
 pub mod watch;
@@ -29,6 +30,8 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::BenchRelay(args) => bench::relay::run(args),
         cli::Command::Record(args) => record::run_record(args),
         cli::Command::Replay(args) => record::run_replay(args),
+        cli::Command::Refuse(args) => refuse::run(args),
+        cli::Command::Score(args) => demo::run_score(args),
         cli::Command::Calibrate(args) => calibrate::run(args),
         cli::Command::Classify(command) => classify::run(command),
         cli::Command::Stats(command) => stats::run(command),

@@ -12,6 +12,7 @@ mod accuracy;
 mod grasp_accuracy;
 mod joint_accuracy;
 mod joint_calibration;
+mod score;
 mod training;
 mod view;
 
@@ -31,6 +32,7 @@ use softmesh_schema::{KeyExpr, Mesh};
 use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
 
 pub use accuracy::{Accuracy, ErrorSeries, Proportion};
+pub use score::{run as run_score, score, Score, ScoreArgs};
 use view::LiveView;
 
 use crate::watch::interrupt_flag;
@@ -183,7 +185,14 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
         return Err(ToolError::Failed(format!("edge agent: {e}")));
     }
     let elapsed = start.elapsed().as_secs_f64().min(args.duration);
-    view::print_summary(&accuracy, &mesh, elapsed, interrupted, args.json);
+    view::print_summary(
+        "softmesh demo",
+        &accuracy,
+        &mesh,
+        elapsed,
+        interrupted,
+        args.json,
+    );
     Ok(())
 }
 

@@ -186,6 +186,7 @@ fn fmt_proportion(p: &Proportion) -> String {
 
 /// Prints the accuracy summary (every figure measured in this run).
 pub fn print_summary(
+    heading: &str,
     accuracy: &Accuracy,
     mesh: &Mesh,
     elapsed_s: f64,
@@ -240,7 +241,7 @@ pub fn print_summary(
             .unwrap_or_else(|| "-".into())
     };
     println!(
-        "softmesh demo: accuracy against the simulator's ground truth over {elapsed_s:.1} s{}",
+        "{heading}: accuracy against the simulator's ground truth over {elapsed_s:.1} s{}",
         if interrupted { " (interrupted)" } else { "" }
     );
     println!(

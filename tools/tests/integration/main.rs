@@ -15,5 +15,7 @@ mod record_replay;
 mod record_round_trip;
 mod record_support;
 mod record_truncated;
+mod refuse_determinism;
+mod refuse_live;
 mod synthetic_features;
 mod unreachable_mesh;
