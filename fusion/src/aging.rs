@@ -158,6 +158,7 @@ mod tests {
 
     fn contact(t_ns: u64) -> FusedMessage {
         FusedMessage::Contact(ContactState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: Stamp {
                 source: SourceId::new("fusion").unwrap(),
                 timestamp_ns: t_ns,

@@ -32,6 +32,11 @@ pub enum CalibrationFileError {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationFile {
+    /// The recording(s) the calibration was fitted from (`softmesh
+    /// calibrate` writes it); served with the calibration, not part of its
+    /// content hash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fitted_from: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub finger: Option<RawFinger>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

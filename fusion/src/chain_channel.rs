@@ -92,6 +92,7 @@ fn chain_message(
         .iter()
         .fold(Quality::Ok, |q, p| worst_quality(q, p.quality));
     Ok(ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(newest),
         inputs: poses.iter().map(|p| InputRef::from(&p.stamp)).collect(),
         quality,

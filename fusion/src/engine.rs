@@ -13,12 +13,13 @@
 use std::collections::HashMap;
 
 use softmesh_schema::{
-    ActuatorSample, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample, SampleStatus,
-    Stamp, Validate,
+    ActuatorSample, CalibrationId, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample,
+    SampleStatus, Stamp, Validate,
 };
 
 use crate::aging::{DeviceAging, StaleDevice};
 use crate::assembly::Pending;
+use crate::calibration_version::calibration_id;
 use crate::chain_channel::ChainChannel;
 use crate::classify::ShapeClassifier;
 use crate::clock::{SourceClocks, SourceIndex, StampCheck};
@@ -32,6 +33,9 @@ use crate::model::{ModelCalibration, ModelError};
 use crate::output::{FusedMessage, FusedOutput, Ingest};
 use crate::plausibility::pressure_flagged_alone;
 use crate::stats::{EngineStats, FusedCounts, StreamState};
+
+#[path = "engine_calibration.rs"]
+mod calibration;
 
 /// Why an engine could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -77,6 +81,8 @@ pub struct FusionEngine {
     stale_devices: Vec<StaleDevice>,
     /// Each source's clock, for samples ingested with their receive time.
     clocks: SourceClocks,
+    /// [`calibration_id`] of `calibration`, carried by every fresh output.
+    calibration_id: CalibrationId,
 }
 
 /// The time a poll or query applies.
@@ -129,6 +135,7 @@ impl FusionEngine {
             stream_agings: Vec::new(),
             stale_devices: Vec::new(),
             clocks: SourceClocks::new(config.stamp_bounds),
+            calibration_id: calibration_id(&calibration),
             calibration,
             config,
         };
@@ -283,8 +290,10 @@ impl FusionEngine {
         }
     }
 
-    /// Emits a freshly fused message of the device behind `aging`.
-    fn emit_fresh(&mut self, aging: usize, message: FusedMessage) -> FusedMessage {
+    /// Emits a freshly fused message of the device behind `aging`, marked
+    /// with the calibration in force.
+    fn emit_fresh(&mut self, aging: usize, mut message: FusedMessage) -> FusedMessage {
+        message.set_calibration(self.calibration_id);
         let device = &mut self.agings[aging];
         let emitted = self.emitter.emit(&device.device, message);
         device.record_fresh(&emitted);

@@ -120,6 +120,21 @@ impl GripperChannel {
         })
     }
 
+    /// Takes `calibration` from the next sample on: each finger's model
+    /// anew, and no reading fused with the old one waits for its pair (so
+    /// no grasp mixes two calibrations).
+    pub fn recalibrate(&mut self, calibration: &ModelCalibration) -> Result<(), ModelError> {
+        let models = [
+            FingerModel::new(&calibration.finger_for(&self.device.fingers[0]))?,
+            FingerModel::new(&calibration.finger_for(&self.device.fingers[1]))?,
+        ];
+        for (finger, model) in self.fingers.iter_mut().zip(models) {
+            finger.model = model;
+            finger.unpaired.clear();
+        }
+        Ok(())
+    }
+
     /// The calibration of finger `side`'s segment sensors.
     pub fn finger_calibration(&self, side: usize) -> &crate::model::FingerCalibration {
         self.fingers[side].model.calibration()
@@ -153,6 +168,7 @@ impl GripperChannel {
         );
         let update = FingerUpdate {
             shape: FingerShape {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp: stamp.clone(),
                 inputs: vec![input.clone()],
                 quality: Quality::Ok,
@@ -161,6 +177,7 @@ impl GripperChannel {
                 tip_m: [estimate.tip.x_m, estimate.tip.y_m],
             },
             contact: ContactState {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs: vec![input.clone()],
                 quality: Quality::Ok,
@@ -230,6 +247,7 @@ impl GripperChannel {
             _ => separation,
         };
         let grasp = GraspState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp(ta.max(tb)),
             inputs: vec![a.input.clone(), b.input.clone()],
             quality: Quality::Ok,

@@ -3,10 +3,10 @@
 //! A 100-joint robot at 100 Hz fuses 2,000 messages a second; ten seconds of
 //! them as `FusedMessage` values cost about 1.2 kB a joint cycle (the enum's
 //! largest variant, a heap `Vec` of inputs, a `String` per source id). Packed,
-//! a pose takes about 225 bytes and a wrench about 85: source ids become
+//! a pose takes about 233 bytes and a wrench about 93: source ids become
 //! indices into the history's [`SourceTable`], input timestamps become
-//! varint deltas from the message's own, counts and sequences varints, and
-//! every `f64` its 8 exact bytes (NaN and infinities included), so
+//! varint deltas from the message's own, counts and sequences varints, the
+//! calibration id 8 bytes, and every `f64` its 8 exact bytes (NaN and infinities included), so
 //! [`unpack`] gives back exactly what [`pack`] was given.
 //!
 //! Not a wire format: the bytes never leave the process (the schema codec is
@@ -70,6 +70,8 @@ pub fn pack_into(
     let (tag, stamp, inputs, quality) = header_of(message);
     w.u8(tag);
     w.header(stamp, inputs, quality)?;
+    w.bytes
+        .extend_from_slice(&message.calibration().0.to_le_bytes());
     match message {
         FusedMessage::Pose(m) => {
             w.f64s(&[m.length_m, m.curvature_per_m, m.bend_rad, m.direction_rad]);
@@ -144,7 +146,10 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
     let mut r = Reader { bytes, sources };
     let tag = r.u8()?;
     let (stamp, inputs, quality) = r.header(timestamp_ns)?;
-    let message = match tag {
+    let (calibration, rest) = r.bytes.split_first_chunk::<8>()?;
+    let calibration = softmesh_schema::CalibrationId(u64::from_le_bytes(*calibration));
+    r.bytes = rest;
+    let mut message = match tag {
         0 => {
             let [length_m, curvature_per_m, bend_rad, direction_rad] = r.f64_array()?;
             let position_m = r.f64_array()?;
@@ -153,6 +158,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
             let n = r.len()?;
             let arc_lengths_m = r.f64_vec(n)?;
             FusedMessage::Pose(JointPose {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs,
                 quality,
@@ -170,6 +176,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
             let [force_z_n, torque_x_nm, torque_y_nm, force_z_std_n, torque_x_std_nm, torque_y_std_nm] =
                 r.f64_array()?;
             FusedMessage::Wrench(JointWrench {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs,
                 quality,
@@ -198,6 +205,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
             let centreline_m = (0..n).map(|_| r.f64_array()).collect::<Option<Vec<_>>>()?;
             let tip_m = r.f64_array()?;
             FusedMessage::Shape(FingerShape {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs,
                 quality,
@@ -218,6 +226,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
                 None
             };
             FusedMessage::Contact(ContactState {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs,
                 quality,
@@ -244,6 +253,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
                 None
             };
             FusedMessage::Grasp(GraspState {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs,
                 quality,
@@ -258,6 +268,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
             let joints = (0..n).map(|_| r.frame()).collect::<Option<Vec<_>>>()?;
             let tip = r.frame()?;
             FusedMessage::Chain(ChainPose {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp,
                 inputs,
                 quality,
@@ -267,6 +278,7 @@ pub fn unpack(bytes: &[u8], timestamp_ns: u64, sources: &SourceTable) -> Option<
         }
         _ => return None,
     };
+    message.set_calibration(calibration);
     r.bytes.is_empty().then_some(message)
 }
 

@@ -58,6 +58,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
         .prop_map(
             |((stamp, inputs, quality), s, position_m, rotation, arcs)| {
                 FusedMessage::Pose(JointPose {
+                    calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
                     stamp,
                     inputs,
                     quality,
@@ -75,6 +76,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
     let wrench =
         (any_header(), prop::array::uniform3(f())).prop_map(|((stamp, inputs, quality), w)| {
             FusedMessage::Wrench(JointWrench {
+                calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
                 stamp,
                 inputs,
                 quality,
@@ -101,6 +103,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
         .prop_map(
             |((stamp, inputs, quality), segments, centreline_m, tip_m)| {
                 FusedMessage::Shape(FingerShape {
+                    calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
                     stamp,
                     inputs,
                     quality,
@@ -119,6 +122,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
         .prop_map(
             |((stamp, inputs, quality), segments_held_back, delta, (segment, position))| {
                 FusedMessage::Contact(ContactState {
+                    calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
                     stamp,
                     inputs,
                     quality,
@@ -144,6 +148,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
         .prop_map(
             |((stamp, inputs, quality), contact, fingers, size_m, shape)| {
                 FusedMessage::Grasp(GraspState {
+                    calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
                     stamp,
                     inputs,
                     quality,
@@ -161,6 +166,7 @@ fn any_message() -> impl Strategy<Value = FusedMessage> {
     )
         .prop_map(|((stamp, inputs, quality), joints, tip)| {
             FusedMessage::Chain(ChainPose {
+                calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
                 stamp,
                 inputs,
                 quality,
@@ -201,6 +207,7 @@ proptest! {
 
 fn joint_pose(t: u64, inputs: usize) -> FusedMessage {
     FusedMessage::Pose(JointPose {
+        calibration: softmesh_schema::CalibrationId(0x0123_4567_89ab_cdef),
         stamp: Stamp::new(source("fusion-lab"), t, 123_456),
         inputs: (0..inputs)
             .map(|i| InputRef {
@@ -222,11 +229,11 @@ fn joint_pose(t: u64, inputs: usize) -> FusedMessage {
 }
 
 #[test]
-fn a_four_actuator_pose_packs_into_225_bytes_or_fewer() {
+fn a_four_actuator_pose_packs_into_233_bytes_or_fewer() {
     let mut table = SourceTable::default();
     let first = pack(&joint_pose(1_765_000_000_000_000_000, 4), &mut table).expect("fits");
     let next = pack(&joint_pose(1_765_000_000_010_000_000, 4), &mut table).expect("fits");
-    assert!(first.len() <= 225, "{} bytes", first.len());
+    assert!(first.len() <= 233, "{} bytes", first.len());
     assert_eq!(
         first.len(),
         next.len(),

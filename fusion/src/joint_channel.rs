@@ -138,6 +138,7 @@ fn pose_message(
     let rotation = plate_rotation(config);
     let m = rotation.matrix();
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs,
         quality,
@@ -169,6 +170,23 @@ impl JointChannel {
                 .collect(),
             units,
             device,
+        }
+    }
+
+    /// Takes `calibration` from the next sample on: each actuator's own
+    /// calibration and a fresh filter, and no sample read with the old one
+    /// waits for a set (so no set mixes two calibrations).
+    pub fn recalibrate(&mut self, config: &ResolvedEngineConfig, calibration: &ModelCalibration) {
+        let n = self.device.actuators.len();
+        let mut units = calibration.actuators_for(&self.device.device).into_owned();
+        units.resize(n, units.last().copied().unwrap_or_default());
+        self.estimators = units
+            .iter()
+            .map(|unit| ActuatorEstimator::new(config.joint_estimator, config, unit))
+            .collect();
+        self.units = units;
+        for index in 0..n {
+            self.aligner.restart(index);
         }
     }
 
@@ -280,6 +298,7 @@ impl JointChannel {
         );
         let wrench = wrench.map(|w| {
             w.map(|w| JointWrench {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp: stamp.clone(),
                 inputs: inputs.clone(),
                 quality,

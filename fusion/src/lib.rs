@@ -8,6 +8,8 @@
 //! - [`model`]: the pure finger, joint and chain models of `MODELS.md`.
 //! - [`calibration_file`]: the TOML calibration file read by agents, fusion and
 //!   `softmesh model --config`, validated into [`model::ModelCalibration`].
+//! - [`calibration_version`]: the content hash every fused message carries
+//!   and a calibration with the text it came from.
 //! - [`engine`]: the [`FusionEngine`] — samples and `now_ns` in,
 //!   [`FusedOutput`]s out — configured by [`engine_config`].
 //! - [`node`]: the [`FusionNode`] — the wire protocol of a fusion process
@@ -25,6 +27,7 @@ mod aging;
 mod aligner;
 pub mod assembly;
 pub mod calibration_file;
+pub mod calibration_version;
 mod chain_channel;
 pub mod classify;
 pub mod clock;

@@ -26,9 +26,13 @@ use softmesh_schema::{
     ResistanceSample, SchemaError,
 };
 
-use crate::engine::FusionEngine;
+use crate::calibration_file::CalibrationFileError;
+use crate::calibration_version::VersionedCalibration;
+use crate::engine::{EngineError, FusionEngine};
 use crate::output::{FusedMessage, FusedOutput};
-use crate::query::{parse_state_query, QueryError, ReplyFormat};
+use crate::query::{
+    parse_calibration_query, parse_state_query, CalibrationFormat, QueryError, ReplyFormat,
+};
 
 /// How often the staleness sweep runs [ns] (its cost grows with the number
 /// of devices; fused outputs are handed out after every payload).
@@ -88,6 +92,25 @@ pub enum PayloadError {
     NotRaw(String),
 }
 
+/// Why a pushed calibration was refused (the one in force stays).
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationPushError {
+    #[error("pushed calibration is not UTF-8 TOML text")]
+    NotText,
+    #[error("pushed calibration refused: {0}")]
+    File(#[from] CalibrationFileError),
+    #[error("pushed calibration does not fit the configured devices: {0}")]
+    Engine(#[from] EngineError),
+}
+
+/// The answer to a calibration query.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationAnswer {
+    pub format: CalibrationFormat,
+    /// The calibration in force at the time asked for.
+    pub calibration: VersionedCalibration,
+}
+
 /// What the node counted, besides the engine's own counters.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct NodeCounts {
@@ -139,6 +162,11 @@ pub struct FusionNode {
     scratch: Vec<FusedOutput>,
     next_sweep_ns: u64,
     counts: NodeCounts,
+    /// Every calibration put in force, oldest first, each with the host
+    /// time from which it was in force (the first: from the start).
+    calibrations: Vec<(u64, VersionedCalibration)>,
+    /// A checked calibration waiting for the next cycle boundary.
+    staged: Option<VersionedCalibration>,
 }
 
 impl FusionNode {
@@ -146,7 +174,10 @@ impl FusionNode {
     pub fn new(engine: FusionEngine) -> Result<Self, SchemaError> {
         let outputs = answerable_outputs(&engine)?;
         let keys = FusedKeys::new(&engine.config().mesh, &outputs);
+        let initial = VersionedCalibration::from_model(engine.calibration().clone());
         Ok(Self {
+            calibrations: vec![(0, initial)],
+            staged: None,
             engine,
             outputs,
             keys,
@@ -197,6 +228,7 @@ impl FusionNode {
     /// devices this node fuses). A device routed over the other transport
     /// is skipped (counted `other_route`).
     pub fn handle_payload(&mut self, arrival: Arrival<'_>) -> Result<(), PayloadError> {
+        self.apply_staged_calibration(arrival.received_ns);
         self.counts.received[arrival.via.index()] += 1;
         let result = self.ingest(arrival);
         if result.is_err() {
@@ -274,6 +306,88 @@ impl FusionNode {
             self.engine
                 .ingest_actuator_received(received_ns, device, &entry.sensor, &entry.sample);
         }
+    }
+
+    /// Gives the calibration in force its text (the file it was read
+    /// from), when the values are the same; `false` (and nothing changes)
+    /// when they are not.
+    pub fn describe_calibration(&mut self, described: VersionedCalibration) -> bool {
+        let (_, current) = self
+            .calibrations
+            .last_mut()
+            .expect("one calibration is in force");
+        if described.id != current.id {
+            return false;
+        }
+        *current = described;
+        true
+    }
+
+    /// A calibration file's text pushed to the running process: parsed and
+    /// checked against the configured devices now, put in force at the next
+    /// cycle boundary (before the next raw payload is ingested; see
+    /// [`FusionEngine::set_calibration`]). A later push before that
+    /// boundary replaces it. Returns its id.
+    pub fn push_calibration(
+        &mut self,
+        text: &[u8],
+    ) -> Result<softmesh_schema::CalibrationId, CalibrationPushError> {
+        let text = std::str::from_utf8(text).map_err(|_| CalibrationPushError::NotText)?;
+        let versioned = VersionedCalibration::from_toml(text)?;
+        self.engine.check_calibration(&versioned.calibration)?;
+        let id = versioned.id;
+        self.staged = Some(versioned);
+        Ok(id)
+    }
+
+    fn apply_staged_calibration(&mut self, now_ns: u64) {
+        let Some(next) = self.staged.take() else {
+            return;
+        };
+        // Checked when pushed, against the same devices: cannot fail.
+        if self
+            .engine
+            .set_calibration(next.calibration.clone())
+            .is_ok()
+        {
+            self.calibrations.push((now_ns, next));
+        }
+    }
+
+    /// The calibration in force.
+    pub fn calibration(&self) -> &VersionedCalibration {
+        &self
+            .calibrations
+            .last()
+            .expect("one calibration is in force")
+            .1
+    }
+
+    /// The calibration in force at `t_ns` (host clock).
+    pub fn calibration_at(&self, t_ns: u64) -> &VersionedCalibration {
+        self.calibrations
+            .iter()
+            .rev()
+            .find(|(from, _)| *from <= t_ns)
+            .map_or(&self.calibrations[0].1, |(_, c)| c)
+    }
+
+    /// Answers a query of `softmesh/<site>/calibration/<device>` at
+    /// `now_ns` (host clock) with `parameters` (`format=toml;at=-5`).
+    pub fn handle_calibration_query(
+        &self,
+        now_ns: u64,
+        parameters: &str,
+    ) -> Result<CalibrationAnswer, QueryError> {
+        let query = parse_calibration_query(parameters, now_ns)?;
+        let calibration = match query.at_ns {
+            Some(t) => self.calibration_at(t),
+            None => self.calibration(),
+        };
+        Ok(CalibrationAnswer {
+            format: query.format,
+            calibration: calibration.clone(),
+        })
     }
 
     /// When [`FusionNode::handle_timeout`] is next due, on the host clock.

@@ -688,3 +688,80 @@ fn samples_lost_in_a_backlog_are_counted_once_the_source_is_heard_again() {
     let a1 = &node.engine().stats().streams[0];
     assert_eq!(a1.lost, 100, "{a1:?}");
 }
+
+mod calibration_push {
+    use super::*;
+
+    /// Sends cycles at 10 ms from cycle `from` to `to` (exclusive) and
+    /// returns the poses handed out.
+    fn run_cycles(node: &mut FusionNode, from: u64, to: u64) -> Vec<Transmit> {
+        let mut out = Vec::new();
+        for n in from..to {
+            let t = T0 + n * 10 * MS;
+            send(node, &cycle_key(), &codec::encode(&cycle(t, n)).unwrap(), t).unwrap();
+            out.extend(transmitted(node, t + 2 * MS));
+        }
+        out
+    }
+
+    #[test]
+    fn a_pushed_calibration_marks_every_output_from_the_next_cycle_on_and_the_past_keeps_the_old_id(
+    ) {
+        let mut node = engine();
+        let old = node.calibration().id;
+        let before = run_cycles(&mut node, 0, 20);
+        assert!(before.len() >= 20);
+        assert!(before.iter().all(|t| t.message.calibration() == old));
+
+        let new = node
+            .push_calibration(b"[joint]\npitch_diameter_m = 0.06\n")
+            .unwrap();
+        assert_ne!(new, old);
+        assert_eq!(node.calibration().id, old, "staged, not yet in force");
+        let after = run_cycles(&mut node, 20, 40);
+        assert!(after.len() >= 19, "{} outputs", after.len());
+        assert!(
+            after.iter().all(|t| t.message.calibration() == new),
+            "every output after the boundary carries the new id"
+        );
+        assert_eq!(node.calibration().id, new);
+
+        // The state and the calibration of the past answer with the old id.
+        let past = T0 + 100 * MS;
+        let answers = node
+            .handle_query(T0 + 400 * MS, &format!("at={past}"), |_| true)
+            .unwrap();
+        let (pose, _) = answers[0].found.as_ref().unwrap();
+        assert_eq!(pose.calibration(), old);
+        let switch_host = T0 + 200 * MS + 2 * MS;
+        assert_eq!(node.calibration_at(switch_host - 1).id, old);
+        assert_eq!(node.calibration_at(switch_host).id, new);
+        let answer = node
+            .handle_calibration_query(T0 + 400 * MS, &format!("at={past};format=toml"))
+            .unwrap();
+        assert_eq!(answer.calibration.id, old);
+        assert_eq!(answer.format, crate::query::CalibrationFormat::Toml);
+        let now = node.handle_calibration_query(T0 + 400 * MS, "").unwrap();
+        assert_eq!(
+            now.calibration.toml.as_deref(),
+            Some("[joint]\npitch_diameter_m = 0.06\n")
+        );
+    }
+
+    #[test]
+    fn a_calibration_that_does_not_fit_is_refused_and_the_old_one_stays() {
+        let mut node = engine();
+        let old = node.calibration().id;
+        for bad in [
+            &b"[joint]\nactuators = 3\n"[..],
+            b"[joint]\npitch_diameter_m = -1\n",
+            b"not toml at all [",
+            b"\xff\xfe",
+        ] {
+            assert!(node.push_calibration(bad).is_err(), "{bad:?}");
+        }
+        let out = run_cycles(&mut node, 0, 5);
+        assert!(out.iter().all(|t| t.message.calibration() == old));
+        assert_eq!(node.calibration().id, old);
+    }
+}

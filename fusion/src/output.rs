@@ -61,6 +61,30 @@ impl FusedMessage {
         }
     }
 
+    /// Marks it as computed with calibration `id`.
+    pub fn set_calibration(&mut self, id: softmesh_schema::CalibrationId) {
+        match self {
+            Self::Pose(m) => m.calibration = id,
+            Self::Wrench(m) => m.calibration = id,
+            Self::Shape(m) => m.calibration = id,
+            Self::Contact(m) => m.calibration = id,
+            Self::Grasp(m) => m.calibration = id,
+            Self::Chain(m) => m.calibration = id,
+        }
+    }
+
+    /// The calibration it was computed with.
+    pub fn calibration(&self) -> softmesh_schema::CalibrationId {
+        match self {
+            Self::Pose(m) => m.calibration,
+            Self::Wrench(m) => m.calibration,
+            Self::Shape(m) => m.calibration,
+            Self::Contact(m) => m.calibration,
+            Self::Grasp(m) => m.calibration,
+            Self::Chain(m) => m.calibration,
+        }
+    }
+
     /// Its stamp, mutably.
     pub fn stamp_mut(&mut self) -> &mut Stamp {
         match self {

@@ -26,6 +26,8 @@ pub struct StateQuery {
 pub enum QueryError {
     #[error("unknown format {0:?}: use format=json or format=postcard")]
     Format(String),
+    #[error("unknown format {0:?}: a calibration is served as format=json or format=toml")]
+    CalibrationFormat(String),
     #[error(
         "cannot read at={0:?}: give nanoseconds since the Unix epoch (at=1734100000000000000), \
          seconds since the epoch (at=1734100000.25) or seconds before now (at=-0.5)"
@@ -33,6 +35,48 @@ pub enum QueryError {
     Time(String),
     #[error("unknown query parameter {0:?}: the fused state understands format and at")]
     Unknown(String),
+}
+
+/// The form a calibration query asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CalibrationFormat {
+    /// `{"device", "calibration", "fitted_from", "toml", "file"}` (default).
+    #[default]
+    Json,
+    /// The calibration file's TOML text.
+    Toml,
+}
+
+/// One parsed query of `softmesh/<site>/calibration/<device>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CalibrationQuery {
+    pub format: CalibrationFormat,
+    /// The time asked for (ns since the Unix epoch); `None` = now.
+    pub at_ns: Option<u64>,
+}
+
+/// Parses a calibration query's parameters: `format=json|toml` and `at`
+/// (read as for the fused state).
+pub fn parse_calibration_query(
+    parameters: &str,
+    now_ns: u64,
+) -> Result<CalibrationQuery, QueryError> {
+    let mut query = CalibrationQuery::default();
+    for pair in parameters.split([';', '&']).filter(|p| !p.is_empty()) {
+        let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
+        match key {
+            "format" => {
+                query.format = match value {
+                    "json" | "" => CalibrationFormat::Json,
+                    "toml" => CalibrationFormat::Toml,
+                    other => return Err(QueryError::CalibrationFormat(other.to_owned())),
+                }
+            }
+            "at" => query.at_ns = Some(parse_time(value, now_ns)?),
+            _ => return Err(QueryError::Unknown(key.to_owned())),
+        }
+    }
+    Ok(query)
 }
 
 /// Parses selector parameters (`key=value` pairs separated by `;` or `&`).

@@ -50,6 +50,7 @@ fn joint_inputs() -> Vec<InputRef> {
 
 fn joint_pose() -> JointPose {
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("fusion", 42),
         inputs: joint_inputs(),
         quality: Quality::Ok,
@@ -66,6 +67,7 @@ fn joint_pose() -> JointPose {
 
 fn joint_wrench() -> JointWrench {
     JointWrench {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("fusion", 42),
         inputs: joint_inputs(),
         quality: Quality::Ok,
@@ -94,6 +96,7 @@ fn finger_shape() -> FingerShape {
         })
         .collect();
     FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("fusion", 42),
         inputs: vec![input("gripper.finger_a")],
         quality: Quality::Ok,
@@ -105,6 +108,7 @@ fn finger_shape() -> FingerShape {
 
 fn grasp_state() -> GraspState {
     GraspState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("fusion", 42),
         inputs: vec![input("gripper.finger_a"), input("gripper.finger_b")],
         quality: Quality::Ok,
@@ -124,6 +128,7 @@ fn chain_pose() -> ChainPose {
         rotation: [[0.985, 0.0, -0.1716], [0.0, 1.0, 0.0], [0.1716, 0.0, 0.985]],
     };
     ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("fusion", 42),
         inputs: vec![input("fusion"), input("fusion"), input("fusion")],
         quality: Quality::Ok,

@@ -82,6 +82,9 @@ pub enum SchemaError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// A calibration id is not 16 lowercase hex digits.
+    #[error("invalid calibration id {0:?}: expected 16 lowercase hex digits")]
+    InvalidCalibrationId(String),
     /// A fused-output kind name is not one of the known kinds.
     #[error("unknown fused kind {0:?} (expected pose, wrench, shape, contact, grasp or chain)")]
     UnknownFusedKind(String),

@@ -154,9 +154,82 @@ impl Stamp {
     }
 }
 
+/// Content hash of the calibration a fused message was computed with (see
+/// `softmesh_fusion::calibration_file::calibration_id`): 64 bits, written
+/// as a number in the binary form and as 16 lowercase hex digits in JSON
+/// (`"3f2a09c1d4e5b6a7"`), so a JSON reader never rounds it. `NONE` (0)
+/// means "not known" (no fusion engine made the message).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct CalibrationId(pub u64);
+
+impl CalibrationId {
+    /// No calibration known.
+    pub const NONE: CalibrationId = CalibrationId(0);
+}
+
+impl fmt::Display for CalibrationId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:016x}", self.0)
+    }
+}
+
+impl std::str::FromStr for CalibrationId {
+    type Err = SchemaError;
+
+    /// Exactly 16 lowercase hex digits (the form `Display` writes).
+    fn from_str(text: &str) -> Result<Self, SchemaError> {
+        let canonical = text.len() == 16
+            && text
+                .bytes()
+                .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b));
+        match u64::from_str_radix(text, 16) {
+            Ok(value) if canonical => Ok(CalibrationId(value)),
+            _ => Err(SchemaError::InvalidCalibrationId(text.to_owned())),
+        }
+    }
+}
+
+impl Serialize for CalibrationId {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        if serializer.is_human_readable() {
+            serializer.collect_str(self)
+        } else {
+            serializer.serialize_u64(self.0)
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for CalibrationId {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        if deserializer.is_human_readable() {
+            let text = String::deserialize(deserializer)?;
+            text.parse().map_err(serde::de::Error::custom)
+        } else {
+            u64::deserialize(deserializer).map(CalibrationId)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_calibration_id_reads_back_only_from_its_16_hex_digits() {
+        let id = CalibrationId(0x3f2a_09c1_d4e5_b6a7);
+        assert_eq!(id.to_string(), "3f2a09c1d4e5b6a7");
+        assert_eq!("3f2a09c1d4e5b6a7".parse::<CalibrationId>().unwrap(), id);
+        assert_eq!(CalibrationId::NONE.to_string(), "0000000000000000");
+        for bad in [
+            "",
+            "3f2a09c1d4e5b6a",
+            "3F2A09C1D4E5B6A7",
+            "+f2a09c1d4e5b6a7",
+            "3f2a09c1d4e5b6a7 ",
+        ] {
+            assert!(bad.parse::<CalibrationId>().is_err(), "{bad:?}");
+        }
+    }
 
     #[test]
     fn source_id_accepts_allowed_characters_up_to_64_bytes() {

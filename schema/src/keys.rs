@@ -51,6 +51,8 @@ const FUSED: &str = "fused";
 const HEALTH: &str = "health";
 const TRUTH: &str = "truth";
 const ALIVE: &str = "alive";
+const CALIBRATION: &str = "calibration";
+const ADMIN: &str = "admin";
 
 /// Checks one key segment; `role` names it in the error (`"site"`, ...).
 pub fn validate_segment(role: &'static str, value: &str) -> Result<(), SchemaError> {
@@ -505,6 +507,35 @@ pub fn truth(
     validate_segment("device", device)?;
     validate_segment("what", what)?;
     Ok(KeyExpr(format!("{prefix}/{device}/{what}")))
+}
+
+/// `softmesh/<site>/calibration/<device>`: the calibration a fusion
+/// process fuses `device` with, served by its queryable (TOML and JSON
+/// forms, content hash; `?at=` for the one in force at a past time).
+pub fn calibration(scope: impl KeyScope, device: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+    let device = device.as_ref();
+    let prefix = site_prefix(&scope, CALIBRATION)?;
+    validate_segment("device", device)?;
+    Ok(KeyExpr(format!("{prefix}/{device}")))
+}
+
+/// Every device's calibration at a site: `softmesh/<site>/calibration/*`.
+pub fn calibration_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/*", site_prefix(&scope, CALIBRATION)?)))
+}
+
+/// `softmesh/<site>/admin/<node>/calibration`: a put of a calibration
+/// file's TOML text here replaces the calibration of fusion process
+/// `<node>` (checked, then applied at a cycle boundary). Only an admin
+/// may put on `softmesh/<site>/admin/**`.
+pub fn calibration_push(
+    scope: impl KeyScope,
+    node: impl AsRef<str>,
+) -> Result<KeyExpr, SchemaError> {
+    let node = node.as_ref();
+    let prefix = site_prefix(&scope, ADMIN)?;
+    validate_segment("node", node)?;
+    Ok(KeyExpr(format!("{prefix}/{node}/{CALIBRATION}")))
 }
 
 /// Every raw sample at a site: `softmesh/<site>/raw/**`.

@@ -417,3 +417,22 @@ mod domain {
         assert_eq!(mesh("lab", Some("7")).to_string(), "site lab, domain 7");
     }
 }
+
+#[test]
+fn calibration_keys_name_the_device_or_the_fusion_node_under_the_mesh_root() {
+    assert_eq!(
+        calibration("lab", "j1").unwrap().as_str(),
+        "softmesh/lab/calibration/j1"
+    );
+    assert_eq!(
+        calibration_all("lab").unwrap().as_str(),
+        "softmesh/lab/calibration/*"
+    );
+    let mesh = crate::Mesh::new("lab", Some("7")).unwrap();
+    assert_eq!(
+        calibration_push(&mesh, "fusion").unwrap().as_str(),
+        "softmesh.7/lab/admin/fusion/calibration"
+    );
+    assert!(calibration("lab", "j/1").is_err());
+    assert!(calibration_push("lab", "").is_err());
+}

@@ -46,7 +46,7 @@ pub use fused::{
     Quality, SegmentState, ShapeClass, ShapeEstimate,
 };
 pub use health::{BusHealth, BusState, Health, StreamHealth};
-pub use ids::{SourceId, Stamp};
+pub use ids::{CalibrationId, SourceId, Stamp};
 pub use keys::{FusedKind, KeyExpr, ParsedKey, Site};
 pub use mesh::{Domain, KeyScope, Mesh};
 pub use samples::{

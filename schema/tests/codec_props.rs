@@ -124,7 +124,7 @@ fn resistance_sample() -> impl Strategy<Value = ResistanceSample> {
 
 fn joint_pose() -> impl Strategy<Value = JointPose> {
     (
-        (stamp(), inputs(), quality()),
+        (stamp(), inputs(), quality(), any::<u64>()),
         [finite_f64(), finite_f64(), finite_f64(), finite_f64()],
         (vec3(), std3()),
         rotation(),
@@ -132,13 +132,14 @@ fn joint_pose() -> impl Strategy<Value = JointPose> {
     )
         .prop_map(
             |(
-                (stamp, inputs, quality),
+                (stamp, inputs, quality, calibration),
                 [l, k, b, d],
                 (position_m, position_std_m),
                 rotation,
                 arc_lengths_m,
             )| {
                 JointPose {
+                    calibration: softmesh_schema::CalibrationId(calibration),
                     stamp,
                     inputs,
                     quality,
@@ -161,8 +162,9 @@ fn std3() -> impl Strategy<Value = [f64; 3]> {
 }
 
 fn joint_wrench() -> impl Strategy<Value = JointWrench> {
-    ((stamp(), inputs(), quality()), vec3(), std3()).prop_map(
-        |((stamp, inputs, quality), [f, tx, ty], [sf, sx, sy])| JointWrench {
+    ((stamp(), inputs(), quality(), any::<u64>()), vec3(), std3()).prop_map(
+        |((stamp, inputs, quality, calibration), [f, tx, ty], [sf, sx, sy])| JointWrench {
+            calibration: softmesh_schema::CalibrationId(calibration),
             stamp,
             inputs,
             quality,
@@ -187,13 +189,14 @@ fn segment_state() -> impl Strategy<Value = SegmentState> {
 
 fn finger_shape() -> impl Strategy<Value = FingerShape> {
     (
-        (stamp(), inputs(), quality()),
+        (stamp(), inputs(), quality(), any::<u64>()),
         vec(segment_state(), 1..=16),
         vec(point2(), 0..=24),
         point2(),
     )
         .prop_map(
-            |((stamp, inputs, quality), segments, centreline_m, tip_m)| FingerShape {
+            |((stamp, inputs, quality, calibration), segments, centreline_m, tip_m)| FingerShape {
+                calibration: softmesh_schema::CalibrationId(calibration),
                 stamp,
                 inputs,
                 quality,
@@ -206,24 +209,27 @@ fn finger_shape() -> impl Strategy<Value = FingerShape> {
 
 fn contact_state() -> impl Strategy<Value = ContactState> {
     (
-        (stamp(), inputs(), quality()),
+        (stamp(), inputs(), quality(), any::<u64>()),
         vec((any::<bool>(), finite_f64()), 1..=16),
         (any::<Option<u8>>(), proptest::option::of(0.0..1.0f64)),
     )
-        .prop_map(|((stamp, inputs, quality), segs, (segment, position))| {
-            let (segments_held_back, delta_curvature_per_m): (Vec<bool>, Vec<f64>) =
-                segs.into_iter().unzip();
-            let n = segments_held_back.len() as u8;
-            ContactState {
-                stamp,
-                inputs,
-                quality,
-                segments_held_back,
-                delta_curvature_per_m,
-                contact_segment: segment.map(|s| s % n),
-                contact_position_m: position,
-            }
-        })
+        .prop_map(
+            |((stamp, inputs, quality, calibration), segs, (segment, position))| {
+                let (segments_held_back, delta_curvature_per_m): (Vec<bool>, Vec<f64>) =
+                    segs.into_iter().unzip();
+                let n = segments_held_back.len() as u8;
+                ContactState {
+                    calibration: softmesh_schema::CalibrationId(calibration),
+                    stamp,
+                    inputs,
+                    quality,
+                    segments_held_back,
+                    delta_curvature_per_m,
+                    contact_segment: segment.map(|s| s % n),
+                    contact_position_m: position,
+                }
+            },
+        )
 }
 
 fn shape_estimate() -> impl Strategy<Value = ShapeEstimate> {
@@ -240,14 +246,21 @@ fn shape_estimate() -> impl Strategy<Value = ShapeEstimate> {
 
 fn grasp_state() -> impl Strategy<Value = GraspState> {
     (
-        (stamp(), inputs(), quality()),
+        (stamp(), inputs(), quality(), any::<u64>()),
         any::<bool>(),
         vec(any::<bool>(), 0..=16),
         proptest::option::of(finite_f64()),
         proptest::option::of(shape_estimate()),
     )
         .prop_map(
-            |((stamp, inputs, quality), contact, fingers_in_contact, size_m, shape)| GraspState {
+            |(
+                (stamp, inputs, quality, calibration),
+                contact,
+                fingers_in_contact,
+                size_m,
+                shape,
+            )| GraspState {
+                calibration: softmesh_schema::CalibrationId(calibration),
                 stamp,
                 inputs,
                 quality,
@@ -268,17 +281,20 @@ fn joint_frame() -> impl Strategy<Value = JointFrame> {
 
 fn chain_pose() -> impl Strategy<Value = ChainPose> {
     (
-        (stamp(), inputs(), quality()),
+        (stamp(), inputs(), quality(), any::<u64>()),
         vec(joint_frame(), 1..=8),
         joint_frame(),
     )
-        .prop_map(|((stamp, inputs, quality), joints, tip)| ChainPose {
-            stamp,
-            inputs,
-            quality,
-            joints,
-            tip,
-        })
+        .prop_map(
+            |((stamp, inputs, quality, calibration), joints, tip)| ChainPose {
+                calibration: softmesh_schema::CalibrationId(calibration),
+                stamp,
+                inputs,
+                quality,
+                joints,
+                tip,
+            },
+        )
 }
 
 fn bus_state() -> impl Strategy<Value = BusState> {
@@ -551,8 +567,9 @@ proptest! {
             _ => "stamp",
         };
         let prefix = format!(
-            "{{\"schema\":\"{}\",\"version\":2,\"{first}\":",
-            msg.kind().schema_name()
+            "{{\"schema\":\"{}\",\"version\":{},\"{first}\":",
+            msg.kind().schema_name(),
+            softmesh_schema::SCHEMA_VERSION
         );
         prop_assert!(json.starts_with(&prefix), "{}", json);
     }
@@ -671,6 +688,7 @@ fn max_inputs() -> Vec<InputRef> {
 fn messages_at_every_upper_bound_round_trip() {
     let frame = JointFrame::IDENTITY;
     let shape = FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs: max_inputs(),
         quality: Quality::Ok,
@@ -688,6 +706,7 @@ fn messages_at_every_upper_bound_round_trip() {
     };
     typed_round_trip(&shape);
     let chain = ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs: max_inputs(),
         quality: Quality::Degraded,
@@ -741,6 +760,7 @@ fn one_past_every_upper_bound_is_refused_by_encode_and_decode() {
     let mut inputs = max_inputs();
     inputs.push(inputs[0].clone());
     let wrench = JointWrench {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs,
         quality: Quality::Ok,
@@ -753,6 +773,7 @@ fn one_past_every_upper_bound_is_refused_by_encode_and_decode() {
     };
     both_refuse(&wrench, "inputs", 64);
     let chain = ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs: vec![],
         quality: Quality::Ok,
@@ -761,6 +782,7 @@ fn one_past_every_upper_bound_is_refused_by_encode_and_decode() {
     };
     both_refuse(&chain, "joints", 32);
     let grasp = GraspState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs: vec![],
         quality: Quality::Ok,
@@ -794,6 +816,7 @@ fn one_past_every_upper_bound_is_refused_by_encode_and_decode() {
 #[test]
 fn contact_state_with_mismatched_lengths_is_refused() {
     let contact = ContactState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs: vec![],
         quality: Quality::Ok,
@@ -816,6 +839,7 @@ fn contact_state_with_mismatched_lengths_is_refused() {
 #[test]
 fn contact_state_with_a_contact_segment_beyond_its_segments_or_a_negative_position_is_refused() {
     let good = ContactState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: base_stamp(),
         inputs: vec![],
         quality: Quality::Ok,

@@ -16,6 +16,7 @@ use super::manipulator::{JointTruth, ManipulatorSample};
 pub fn joint_pose(stamp: Stamp, truth: &JointTruth) -> JointPose {
     let bend = truth.config.bend_rad();
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -43,6 +44,7 @@ pub fn joint_wrench(stamp: Stamp, truth: &JointTruth) -> JointWrench {
     let w = &truth.wrench;
     // (Rᵀ v)_i = Σ_k R_ki v_k, with force (0, 0, F_z) and torque (T_x, T_y, 0).
     JointWrench {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -58,6 +60,7 @@ pub fn joint_wrench(stamp: Stamp, truth: &JointTruth) -> JointWrench {
 /// The true chain pose.
 pub fn chain_pose(stamp: Stamp, sample: &ManipulatorSample) -> ChainPose {
     ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -97,6 +100,7 @@ pub fn finger_shape(stamp: Stamp, truth: &FingerTruth) -> FingerShape {
         .collect();
     let centreline_m = thin_out(&truth.centreline_m, MAX_CENTRELINE_POINTS);
     FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -110,6 +114,7 @@ pub fn finger_shape(stamp: Stamp, truth: &FingerTruth) -> FingerShape {
 /// and the segment and position of the most distal loaded contact.
 pub fn contact_state(stamp: Stamp, truth: &FingerTruth) -> ContactState {
     ContactState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -135,6 +140,7 @@ pub fn grasp_state(stamp: Stamp, sample: &GripperSample) -> GraspState {
         .map(|f| f.contact.iter().any(|&c| c))
         .collect();
     GraspState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp,
         inputs: Vec::new(),
         quality: Quality::Ok,

@@ -9,6 +9,7 @@ use softmesh_schema::{FusedKind, JointPose, Quality, SourceId, Stamp};
 fn pose_at(t_ns: u64, position: [f64; 3], rotation: &Rotation3<f64>, bend: f64) -> FusedMessage {
     let m = rotation.matrix();
     FusedMessage::Pose(JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: Stamp::new(SourceId::new("fusion").unwrap(), t_ns, t_ns),
         inputs: vec![],
         quality: Quality::Ok,

@@ -45,7 +45,9 @@ const fn list(max: usize, item: usize) -> usize {
 const STAMP: usize = string(SourceId::MAX_LEN) + U64 + U64;
 const INPUT_REF: usize = string(SourceId::MAX_LEN) + U64 + U64;
 /// Stamp, inputs and quality: the head of every fused message.
-const FUSED_HEAD: usize = STAMP + list(MAX_INPUTS, INPUT_REF) + BYTE;
+/// Stamp, inputs and quality, and the calibration id every fused message
+/// ends with.
+const FUSED_HEAD: usize = STAMP + list(MAX_INPUTS, INPUT_REF) + BYTE + U64;
 const FRAME: usize = 3 * F64 + 9 * F64;
 
 const ACTUATOR_SAMPLE: usize = STAMP + F32 + F32 + BYTE;

@@ -86,6 +86,7 @@ fn cycle_bounds_are_the_largest_device_and_bus_cycles() {
 fn fused_bounds_are_the_largest_fused_messages() {
     let frame = JointFrame::IDENTITY;
     assert_bound(JointPose {
+        calibration: crate::CalibrationId(u64::MAX),
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
@@ -99,6 +100,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
         arc_lengths_m: vec![1.0; JointPose::MAX_ACTUATORS],
     });
     assert_bound(JointWrench {
+        calibration: crate::CalibrationId(u64::MAX),
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
@@ -110,6 +112,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
         torque_y_std_nm: 0.0,
     });
     assert_bound(ChainPose {
+        calibration: crate::CalibrationId(u64::MAX),
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
@@ -117,6 +120,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
         tip: frame,
     });
     assert_bound(FingerShape {
+        calibration: crate::CalibrationId(u64::MAX),
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
@@ -133,6 +137,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
         tip_m: [1.0, 1.0],
     });
     assert_bound(ContactState {
+        calibration: crate::CalibrationId(u64::MAX),
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
@@ -142,6 +147,7 @@ fn fused_bounds_are_the_largest_fused_messages() {
         contact_position_m: Some(1.0),
     });
     assert_bound(GraspState {
+        calibration: crate::CalibrationId(u64::MAX),
         stamp: stamp(),
         inputs: inputs(),
         quality: Quality::Invalid,
@@ -191,8 +197,8 @@ fn every_encoding_name_names_its_kind_and_nothing_else_does() {
     for other in [
         "test",
         "application/postcard",
-        "application/postcard; schema=softmesh.Nope; version=2",
-        "application/json; schema=softmesh.ActuatorSample; version=2",
+        "application/postcard; schema=softmesh.Nope; version=3",
+        "application/json; schema=softmesh.ActuatorSample; version=3",
     ] {
         assert_eq!(kind_of_encoding(other), None, "{other}");
     }

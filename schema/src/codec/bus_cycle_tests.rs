@@ -21,7 +21,7 @@ fn bus_of(devices: &[&str]) -> BusCycle {
 /// `02 04`, the device count, then per device its name and the
 /// ActuatorCycle body (the cycle's bytes without their header).
 fn expected_bytes(devices: &[&str]) -> Vec<u8> {
-    let mut bytes = vec![0x02, 0x04, devices.len() as u8];
+    let mut bytes = vec![0x03, 0x04, devices.len() as u8];
     for device in devices {
         bytes.push(device.len() as u8);
         bytes.extend_from_slice(device.as_bytes());
@@ -35,7 +35,7 @@ fn a_bus_cycle_is_each_device_name_followed_by_its_cycle_body() {
     let one = bus_of(&["j1"]);
     let bytes = encode(&one).unwrap();
     assert_eq!(bytes, expected_bytes(&["j1"]));
-    assert_eq!(bytes[..6], [0x02, 0x04, 0x01, 0x02, 0x6a, 0x31]);
+    assert_eq!(bytes[..6], [0x03, 0x04, 0x01, 0x02, 0x6a, 0x31]);
     assert_eq!(decode::<BusCycle>(&bytes).unwrap(), one);
     let three = bus_of(&["j1", "j2", "j3"]);
     assert_eq!(encode(&three).unwrap(), expected_bytes(&["j1", "j2", "j3"]));
@@ -52,7 +52,7 @@ fn decode_any_gives_the_bus_cycle_and_its_first_sample_stamp() {
     assert_eq!(any.encode().unwrap(), bytes);
     assert_eq!(
         encoding_name::<BusCycle>(),
-        "application/postcard; schema=softmesh.BusCycle; version=2"
+        "application/postcard; schema=softmesh.BusCycle; version=3"
     );
     let empty = AnyMessage::BusCycle(BusCycle { devices: vec![] });
     assert_eq!(empty.stamp().timestamp_ns, 0);
@@ -130,7 +130,7 @@ fn bus_cycle_json_round_trips_and_refuses_unknown_fields() {
     let bus = bus_of(&["j1", "j2"]);
     let json = to_json(&bus).unwrap();
     assert!(
-        json.starts_with(r#"{"schema":"softmesh.BusCycle","version":2,"devices":[{"device":"j1","cycle":{"samples":"#),
+        json.starts_with(r#"{"schema":"softmesh.BusCycle","version":3,"devices":[{"device":"j1","cycle":{"samples":"#),
         "{json}"
     );
     assert_eq!(from_json::<BusCycle>(&json).unwrap(), bus);

@@ -26,7 +26,7 @@ pub(super) fn example_cycle() -> ActuatorCycle {
 
 /// The exact bytes printed in `WIRE.md`.
 pub(super) const CYCLE_BYTES: [u8; 63] = [
-    0x02, 0x03, // version 2, kind ActuatorCycle
+    0x03, 0x03, // version 3, kind ActuatorCycle
     0x02, // two entries
     0x02, 0x61, 0x31, // sensor "a1"
     0x05, 0x6a, 0x31, 0x2e, 0x61, 0x31, // stamp.source "j1.a1"
@@ -83,7 +83,7 @@ fn example_actuator_cycle_encodes_to_the_bytes_documented_in_wire_md() {
 fn cycle_json_form_is_the_one_documented_in_wire_md() {
     let json = to_json(&example_cycle()).unwrap();
     assert!(
-        json.starts_with(r#"{"schema":"softmesh.ActuatorCycle","version":2,"samples":[{"sensor":"a1","sample":{"stamp":"#),
+        json.starts_with(r#"{"schema":"softmesh.ActuatorCycle","version":3,"samples":[{"sensor":"a1","sample":{"stamp":"#),
         "{json}"
     );
     assert!(wire_md_flat().contains(&json), "WIRE.md must show `{json}`");
@@ -108,7 +108,7 @@ fn decode_any_gives_the_cycle_and_its_first_sample_stamp() {
     assert_eq!(any.encode().unwrap(), CYCLE_BYTES);
     assert_eq!(
         encoding_name::<ActuatorCycle>(),
-        "application/postcard; schema=softmesh.ActuatorCycle; version=2"
+        "application/postcard; schema=softmesh.ActuatorCycle; version=3"
     );
     let empty = AnyMessage::ActuatorCycle(ActuatorCycle { samples: vec![] });
     assert_eq!(empty.stamp().timestamp_ns, 0);

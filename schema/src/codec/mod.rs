@@ -3,7 +3,7 @@
 //! Binary layout (see `schema/WIRE.md` for every message's body):
 //!
 //! ```text
-//! byte 0   schema version (SCHEMA_VERSION = 2)
+//! byte 0   schema version (SCHEMA_VERSION = 3)
 //! byte 1   MessageKind code
 //! byte 2.. postcard body, nothing after it
 //! ```
@@ -16,7 +16,7 @@
 //!
 //! The JSON form is an object with `"schema"` and `"version"` keys followed
 //! by the message fields, e.g.
-//! `{"schema":"softmesh.ActuatorSample","version":2,"stamp":{...},...}`.
+//! `{"schema":"softmesh.ActuatorSample","version":3,"stamp":{...},...}`.
 
 mod any;
 mod bounds;
@@ -39,7 +39,9 @@ pub use kind::MessageKind;
 ///
 /// 2: `JointPose.position_std_m` and `JointWrench`'s `*_std_*` fields
 /// (the joint estimator's uncertainty).
-pub const SCHEMA_VERSION: u8 = 2;
+/// 3: every fused message ends with `calibration`, the content hash of the
+/// calibration it was computed with.
+pub const SCHEMA_VERSION: u8 = 3;
 /// Bytes before the postcard body: version and kind.
 pub const HEADER_LEN: usize = 2;
 /// Media type of the binary form (without parameters).

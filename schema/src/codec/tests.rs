@@ -28,7 +28,7 @@ fn example_actuator_sample() -> ActuatorSample {
 
 /// The exact bytes printed in `WIRE.md`.
 const EXAMPLE_BYTES: [u8; 29] = [
-    0x02, 0x01, // version 2, kind ActuatorSample
+    0x03, 0x01, // version 3, kind ActuatorSample
     0x05, 0x6a, 0x31, 0x2e, 0x61, 0x31, // source "j1.a1"
     0x80, 0x80, 0xa8, 0xb1, 0xe3, 0x9f, 0xe7, 0xcb, 0x17, // timestamp_ns
     0xc0, 0xc4, 0x07, // sequence 123456
@@ -48,6 +48,7 @@ fn resistance_sample(n: usize) -> ResistanceSample {
 
 fn joint_pose() -> JointPose {
     JointPose {
+        calibration: crate::CalibrationId::NONE,
         stamp: stamp("j1"),
         inputs: vec![InputRef::from(&stamp("j1.a1"))],
         quality: Quality::Ok,
@@ -95,11 +96,11 @@ fn realistic_actuator_sample_fits_in_32_bytes_with_header() {
 fn encoding_names_tag_schema_and_version() {
     assert_eq!(
         encoding_name::<ActuatorSample>(),
-        "application/postcard; schema=softmesh.ActuatorSample; version=2"
+        "application/postcard; schema=softmesh.ActuatorSample; version=3"
     );
     assert_eq!(
         json_encoding_name::<Health>(),
-        "application/json; schema=softmesh.Health; version=2"
+        "application/json; schema=softmesh.Health; version=3"
     );
     assert_eq!(JSON_ENCODING, "application/json");
 }
@@ -146,25 +147,34 @@ fn header_only_input_is_a_malformed_body() {
 }
 
 #[test]
-fn version_3_is_rejected_naming_seen_and_supported_versions() {
+fn version_2_and_4_are_rejected_naming_seen_and_supported_versions() {
+    let mut older = EXAMPLE_BYTES;
+    older[0] = 2;
+    assert!(matches!(
+        decode::<ActuatorSample>(&older),
+        Err(CodecError::UnsupportedVersion {
+            found: 2,
+            supported: 3
+        })
+    ));
     let mut bytes = EXAMPLE_BYTES;
-    bytes[0] = 3;
+    bytes[0] = 4;
     let err = decode::<ActuatorSample>(&bytes).unwrap_err();
     assert!(matches!(
         err,
         CodecError::UnsupportedVersion {
-            found: 3,
+            found: 4,
             supported: SCHEMA_VERSION
         }
     ));
     let text = err.to_string();
     assert!(
-        text.contains("version 3") && text.contains("version 2"),
+        text.contains("version 4") && text.contains("version 3"),
         "{text}"
     );
     assert!(matches!(
         decode_any(&bytes),
-        Err(CodecError::UnsupportedVersion { found: 3, .. })
+        Err(CodecError::UnsupportedVersion { found: 4, .. })
     ));
 }
 
@@ -240,6 +250,7 @@ fn encode_refuses_non_finite_values_naming_the_field() {
     }
     assert!(to_json(&pose).is_err());
     let mut chain = ChainPose {
+        calibration: crate::CalibrationId::NONE,
         stamp: stamp("arm"),
         inputs: vec![],
         quality: Quality::Degraded,
@@ -266,6 +277,7 @@ fn negative_or_non_finite_standard_deviations_are_refused() {
         Err(CodecError::Invalid(SchemaError::OutOfRange { field, .. })) if field == "position_std_m"
     ));
     let mut wrench = crate::JointWrench {
+        calibration: crate::CalibrationId::NONE,
         stamp: stamp("j1"),
         inputs: vec![],
         quality: Quality::Ok,
@@ -304,6 +316,7 @@ fn encode_refuses_out_of_bound_collections_and_ranges() {
         }))
     ));
     let grasp = GraspState {
+        calibration: crate::CalibrationId::NONE,
         stamp: stamp("gripper"),
         inputs: vec![],
         quality: Quality::Ok,
@@ -473,7 +486,7 @@ fn json_form_has_schema_and_version_then_flat_fields() {
     let json = to_json(&example_actuator_sample()).unwrap();
     assert_eq!(
         json,
-        r#"{"schema":"softmesh.ActuatorSample","version":2,"stamp":{"source":"j1.a1","timestamp_ns":1700000000000000000,"sequence":123456},"pressure_pa":20000.0,"range_m":0.0485,"status":0}"#
+        r#"{"schema":"softmesh.ActuatorSample","version":3,"stamp":{"source":"j1.a1","timestamp_ns":1700000000000000000,"sequence":123456},"pressure_pa":20000.0,"range_m":0.0485,"status":0}"#
     );
     assert_eq!(
         from_json::<ActuatorSample>(&json).unwrap(),
@@ -515,14 +528,48 @@ fn json_enums_are_snake_case() {
 }
 
 #[test]
+fn a_fused_messages_calibration_id_is_a_u64_on_the_wire_and_16_hex_digits_in_json() {
+    let mut pose = joint_pose();
+    pose.calibration = crate::CalibrationId(0x00ab_cdef_0123_4567);
+    let bytes = encode(&pose).unwrap();
+    let without = {
+        let mut p = pose.clone();
+        p.calibration = crate::CalibrationId::NONE;
+        encode(&p).unwrap()
+    };
+    // The id is the last field: the encodings differ only in their tail.
+    let common = bytes
+        .iter()
+        .zip(&without)
+        .take_while(|(a, b)| a == b)
+        .count();
+    assert_eq!(common, without.len() - 1, "NONE is one varint byte, last");
+    assert_eq!(decode::<JointPose>(&bytes).unwrap(), pose);
+    let json = to_json(&pose).unwrap();
+    assert!(
+        json.ends_with(r#","calibration":"00abcdef01234567"}"#),
+        "{json}"
+    );
+    assert_eq!(from_json::<JointPose>(&json).unwrap(), pose);
+    for bad in [
+        r#""00ABCDEF01234567""#,
+        r#""abcdef01234567""#,
+        "48413335709787495",
+    ] {
+        let text = json.replace(r#""00abcdef01234567""#, bad);
+        assert!(from_json::<JointPose>(&text).is_err(), "{text}");
+    }
+}
+
+#[test]
 fn json_envelope_is_checked() {
     let json = to_json(&example_actuator_sample()).unwrap();
-    let v1 = json.replace(r#""version":2"#, r#""version":1"#);
+    let v1 = json.replace(r#""version":3"#, r#""version":1"#);
     assert!(matches!(
         from_json::<ActuatorSample>(&v1),
         Err(CodecError::UnsupportedVersion {
             found: 1,
-            supported: 2
+            supported: 3
         })
     ));
     assert!(matches!(
@@ -539,12 +586,12 @@ fn json_envelope_is_checked() {
         from_json::<ActuatorSample>(&no_schema),
         Err(CodecError::MissingEnvelopeField { field: "schema" })
     ));
-    let no_version = json.replace(r#""version":2,"#, "");
+    let no_version = json.replace(r#""version":3,"#, "");
     assert!(matches!(
         from_json::<ActuatorSample>(&no_version),
         Err(CodecError::MissingEnvelopeField { field: "version" })
     ));
-    let text_version = json.replace(r#""version":2"#, r#""version":"2""#);
+    let text_version = json.replace(r#""version":3"#, r#""version":"3""#);
     assert!(matches!(
         from_json::<ActuatorSample>(&text_version),
         Err(CodecError::InvalidEnvelopeField {

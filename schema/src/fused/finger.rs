@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{validate_inputs, InputRef, Quality};
 use crate::error::SchemaError;
-use crate::ids::Stamp;
+use crate::ids::{CalibrationId, Stamp};
 use crate::validate::{
     bounded_field, each, finite, finite_each, finite_rows, in_range, len_within, Validate,
 };
@@ -66,6 +66,9 @@ pub struct FingerShape {
     pub centreline_m: Vec<[f64; 2]>,
     #[doc = meaning!(finger_tip)]
     pub tip_m: [f64; 2],
+    /// Content hash of the calibration the estimate was computed with
+    /// ([`CalibrationId`]; since version 3).
+    pub calibration: CalibrationId,
 }
 
 bounded_field!(segments, "segments", MAX_SEGMENTS);
@@ -111,6 +114,9 @@ pub struct ContactState {
     pub contact_segment: Option<u8>,
     #[doc = meaning!(contact_position)]
     pub contact_position_m: Option<f64>,
+    /// Content hash of the calibration the estimate was computed with
+    /// ([`CalibrationId`]; since version 3).
+    pub calibration: CalibrationId,
 }
 
 bounded_field!(segments_held_back, "segments_held_back", MAX_SEGMENTS);
@@ -203,6 +209,9 @@ pub struct GraspState {
     pub size_m: Option<f64>,
     /// Object shape classification, when available.
     pub shape: Option<ShapeEstimate>,
+    /// Content hash of the calibration the estimate was computed with
+    /// ([`CalibrationId`]; since version 3).
+    pub calibration: CalibrationId,
 }
 
 bounded_field!(fingers_in_contact, "fingers_in_contact", MAX_FINGERS);

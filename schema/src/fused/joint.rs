@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{validate_inputs, InputRef, Quality};
 use crate::error::SchemaError;
-use crate::ids::Stamp;
+use crate::ids::{CalibrationId, Stamp};
 use crate::validate::{
     bounded_field, each, finite, finite_each, finite_rows, in_range, len_within, Validate,
 };
@@ -52,6 +52,9 @@ pub struct JointPose {
     /// Arc length of each actuator [m]; 3..=16 entries.
     #[serde(deserialize_with = "arc_lengths_m")]
     pub arc_lengths_m: Vec<f64>,
+    /// Content hash of the calibration the estimate was computed with
+    /// ([`CalibrationId`]; since version 3).
+    pub calibration: CalibrationId,
 }
 
 impl JointPose {
@@ -109,6 +112,9 @@ pub struct JointWrench {
     pub torque_x_std_nm: f64,
     /// Standard deviation of `torque_y_nm` [N·m] (≥ 0).
     pub torque_y_std_nm: f64,
+    /// Content hash of the calibration the estimate was computed with
+    /// ([`CalibrationId`]; since version 3).
+    pub calibration: CalibrationId,
 }
 
 impl Validate for JointWrench {
@@ -170,6 +176,9 @@ pub struct ChainPose {
     pub joints: Vec<JointFrame>,
     #[doc = meaning!(chain_tip)]
     pub tip: JointFrame,
+    /// Content hash of the calibration the estimate was computed with
+    /// ([`CalibrationId`]; since version 3).
+    pub calibration: CalibrationId,
 }
 
 impl ChainPose {

@@ -234,6 +234,7 @@ mod tests {
 
     fn pose(t: u64, x: f64, quality: Quality) -> AnyMessage {
         AnyMessage::JointPose(JointPose {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: Stamp {
                 source: SourceId::new("s").unwrap(),
                 timestamp_ns: t,
@@ -290,6 +291,7 @@ mod tests {
             ..JointFrame::IDENTITY
         };
         AnyMessage::ChainPose(ChainPose {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: Stamp {
                 source: SourceId::new("s").unwrap(),
                 timestamp_ns: t,

@@ -106,6 +106,7 @@ mod tests {
 
     fn grasp(t: u64, class: Option<ShapeClass>, contact: bool) -> GraspState {
         GraspState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp(t),
             inputs: vec![],
             quality: Quality::Ok,
@@ -121,6 +122,7 @@ mod tests {
 
     fn contact(held: [bool; 3], segment: Option<u8>, position: Option<f64>) -> ContactState {
         ContactState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp(0),
             inputs: vec![],
             quality: Quality::Ok,

@@ -51,6 +51,7 @@ mod tests {
 
     fn wrench(fz: f64, std: f64) -> JointWrench {
         JointWrench {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: Stamp::new(SourceId::new("s").unwrap(), 0, 0),
             inputs: vec![],
             quality: Quality::Ok,

@@ -198,6 +198,7 @@ mod tests {
 
     fn pose(t_ns: u64, z: f64) -> AnyMessage {
         JointPose {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: Stamp::new(SourceId::new("j1").unwrap(), t_ns, 1),
             inputs: vec![],
             quality: Quality::Ok,

@@ -46,6 +46,8 @@ enum Shape {
     Object(Vec<Field>),
     /// The value or `null`.
     Nullable(Box<Shape>),
+    /// A calibration id: 16 lowercase hex digits.
+    CalibrationId,
 }
 
 /// One field of an object.
@@ -113,6 +115,15 @@ fn quality() -> Field {
         "quality",
         "trust verdict",
         Shape::OneOf(&["ok", "degraded", "invalid"]),
+    )
+}
+
+fn calibration() -> Field {
+    field(
+        "calibration",
+        "content hash of the calibration the estimate was computed with \
+         (16 hex digits; 0000000000000000: not known)",
+        Shape::CalibrationId,
     )
 }
 
@@ -247,6 +258,7 @@ fn joint_pose() -> Vec<Field> {
                 JointPose::MAX_ACTUATORS,
             ),
         ),
+        calibration(),
     ]
 }
 
@@ -273,6 +285,7 @@ fn joint_wrench() -> Vec<Field> {
             "standard deviation of torque_y_nm [N·m]",
             Shape::Number,
         ),
+        calibration(),
     ]
 }
 
@@ -310,6 +323,7 @@ fn finger_shape() -> Vec<Field> {
             list(vector(2), 0, MAX_CENTRELINE_POINTS),
         ),
         field("tip_m", meaning::FINGER_TIP, vector(2)),
+        calibration(),
     ]
 }
 
@@ -340,6 +354,7 @@ fn contact_state() -> Vec<Field> {
             meaning::CONTACT_POSITION,
             Shape::Nullable(Box::new(Shape::Number)),
         ),
+        calibration(),
     ]
 }
 
@@ -372,6 +387,7 @@ fn grasp_state() -> Vec<Field> {
             "classifier verdict",
             Shape::Nullable(Box::new(shape)),
         ),
+        calibration(),
     ]
 }
 
@@ -386,6 +402,7 @@ fn chain_pose() -> Vec<Field> {
             list(joint_frame(), 1, ChainPose::MAX_JOINTS),
         ),
         field("tip", meaning::CHAIN_TIP, joint_frame()),
+        calibration(),
     ]
 }
 
@@ -455,6 +472,7 @@ fn render(shape: &Shape) -> Value {
             "pattern": format!("^[A-Za-z0-9_.-]{{1,{}}}$", SourceId::MAX_LEN),
         }),
         Shape::Text { max_len } => json!({"type": "string", "maxLength": max_len}),
+        Shape::CalibrationId => json!({"type": "string", "pattern": "^[0-9a-f]{16}$"}),
         Shape::OneOf(values) => json!({"type": "string", "enum": values}),
         Shape::List { item, min, max } => json!({
             "type": "array",

@@ -74,6 +74,7 @@ fn truth_shape(t_ns: u64, contact: bool) -> AnyMessage {
         held_back: c,
     };
     FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("sim", t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,
@@ -124,6 +125,7 @@ fn finger_messages(with_truth: bool) -> Vec<(String, AnyMessage)> {
 fn joint_pose(t_ns: u64, c: &JointConfiguration, arcs: &[f64]) -> AnyMessage {
     let r = plate_rotation(c);
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("sim", t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,
@@ -180,6 +182,7 @@ fn joint_messages() -> Vec<(String, AnyMessage)> {
         let pose = keys::truth("lab", "j1", "pose").unwrap().into_string();
         messages.push((pose, joint_pose(t, &c, &arcs)));
         let wrench = JointWrench {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("sim", t, step),
             inputs: vec![],
             quality: Quality::Ok,

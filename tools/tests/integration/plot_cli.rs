@@ -55,6 +55,7 @@ fn finger_shape(device: &str, t_ns: u64, pressure_pa: f64, held: f64) -> AnyMess
         .collect();
     let tip = *centreline.last().unwrap();
     FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(device, t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,
@@ -97,6 +98,7 @@ fn config(bend_rad: f64, direction_rad: f64) -> JointConfiguration {
 fn joint_pose(source: &str, t_ns: u64, c: JointConfiguration) -> AnyMessage {
     let r = plate_rotation(&c);
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(source, t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,
@@ -120,6 +122,7 @@ fn chain_pose(source: &str, t_ns: u64, bend_rad: f64) -> AnyMessage {
     };
     let second = [2.0 * first.x, 2.0 * first.y, 2.0 * first.z + 0.01];
     ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(source, t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,

@@ -78,6 +78,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
         }
         .into(),
         MessageKind::JointPose => JointPose {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("j1", t_ns, seq),
             inputs: vec![input("j1.a1"), input("j1.a2")],
             quality: Quality::Ok,
@@ -92,6 +93,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
         }
         .into(),
         MessageKind::JointWrench => JointWrench {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("j1", t_ns, seq),
             inputs: vec![input("j1.a1")],
             quality: Quality::Degraded,
@@ -104,6 +106,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
         }
         .into(),
         MessageKind::FingerShape => FingerShape {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("finger-left", t_ns, seq),
             inputs: vec![input("finger-left")],
             quality: Quality::Ok,
@@ -121,6 +124,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
         }
         .into(),
         MessageKind::ContactState => ContactState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("finger-left", t_ns, seq),
             inputs: vec![],
             quality: Quality::Invalid,
@@ -131,6 +135,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
         }
         .into(),
         MessageKind::GraspState => GraspState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("gripper", t_ns, seq),
             inputs: vec![input("finger-left"), input("finger-right")],
             quality: Quality::Ok,
@@ -148,6 +153,7 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
         }
         .into(),
         MessageKind::ChainPose => ChainPose {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("arm", t_ns, seq),
             inputs: vec![input("j1"), input("j2")],
             quality: Quality::Ok,
