@@ -38,6 +38,13 @@ use crate::query::{
 /// of devices; fused outputs are handed out after every payload).
 pub const SWEEP_PERIOD_NS: u64 = 1_000_000;
 
+/// A forward jump between two consecutive samples' stamps larger than
+/// this is a cycle boundary, where a pushed calibration is put in force
+/// [ns].
+pub const CYCLE_GAP_NS: u64 = 2_000_000;
+/// Samples after which a pushed calibration waits for no such gap.
+pub const MAX_STAGED_SAMPLES: u64 = 256;
+
 /// The transport a payload came in on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Via {
@@ -167,6 +174,10 @@ pub struct FusionNode {
     calibrations: Vec<(u64, VersionedCalibration)>,
     /// A checked calibration waiting for the next cycle boundary.
     staged: Option<VersionedCalibration>,
+    /// The stamp of the sample ingested last [ns].
+    last_stamp_ns: u64,
+    /// Samples seen since `staged` was staged.
+    staged_for: u64,
 }
 
 impl FusionNode {
@@ -178,6 +189,8 @@ impl FusionNode {
         Ok(Self {
             calibrations: vec![(0, initial)],
             staged: None,
+            last_stamp_ns: 0,
+            staged_for: 0,
             engine,
             outputs,
             keys,
@@ -228,7 +241,6 @@ impl FusionNode {
     /// devices this node fuses). A device routed over the other transport
     /// is skipped (counted `other_route`).
     pub fn handle_payload(&mut self, arrival: Arrival<'_>) -> Result<(), PayloadError> {
-        self.apply_staged_calibration(arrival.received_ns);
         self.counts.received[arrival.via.index()] += 1;
         let result = self.ingest(arrival);
         if result.is_err() {
@@ -251,6 +263,7 @@ impl FusionNode {
         match (key, kind) {
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ActuatorSample) => {
                 let sample: ActuatorSample = decode(arrival.payload)?;
+                self.cycle_boundary(sample.stamp.timestamp_ns, received);
                 if self.routed_here(&device, via) {
                     self.engine
                         .ingest_actuator_received(received, &device, &sensor, &sample);
@@ -258,6 +271,7 @@ impl FusionNode {
             }
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ResistanceSample) => {
                 let sample: ResistanceSample = decode(arrival.payload)?;
+                self.cycle_boundary(sample.stamp.timestamp_ns, received);
                 if self.routed_here(&device, via) {
                     self.engine
                         .ingest_resistance_received(received, &device, &sensor, &sample);
@@ -265,12 +279,18 @@ impl FusionNode {
             }
             (ParsedKey::RawCycle { device, .. }, MessageKind::ActuatorCycle) => {
                 let cycle: ActuatorCycle = decode(arrival.payload)?;
+                if let Some(stamp) = cycle.stamp() {
+                    self.cycle_boundary(stamp.timestamp_ns, received);
+                }
                 if self.routed_here(&device, via) {
                     self.ingest_cycle(received, &device, &cycle);
                 }
             }
             (ParsedKey::BusCycle { .. }, MessageKind::BusCycle) => {
                 let bus: BusCycle = decode(arrival.payload)?;
+                if let Some(stamp) = bus.stamp() {
+                    self.cycle_boundary(stamp.timestamp_ns, received);
+                }
                 for DeviceCycle { device, cycle } in &bus.devices {
                     if !self.fuses(device) {
                         self.counts.not_ours += 1;
@@ -325,8 +345,8 @@ impl FusionNode {
 
     /// A calibration file's text pushed to the running process: parsed and
     /// checked against the configured devices now, put in force at the next
-    /// cycle boundary (before the next raw payload is ingested; see
-    /// [`FusionEngine::set_calibration`]). A later push before that
+    /// cycle boundary (see `cycle_boundary`: every output of one cycle has
+    /// one calibration; see [`FusionEngine::set_calibration`]). A later push before that
     /// boundary replaces it. Returns its id.
     pub fn push_calibration(
         &mut self,
@@ -337,13 +357,33 @@ impl FusionNode {
         self.engine.check_calibration(&versioned.calibration)?;
         let id = versioned.id;
         self.staged = Some(versioned);
+        self.staged_for = 0;
         Ok(id)
     }
 
-    fn apply_staged_calibration(&mut self, now_ns: u64) {
+    /// Notes a sample stamped `timestamp_ns`, received at `received_ns`,
+    /// and puts a staged calibration in force before it when it starts a
+    /// new cycle: stamped more than [`CYCLE_GAP_NS`] after the sample
+    /// before it (an agent stamps the samples of one cycle within a
+    /// millisecond or so). Should no such gap come within
+    /// [`MAX_STAGED_SAMPLES`] samples (a source faster than 500 Hz), any
+    /// step forward in time is taken. (The sample before, not the newest
+    /// ever: one sample stamped far ahead cannot hold a calibration back.)
+    fn cycle_boundary(&mut self, timestamp_ns: u64, received_ns: u64) {
+        let previous = std::mem::replace(&mut self.last_stamp_ns, timestamp_ns);
+        if self.staged.is_none() {
+            return;
+        }
+        self.staged_for += 1;
+        let gap = timestamp_ns.saturating_sub(previous);
+        let boundary = gap > CYCLE_GAP_NS || (gap > 0 && self.staged_for > MAX_STAGED_SAMPLES);
+        if !boundary {
+            return;
+        }
         let Some(next) = self.staged.take() else {
             return;
         };
+        let now_ns = received_ns;
         // Checked when pushed, against the same devices: cannot fail.
         if self
             .engine

@@ -749,6 +749,37 @@ mod calibration_push {
     }
 
     #[test]
+    fn a_source_faster_than_the_cycle_gap_still_gets_the_new_calibration() {
+        let mut node = engine();
+        let new = node
+            .push_calibration(b"[joint]\npitch_diameter_m = 0.06\n")
+            .unwrap();
+        let mut ids = Vec::new();
+        for n in 0..(MAX_STAGED_SAMPLES / 4 + 20) {
+            let t = T0 + n * MS;
+            send(
+                &mut node,
+                &cycle_key(),
+                &codec::encode(&cycle(t, n)).unwrap(),
+                t,
+            )
+            .unwrap();
+            ids.extend(
+                transmitted(&mut node, t)
+                    .iter()
+                    .map(|t| t.message.calibration()),
+            );
+        }
+        assert_eq!(
+            node.calibration().id,
+            new,
+            "1 kHz cycles: put in force all the same"
+        );
+        let first_new = ids.iter().position(|&id| id == new).unwrap();
+        assert!(ids[first_new..].iter().all(|&id| id == new));
+    }
+
+    #[test]
     fn a_calibration_that_does_not_fit_is_refused_and_the_old_one_stays() {
         let mut node = engine();
         let old = node.calibration().id;

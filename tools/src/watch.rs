@@ -86,6 +86,10 @@ fn render(payload: &[u8], json: bool) -> String {
             .to_json()
             .unwrap_or_else(|e| format!("(cannot render: {e})")),
         Ok(message) => format!("{:<16} {}", kind_name(&message), describe(&message)),
+        // Text replies (a calibration's JSON or TOML) are shown as they are.
+        Err(_) if !payload.is_empty() && std::str::from_utf8(payload).is_ok() => {
+            String::from_utf8_lossy(payload).into_owned()
+        }
         Err(e) => format!("(undecodable, {} bytes: {e})", payload.len()),
     }
 }

@@ -92,6 +92,9 @@ pub struct ServiceConfig {
     pub zenoh: ZenohSettings,
     pub engine: ResolvedEngineConfig,
     pub calibration: ModelCalibration,
+    /// The text `calibration` was read from (`calibration_file`), served
+    /// with it on `softmesh/<site>/calibration/<device>`.
+    pub calibration_text: Option<String>,
     pub classifier: Option<ShapeClassifier>,
 }
 
@@ -151,13 +154,15 @@ impl RawServiceConfig {
         if softmesh_schema::keys::validate_segment("node", &node).is_err() {
             return Err(ConfigError::Node(node));
         }
-        let calibration = match &self.calibration_file {
+        let (calibration, calibration_text) = match &self.calibration_file {
             Some(file) => {
                 let path = base.join(file);
-                parse_calibration(&read(&path)?)
-                    .map_err(|source| ConfigError::Calibration { path, source })?
+                let text = read(&path)?;
+                let calibration = parse_calibration(&text)
+                    .map_err(|source| ConfigError::Calibration { path, source })?;
+                (calibration, Some(text))
             }
-            None => ModelCalibration::default(),
+            None => (ModelCalibration::default(), None),
         };
         let classifier = match &self.classifier_file {
             Some(file) => {
@@ -178,6 +183,7 @@ impl RawServiceConfig {
             zenoh: self.zenoh.clone(),
             engine: self.engine.resolve(&calibration)?,
             calibration,
+            calibration_text,
             classifier,
         })
     }

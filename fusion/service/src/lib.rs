@@ -5,6 +5,7 @@
 //! through it and reports its health.
 
 mod agents;
+mod calibration;
 pub mod cli;
 pub mod config;
 mod health;
@@ -29,6 +30,7 @@ use tracing::{debug, info, warn};
 pub use config::{IngestWait, RawServiceConfig, ServiceConfig};
 pub use ingest::Route;
 
+use calibration::{declare_calibration_queryable, CalibrationInbox};
 use health::ServiceHealth;
 use ingest::{DeviceStreams, Inbound, IngestRouter};
 use queryable::{declare_state_queryable, into_any};
@@ -68,9 +70,20 @@ pub fn run(
     let shm = Some(Arc::new(IceoryxTransport::open(ShmLimits::default())?));
     let mut engine = FusionEngine::new(config.engine.clone(), config.calibration.clone())?;
     engine.set_classifier(config.classifier.clone());
-    let node = Arc::new(Mutex::new(FusionNode::new(engine)?));
+    let mut fusion_node = FusionNode::new(engine)?;
+    describe_calibration(&mut fusion_node, config.calibration_text.as_deref());
+    let node = Arc::new(Mutex::new(fusion_node));
     let outputs = lock(&node).answerable().to_vec();
     let _queryable = declare_state_queryable(&zenoh, &mesh, node.clone(), &outputs)?;
+    let devices: Vec<String> = outputs
+        .iter()
+        .map(|o| o.device.clone())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let _calibration_queryable =
+        declare_calibration_queryable(&zenoh, &mesh, node.clone(), &devices)?;
+    let mut calibration_inbox = CalibrationInbox::open(&zenoh, &mesh, &config.node)?;
     let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
     let (tx, rx) = sync_channel::<Inbound>(64 * 1024);
     let me = routing::Identity {
@@ -119,6 +132,7 @@ pub fn run(
         if received.is_err() {
             break;
         }
+        calibration_inbox.deliver(&node);
         {
             let mut node = lock(&node);
             for inbound in inbox.drain(..) {
@@ -198,6 +212,23 @@ pub fn run(
         "fusion stopped"
     );
     Ok(summary)
+}
+
+/// Gives the node's calibration the text it was read from, so the
+/// calibration queryable serves the file (a calibration computed by a
+/// program, as the demo's, is served by its id alone).
+fn describe_calibration(node: &mut FusionNode, text: Option<&str>) {
+    let Some(text) = text else {
+        return;
+    };
+    match softmesh_fusion::calibration_version::VersionedCalibration::from_toml(text) {
+        Ok(versioned) => {
+            if !node.describe_calibration(versioned) {
+                debug!("the calibration in force is not the file's: served by its id alone");
+            }
+        }
+        Err(e) => warn!(error = %e, "calibration text not served"),
+    }
 }
 
 /// Tells the node which transport each device is taken from now (either,

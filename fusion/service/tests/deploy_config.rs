@@ -87,3 +87,35 @@ fn check_config_into_a_reader_that_stops_early_is_no_error() {
     assert!(out.status.success(), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn deploy_fusion_toml_documents_the_calibration_keys_and_its_calibration_file_line_resolves() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fusion.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    for documented in [
+        "softmesh/<site>/calibration/<device>",
+        "softmesh/<site>/admin/<node>/calibration",
+    ] {
+        assert!(
+            text.contains(documented),
+            "deploy/fusion.toml names {documented}"
+        );
+    }
+    let commented = "# calibration_file = \"calibration.toml\"";
+    assert!(text.contains(commented));
+    let text = text.replace(commented, "calibration_file = \"calibration.toml\"");
+    let raw = RawServiceConfig::from_toml_str(&text, &path).expect("parses");
+    let config = raw
+        .resolve(path.parent().unwrap())
+        .expect("deploy/calibration.toml loads");
+    let served = config
+        .calibration_text
+        .expect("the text is kept to be served");
+    assert!(
+        served.contains("# fitted_from = "),
+        "deploy/calibration.toml documents fitted_from"
+    );
+    let versioned =
+        softmesh_fusion::calibration_version::VersionedCalibration::from_toml(&served).unwrap();
+    assert_eq!(versioned.calibration, config.calibration);
+}

@@ -53,6 +53,22 @@ pub struct CalibrateArgs {
     pub base: Option<PathBuf>,
 }
 
+/// The recordings a calibration was fitted from, as its file names them
+/// (`fitted_from`, served with the calibration): their file names, `, `
+/// apart.
+fn fitted_from(recordings: &[PathBuf]) -> String {
+    let names: Vec<String> = recordings
+        .iter()
+        .map(|p| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        })
+        .collect();
+    names.join(", ")
+}
+
 /// Runs `softmesh calibrate`.
 pub fn run(args: CalibrateArgs) -> Result<(), ToolError> {
     let mut file = match &args.base {
@@ -70,7 +86,9 @@ pub fn run(args: CalibrateArgs) -> Result<(), ToolError> {
             &fits,
         )));
     }
-    let text = write_calibration(output::calibration_file(file, &fits), &args.output)?;
+    let mut fitted = output::calibration_file(file, &fits);
+    fitted.fitted_from = Some(fitted_from(&args.recordings));
+    let text = write_calibration(fitted, &args.output)?;
     for line in output::report(&fits) {
         println!("{line}");
     }

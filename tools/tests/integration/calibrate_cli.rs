@@ -245,6 +245,12 @@ fn calibrate_recovers_r0_and_c10_with_truth_shapes() {
     let recording = write_recording("calibrate-truth.mcap", &finger_messages(true));
     let (text, stdout) = calibrate(&recording, "calibration-truth.toml");
     assert_fingers_recovered(&text);
+    let file = CalibrationFile::from_toml_str(&text).unwrap();
+    assert_eq!(
+        file.fitted_from.as_deref(),
+        recording.file_name().and_then(|n| n.to_str()),
+        "the file names the recording it was fitted from"
+    );
     assert!(stdout.contains("truth shape has no contact"), "{stdout}");
     assert!(stdout.contains("R²"), "{stdout}");
 }

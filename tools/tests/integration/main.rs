@@ -1,6 +1,7 @@
 //! The crate's integration tests, one test binary (one link) for all of them.
 mod calibrate_cli;
 mod calibrate_free_motion;
+mod calibration_push;
 mod chain_truth;
 mod classify_cli;
 mod classify_recording;

@@ -30,7 +30,7 @@ use crate::record_support::free_endpoint;
 /// Simulated seconds the robot runs.
 const RUN_S: f64 = 4.0;
 
-fn unique(what: &str) -> String {
+pub fn unique(what: &str) -> String {
     format!("{what}{}x{}", std::process::id(), now_ns() % 1_000_000)
 }
 
@@ -39,8 +39,20 @@ fn fusion_config(
     listen: &str,
     recorder: &str,
 ) -> softmesh_fusion_service::ServiceConfig {
+    fusion_config_with(mesh, listen, recorder, "")
+}
+
+/// The live fusion process's config (ingest over Zenoh, listening on
+/// `listen`, connected to the recorder's session), `extra` top-level keys
+/// added.
+pub fn fusion_config_with(
+    mesh: &Mesh,
+    listen: &str,
+    recorder: &str,
+    extra: &str,
+) -> softmesh_fusion_service::ServiceConfig {
     let text = format!(
-        r#"
+        r#"{extra}
 node = "fusion"
 ingest = "zenoh"
 publish_iceoryx2 = false
@@ -69,7 +81,11 @@ device = "gripper"
         .unwrap()
 }
 
-fn start_agent(mesh: &Mesh, connect: Vec<String>) -> std::thread::JoinHandle<Result<(), String>> {
+pub fn start_agent(
+    mesh: &Mesh,
+    connect: Vec<String>,
+    run_s: f64,
+) -> std::thread::JoinHandle<Result<(), String>> {
     let raw = RawAgentConfig {
         site: Some(mesh.site().to_string()),
         domain: mesh.domain().map(ToString::to_string),
@@ -80,7 +96,7 @@ fn start_agent(mesh: &Mesh, connect: Vec<String>) -> std::thread::JoinHandle<Res
             preset: Some("demo".into()),
             seed: Some(7),
             run_seed: Some(10),
-            duration_s: Some(RUN_S),
+            duration_s: Some(run_s),
             realtime: Some(true),
             scenario_file: None,
         }),
@@ -95,7 +111,7 @@ fn start_agent(mesh: &Mesh, connect: Vec<String>) -> std::thread::JoinHandle<Res
             .build()
             .map_err(|e| e.to_string())?;
         // The simulated run ends by itself; this bounds a stuck agent.
-        let deadline = Instant::now() + Duration::from_secs_f64(RUN_S + 60.0);
+        let deadline = Instant::now() + Duration::from_secs_f64(run_s + 60.0);
         let shutdown = async move {
             while Instant::now() < deadline {
                 tokio::time::sleep(Duration::from_millis(50)).await;
@@ -109,7 +125,7 @@ fn start_agent(mesh: &Mesh, connect: Vec<String>) -> std::thread::JoinHandle<Res
 }
 
 /// Everything heard on the mesh until `done`, as `softmesh record` keeps it.
-fn record_until<S: Subscriber>(
+pub fn record_until<S: Subscriber>(
     subscribers: &mut [S],
     done: impl Fn() -> bool,
 ) -> Vec<(String, u64, AnyMessage)> {
@@ -172,7 +188,7 @@ fn refusing_a_live_recording_with_its_calibration_reproduces_every_fresh_fused_m
     };
     // The agent connects to both: its first samples reach fusion and the
     // recorder alike (checked below).
-    let agent = start_agent(&mesh, vec![fusion_endpoint, recorder_endpoint]);
+    let agent = start_agent(&mesh, vec![fusion_endpoint, recorder_endpoint], RUN_S);
     let heard = record_until(&mut subscribers, || agent.is_finished());
     agent.join().unwrap().expect("the agent ran");
     stop.store(true, Ordering::Relaxed);
@@ -237,7 +253,7 @@ fn refusing_a_live_recording_with_its_calibration_reproduces_every_fresh_fused_m
     );
 }
 
-fn quality(message: &AnyMessage) -> Option<Quality> {
+pub fn quality(message: &AnyMessage) -> Option<Quality> {
     Some(match message {
         AnyMessage::JointPose(m) => m.quality,
         AnyMessage::JointWrench(m) => m.quality,
