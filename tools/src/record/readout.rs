@@ -14,7 +14,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use mcap::records::{op, Channel, MessageHeader, Record};
-use softmesh_schema::{from_json_any, AnyMessage};
+use softmesh_schema::{from_json_any, AnyMessage, CalibrationId, MessageKind};
 
 use super::RecordingError;
 
@@ -45,6 +45,10 @@ pub struct RecordingReadout {
     /// Records that could not be used: damaged chunks or records, messages
     /// on unknown channels, payloads that are not a softmesh message.
     pub bad: usize,
+    /// Messages recorded in schema version 2 (before fused messages named
+    /// their calibration), read as version 3 with the calibration id
+    /// [`softmesh_schema::CalibrationId::NONE`] ("not known").
+    pub older_schema: usize,
 }
 
 /// Reads the recording in `path`.
@@ -170,10 +174,17 @@ impl Walker {
     }
 
     fn message(&mut self, header: &MessageHeader, data: &[u8]) {
-        match self.decode(header, data) {
-            Some(message) => self.readout.messages.push(message),
-            None => self.readout.bad += 1,
+        if let Some(message) = self.decode(header, data) {
+            self.readout.messages.push(message);
+            return;
         }
+        let upgraded = std::str::from_utf8(data).ok().and_then(version_2_as_3);
+        if let Some(message) = upgraded.and_then(|json| self.decode(header, json.as_bytes())) {
+            self.readout.older_schema += 1;
+            self.readout.messages.push(message);
+            return;
+        }
+        self.readout.bad += 1;
     }
 
     /// The softmesh message in `data`, when its channel and schema are known
@@ -192,5 +203,55 @@ impl Walker {
             publish_time_ns: header.publish_time,
             message,
         })
+    }
+}
+
+/// The JSON form of a schema version 2 message in version 3: the same
+/// fields, and for a fused message the calibration id "not known" (version
+/// 3 added it). `None` for anything else.
+fn version_2_as_3(json: &str) -> Option<String> {
+    let serde_json::Value::Object(mut object) = serde_json::from_str(json).ok()? else {
+        return None;
+    };
+    if object.get("version")?.as_u64()? != 2 {
+        return None;
+    }
+    let kind = MessageKind::from_schema_name(object.get("schema")?.as_str()?)?;
+    object.insert("version".into(), 3.into());
+    let fused = matches!(
+        kind,
+        MessageKind::JointPose
+            | MessageKind::JointWrench
+            | MessageKind::FingerShape
+            | MessageKind::ContactState
+            | MessageKind::GraspState
+            | MessageKind::ChainPose
+    );
+    if fused {
+        object.insert("calibration".into(), CalibrationId::NONE.to_string().into());
+    }
+    serde_json::to_string(&object).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_version_2_message_reads_as_version_3_with_no_calibration_known() {
+        let sample = r#"{"schema":"softmesh.ActuatorSample","version":2,"stamp":{"source":"j1.a1","timestamp_ns":1,"sequence":2},"pressure_pa":1.0,"range_m":0.05,"status":0}"#;
+        let upgraded = version_2_as_3(sample).unwrap();
+        assert!(matches!(
+            from_json_any(&upgraded),
+            Ok(AnyMessage::ActuatorSample(_))
+        ));
+        let pose = r#"{"schema":"softmesh.ChainPose","version":2,"stamp":{"source":"fusion","timestamp_ns":1,"sequence":2},"inputs":[],"quality":"ok","joints":[{"position_m":[0,0,0.05],"rotation":[[1,0,0],[0,1,0],[0,0,1]]}],"tip":{"position_m":[0,0,0.06],"rotation":[[1,0,0],[0,1,0],[0,0,1]]}}"#;
+        match from_json_any(&version_2_as_3(pose).unwrap()) {
+            Ok(AnyMessage::ChainPose(p)) => assert_eq!(p.calibration, CalibrationId::NONE),
+            other => panic!("{other:?}"),
+        }
+        let current = sample.replace(r#""version":2"#, r#""version":3"#);
+        assert_eq!(version_2_as_3(&current), None, "only version 2 is upgraded");
+        assert_eq!(version_2_as_3("[1]"), None);
     }
 }

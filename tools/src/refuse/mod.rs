@@ -77,6 +77,12 @@ pub fn run(args: RefuseArgs) -> Result<(), ToolError> {
     if readout.bad > 0 {
         line.push_str(&format!("; {} bad records skipped", readout.bad));
     }
+    if readout.older_schema > 0 {
+        line.push_str(&format!(
+            "; {} messages of schema version 2 read as version 3",
+            readout.older_schema
+        ));
+    }
     eprintln!("{line}");
     Ok(())
 }

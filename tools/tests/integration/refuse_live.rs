@@ -6,9 +6,10 @@
 //!
 //! How exact: every fresh (Quality::Ok) fused message the live process
 //! published is re-fused with the same key, stamp time, inputs and values,
-//! bit for bit; only the stamp's sequence may differ, because it also
-//! counts the Degraded re-emissions, which follow the host's sweep times.
-//! Degraded re-emissions themselves are not compared.
+//! bit for bit; only the sequence numbers of fusion's own messages may
+//! differ (the stamp's, and those of a chain's joint-pose inputs), because
+//! they also count the Degraded re-emissions, which follow the host's
+//! sweep times. Degraded re-emissions themselves are not compared.
 
 use std::collections::BTreeMap;
 use std::io::Cursor;
@@ -265,14 +266,20 @@ pub fn quality(message: &AnyMessage) -> Option<Quality> {
     })
 }
 
+/// Sets the sequence of a fused message's stamp, and of the inputs that
+/// are fused messages themselves (a chain's joint poses), to `sequence`.
 fn set_sequence(message: &mut AnyMessage, sequence: u64) {
-    match message {
-        AnyMessage::JointPose(m) => m.stamp.sequence = sequence,
-        AnyMessage::JointWrench(m) => m.stamp.sequence = sequence,
-        AnyMessage::FingerShape(m) => m.stamp.sequence = sequence,
-        AnyMessage::ContactState(m) => m.stamp.sequence = sequence,
-        AnyMessage::GraspState(m) => m.stamp.sequence = sequence,
-        AnyMessage::ChainPose(m) => m.stamp.sequence = sequence,
-        _ => {}
+    let (stamp, inputs) = match message {
+        AnyMessage::JointPose(m) => (&mut m.stamp, &mut m.inputs),
+        AnyMessage::JointWrench(m) => (&mut m.stamp, &mut m.inputs),
+        AnyMessage::FingerShape(m) => (&mut m.stamp, &mut m.inputs),
+        AnyMessage::ContactState(m) => (&mut m.stamp, &mut m.inputs),
+        AnyMessage::GraspState(m) => (&mut m.stamp, &mut m.inputs),
+        AnyMessage::ChainPose(m) => (&mut m.stamp, &mut m.inputs),
+        _ => return,
+    };
+    for input in inputs.iter_mut().filter(|i| i.source == stamp.source) {
+        input.sequence = sequence;
     }
+    stamp.sequence = sequence;
 }
