@@ -75,7 +75,8 @@ pub fn refuse(
     let mut stats = RefuseStats::default();
     let mut out = Vec::with_capacity(ordered.len());
     for recorded in ordered {
-        match role(&recorded.topic) {
+        let role = role(&recorded.topic);
+        match role {
             Role::Fused => {
                 stats.replaced += 1;
                 continue;
@@ -88,7 +89,7 @@ pub fn refuse(
             log_time_ns: recorded.log_time_ns,
             message: recorded.message.clone(),
         });
-        if matches!(role(&recorded.topic), Role::Raw) {
+        if matches!(role, Role::Raw) {
             stats.raw += 1;
             if !feed(node, recorded) {
                 stats.refused += 1;
