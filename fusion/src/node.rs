@@ -346,7 +346,8 @@ impl FusionNode {
     /// A calibration file's text pushed to the running process: parsed and
     /// checked against the configured devices now, put in force at the next
     /// cycle boundary (see `cycle_boundary`: every output of one cycle has
-    /// one calibration; see [`FusionEngine::set_calibration`]). A later push before that
+    /// one calibration; see [`FusionEngine::set_calibration`]). Pushing the
+    /// calibration in force again changes nothing. A later push before that
     /// boundary replaces it. Returns its id.
     pub fn push_calibration(
         &mut self,
@@ -356,6 +357,11 @@ impl FusionNode {
         let versioned = VersionedCalibration::from_toml(text)?;
         self.engine.check_calibration(&versioned.calibration)?;
         let id = versioned.id;
+        if id == self.calibration().id {
+            // Already in force (pushed again): nothing starts afresh.
+            self.staged = None;
+            return Ok(id);
+        }
         self.staged = Some(versioned);
         self.staged_for = 0;
         Ok(id)

@@ -725,6 +725,15 @@ mod calibration_push {
             "every output after the boundary carries the new id"
         );
         assert_eq!(node.calibration().id, new);
+        let in_force = node.calibrations.len();
+        node.push_calibration(b"[joint]\npitch_diameter_m = 0.06\n")
+            .unwrap();
+        run_cycles(&mut node, 40, 42);
+        assert_eq!(
+            node.calibrations.len(),
+            in_force,
+            "a repeated push changes nothing"
+        );
 
         // The state and the calibration of the past answer with the old id.
         let past = T0 + 100 * MS;

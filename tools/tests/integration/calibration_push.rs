@@ -82,12 +82,14 @@ fn a_pushed_calibration_changes_every_fused_messages_id_at_one_cycle_and_the_pas
     let agent = start_agent(&mesh, vec![fusion_endpoint, client_endpoint], 6.0);
 
     let mut heard: Vec<(String, AnyMessage)> = Vec::new();
+    // Takes what has arrived, then pauses 5 ms: never waits for a silence.
     let mut collect = |heard: &mut Vec<(String, AnyMessage)>| {
-        while let Some(envelope) = fused.recv_timeout(Duration::from_millis(20)).unwrap() {
+        while let Some(envelope) = fused.try_recv().unwrap() {
             if let Ok(message) = decode_any(&envelope.payload) {
                 heard.push((envelope.key, message));
             }
         }
+        std::thread::sleep(Duration::from_millis(5));
     };
     // Cannot flake on time: waits (60 s deadline) for 1 s of j1 poses.
     let pose_key = keys::fused(&mesh, "j1", FusedKind::Pose).unwrap();
@@ -107,16 +109,30 @@ fn a_pushed_calibration_changes_every_fused_messages_id_at_one_cycle_and_the_pas
     let pushed_at_ns = now_ns();
 
     let push_key = keys::calibration_push(&mesh, "fusion").unwrap();
+    let refused = client.publisher(&push_key, "application/toml").unwrap();
+    let pusher = client.publisher(&push_key, "application/toml").unwrap();
     assert!(
         client
             .wait_for_remote_subscriber(&push_key, Duration::from_secs(60))
             .unwrap(),
         "the fusion process subscribes to {push_key}"
     );
-    let refused = client.publisher(&push_key, "application/toml").unwrap();
     refused.publish(b"[joint]\nactuators = 3\n").unwrap();
-    let pusher = client.publisher(&push_key, "application/toml").unwrap();
-    pusher.publish(NEW.as_bytes()).unwrap();
+    // A new Zenoh publisher may drop its first puts until it has learnt of
+    // the subscriber: pushed again (a no-op once in force) until the
+    // fusion process serves it, while the agent runs (60 s deadline).
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    loop {
+        pusher.publish(NEW.as_bytes()).unwrap();
+        collect(&mut heard);
+        if served(&client, &mesh, "j1", "")["calibration"] == new.to_string() {
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline && !agent.is_finished(),
+            "the pushed calibration is put in force while samples flow"
+        );
+    }
     while !agent.is_finished() {
         collect(&mut heard);
     }
@@ -153,10 +169,19 @@ fn a_pushed_calibration_changes_every_fused_messages_id_at_one_cycle_and_the_pas
     stop.store(true, Ordering::Relaxed);
     fusion.join().unwrap().expect("fusion ran");
 
+    let count = |id: CalibrationId| {
+        fresh
+            .iter()
+            .filter(|(_, m)| calibration_of(m) == Some(id))
+            .count()
+    };
     assert_eq!(
         after["calibration"],
         new.to_string(),
-        "the new one is served"
+        "the new one is served ({} fresh old, {} fresh new, {} heard)",
+        count(old),
+        count(new),
+        heard.len()
     );
     assert_eq!(after["fitted_from"], "new-run.mcap");
     assert_eq!(

@@ -205,6 +205,28 @@ fn refusing_a_live_recording_with_its_calibration_reproduces_every_fresh_fused_m
     assert_eq!(stats.refused, 0, "every recorded raw payload is fusable");
 
     let (live_ok, refused_ok) = (fused_ok(&live.messages), fused_ok(&refused.messages));
+    // The comparison needs every raw sample the live fusion used: name the
+    // ones the recorder missed rather than report a false difference.
+    let recorded_raw: std::collections::BTreeSet<(String, u64)> = live
+        .messages
+        .iter()
+        .filter(|m| m.topic.contains("/raw/"))
+        .map(|m| {
+            (
+                m.message.stamp().source.to_string(),
+                m.message.stamp().sequence,
+            )
+        })
+        .collect();
+    let missed = live_ok
+        .values()
+        .flat_map(|(m, _)| raw_inputs(m))
+        .filter(|input| !recorded_raw.contains(input))
+        .count();
+    assert_eq!(
+        missed, 0,
+        "the recorder missed raw samples the live fusion used: the recording is incomplete"
+    );
     assert!(
         live_ok.len() > 200,
         "the live run fused: {} fresh messages",
@@ -264,6 +286,22 @@ pub fn quality(message: &AnyMessage) -> Option<Quality> {
         AnyMessage::ChainPose(m) => m.quality,
         _ => return None,
     })
+}
+
+/// The (source, sequence) of the raw samples a fused message names.
+fn raw_inputs(message: &AnyMessage) -> Vec<(String, u64)> {
+    let inputs = match message {
+        AnyMessage::JointPose(m) => &m.inputs,
+        AnyMessage::JointWrench(m) => &m.inputs,
+        AnyMessage::FingerShape(m) => &m.inputs,
+        AnyMessage::ContactState(m) => &m.inputs,
+        AnyMessage::GraspState(m) => &m.inputs,
+        _ => return Vec::new(),
+    };
+    inputs
+        .iter()
+        .map(|i| (i.source.to_string(), i.sequence))
+        .collect()
 }
 
 /// Sets the sequence of a fused message's stamp, and of the inputs that
