@@ -26,13 +26,24 @@ use softmesh_schema::{
     ResistanceSample, SchemaError,
 };
 
-use crate::engine::FusionEngine;
+use crate::calibration_file::CalibrationFileError;
+use crate::calibration_version::VersionedCalibration;
+use crate::engine::{EngineError, FusionEngine};
 use crate::output::{FusedMessage, FusedOutput};
-use crate::query::{parse_state_query, QueryError, ReplyFormat};
+use crate::query::{
+    parse_calibration_query, parse_state_query, CalibrationFormat, QueryError, ReplyFormat,
+};
 
 /// How often the staleness sweep runs [ns] (its cost grows with the number
 /// of devices; fused outputs are handed out after every payload).
 pub const SWEEP_PERIOD_NS: u64 = 1_000_000;
+
+/// A forward jump between two consecutive samples' stamps larger than
+/// this is a cycle boundary, where a pushed calibration is put in force
+/// [ns].
+pub const CYCLE_GAP_NS: u64 = 2_000_000;
+/// Samples after which a pushed calibration waits for no such gap.
+pub const MAX_STAGED_SAMPLES: u64 = 256;
 
 /// The transport a payload came in on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -88,6 +99,25 @@ pub enum PayloadError {
     NotRaw(String),
 }
 
+/// Why a pushed calibration was refused (the one in force stays).
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationPushError {
+    #[error("pushed calibration is not UTF-8 TOML text")]
+    NotText,
+    #[error("pushed calibration refused: {0}")]
+    File(#[from] CalibrationFileError),
+    #[error("pushed calibration does not fit the configured devices: {0}")]
+    Engine(#[from] EngineError),
+}
+
+/// The answer to a calibration query.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationAnswer {
+    pub format: CalibrationFormat,
+    /// The calibration in force at the time asked for.
+    pub calibration: VersionedCalibration,
+}
+
 /// What the node counted, besides the engine's own counters.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct NodeCounts {
@@ -139,6 +169,15 @@ pub struct FusionNode {
     scratch: Vec<FusedOutput>,
     next_sweep_ns: u64,
     counts: NodeCounts,
+    /// Every calibration put in force, oldest first, each with the host
+    /// time from which it was in force (the first: from the start).
+    calibrations: Vec<(u64, VersionedCalibration)>,
+    /// A checked calibration waiting for the next cycle boundary.
+    staged: Option<VersionedCalibration>,
+    /// The stamp of the sample ingested last [ns].
+    last_stamp_ns: u64,
+    /// Samples seen since `staged` was staged.
+    staged_for: u64,
 }
 
 impl FusionNode {
@@ -146,7 +185,12 @@ impl FusionNode {
     pub fn new(engine: FusionEngine) -> Result<Self, SchemaError> {
         let outputs = answerable_outputs(&engine)?;
         let keys = FusedKeys::new(&engine.config().mesh, &outputs);
+        let initial = VersionedCalibration::from_model(engine.calibration().clone());
         Ok(Self {
+            calibrations: vec![(0, initial)],
+            staged: None,
+            last_stamp_ns: 0,
+            staged_for: 0,
             engine,
             outputs,
             keys,
@@ -219,6 +263,7 @@ impl FusionNode {
         match (key, kind) {
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ActuatorSample) => {
                 let sample: ActuatorSample = decode(arrival.payload)?;
+                self.cycle_boundary(sample.stamp.timestamp_ns, received);
                 if self.routed_here(&device, via) {
                     self.engine
                         .ingest_actuator_received(received, &device, &sensor, &sample);
@@ -226,6 +271,7 @@ impl FusionNode {
             }
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ResistanceSample) => {
                 let sample: ResistanceSample = decode(arrival.payload)?;
+                self.cycle_boundary(sample.stamp.timestamp_ns, received);
                 if self.routed_here(&device, via) {
                     self.engine
                         .ingest_resistance_received(received, &device, &sensor, &sample);
@@ -233,12 +279,18 @@ impl FusionNode {
             }
             (ParsedKey::RawCycle { device, .. }, MessageKind::ActuatorCycle) => {
                 let cycle: ActuatorCycle = decode(arrival.payload)?;
+                if let Some(stamp) = cycle.stamp() {
+                    self.cycle_boundary(stamp.timestamp_ns, received);
+                }
                 if self.routed_here(&device, via) {
                     self.ingest_cycle(received, &device, &cycle);
                 }
             }
             (ParsedKey::BusCycle { .. }, MessageKind::BusCycle) => {
                 let bus: BusCycle = decode(arrival.payload)?;
+                if let Some(stamp) = bus.stamp() {
+                    self.cycle_boundary(stamp.timestamp_ns, received);
+                }
                 for DeviceCycle { device, cycle } in &bus.devices {
                     if !self.fuses(device) {
                         self.counts.not_ours += 1;
@@ -274,6 +326,114 @@ impl FusionNode {
             self.engine
                 .ingest_actuator_received(received_ns, device, &entry.sensor, &entry.sample);
         }
+    }
+
+    /// Gives the calibration in force its text (the file it was read
+    /// from), when the values are the same; `false` (and nothing changes)
+    /// when they are not.
+    pub fn describe_calibration(&mut self, described: VersionedCalibration) -> bool {
+        let (_, current) = self
+            .calibrations
+            .last_mut()
+            .expect("one calibration is in force");
+        if described.id != current.id {
+            return false;
+        }
+        *current = described;
+        true
+    }
+
+    /// A calibration file's text pushed to the running process: parsed and
+    /// checked against the configured devices now, put in force at the next
+    /// cycle boundary (see `cycle_boundary`: every output of one cycle has
+    /// one calibration; see [`FusionEngine::set_calibration`]). Pushing the
+    /// calibration in force again changes nothing. A later push before that
+    /// boundary replaces it. Returns its id.
+    pub fn push_calibration(
+        &mut self,
+        text: &[u8],
+    ) -> Result<softmesh_schema::CalibrationId, CalibrationPushError> {
+        let text = std::str::from_utf8(text).map_err(|_| CalibrationPushError::NotText)?;
+        let versioned = VersionedCalibration::from_toml(text)?;
+        self.engine.check_calibration(&versioned.calibration)?;
+        let id = versioned.id;
+        if id == self.calibration().id {
+            // Already in force (pushed again): nothing starts afresh.
+            self.staged = None;
+            return Ok(id);
+        }
+        self.staged = Some(versioned);
+        self.staged_for = 0;
+        Ok(id)
+    }
+
+    /// Notes a sample stamped `timestamp_ns`, received at `received_ns`,
+    /// and puts a staged calibration in force before it when it starts a
+    /// new cycle: stamped more than [`CYCLE_GAP_NS`] after the sample
+    /// before it (an agent stamps the samples of one cycle within a
+    /// millisecond or so). Should no such gap come within
+    /// [`MAX_STAGED_SAMPLES`] samples (a source faster than 500 Hz), any
+    /// step forward in time is taken. (The sample before, not the newest
+    /// ever: one sample stamped far ahead cannot hold a calibration back.)
+    fn cycle_boundary(&mut self, timestamp_ns: u64, received_ns: u64) {
+        let previous = std::mem::replace(&mut self.last_stamp_ns, timestamp_ns);
+        if self.staged.is_none() {
+            return;
+        }
+        self.staged_for += 1;
+        let gap = timestamp_ns.saturating_sub(previous);
+        let boundary = gap > CYCLE_GAP_NS || (gap > 0 && self.staged_for > MAX_STAGED_SAMPLES);
+        if !boundary {
+            return;
+        }
+        let Some(next) = self.staged.take() else {
+            return;
+        };
+        let now_ns = received_ns;
+        // Checked when pushed, against the same devices: cannot fail.
+        if self
+            .engine
+            .set_calibration(next.calibration.clone())
+            .is_ok()
+        {
+            self.calibrations.push((now_ns, next));
+        }
+    }
+
+    /// The calibration in force.
+    pub fn calibration(&self) -> &VersionedCalibration {
+        &self
+            .calibrations
+            .last()
+            .expect("one calibration is in force")
+            .1
+    }
+
+    /// The calibration in force at `t_ns` (host clock).
+    pub fn calibration_at(&self, t_ns: u64) -> &VersionedCalibration {
+        self.calibrations
+            .iter()
+            .rev()
+            .find(|(from, _)| *from <= t_ns)
+            .map_or(&self.calibrations[0].1, |(_, c)| c)
+    }
+
+    /// Answers a query of `softmesh/<site>/calibration/<device>` at
+    /// `now_ns` (host clock) with `parameters` (`format=toml;at=-5`).
+    pub fn handle_calibration_query(
+        &self,
+        now_ns: u64,
+        parameters: &str,
+    ) -> Result<CalibrationAnswer, QueryError> {
+        let query = parse_calibration_query(parameters, now_ns)?;
+        let calibration = match query.at_ns {
+            Some(t) => self.calibration_at(t),
+            None => self.calibration(),
+        };
+        Ok(CalibrationAnswer {
+            format: query.format,
+            calibration: calibration.clone(),
+        })
     }
 
     /// When [`FusionNode::handle_timeout`] is next due, on the host clock.

@@ -13,6 +13,7 @@ pub mod mesh_args;
 mod model_cmd;
 pub mod plot;
 pub mod record;
+pub mod refuse;
 mod render;
 pub mod secure;
 pub mod stats;
@@ -34,6 +35,8 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Record(args) => record::run_record(args),
         cli::Command::Replay(args) => record::run_replay(args),
         cli::Command::Recover(args) => record::run_recover(args),
+        cli::Command::Refuse(args) => refuse::run(args),
+        cli::Command::Score(args) => demo::run_score(args),
         cli::Command::Calibrate(args) => calibrate::run(args),
         cli::Command::Classify(command) => classify::run(command),
         cli::Command::Stats(command) => stats::run(command),

@@ -87,6 +87,10 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 fn render(payload: &[u8]) -> String {
     match codec::decode_any(payload) {
         Ok(message) => format!("{:<16} {}", kind_name(&message), describe(&message)),
+        // Text replies (a calibration's JSON or TOML) are shown as they are.
+        Err(_) if !payload.is_empty() && std::str::from_utf8(payload).is_ok() => {
+            String::from_utf8_lossy(payload).into_owned()
+        }
         Err(e) => format!("(undecodable, {} bytes: {e})", payload.len()),
     }
 }

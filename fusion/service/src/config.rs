@@ -100,6 +100,9 @@ pub struct ServiceConfig {
     pub zenoh: ZenohSettings,
     pub engine: ResolvedEngineConfig,
     pub calibration: ModelCalibration,
+    /// The text `calibration` was read from (`calibration_file`), served
+    /// with it on `softmesh/<site>/calibration/<device>`.
+    pub calibration_text: Option<String>,
     pub classifier: Option<ShapeClassifier>,
 }
 
@@ -182,13 +185,15 @@ impl RawServiceConfig {
             role: softmesh_transport::security::Role::Fusion,
             node: node.clone(),
         })?;
-        let calibration = match &self.calibration_file {
+        let (calibration, calibration_text) = match &self.calibration_file {
             Some(file) => {
                 let path = base.join(file);
-                parse_calibration(&read(&path)?)
-                    .map_err(|source| ConfigError::Calibration { path, source })?
+                let text = read(&path)?;
+                let calibration = parse_calibration(&text)
+                    .map_err(|source| ConfigError::Calibration { path, source })?;
+                (calibration, Some(text))
             }
-            None => ModelCalibration::default(),
+            None => (ModelCalibration::default(), None),
         };
         let classifier = match &self.classifier_file {
             Some(file) => {
@@ -210,6 +215,7 @@ impl RawServiceConfig {
             zenoh,
             engine: self.engine.resolve(&calibration)?,
             calibration,
+            calibration_text,
             classifier,
         })
     }

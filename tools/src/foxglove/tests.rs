@@ -17,6 +17,7 @@ fn stamp() -> Stamp {
 fn pose() -> JointPose {
     // A quarter turn about z, placed at (0.01, -0.02, 0.05).
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(),
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -33,6 +34,7 @@ fn pose() -> JointPose {
 
 fn shape() -> FingerShape {
     FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(),
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -54,6 +56,7 @@ fn shape() -> FingerShape {
 
 fn contact() -> ContactState {
     ContactState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(),
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -103,6 +106,7 @@ fn a_chain_becomes_one_frame_per_joint_plate_and_the_tip_under_the_world() {
         ..JointFrame::IDENTITY
     };
     let chain = ChainPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(),
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -168,6 +172,7 @@ fn the_grasped_object_has_its_estimated_size_and_class_at_the_contact_height() {
     let mut builder = SceneBuilder::default();
     builder.update("gripper.finger_a", &AnyMessage::ContactState(contact()));
     let grasp = GraspState {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(),
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -202,6 +207,7 @@ fn the_grasped_object_has_its_estimated_size_and_class_at_the_contact_height() {
 #[test]
 fn a_wrench_is_a_force_arrow_along_the_plate_axis_and_a_torque_arrow_in_its_plane() {
     let wrench = JointWrench {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp(),
         inputs: Vec::new(),
         quality: Quality::Ok,
@@ -276,6 +282,7 @@ fn the_deploy_layout_shows_the_served_3d_topics_from_the_world_frame_and_plots_r
         (
             "wrench",
             AnyMessage::JointWrench(JointWrench {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp: stamp(),
                 inputs: Vec::new(),
                 quality: Quality::Ok,
@@ -290,6 +297,7 @@ fn the_deploy_layout_shows_the_served_3d_topics_from_the_world_frame_and_plots_r
         (
             "grasp",
             AnyMessage::GraspState(GraspState {
+                calibration: softmesh_schema::CalibrationId::NONE,
                 stamp: stamp(),
                 inputs: Vec::new(),
                 quality: Quality::Ok,

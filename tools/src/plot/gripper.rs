@@ -288,6 +288,7 @@ mod tests {
         };
         let tip_m = *centreline_m.last().unwrap();
         let shape = FingerShape {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp.clone(),
             inputs: vec![],
             quality: Quality::Ok,
@@ -296,6 +297,7 @@ mod tests {
             tip_m,
         };
         let contact = ContactState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp,
             inputs: vec![],
             quality: Quality::Ok,
@@ -313,6 +315,7 @@ mod tests {
         let line: Vec<[f64; 2]> = (0..=5).map(|i| [0.0, 0.01 * i as f64]).collect();
         let (shape, contact) = finger(line, 0.03);
         let grasp = GraspState {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: shape.stamp.clone(),
             inputs: vec![],
             quality: softmesh_schema::Quality::Ok,

@@ -74,6 +74,7 @@ fn truth_shape(t_ns: u64, contact: bool) -> AnyMessage {
         held_back: c,
     };
     FingerShape {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("sim", t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,
@@ -124,6 +125,7 @@ fn finger_messages(with_truth: bool) -> Vec<(String, AnyMessage)> {
 fn joint_pose(t_ns: u64, c: &JointConfiguration, arcs: &[f64]) -> AnyMessage {
     let r = plate_rotation(c);
     JointPose {
+        calibration: softmesh_schema::CalibrationId::NONE,
         stamp: stamp("sim", t_ns, 1),
         inputs: vec![],
         quality: Quality::Ok,
@@ -180,6 +182,7 @@ fn joint_messages() -> Vec<(String, AnyMessage)> {
         let pose = keys::truth("lab", "j1", "pose").unwrap().into_string();
         messages.push((pose, joint_pose(t, &c, &arcs)));
         let wrench = JointWrench {
+            calibration: softmesh_schema::CalibrationId::NONE,
             stamp: stamp("sim", t, step),
             inputs: vec![],
             quality: Quality::Ok,
@@ -242,6 +245,12 @@ fn calibrate_recovers_r0_and_c10_with_truth_shapes() {
     let recording = write_recording("calibrate-truth.mcap", &finger_messages(true));
     let (text, stdout) = calibrate(&recording, "calibration-truth.toml");
     assert_fingers_recovered(&text);
+    let file = CalibrationFile::from_toml_str(&text).unwrap();
+    assert_eq!(
+        file.fitted_from.as_deref(),
+        recording.file_name().and_then(|n| n.to_str()),
+        "the file names the recording it was fitted from"
+    );
     assert!(stdout.contains("truth shape has no contact"), "{stdout}");
     assert!(stdout.contains("R²"), "{stdout}");
 }

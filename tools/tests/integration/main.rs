@@ -1,6 +1,7 @@
 //! The crate's integration tests, one test binary (one link) for all of them.
 mod calibrate_cli;
 mod calibrate_free_motion;
+mod calibration_push;
 mod chain_truth;
 mod classify_cli;
 mod classify_recording;
@@ -19,5 +20,7 @@ mod record_replay;
 mod record_round_trip;
 mod record_support;
 mod record_truncated;
+mod refuse_determinism;
+mod refuse_live;
 mod synthetic_features;
 mod unreachable_mesh;

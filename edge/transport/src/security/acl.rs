@@ -178,6 +178,11 @@ impl SitePolicy {
                 ];
                 let recovered = recovery_keys(&inputs);
                 let fused = vec![keys::fused_all(mesh)?.into_string()];
+                let served = vec![
+                    keys::fused_all(mesh)?.into_string(),
+                    keys::calibration_all(mesh)?.into_string(),
+                ];
+                let pushed = vec![keys::calibration_push(mesh, name)?.into_string()];
                 let mut published = fused.clone();
                 published.push(keys::health(mesh, name)?.into_string());
                 let tokens = vec![keys::alive_all(mesh)?.into_string()];
@@ -195,9 +200,17 @@ impl SitePolicy {
                         "serve",
                         INGRESS,
                         &["declare_queryable", "reply"],
-                        fused.clone(),
+                        served.clone(),
                     ),
-                    grant("asked", EGRESS, &["query"], fused),
+                    grant("asked", EGRESS, &["query"], served),
+                    // A new calibration, put by an admin.
+                    grant(
+                        "calibration",
+                        INGRESS,
+                        &["declare_subscriber"],
+                        pushed.clone(),
+                    ),
+                    grant("calibration_pushed", EGRESS, &["put"], pushed),
                     grant("token", INGRESS, &["liveliness_token"], own_tokens),
                     grant(
                         "presence",
@@ -221,6 +234,7 @@ impl SitePolicy {
                     keys::fused_all(mesh)?.into_string(),
                     keys::health_all(mesh)?.into_string(),
                     keys::truth_all(mesh)?.into_string(),
+                    keys::calibration_all(mesh)?.into_string(),
                 ];
                 vec![
                     grant(
@@ -391,7 +405,15 @@ mod tests {
         let acl = policy().access_control().unwrap();
         assert_eq!(
             allowed(&acl, "fusion.brain", "ingress", "declare_queryable"),
-            ["softmesh/lab/fused/**"]
+            ["softmesh/lab/calibration/*", "softmesh/lab/fused/**"]
+        );
+        assert_eq!(
+            allowed(&acl, "fusion.brain", "egress", "put")
+                .iter()
+                .filter(|k| k.contains("/admin/"))
+                .collect::<Vec<_>>(),
+            ["softmesh/lab/admin/brain/calibration"],
+            "only an admin's put of its own new calibration reaches it"
         );
         assert_eq!(
             allowed(&acl, "fusion.brain", "ingress", "put"),
@@ -400,6 +422,7 @@ mod tests {
         assert_eq!(
             allowed(&acl, "fusion.brain", "egress", "put"),
             [
+                "softmesh/lab/admin/brain/calibration",
                 "softmesh/lab/bus/*",
                 "softmesh/lab/bus/*/@adv/**",
                 "softmesh/lab/raw/**",
@@ -415,6 +438,7 @@ mod tests {
         assert_eq!(
             allowed(&acl, "viewer.laptop", "ingress", "query"),
             [
+                "softmesh/lab/calibration/*",
                 "softmesh/lab/fused/**",
                 "softmesh/lab/health/*",
                 "softmesh/lab/truth/**"
