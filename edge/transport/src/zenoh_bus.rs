@@ -125,8 +125,10 @@ pub const MAX_PUBLISHER_CACHE: usize = 100_000;
 /// missed the last samples of a burst asks for them too.
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(500);
 /// How long a subscriber waits for a publisher's cache to answer before it
-/// delivers what it holds without the missed samples.
-pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(1);
+/// delivers what it holds without the missed samples (a publisher that is
+/// gone answers at once: no cache matches). 1 s lost a 1 s outage's
+/// samples once with the whole test suite loading the machine.
+pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(3);
 
 impl ZenohSettings {
     /// Peer settings that listen on `listen` (an ephemeral loopback port
