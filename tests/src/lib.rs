@@ -14,6 +14,13 @@ pub mod hosts;
 pub mod node;
 pub mod python;
 
+/// The `[engine]` device lines of the simulated demo robot (`--sim
+/// demo`): joints j1 and j2 stacked into the chain `arm`, and the gripper.
+pub const DEMO_ROBOT_DEVICES: &str = "[[engine.joints]]\ndevice = \"j1\"\n\
+    [[engine.joints]]\ndevice = \"j2\"\n\
+    [[engine.chains]]\ndevice = \"arm\"\njoints = [\"j1\", \"j2\"]\n\
+    [[engine.grippers]]\ndevice = \"gripper\"\n";
+
 /// The workspace root.
 pub fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")

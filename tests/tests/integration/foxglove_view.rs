@@ -20,21 +20,14 @@ use softmesh_tests::{bin, endpoint, free_port, spawn_fusion, temp_file, unique_s
 use softmesh_transport::Query;
 
 fn fusion_config(site: &str, connect: &str) -> String {
+    let devices = softmesh_tests::DEMO_ROBOT_DEVICES;
     format!(
         r#"
 [zenoh]
 connect = ["{connect}"]
 [engine]
 site = "{site}"
-[[engine.joints]]
-device = "j1"
-[[engine.joints]]
-device = "j2"
-[[engine.chains]]
-device = "arm"
-joints = ["j1", "j2"]
-[[engine.grippers]]
-device = "gripper"
+{devices}
 "#
     )
 }

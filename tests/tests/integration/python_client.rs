@@ -70,6 +70,7 @@ fn calibration_toml(tared: &BTreeMap<String, Vec<f64>>) -> String {
 }
 
 fn fusion_config(site: &str, listen: &str) -> String {
+    let devices = softmesh_tests::DEMO_ROBOT_DEVICES;
     format!(
         r#"
 calibration_file = "calibration.toml"
@@ -77,15 +78,7 @@ calibration_file = "calibration.toml"
 connect = ["{listen}"]
 [engine]
 site = "{site}"
-[[engine.joints]]
-device = "j1"
-[[engine.joints]]
-device = "j2"
-[[engine.chains]]
-device = "arm"
-joints = ["j1", "j2"]
-[[engine.grippers]]
-device = "gripper"
+{devices}
 "#
     )
 }

@@ -20,19 +20,13 @@ const T0_NS: u64 = 1_700_000_000_000_000_000;
 /// The fixed "network" delay from stamp to receive time [ns].
 const RECEIVED_AFTER_NS: u64 = 1_500_000;
 
-const FUSION_TOML: &str = r#"
-[engine]
-site = "refuse"
-[[engine.joints]]
-device = "j1"
-[[engine.joints]]
-device = "j2"
-[[engine.chains]]
-device = "arm"
-joints = ["j1", "j2"]
-[[engine.grippers]]
-device = "gripper"
-"#;
+/// The fusion config of the demo robot on site `refuse`.
+fn fusion_toml() -> String {
+    format!(
+        "[engine]\nsite = \"refuse\"\n{}",
+        softmesh_tests::DEMO_ROBOT_DEVICES
+    )
+}
 
 fn dir(test: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("softmesh-refuse-{test}-{}", std::process::id()));
@@ -129,7 +123,7 @@ fn refusing_the_same_recording_twice_gives_byte_identical_files_with_every_outpu
     let recorded = simulated_recording(6.0);
     std::fs::write(&input, record_in_memory(&recorded)).unwrap();
     let config = dir.join("fusion.toml");
-    std::fs::write(&config, FUSION_TOML).unwrap();
+    std::fs::write(&config, fusion_toml()).unwrap();
     let config_arg = config.to_str().unwrap();
     let (first, second) = (dir.join("first.mcap"), dir.join("second.mcap"));
     refuse(&input, &first, &["--config", config_arg]);

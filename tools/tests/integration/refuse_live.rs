@@ -63,16 +63,9 @@ connect = ["{recorder}"]
 [engine]
 site = "{site}"
 domain = "{domain}"
-[[engine.joints]]
-device = "j1"
-[[engine.joints]]
-device = "j2"
-[[engine.chains]]
-device = "arm"
-joints = ["j1", "j2"]
-[[engine.grippers]]
-device = "gripper"
+{devices}
 "#,
+        devices = softmesh_tests::DEMO_ROBOT_DEVICES,
         site = mesh.site(),
         domain = mesh.domain().expect("a domain"),
     );
