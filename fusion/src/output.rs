@@ -134,6 +134,20 @@ impl FusedMessage {
     }
 }
 
+/// The schema message inside a fused message, moved out.
+impl From<FusedMessage> for softmesh_schema::codec::AnyMessage {
+    fn from(message: FusedMessage) -> Self {
+        match message {
+            FusedMessage::Pose(m) => m.into(),
+            FusedMessage::Wrench(m) => m.into(),
+            FusedMessage::Shape(m) => m.into(),
+            FusedMessage::Contact(m) => m.into(),
+            FusedMessage::Grasp(m) => m.into(),
+            FusedMessage::Chain(m) => m.into(),
+        }
+    }
+}
+
 /// A fused message and the device it belongs to; published under
 /// `softmesh/<site>/fused/<device>/<message.kind()>` (scoped by the mesh,
 /// see [`softmesh_schema::mesh`]).

@@ -33,7 +33,7 @@ pub use ingest::Route;
 use calibration::{declare_calibration_queryable, CalibrationInbox};
 use health::ServiceHealth;
 use ingest::{DeviceStreams, Inbound, IngestRouter};
-use queryable::{declare_state_queryable, into_any};
+use queryable::declare_state_queryable;
 
 /// Why the process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -302,7 +302,7 @@ fn publish(output: &mut MeshOutput, out: Transmit, shm: bool) -> Result<(), Stri
     } = out;
     let fanout = Fanout { zenoh: true, shm };
     output
-        .publish_any(&key, &into_any(message), fanout)
+        .publish_any(&key, &message.into(), fanout)
         .map_err(|e| format!("{device}: {e}"))
 }
 

@@ -10,7 +10,6 @@
 use std::sync::{Arc, Mutex};
 
 use softmesh_fusion::node::{Answerable, FusionNode, StateAnswer};
-use softmesh_fusion::output::FusedMessage;
 use softmesh_fusion::query::ReplyFormat;
 use softmesh_schema::codec::{self, AnyMessage};
 use softmesh_schema::{keys, Mesh};
@@ -71,26 +70,9 @@ fn answer(
     Ok(replies)
 }
 
-/// The schema message inside a fused message.
-pub fn to_any(message: &FusedMessage) -> AnyMessage {
-    into_any(message.clone())
-}
-
-/// The schema message inside a fused message, moved out.
-pub fn into_any(message: FusedMessage) -> AnyMessage {
-    match message {
-        FusedMessage::Pose(m) => m.into(),
-        FusedMessage::Wrench(m) => m.into(),
-        FusedMessage::Shape(m) => m.into(),
-        FusedMessage::Contact(m) => m.into(),
-        FusedMessage::Grasp(m) => m.into(),
-        FusedMessage::Chain(m) => m.into(),
-    }
-}
-
 fn reply(answer: &StateAnswer) -> Result<QueryReply, String> {
     let (message, age_ns) = answer.found.as_ref().map_err(Clone::clone)?;
-    let any = to_any(message);
+    let any = AnyMessage::from(message.clone());
     let (payload, encoding) = match answer.format {
         ReplyFormat::Postcard => (
             any.encode().map_err(|e| e.to_string())?,

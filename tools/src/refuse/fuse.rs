@@ -7,7 +7,6 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use softmesh_fusion::engine_config::{EngineConfig, RawGripperDevice, RawJointDevice};
 use softmesh_fusion::node::{Arrival, FusionNode, Via};
-use softmesh_fusion::FusedMessage;
 use softmesh_schema::keys::ParsedKey;
 use softmesh_schema::{AnyMessage, KeyExpr, Mesh};
 
@@ -99,7 +98,7 @@ pub fn refuse(
                 out.push(RefusedMessage {
                     topic: transmit.key.into_string(),
                     log_time_ns: recorded.log_time_ns,
-                    message: any_of(transmit.message),
+                    message: transmit.message.into(),
                 });
             }
         }
@@ -121,17 +120,6 @@ fn feed(node: &mut FusionNode, recorded: &RecordedMessage) -> bool {
         via: Via::Zenoh,
     })
     .is_ok()
-}
-
-fn any_of(message: FusedMessage) -> AnyMessage {
-    match message {
-        FusedMessage::Pose(m) => m.into(),
-        FusedMessage::Wrench(m) => m.into(),
-        FusedMessage::Shape(m) => m.into(),
-        FusedMessage::Contact(m) => m.into(),
-        FusedMessage::Grasp(m) => m.into(),
-        FusedMessage::Chain(m) => m.into(),
-    }
 }
 
 /// Why no device list could be read off a recording.

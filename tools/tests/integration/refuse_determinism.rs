@@ -4,6 +4,7 @@
 //! the configuration and the calibration, and the scorer reads any
 //! recording with truth.
 
+use crate::refuse_live::quality;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -213,16 +214,4 @@ fn without_a_config_the_recordings_joints_and_gripper_are_fused_and_scored() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("0 truth messages"));
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-fn quality(message: &AnyMessage) -> Option<Quality> {
-    Some(match message {
-        AnyMessage::JointPose(m) => m.quality,
-        AnyMessage::JointWrench(m) => m.quality,
-        AnyMessage::FingerShape(m) => m.quality,
-        AnyMessage::ContactState(m) => m.quality,
-        AnyMessage::GraspState(m) => m.quality,
-        AnyMessage::ChainPose(m) => m.quality,
-        _ => return None,
-    })
 }
