@@ -16,6 +16,32 @@
 //! The trailing `R`/`T` (received/transmitted) is what python-can writes.
 //! Malformed lines become [`FaultKind::MalformedLine`] faults with their
 //! line number and are skipped; blank lines are ignored.
+//!
+//! # Why not socketcan's `dump` module
+//!
+//! socketcan 4.0 (the crate the live CAN source uses) has a candump parser
+//! behind its `dump` feature. This one is kept instead, because that one
+//! does not pass this module's tests or fit where it runs:
+//!
+//! * it rejects the `_D` suffix that candump writes for a classical frame
+//!   whose raw DLC is above 8 (its docs: "does not yet accept that form"),
+//!   and it takes only exactly six fractional digits and 3- or 8-digit
+//!   ids, where this parser also reads nanosecond stamps and 29-bit ids
+//!   written with 4 to 7 digits (hand-made and converted logs);
+//! * its errors are five coarse kinds (`InvalidCanFrame` for a bad id, a
+//!   bad payload, an FD frame and an over-long line alike), while a fault
+//!   here names what was wrong with the line ([`CandumpError`]) and maps
+//!   to a counted [`FaultKind`] (an FD frame is a `BadFrame`, not a
+//!   malformed line);
+//! * it reads an `io::BufRead` and builds libc `can_frame`s, while this
+//!   crate is sans-I/O, parses bytes, and builds without the socketcan
+//!   dependency, so the fuzzer (`tests/fuzz`, target `candump`) and every
+//!   platform build it.
+//!
+//! What keeps this parser honest is a log written by independent tools:
+//! `edge/tests/integration/candump_independent.rs` (cantools encodes the
+//! frames, python-can writes the log, this parser must give back every
+//! sample and every malformed line).
 
 use super::bus_error::{CAN_ERR_FLAG, CAN_ERR_MASK};
 use super::protocol::{CanFrame, FrameError, MAX_CLASSIC_LEN, MAX_EXTENDED_ID};
