@@ -71,11 +71,15 @@ pub struct RawServiceConfig {
     pub ingest: Option<IngestTransport>,
     /// How shared-memory samples are waited for. Default `event`.
     pub ingest_wait: Option<IngestWait>,
-    /// Samples the ingest queue holds between the transports' receiving
+    /// Payloads the ingest queue holds between the transports' receiving
     /// threads and the fusion loop (a burst, or a loop busy answering a
-    /// query). A Zenoh sample that finds it full is dropped and counted
-    /// (`drop.ingest_full`); iceoryx2 samples wait in shared memory
-    /// instead. Default [`DEFAULT_INGEST_QUEUE`]; 1 to [`MAX_INGEST_QUEUE`].
+    /// query), one FIFO per key taken in turn. A Zenoh payload that finds
+    /// it full is queued and the oldest payload of the longest FIFO is
+    /// dropped instead, so every stream keeps its newest samples and a
+    /// flood drops its own; counted as `drop.ingest_full` and
+    /// `ingest_full.<stream>` (and, by their sequence gap, in
+    /// `lost.<stream>`). iceoryx2 samples wait in shared memory instead.
+    /// Default [`DEFAULT_INGEST_QUEUE`]; 1 to [`MAX_INGEST_QUEUE`].
     pub ingest_queue: Option<usize>,
     /// Publish fused outputs on iceoryx2 too. Default true.
     pub publish_iceoryx2: Option<bool>,

@@ -20,8 +20,10 @@ pub struct ServiceHealth {
     last_counts: BTreeMap<String, u64>,
     /// Fused messages that could not be published.
     pub unpublished: u64,
-    /// Samples dropped because the ingest queue was full.
+    /// Payloads dropped because the ingest queue was full.
     pub ingest_full: u64,
+    /// Those drops per stream (the first 64 streams that had any).
+    pub ingest_full_streams: BTreeMap<String, u64>,
     /// Each device and the transport its raw samples come from now.
     pub routes: Vec<(String, Route)>,
     /// Devices that fell back to Zenoh because iceoryx2 failed.
@@ -46,6 +48,7 @@ impl ServiceHealth {
             last_counts: BTreeMap::new(),
             unpublished: 0,
             ingest_full: 0,
+            ingest_full_streams: BTreeMap::new(),
             routes: Vec::new(),
             route_fallbacks: 0,
             shm: ShmStats::default(),
@@ -159,6 +162,9 @@ impl ServiceHealth {
         }
         for (stream, lost) in self.shm_overflow.clone() {
             streams.push(self.entry(format!("shm_overflow.{stream}"), 0, lost, dt_s));
+        }
+        for (stream, dropped) in self.ingest_full_streams.clone() {
+            streams.push(self.entry(format!("ingest_full.{stream}"), 0, dropped, dt_s));
         }
         // Totals first: a report holds at most MAX_STREAMS entries, and a
         // process with many joints must not lose its totals to per-stream lines.

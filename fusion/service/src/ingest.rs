@@ -28,8 +28,8 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::TrySendError;
 use std::sync::{Arc, RwLock};
 
 use softmesh_schema::{keys, KeyExpr, Mesh, ParsedKey};
@@ -43,6 +43,7 @@ use tracing::{info, warn};
 
 use crate::agents::AgentDirectory;
 use crate::config::{IngestTransport, IngestWait};
+use crate::ingest_queue::IngestSender;
 use crate::routing::{co_located_devices, device_route, shm_bus_nodes, Identity};
 
 /// The transport a sample came in on (the fusion library's [`Via`]).
@@ -51,6 +52,7 @@ use crate::routing::{co_located_devices, device_route, shm_bus_nodes, Identity};
 pub use softmesh_fusion::node::Via as Route;
 
 /// One received raw payload and its route.
+#[derive(Debug)]
 pub struct Inbound {
     pub envelope: Envelope,
     pub route: Route,
@@ -141,9 +143,8 @@ pub struct IngestRouter {
     /// reconcile, so that nothing published during a switch is lost (the
     /// engine drops what comes twice as a duplicate).
     retiring: BTreeMap<String, ActiveRoute>,
-    tx: SyncSender<Inbound>,
-    /// Zenoh samples dropped because the ingest queue was full.
-    overflow: Arc<AtomicU64>,
+    /// The ingest queue (it counts what its drop policy dropped).
+    tx: IngestSender,
     /// Devices that fell back to Zenoh (iceoryx2 subscription failed).
     route_fallbacks: u64,
     /// Devices whose samples are taken from Zenoh.
@@ -178,7 +179,7 @@ impl IngestRouter {
         zenoh: ZenohTransport,
         shm: Option<Arc<IceoryxTransport>>,
         devices: Vec<DeviceStreams>,
-        tx: SyncSender<Inbound>,
+        tx: IngestSender,
     ) -> Result<Self, TransportError> {
         let agents = match mode {
             IngestTransport::Zenoh => None,
@@ -204,7 +205,6 @@ impl IngestRouter {
             active: BTreeMap::new(),
             retiring: BTreeMap::new(),
             tx,
-            overflow: Arc::new(AtomicU64::new(0)),
             route_fallbacks: 0,
             zenoh_devices: Arc::new(RwLock::new(HashSet::new())),
             zenoh_layout: ZenohLayout::None,
@@ -213,9 +213,20 @@ impl IngestRouter {
         })
     }
 
-    /// Zenoh samples dropped so far because the ingest queue was full.
+    /// Zenoh payloads dropped so far because the ingest queue was full
+    /// (the oldest of the longest stream each time: `ingest_queue`).
     pub fn overflow(&self) -> u64 {
-        self.overflow.load(Ordering::Relaxed)
+        self.tx.dropped()
+    }
+
+    /// Those drops by stream (`ingest_full.<stream>` in health), for the
+    /// first [`crate::ingest_queue::MAX_COUNTED_STREAMS`] keys that lost any.
+    pub fn overflow_by_stream(&self) -> BTreeMap<String, u64> {
+        let mut streams = BTreeMap::new();
+        for (key, dropped) in self.tx.dropped_by_key() {
+            *streams.entry(stream_named(&key)).or_default() += dropped;
+        }
+        streams
     }
 
     /// The liveliness tokens of the site's agents, as last heard (empty
@@ -418,11 +429,12 @@ impl IngestRouter {
         if !on_zenoh {
             self.zenoh_bus = None;
         } else if self.zenoh_bus.is_none() {
-            let (tx, overflow) = (self.tx.clone(), self.overflow.clone());
+            let tx = self.tx.clone();
             let key = key_of(keys::bus_all(&self.mesh))?;
-            self.zenoh_bus = Some(self.zenoh.subscribe_with(&key, move |envelope| {
-                enqueue_zenoh(&tx, &overflow, envelope)
-            })?);
+            self.zenoh_bus = Some(
+                self.zenoh
+                    .subscribe_with(&key, move |envelope| enqueue_zenoh(&tx, envelope))?,
+            );
         }
         let wanted: BTreeSet<String> = shm_bus_nodes(tokens, &self.me, |device| {
             self.takes(device, Route::Iceoryx2)
@@ -633,18 +645,14 @@ impl IngestRouter {
                 .as_str()
                 .trim_end_matches("/**")
         );
-        let (tx, overflow, devices) = (
-            self.tx.clone(),
-            self.overflow.clone(),
-            self.zenoh_devices.clone(),
-        );
+        let (tx, devices) = (self.tx.clone(), self.zenoh_devices.clone());
         self.zenoh.subscribe_with(key, move |envelope| {
             let device = envelope
                 .key
                 .strip_prefix(&prefix)
                 .and_then(|rest| rest.split('/').next());
             if device.is_some_and(|d| read(&devices).contains(d)) {
-                enqueue_zenoh(&tx, &overflow, envelope);
+                enqueue_zenoh(&tx, envelope);
             }
         })
     }
@@ -713,12 +721,12 @@ const FULL_QUEUE_PAUSE: std::time::Duration = std::time::Duration::from_micros(5
 /// overwrite is counted); gives up when the loop is gone or the router
 /// stops.
 fn enqueue_waiting(
-    tx: &SyncSender<Inbound>,
+    tx: &IngestSender,
     stopping: &AtomicBool,
     mut inbound: Inbound,
 ) -> ControlFlow<()> {
     loop {
-        match tx.try_send(inbound) {
+        match tx.try_push(inbound) {
             Ok(()) => return ControlFlow::Continue(()),
             Err(TrySendError::Disconnected(_)) => return ControlFlow::Break(()),
             Err(TrySendError::Full(back)) => {
@@ -733,15 +741,15 @@ fn enqueue_waiting(
 }
 
 /// Hands a Zenoh sample to the fusion loop from Zenoh's receiving thread,
-/// never blocking it: a full queue drops the sample and counts it.
-fn enqueue_zenoh(tx: &SyncSender<Inbound>, overflow: &AtomicU64, envelope: Envelope) {
+/// never blocking it: a full queue makes room by dropping the oldest
+/// payload of its longest stream, and counts it ([`crate::ingest_queue`]).
+fn enqueue_zenoh(tx: &IngestSender, envelope: Envelope) {
     let inbound = Inbound {
         envelope,
         route: Route::Zenoh,
     };
-    if let Err(TrySendError::Full(_)) = tx.try_send(inbound) {
-        overflow.fetch_add(1, Ordering::Relaxed);
-    }
+    // Counted by the queue when it drops; nothing to do when closed.
+    tx.offer(inbound);
 }
 
 fn read<T>(lock: &RwLock<T>) -> std::sync::RwLockReadGuard<'_, T> {
@@ -765,23 +773,28 @@ fn key_of(
 /// The stream an iceoryx2 key carries, as health names it:
 /// `<device>/<sensor>`, `<device>/cycle` or `bus/<node>`.
 fn stream_of(key: &KeyExpr) -> String {
-    match KeyExpr::parse(key.as_str()) {
+    stream_named(key.as_str())
+}
+
+/// [`stream_of`] for a key as received.
+fn stream_named(key: &str) -> String {
+    match KeyExpr::parse(key) {
         Ok(ParsedKey::Raw { device, sensor, .. }) => format!("{device}/{sensor}"),
         Ok(ParsedKey::RawCycle { device, .. }) => format!("{device}/cycle"),
         Ok(ParsedKey::BusCycle { node, .. }) => format!("bus/{node}"),
-        _ => key.as_str().to_owned(),
+        _ => key.to_owned(),
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use std::sync::mpsc::{sync_channel, Receiver};
     use std::time::Duration;
 
     use softmesh_transport::shm::ShmLimits;
     use softmesh_transport::{Publisher, ZenohSettings};
 
     use super::*;
+    use crate::ingest_queue::{ingest_queue, IngestReceiver};
 
     fn zenoh() -> ZenohTransport {
         let port = std::net::TcpListener::bind("127.0.0.1:0")
@@ -798,8 +811,8 @@ mod tests {
 
     /// A router taking joint j1 (a1..a4) over iceoryx2, handing samples to
     /// a queue of `queue` slots.
-    fn router(site: &str, wait: IngestWait, queue: usize) -> (IngestRouter, Receiver<Inbound>) {
-        let (tx, rx) = sync_channel(queue);
+    fn router(site: &str, wait: IngestWait, queue: usize) -> (IngestRouter, IngestReceiver) {
+        let (tx, rx) = ingest_queue(queue);
         let me = Identity {
             host: "test-host".into(),
             node: "fusion".into(),

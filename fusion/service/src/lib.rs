@@ -10,11 +10,12 @@ pub mod cli;
 pub mod config;
 mod health;
 mod ingest;
+mod ingest_queue;
 mod queryable;
 mod routing;
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, TryRecvError};
+use std::sync::mpsc::{RecvTimeoutError, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -33,6 +34,7 @@ pub use ingest::Route;
 use calibration::{declare_calibration_queryable, CalibrationInbox};
 use health::ServiceHealth;
 use ingest::{DeviceStreams, Inbound, IngestRouter};
+use ingest_queue::{ingest_queue, IngestReceiver};
 use queryable::declare_state_queryable;
 
 /// Why the process stopped with an error.
@@ -85,7 +87,7 @@ pub fn run(
         declare_calibration_queryable(&zenoh, &mesh, node.clone(), &devices)?;
     let mut calibration_inbox = CalibrationInbox::open(&zenoh, &mesh, &config.node)?;
     let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
-    let (tx, rx) = sync_channel::<Inbound>(config.ingest_queue);
+    let (tx, rx) = ingest_queue(config.ingest_queue);
     let me = routing::Identity {
         host: host.clone(),
         node: config.node.clone(),
@@ -164,6 +166,7 @@ pub fn run(
         let now = Instant::now();
         if now >= next_health {
             health.ingest_full = router.overflow();
+            health.ingest_full_streams = router.overflow_by_stream();
             health.routes = router.routes();
             health.route_fallbacks = router.route_fallbacks();
             health.other_mesh_devices = router.other_mesh_devices();
@@ -251,13 +254,13 @@ struct Disconnected;
 
 /// Sleeps until the ingest channel has samples (or [`IDLE_WAIT`] passes),
 /// then takes what is queued.
-fn wait_for_inbound(rx: &Receiver<Inbound>, inbox: &mut Vec<Inbound>) -> Result<(), Disconnected> {
+fn wait_for_inbound(rx: &IngestReceiver, inbox: &mut Vec<Inbound>) -> Result<(), Disconnected> {
     match rx.recv_timeout(IDLE_WAIT) {
         Ok(inbound) => inbox.push(inbound),
         Err(RecvTimeoutError::Timeout) => return Ok(()),
         Err(RecvTimeoutError::Disconnected) => return Err(Disconnected),
     }
-    inbox.extend(rx.try_iter().take(INBOX_BURST));
+    rx.drain_into(inbox, INBOX_BURST);
     Ok(())
 }
 
@@ -266,7 +269,7 @@ fn wait_for_inbound(rx: &Receiver<Inbound>, inbox: &mut Vec<Inbound>) -> Result<
 /// core now and then so co-located processes still run.
 fn spin_for_inbound(
     router: &mut IngestRouter,
-    rx: &Receiver<Inbound>,
+    rx: &IngestReceiver,
     inbox: &mut Vec<Inbound>,
 ) -> Result<(), Disconnected> {
     let start = Instant::now();

@@ -63,15 +63,32 @@ fn wall_clock_ns() -> u64 {
 
 #[test]
 fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounted_for() {
-    flood_beside_a_running_joint(Flood::Paced {
-        sets_per_s: FLOOD_SETS_PER_S,
-    });
+    flood_beside_a_running_joint(
+        Flood::Paced {
+            sets_per_s: FLOOD_SETS_PER_S,
+        },
+        None,
+    );
+}
+
+/// The same flood through an ingest queue of 64 payloads, which a flood
+/// keeps full: the queue's policy drops the oldest of the longest stream,
+/// so only the flood's own samples go (counted per stream), and j1, whose
+/// co-located samples wait for room in the same queue, loses none.
+#[test]
+fn a_flood_through_a_full_ingest_queue_drops_only_its_own_oldest_samples() {
+    flood_beside_a_running_joint(
+        Flood::Paced {
+            sets_per_s: FLOOD_SETS_PER_S,
+        },
+        Some(64),
+    );
 }
 
 #[test]
 #[ignore = "opt-in fault case, machine-dependent rate: cargo test -p softmesh-tests --test integration -- --ignored flood"]
 fn an_unpaced_flood_loses_samples_only_where_they_are_counted_lost() {
-    flood_beside_a_running_joint(Flood::Unpaced);
+    flood_beside_a_running_joint(Flood::Unpaced, None);
 }
 
 /// Publishes `sample` numbered `sequence` of `source`, stamped now.
@@ -133,13 +150,14 @@ fn publish_flood(
     }
 }
 
-fn flood_beside_a_running_joint(flood: Flood) {
+fn flood_beside_a_running_joint(flood: Flood, ingest_queue: Option<usize>) {
     let site = unique_site("flood");
     let port = free_port();
+    let queue_line = ingest_queue.map_or(String::new(), |n| format!("ingest_queue = {n}\n"));
     let config = temp_file(
         "fusion.toml",
         &format!(
-            "[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n\
+            "{queue_line}[zenoh]\nlisten = [\"{}\"]\n[engine]\nsite = \"{site}\"\n\
              history_s = 1.0\n[[engine.joints]]\ndevice = \"j1\"\n[[engine.joints]]\ndevice = \"j2\"\n",
             endpoint(port)
         ),
@@ -228,11 +246,18 @@ fn flood_beside_a_running_joint(flood: Flood) {
         flood_streams(r, "in") + flood_streams(r, "lost")
     });
     eprintln!(
-        "flood: {} of the flood's samples taken in, {} lost and counted (ingest queue full: {}, refused as ahead: {})",
+        "flood: {} of the flood's samples taken in, {} lost and counted (ingest queue full: {}, \
+         of them the flood's: {}; refused as ahead: {})",
         flood_streams(&report, "in"),
         flood_streams(&report, "lost"),
         total(&report, "drop.ingest_full"),
+        flood_streams(&report, "ingest_full"),
         total(&report, "drop.ahead")
+    );
+    assert_eq!(
+        flood_streams(&report, "ingest_full"),
+        total(&report, "drop.ingest_full"),
+        "a full ingest queue dropped only the flood's samples: {report:#?}"
     );
     assert_eq!(
         flood_streams(&report, "in") + flood_streams(&report, "lost"),
