@@ -16,6 +16,7 @@ pub mod record;
 pub mod refuse;
 mod render;
 pub mod secure;
+mod spinner;
 pub mod stats;
 pub mod watch;
 

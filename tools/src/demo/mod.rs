@@ -35,6 +35,8 @@ pub use accuracy::{Accuracy, ErrorSeries, Proportion};
 pub use score::{run as run_score, score, Score, ScoreArgs};
 use view::LiveView;
 
+use crate::spinner::Spinner;
+
 use crate::watch::interrupt_flag;
 use crate::ToolError;
 
@@ -131,7 +133,10 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
         "  training the shape classifier on {:.0} s of simulated grasps ...",
         args.train
     );
-    let trained = training::train_classifier(args.seed, args.seed + 2, args.train, &calibration)?;
+    let trained = {
+        let _spinner = Spinner::start("training");
+        training::train_classifier(args.seed, args.seed + 2, args.train, &calibration)?
+    };
     let (lo, hi) = trained.cv_grasps.wilson95().unwrap_or((0.0, 1.0));
     eprintln!(
         "  {} labelled grasps ({} samples), k = {} (cross-validation grouped by grasp: \
@@ -200,7 +205,10 @@ pub fn run(args: DemoArgs) -> Result<(), ToolError> {
 /// sensors, then a short free-motion run fitted for each actuator's
 /// stiffness (`softmesh calibrate`'s free-motion fit).
 fn calibrate_robot(args: &DemoArgs) -> Result<softmesh_fusion::model::ModelCalibration, ToolError> {
-    let calibration = training::tare_calibration(args.seed, args.seed + 1)?;
+    let calibration = {
+        let _spinner = Spinner::start("taring the finger sensors");
+        training::tare_calibration(args.seed, args.seed + 1)?
+    };
     eprintln!(
         "softmesh demo: tared the finger sensors (R0 per segment at zero pressure; \
          resistance noise {:.2} mΩ) and fitted each segment's free-bending curve on \
@@ -208,13 +216,16 @@ fn calibrate_robot(args: &DemoArgs) -> Result<softmesh_fusion::model::ModelCalib
         calibration.finger.resistance_noise_ohm * 1e3,
         calibration.finger.free_bending_error * 100.0
     );
-    let fits = joint_calibration::calibrate_joints(
-        &args.scenario,
-        args.seed,
-        args.seed + 4,
-        args.calibration_run,
-        &calibration,
-    )?;
+    let fits = {
+        let _spinner = Spinner::start("calibrating the joints on simulated free motion");
+        joint_calibration::calibrate_joints(
+            &args.scenario,
+            args.seed,
+            args.seed + 4,
+            args.calibration_run,
+            &calibration,
+        )?
+    };
     eprintln!(
         "  calibrated each actuator's stiffness on {:.0} s of free motion:",
         args.calibration_run

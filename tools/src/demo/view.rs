@@ -76,64 +76,74 @@ impl LiveView {
     }
 
     fn draw_screen(&self, t: f64, accuracy: &Accuracy) {
-        let mut out = String::from("\x1b[H\x1b[2J");
-        out += &format!("softmesh demo  {}\n\n", progress_bar(t, self.duration_s));
-        for joint in ["j1", "j2"] {
-            out += &format!(
-                "{joint} pose    est   {}\n",
-                self.line(joint, FusedKind::Pose, false)
-            );
-            out += &format!(
-                "            truth {}\n",
-                self.line(joint, FusedKind::Pose, true)
-            );
-            out += &format!(
-                "   wrench   est   {}\n",
-                self.line(joint, FusedKind::Wrench, false)
-            );
-            out += &format!(
-                "            truth {}\n",
-                self.line(joint, FusedKind::Wrench, true)
-            );
-        }
-        out += &format!(
-            "arm chain   est   {}\n",
-            self.line("arm", FusedKind::Chain, false)
-        );
-        out += &format!(
-            "            truth {}\n\n",
-            self.line("arm", FusedKind::Chain, true)
-        );
-        for finger in ["gripper.finger_a", "gripper.finger_b"] {
-            out += &format!(
-                "{finger:<17} est   {}\n",
-                self.line(finger, FusedKind::Contact, false)
-            );
-            out += &format!(
-                "{:<17} truth {}\n",
-                "",
-                self.line(finger, FusedKind::Shape, true)
-            );
-        }
-        out += &format!(
-            "gripper grasp     est   {}\n",
-            self.line("gripper", FusedKind::Grasp, false)
-        );
-        out += &format!(
-            "                  truth {}\n\n",
-            self.line("gripper", FusedKind::Grasp, true)
-        );
-        out += &format!(
-            "so far: position RMSE {}   size error {}   class {}   contact location {}\n",
-            fmt_mm(&accuracy.position),
-            fmt_percent(accuracy.size.mean_abs()),
-            fmt_proportion(&accuracy.class),
-            fmt_proportion(&accuracy.grasp.contact_location),
-        );
-        out += "(Ctrl-C ends the demo early and prints the summary)\n";
+        let (columns, rows) = crossterm::terminal::size().unwrap_or((80, 24));
+        let header = vec![
+            format!("softmesh demo  {}", progress_bar(t, self.duration_s)),
+            String::new(),
+        ];
+        let footer = vec![
+            format!(
+                "so far: position RMSE {}   size error {}   class {}   contact location {}",
+                fmt_mm(&accuracy.position),
+                fmt_percent(accuracy.size.mean_abs()),
+                fmt_proportion(&accuracy.class),
+                fmt_proportion(&accuracy.grasp.contact_location),
+            ),
+            "(Ctrl-C ends the demo early and prints the summary)".to_owned(),
+        ];
+        let screen = fit_screen(&header, &self.body_lines(), &footer, columns, rows);
         let mut stdout = std::io::stdout().lock();
-        let _ = stdout.write_all(out.as_bytes());
+        let _ = crossterm::queue!(
+            stdout,
+            crossterm::cursor::MoveTo(0, 0),
+            crossterm::terminal::Clear(crossterm::terminal::ClearType::All)
+        );
+        // Raw lines: a terminal's own newline does not return the carriage
+        // when output post-processing is off.
+        let _ = stdout.write_all(screen.join("\r\n").as_bytes());
         let _ = stdout.flush();
+    }
+
+    /// The estimate and truth of every device, a blank line between groups.
+    fn body_lines(&self) -> Vec<String> {
+        let mut body = Vec::new();
+        for joint in ["j1", "j2"] {
+            let est = |kind| self.line(joint, kind, false);
+            let truth = |kind| self.line(joint, kind, true);
+            body.push(format!("{joint} pose    est   {}", est(FusedKind::Pose)));
+            body.push(format!("            truth {}", truth(FusedKind::Pose)));
+            body.push(format!("   wrench   est   {}", est(FusedKind::Wrench)));
+            body.push(format!("            truth {}", truth(FusedKind::Wrench)));
+        }
+        body.push(format!(
+            "arm chain   est   {}",
+            self.line("arm", FusedKind::Chain, false)
+        ));
+        body.push(format!(
+            "            truth {}",
+            self.line("arm", FusedKind::Chain, true)
+        ));
+        body.push(String::new());
+        for finger in ["gripper.finger_a", "gripper.finger_b"] {
+            body.push(format!(
+                "{finger:<17} est   {}",
+                self.line(finger, FusedKind::Contact, false)
+            ));
+            body.push(format!(
+                "{:<17} truth {}",
+                "",
+                self.line(finger, FusedKind::Contact, true)
+            ));
+        }
+        body.push(format!(
+            "gripper grasp     est   {}",
+            self.line("gripper", FusedKind::Grasp, false)
+        ));
+        body.push(format!(
+            "                  truth {}",
+            self.line("gripper", FusedKind::Grasp, true)
+        ));
+        body
     }
 
     /// Leaves the terminal ready for the summary.
@@ -142,6 +152,59 @@ impl LiveView {
             println!();
         }
     }
+}
+
+/// The screen for a terminal of `columns` × `rows`: the header and footer
+/// always (the progress and the figures so far), as much of the body as
+/// fits below the header (blank lines go first, then the last rows, with a
+/// line saying how many are hidden), every line cut to the width.
+fn fit_screen(
+    header: &[String],
+    body: &[String],
+    footer: &[String],
+    columns: u16,
+    rows: u16,
+) -> Vec<String> {
+    let room = usize::from(rows)
+        .saturating_sub(header.len() + footer.len())
+        // The cursor rests after the last line: keep it on the screen.
+        .saturating_sub(1);
+    let mut shown: Vec<&String> = body.iter().collect();
+    if shown.len() > room {
+        shown.retain(|line| !line.is_empty());
+    }
+    let hidden = shown.len().saturating_sub(room);
+    let mut lines: Vec<String> = header.to_vec();
+    if hidden > 0 {
+        let kept = room.saturating_sub(1);
+        lines.extend(shown[..kept].iter().map(|l| (*l).clone()));
+        if room > 0 {
+            lines.push(format!(
+                "({} more rows: a terminal of {} rows shows them all)",
+                shown.len() - kept,
+                usize::from(rows) + shown.len() - kept - 1
+            ));
+        }
+    } else {
+        lines.extend(shown.iter().map(|l| (*l).clone()));
+    }
+    lines.extend(footer.iter().cloned());
+    lines
+        .into_iter()
+        .map(|line| cut_to_width(&line, usize::from(columns)))
+        .collect()
+}
+
+/// `line` in at most `width` characters, `…` ending a cut one.
+fn cut_to_width(line: &str, width: usize) -> String {
+    if line.chars().count() <= width {
+        return line.to_owned();
+    }
+    let mut cut: String = line.chars().take(width.saturating_sub(1)).collect();
+    if width > 0 {
+        cut.push('…');
+    }
+    cut
 }
 
 fn progress_bar(t: f64, total: f64) -> String {
@@ -322,4 +385,59 @@ pub fn print_summary(
         "  ({} estimates flagged degraded/invalid, {} without truth nearby)",
         accuracy.not_ok, accuracy.unmatched
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lines(prefix: &str, n: usize) -> Vec<String> {
+        (0..n).map(|i| format!("{prefix} {i}")).collect()
+    }
+
+    #[test]
+    fn an_80_by_24_terminal_keeps_the_progress_and_the_figures_on_screen() {
+        let view = LiveView::new(true, 30.0);
+        let header = vec!["progress".to_owned(), String::new()];
+        let footer = vec![
+            "so far: ".to_owned() + &"x".repeat(200),
+            "ctrl-c".to_owned(),
+        ];
+        let screen = fit_screen(&header, &view.body_lines(), &footer, 80, 24);
+        assert!(
+            screen.len() < 24,
+            "{} lines scroll the screen",
+            screen.len()
+        );
+        assert_eq!(screen[0], "progress");
+        assert!(screen[screen.len() - 2].starts_with("so far: "));
+        assert_eq!(screen[screen.len() - 1], "ctrl-c");
+        assert!(
+            screen.iter().all(|l| l.chars().count() <= 80),
+            "{screen:#?}"
+        );
+        assert!(screen[screen.len() - 2].ends_with('…'));
+    }
+
+    #[test]
+    fn a_short_terminal_hides_the_last_rows_and_says_so() {
+        let header = lines("h", 2);
+        let footer = lines("f", 2);
+        let mut body = lines("b", 6);
+        body.insert(3, String::new());
+        let screen = fit_screen(&header, &body, &footer, 80, 10);
+        assert_eq!(screen.len(), 9, "{screen:#?}");
+        assert_eq!(&screen[2..6], &lines("b", 4)[..]);
+        assert!(screen[6].starts_with("(2 more rows"), "{screen:#?}");
+        assert_eq!(&screen[7..], &footer[..]);
+        let tall = fit_screen(&header, &body, &footer, 80, 40);
+        assert_eq!(tall.len(), 2 + 7 + 2, "everything, blank line kept");
+    }
+
+    #[test]
+    fn lines_are_cut_by_characters_not_bytes() {
+        assert_eq!(cut_to_width("F_z 1.0 N·mm", 9), "F_z 1.0 …");
+        assert_eq!(cut_to_width("short", 9), "short");
+        assert_eq!(cut_to_width("anything", 0), "");
+    }
 }
