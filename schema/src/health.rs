@@ -1,5 +1,6 @@
 //! Node health reports: stream rates and CAN bus error counters.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::error::SchemaError;
@@ -16,7 +17,7 @@ pub const MAX_NAME_LEN: usize = 64;
 pub const MAX_INTERFACE_LEN: usize = 32;
 
 /// CAN controller error state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum BusState {
     /// Normal operation.
@@ -30,7 +31,7 @@ pub enum BusState {
 }
 
 /// Counters of one CAN interface since the node started.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BusHealth {
     /// Interface name, at most 32 bytes.
@@ -56,7 +57,7 @@ impl Validate for BusHealth {
 }
 
 /// Throughput of one published or consumed stream.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StreamHealth {
     /// Stream name, at most 64 bytes.
@@ -77,7 +78,7 @@ impl Validate for StreamHealth {
 }
 
 /// Periodic health report of one node.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Health {
     /// Producer, time and sequence of the report.
@@ -87,9 +88,11 @@ pub struct Health {
     /// Time since the node started [s].
     pub uptime_s: f64,
     /// Per-stream counters; at most 64.
+    #[schemars(length(min = 0, max = MAX_STREAMS))]
     #[serde(deserialize_with = "streams")]
     pub streams: Vec<StreamHealth>,
     /// Per-bus counters; at most 8.
+    #[schemars(length(min = 0, max = MAX_BUSES))]
     #[serde(deserialize_with = "buses")]
     pub buses: Vec<BusHealth>,
 }

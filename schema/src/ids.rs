@@ -3,6 +3,7 @@
 use std::fmt;
 use std::sync::Arc;
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::{NameViolation, SchemaError};
@@ -131,8 +132,26 @@ impl<'de> Deserialize<'de> for SourceId {
     }
 }
 
+impl JsonSchema for SourceId {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "SourceId".into()
+    }
+
+    fn inline_schema() -> bool {
+        true
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "string",
+            "pattern": format!("^[A-Za-z0-9_.-]{{1,{}}}$", Self::MAX_LEN),
+            "description": "a name: 1 to 64 characters of [A-Za-z0-9_.-]",
+        })
+    }
+}
+
 /// Who produced a message, when, and in which order.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Stamp {
     /// Producer of the message.
@@ -186,6 +205,24 @@ impl std::str::FromStr for CalibrationId {
             Ok(value) if canonical => Ok(CalibrationId(value)),
             _ => Err(SchemaError::InvalidCalibrationId(text.to_owned())),
         }
+    }
+}
+
+impl JsonSchema for CalibrationId {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "CalibrationId".into()
+    }
+
+    fn inline_schema() -> bool {
+        true
+    }
+
+    /// The JSON form: 16 lowercase hex digits.
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "string",
+            "pattern": "^[0-9a-f]{16}$",
+        })
     }
 }
 

@@ -3,6 +3,7 @@
 use std::fmt;
 use std::ops::{BitOr, BitOrAssign};
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::SchemaError;
@@ -114,6 +115,25 @@ impl fmt::Display for SampleStatus {
     }
 }
 
+impl JsonSchema for SampleStatus {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "SampleStatus".into()
+    }
+
+    fn inline_schema() -> bool {
+        true
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "integer",
+            "minimum": 0,
+            "maximum": Self::ALL.0,
+            "description": "status flags: 1 invalid pressure, 2 invalid range or resistance, 4 sensor fault (0: valid)",
+        })
+    }
+}
+
 impl Serialize for SampleStatus {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         serializer.serialize_u8(self.0)
@@ -127,7 +147,7 @@ impl<'de> Deserialize<'de> for SampleStatus {
 }
 
 /// One reading of a joint actuator: chamber pressure and laser chord.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSample {
     /// Source, time and sequence of the reading.
@@ -150,12 +170,13 @@ impl Validate for ActuatorSample {
 }
 
 /// One reading of a finger: segment resistances and finger pressure.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ResistanceSample {
     /// Source, time and sequence of the reading.
     pub stamp: Stamp,
     /// Resistance of each sensing segment, base to tip [Ω]; 1..=16 entries.
+    #[schemars(length(min = 1, max = ResistanceSample::MAX_SEGMENTS))]
     #[serde(deserialize_with = "resistances_ohm")]
     pub resistances_ohm: Vec<f32>,
     /// Finger chamber pressure relative to ambient [Pa].
@@ -198,16 +219,17 @@ impl Validate for ResistanceSample {
 /// Holds 1..=[`ActuatorCycle::MAX_ENTRIES`] entries with distinct sensor
 /// names, in the order the samples arrived. Consumers treat each entry
 /// exactly like an [`ActuatorSample`] on `raw/<device>/<sensor>`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorCycle {
     /// The samples of the cycle, one per actuator.
+    #[schemars(length(min = 1, max = ActuatorCycle::MAX_ENTRIES))]
     #[serde(deserialize_with = "cycle_samples")]
     pub samples: Vec<CycleEntry>,
 }
 
 /// One actuator's sample within an [`ActuatorCycle`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CycleEntry {
     /// The actuator's sensor name, the `<sensor>` of its raw key
@@ -260,16 +282,17 @@ impl Validate for ActuatorCycle {
 /// Holds 1..=[`BusCycle::MAX_DEVICES`] device cycles with distinct device
 /// names, in the order they completed. Consumers treat each device's cycle
 /// exactly like an [`ActuatorCycle`] on `raw/<device>/cycle`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BusCycle {
     /// One cycle per device.
+    #[schemars(length(min = 1, max = BusCycle::MAX_DEVICES))]
     #[serde(deserialize_with = "bus_devices")]
     pub devices: Vec<DeviceCycle>,
 }
 
 /// One device's cycle within a [`BusCycle`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DeviceCycle {
     /// The device, the `<device>` of its raw keys: a valid key segment.

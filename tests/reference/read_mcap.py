@@ -10,95 +10,49 @@ Prints one JSON object on stdout:
      "statistics": {...}, "problems": [...]}
 
 Every softmesh message is decoded as JSON and checked against its channel's JSON
-Schema (a small validator for the keywords softmesh schemas use, written
-here so the check does not share code with the Rust writer), against the
-schema name, and its publish_time against the message stamp. Exits 1 when
+Schema by the `jsonschema` package (an implementation that shares nothing with
+the Rust writer's schemars), against the schema name, and its publish_time
+against the message stamp. Exits 1 when
 any problem was found, 2 when the file cannot be read.
 
-Requires `pip install mcap` (listed in tests/requirements.txt).
+Requires `mcap` and `jsonschema` (tests/requirements.txt).
 """
 
 import json
-import re
 import sys
 from collections import OrderedDict
 
 try:
+    from jsonschema import Draft202012Validator
+    from jsonschema.exceptions import SchemaError
     from mcap.reader import make_reader
 except ImportError:  # pragma: no cover - reported to the Rust test
-    print("the Python `mcap` package is missing: pip install mcap", file=sys.stderr)
+    print("the Python `mcap` or `jsonschema` package is missing: "
+          "pip install -r tests/requirements.txt", file=sys.stderr)
     sys.exit(3)
 
 MAX_PROBLEMS = 50
 
-JSON_TYPES = {
-    "object": lambda v: isinstance(v, dict),
-    "array": lambda v: isinstance(v, list),
-    "string": lambda v: isinstance(v, str),
-    "boolean": lambda v: isinstance(v, bool),
-    "null": lambda v: v is None,
-    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
-    "number": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
-}
+# One validator per schema record (a recording repeats a schema per channel).
+VALIDATORS = {}
 
 
-def validate(value, schema, path="$"):
-    """Returns a list of messages for every way `value` breaks `schema`."""
-    errors = []
-    if "anyOf" in schema:
-        if all(validate(value, option, path) for option in schema["anyOf"]):
-            errors.append(f"{path}: matches none of anyOf")
-        return errors
-    expected = schema.get("type")
-    if expected is not None:
-        types = expected if isinstance(expected, list) else [expected]
-        if not any(JSON_TYPES[t](value) for t in types):
-            return [f"{path}: expected {expected}, got {type(value).__name__}"]
-    if "const" in schema and value != schema["const"]:
-        errors.append(f"{path}: expected {schema['const']!r}, got {value!r}")
-    if "enum" in schema and value not in schema["enum"]:
-        errors.append(f"{path}: {value!r} not in {schema['enum']}")
-    if "minimum" in schema and value < schema["minimum"]:
-        errors.append(f"{path}: {value} < minimum {schema['minimum']}")
-    if "maximum" in schema and value > schema["maximum"]:
-        errors.append(f"{path}: {value} > maximum {schema['maximum']}")
-    if "maxLength" in schema and len(value) > schema["maxLength"]:
-        errors.append(f"{path}: longer than {schema['maxLength']}")
-    if "pattern" in schema and not re.search(schema["pattern"], value):
-        errors.append(f"{path}: {value!r} does not match {schema['pattern']}")
-    if isinstance(value, list):
-        errors += validate_array(value, schema, path)
-    if isinstance(value, dict):
-        errors += validate_object(value, schema, path)
-    return errors
-
-
-def validate_array(value, schema, path):
-    errors = []
-    if "minItems" in schema and len(value) < schema["minItems"]:
-        errors.append(f"{path}: fewer than {schema['minItems']} items")
-    if "maxItems" in schema and len(value) > schema["maxItems"]:
-        errors.append(f"{path}: more than {schema['maxItems']} items")
-    if "items" in schema:
-        for i, item in enumerate(value):
-            errors += validate(item, schema["items"], f"{path}[{i}]")
-    return errors
-
-
-def validate_object(value, schema, path):
-    errors = []
-    properties = schema.get("properties", {})
-    for name in schema.get("required", []):
-        if name not in value:
-            errors.append(f"{path}: required field {name!r} is missing")
-    if schema.get("additionalProperties") is False:
-        for name in value:
-            if name not in properties:
-                errors.append(f"{path}: unexpected field {name!r}")
-    for name, sub in properties.items():
-        if name in value:
-            errors += validate(value[name], sub, f"{path}.{name}")
-    return errors
+def schema_problems(schema_doc, decoded, schema_id):
+    """Every way `decoded` breaks `schema_doc`, by the `jsonschema` package
+    (JSON Schema 2020-12, the dialect the schemas declare); a schema that is
+    not itself a valid 2020-12 schema is a problem too."""
+    validator = VALIDATORS.get(schema_id)
+    if validator is None:
+        try:
+            Draft202012Validator.check_schema(schema_doc)
+        except SchemaError as e:
+            return [f"the channel's schema is not valid JSON Schema: {e.message}"]
+        validator = Draft202012Validator(schema_doc)
+        VALIDATORS[schema_id] = validator
+    return [
+        f"$.{'.'.join(str(p) for p in error.absolute_path)}: {error.message}"
+        for error in validator.iter_errors(decoded)
+    ]
 
 
 def check_message(schema, channel, message, problems):
@@ -117,7 +71,7 @@ def check_message(schema, channel, message, problems):
     except ValueError as e:
         problems.append(f"{where}: not JSON: {e}")
         return
-    problems += [f"{where}: {e}" for e in validate(decoded, schema_doc)]
+    problems += [f"{where}: {e}" for e in schema_problems(schema_doc, decoded, schema.id)]
     if isinstance(decoded, dict):
         if decoded.get("schema") != schema.name:
             problems.append(f"{where}: schema field {decoded.get('schema')!r} != {schema.name!r}")

@@ -1,5 +1,6 @@
 //! Soft finger shape, contact and grasp estimates.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use super::{validate_inputs, InputRef, Quality};
@@ -17,7 +18,7 @@ pub const MAX_CENTRELINE_POINTS: usize = 256;
 pub const MAX_FINGERS: usize = 16;
 
 /// Curvature estimates of one sensing segment.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentState {
     /// Curvature from the pressure branch κ_p [1/m] (free bending only).
@@ -46,22 +47,25 @@ impl Validate for SegmentState {
 
 /// Shape of one finger in its bending plane: base at the origin, heading
 /// +y, bending toward +x.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FingerShape {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
     /// Samples the estimate came from (≤ 64).
+    #[schemars(length(min = 0, max = super::MAX_INPUTS))]
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
     pub quality: Quality,
     /// Per-segment curvatures, base to tip; 1..=16 entries.
+    #[schemars(length(min = 1, max = MAX_SEGMENTS))]
     #[serde(deserialize_with = "segments")]
     pub segments: Vec<SegmentState>,
     #[doc = meaning!(finger_centreline)]
     ///
     /// At most 256 points.
+    #[schemars(length(min = 0, max = MAX_CENTRELINE_POINTS))]
     #[serde(deserialize_with = "centreline_m")]
     pub centreline_m: Vec<[f64; 2]>,
     #[doc = meaning!(finger_tip)]
@@ -92,12 +96,13 @@ impl Validate for FingerShape {
 
 /// Per-finger contact detection (published under the `contact` key): which
 /// segments are held back, and where along the finger the contact is.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactState {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
     /// Samples the estimate came from (≤ 64).
+    #[schemars(length(min = 0, max = super::MAX_INPUTS))]
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
@@ -105,9 +110,11 @@ pub struct ContactState {
     /// Held-back flag per segment, base to tip (Δκ above its noise-scaled
     /// threshold: the segment lies between the base and a contact); 1..=16
     /// entries.
+    #[schemars(length(min = 1, max = MAX_SEGMENTS))]
     #[serde(deserialize_with = "segments_held_back")]
     pub segments_held_back: Vec<bool>,
     /// Δκ = κ_p − κ_r per segment [1/m]; same length as `segments_held_back`.
+    #[schemars(length(min = 1, max = MAX_SEGMENTS))]
     #[serde(deserialize_with = "delta_curvature_per_m")]
     pub delta_curvature_per_m: Vec<f64>,
     #[doc = meaning!(contact_segment)]
@@ -162,7 +169,7 @@ impl Validate for ContactState {
 }
 
 /// Object shape classes the classifier knows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ShapeClass {
     /// Round cross-section.
@@ -174,7 +181,7 @@ pub enum ShapeClass {
 }
 
 /// A classifier verdict with its confidence.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShapeEstimate {
     /// Most likely class.
@@ -190,12 +197,13 @@ impl Validate for ShapeEstimate {
 }
 
 /// Grasp summary over a multi-finger gripper.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GraspState {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
     /// Samples the estimate came from (≤ 64).
+    #[schemars(length(min = 0, max = super::MAX_INPUTS))]
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
@@ -203,6 +211,7 @@ pub struct GraspState {
     /// Both (all) fingers touch the object.
     pub contact: bool,
     /// Contact flag per finger; at most 16 entries.
+    #[schemars(length(min = 0, max = MAX_FINGERS))]
     #[serde(deserialize_with = "fingers_in_contact")]
     pub fingers_in_contact: Vec<bool>,
     #[doc = meaning!(grasp_size)]

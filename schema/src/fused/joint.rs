@@ -1,5 +1,6 @@
 //! Origami soft parallel joint and manipulator chain estimates.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use super::{validate_inputs, InputRef, Quality};
@@ -20,7 +21,7 @@ fn standard_deviation(field: &str, value: f64) -> Result<(), SchemaError> {
 /// Constant-curvature model: the joint bends by `bend_rad` (β = κL) toward
 /// `direction_rad` (φ); `position_m` and `rotation` give the top plate.
 /// What each geometric field means is in [`meaning`](super::meaning).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JointPose {
     /// Producer, time and sequence of the estimate.
@@ -30,6 +31,7 @@ pub struct JointPose {
     /// period of `stamp`), or two, older first, for a reading interpolated
     /// to `stamp` (free-running boards: the consecutive samples before and
     /// after it).
+    #[schemars(length(min = 0, max = super::MAX_INPUTS))]
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
@@ -50,6 +52,7 @@ pub struct JointPose {
     #[doc = meaning!(joint_rotation)]
     pub rotation: [[f64; 3]; 3],
     /// Arc length of each actuator [m]; 3..=16 entries.
+    #[schemars(length(min = JointPose::MIN_ACTUATORS, max = JointPose::MAX_ACTUATORS))]
     #[serde(deserialize_with = "arc_lengths_m")]
     pub arc_lengths_m: Vec<f64>,
     /// Content hash of the calibration the estimate was computed with
@@ -90,12 +93,13 @@ impl Validate for JointPose {
 
 /// Axial force and bending torques at a joint's top plate, in the top
 /// plate's frame (MODELS.md eq 21).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JointWrench {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
     /// Samples the estimate came from (≤ 64), as in [`JointPose::inputs`].
+    #[schemars(length(min = 0, max = super::MAX_INPUTS))]
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
@@ -130,7 +134,7 @@ impl Validate for JointWrench {
 }
 
 /// A rigid frame: origin and row-major rotation (`rotation[i][j]` = R_ij).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JointFrame {
     #[doc = meaning!(frame_position)]
@@ -159,12 +163,13 @@ impl Validate for JointFrame {
 /// Π_{k<i} (T_joint_k · T_plate_k) · T_joint_i and the tip is
 /// Π_i (T_joint_i · T_plate_i), with T_plate_i the rigid plate offset after
 /// joint i (MODELS.md, manipulator).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ChainPose {
     /// Producer, time and sequence of the estimate.
     pub stamp: Stamp,
     /// Samples the estimate came from (≤ 64).
+    #[schemars(length(min = 0, max = super::MAX_INPUTS))]
     #[serde(deserialize_with = "super::inputs")]
     pub inputs: Vec<InputRef>,
     /// Trust verdict.
@@ -172,6 +177,7 @@ pub struct ChainPose {
     #[doc = meaning!(chain_joints)]
     ///
     /// 1..=32 entries.
+    #[schemars(length(min = 1, max = ChainPose::MAX_JOINTS))]
     #[serde(deserialize_with = "joints")]
     pub joints: Vec<JointFrame>,
     #[doc = meaning!(chain_tip)]

@@ -9,6 +9,7 @@ pub mod meaning;
 mod finger;
 mod joint;
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::error::SchemaError;
@@ -25,7 +26,7 @@ pub use joint::{ChainPose, JointFrame, JointPose, JointWrench};
 pub const MAX_INPUTS: usize = 64;
 
 /// Reference to one raw sample that went into a fused estimate.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InputRef {
     /// Source of the sample.
@@ -47,7 +48,7 @@ impl From<&Stamp> for InputRef {
 }
 
 /// How far a fused estimate can be trusted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Quality {
     /// All inputs were valid and fresh.

@@ -132,9 +132,24 @@ fn assert_fits(value: &Value, schema: &Value, path: &str) {
         }
         return assert_fits(value, &options[0], path);
     }
-    let ty = schema["type"]
-        .as_str()
-        .unwrap_or_else(|| panic!("{path}: no type"));
+    // An enum: one `const` per variant (with its doc comment).
+    if let Some(options) = schema.get("oneOf").and_then(Value::as_array) {
+        assert!(
+            options.iter().any(|o| o["const"] == *value),
+            "{path}: {value} is none of {options:?}"
+        );
+        return;
+    }
+    // `["number", "null"]` for an `Option<f64>`.
+    let types: Vec<&str> = match &schema["type"] {
+        Value::String(ty) => vec![ty.as_str()],
+        Value::Array(types) => types.iter().filter_map(Value::as_str).collect(),
+        _ => panic!("{path}: no type in {schema}"),
+    };
+    if value.is_null() && types.contains(&"null") {
+        return;
+    }
+    let ty = types[0];
     match (ty, value) {
         ("object", Value::Object(fields)) => {
             let properties = schema["properties"].as_object().unwrap();
@@ -239,10 +254,11 @@ fn json_schema_descriptions_of_geometric_fields_are_their_documented_meanings() 
     for (kind, field, text) in cases {
         let schema = json_schema(kind);
         let pointer = format!("/properties{field}/description");
-        assert_eq!(
-            schema.pointer(&pointer).and_then(Value::as_str),
-            Some(text),
-            "{} {pointer}",
+        // The field's whole doc comment, which opens with its meaning.
+        let description = schema.pointer(&pointer).and_then(Value::as_str);
+        assert!(
+            description.is_some_and(|d| d == text || d.starts_with(&format!("{text}\n\n"))),
+            "{} {pointer}: {description:?}",
             kind.schema_name()
         );
     }
