@@ -2,14 +2,14 @@
 //! [`Recorder`], progress on stderr, and an end on Ctrl-C or a deadline.
 
 use std::io::{Seek, Write};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, TrySendError};
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use softmesh_schema::{decode_any, keys, KeyExpr, Mesh};
-use softmesh_transport::{Envelope, Subscriber, Transport, TransportError, ZenohTransport};
+use softmesh_transport::zenoh_bus::ZenohCallbackSubscriber;
+use softmesh_transport::{Envelope, ZenohTransport};
 
 use super::recorder::{RecordStats, Recorder};
 use super::RecordingError;
@@ -19,15 +19,9 @@ use crate::ToolError;
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
 /// How often progress is printed.
 pub const PROGRESS_INTERVAL: Duration = Duration::from_secs(1);
-/// How long a subscriber thread waits before checking whether to stop.
-const POLL: Duration = Duration::from_millis(50);
-
-/// What the subscriber threads hand to the recording loop.
-enum Incoming {
-    Sample(Envelope),
-    /// A subscriber failed for good (the session closed).
-    Failed(TransportError),
-}
+/// Messages waiting for the recording loop (about 20 s of the demo
+/// robot's traffic); more are dropped and counted.
+const QUEUE: usize = 1 << 16;
 
 /// The key expressions to subscribe to: `requested` as typed, or every
 /// raw, bus-cycle, fused, health and truth key of `mesh`.
@@ -70,56 +64,45 @@ impl Undecodable {
     }
 }
 
-/// Subscriber threads forwarding into one channel; stopped on drop.
+/// Subscriptions delivering into one bounded queue; undeclared on drop.
+///
+/// They recover what they miss: the edge agents' raw-sample and bus-cycle
+/// publishers number their samples and keep the last ones
+/// (`publisher_cache`), and these subscriptions ask them for any they
+/// missed (a sample Zenoh dropped on a congested link, a router blip), as
+/// the fusion process's do; a recording is then as complete as what fusion
+/// took in, which `softmesh refuse` relies on.
 pub struct Subscriptions {
-    incoming: Receiver<Incoming>,
-    stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<()>>,
+    incoming: Receiver<Envelope>,
+    /// Messages dropped because the recording loop fell behind.
+    dropped: Arc<AtomicU64>,
+    _subscribers: Vec<ZenohCallbackSubscriber>,
 }
 
 impl Subscriptions {
     /// Subscribes to every key of `keys` on `zenoh`.
     pub fn open(zenoh: &ZenohTransport, keys: &[KeyExpr]) -> Result<Self, ToolError> {
-        let (sender, incoming) = mpsc::channel();
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut threads = Vec::with_capacity(keys.len());
+        let (sender, incoming) = mpsc::sync_channel(QUEUE);
+        let dropped = Arc::new(AtomicU64::new(0));
+        let mut subscribers = Vec::with_capacity(keys.len());
         for key in keys {
-            let subscriber = zenoh.subscriber(key)?;
-            let (sender, stop) = (sender.clone(), stop.clone());
-            threads.push(std::thread::spawn(move || {
-                forward(subscriber, sender, stop)
-            }));
+            let (sender, dropped) = (sender.clone(), dropped.clone());
+            subscribers.push(zenoh.subscribe_with(key, move |envelope| {
+                if let Err(TrySendError::Full(_)) = sender.try_send(envelope) {
+                    dropped.fetch_add(1, Ordering::Relaxed);
+                }
+            })?);
         }
         Ok(Self {
             incoming,
-            stop,
-            threads,
+            dropped,
+            _subscribers: subscribers,
         })
     }
-}
 
-impl Drop for Subscriptions {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        for thread in self.threads.drain(..) {
-            let _ = thread.join();
-        }
-    }
-}
-
-/// Moves samples from one subscriber into the channel until told to stop,
-/// the channel closes, or the subscriber fails.
-fn forward(mut subscriber: impl Subscriber, sender: Sender<Incoming>, stop: Arc<AtomicBool>) {
-    while !stop.load(Ordering::Relaxed) {
-        let incoming = match subscriber.recv_timeout(POLL) {
-            Ok(None) => continue,
-            Ok(Some(envelope)) => Incoming::Sample(envelope),
-            Err(e) => Incoming::Failed(e),
-        };
-        let failed = matches!(incoming, Incoming::Failed(_));
-        if sender.send(incoming).is_err() || failed {
-            return;
-        }
+    /// Messages dropped so far because the recording loop fell behind.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
     }
 }
 
@@ -151,8 +134,7 @@ pub fn record_until_stopped<W: Write + Seek>(
     let mut last_progress = Instant::now();
     while !stop.now() {
         match subscriptions.incoming.recv_timeout(FLUSH_INTERVAL) {
-            Ok(Incoming::Sample(envelope)) => record_one(recorder, &envelope, undecodable)?,
-            Ok(Incoming::Failed(e)) => return Err(e.into()),
+            Ok(envelope) => record_one(recorder, &envelope, undecodable)?,
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
@@ -161,7 +143,12 @@ pub fn record_until_stopped<W: Write + Seek>(
             last_flush = Instant::now();
         }
         if last_progress.elapsed() >= PROGRESS_INTERVAL {
-            eprintln!("{}", progress_line(recorder.stats(), undecodable.count));
+            let mut line = progress_line(recorder.stats(), undecodable.count);
+            let dropped = subscriptions.dropped();
+            if dropped > 0 {
+                line.push_str(&format!(", {dropped} dropped (the recorder fell behind)"));
+            }
+            eprintln!("{line}");
             last_progress = Instant::now();
         }
     }

@@ -149,8 +149,12 @@ pub fn run_record(args: RecordArgs) -> Result<(), ToolError> {
     let mut undecodable = live::Undecodable::default();
     let outcome =
         live::record_until_stopped(&mut recorder, &subscriptions, &stop, &mut undecodable);
+    let dropped = subscriptions.dropped();
     drop(subscriptions);
     finish_recording(recorder, &args.output, &undecodable)?;
+    if dropped > 0 {
+        eprintln!("{dropped} messages dropped: the recorder fell behind what it received");
+    }
     outcome
 }
 
