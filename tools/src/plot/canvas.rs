@@ -183,6 +183,28 @@ pub fn chart<'a, 'b>(
 }
 
 /// Draws the legend of every labelled series.
+/// Rings each of `points` in the contact colour (radius `radius` px), with
+/// one "contact" legend entry; draws nothing for no points.
+pub fn draw_contact_rings(
+    chart: &mut Chart<'_, '_>,
+    points: Vec<(f64, f64)>,
+    radius: i32,
+) -> Result<(), ToolError> {
+    if points.is_empty() {
+        return Ok(());
+    }
+    chart
+        .draw_series(
+            points
+                .into_iter()
+                .map(|p| Circle::new(p, radius, CONTACT.stroke_width(2))),
+        )
+        .map_err(drawing)?
+        .label("contact")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, CONTACT.stroke_width(2)));
+    Ok(())
+}
+
 pub fn legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>) -> Result<(), ToolError> {
     chart
         .configure_series_labels()

@@ -4,12 +4,12 @@
 //! segment, contact segments marked, the truth centreline dashed.
 
 use plotters::prelude::*;
-use softmesh_schema::{AnyMessage, FingerShape, FusedKind};
+use softmesh_schema::{FingerShape, FusedKind};
 
 use super::canvas::{
-    self, colour, dashed, legend_dashes, legend_line, render_png, Area, Bounds, CONTACT, TRUTH,
+    self, colour, dashed, legend_dashes, legend_line, render_png, Area, Bounds, TRUTH,
 };
-use super::gripper::{two_fingers_of_one_gripper, GripperPicture};
+use super::gripper::{as_shape, two_fingers_of_one_gripper, GripperPicture};
 use super::recording::{file_error, nearest, Recording};
 use super::FingersArgs;
 use crate::ToolError;
@@ -78,13 +78,6 @@ pub fn run(fingers: &FingersArgs) -> Result<String, ToolError> {
         recording.seconds(t_ns),
         args.output.display()
     ))
-}
-
-fn as_shape(message: &AnyMessage) -> Option<&FingerShape> {
-    match message {
-        AnyMessage::FingerShape(shape) => Some(shape),
-        _ => None,
-    }
 }
 
 /// One panel per device with a fused or truth shape, by device name.
@@ -222,17 +215,7 @@ fn draw_estimate(chart: &mut canvas::Chart<'_, '_>, shape: &FingerShape) -> Resu
         .filter(|(_, s)| s.held_back)
         .flat_map(|(piece, _)| piece.iter().copied())
         .collect();
-    if !touching.is_empty() {
-        chart
-            .draw_series(
-                touching
-                    .into_iter()
-                    .map(|p| Circle::new(p, 5, CONTACT.stroke_width(2))),
-            )
-            .map_err(canvas::drawing)?
-            .label("contact")
-            .legend(|(x, y)| Circle::new((x + 10, y), 5, CONTACT.stroke_width(2)));
-    }
+    canvas::draw_contact_rings(chart, touching, 5)?;
     let tip = (shape.tip_m[0] * MM_PER_M, shape.tip_m[1] * MM_PER_M);
     chart
         .draw_series([Cross::new(tip, 7, BLACK.stroke_width(2))])

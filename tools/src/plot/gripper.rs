@@ -11,9 +11,7 @@
 use plotters::prelude::*;
 use softmesh_schema::{AnyMessage, ContactState, FingerShape, FusedKind, GraspState};
 
-use super::canvas::{
-    self, colour, dashed, legend_dashes, legend_line, Area, Bounds, CONTACT, TRUTH,
-};
+use super::canvas::{self, colour, dashed, legend_dashes, legend_line, Area, Bounds, TRUTH};
 use super::recording::{nearest, Recording};
 use crate::ToolError;
 
@@ -222,17 +220,7 @@ impl<'a> GripperPicture<'a> {
             }
         }
         let touching: Vec<(f64, f64)> = (0..2).filter_map(|i| self.contact_point(i)).collect();
-        if !touching.is_empty() {
-            chart
-                .draw_series(
-                    touching
-                        .into_iter()
-                        .map(|p| Circle::new(p, 6, CONTACT.stroke_width(2))),
-                )
-                .map_err(canvas::drawing)?
-                .label("contact")
-                .legend(|(x, y)| Circle::new((x + 10, y), 5, CONTACT.stroke_width(2)));
-        }
+        canvas::draw_contact_rings(&mut chart, touching, 6)?;
         if let Some(outline) = self.truth_grasp.and_then(|g| self.object(g)) {
             chart
                 .draw_series(dashed(outline, TRUTH.mix(0.6).stroke_width(1)))
@@ -255,7 +243,8 @@ impl<'a> GripperPicture<'a> {
     }
 }
 
-fn as_shape(message: &AnyMessage) -> Option<&FingerShape> {
+/// The finger shape `message` holds, if it is one.
+pub fn as_shape(message: &AnyMessage) -> Option<&FingerShape> {
     match message {
         AnyMessage::FingerShape(shape) => Some(shape),
         _ => None,
