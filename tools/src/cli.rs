@@ -112,6 +112,9 @@ pub enum Command {
     /// The bare transport's relay that `softmesh bench` starts.
     #[command(hide = true)]
     BenchRelay(crate::bench::relay::RelayArgs),
+    /// The fusion node over synthetic samples, which `softmesh bench` counts the instructions of.
+    #[command(hide = true)]
+    BenchCostKernel(crate::bench::cost::KernelArgs),
 }
 
 /// `softmesh model ...`

@@ -33,6 +33,7 @@ pub fn run(cli: cli::Cli) -> Result<(), ToolError> {
         cli::Command::Router(args) => watch::run_router(args),
         cli::Command::Bench(args) => bench::run(args),
         cli::Command::BenchRelay(args) => bench::relay::run(args),
+        cli::Command::BenchCostKernel(args) => bench::cost::run_kernel(args),
         cli::Command::Record(args) => record::run_record(args),
         cli::Command::Replay(args) => record::run_replay(args),
         cli::Command::Recover(args) => record::run_recover(args),

@@ -265,7 +265,12 @@ fn board_source(node: usize) -> Result<SourceId, ToolError> {
 
 /// Actuator `actuator`'s sample of a benchmark joint (a joint bent about
 /// 10°, the criterion bench's input).
-fn bench_sample(source: SourceId, actuator: usize, stamp_ns: u64, sequence: u64) -> ActuatorSample {
+pub(super) fn bench_sample(
+    source: SourceId,
+    actuator: usize,
+    stamp_ns: u64,
+    sequence: u64,
+) -> ActuatorSample {
     ActuatorSample {
         stamp: Stamp::new(source, stamp_ns, sequence),
         pressure_pa: PRESSURES_PA[actuator],

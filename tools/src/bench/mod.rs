@@ -7,6 +7,7 @@
 //! router. It also sweeps the raw rate one fusion process takes without
 //! loss and measures the real `softmesh-edge` replaying 36 boards.
 
+pub mod cost;
 mod edge_share;
 mod latency;
 mod load;
@@ -38,6 +39,8 @@ pub enum Part {
     Throughput,
     /// CPU share of the edge agent replaying 36 boards at 100 Hz.
     Edge,
+    /// Instructions per sample through the fusion node (valgrind's callgrind).
+    Cost,
 }
 
 /// `softmesh bench`
@@ -216,6 +219,7 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
         bus_bytes_per_sample: load::bus_cycle_bytes() as f64
             / (load::BUS_JOINTS * load::ACTUATORS) as f64,
         models: None,
+        cost: None,
         latency: Vec::new(),
         throughput: Vec::new(),
         footprint: None,
@@ -224,6 +228,9 @@ pub fn run(args: BenchArgs) -> Result<(), ToolError> {
     if wants(Part::Models) {
         progress("timing the joint and finger model updates");
         report.models = Some(models::model_timings()?);
+    }
+    if wants(Part::Cost) {
+        report.cost = Some(cost::measure(&ctx)?);
     }
     if wants(Part::Latency) {
         let hops = if args.hops.is_empty() {

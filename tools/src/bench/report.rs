@@ -145,6 +145,17 @@ pub struct ModelTimings {
     pub finger_update_us: f64,
 }
 
+/// Instruction counts ([`super::cost`]): the same on any machine of one
+/// CPU architecture and build, however loaded.
+#[derive(Debug, Clone, Serialize)]
+pub struct CostFigures {
+    /// `valgrind --version`, or `None` when it is not installed.
+    pub valgrind: Option<String>,
+    /// Instructions per actuator sample through the fusion node (decode
+    /// to encoded fused messages), nine joints at 100 Hz.
+    pub engine_instructions_per_sample: Option<f64>,
+}
+
 /// Everything one run measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
@@ -154,6 +165,7 @@ pub struct BenchReport {
     /// Per sample inside a BusCycle of nine joints.
     pub bus_bytes_per_sample: f64,
     pub models: Option<ModelTimings>,
+    pub cost: Option<CostFigures>,
     pub latency: Vec<LatencyRow>,
     pub throughput: Vec<ThroughputRow>,
     pub footprint: Option<FootprintRow>,
@@ -211,6 +223,20 @@ impl BenchReport {
                 m.finger_update_us,
                 verdict(m.finger_update_us <= 0.5)
             );
+        }
+        if let Some(c) = &self.cost {
+            let _ = writeln!(t, "\nCost in instructions (callgrind; machine-independent)");
+            match (&c.valgrind, c.engine_instructions_per_sample) {
+                (Some(version), Some(n)) => {
+                    let _ = writeln!(
+                        t,
+                        "  per sample through the fusion node {n:>9.0} instructions   ({version})"
+                    );
+                }
+                _ => {
+                    let _ = writeln!(t, "  not measured: valgrind is not installed");
+                }
+            }
         }
         self.latency_table(&mut t);
         self.throughput_table(&mut t);
@@ -435,6 +461,7 @@ mod tests {
             sample_bytes: 29,
             cycle_bytes_per_sample: 20.0,
             bus_bytes_per_sample: 19.0,
+            cost: None,
             models: Some(ModelTimings {
                 joint_update_us: 0.2,
                 finger_update_us: 0.9,
@@ -489,6 +516,7 @@ mod tests {
             cycle_bytes_per_sample: 32.0,
             bus_bytes_per_sample: 31.0,
             models: None,
+            cost: None,
             latency: vec![],
             throughput: vec![
                 row(1, Batch::Sample, Some(4.0)),
