@@ -2,17 +2,28 @@
 //! machine's speed or load, so a 10 % change shows on a noisy 2-core VM
 //! where timings move ±30 % between runs.
 //!
-//! `softmesh bench-cost-kernel --samples N` (hidden) runs the sans-I/O
-//! fusion node — decode, clock, aligner, estimator, models, history and
-//! the fused messages' encoding, everything the fusion process does to a
-//! sample but the transports — over `N` synthetic actuator samples of nine
-//! joints at 100 Hz, stamped by a counter (no clock, no I/O, the same
-//! instructions every run). The bench runs it under valgrind's callgrind
-//! for two sample counts and divides the difference in instructions by
-//! the difference in samples, so start-up and set-up cancel out.
+//! Two figures:
+//!
+//! * **through the fusion node**: `softmesh bench-cost-kernel --samples N`
+//!   (hidden) runs the sans-I/O fusion node — decode, clock, aligner,
+//!   estimator, models, history and the fused messages' encoding,
+//!   everything the fusion process does to a sample but the transports —
+//!   over `N` synthetic actuator samples of nine joints at 100 Hz, stamped
+//!   by a counter (no clock, no I/O: the same instructions every run, to
+//!   0.01 %, as hash seeds differ);
+//! * **through the fusion process**: the real `softmesh-fusion` under
+//!   callgrind, taking nine joints' samples over Zenoh at their real rate
+//!   (3600 samples/s) from the benchmark: the node's work plus Zenoh's
+//!   receiving and publishing, the ingest queue, the health reports and
+//!   whatever the process does while it waits.
+//!
+//! Each runs for two sample counts, and the figure is the difference in
+//! instructions over the difference in samples, so start-up and set-up
+//! cancel out.
 
 use std::path::Path;
 use std::process::Command;
+use std::time::Duration;
 
 use clap::Args;
 use softmesh_fusion::model::ModelCalibration;
@@ -20,7 +31,8 @@ use softmesh_fusion::node::{Arrival, FusionNode, Via};
 use softmesh_fusion::FusionEngine;
 use softmesh_schema::{codec, keys, Mesh, SourceId};
 
-use super::load::{bench_sample, ACTUATORS};
+use super::load::{bench_sample, offer, Batch, SetPublisher, ACTUATORS};
+use super::nodes::{free_port, fusion_config, Node, ZenohLink};
 use super::report::CostFigures;
 use super::{progress, Context};
 use crate::ToolError;
@@ -31,8 +43,12 @@ const JOINTS: usize = 9;
 const PERIOD_NS: u64 = 10_000_000;
 /// The kernel's first stamp (any fixed time).
 const T0_NS: u64 = 1_800_000_000_000_000_000;
-/// Sample counts of the two callgrind runs.
+/// Sample counts of the two callgrind runs of the node.
 const RUNS: [usize; 2] = [JOINTS * ACTUATORS * 200, JOINTS * ACTUATORS * 1000];
+/// The fusion process's input rate: nine joints at 100 Hz [samples/s].
+const PROCESS_RATE: f64 = (JOINTS * ACTUATORS * 100) as f64;
+/// Seconds of input of the two callgrind runs of the process.
+const PROCESS_RUNS_S: [f64; 2] = [5.0, 15.0];
 
 /// `softmesh bench-cost-kernel` (started by `softmesh bench`).
 #[derive(Debug, Args)]
@@ -111,6 +127,8 @@ pub fn measure(ctx: &Context) -> Result<CostFigures, ToolError> {
             return Ok(CostFigures {
                 valgrind: None,
                 engine_instructions_per_sample: None,
+                process_instructions_per_sample: None,
+                process_samples_taken: None,
             });
         }
     };
@@ -122,10 +140,105 @@ pub fn measure(ctx: &Context) -> Result<CostFigures, ToolError> {
         counts.push(kernel_instructions(ctx, samples)?);
     }
     let per_sample = (counts[1] as f64 - counts[0] as f64) / (RUNS[1] - RUNS[0]) as f64;
+    let mut runs = Vec::with_capacity(PROCESS_RUNS_S.len());
+    for seconds in PROCESS_RUNS_S {
+        progress(&format!(
+            "counting instructions: softmesh-fusion under callgrind, {seconds} s of nine joints' samples"
+        ));
+        runs.push(process_instructions(ctx, seconds)?);
+    }
+    let (sent, taken) = (
+        runs[1].sent - runs[0].sent,
+        runs[1].taken.saturating_sub(runs[0].taken),
+    );
     Ok(CostFigures {
         valgrind: Some(version),
         engine_instructions_per_sample: Some(per_sample),
+        process_instructions_per_sample: Some(
+            (runs[1].instructions as f64 - runs[0].instructions as f64) / sent.max(1) as f64,
+        ),
+        process_samples_taken: Some((taken, sent)),
     })
+}
+
+/// One callgrind run of the fusion process.
+struct ProcessRun {
+    instructions: u64,
+    /// Samples the benchmark published.
+    sent: u64,
+    /// Payloads the process says it received (its `fusion stopped` line).
+    taken: u64,
+}
+
+/// Runs `softmesh-fusion` under callgrind while `seconds` of samples are
+/// published to it over Zenoh, then stops it and reads its count.
+fn process_instructions(ctx: &Context, seconds: f64) -> Result<ProcessRun, ToolError> {
+    let site = ctx.fresh_site();
+    let port = free_port()?;
+    let config = ctx.dir.join(format!("{site}-fusion.toml"));
+    let text = fusion_config(
+        &site,
+        JOINTS,
+        ("zenoh", "event"),
+        false,
+        &ZenohLink::listening_on(port),
+    );
+    std::fs::write(&config, text).map_err(|e| ToolError::File {
+        path: config.clone(),
+        detail: e.to_string(),
+    })?;
+    let out_file = ctx.dir.join(format!("{site}-callgrind.out"));
+    let log = ctx.dir.join(format!("{site}-fusion.log"));
+    let args = [
+        "--tool=callgrind".to_owned(),
+        format!("--callgrind-out-file={}", out_file.display()),
+        ctx.fusion_bin.display().to_string(),
+        "--config".to_owned(),
+        config.display().to_string(),
+    ];
+    let mut fusion = Node::start_logging(
+        "softmesh-fusion (callgrind)",
+        Path::new("valgrind"),
+        &args,
+        &log,
+        "info",
+    )?;
+    fusion.wait_listening(port)?;
+    let zenoh = softmesh_transport::ZenohTransport::open(&ZenohLink::peer_of(port).settings())?;
+    let mut publisher = SetPublisher::new(&site, JOINTS, Some(zenoh), None, Batch::Sample)?;
+    // The same settling time in both runs: it cancels in the difference.
+    std::thread::sleep(Duration::from_secs(2));
+    let offered = offer(
+        &mut publisher,
+        PROCESS_RATE,
+        Duration::from_secs_f64(seconds),
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    if !fusion.interrupt_and_wait(Duration::from_secs(60)) {
+        return Err(ToolError::Failed(format!(
+            "softmesh-fusion under callgrind did not stop within 60 s; its log: {}",
+            log.display()
+        )));
+    }
+    let taken = std::fs::read_to_string(&log)
+        .ok()
+        .and_then(|text| received_payloads(&text))
+        .unwrap_or(0);
+    Ok(ProcessRun {
+        instructions: total_instructions(&out_file)?,
+        sent: offered.sets * ACTUATORS as u64,
+        taken,
+    })
+}
+
+/// The `received=` count of the fusion process's `fusion stopped` line.
+fn received_payloads(log: &str) -> Option<u64> {
+    let line = log.lines().rev().find(|l| l.contains("fusion stopped"))?;
+    let rest = &line[line.find("received=")? + "received=".len()..];
+    rest.split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
 }
 
 /// Instructions (callgrind's `Ir`) of one kernel run over `samples`.
@@ -192,5 +305,13 @@ mod tests {
         assert_eq!(parse_total(text), Some(123_456_789));
         assert_eq!(parse_total("events: Ir\ntotals: 42 7\n"), Some(42));
         assert_eq!(parse_total("events: Ir\n"), None);
+    }
+
+    #[test]
+    fn the_received_count_is_read_from_the_fusion_process_s_last_line() {
+        let log =
+            "INFO fusion running\nINFO received=12 published=3 undecodable=0 fusion stopped\n";
+        assert_eq!(received_payloads(log), Some(12));
+        assert_eq!(received_payloads("INFO fusion running\n"), None);
     }
 }

@@ -26,13 +26,24 @@ impl Node {
         args: &[String],
         log: &Path,
     ) -> Result<Self, ToolError> {
+        Self::start_logging(name, program, args, log, "warn")
+    }
+
+    /// [`Node::start`] with `RUST_LOG` set to `rust_log`.
+    pub fn start_logging(
+        name: &str,
+        program: &Path,
+        args: &[String],
+        log: &Path,
+        rust_log: &str,
+    ) -> Result<Self, ToolError> {
         let stderr = std::fs::File::create(log).map_err(|e| ToolError::File {
             path: log.to_owned(),
             detail: e.to_string(),
         })?;
         let child = Command::new(program)
             .args(args)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", rust_log)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(stderr)
@@ -88,6 +99,27 @@ impl Node {
     /// CPU time and memory of the process now.
     pub fn usage(&self) -> ProcessUsage {
         ProcessUsage::of(self.pid())
+    }
+}
+
+impl Node {
+    /// Interrupts the process as Ctrl-C would and waits up to `grace` for
+    /// it to exit (a process under valgrind writes its output then);
+    /// whether it exited by itself.
+    pub fn interrupt_and_wait(&mut self, grace: Duration) -> bool {
+        let interrupted = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        let deadline = Instant::now() + grace;
+        while interrupted && Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
     }
 }
 

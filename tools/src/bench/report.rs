@@ -154,6 +154,12 @@ pub struct CostFigures {
     /// Instructions per actuator sample through the fusion node (decode
     /// to encoded fused messages), nine joints at 100 Hz.
     pub engine_instructions_per_sample: Option<f64>,
+    /// Instructions per sample of the whole `softmesh-fusion` process
+    /// taking nine joints' samples over Zenoh at 3600 samples/s.
+    pub process_instructions_per_sample: Option<f64>,
+    /// Of the samples published in the longer run's extra seconds, how
+    /// many the process received (taken, sent).
+    pub process_samples_taken: Option<(u64, u64)>,
 }
 
 /// Everything one run measured.
@@ -230,8 +236,17 @@ impl BenchReport {
                 (Some(version), Some(n)) => {
                     let _ = writeln!(
                         t,
-                        "  per sample through the fusion node {n:>9.0} instructions   ({version})"
+                        "  per sample through the fusion node    {n:>9.0} instructions   ({version})"
                     );
+                    if let (Some(p), Some((taken, sent))) =
+                        (c.process_instructions_per_sample, c.process_samples_taken)
+                    {
+                        let _ = writeln!(
+                            t,
+                            "  per sample through softmesh-fusion    {p:>9.0} instructions   \
+                             (Zenoh, 3600 samples/s; received {taken} of {sent})"
+                        );
+                    }
                 }
                 _ => {
                     let _ = writeln!(t, "  not measured: valgrind is not installed");
