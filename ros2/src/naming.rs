@@ -82,8 +82,8 @@ pub enum NameError {
     FramePrefix(#[from] BadFramePrefix),
 }
 
-/// `text` as one ROS 2 name token.
-fn token(text: &str) -> String {
+/// `text` as one ROS 2 name token (a node name, a topic level).
+pub fn token(text: &str) -> String {
     let mut out: String = text
         .chars()
         .map(|c| {
@@ -100,7 +100,8 @@ fn token(text: &str) -> String {
     out
 }
 
-fn valid_token(t: &str) -> bool {
+/// Whether `t` is a ROS 2 name token as it is.
+pub fn valid_token(t: &str) -> bool {
     !t.is_empty()
         && !t.starts_with(|c: char| c.is_ascii_digit())
         && t.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')

@@ -20,10 +20,12 @@ use crate::{now_ns, Envelope, Publisher, Subscriber, Transport, TransportError};
 
 mod discovery;
 mod endpoint;
+mod foreign;
 mod query;
 
 pub use discovery::{ZenohPresenceWatch, ZenohToken, PRESENCE_QUERY_TIMEOUT};
 pub use endpoint::{check_endpoint, BadEndpoint};
+pub use foreign::ForeignPublisher;
 pub use query::ZenohQueryServer;
 
 const NAME: &str = "zenoh";

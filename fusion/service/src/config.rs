@@ -11,6 +11,8 @@ use softmesh_fusion::engine_config::{EngineConfig, EngineConfigError, ResolvedEn
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_transport::ZenohSettings;
 
+pub use crate::ros2_config::{RawRos2Config, Ros2Config, Ros2ConfigError};
+
 /// Which transport raw samples come in on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -85,6 +87,9 @@ pub struct RawServiceConfig {
     /// The engine: devices, skew, staleness, lag, history.
     #[serde(default)]
     pub engine: EngineConfig,
+    /// The fused state also as ROS 2 topics. Default off.
+    #[serde(default)]
+    pub ros2: RawRos2Config,
 }
 
 /// Everything resolved and loaded.
@@ -104,6 +109,8 @@ pub struct ServiceConfig {
     /// with it on `softmesh/<site>/calibration/<device>`.
     pub calibration_text: Option<String>,
     pub classifier: Option<ShapeClassifier>,
+    /// ROS 2 topics (`[ros2]`), when enabled.
+    pub ros2: Option<Ros2Config>,
 }
 
 /// Why a config was refused.
@@ -139,6 +146,8 @@ pub enum ConfigError {
     Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
     #[error(transparent)]
     Endpoint(#[from] softmesh_transport::zenoh_bus::BadEndpoint),
+    #[error(transparent)]
+    Ros2(#[from] Ros2ConfigError),
 }
 
 /// Samples the ingest queue holds by default: 18 s of a full bus's 36
@@ -205,6 +214,8 @@ impl RawServiceConfig {
             }
             None => None,
         };
+        let engine = self.engine.resolve(&calibration)?;
+        let ros2 = self.ros2.resolve(&engine.mesh, &node)?;
         Ok(ServiceConfig {
             node,
             health_period: Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1)),
@@ -213,10 +224,11 @@ impl RawServiceConfig {
             ingest_queue,
             publish_iceoryx2: self.publish_iceoryx2.unwrap_or(true),
             zenoh,
-            engine: self.engine.resolve(&calibration)?,
+            engine,
             calibration,
             calibration_text,
             classifier,
+            ros2,
         })
     }
 }

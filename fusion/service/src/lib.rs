@@ -11,6 +11,8 @@ pub mod config;
 mod health;
 mod ingest;
 mod queryable;
+mod ros2;
+mod ros2_config;
 mod routing;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -20,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use softmesh_fusion::engine::{EngineError, FusionEngine};
 use softmesh_fusion::node::{Answerable, Arrival, FusionNode, Transmit};
-use softmesh_schema::{keys, Mesh};
+use softmesh_schema::{keys, AnyMessage, KeyExpr, Mesh};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
 use softmesh_transport::{
     local_host, now_ns, Discovery, Fanout, MeshOutput, TransportError, ZenohTransport,
@@ -34,6 +36,7 @@ use calibration::{declare_calibration_queryable, CalibrationInbox};
 use health::ServiceHealth;
 use ingest::{DeviceStreams, Inbound, IngestRouter};
 use queryable::declare_state_queryable;
+use ros2::Ros2Output;
 
 /// Why the process stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -85,6 +88,10 @@ pub fn run(
         declare_calibration_queryable(&zenoh, &mesh, node.clone(), &devices)?;
     let mut calibration_inbox = CalibrationInbox::open(&zenoh, &mesh, &config.node)?;
     let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
+    let mut ros2 = match &config.ros2 {
+        Some(ros2) => Some(Ros2Output::open(&zenoh, ros2, &outputs)?),
+        None => None,
+    };
     let (tx, rx) = sync_channel::<Inbound>(config.ingest_queue);
     let me = routing::Identity {
         host: host.clone(),
@@ -153,11 +160,23 @@ pub fn run(
             fused.extend(std::iter::from_fn(|| node.poll_transmit()));
         }
         for out in fused.drain(..) {
-            match publish(&mut output, out, config.publish_iceoryx2) {
+            let Transmit {
+                key,
+                device,
+                message,
+            } = out;
+            let message: AnyMessage = message.into();
+            match publish(&mut output, &key, &message, config.publish_iceoryx2) {
                 Ok(()) => summary.published += 1,
                 Err(e) => {
                     health.unpublished += 1;
-                    warn!(error = %e, "fused output not published");
+                    warn!(%device, error = %e, "fused output not published");
+                }
+            }
+            if let Some(ros2) = &mut ros2 {
+                if let Err(e) = ros2.publish(&device, &message) {
+                    health.unpublished += 1;
+                    warn!(%device, error = %e, "fused output not published on ROS 2");
                 }
             }
         }
@@ -294,16 +313,14 @@ fn lock(node: &Mutex<FusionNode>) -> std::sync::MutexGuard<'_, FusionNode> {
     }
 }
 
-fn publish(output: &mut MeshOutput, out: Transmit, shm: bool) -> Result<(), String> {
-    let Transmit {
-        key,
-        device,
-        message,
-    } = out;
+fn publish(
+    output: &mut MeshOutput,
+    key: &KeyExpr,
+    message: &AnyMessage,
+    shm: bool,
+) -> Result<(), softmesh_transport::MeshError> {
     let fanout = Fanout { zenoh: true, shm };
-    output
-        .publish_any(&key, &message.into(), fanout)
-        .map_err(|e| format!("{device}: {e}"))
+    output.publish_any(key, message, fanout)
 }
 
 /// The raw streams the engine wants, per device (joints also take their

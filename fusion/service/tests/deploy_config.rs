@@ -29,6 +29,46 @@ fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
     assert_eq!(config.engine.chains[0].joints, ["j1", "j2"]);
     assert_eq!(config.engine.grippers[0].device, "gripper");
     assert!(config.classifier.is_none());
+    assert!(config.ros2.is_none(), "ROS 2 output is documented off");
+}
+
+#[test]
+fn the_documented_ros2_section_turned_on_publishes_under_the_site_namespace() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fusion.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let off = "enabled = false ";
+    assert!(
+        text.contains(off),
+        "deploy/fusion.toml documents [ros2] enabled"
+    );
+    let text = text
+        .replace(off, "enabled = true ")
+        .replace("# namespace = ", "namespace = ")
+        .replace("# frame_prefix = ", "frame_prefix = ")
+        .replace("# node_name = ", "node_name = ");
+    let raw = RawServiceConfig::from_toml_str(&text, &path).expect("parses with [ros2] on");
+    let ros2 = raw
+        .resolve(path.parent().unwrap())
+        .expect("and resolves")
+        .ros2
+        .expect("enabled");
+    assert_eq!(ros2.domain_id, 0);
+    assert_eq!(ros2.depth, 10);
+    assert_eq!(ros2.node_name, "softmesh_fusion");
+    assert_eq!(ros2.naming.topic("j1", "pose"), "/softmesh/lab/j1/pose");
+    assert_eq!(ros2.naming.frame("j1", "base"), "j1_base");
+}
+
+#[test]
+fn an_unknown_key_in_ros2_is_an_error_naming_it() {
+    let err = RawServiceConfig::from_toml_str(
+        "[ros2]
+domain = 3
+",
+        Path::new("x.toml"),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("domain"), "{err}");
 }
 
 #[test]

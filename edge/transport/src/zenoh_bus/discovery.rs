@@ -22,6 +22,12 @@ pub struct ZenohToken {
     _token: zenoh::liveliness::LivelinessToken,
 }
 
+impl ZenohToken {
+    pub(super) fn new(token: zenoh::liveliness::LivelinessToken) -> Self {
+        Self { _token: token }
+    }
+}
+
 /// A watch of Zenoh liveliness tokens.
 pub struct ZenohPresenceWatch {
     state: Arc<Mutex<WatchState>>,
