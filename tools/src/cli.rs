@@ -84,7 +84,7 @@ pub enum Command {
     /// Statistics of labelled feature vectors.
     #[command(subcommand)]
     Stats(crate::stats::StatsCommand),
-    /// Export what a recording holds in other forms (features as CSV).
+    /// Export what a recording holds in other forms (features as CSV, ROS 2 bags).
     #[command(subcommand)]
     Export(crate::export::ExportCommand),
     /// Draw PNG pictures: finger centrelines, joint and chain pose, time series.

@@ -1,6 +1,7 @@
 //! `softmesh export features`: a recording's labelled grasp features as a
 //! CSV feature table, what `softmesh stats manova` and `softmesh classify`
-//! read.
+//! read; `softmesh export ros2`: its fused messages as a rosbag2 bag
+//! ([`crate::ros2_bag`]).
 
 use std::path::PathBuf;
 
@@ -27,6 +28,18 @@ pub enum ExportCommand {
     ///
     /// Example: softmesh stats manova grasps.csv
     Features(FeaturesArgs),
+    /// A recording's fused messages as a ROS 2 bag (rosbag2: MCAP, CDR).
+    ///
+    /// The same topics, types and frames the fusion process publishes with
+    /// `[ros2]` on (README, "ROS 2"): PoseStamped per joint and chain tip,
+    /// WrenchStamped per joint, /tf, each finger's centreline as a Path,
+    /// contact and grasp as Float64MultiArray, at the recorded receive
+    /// times. `ros2 bag play BAG_DIR` and PlotJuggler open it.
+    ///
+    /// Example: softmesh export ros2 run.mcap -o run_bag
+    ///
+    /// Example: ros2 bag info run_bag
+    Ros2(crate::ros2_bag::Ros2Args),
 }
 
 /// `softmesh export features`
@@ -48,6 +61,7 @@ pub struct FeaturesArgs {
 pub fn run(command: ExportCommand) -> Result<(), ToolError> {
     match command {
         ExportCommand::Features(args) => export_features(&args),
+        ExportCommand::Ros2(args) => crate::ros2_bag::export_ros2(&args),
     }
 }
 

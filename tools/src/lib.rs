@@ -15,6 +15,7 @@ pub mod plot;
 pub mod record;
 pub mod refuse;
 mod render;
+pub mod ros2_bag;
 pub mod secure;
 pub mod stats;
 pub mod watch;

@@ -11,6 +11,8 @@ mod netns_router;
 mod other_mesh;
 mod packet_loss;
 mod python_client;
+mod ros2_export;
+mod ros2_topics;
 mod router_restart;
 mod routing_auto;
 mod secured_site;

@@ -31,7 +31,7 @@ pub use durable::DurableFile;
 pub use error::RecordingError;
 pub use live::{progress_line, subscription_keys};
 pub use readout::{read_recording, read_recording_file, RecordedMessage, RecordingReadout};
-pub use recorder::{RecordStats, Recorder, CHUNK_SIZE};
+pub use recorder::{RecordStats, Recorder, CHUNK_SIZE, LIBRARY};
 pub use recover::{recover, Recovered};
 pub use replay::{check_speed, due_after, playlist, selected, PlaybackStats};
 
