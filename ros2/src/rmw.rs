@@ -43,13 +43,34 @@ pub fn mangle(name: &str) -> String {
     }
 }
 
+/// Which ROS 2 distribution's rmw_zenoh the keys are for: they differ in
+/// the type-hash segment only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Distro {
+    /// Jazzy and later: the type's RIHS01 hash. Default.
+    #[default]
+    Jazzy,
+    /// Humble (no type hashes): `TypeHashNotSupported`.
+    Humble,
+}
+
+impl Distro {
+    /// The type-hash segment of `ros_type`'s keys and tokens.
+    pub fn type_hash(self, ros_type: RosType) -> String {
+        match self {
+            Self::Jazzy => ros_type.hash(),
+            Self::Humble => "TypeHashNotSupported".to_owned(),
+        }
+    }
+}
+
 /// The data key of `topic` (a fully qualified name, `/a/b`) in `domain`.
-pub fn topic_key(domain: u32, topic: &str, ros_type: RosType) -> String {
+pub fn topic_key(domain: u32, topic: &str, ros_type: RosType, distro: Distro) -> String {
     format!(
         "{domain}/{}/{}/{}",
         topic.trim_start_matches('/'),
         dds_type_name(ros_type),
-        ros_type.hash()
+        distro.type_hash(ros_type)
     )
 }
 
@@ -80,6 +101,8 @@ pub struct Node {
     /// Its namespace (`/` for none).
     pub namespace: String,
     pub name: String,
+    /// Whose conventions its keys follow.
+    pub distro: Distro,
 }
 
 impl Node {
@@ -106,7 +129,7 @@ impl Node {
             self.prefix(entity, "MP"),
             mangle(topic),
             dds_type_name(ros_type),
-            ros_type.hash(),
+            self.distro.type_hash(ros_type),
             qos.token_text()
         )
     }
@@ -147,13 +170,14 @@ mod tests {
             id: 0,
             namespace: "/".into(),
             name: "softmesh_fusion".into(),
+            distro: Distro::Jazzy,
         }
     }
 
     #[test]
     fn a_topic_key_is_domain_topic_dds_type_and_hash() {
         assert_eq!(
-            topic_key(7, "/softmesh/lab/j1/pose", RosType::PoseStamped),
+            topic_key(7, "/softmesh/lab/j1/pose", RosType::PoseStamped, Distro::Jazzy),
             "7/softmesh/lab/j1/pose/geometry_msgs::msg::dds_::PoseStamped_/RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
         );
         assert_eq!(
@@ -193,6 +217,22 @@ mod tests {
         assert_eq!(parts[10], "tf2_msgs::msg::dds_::TFMessage_");
         assert_eq!(parts[11], RosType::TfMessage.hash());
         assert_eq!(parts[12], "1:2:1,10:,:,:,,");
+    }
+
+    /// Humble's rmw_zenoh has no type hashes: its keys and tokens say
+    /// `TypeHashNotSupported` where Jazzy's name the hash.
+    #[test]
+    fn humble_keys_and_tokens_say_the_type_hash_is_not_supported() {
+        assert_eq!(
+            topic_key(0, "/tf", RosType::TfMessage, Distro::Humble),
+            "0/tf/tf2_msgs::msg::dds_::TFMessage_/TypeHashNotSupported"
+        );
+        let humble = Node {
+            distro: Distro::Humble,
+            ..node()
+        };
+        let token = humble.publisher_token(1, "/tf", RosType::TfMessage, Qos { depth: 10 });
+        assert_eq!(token.split('/').nth(11), Some("TypeHashNotSupported"));
     }
 
     #[test]

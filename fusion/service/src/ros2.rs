@@ -59,6 +59,7 @@ impl Ros2Output {
             id: 0,
             namespace: "/".to_owned(),
             name: config.node_name.clone(),
+            distro: config.distro,
         };
         let node_token = zenoh.announce_foreign(&node.token())?;
         let mut out = Self {
@@ -88,7 +89,12 @@ impl Ros2Output {
         if !self.topics.contains_key(&topic.name) {
             // Entity ids: 0 is the node, publishers from 1.
             let entity = self.topics.len() as u32 + 1;
-            let key = rmw::topic_key(self.config.domain_id, &topic.name, topic.ros_type);
+            let key = rmw::topic_key(
+                self.config.domain_id,
+                &topic.name,
+                topic.ros_type,
+                self.config.distro,
+            );
             let publisher = self.zenoh.foreign_publisher(&key)?;
             let token = self.zenoh.announce_foreign(&self.node.publisher_token(
                 entity,

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 use softmesh_ros2::naming::{token, valid_token};
+use softmesh_ros2::rmw::Distro;
 use softmesh_ros2::{NameError, Naming};
 use softmesh_schema::Mesh;
 
@@ -30,6 +31,18 @@ pub struct RawRos2Config {
     /// Keep-last depth announced with each topic. Default 10; 1 to
     /// [`MAX_DEPTH`].
     pub depth: Option<u32>,
+    /// Whose rmw_zenoh the keys are for: `jazzy` (and later; the keys
+    /// name each type's RIHS01 hash) or `humble` (no type hashes). Default
+    /// `jazzy`.
+    pub distro: Option<RawDistro>,
+}
+
+/// `distro` as written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RawDistro {
+    Jazzy,
+    Humble,
 }
 
 /// `[ros2]` resolved: present only when enabled.
@@ -39,6 +52,7 @@ pub struct Ros2Config {
     pub naming: Naming,
     pub node_name: String,
     pub depth: u32,
+    pub distro: Distro,
 }
 
 /// Why `[ros2]` was refused.
@@ -92,6 +106,10 @@ impl RawRos2Config {
             naming,
             node_name,
             depth,
+            distro: match self.distro {
+                None | Some(RawDistro::Jazzy) => Distro::Jazzy,
+                Some(RawDistro::Humble) => Distro::Humble,
+            },
         }))
     }
 }
@@ -123,6 +141,7 @@ mod tests {
         assert_eq!(config.depth, 10);
         assert_eq!(config.node_name, "softmesh_fusion_1");
         assert_eq!(config.naming.topic("j1", "pose"), "/softmesh/lab/j1/pose");
+        assert_eq!(config.distro, Distro::Jazzy);
     }
 
     #[test]

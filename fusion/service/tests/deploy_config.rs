@@ -57,6 +57,17 @@ fn the_documented_ros2_section_turned_on_publishes_under_the_site_namespace() {
     assert_eq!(ros2.node_name, "softmesh_fusion");
     assert_eq!(ros2.naming.topic("j1", "pose"), "/softmesh/lab/j1/pose");
     assert_eq!(ros2.naming.frame("j1", "base"), "j1_base");
+    assert_eq!(ros2.distro, softmesh_ros2::rmw::Distro::Jazzy);
+    let humble = text.replace("distro = \"jazzy\"", "distro = \"humble\"");
+    let raw = RawServiceConfig::from_toml_str(&humble, &path).expect("parses with humble");
+    assert_eq!(
+        raw.resolve(path.parent().unwrap())
+            .unwrap()
+            .ros2
+            .unwrap()
+            .distro,
+        softmesh_ros2::rmw::Distro::Humble
+    );
 }
 
 #[test]
