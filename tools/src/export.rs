@@ -34,7 +34,8 @@ pub enum ExportCommand {
     /// `[ros2]` on (README, "ROS 2"): PoseStamped per joint and chain tip,
     /// WrenchStamped per joint, /tf, each finger's centreline as a Path,
     /// contact and grasp as Float64MultiArray, at the recorded receive
-    /// times. `ros2 bag play BAG_DIR` and PlotJuggler open it.
+    /// times, laid out as Jazzy's rosbag2 writes a bag (for `ros2 bag play
+    /// BAG_DIR` and PlotJuggler; checked with the rosbags library).
     ///
     /// Example: softmesh export ros2 run.mcap -o run_bag
     ///

@@ -8,8 +8,8 @@
 //! `offered_qos_profiles`; each message at the recording's receive time as
 //! `log_time` and its stamp as `publish_time`) and `metadata.yaml`
 //! (rosbag2 format version 9, Jazzy's: topics, types, RIHS01 type hashes,
-//! counts, times). `ros2 bag play BAG_DIR`, `ros2 bag info BAG_DIR` and
-//! PlotJuggler open it; rosbags reads it in Python.
+//! counts, times), as Jazzy's rosbag2 lays a bag out, for `ros2 bag play`,
+//! `ros2 bag info` and PlotJuggler; the tests read it with rosbags.
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::{Seek, Write};
