@@ -6,7 +6,10 @@
 use serde::{Deserialize, Serialize};
 use softmesh_schema::{ShapeClass, ShapeEstimate};
 
-use crate::model::finger::FingerEstimate;
+pub use crate::grasp_features::{
+    features_from_ratios, features_of, finger_mean_features, grasp_features, FeatureSet,
+    GraspFeatureSmoother, PATTERN_FLOOR_PER_M,
+};
 
 /// `format` of a model file.
 pub const MODEL_FORMAT: &str = "softmesh-knn";
@@ -67,61 +70,10 @@ pub struct ShapeClassifier {
     size_scales: Vec<(ShapeClass, f64)>,
     /// What its feature vectors hold.
     features: FeatureSet,
-}
-
-/// What a classifier's feature vectors hold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FeatureSet {
-    /// R̂ per segment, finger a then b ([`features_from_ratios`]): the
-    /// papers' 2N features.
-    #[default]
-    Ratios,
-    /// Per finger, the pattern of Δκ along it, the contact position and the
-    /// base segment's curvature ([`grasp_features`]).
-    Shape,
-}
-
-/// Added to Σ|Δκ| in [`grasp_features`]' pattern, so a finger barely held
-/// back gives a small pattern, not noise over noise [1/m].
-pub const PATTERN_FLOOR_PER_M: f64 = 1e-3;
-
-/// The features of a grasp in `set`, from each finger's R̂ and estimate.
-pub fn features_of(
-    set: FeatureSet,
-    ratios: [&[f64]; 2],
-    estimates: [&FingerEstimate; 2],
-) -> Vec<f64> {
-    match set {
-        FeatureSet::Ratios => features_from_ratios(ratios[0], ratios[1]),
-        FeatureSet::Shape => grasp_features(estimates[0], estimates[1]),
-    }
-}
-
-/// Per finger (a, then b): the pattern of Δκ along the finger (each
-/// segment's Δκ over Σ|Δκ| + [`PATTERN_FLOOR_PER_M`], so it does not scale
-/// with the force), the contact position along the finger [m] (0 with no
-/// contact) and the base segment's measured curvature κ_r: 2·(N + 2)
-/// features.
-pub fn grasp_features(a: &FingerEstimate, b: &FingerEstimate) -> Vec<f64> {
-    let finger = |e: &FingerEstimate| {
-        let total: f64 = e
-            .segments
-            .iter()
-            .map(|s| s.delta_curvature_per_m.abs())
-            .sum::<f64>()
-            + PATTERN_FLOOR_PER_M;
-        let pattern = e.segments.iter().map(|s| s.delta_curvature_per_m / total);
-        let position = e.contact.map_or(0.0, |c| c.position_m);
-        let base = e
-            .segments
-            .first()
-            .map_or(0.0, |s| s.resistance.curvature_per_m);
-        pattern.chain([position, base]).collect::<Vec<f64>>()
-    };
-    let mut out = finger(a);
-    out.extend(finger(b));
-    out
+    /// Time constant of the moving average its feature vectors are taken
+    /// over during a grasp [s] (0: each sample's own; see
+    /// [`GraspFeatureSmoother`]).
+    smoothing_s: f64,
 }
 
 /// Accuracy of each k tried and the best k.
@@ -154,6 +106,14 @@ struct ModelFile {
     /// What the feature vectors hold; absent: `ratios`.
     #[serde(default)]
     features: FeatureSet,
+    /// Time constant of the features' moving average over a grasp [s];
+    /// absent: 0 (each sample's own).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    feature_smoothing_s: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -168,15 +128,6 @@ struct SizeScale {
 struct ModelSample {
     features: Vec<f64>,
     class: ShapeClass,
-}
-
-/// The 2N features of a grasp: finger a's R̂ per segment, then finger b's.
-pub fn features_from_ratios(finger_a_ratios: &[f64], finger_b_ratios: &[f64]) -> Vec<f64> {
-    finger_a_ratios
-        .iter()
-        .chain(finger_b_ratios)
-        .copied()
-        .collect()
 }
 
 /// Wilson score interval of a binomial proportion `successes / n` at normal
@@ -278,6 +229,7 @@ impl ShapeClassifier {
             raw,
             size_scales: Vec::new(),
             features: FeatureSet::Ratios,
+            smoothing_s: 0.0,
         }
     }
 
@@ -290,6 +242,25 @@ impl ShapeClassifier {
     /// What its feature vectors hold.
     pub fn feature_set(&self) -> FeatureSet {
         self.features
+    }
+
+    /// The classifier, its feature vectors taken as a moving average over
+    /// the grasp with time constant `tau_s` (0: each sample's own), as its
+    /// training samples were. `tau_s` must be finite and ≥ 0.
+    pub fn with_feature_smoothing(mut self, tau_s: f64) -> Result<Self, ClassifyError> {
+        if !(tau_s.is_finite() && tau_s >= 0.0) {
+            return Err(ClassifyError::Inconsistent(
+                "feature smoothing must be a finite time constant ≥ 0",
+            ));
+        }
+        self.smoothing_s = tau_s;
+        Ok(self)
+    }
+
+    /// Time constant of the moving average its feature vectors are taken
+    /// over during a grasp [s]; 0: each sample's own.
+    pub fn feature_smoothing_s(&self) -> f64 {
+        self.smoothing_s
     }
 
     /// The classifier with per-class size scales (true size over the
@@ -399,6 +370,7 @@ impl ShapeClassifier {
                 .map(|&(class, scale)| SizeScale { class, scale })
                 .collect(),
             features: self.features,
+            feature_smoothing_s: self.smoothing_s,
         };
         Ok(serde_json::to_string_pretty(&file)?)
     }
@@ -441,6 +413,7 @@ impl ShapeClassifier {
         }
         Self::from_parts(file.k, file.mean, file.std, &samples)
             .with_features(file.features)
+            .with_feature_smoothing(file.feature_smoothing_s)?
             .with_size_scales(
                 file.size_scales
                     .into_iter()
@@ -696,6 +669,29 @@ mod tests {
         let back = ShapeClassifier::from_json(&c.to_json().unwrap()).unwrap();
         assert_eq!(back, c);
         assert!(c.clone().with_size_scales(vec![(Circle, -1.0)]).is_err());
+    }
+
+    #[test]
+    fn the_model_file_keeps_the_feature_set_and_smoothing_it_was_trained_with() {
+        use ShapeClass::*;
+        let c = ShapeClassifier::train(&[(vec![0.0, 1.0], Circle), (vec![1.0, 0.0], Square)], 1)
+            .unwrap()
+            .with_features(FeatureSet::FingerMean)
+            .with_feature_smoothing(0.2)
+            .unwrap();
+        let back = ShapeClassifier::from_json(&c.to_json().unwrap()).unwrap();
+        assert_eq!(back.feature_set(), FeatureSet::FingerMean);
+        assert_eq!(back.feature_smoothing_s(), 0.2);
+        // An older file without the key: each sample's own features.
+        let plain = ShapeClassifier::train(&[(vec![0.0], Circle)], 1).unwrap();
+        let json = plain.to_json().unwrap();
+        assert!(!json.contains("feature_smoothing_s"), "{json}");
+        let back = ShapeClassifier::from_json(&json).unwrap();
+        assert_eq!(back.feature_smoothing_s(), 0.0);
+        // A negative time constant is refused, in code and in a file.
+        assert!(plain.clone().with_feature_smoothing(-1.0).is_err());
+        let bad = c.to_json().unwrap().replace("0.2", "-0.2");
+        assert!(ShapeClassifier::from_json(&bad).is_err());
     }
 
     #[test]

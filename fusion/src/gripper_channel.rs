@@ -20,7 +20,7 @@ use softmesh_schema::{
 };
 
 use crate::assembly::{PeriodEstimate, SkewLimit};
-use crate::classify::{features_of, ClassifyError, ShapeClassifier};
+use crate::classify::{features_of, ClassifyError, GraspFeatureSmoother, ShapeClassifier};
 use crate::engine_config::{GripperDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
 use crate::model::finger::{
@@ -78,6 +78,8 @@ pub(crate) struct GripperChannel {
     periods: [PeriodEstimate; 2],
     /// Finger readings that never found their pair (see the module docs).
     pub unpaired_dropped: u64,
+    /// The classifier's features averaged over the grasp under way.
+    features: GraspFeatureSmoother,
 }
 
 fn segment_states(estimate: &FingerEstimate) -> Vec<SegmentState> {
@@ -117,6 +119,7 @@ impl GripperChannel {
             skew: config.max_skew,
             periods: Default::default(),
             unpaired_dropped: 0,
+            features: GraspFeatureSmoother::new(),
         })
     }
 
@@ -132,6 +135,7 @@ impl GripperChannel {
             finger.model = model;
             finger.unpaired.clear();
         }
+        self.features.reset();
         Ok(())
     }
 
@@ -227,13 +231,25 @@ impl GripperChannel {
         let (ta, tb) = (a.input.timestamp_ns, b.input.timestamp_ns);
         let contact = [a.estimate.in_contact(), b.estimate.in_contact()];
         let both = contact[0] && contact[1];
+        // Classified while both fingers touch, on the features averaged
+        // over the grasp so far (as the classifier was trained).
         let (shape, classify_error) = match classifier.filter(|_| both) {
-            Some(model) => split(model.predict(&features_of(
-                model.feature_set(),
-                [&a.ratios, &b.ratios],
-                [&a.estimate, &b.estimate],
-            ))),
-            None => (None, None),
+            Some(model) => {
+                let features = self.features.update(
+                    ta.max(tb),
+                    features_of(
+                        model.feature_set(),
+                        [&a.ratios, &b.ratios],
+                        [&a.estimate, &b.estimate],
+                    ),
+                    model.feature_smoothing_s(),
+                );
+                split(model.predict(&features))
+            }
+            None => {
+                self.features.reset();
+                (None, None)
+            }
         };
         let cals = [
             self.fingers[0].model.calibration(),

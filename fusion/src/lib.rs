@@ -36,6 +36,7 @@ mod device;
 mod emitter;
 pub mod engine;
 pub mod engine_config;
+pub mod grasp_features;
 mod gripper_channel;
 pub mod history;
 mod history_pack;

@@ -181,6 +181,51 @@ fn the_grasp_class_comes_from_the_classifier_when_both_fingers_touch() {
 }
 
 #[test]
+fn the_grasp_class_follows_the_features_averaged_over_the_grasp_and_restarts_after_a_release() {
+    let cal = ModelCalibration::default();
+    let features = |share: f64| -> Vec<f64> {
+        let r: Vec<f64> = finger_resistances(P.into(), share)
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| normalised_resistance(r.into(), i, &cal.finger).unwrap())
+            .collect();
+        [r.clone(), r].concat()
+    };
+    let train = vec![
+        (features(0.4), ShapeClass::Square),
+        (features(0.8), ShapeClass::Circle),
+    ];
+    let class_of_last = |tau_s: f64| {
+        let mut e = engine(GRIPPER);
+        let model = ShapeClassifier::train(&train, 1)
+            .unwrap()
+            .with_feature_smoothing(tau_s)
+            .unwrap();
+        e.set_classifier(Some(model));
+        // A square held for 200 ms, then one sample that looks like a circle.
+        for i in 0..10 {
+            feed_fingers(&mut e, T0 + i * 20 * MS, i + 1, 0.4, 0.4);
+        }
+        let g = grasps(&feed_fingers(&mut e, T0 + 200 * MS, 11, 0.8, 0.8));
+        let outlier = g[0].shape.expect("classified").class;
+        // Finger b lets go, then both touch the circle: classified anew.
+        feed_fingers(&mut e, T0 + 220 * MS, 12, 0.8, 1.0);
+        let g = grasps(&feed_fingers(&mut e, T0 + 240 * MS, 13, 0.8, 0.8));
+        (outlier, g[0].shape.expect("classified").class)
+    };
+    assert_eq!(
+        class_of_last(0.2),
+        (ShapeClass::Square, ShapeClass::Circle),
+        "averaged over 0.2 s, one odd sample does not change the class"
+    );
+    assert_eq!(
+        class_of_last(0.0),
+        (ShapeClass::Circle, ShapeClass::Circle),
+        "each sample on its own"
+    );
+}
+
+#[test]
 fn fingers_beyond_max_skew_do_not_form_a_grasp() {
     let mut e = engine(GRIPPER);
     let a = finger(

@@ -7,7 +7,8 @@
 use softmesh_codec::source::{SourceEvent, TruthMessage};
 use softmesh_edge::config::RawSim;
 use softmesh_fusion::classify::{
-    cross_validate_grouped, fit_size_scales, grasp_features, FeatureSet, ShapeClassifier,
+    cross_validate_grouped, finger_mean_features, fit_size_scales, FeatureSet,
+    GraspFeatureSmoother, ShapeClassifier,
 };
 use softmesh_fusion::model::finger::{
     contact_separation, fit_free_bending, free_curvature, normalised_resistance, pressure_arc,
@@ -36,6 +37,14 @@ pub struct TrainedClassifier {
 
 /// One labelled feature vector every this many hold samples.
 const SUBSAMPLE: usize = 5;
+/// What the classifier's feature vectors hold.
+const FEATURES: FeatureSet = FeatureSet::FingerMean;
+/// Time constant of the features' moving average over a grasp [s]: one
+/// sample's features carry the sensors' noise, an object held still gives
+/// the same ones for the whole hold. Chosen on seeds 1–3 (of 0.09, 0.2 and
+/// 0.4 s, all 21 of their grasps right; 0.2 s most samples right), not on
+/// the seeds the README reports.
+const FEATURE_SMOOTHING_S: f64 = 0.2;
 
 /// The simulated gripper of robot `seed`, run `run_seed`, as fast as possible.
 fn gripper_robot(seed: u64, run_seed: u64, duration_s: f64) -> Result<SimRobot, ToolError> {
@@ -231,8 +240,9 @@ const MIN_FREE_BENDING_ERROR: f64 = 0.01;
 /// Labelled grasp samples from a simulated run of the gripper.
 #[derive(Debug, Clone, Default)]
 pub struct GraspSamples {
-    /// Features ([`FeatureSet::Shape`]) and class, while the truth says both
-    /// fingers touch an object.
+    /// Features ([`FEATURES`], averaged over the grasp as the fusion engine
+    /// does) and class, while the truth and the estimates say both fingers
+    /// touch an object.
     pub samples: Vec<(Vec<f64>, ShapeClass)>,
     /// The grasp each sample came from (counted from 0 as objects come
     /// into place), for cross-validation grouped by grasp.
@@ -273,6 +283,7 @@ pub fn simulated_grasp_features(
     let mut fingers: [Option<FingerEstimate>; 2] = [None, None];
     let mut out = GraspSamples::default();
     let (mut grasp, mut in_place, mut held) = (0u64, false, 0usize);
+    let mut smoother = GraspFeatureSmoother::new();
     let mut events = Vec::new();
     let cals = [
         calibration.finger_for("finger_a").into_owned(),
@@ -297,17 +308,28 @@ pub fn simulated_grasp_features(
                         grasp += 1;
                     }
                     in_place = object.is_some();
-                    let (Some((class, size)), true) = (object, state.contact) else {
+                    let [Some(a), Some(b)] = &fingers else {
                         continue;
                     };
-                    let [Some(a), Some(b)] = &fingers else {
+                    // The engine classifies while both fingers' estimates
+                    // touch, on the features averaged since they began to.
+                    if !(a.in_contact() && b.in_contact()) {
+                        smoother.reset();
+                        continue;
+                    }
+                    let features = smoother.update(
+                        state.stamp.timestamp_ns,
+                        finger_mean_features(a, b),
+                        FEATURE_SMOOTHING_S,
+                    );
+                    let (Some((class, size)), true) = (object, state.contact) else {
                         continue;
                     };
                     held += 1;
                     if !held.is_multiple_of(SUBSAMPLE) {
                         continue;
                     }
-                    out.samples.push((grasp_features(a, b), class));
+                    out.samples.push((features, class));
                     out.grasps.push(grasp);
                     if let Some(separation) =
                         contact_separation(a, b, [&cals[0], &cals[1]], &calibration.gripper)
@@ -361,7 +383,9 @@ pub fn train_classifier(
     };
     let model = ShapeClassifier::train(&data.samples, best_k.min(data.samples.len()))
         .map_err(failed)?
-        .with_features(FeatureSet::Shape)
+        .with_features(FEATURES)
+        .with_feature_smoothing(FEATURE_SMOOTHING_S)
+        .map_err(failed)?
         .with_size_scales(fit_size_scales(&data.sizes))
         .map_err(failed)?;
     Ok(TrainedClassifier {
