@@ -271,6 +271,23 @@ fn finger_estimate(
         .map_err(|e| ToolError::Failed(e.to_string()))
 }
 
+/// The features the fusion engine classifies the grasp sample of `a` and
+/// `b` at `t_ns` on: while both fingers' estimates touch, their
+/// [`FEATURES`] averaged since they began to; `None` (and the average
+/// forgotten) while either is free, when the engine does not classify.
+fn classified_features(
+    smoother: &mut GraspFeatureSmoother,
+    t_ns: u64,
+    a: &FingerEstimate,
+    b: &FingerEstimate,
+) -> Option<Vec<f64>> {
+    if !(a.in_contact() && b.in_contact()) {
+        smoother.reset();
+        return None;
+    }
+    Some(smoother.update(t_ns, finger_mean_features(a, b), FEATURE_SMOOTHING_S))
+}
+
 /// Labelled grasp samples (one every [`SUBSAMPLE`] held samples) from a
 /// simulated run of the gripper, estimated with `calibration`.
 pub fn simulated_grasp_features(
@@ -311,17 +328,11 @@ pub fn simulated_grasp_features(
                     let [Some(a), Some(b)] = &fingers else {
                         continue;
                     };
-                    // The engine classifies while both fingers' estimates
-                    // touch, on the features averaged since they began to.
-                    if !(a.in_contact() && b.in_contact()) {
-                        smoother.reset();
+                    let Some(features) =
+                        classified_features(&mut smoother, state.stamp.timestamp_ns, a, b)
+                    else {
                         continue;
-                    }
-                    let features = smoother.update(
-                        state.stamp.timestamp_ns,
-                        finger_mean_features(a, b),
-                        FEATURE_SMOOTHING_S,
-                    );
+                    };
                     let (Some((class, size)), true) = (object, state.contact) else {
                         continue;
                     };
@@ -401,3 +412,59 @@ pub fn train_classifier(
 const KS: &[usize] = &[1, 3, 5, 7, 9, 15];
 /// Folds of the cross-validation.
 const FOLDS: usize = 5;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use softmesh_fusion::model::finger::{ContactLocation, SegmentArc, SegmentEstimate};
+
+    /// A finger whose every segment has curvature `k` and Δκ `delta`,
+    /// touching at its tip or free.
+    fn finger(k: f64, delta: f64, touching: bool) -> FingerEstimate {
+        let arc = SegmentArc {
+            bend_rad: 0.0,
+            length_m: 0.033,
+            curvature_per_m: k,
+        };
+        let segment = SegmentEstimate {
+            pressure: arc,
+            resistance: arc,
+            delta_curvature_per_m: delta,
+            delta_sigma_per_m: 0.05,
+            held_back: touching,
+        };
+        FingerEstimate {
+            segments: vec![segment; 3],
+            tip: Default::default(),
+            contact: touching.then_some(ContactLocation {
+                segment: 2,
+                position_m: 0.1,
+            }),
+        }
+    }
+
+    #[test]
+    fn training_features_are_the_engines_averaged_over_the_grasp_and_only_while_both_touch() {
+        const MS: u64 = 1_000_000;
+        let mut smoother = GraspFeatureSmoother::new();
+        let held = finger(2.0, 1.0, true);
+        let first = classified_features(&mut smoother, 0, &held, &held).unwrap();
+        assert_eq!(first, finger_mean_features(&held, &held));
+        // One odd sample 20 ms later moves the average by 1 − exp(−0.02/τ).
+        let odd = finger(4.0, 1.0, true);
+        let second = classified_features(&mut smoother, 20 * MS, &odd, &odd).unwrap();
+        let alpha = 1.0 - (-0.02 / FEATURE_SMOOTHING_S).exp();
+        assert!(
+            (second[0] - (2.0 + 2.0 * alpha)).abs() < 1e-12,
+            "{second:?}"
+        );
+        // A free finger: no sample, and the next grasp starts anew.
+        let free = finger(2.0, 0.0, false);
+        assert_eq!(
+            classified_features(&mut smoother, 40 * MS, &held, &free),
+            None
+        );
+        let next = classified_features(&mut smoother, 60 * MS, &odd, &odd).unwrap();
+        assert_eq!(next, finger_mean_features(&odd, &odd));
+    }
+}

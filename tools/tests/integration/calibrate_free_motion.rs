@@ -89,6 +89,11 @@ fn calibrate_on_two_free_motion_recordings_of_one_robot_gives_each_actuator_the_
     let kb = calibrate(&b, &temp_path("cal-b.toml"));
     assert_eq!(ka.len(), 4);
     for (i, (x, y)) in ka.iter().zip(&kb).enumerate() {
+        println!(
+            "a{}: {x:.4} vs {y:.4} N/mm ({:+.2} %)",
+            i + 1,
+            (y - x) / x * 100.0
+        );
         assert!(
             (x - y).abs() <= 0.05 * x.max(*y),
             "a{}: {x} vs {y} N/mm",
