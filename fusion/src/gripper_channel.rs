@@ -24,8 +24,8 @@ use crate::classify::{features_of, ClassifyError, GraspFeatureSmoother, ShapeCla
 use crate::engine_config::{GripperDevice, ResolvedEngineConfig};
 use crate::lag::PressureLagCompensator;
 use crate::model::finger::{
-    contact_separation, normalised_resistance, sample_centreline, FingerEstimate, FingerModel,
-    PlanarPose,
+    averaged_contact, contact_separation, normalised_resistance, sample_centreline, FingerEstimate,
+    FingerModel, PlanarPose,
 };
 use crate::model::{ModelCalibration, ModelError};
 
@@ -33,6 +33,11 @@ use crate::model::{ModelCalibration, ModelError};
 /// their row: one stream may run 2.56 s ahead of the other at 100 Hz,
 /// 0.26 s at 1 kHz.
 pub const UNPAIRED_DEPTH: usize = 256;
+
+/// Time constant of the moving average of each finger's Δκ that places its
+/// contact ([`averaged_contact`]) [s]: a few samples at 50 Hz. Chosen on
+/// the demo's seeds 1–3 (α = 0.2 to 0.5 per 20 ms sample gave the same).
+pub const CONTACT_AVERAGE_S: f64 = 0.06;
 
 /// One estimate of one finger, waiting for its pair.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,6 +55,8 @@ struct FingerChannel {
     /// This finger's calibration (its own segment sensors) and its
     /// constants, worked out once.
     model: FingerModel,
+    /// Its Δκ per segment, averaged over [`CONTACT_AVERAGE_S`].
+    delta_average: GraspFeatureSmoother,
 }
 
 /// Shape and contact of one finger sample.
@@ -109,6 +116,7 @@ impl GripperChannel {
                 ),
                 unpaired: VecDeque::new(),
                 model: FingerModel::new(&calibration.finger_for(&device.fingers[side]))?,
+                delta_average: GraspFeatureSmoother::new(),
             })
         };
         Ok(Self {
@@ -134,6 +142,7 @@ impl GripperChannel {
         for (finger, model) in self.fingers.iter_mut().zip(models) {
             finger.model = model;
             finger.unpaired.clear();
+            finger.delta_average.reset();
         }
         self.features.reset();
         Ok(())
@@ -164,6 +173,14 @@ impl GripperChannel {
         self.periods[side].observe(t);
         let pressure = finger.compensator.update(t, f64::from(sample.pressure_pa));
         let estimate = finger.model.estimate(pressure, &ratios)?;
+        // Whether it touches from this sample, where from the average.
+        let deltas = estimate
+            .segments
+            .iter()
+            .map(|s| s.delta_curvature_per_m)
+            .collect();
+        let averaged = finger.delta_average.update(t, deltas, CONTACT_AVERAGE_S);
+        let contact = averaged_contact(&estimate, &averaged, finger.model.calibration().length_m);
         let input = InputRef::from(&sample.stamp);
         let centreline = sample_centreline(
             PlanarPose::default(),
@@ -192,8 +209,8 @@ impl GripperChannel {
                     .map(|s| s.delta_curvature_per_m)
                     .collect(),
                 // At most 16 segments (checked by the caller).
-                contact_segment: estimate.contact.map(|c| c.segment as u8),
-                contact_position_m: estimate.contact.map(|c| c.position_m),
+                contact_segment: contact.map(|c| c.segment as u8),
+                contact_position_m: contact.map(|c| c.position_m),
             },
         };
         if finger.unpaired.len() == UNPAIRED_DEPTH {

@@ -512,6 +512,37 @@ pub fn locate_contact(
 /// Points along the finger [`locate_contact`] tries.
 pub const CONTACT_GRID: usize = 200;
 
+/// Where the contact of `estimate` is, placed on `averaged_delta_per_m`
+/// (each segment's Δκ averaged over the last few samples) instead of the
+/// sample's own Δκ: whether there is a contact is the sample's own
+/// decision ([`FingerEstimate::contact`]), so a touch or a release is seen
+/// at once, while where it is, which a sample's noise moves by millimetres,
+/// comes from the average. `None` when the sample has no contact; the
+/// sample's own location when the average cannot place one (or has
+/// another length).
+pub fn averaged_contact(
+    estimate: &FingerEstimate,
+    averaged_delta_per_m: &[f64],
+    length_m: f64,
+) -> Option<ContactLocation> {
+    let own = estimate.contact?;
+    if averaged_delta_per_m.len() != estimate.segments.len() {
+        return Some(own);
+    }
+    let averaged: Vec<SegmentEstimate> = estimate
+        .segments
+        .iter()
+        .zip(averaged_delta_per_m)
+        .map(|(s, &delta)| SegmentEstimate {
+            delta_curvature_per_m: delta,
+            // The sample has a contact: the average only places it.
+            held_back: true,
+            ..*s
+        })
+        .collect();
+    Some(locate_contact(&averaged, length_m, 0.0).unwrap_or(own))
+}
+
 /// Moves along one arc of curvature `curvature` and length `length`.
 ///
 /// Closed form of x += (cos a − cos(a + κs))/κ, y += (sin(a + κs) − sin a)/κ,
@@ -781,6 +812,32 @@ mod tests {
             delta_sigma_per_m: sigma,
             held_back: delta > 3.0 * sigma,
         }
+    }
+
+    #[test]
+    fn an_averaged_contact_is_placed_on_the_average_but_only_when_the_sample_touches() {
+        // The sample's own Δκ (a noisy one) points to the middle segment;
+        // the average to a contact near the tip.
+        let tip_pattern = lever_pattern(0.09, 30.0);
+        let own: Vec<SegmentEstimate> = [1.0, 0.2, 0.0].iter().map(|&d| held(d, 0.05)).collect();
+        let own_contact = locate_contact(&own, 0.1, 3.0).expect("held back");
+        assert_eq!(own_contact.segment, 1);
+        let estimate = FingerEstimate {
+            segments: own,
+            tip: PlanarPose::default(),
+            contact: Some(own_contact),
+        };
+        let placed = averaged_contact(&estimate, &tip_pattern, 0.1).unwrap();
+        assert_eq!(placed.segment, 2);
+        assert!((placed.position_m - 0.09).abs() < 1e-3, "{placed:?}");
+        // A sample without contact has none, whatever the average says.
+        let free = FingerEstimate {
+            contact: None,
+            ..estimate.clone()
+        };
+        assert_eq!(averaged_contact(&free, &tip_pattern, 0.1), None);
+        // An average of another length: the sample's own.
+        assert_eq!(averaged_contact(&estimate, &[1.0], 0.1), Some(own_contact));
     }
 
     /// Segment means of a lever-arm pattern c·max(s_c − s, 0) along a

@@ -225,6 +225,71 @@ fn the_grasp_class_follows_the_features_averaged_over_the_grasp_and_restarts_aft
     );
 }
 
+/// Resistances of a finger whose segment i bends `shares[i]` of its free bend.
+fn held_back_resistances(shares: [f64; 3]) -> Vec<f32> {
+    use softmesh_fusion::model::finger::{pressure_arc, resistance_ratio_from_stretch};
+    let cal = ModelCalibration::default().finger;
+    let free = pressure_arc(P.into(), &cal).unwrap();
+    let l0 = cal.segment_rest_length_m();
+    cal.segments
+        .iter()
+        .zip(shares)
+        .map(|(seg, share)| {
+            let bottom = 1.0 + cal.axial_strain_per_pa * f64::from(P);
+            let stretch = bottom + share * free.bend_rad * cal.constraint_thickness_m / l0;
+            (resistance_ratio_from_stretch(stretch, seg.gamma) * seg.r0_ohm + seg.lead_ohm) as f32
+        })
+        .collect()
+}
+
+#[test]
+fn the_contact_is_placed_on_the_fingers_recent_samples_but_touch_and_release_are_each_samples_own()
+{
+    // Held back as by a force near the tip (segment 3), then one sample
+    // whose pattern alone points to the middle segment.
+    let tip = [0.4, 0.67, 0.93];
+    let middle = [0.4, 0.88, 1.0];
+    let cal = ModelCalibration::default();
+    let own_contact = |shares: [f64; 3]| {
+        let ratios: Vec<f64> = held_back_resistances(shares)
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| normalised_resistance(r.into(), i, &cal.finger).unwrap())
+            .collect();
+        estimate_finger(P.into(), &ratios, &cal.finger)
+            .unwrap()
+            .contact
+    };
+    assert_eq!(own_contact(tip).map(|c| c.segment), Some(2));
+    assert_eq!(own_contact(middle).map(|c| c.segment), Some(1));
+    let mut e = engine(GRIPPER);
+    let contact_of = |e: &mut FusionEngine, i: u64, shares: [f64; 3]| {
+        let sample = finger(
+            "gripper.finger_a",
+            T0 + i * 20 * MS,
+            i + 1,
+            P,
+            held_back_resistances(shares),
+        );
+        e.ingest_resistance("gripper", "finger_a", &sample);
+        let out = poll(e, T0 + i * 20 * MS);
+        match of_kind(&out, "gripper.finger_a", FusedKind::Contact)[0] {
+            FusedMessage::Contact(c) => c.contact_segment,
+            _ => unreachable!(),
+        }
+    };
+    for i in 0..10 {
+        assert_eq!(contact_of(&mut e, i, tip), Some(2));
+    }
+    assert_eq!(
+        contact_of(&mut e, 10, middle),
+        Some(2),
+        "placed on the average"
+    );
+    // A release is seen at once, whatever the average.
+    assert_eq!(contact_of(&mut e, 11, [1.0; 3]), None);
+}
+
 #[test]
 fn fingers_beyond_max_skew_do_not_form_a_grasp() {
     let mut e = engine(GRIPPER);
