@@ -7,7 +7,8 @@
 use softmesh_codec::source::{SourceEvent, TruthMessage};
 use softmesh_edge::config::RawSim;
 use softmesh_fusion::classify::{
-    cross_validate_grouped, fit_size_scales, grasp_features, FeatureSet, ShapeClassifier,
+    cross_validate_grouped, finger_mean_features, fit_size_scales, FeatureSet,
+    GraspFeatureSmoother, ShapeClassifier,
 };
 use softmesh_fusion::model::finger::{
     contact_separation, fit_free_bending, free_curvature, normalised_resistance, pressure_arc,
@@ -36,6 +37,14 @@ pub struct TrainedClassifier {
 
 /// One labelled feature vector every this many hold samples.
 const SUBSAMPLE: usize = 5;
+/// What the classifier's feature vectors hold.
+const FEATURES: FeatureSet = FeatureSet::FingerMean;
+/// Time constant of the features' moving average over a grasp [s]: one
+/// sample's features carry the sensors' noise, an object held still gives
+/// the same ones for the whole hold. Chosen on seeds 1–3 (of 0.09, 0.2 and
+/// 0.4 s, all 21 of their grasps right; 0.2 s most samples right), not on
+/// the seeds the README reports.
+const FEATURE_SMOOTHING_S: f64 = 0.2;
 
 /// The simulated gripper of robot `seed`, run `run_seed`, as fast as possible.
 fn gripper_robot(seed: u64, run_seed: u64, duration_s: f64) -> Result<SimRobot, ToolError> {
@@ -231,8 +240,9 @@ const MIN_FREE_BENDING_ERROR: f64 = 0.01;
 /// Labelled grasp samples from a simulated run of the gripper.
 #[derive(Debug, Clone, Default)]
 pub struct GraspSamples {
-    /// Features ([`FeatureSet::Shape`]) and class, while the truth says both
-    /// fingers touch an object.
+    /// Features ([`FEATURES`], averaged over the grasp as the fusion engine
+    /// does) and class, while the truth and the estimates say both fingers
+    /// touch an object.
     pub samples: Vec<(Vec<f64>, ShapeClass)>,
     /// The grasp each sample came from (counted from 0 as objects come
     /// into place), for cross-validation grouped by grasp.
@@ -261,6 +271,23 @@ fn finger_estimate(
         .map_err(|e| ToolError::Failed(e.to_string()))
 }
 
+/// The features the fusion engine classifies the grasp sample of `a` and
+/// `b` at `t_ns` on: while both fingers' estimates touch, their
+/// [`FEATURES`] averaged since they began to; `None` (and the average
+/// forgotten) while either is free, when the engine does not classify.
+fn classified_features(
+    smoother: &mut GraspFeatureSmoother,
+    t_ns: u64,
+    a: &FingerEstimate,
+    b: &FingerEstimate,
+) -> Option<Vec<f64>> {
+    if !(a.in_contact() && b.in_contact()) {
+        smoother.reset();
+        return None;
+    }
+    Some(smoother.update(t_ns, finger_mean_features(a, b), FEATURE_SMOOTHING_S))
+}
+
 /// Labelled grasp samples (one every [`SUBSAMPLE`] held samples) from a
 /// simulated run of the gripper, estimated with `calibration`.
 pub fn simulated_grasp_features(
@@ -273,6 +300,7 @@ pub fn simulated_grasp_features(
     let mut fingers: [Option<FingerEstimate>; 2] = [None, None];
     let mut out = GraspSamples::default();
     let (mut grasp, mut in_place, mut held) = (0u64, false, 0usize);
+    let mut smoother = GraspFeatureSmoother::new();
     let mut events = Vec::new();
     let cals = [
         calibration.finger_for("finger_a").into_owned(),
@@ -297,17 +325,22 @@ pub fn simulated_grasp_features(
                         grasp += 1;
                     }
                     in_place = object.is_some();
-                    let (Some((class, size)), true) = (object, state.contact) else {
+                    let [Some(a), Some(b)] = &fingers else {
                         continue;
                     };
-                    let [Some(a), Some(b)] = &fingers else {
+                    let Some(features) =
+                        classified_features(&mut smoother, state.stamp.timestamp_ns, a, b)
+                    else {
+                        continue;
+                    };
+                    let (Some((class, size)), true) = (object, state.contact) else {
                         continue;
                     };
                     held += 1;
                     if !held.is_multiple_of(SUBSAMPLE) {
                         continue;
                     }
-                    out.samples.push((grasp_features(a, b), class));
+                    out.samples.push((features, class));
                     out.grasps.push(grasp);
                     if let Some(separation) =
                         contact_separation(a, b, [&cals[0], &cals[1]], &calibration.gripper)
@@ -361,7 +394,9 @@ pub fn train_classifier(
     };
     let model = ShapeClassifier::train(&data.samples, best_k.min(data.samples.len()))
         .map_err(failed)?
-        .with_features(FeatureSet::Shape)
+        .with_features(FEATURES)
+        .with_feature_smoothing(FEATURE_SMOOTHING_S)
+        .map_err(failed)?
         .with_size_scales(fit_size_scales(&data.sizes))
         .map_err(failed)?;
     Ok(TrainedClassifier {
@@ -377,3 +412,59 @@ pub fn train_classifier(
 const KS: &[usize] = &[1, 3, 5, 7, 9, 15];
 /// Folds of the cross-validation.
 const FOLDS: usize = 5;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use softmesh_fusion::model::finger::{ContactLocation, SegmentArc, SegmentEstimate};
+
+    /// A finger whose every segment has curvature `k` and Δκ `delta`,
+    /// touching at its tip or free.
+    fn finger(k: f64, delta: f64, touching: bool) -> FingerEstimate {
+        let arc = SegmentArc {
+            bend_rad: 0.0,
+            length_m: 0.033,
+            curvature_per_m: k,
+        };
+        let segment = SegmentEstimate {
+            pressure: arc,
+            resistance: arc,
+            delta_curvature_per_m: delta,
+            delta_sigma_per_m: 0.05,
+            held_back: touching,
+        };
+        FingerEstimate {
+            segments: vec![segment; 3],
+            tip: Default::default(),
+            contact: touching.then_some(ContactLocation {
+                segment: 2,
+                position_m: 0.1,
+            }),
+        }
+    }
+
+    #[test]
+    fn training_features_are_the_engines_averaged_over_the_grasp_and_only_while_both_touch() {
+        const MS: u64 = 1_000_000;
+        let mut smoother = GraspFeatureSmoother::new();
+        let held = finger(2.0, 1.0, true);
+        let first = classified_features(&mut smoother, 0, &held, &held).unwrap();
+        assert_eq!(first, finger_mean_features(&held, &held));
+        // One odd sample 20 ms later moves the average by 1 − exp(−0.02/τ).
+        let odd = finger(4.0, 1.0, true);
+        let second = classified_features(&mut smoother, 20 * MS, &odd, &odd).unwrap();
+        let alpha = 1.0 - (-0.02 / FEATURE_SMOOTHING_S).exp();
+        assert!(
+            (second[0] - (2.0 + 2.0 * alpha)).abs() < 1e-12,
+            "{second:?}"
+        );
+        // A free finger: no sample, and the next grasp starts anew.
+        let free = finger(2.0, 0.0, false);
+        assert_eq!(
+            classified_features(&mut smoother, 40 * MS, &held, &free),
+            None
+        );
+        let next = classified_features(&mut smoother, 60 * MS, &odd, &odd).unwrap();
+        assert_eq!(next, finger_mean_features(&odd, &odd));
+    }
+}
