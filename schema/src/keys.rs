@@ -13,7 +13,9 @@
 //! | `softmesh/<site>/fused/<device>/<kind>`  | fused outputs, see [`FusedKind`] |
 //! | `softmesh/<site>/health/<node>`          | [`crate::Health`]               |
 //! | `softmesh/<site>/truth/<device>/<what>`  | ground truth from test rigs     |
-//! | `softmesh/<site>/alive/<host>/<node>/<device>` | liveliness token of an agent |
+//! | `softmesh/<site>/alive/<host>/<node>/<device>` | liveliness token of a process serving (or fusing) a device |
+//! | `softmesh/<site>/alive/<host>/<node>/<device>/<tag>` | liveliness token of an agent whose device describes itself ([`crate::DeviceDescription::tag`]) |
+//! | `softmesh/<site>/device/<device>`        | [`crate::DeviceDescription`], answered by the device's agent |
 //!
 //! The first segment scopes the key by its mesh ([`crate::mesh`]): it is
 //! `softmesh` for a mesh without a domain (the layout above), and
@@ -53,6 +55,7 @@ const TRUTH: &str = "truth";
 const ALIVE: &str = "alive";
 const CALIBRATION: &str = "calibration";
 const ADMIN: &str = "admin";
+const DEVICE: &str = "device";
 
 /// Checks one key segment; `role` names it in the error (`"site"`, ...).
 pub fn validate_segment(role: &'static str, value: &str) -> Result<(), SchemaError> {
@@ -598,9 +601,42 @@ pub fn alive(
     Ok(KeyExpr(format!("{prefix}/{host}/{node}/{device}")))
 }
 
+/// Liveliness token of an agent serving a device that describes itself:
+/// `softmesh/<site>/alive/<host>/<node>/<device>/<tag>`, the tag being
+/// its description's [`crate::DeviceDescription::tag`] (kind and content
+/// hash, bounded): a consumer sees the device is self-described, and that
+/// its description changed, from the token alone.
+pub fn alive_described(
+    scope: impl KeyScope,
+    host: impl AsRef<str>,
+    node: impl AsRef<str>,
+    device: impl AsRef<str>,
+    tag: impl AsRef<str>,
+) -> Result<KeyExpr, SchemaError> {
+    let tag = tag.as_ref();
+    let key = alive(scope, host, node, device)?;
+    validate_segment("tag", tag)?;
+    Ok(KeyExpr(format!("{key}/{tag}")))
+}
+
 /// Every liveliness token at a site: `softmesh/<site>/alive/**`.
 pub fn alive_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
     Ok(KeyExpr(format!("{}/**", site_prefix(&scope, ALIVE)?)))
+}
+
+/// `softmesh/<site>/device/<device>`: the device's
+/// [`crate::DeviceDescription`], answered by the agent serving it (the
+/// codec's bytes; `?format=json` for the JSON form).
+pub fn device(scope: impl KeyScope, device: impl AsRef<str>) -> Result<KeyExpr, SchemaError> {
+    let device = device.as_ref();
+    let prefix = site_prefix(&scope, DEVICE)?;
+    validate_segment("device", device)?;
+    Ok(KeyExpr(format!("{prefix}/{device}")))
+}
+
+/// Every device description at a site: `softmesh/<site>/device/*`.
+pub fn device_all(scope: impl KeyScope) -> Result<KeyExpr, SchemaError> {
+    Ok(KeyExpr(format!("{}/*", site_prefix(&scope, DEVICE)?)))
 }
 
 /// A parsed liveliness token key.
@@ -610,38 +646,54 @@ pub struct AliveToken {
     pub host: String,
     pub node: String,
     pub device: String,
+    /// The device description's tag, for an agent whose device describes
+    /// itself ([`alive_described`]); `None` for a plain token.
+    pub tag: Option<String>,
 }
 
-/// Parses `softmesh/<site>/alive/<host>/<node>/<device>`.
+/// Parses `softmesh/<site>/alive/<host>/<node>/<device>` and
+/// `softmesh/<site>/alive/<host>/<node>/<device>/<tag>`.
 pub fn parse_alive(key: &str) -> Result<AliveToken, SchemaError> {
     let invalid = |reason: &'static str| SchemaError::InvalidKey {
         key: key.to_owned(),
         reason,
     };
     let parts: Vec<&str> = key.split('/').collect();
-    match parts.as_slice() {
+    let (site, host, node, device, tag) = match parts.as_slice() {
         [root, site, category, host, node, device]
             if parse_root(root).is_some() && *category == ALIVE =>
         {
-            for (role, value) in [
-                ("site", site),
-                ("host", host),
-                ("node", node),
-                ("device", device),
-            ] {
-                validate_segment(role, value)?;
-            }
-            Ok(AliveToken {
-                site: (*site).to_owned(),
-                host: (*host).to_owned(),
-                node: (*node).to_owned(),
-                device: (*device).to_owned(),
-            })
+            (site, host, node, device, None)
         }
-        _ => Err(invalid(
-            "expected <root>/<site>/alive/<host>/<node>/<device>",
-        )),
+        [root, site, category, host, node, device, tag]
+            if parse_root(root).is_some() && *category == ALIVE =>
+        {
+            (site, host, node, device, Some(*tag))
+        }
+        _ => {
+            return Err(invalid(
+                "expected <root>/<site>/alive/<host>/<node>/<device>[/<tag>]",
+            ))
+        }
+    };
+    for (role, value) in [
+        ("site", site),
+        ("host", host),
+        ("node", node),
+        ("device", device),
+    ] {
+        validate_segment(role, value)?;
     }
+    if let Some(tag) = tag {
+        validate_segment("tag", tag)?;
+    }
+    Ok(AliveToken {
+        site: (*site).to_owned(),
+        host: (*host).to_owned(),
+        node: (*node).to_owned(),
+        device: (*device).to_owned(),
+        tag: tag.map(str::to_owned),
+    })
 }
 
 /// Makes any text (a host name, a file name) a valid key segment: invalid

@@ -253,6 +253,28 @@ mod alive {
         );
         assert!(parse_alive("softmesh/lab/raw/j1/a1").is_err());
         assert!(alive("lab", "bad/host", "edge", "j1").is_err());
+        assert_eq!(token.tag, None);
+    }
+
+    #[test]
+    fn a_described_token_carries_its_tag_and_parses_back() {
+        let key = alive_described("lab", "h", "edge", "j1", "joint.0a1b2c3d").unwrap();
+        assert_eq!(key.as_str(), "softmesh/lab/alive/h/edge/j1/joint.0a1b2c3d");
+        let token = parse_alive(key.as_str()).unwrap();
+        assert_eq!(token.device, "j1");
+        assert_eq!(token.tag.as_deref(), Some("joint.0a1b2c3d"));
+        assert!(alive_described("lab", "h", "edge", "j1", "a/b").is_err());
+        assert!(parse_alive("softmesh/lab/alive/h/edge/j1/t/x").is_err());
+    }
+
+    #[test]
+    fn device_keys_name_one_device_or_all() {
+        assert_eq!(
+            device("lab", "j1").unwrap().as_str(),
+            "softmesh/lab/device/j1"
+        );
+        assert_eq!(device_all("lab").unwrap().as_str(), "softmesh/lab/device/*");
+        assert!(device("lab", "j*").is_err());
     }
 
     #[test]

@@ -26,6 +26,7 @@
 //! ```
 
 pub mod codec;
+pub mod device;
 pub mod error;
 pub mod fused;
 pub mod health;
@@ -40,6 +41,7 @@ pub use codec::{
     decode, decode_any, encode, encoding_name, from_json, from_json_any, peek_kind, to_json,
     AnyMessage, CodecError, MessageKind, WireMessage, JSON_ENCODING, SCHEMA_VERSION,
 };
+pub use device::{DescribedKind, DeviceDescription, GripperGeometry, JointGeometry};
 pub use error::{NameViolation, SchemaError};
 pub use fused::{
     ChainPose, ContactState, FingerShape, GraspState, InputRef, JointFrame, JointPose, JointWrench,

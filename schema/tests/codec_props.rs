@@ -352,6 +352,62 @@ fn health() -> impl Strategy<Value = Health> {
         })
 }
 
+fn segment() -> impl Strategy<Value = String> {
+    prop_oneof!["[A-Za-z0-9_.-]{1,8}", "[A-Za-z0-9_.-]{1,64}"]
+}
+
+fn joint_geometry() -> impl Strategy<Value = JointGeometry> {
+    (
+        1e-6f64..=1.0,
+        0.0f64..=1.0,
+        proptest::option::of(segment()),
+        proptest::option::of(segment()),
+    )
+        .prop_map(
+            |(pitch_diameter_m, plate_offset_m, parent, chain)| JointGeometry {
+                pitch_diameter_m,
+                plate_offset_m,
+                parent,
+                chain,
+            },
+        )
+}
+
+/// A joint (3 to 16 actuators) or a gripper (2 fingers), sensor names
+/// distinct and never the reserved `cycle`, a joint never its own parent.
+fn device_description() -> impl Strategy<Value = DeviceDescription> {
+    let sensors = |n: std::ops::RangeInclusive<usize>| {
+        proptest::collection::btree_set(segment(), n)
+            .prop_map(|set| set.into_iter().filter(|s| s != "cycle").collect::<Vec<_>>())
+    };
+    let joint = (stamp(), segment(), sensors(3..=16), joint_geometry())
+        .prop_filter("3+ sensors besides `cycle`", |(_, _, s, _)| s.len() >= 3)
+        .prop_filter("not its own parent", |(_, d, _, g)| {
+            g.parent.as_deref() != Some(d.as_str())
+        })
+        .prop_map(|(stamp, device, sensors, geometry)| DeviceDescription {
+            stamp,
+            device,
+            kind: DescribedKind::Joint,
+            sensors,
+            joint: Some(geometry),
+            gripper: None,
+        });
+    let gripper = (stamp(), segment(), sensors(2..=2), 1u8..=16)
+        .prop_filter("2 sensors besides `cycle`", |(_, _, s, _)| s.len() == 2)
+        .prop_map(
+            |(stamp, device, sensors, finger_segments)| DeviceDescription {
+                stamp,
+                device,
+                kind: DescribedKind::Gripper,
+                sensors,
+                joint: None,
+                gripper: Some(GripperGeometry { finger_segments }),
+            },
+        );
+    prop_oneof![joint, gripper]
+}
+
 fn any_message() -> impl Strategy<Value = AnyMessage> {
     prop_oneof![
         actuator_sample().prop_map(AnyMessage::from),
@@ -365,6 +421,7 @@ fn any_message() -> impl Strategy<Value = AnyMessage> {
         grasp_state().prop_map(AnyMessage::from),
         chain_pose().prop_map(AnyMessage::from),
         health().prop_map(AnyMessage::from),
+        device_description().prop_map(AnyMessage::from),
     ]
 }
 
@@ -403,6 +460,7 @@ fn dispatch_typed_round_trip(msg: &AnyMessage) {
         AnyMessage::GraspState(m) => typed_round_trip(m),
         AnyMessage::ChainPose(m) => typed_round_trip(m),
         AnyMessage::Health(m) => typed_round_trip(m),
+        AnyMessage::DeviceDescription(m) => typed_round_trip(m),
     }
 }
 
@@ -524,6 +582,28 @@ fn inject_non_finite(msg: &mut AnyMessage, pick: usize, bad: f64) -> String {
                 format!("streams[{i}].rate_hz")
             }
         }
+        AnyMessage::DeviceDescription(m) => {
+            // A gripper has no float: it becomes a joint first.
+            if m.kind == DescribedKind::Gripper {
+                m.kind = DescribedKind::Joint;
+                m.sensors = ["a1", "a2", "a3"].map(String::from).to_vec();
+                m.gripper = None;
+                m.joint = Some(JointGeometry {
+                    pitch_diameter_m: 0.058,
+                    plate_offset_m: 0.01,
+                    parent: None,
+                    chain: None,
+                });
+            }
+            let joint = m.joint.as_mut().expect("a joint has its geometry");
+            if pick & 1 == 0 {
+                joint.pitch_diameter_m = bad;
+                "joint.pitch_diameter_m".into()
+            } else {
+                joint.plate_offset_m = bad;
+                "joint.plate_offset_m".into()
+            }
+        }
     }
 }
 
@@ -540,6 +620,7 @@ fn raw_encode_any(msg: &AnyMessage) -> Vec<u8> {
         AnyMessage::GraspState(m) => raw_encode(m),
         AnyMessage::ChainPose(m) => raw_encode(m),
         AnyMessage::Health(m) => raw_encode(m),
+        AnyMessage::DeviceDescription(m) => raw_encode(m),
     }
 }
 

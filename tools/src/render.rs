@@ -143,5 +143,24 @@ pub fn describe(message: &AnyMessage) -> String {
                 m.buses.len()
             )
         }
+        AnyMessage::DeviceDescription(m) => {
+            let geometry = match (&m.joint, &m.gripper) {
+                (Some(j), _) => format!(
+                    "pitch Ø {:.1} mm  plate {:.1} mm  parent {}",
+                    j.pitch_diameter_m * 1e3,
+                    j.plate_offset_m * 1e3,
+                    j.parent.as_deref().unwrap_or("-")
+                ),
+                (None, Some(g)) => format!("{} segments per finger", g.finger_segments),
+                (None, None) => String::new(),
+            };
+            format!(
+                "{} {}  sensors [{}]  {geometry}  tag {}",
+                m.kind.as_str(),
+                m.device,
+                m.sensors.join(", "),
+                m.tag()
+            )
+        }
     }
 }

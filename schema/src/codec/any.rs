@@ -7,8 +7,8 @@ use std::sync::LazyLock;
 
 use crate::ids::{SourceId, Stamp};
 use crate::{
-    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, FingerShape, GraspState,
-    Health, JointPose, JointWrench, ResistanceSample,
+    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, DeviceDescription,
+    FingerShape, GraspState, Health, JointPose, JointWrench, ResistanceSample,
 };
 
 /// The stamp of a message, for [`AnyMessage::stamp`].
@@ -38,6 +38,7 @@ stamped_by_field!(
     GraspState,
     ChainPose,
     Health,
+    DeviceDescription,
 );
 
 /// What [`AnyMessage::stamp`] gives for an empty (invalid) cycle.
@@ -148,4 +149,5 @@ any_message!(
     GraspState,
     ChainPose,
     Health,
+    DeviceDescription,
 );

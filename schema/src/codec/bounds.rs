@@ -11,6 +11,7 @@
 //! message of each kind and check its encoding is exactly this long.
 
 use super::{MessageKind, HEADER_LEN};
+use crate::device::MAX_DEVICE_SENSORS;
 use crate::fused::{MAX_CENTRELINE_POINTS, MAX_FINGERS, MAX_INPUTS, MAX_SEGMENTS};
 use crate::health::{MAX_BUSES, MAX_INTERFACE_LEN, MAX_NAME_LEN, MAX_STREAMS};
 use crate::keys::MAX_SEGMENT_LEN;
@@ -78,6 +79,14 @@ const HEALTH: usize = STAMP
     + list(MAX_STREAMS, string(MAX_NAME_LEN) + F64 + U64 + U64)
     + list(MAX_BUSES, string(MAX_INTERFACE_LEN) + BYTE + 5 * U64);
 
+/// The largest is a joint's (a joint has no gripper geometry: its tag alone).
+const DEVICE_DESCRIPTION: usize = STAMP
+    + string(MAX_SEGMENT_LEN)
+    + BYTE
+    + list(MAX_DEVICE_SENSORS, string(MAX_SEGMENT_LEN))
+    + (BYTE + F64 + F64 + (BYTE + string(MAX_SEGMENT_LEN)) + (BYTE + string(MAX_SEGMENT_LEN)))
+    + BYTE;
+
 /// The largest valid message of `kind`, in bytes, header included: no
 /// message the codec encodes or accepts is longer.
 pub const fn max_encoded_len(kind: MessageKind) -> usize {
@@ -94,6 +103,7 @@ pub const fn max_encoded_len(kind: MessageKind) -> usize {
             MessageKind::GraspState => GRASP_STATE,
             MessageKind::ChainPose => CHAIN_POSE,
             MessageKind::Health => HEALTH,
+            MessageKind::DeviceDescription => DEVICE_DESCRIPTION,
         }
 }
 

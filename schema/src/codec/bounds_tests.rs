@@ -203,3 +203,23 @@ fn every_encoding_name_names_its_kind_and_nothing_else_does() {
         assert_eq!(kind_of_encoding(other), None, "{other}");
     }
 }
+
+#[test]
+fn the_device_description_bound_is_the_largest_joint_description() {
+    use crate::{DescribedKind, DeviceDescription, JointGeometry};
+    assert_bound(DeviceDescription {
+        stamp: stamp(),
+        device: name(99, MAX_SEGMENT_LEN),
+        kind: DescribedKind::Joint,
+        sensors: (0..crate::device::MAX_DEVICE_SENSORS)
+            .map(|i| name(i, MAX_SEGMENT_LEN))
+            .collect(),
+        joint: Some(JointGeometry {
+            pitch_diameter_m: 1.0,
+            plate_offset_m: 1.0,
+            parent: Some(name(100, MAX_SEGMENT_LEN)),
+            chain: Some(name(101, MAX_SEGMENT_LEN)),
+        }),
+        gripper: None,
+    });
+}

@@ -29,11 +29,13 @@ pub enum MessageKind {
     ChainPose = 21,
     /// [`crate::Health`].
     Health = 32,
+    /// [`crate::DeviceDescription`].
+    DeviceDescription = 48,
 }
 
 impl MessageKind {
     /// Every kind, in code order.
-    pub const ALL: [Self; 11] = [
+    pub const ALL: [Self; 12] = [
         Self::ActuatorSample,
         Self::ResistanceSample,
         Self::ActuatorCycle,
@@ -45,6 +47,7 @@ impl MessageKind {
         Self::GraspState,
         Self::ChainPose,
         Self::Health,
+        Self::DeviceDescription,
     ];
 
     /// Whether messages of this kind carry raw sensor samples (what an
@@ -72,6 +75,7 @@ impl MessageKind {
             20 => Self::GraspState,
             21 => Self::ChainPose,
             32 => Self::Health,
+            48 => Self::DeviceDescription,
             _ => return None,
         })
     }
@@ -90,6 +94,7 @@ impl MessageKind {
             Self::GraspState => "softmesh.GraspState",
             Self::ChainPose => "softmesh.ChainPose",
             Self::Health => "softmesh.Health",
+            Self::DeviceDescription => "softmesh.DeviceDescription",
         }
     }
 
@@ -135,7 +140,7 @@ mod tests {
     #[test]
     fn kind_codes_are_the_documented_stable_values() {
         let codes: Vec<u8> = MessageKind::ALL.iter().map(|k| k.code()).collect();
-        assert_eq!(codes, [1, 2, 3, 4, 16, 17, 18, 19, 20, 21, 32]);
+        assert_eq!(codes, [1, 2, 3, 4, 16, 17, 18, 19, 20, 21, 32, 48]);
     }
 
     #[test]

@@ -156,6 +156,7 @@ fn fields(kind: MessageKind) -> Vec<Field> {
         MessageKind::GraspState => grasp_state(),
         MessageKind::ChainPose => chain_pose(),
         MessageKind::Health => health(),
+        MessageKind::DeviceDescription => device_description(),
     }
 }
 
@@ -455,6 +456,60 @@ fn health() -> Vec<Field> {
             list(stream, 0, health::MAX_STREAMS),
         ),
         field("buses", "per-bus counters", list(bus, 0, health::MAX_BUSES)),
+    ]
+}
+
+fn device_description() -> Vec<Field> {
+    let joint = Shape::Object(vec![
+        field(
+            "pitch_diameter_m",
+            "actuator pitch-circle diameter [m]",
+            Shape::Number,
+        ),
+        field(
+            "plate_offset_m",
+            "top plate thickness to the next joint [m]",
+            Shape::Number,
+        ),
+        field(
+            "parent",
+            "the joint this one stands on",
+            Shape::Nullable(Box::new(Shape::Name)),
+        ),
+        field(
+            "chain",
+            "the chain a base joint heads",
+            Shape::Nullable(Box::new(Shape::Name)),
+        ),
+    ]);
+    let gripper = Shape::Object(vec![field(
+        "finger_segments",
+        "sensing segments per finger",
+        Shape::Unsigned { max: Some(16) },
+    )]);
+    vec![
+        stamp(),
+        field("device", "device segment", Shape::Name),
+        field(
+            "kind",
+            "what the device is",
+            Shape::OneOf(&["joint", "gripper"]),
+        ),
+        field(
+            "sensors",
+            "sensors in order (actuators or fingers)",
+            list(Shape::Name, 2, softmesh_schema::device::MAX_DEVICE_SENSORS),
+        ),
+        field(
+            "joint",
+            "a joint's geometry",
+            Shape::Nullable(Box::new(joint)),
+        ),
+        field(
+            "gripper",
+            "a gripper's geometry",
+            Shape::Nullable(Box::new(gripper)),
+        ),
     ]
 }
 

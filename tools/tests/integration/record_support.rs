@@ -185,6 +185,20 @@ pub fn message(kind: MessageKind, t_ns: u64, seq: u64) -> AnyMessage {
             }],
         }
         .into(),
+        MessageKind::DeviceDescription => softmesh_schema::DeviceDescription {
+            stamp: stamp("edge-1", t_ns, seq),
+            device: "j1".into(),
+            kind: softmesh_schema::DescribedKind::Joint,
+            sensors: ["a1", "a2", "a3", "a4"].map(String::from).to_vec(),
+            joint: Some(softmesh_schema::JointGeometry {
+                pitch_diameter_m: 0.058,
+                plate_offset_m: 0.01,
+                parent: None,
+                chain: Some("arm".into()),
+            }),
+            gripper: None,
+        }
+        .into(),
     }
 }
 
@@ -202,6 +216,7 @@ pub fn topic(kind: MessageKind) -> String {
         MessageKind::GraspState => keys::fused(SITE, "gripper", FusedKind::Grasp),
         MessageKind::ChainPose => keys::fused(SITE, "arm", FusedKind::Chain),
         MessageKind::Health => keys::health(SITE, "edge-1"),
+        MessageKind::DeviceDescription => keys::device(SITE, "j1"),
     };
     key.unwrap().into_string()
 }
