@@ -143,7 +143,7 @@ pub async fn run(args: EdgeArgs) -> Result<Option<AgentSummary>, CliError> {
             .add(CandumpReplay::open(log, decoder, pace(args.speed)?).map_err(ConfigError::from)?);
     }
     if let Some(preset) = &args.sim {
-        sources.add(RawSim::preset(preset).robot(&base)?);
+        sources.add_sim(RawSim::preset(preset).robot(&base)?);
     }
     let shutdown = shutdown_signal(args.duration);
     Ok(Some(run_agent(options, sources, shutdown).await?))

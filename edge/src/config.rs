@@ -62,6 +62,12 @@ pub struct RawAgentConfig {
     /// The simulated robot.
     #[serde(default)]
     pub sim: Option<RawSim>,
+    /// `[[device]]`: what the agent says about a device's geometry and
+    /// place in a chain (`parent = "j1"`), announced on
+    /// `softmesh/<site>/device/<device>`; wins over the simulator's
+    /// scenario. Default: none (see [`crate::describe`]).
+    #[serde(default)]
+    pub device: Vec<crate::describe::DeviceProfile>,
 }
 
 /// `[sim]`: the simulated robot.
@@ -230,6 +236,7 @@ impl RawAgentConfig {
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
         options.batching = self.batching.unwrap_or_default();
+        options.device_tables = self.device.clone();
         let identity = softmesh_transport::security::NodeIdentity {
             role: softmesh_transport::security::Role::Edge,
             node: options.node.clone(),
@@ -254,7 +261,7 @@ impl RawAgentConfig {
                     pace,
                 } => set.add(CandumpReplay::open(&path, decoder, pace)?),
                 PlannedSource::Serial(settings) => set.add(SerialBoard::new(settings)),
-                PlannedSource::Sim(robot) => set.add(*robot),
+                PlannedSource::Sim(robot) => set.add_sim(*robot),
             }
         }
         Ok(set)

@@ -16,5 +16,6 @@ pub mod agent;
 pub mod can;
 pub mod cli;
 pub mod config;
+pub mod describe;
 pub mod serial;
 pub mod sim_source;

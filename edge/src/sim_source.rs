@@ -84,6 +84,13 @@ impl SimSource {
     }
 }
 
+impl SimSource {
+    /// The scenario the robot runs.
+    pub fn scenario(&self) -> &softmesh_sim::scenario::Scenario {
+        self.robot.scenario()
+    }
+}
+
 impl Source for SimSource {
     fn info(&self) -> SourceInfo {
         self.robot.info()

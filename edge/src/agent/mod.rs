@@ -10,6 +10,7 @@
 
 pub mod bus;
 pub mod cycles;
+mod describe;
 mod health;
 
 use std::collections::BTreeSet;
@@ -51,6 +52,8 @@ pub enum AgentError {
     Mesh(#[from] MeshError),
     #[error("the publishing thread stopped unexpectedly")]
     PublisherGone,
+    #[error(transparent)]
+    Describe(#[from] crate::describe::DescribeError),
 }
 
 /// Who the agent is and how it talks to the mesh.
@@ -76,6 +79,9 @@ pub struct AgentOptions {
     /// How actuator samples are grouped into messages. Default
     /// [`Batching::Sample`].
     pub batching: Batching,
+    /// The config's `[[device]]` tables: what it says about its devices'
+    /// geometry and place in a chain (wins over the simulator's scenario).
+    pub device_tables: Vec<crate::describe::DeviceProfile>,
 }
 
 /// How an agent groups its joints' actuator samples into messages (finger
@@ -114,6 +120,7 @@ impl AgentOptions {
             iceoryx2: true,
             raw_on_zenoh: true,
             batching: Batching::Sample,
+            device_tables: Vec::new(),
         }
     }
 }
@@ -125,6 +132,8 @@ type Spawner = Box<dyn FnOnce(mpsc::Sender<AgentEvent>) -> tokio::task::JoinHand
 pub struct SourceSet {
     spawners: Vec<Spawner>,
     infos: Vec<SourceInfo>,
+    /// What the simulated robots' scenarios say about their devices.
+    profiles: Vec<crate::describe::DeviceProfile>,
 }
 
 impl SourceSet {
@@ -133,6 +142,24 @@ impl SourceSet {
         self.infos.push(source.info());
         self.spawners
             .push(Box::new(move |tx| tokio::spawn(drive_source(source, tx))));
+    }
+
+    /// Adds a simulated robot, with what its scenario says about its
+    /// devices (geometry, chain).
+    pub fn add_sim(&mut self, robot: crate::sim_source::SimSource) {
+        self.profiles
+            .extend(crate::describe::scenario_profiles(robot.scenario()));
+        self.add(robot);
+    }
+
+    /// Every device of the sources, described (see [`crate::describe`]).
+    pub fn describe(
+        &self,
+        tables: &[crate::describe::DeviceProfile],
+        node: &str,
+        now_ns: u64,
+    ) -> Result<Vec<softmesh_schema::DeviceDescription>, crate::describe::DescribeError> {
+        crate::describe::describe_devices(&self.infos, &self.profiles, tables, node, now_ns)
     }
 
     /// What the sources are.
@@ -241,7 +268,9 @@ pub async fn run_agent(
     // on each key, so a second mesh's publisher beside it is seen at once
     // (before, the token came first and for up to 0.7 s a second mesh's
     // publisher could pass for this agent's).
-    let tokens = declare_liveliness(&output, &options, &sources.devices())?;
+    let descriptions = sources.describe(&options.device_tables, &options.node, now_ns())?;
+    let served = describe::serve_descriptions(&output, &options.mesh, &descriptions)?;
+    let tokens = declare_liveliness(&output, &options, &descriptions)?;
     // Another mesh already on this host with the same names is seen now;
     // one started later, at a health tick.
     let mut other_mesh = output
@@ -308,6 +337,7 @@ pub async fn run_agent(
         task.abort();
     }
     drop(tokens);
+    drop(served);
     match result {
         Ok(Ok(outcome)) => outcome,
         _ => Err(AgentError::PublisherGone),
@@ -376,19 +406,26 @@ fn declare_publishers(
         .collect())
 }
 
-/// One presence token per device (`alive/<host>/<node>/<device>`), held
-/// until the agent stops; none without Zenoh.
+/// One presence token per device, naming its description's tag
+/// (`alive/<host>/<node>/<device>/<tag>`), held until the agent stops;
+/// none without Zenoh.
 fn declare_liveliness(
     output: &MeshOutput,
     options: &AgentOptions,
-    devices: &BTreeSet<String>,
+    descriptions: &[softmesh_schema::DeviceDescription],
 ) -> Result<Vec<ZenohToken>, AgentError> {
     let Some(zenoh) = output.zenoh() else {
         return Ok(Vec::new());
     };
     let mut tokens = Vec::new();
-    for device in devices {
-        let key = keys::alive(&options.mesh, &options.host, &options.node, device)?;
+    for description in descriptions {
+        let key = keys::alive_described(
+            &options.mesh,
+            &options.host,
+            &options.node,
+            &description.device,
+            description.tag(),
+        )?;
         tokens.push(zenoh.announce(&key)?);
     }
     Ok(tokens)

@@ -136,7 +136,8 @@ impl SitePolicy {
     fn grants(&self, node: &NodeIdentity) -> Result<Vec<Grant>, SchemaError> {
         let mesh = &self.mesh;
         let name = node.node.as_str();
-        let own_tokens = vec![own_tokens(mesh, name)?];
+        let own_tokens = own_tokens(mesh, name)?;
+        let described = vec![keys::device_all(mesh)?.into_string()];
         let grants = match node.role {
             Role::Edge => {
                 let mut published = vec![
@@ -156,6 +157,14 @@ impl SitePolicy {
                     // Who listens, so the agent's publishers send at all.
                     grant("interest", EGRESS, &["declare_subscriber"], published),
                     grant("token", INGRESS, &["liveliness_token"], own_tokens),
+                    // Its devices' descriptions, asked by fusion and viewers.
+                    grant(
+                        "describe",
+                        INGRESS,
+                        &["declare_queryable", "reply"],
+                        described.clone(),
+                    ),
+                    grant("described", EGRESS, &["query"], described),
                     // Its publishers' caches and heartbeats (recovery).
                     grant(
                         "cache",
@@ -212,6 +221,9 @@ impl SitePolicy {
                     ),
                     grant("calibration_pushed", EGRESS, &["put"], pushed),
                     grant("token", INGRESS, &["liveliness_token"], own_tokens),
+                    // The agents' device descriptions (zero-config fusion).
+                    grant("devices", INGRESS, &["query"], described.clone()),
+                    grant("descriptions", EGRESS, &["reply"], described),
                     grant(
                         "presence",
                         INGRESS,
@@ -235,6 +247,7 @@ impl SitePolicy {
                     keys::health_all(mesh)?.into_string(),
                     keys::truth_all(mesh)?.into_string(),
                     keys::calibration_all(mesh)?.into_string(),
+                    keys::device_all(mesh)?.into_string(),
                 ];
                 vec![
                     grant(
@@ -273,12 +286,16 @@ fn recovery_keys(keys: &[String]) -> Vec<String> {
     keys.iter().map(|k| format!("{k}/@adv/**")).collect()
 }
 
-/// `softmesh/<site>/alive/*/<node>/*`: the liveliness tokens `node` may
-/// declare (any host, any device), from the builder of a real token.
-fn own_tokens(mesh: &Mesh, node: &str) -> Result<String, SchemaError> {
+/// `softmesh/<site>/alive/*/<node>/*` and `.../*/<node>/*/*`: the
+/// liveliness tokens `node` may declare (any host, any device, with or
+/// without a description's tag), from the builder of a real token.
+fn own_tokens(mesh: &Mesh, node: &str) -> Result<Vec<String>, SchemaError> {
     let all = keys::alive_all(mesh)?.into_string();
     let prefix = all.trim_end_matches("**");
-    Ok(format!("{prefix}*/{node}/*"))
+    Ok(vec![
+        format!("{prefix}*/{node}/*"),
+        format!("{prefix}*/{node}/*/*"),
+    ])
 }
 
 #[cfg(test)]
@@ -378,7 +395,7 @@ mod tests {
             .contains(&"softmesh/lab/truth/**".to_owned()));
         assert_eq!(
             allowed(&acl, "edge.can", "ingress", "liveliness_token"),
-            ["softmesh/lab/alive/*/can/*"]
+            ["softmesh/lab/alive/*/can/*", "softmesh/lab/alive/*/can/*/*"]
         );
         for message in ["declare_subscriber", "query"] {
             assert!(
@@ -386,12 +403,14 @@ mod tests {
                 "{message}"
             );
         }
-        // It serves only its publishers' recovery caches.
+        // It serves only its publishers' recovery caches and its devices'
+        // descriptions.
         for message in ["declare_queryable", "reply"] {
             assert_eq!(
                 allowed(&acl, "edge.can", "ingress", message),
                 [
                     "softmesh/lab/bus/can/@adv/**",
+                    "softmesh/lab/device/*",
                     "softmesh/lab/raw/**/@adv/**"
                 ],
                 "{message}"
@@ -439,10 +458,16 @@ mod tests {
             allowed(&acl, "viewer.laptop", "ingress", "query"),
             [
                 "softmesh/lab/calibration/*",
+                "softmesh/lab/device/*",
                 "softmesh/lab/fused/**",
                 "softmesh/lab/health/*",
                 "softmesh/lab/truth/**"
             ]
+        );
+        assert!(
+            allowed(&acl, "fusion.brain", "ingress", "query")
+                .contains(&"softmesh/lab/device/*".to_owned()),
+            "fusion asks the agents for their devices' descriptions"
         );
         assert_eq!(allowed(&acl, "admin.ops", "ingress", "put"), ["**"]);
     }
