@@ -44,13 +44,22 @@ impl ChainChannel {
         }
     }
 
+    /// The same chain, its pending poses kept, its joints now at engine
+    /// indices `joints` (the engine's joint list changed).
+    pub fn renumbered(self, joints: Vec<usize>) -> Self {
+        debug_assert_eq!(joints.len(), self.joints.len());
+        Self { joints, ..self }
+    }
+
     /// The engine's joint indices, base to tip.
     pub fn joints(&self) -> &[usize] {
         &self.joints
     }
 
     /// Takes a pose of the engine's joint `joint`; returns the chain pose
-    /// once every joint of the chain has a new one.
+    /// once every joint of the chain has a new one, computed with the
+    /// chain's own geometry ([`ChainDevice::geometry`]) or else `geometry`
+    /// (the calibration's).
     pub fn offer(
         &mut self,
         joint: usize,
@@ -72,6 +81,7 @@ impl ChainChannel {
             return None;
         }
         let poses: Vec<JointPose> = self.pending.iter_mut().filter_map(Option::take).collect();
+        let geometry = self.device.geometry.as_ref().unwrap_or(geometry);
         Some(chain_message(&poses, geometry, stamp))
     }
 }

@@ -36,6 +36,10 @@ use crate::stats::{EngineStats, FusedCounts, StreamState};
 
 #[path = "engine_calibration.rs"]
 mod calibration;
+#[path = "engine_devices.rs"]
+mod devices;
+
+pub use devices::DeviceSet;
 
 /// Why an engine could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -139,17 +143,20 @@ impl FusionEngine {
             calibration,
             config,
         };
-        engine.build_routes()?;
+        engine.build_routes_from(&mut HashMap::new())?;
         engine.build_chains();
-        engine.build_agings();
+        engine.build_agings_from(&mut HashMap::new());
         Ok(engine)
     }
 
+    /// Adds the stream `device/sensor`, with the state `retained` holds
+    /// for it if any.
     fn add_stream(
         &mut self,
         device: &str,
         sensor: &str,
         route: Route,
+        retained: &mut HashMap<(String, String), StreamState>,
     ) -> Result<usize, EngineError> {
         let index = self.streams.len();
         let sensors = self.routes.entry(device.to_owned()).or_default();
@@ -160,11 +167,19 @@ impl FusionEngine {
             }
             .into());
         }
-        self.streams.push((route, StreamState::new(device, sensor)));
+        let state = retained
+            .remove(&(device.to_owned(), sensor.to_owned()))
+            .unwrap_or_else(|| StreamState::new(device, sensor));
+        self.streams.push((route, state));
         Ok(index)
     }
 
-    fn build_routes(&mut self) -> Result<(), EngineError> {
+    /// The configured devices' streams, each keeping the state `retained`
+    /// holds for it.
+    fn build_routes_from(
+        &mut self,
+        retained: &mut HashMap<(String, String), StreamState>,
+    ) -> Result<(), EngineError> {
         let joints = self.config.joints.clone();
         for (joint, device) in joints.iter().enumerate() {
             let streams = device
@@ -172,7 +187,8 @@ impl FusionEngine {
                 .iter()
                 .enumerate()
                 .map(|(index, sensor)| {
-                    self.add_stream(&device.device, sensor, Route::Actuator { joint, index })
+                    let route = Route::Actuator { joint, index };
+                    self.add_stream(&device.device, sensor, route, retained)
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             self.joint_streams.push(streams);
@@ -180,15 +196,17 @@ impl FusionEngine {
         let grippers = self.config.grippers.clone();
         for (gripper, device) in grippers.iter().enumerate() {
             for (side, sensor) in device.fingers.iter().enumerate() {
-                self.add_stream(&device.device, sensor, Route::Finger { gripper, side })?;
+                let route = Route::Finger { gripper, side };
+                self.add_stream(&device.device, sensor, route, retained)?;
             }
         }
         Ok(())
     }
 
     /// One ageing rule set per output device, in the order `agings`
-    /// documents, each knowing the streams it is fed by.
-    fn build_agings(&mut self) {
+    /// documents, each knowing the streams it is fed by; a device
+    /// `retained` holds keeps its state.
+    fn build_agings_from(&mut self, retained: &mut HashMap<String, DeviceAging>) {
         let fingers: Vec<[usize; 2]> = (0..self.grippers.len())
             .map(|g| [self.finger_stream(g, 0), self.finger_stream(g, 1)])
             .collect();
@@ -200,6 +218,12 @@ impl FusionEngine {
         rules_of(&self.joints, &inputs, &mut agings);
         rules_of(&self.grippers, &inputs, &mut agings);
         rules_of(&self.chains, &inputs, &mut agings);
+        for aging in &mut agings {
+            if let Some(mut old) = retained.remove(&aging.device) {
+                old.streams = std::mem::take(&mut aging.streams);
+                *aging = old;
+            }
+        }
         let mut stream_agings = vec![Vec::new(); self.streams.len()];
         for (index, aging) in agings.iter().enumerate() {
             for &stream in &aging.streams {
@@ -786,6 +810,15 @@ fn check_against_calibration(
         });
     }
     for chain in &config.chains {
+        if let Some(geometry) = &chain.geometry {
+            if geometry.joint_count() != chain.joints.len() {
+                return Err(EngineConfigError::ChainLength {
+                    chain: chain.device.clone(),
+                    expected: geometry.joint_count(),
+                    got: chain.joints.len(),
+                });
+            }
+        }
         if let Some(missing) = chain
             .joints
             .iter()
@@ -796,7 +829,7 @@ fn check_against_calibration(
                 joint: missing.clone(),
             });
         }
-        if chain.joints.len() != calibration.chain.joint_count() {
+        if chain.geometry.is_none() && chain.joints.len() != calibration.chain.joint_count() {
             return Err(EngineConfigError::ChainLength {
                 chain: chain.device.clone(),
                 expected: calibration.chain.joint_count(),

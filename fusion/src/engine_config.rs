@@ -270,6 +270,10 @@ pub struct ChainDevice {
     pub device: String,
     /// Joint devices, base to tip.
     pub joints: Vec<String>,
+    /// Its own plate offsets, one per joint (a chain assembled from its
+    /// joints' descriptions); `None`: the calibration's chain geometry
+    /// (a configured chain).
+    pub geometry: Option<crate::model::ChainGeometry>,
 }
 
 /// The configuration with every default filled in and every rule checked.
@@ -524,13 +528,14 @@ fn resolve_chains(
             Ok(ChainDevice {
                 device: chain.device.clone(),
                 joints: chain.joints.clone(),
+                geometry: None,
             })
         })
         .collect()
 }
 
 /// Every output device name (joints, grippers, fingers, chains) is unique.
-fn check_unique_devices(
+pub(crate) fn check_unique_devices(
     joints: &[JointDevice],
     grippers: &[GripperDevice],
     chains: &[ChainDevice],

@@ -33,6 +33,7 @@ pub mod classify;
 pub mod clock;
 pub mod copies;
 mod device;
+pub mod discovery;
 mod emitter;
 pub mod engine;
 pub mod engine_config;

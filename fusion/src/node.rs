@@ -202,6 +202,17 @@ impl FusionNode {
         })
     }
 
+    /// Puts `devices` in force in the engine
+    /// ([`FusionEngine::set_devices`]: the others are not disturbed) and
+    /// answers and publishes for the outputs they make from now on.
+    pub fn set_devices(&mut self, devices: crate::engine::DeviceSet) -> Result<(), EngineError> {
+        self.engine.set_devices(devices)?;
+        self.outputs =
+            answerable_outputs(&self.engine).expect("the engine checked every device name");
+        self.keys = FusedKeys::new(&self.engine.config().mesh, &self.outputs);
+        Ok(())
+    }
+
     /// The engine inside.
     pub fn engine(&self) -> &FusionEngine {
         &self.engine

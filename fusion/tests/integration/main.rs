@@ -3,6 +3,7 @@ mod aligner_properties;
 mod calibration_file;
 mod engine_chain;
 mod engine_classify;
+mod engine_devices;
 mod engine_finger;
 mod engine_free_running;
 mod engine_history;
