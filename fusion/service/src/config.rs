@@ -7,6 +7,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFileError};
 use softmesh_fusion::classify::{ClassifyError, ShapeClassifier};
+use softmesh_fusion::discovery::Extras;
 use softmesh_fusion::engine_config::{EngineConfig, EngineConfigError, ResolvedEngineConfig};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_transport::ZenohSettings;
@@ -85,6 +86,38 @@ pub struct RawServiceConfig {
     /// The engine: devices, skew, staleness, lag, history.
     #[serde(default)]
     pub engine: EngineConfig,
+    /// Zero-config fusion: the devices the site's agents describe.
+    #[serde(default)]
+    pub discovery: RawDiscovery,
+}
+
+/// `[discovery]`: fusing the devices the agents describe
+/// (`softmesh/<site>/device/<device>`). With no `[[engine.joints]]`,
+/// `[[engine.grippers]]` or `[[engine.chains]]`, every described device is
+/// fused; with a device list, only it unless `extras = "add"`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDiscovery {
+    /// Described devices beyond a configured device list: `ignore`
+    /// (default) or `add`.
+    pub extras: Option<Extras>,
+    /// A described device whose agent is gone is degraded (the engine's
+    /// staleness rules), then dropped after this long [s]. Default
+    /// [`DEFAULT_DROP_AFTER_S`]; 0.1 to 86400.
+    pub drop_after_s: Option<f64>,
+}
+
+/// How long a vanished described device is kept by default [s].
+pub const DEFAULT_DROP_AFTER_S: f64 = 10.0;
+
+/// `[discovery]` resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discovery {
+    /// Whether described devices are watched at all: no device list is
+    /// configured, or `extras = "add"`.
+    pub enabled: bool,
+    pub extras: Extras,
+    pub drop_after: Duration,
 }
 
 /// Everything resolved and loaded.
@@ -104,6 +137,7 @@ pub struct ServiceConfig {
     /// with it on `softmesh/<site>/calibration/<device>`.
     pub calibration_text: Option<String>,
     pub classifier: Option<ShapeClassifier>,
+    pub discovery: Discovery,
 }
 
 /// Why a config was refused.
@@ -135,6 +169,8 @@ pub enum ConfigError {
     Node(String),
     #[error("ingest_queue = {0}: give 1 to {MAX_INGEST_QUEUE} samples")]
     IngestQueue(usize),
+    #[error("[discovery] drop_after_s = {0}: give 0.1 to 86400 s")]
+    DropAfter(f64),
     #[error(transparent)]
     Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
     #[error(transparent)]
@@ -205,7 +241,10 @@ impl RawServiceConfig {
             }
             None => None,
         };
+        let engine = self.engine.resolve(&calibration)?;
+        let discovery = self.discovery.resolve(&engine)?;
         Ok(ServiceConfig {
+            discovery,
             node,
             health_period: Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1)),
             ingest: self.ingest.unwrap_or_default(),
@@ -213,10 +252,29 @@ impl RawServiceConfig {
             ingest_queue,
             publish_iceoryx2: self.publish_iceoryx2.unwrap_or(true),
             zenoh,
-            engine: self.engine.resolve(&calibration)?,
+            engine,
             calibration,
             calibration_text,
             classifier,
+        })
+    }
+}
+
+impl RawDiscovery {
+    /// Checks the drop time; discovery is on when `engine` lists no device
+    /// or extras are added.
+    pub fn resolve(&self, engine: &ResolvedEngineConfig) -> Result<Discovery, ConfigError> {
+        let drop_after_s = self.drop_after_s.unwrap_or(DEFAULT_DROP_AFTER_S);
+        if !(0.1..=86_400.0).contains(&drop_after_s) {
+            return Err(ConfigError::DropAfter(drop_after_s));
+        }
+        let extras = self.extras.unwrap_or_default();
+        let listed =
+            !(engine.joints.is_empty() && engine.grippers.is_empty() && engine.chains.is_empty());
+        Ok(Discovery {
+            enabled: !listed || extras == Extras::Add,
+            extras,
+            drop_after: Duration::from_secs_f64(drop_after_s),
         })
     }
 }

@@ -34,6 +34,11 @@ pub struct ServiceHealth {
     /// Devices a second mesh (same site and domain on this host) was seen
     /// publishing on the iceoryx2 keys of.
     pub other_mesh_devices: u64,
+    /// The devices the agents describe (zero-config fusion) and whether
+    /// each one's agent is there.
+    pub discovered: Vec<crate::discovery::Discovered>,
+    /// Descriptions refused (undecodable, or of another device).
+    pub descriptions_refused: u64,
 }
 
 impl ServiceHealth {
@@ -51,6 +56,8 @@ impl ServiceHealth {
             shm: ShmStats::default(),
             shm_overflow: BTreeMap::new(),
             other_mesh_devices: 0,
+            discovered: Vec::new(),
+            descriptions_refused: 0,
         }
     }
 
@@ -125,6 +132,14 @@ impl ServiceHealth {
         // Never arrived at all: not among the samples that entered.
         let lost = stats.streams.iter().map(|s| s.lost).sum();
         streams.push(self.entry("lost.all".into(), 0, lost, dt_s));
+        // `discovered.<device>`: good 1 while its agent is there, bad 1
+        // once it is gone (degraded, then dropped).
+        for device in self.discovered.clone() {
+            let (good, bad) = if device.alive { (1, 0) } else { (0, 1) };
+            streams.push(self.entry(format!("discovered.{}", device.device), good, bad, dt_s));
+        }
+        let refused = self.descriptions_refused;
+        streams.push(self.entry("drop.description".into(), 0, refused, dt_s));
         let accepted = stats.streams.iter().map(|s| s.good).sum();
         let refused = stats.streams.iter().map(|s| s.bad).sum();
         streams.push(self.entry("in.all".into(), accepted, refused, dt_s));

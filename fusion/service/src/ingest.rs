@@ -57,7 +57,7 @@ pub struct Inbound {
 }
 
 /// The raw streams of one device.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DeviceStreams {
     pub device: String,
     pub sensors: Vec<String>,
@@ -211,6 +211,30 @@ impl IngestRouter {
             other_mesh: OtherMeshWatch::new(Vec::new()),
             other_mesh_devices: BTreeSet::new(),
         })
+    }
+
+    /// Takes the raw streams of `devices` from now on: a device no longer
+    /// in them is unsubscribed, a new one (or one whose streams changed)
+    /// is subscribed where its agent is ([`IngestRouter::follow_agents`]).
+    pub fn set_devices(&mut self, devices: Vec<DeviceStreams>) -> Result<(), TransportError> {
+        let stale: Vec<String> = self
+            .devices
+            .iter()
+            .filter(|old| !devices.contains(old))
+            .map(|old| old.device.clone())
+            .collect();
+        for device in stale {
+            for route in [self.active.remove(&device), self.retiring.remove(&device)]
+                .into_iter()
+                .flatten()
+            {
+                route.shm.into_iter().for_each(|s| self.release(s));
+            }
+            write(&self.zenoh_devices).remove(&device);
+            info!(%device, "no longer ingesting");
+        }
+        self.devices = devices;
+        self.decide_routes()
     }
 
     /// Zenoh samples dropped so far because the ingest queue was full.

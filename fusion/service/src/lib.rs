@@ -8,6 +8,7 @@ mod agents;
 mod calibration;
 pub mod cli;
 pub mod config;
+mod discovery;
 mod health;
 mod ingest;
 mod queryable;
@@ -18,7 +19,8 @@ use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use softmesh_fusion::engine::{EngineError, FusionEngine};
+use softmesh_fusion::discovery::plan_devices;
+use softmesh_fusion::engine::{DeviceSet, EngineError, FusionEngine};
 use softmesh_fusion::node::{Answerable, Arrival, FusionNode, Transmit};
 use softmesh_schema::{keys, Mesh};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
@@ -31,6 +33,7 @@ pub use config::{IngestWait, RawServiceConfig, ServiceConfig};
 pub use ingest::Route;
 
 use calibration::{declare_calibration_queryable, CalibrationInbox};
+use discovery::DeviceWatch;
 use health::ServiceHealth;
 use ingest::{DeviceStreams, Inbound, IngestRouter};
 use queryable::declare_state_queryable;
@@ -73,18 +76,20 @@ pub fn run(
     let mut fusion_node = FusionNode::new(engine)?;
     describe_calibration(&mut fusion_node, config.calibration_text.as_deref());
     let node = Arc::new(Mutex::new(fusion_node));
-    let outputs = lock(&node).answerable().to_vec();
-    let _queryable = declare_state_queryable(&zenoh, &mesh, node.clone(), &outputs)?;
-    let devices: Vec<String> = outputs
-        .iter()
-        .map(|o| o.device.clone())
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .collect();
-    let _calibration_queryable =
-        declare_calibration_queryable(&zenoh, &mesh, node.clone(), &devices)?;
+    let mut served = Served::declare(&zenoh, &mesh, &host, &config.node, &node)?;
     let mut calibration_inbox = CalibrationInbox::open(&zenoh, &mesh, &config.node)?;
-    let _tokens = declare_tokens(&zenoh, &mesh, &host, &config.node, &outputs)?;
+    let configured = lock(&node).engine().devices();
+    let mut described = if config.discovery.enabled {
+        info!(extras = ?config.discovery.extras, drop_after = ?config.discovery.drop_after,
+            "fusing the devices the agents describe");
+        Some(DeviceWatch::start(
+            zenoh.clone(),
+            &mesh,
+            config.discovery.drop_after,
+        )?)
+    } else {
+        None
+    };
     let (tx, rx) = sync_channel::<Inbound>(config.ingest_queue);
     let me = routing::Identity {
         host: host.clone(),
@@ -96,7 +101,7 @@ pub fn run(
         (config.ingest, config.ingest_wait),
         zenoh.clone(),
         shm.clone(),
-        input_streams(&config),
+        input_streams(&configured),
         tx,
     )?;
     router.reconcile()?;
@@ -133,6 +138,16 @@ pub fn run(
             break;
         }
         calibration_inbox.deliver(&node);
+        if let Some(descriptions) = described.as_mut().and_then(DeviceWatch::changed) {
+            let changed = apply_discovery(&node, &mut router, &configured, &descriptions, &config);
+            if changed {
+                apply_routes(&mut lock(&node), &router);
+                match Served::declare(&zenoh, &mesh, &host, &config.node, &node) {
+                    Ok(now) => served = now,
+                    Err(e) => warn!(error = %e, "fused outputs of the new devices not served"),
+                }
+            }
+        }
         {
             let mut node = lock(&node);
             for inbound in inbox.drain(..) {
@@ -171,6 +186,10 @@ pub fn run(
                 health.shm = shm.stats();
             }
             health.shm_overflow = router.shm_overflow();
+            if let Some(watch) = &described {
+                health.discovered = watch.discovered();
+                health.descriptions_refused = watch.refused();
+            }
             let (stats, counts) = {
                 let node = lock(&node);
                 (node.engine().stats(), node.counts().clone())
@@ -205,6 +224,7 @@ pub fn run(
         }
     }
     router.stop();
+    drop(served);
     info!(
         received = summary.received,
         published = summary.published,
@@ -308,18 +328,94 @@ fn publish(output: &mut MeshOutput, out: Transmit, shm: bool) -> Result<(), Stri
 
 /// The raw streams the engine wants, per device (joints also take their
 /// actuators' samples batched on `raw/<device>/cycle`).
-fn input_streams(config: &ServiceConfig) -> Vec<DeviceStreams> {
-    let joints = config.engine.joints.iter().map(|j| DeviceStreams {
+fn input_streams(devices: &DeviceSet) -> Vec<DeviceStreams> {
+    let joints = devices.joints.iter().map(|j| DeviceStreams {
         device: j.device.clone(),
         sensors: j.actuators.clone(),
         cycles: true,
     });
-    let grippers = config.engine.grippers.iter().map(|g| DeviceStreams {
+    let grippers = devices.grippers.iter().map(|g| DeviceStreams {
         device: g.device.clone(),
         sensors: g.fingers.to_vec(),
         cycles: false,
     });
     joints.chain(grippers).collect()
+}
+
+/// Plans the devices from the configured ones and the described ones and
+/// puts the plan in force (engine and ingest); whether the devices
+/// changed. A plan that cannot be put in force is logged and the devices
+/// in force stay.
+fn apply_discovery(
+    node: &Mutex<FusionNode>,
+    router: &mut IngestRouter,
+    configured: &DeviceSet,
+    descriptions: &[softmesh_schema::DeviceDescription],
+    config: &ServiceConfig,
+) -> bool {
+    let mut node = lock(node);
+    let plan = plan_devices(
+        configured,
+        descriptions,
+        config.discovery.extras,
+        node.engine().calibration(),
+    );
+    for refusal in &plan.refused {
+        warn!(device = %refusal.device, reason = %refusal.reason, "described device not fused");
+    }
+    if plan.devices == node.engine().devices() {
+        return false;
+    }
+    if let Err(e) = node.set_devices(plan.devices.clone()) {
+        warn!(error = %e, "the devices described cannot be fused together: devices unchanged");
+        return false;
+    }
+    if let Err(e) = router.set_devices(input_streams(&plan.devices)) {
+        warn!(error = %e, "could not subscribe to the devices described");
+    }
+    let names = |list: Vec<&str>| list.join(" ");
+    info!(
+        joints = names(plan.devices.joints.iter().map(|j| j.device.as_str()).collect()),
+        grippers = names(plan.devices.grippers.iter().map(|g| g.device.as_str()).collect()),
+        chains = %plan.devices.chains.iter().map(|c| format!("{}({})", c.device, c.joints.join(","))).collect::<Vec<_>>().join(" "),
+        "fusing"
+    );
+    true
+}
+
+/// What the process serves for its devices: the state and calibration
+/// queryables and one presence token per output device. Declared again
+/// when the devices change.
+struct Served {
+    _state: <ZenohTransport as softmesh_transport::Query>::Server,
+    _calibration: <ZenohTransport as softmesh_transport::Query>::Server,
+    _tokens: Vec<<ZenohTransport as Discovery>::Token>,
+}
+
+impl Served {
+    fn declare(
+        zenoh: &ZenohTransport,
+        mesh: &Mesh,
+        host: &str,
+        me: &str,
+        node: &Arc<Mutex<FusionNode>>,
+    ) -> Result<Self, ServiceError> {
+        let outputs = lock(node).answerable().to_vec();
+        let state = declare_state_queryable(zenoh, mesh, node.clone(), &outputs)?;
+        let devices: Vec<String> = outputs
+            .iter()
+            .map(|o| o.device.clone())
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let calibration = declare_calibration_queryable(zenoh, mesh, node.clone(), &devices)?;
+        let tokens = declare_tokens(zenoh, mesh, host, me, &outputs)?;
+        Ok(Self {
+            _state: state,
+            _calibration: calibration,
+            _tokens: tokens,
+        })
+    }
 }
 
 /// One presence token per device this process fuses, held while it runs

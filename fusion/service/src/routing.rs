@@ -84,6 +84,7 @@ mod tests {
             host: host.into(),
             node: node.into(),
             device: device.into(),
+            tag: None,
         }
     }
 

@@ -29,6 +29,42 @@ fn deploy_fusion_toml_parses_and_resolves_with_its_devices() {
     assert_eq!(config.engine.chains[0].joints, ["j1", "j2"]);
     assert_eq!(config.engine.grippers[0].device, "gripper");
     assert!(config.classifier.is_none());
+    assert_eq!(
+        raw.discovery,
+        softmesh_fusion_service::config::RawDiscovery {
+            extras: Some(softmesh_fusion::discovery::Extras::Ignore),
+            drop_after_s: Some(softmesh_fusion_service::config::DEFAULT_DROP_AFTER_S),
+        },
+        "[discovery] documents its defaults"
+    );
+    assert!(
+        !config.discovery.enabled,
+        "a configured device list turns discovery off"
+    );
+}
+
+#[test]
+fn deploy_fusion_toml_without_its_device_tables_fuses_what_the_agents_describe() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../deploy/fusion.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let cut = text.find("\n[[engine.").expect("the demo's device tables");
+    let zero_config = RawServiceConfig::from_toml_str(&text[..cut], &path).unwrap();
+    assert!(
+        zero_config.discovery.drop_after_s.is_some(),
+        "[discovery] is kept"
+    );
+    let config = zero_config.resolve(path.parent().unwrap()).unwrap();
+    assert!(config.engine.joints.is_empty());
+    assert!(config.discovery.enabled);
+    assert_eq!(
+        config.discovery.drop_after,
+        std::time::Duration::from_secs(10)
+    );
+    let bad = text[..cut].replace("drop_after_s = 10.0", "drop_after_s = 0.0");
+    let refused = RawServiceConfig::from_toml_str(&bad, &path)
+        .unwrap()
+        .resolve(path.parent().unwrap());
+    assert!(refused.is_err(), "a drop time of 0 s is refused");
 }
 
 #[test]

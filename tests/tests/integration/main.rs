@@ -19,3 +19,4 @@ mod shm_restart;
 mod stalled_edge;
 mod three_hosts;
 mod two_demos;
+mod zero_config;
