@@ -453,6 +453,28 @@ mod tests {
     }
 
     #[test]
+    fn the_sim_example_documents_a_device_table_that_parses() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples/sim.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let start = text
+            .find("# [[device]]")
+            .expect("sim.toml documents [[device]]");
+        let uncommented: String = text[..start].to_owned()
+            + &text[start..]
+                .lines()
+                .map(|l| l.strip_prefix("# ").unwrap_or(l))
+                .collect::<Vec<_>>()
+                .join("\n");
+        let raw = RawAgentConfig::from_toml_str(&uncommented, &path).unwrap();
+        let table = &raw.options().unwrap().device_tables[0];
+        assert_eq!(
+            (table.device.as_str(), table.parent.as_deref()),
+            ("j3", Some("j2"))
+        );
+        assert_eq!(table.plate_offset_mm, Some(10.0));
+    }
+
+    #[test]
     fn the_examples_document_batching_with_its_defaults() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples");
         for name in ["joint-can.toml", "sim.toml"] {
