@@ -146,10 +146,14 @@ pub fn describe(message: &AnyMessage) -> String {
         AnyMessage::DeviceDescription(m) => {
             let geometry = match (&m.joint, &m.gripper) {
                 (Some(j), _) => format!(
-                    "pitch Ø {:.1} mm  plate {:.1} mm  parent {}",
+                    "pitch Ø {:.1} mm  plate {:.1} mm  parent {}{}",
                     j.pitch_diameter_m * 1e3,
                     j.plate_offset_m * 1e3,
-                    j.parent.as_deref().unwrap_or("-")
+                    j.parent.as_deref().unwrap_or("-"),
+                    j.chain
+                        .as_deref()
+                        .map(|c| format!("  chain {c}"))
+                        .unwrap_or_default()
                 ),
                 (None, Some(g)) => format!("{} segments per finger", g.finger_segments),
                 (None, None) => String::new(),
