@@ -62,6 +62,12 @@ pub struct RawAgentConfig {
     /// The simulated robot.
     #[serde(default)]
     pub sim: Option<RawSim>,
+    /// `[[device]]`: what the agent says about a device's geometry and
+    /// place in a chain (`parent = "j1"`), announced on
+    /// `softmesh/<site>/device/<device>`; wins over the simulator's
+    /// scenario. Default: none (see [`crate::describe`]).
+    #[serde(default)]
+    pub device: Vec<crate::describe::DeviceProfile>,
 }
 
 /// `[sim]`: the simulated robot.
@@ -230,6 +236,7 @@ impl RawAgentConfig {
         options.raw_on_zenoh = self.raw_on_zenoh.unwrap_or(true);
         options.iceoryx2 = self.iceoryx2.unwrap_or(true);
         options.batching = self.batching.unwrap_or_default();
+        options.device_tables = self.device.clone();
         let identity = softmesh_transport::security::NodeIdentity {
             role: softmesh_transport::security::Role::Edge,
             node: options.node.clone(),
@@ -254,7 +261,7 @@ impl RawAgentConfig {
                     pace,
                 } => set.add(CandumpReplay::open(&path, decoder, pace)?),
                 PlannedSource::Serial(settings) => set.add(SerialBoard::new(settings)),
-                PlannedSource::Sim(robot) => set.add(*robot),
+                PlannedSource::Sim(robot) => set.add_sim(*robot),
             }
         }
         Ok(set)
@@ -443,6 +450,28 @@ mod tests {
                 "{name}"
             );
         }
+    }
+
+    #[test]
+    fn the_sim_example_documents_a_device_table_that_parses() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples/sim.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let start = text
+            .find("# [[device]]")
+            .expect("sim.toml documents [[device]]");
+        let uncommented: String = text[..start].to_owned()
+            + &text[start..]
+                .lines()
+                .map(|l| l.strip_prefix("# ").unwrap_or(l))
+                .collect::<Vec<_>>()
+                .join("\n");
+        let raw = RawAgentConfig::from_toml_str(&uncommented, &path).unwrap();
+        let table = &raw.options().unwrap().device_tables[0];
+        assert_eq!(
+            (table.device.as_str(), table.parent.as_deref()),
+            ("j3", Some("j2"))
+        );
+        assert_eq!(table.plate_offset_mm, Some(10.0));
     }
 
     #[test]

@@ -7,6 +7,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 use softmesh_fusion::calibration_file::{parse_calibration, CalibrationFileError};
 use softmesh_fusion::classify::{ClassifyError, ShapeClassifier};
+use softmesh_fusion::discovery::Extras;
 use softmesh_fusion::engine_config::{EngineConfig, EngineConfigError, ResolvedEngineConfig};
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_transport::ZenohSettings;
@@ -94,6 +95,38 @@ pub struct RawServiceConfig {
     /// The fused state also as ROS 2 topics. Default off.
     #[serde(default)]
     pub ros2: RawRos2Config,
+    /// Zero-config fusion: the devices the site's agents describe.
+    #[serde(default)]
+    pub discovery: RawDiscovery,
+}
+
+/// `[discovery]`: fusing the devices the agents describe
+/// (`softmesh/<site>/device/<device>`). With no `[[engine.joints]]`,
+/// `[[engine.grippers]]` or `[[engine.chains]]`, every described device is
+/// fused; with a device list, only it unless `extras = "add"`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDiscovery {
+    /// Described devices beyond a configured device list: `ignore`
+    /// (default) or `add`.
+    pub extras: Option<Extras>,
+    /// A described device whose agent is gone is degraded (the engine's
+    /// staleness rules), then dropped after this long [s]. Default
+    /// [`DEFAULT_DROP_AFTER_S`]; 0.1 to 86400.
+    pub drop_after_s: Option<f64>,
+}
+
+/// How long a vanished described device is kept by default [s].
+pub const DEFAULT_DROP_AFTER_S: f64 = 10.0;
+
+/// `[discovery]` resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discovery {
+    /// Whether described devices are watched at all: no device list is
+    /// configured, or `extras = "add"`.
+    pub enabled: bool,
+    pub extras: Extras,
+    pub drop_after: Duration,
 }
 
 /// Everything resolved and loaded.
@@ -115,6 +148,7 @@ pub struct ServiceConfig {
     pub classifier: Option<ShapeClassifier>,
     /// ROS 2 topics (`[ros2]`), when enabled.
     pub ros2: Option<Ros2Config>,
+    pub discovery: Discovery,
 }
 
 /// Why a config was refused.
@@ -146,6 +180,8 @@ pub enum ConfigError {
     Node(String),
     #[error("ingest_queue = {0}: give 1 to {MAX_INGEST_QUEUE} samples")]
     IngestQueue(usize),
+    #[error("[discovery] drop_after_s = {0}: give 0.1 to 86400 s")]
+    DropAfter(f64),
     #[error(transparent)]
     Unsecured(#[from] softmesh_transport::security::UnsecuredConfig),
     #[error(transparent)]
@@ -220,7 +256,9 @@ impl RawServiceConfig {
         };
         let engine = self.engine.resolve(&calibration)?;
         let ros2 = self.ros2.resolve(&engine.mesh, &node)?;
+        let discovery = self.discovery.resolve(&engine)?;
         Ok(ServiceConfig {
+            discovery,
             node,
             health_period: Duration::from_millis(self.health_period_ms.unwrap_or(1000).max(1)),
             ingest: self.ingest.unwrap_or_default(),
@@ -233,6 +271,25 @@ impl RawServiceConfig {
             calibration_text,
             classifier,
             ros2,
+        })
+    }
+}
+
+impl RawDiscovery {
+    /// Checks the drop time; discovery is on when `engine` lists no device
+    /// or extras are added.
+    pub fn resolve(&self, engine: &ResolvedEngineConfig) -> Result<Discovery, ConfigError> {
+        let drop_after_s = self.drop_after_s.unwrap_or(DEFAULT_DROP_AFTER_S);
+        if !(0.1..=86_400.0).contains(&drop_after_s) {
+            return Err(ConfigError::DropAfter(drop_after_s));
+        }
+        let extras = self.extras.unwrap_or_default();
+        let listed =
+            !(engine.joints.is_empty() && engine.grippers.is_empty() && engine.chains.is_empty());
+        Ok(Discovery {
+            enabled: !listed || extras == Extras::Add,
+            extras,
+            drop_after: Duration::from_secs_f64(drop_after_s),
         })
     }
 }

@@ -15,8 +15,8 @@ use schemars::transform::{transform_subschemas, Transform};
 use schemars::{JsonSchema, Schema};
 use serde_json::{json, Map, Value};
 use softmesh_schema::{
-    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, FingerShape, GraspState,
-    Health, JointPose, JointWrench, MessageKind, ResistanceSample, SCHEMA_VERSION,
+    ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, DeviceDescription,
+    FingerShape, GraspState, Health, JointPose, JointWrench, MessageKind, ResistanceSample, SCHEMA_VERSION,
 };
 
 /// MCAP schema encoding of these schemas.
@@ -38,6 +38,7 @@ pub fn json_schema(kind: MessageKind) -> Value {
         MessageKind::GraspState => body_schema::<GraspState>(),
         MessageKind::ChainPose => body_schema::<ChainPose>(),
         MessageKind::Health => body_schema::<Health>(),
+        MessageKind::DeviceDescription => body_schema::<DeviceDescription>(),
     };
     with_envelope(kind, body)
 }
