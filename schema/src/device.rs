@@ -23,7 +23,9 @@ pub const MAX_FINGER_SEGMENTS: u8 = 16;
 pub const MAX_GEOMETRY_M: f64 = 1.0;
 
 /// What a device is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum DescribedKind {
     /// An origami joint: its sensors are its actuators, in order ψ_1..ψ_n.
@@ -100,7 +102,7 @@ pub struct DeviceDescription {
     pub kind: DescribedKind,
     /// Its sensors in order: a joint's actuators ψ_1..ψ_n (3 to 16), a
     /// gripper's fingers a and b (exactly 2). Each is a sensor segment.
-    #[schemars(length(min = 1, max = MAX_DEVICE_SENSORS))]
+    #[schemars(length(min = 2, max = MAX_DEVICE_SENSORS))]
     #[serde(deserialize_with = "sensors")]
     pub sensors: Vec<String>,
     /// A joint's geometry; present exactly for a joint.

@@ -16,7 +16,8 @@ use schemars::{JsonSchema, Schema};
 use serde_json::{json, Map, Value};
 use softmesh_schema::{
     ActuatorCycle, ActuatorSample, BusCycle, ChainPose, ContactState, DeviceDescription,
-    FingerShape, GraspState, Health, JointPose, JointWrench, MessageKind, ResistanceSample, SCHEMA_VERSION,
+    FingerShape, GraspState, Health, JointPose, JointWrench, MessageKind, ResistanceSample,
+    SCHEMA_VERSION,
 };
 
 /// MCAP schema encoding of these schemas.
