@@ -77,8 +77,8 @@ pub struct RawServiceConfig {
     /// Payloads the ingest queue holds between the transports' receiving
     /// threads and the fusion loop (a burst, or a loop busy answering a
     /// query), one FIFO per key taken in turn. A Zenoh payload that finds
-    /// it full is queued and the oldest payload of the longest FIFO is
-    /// dropped instead, so every stream keeps its newest samples and a
+    /// it full is queued and the oldest payload of the key that has queued
+    /// the most since its FIFO was last empty is dropped instead, so every stream keeps its newest samples and a
     /// flood drops its own; counted as `drop.ingest_full` and
     /// `ingest_full.<stream>` (and, by their sequence gap, in
     /// `lost.<stream>`). iceoryx2 samples wait in shared memory instead.

@@ -6,12 +6,15 @@
 //! drained round-robin across keys. Its drop policy, for a queue that is
 //! full when a Zenoh payload arrives:
 //!
-//! * the **oldest** payload of the **longest** key's FIFO is dropped (among
-//!   equals, the key that has dropped most, then the arriving payload's
-//!   own), so the newest sample
-//!   of every stream is kept and a flooding stream pays for its own flood:
-//!   a stream sending at its usual rate is never the longest while another
-//!   floods, and loses nothing;
+//! * the **oldest** payload of the key that has **taken the most
+//!   payloads since its FIFO was last empty** is dropped (among equals, the
+//!   longer FIFO, then the key that has dropped most, then the arriving
+//!   payload's own), never the last payload of another key: so the newest
+//!   sample of every stream is kept and a flooding stream pays for its own
+//!   flood. A stream sending at its usual rate takes fewer payloads than a
+//!   flood in any stretch of time, even when the fusion loop stalls and its
+//!   backlog grows longer than the flood's (whose FIFO is cut back at every
+//!   drop): it loses nothing while another floods;
 //! * only when every queued key holds a single payload and the arriving
 //!   one's key none (a queue smaller than the streams it serves) is the
 //!   arriving payload dropped instead: every payload queued then is the
@@ -23,11 +26,12 @@
 //!   with thousands queued delays another key's next payload by at most one
 //!   payload of each other key.
 //!
-//! Shared-memory forwarders do not drop their own samples: while their key
-//! is the longest they wait for room ([`IngestSender::try_push`]), and the
-//! samples wait in iceoryx2's buffers, which count what they overwrite;
-//! otherwise they make room as a Zenoh payload does, so a Zenoh flood that
-//! keeps the queue full never starves a co-located stream.
+//! Shared-memory forwarders never drop a shared-memory sample, their own or
+//! another key's: when the victim would be one they wait for room
+//! ([`IngestSender::try_push`]), and the samples wait in iceoryx2's
+//! buffers, which count what they overwrite; otherwise they make room as a
+//! Zenoh payload does, so a Zenoh flood that keeps the queue full never
+//! starves a co-located stream.
 //!
 //! Memory is bounded by the configured capacity: keys exist only while
 //! they have payloads queued, so there are never more keys than payloads.
@@ -83,11 +87,21 @@ impl Shared {
     }
 }
 
+/// One key's queued payloads.
+struct KeyFifo {
+    payloads: VecDeque<Inbound>,
+    /// Payloads queued on this key since its FIFO was last empty, those
+    /// dropped since included: how hard it is pushing now.
+    taken: u64,
+    /// Its payloads come from a sender that waits rather than drop.
+    waiting_sender: bool,
+}
+
 /// The per-key FIFOs and the round-robin turn.
 struct Queues {
     capacity: usize,
     len: usize,
-    by_key: HashMap<String, VecDeque<Inbound>>,
+    by_key: HashMap<String, KeyFifo>,
     /// Keys with payloads, in the order they are served.
     turn: VecDeque<String>,
     dropped: u64,
@@ -112,36 +126,48 @@ impl Queues {
         self.len >= self.capacity
     }
 
-    fn push(&mut self, inbound: Inbound) {
+    fn push(&mut self, inbound: Inbound, waiting_sender: bool) {
         let key = &inbound.envelope.key;
         match self.by_key.get_mut(key) {
-            Some(fifo) => fifo.push_back(inbound),
+            Some(fifo) => {
+                fifo.payloads.push_back(inbound);
+                fifo.taken += 1;
+                fifo.waiting_sender = waiting_sender;
+            }
             None => {
                 let key = key.clone();
                 self.turn.push_back(key.clone());
-                self.by_key.insert(key, VecDeque::from([inbound]));
+                let fifo = KeyFifo {
+                    payloads: VecDeque::from([inbound]),
+                    taken: 1,
+                    waiting_sender,
+                };
+                self.by_key.insert(key, fifo);
             }
         }
         self.len += 1;
     }
 
     /// The key whose oldest payload makes room for one of `arriving`'s:
-    /// the longest FIFO's; among equals the one that has dropped the most
-    /// so far (a flood already known), then `arriving`'s own. `None` when
-    /// every queued key holds one payload and `arriving` none (see the
-    /// module).
-    fn victim(&self, arriving: &str) -> Option<String> {
-        let (longest, len) = self
-            .by_key
+    /// of the keys holding more than one payload, and `arriving`'s own if
+    /// it holds any, the one that has taken the most since it was last
+    /// empty; among equals the longer, then the one that has dropped the
+    /// most so far (a flood already known), then `arriving`'s own. `None`
+    /// when no key may lose one (see the module).
+    fn victim(&self, arriving: &str) -> Option<(&str, &KeyFifo)> {
+        self.by_key
             .iter()
-            .map(|(key, fifo)| {
-                let dropped = self.dropped_by_key.get(key).copied().unwrap_or(0);
-                ((fifo.len(), dropped, key == arriving), key)
+            .filter(|(key, fifo)| fifo.payloads.len() > 1 || key.as_str() == arriving)
+            .max_by_key(|(key, fifo)| {
+                let dropped = self.dropped_by_key.get(*key).copied().unwrap_or(0);
+                (
+                    fifo.taken,
+                    fifo.payloads.len(),
+                    dropped,
+                    key.as_str() == arriving,
+                )
             })
-            .max_by_key(|(rank, _)| *rank)
-            .map(|((len, ..), key)| (key, len))?;
-        let own = self.by_key.get(arriving).map_or(0, VecDeque::len);
-        (len > 1 || own > 0).then(|| longest.clone())
+            .map(|(key, fifo)| (key.as_str(), fifo))
     }
 
     /// Drops the oldest payload of `key`'s FIFO and counts it.
@@ -149,9 +175,9 @@ impl Queues {
         let Some(fifo) = self.by_key.get_mut(key) else {
             return;
         };
-        fifo.pop_front();
+        fifo.payloads.pop_front();
         self.len -= 1;
-        if fifo.is_empty() {
+        if fifo.payloads.is_empty() {
             self.by_key.remove(key);
             self.turn.retain(|k| k != key);
         }
@@ -175,8 +201,8 @@ impl Queues {
     fn pop(&mut self) -> Option<Inbound> {
         let key = self.turn.pop_front()?;
         let fifo = self.by_key.get_mut(&key)?;
-        let inbound = fifo.pop_front();
-        if fifo.is_empty() {
+        let inbound = fifo.payloads.pop_front();
+        if fifo.payloads.is_empty() {
             self.by_key.remove(&key);
         } else {
             self.turn.push_back(key);
@@ -222,35 +248,39 @@ impl IngestSender {
         }
         let offer = if !queues.is_full() {
             Offer::Queued
-        } else if let Some(victim) = queues.victim(&inbound.envelope.key) {
+        } else if let Some((victim, _)) = queues.victim(&inbound.envelope.key) {
+            let victim = victim.to_owned();
             queues.drop_oldest(&victim);
             Offer::QueuedDroppingOldest
         } else {
             queues.count_dropped(&inbound.envelope.key);
             return Offer::Dropped;
         };
-        queues.push(inbound);
+        queues.push(inbound, false);
         drop(queues);
         self.shared.ready.notify_one();
         offer
     }
 
-    /// Queues a payload for a sender that waits rather than drop its own:
-    /// when the queue is full it gives the payload back (`Full`) while its
-    /// key's FIFO is the longest (or all hold one), else makes room by
-    /// dropping the oldest payload of the longest FIFO (another key's).
+    /// Queues a payload for a sender that waits rather than drop: when the
+    /// queue is full it makes room by dropping the oldest payload of the
+    /// module's victim, unless that is its own key or another waiting
+    /// sender's (or there is none): then it gives the payload back (`Full`).
     pub fn try_push(&self, inbound: Inbound) -> Result<(), TrySendError<Inbound>> {
         let mut queues = self.shared.lock();
         if !queues.receiver_alive {
             return Err(TrySendError::Disconnected(inbound));
         }
         if queues.is_full() {
-            match queues.victim(&inbound.envelope.key) {
-                Some(victim) if victim != inbound.envelope.key => queues.drop_oldest(&victim),
+            let victim = match queues.victim(&inbound.envelope.key) {
+                Some((victim, fifo)) if victim != inbound.envelope.key && !fifo.waiting_sender => {
+                    victim.to_owned()
+                }
                 _ => return Err(TrySendError::Full(inbound)),
-            }
+            };
+            queues.drop_oldest(&victim);
         }
-        queues.push(inbound);
+        queues.push(inbound, true);
         drop(queues);
         self.shared.ready.notify_one();
         Ok(())
@@ -399,6 +429,49 @@ mod tests {
             102,
             "taken + dropped = offered"
         );
+    }
+
+    #[test]
+    fn a_quiet_stream_whose_backlog_outgrows_the_flood_still_loses_nothing() {
+        // The fusion loop stalls: the flood's FIFO is cut back at every
+        // drop while the quiet stream's backlog grows past it.
+        let (tx, rx) = ingest_queue(8);
+        for n in 0..20 {
+            tx.offer(inbound("flood", n));
+        }
+        for n in 0..5 {
+            tx.offer(inbound("quiet", n));
+        }
+        for n in 20..22 {
+            tx.offer(inbound("flood", n));
+        }
+        tx.offer(inbound("quiet", 5));
+        let got = drain(&rx);
+        let quiet: Vec<u32> = got
+            .iter()
+            .filter(|(k, _)| k == "quiet")
+            .map(|(_, n)| *n)
+            .collect();
+        assert_eq!(
+            quiet,
+            [0, 1, 2, 3, 4, 5],
+            "longer than the flood, still kept"
+        );
+        assert_eq!(tx.dropped_by_key(), BTreeMap::from([("flood".into(), 20)]));
+    }
+
+    #[test]
+    fn a_waiting_sender_never_makes_room_from_another_waiting_senders_key() {
+        let (tx, rx) = ingest_queue(3);
+        assert!(tx.try_push(inbound("shm/a", 0)).is_ok());
+        assert!(tx.try_push(inbound("shm/a", 1)).is_ok());
+        assert!(tx.try_push(inbound("shm/b", 0)).is_ok());
+        assert!(matches!(
+            tx.try_push(inbound("shm/b", 1)),
+            Err(TrySendError::Full(_))
+        ));
+        assert_eq!(tx.dropped(), 0);
+        assert_eq!(rx.len(), 3);
     }
 
     #[test]
