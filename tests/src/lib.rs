@@ -300,6 +300,35 @@ pub fn test_session(connect: &str) -> softmesh_transport::ZenohTransport {
     .expect("test zenoh session")
 }
 
+/// A Zenoh router of the test's own listening on loopback `port`
+/// (scouting off): the session every process of the test connects to; a
+/// router, so what one of them publishes reaches the others (peers that
+/// only connect to a third peer do not hear each other).
+pub fn test_router(port: u16) -> softmesh_transport::ZenohTransport {
+    softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings {
+        mode: softmesh_transport::ZenohMode::Router,
+        ..softmesh_transport::ZenohSettings::loopback(vec![endpoint(port)], vec![])
+    })
+    .expect("test zenoh router")
+}
+
+/// `softmesh-edge --sim <scenario>` on `site`, a client of the test's
+/// router on `port`.
+pub fn spawn_sim_edge(scenario: &str, site: &str, port: u16) -> Proc {
+    Proc::spawn(
+        "edge",
+        &bin("softmesh-edge"),
+        &[
+            "--sim".into(),
+            scenario.into(),
+            "--site".into(),
+            site.into(),
+            "--zenoh-connect".into(),
+            endpoint(port),
+        ],
+    )
+}
+
 /// Waits until `session` knows of a subscriber on `key` in another session
 /// (a process under test has subscribed and its declaration has reached
 /// `session`): polls the matching status of a publisher that only counts

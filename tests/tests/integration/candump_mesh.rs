@@ -11,10 +11,10 @@ use serde_json::Value;
 use softmesh_schema::codec;
 use softmesh_schema::{keys, ActuatorSample, FusedKind, JointPose};
 use softmesh_tests::{
-    bin, endpoint, free_port, python, run, spawn_fusion, temp_file, unique_site,
+    bin, endpoint, free_port, python, run, spawn_fusion, temp_file, test_router, unique_site,
     wait_for_remote_subscriber, Proc,
 };
-use softmesh_transport::{Subscriber, Transport, ZenohSettings, ZenohTransport};
+use softmesh_transport::{Subscriber, Transport};
 
 struct Log {
     path: std::path::PathBuf,
@@ -38,17 +38,6 @@ fn python_can_log() -> Log {
         path: log,
         expected,
     }
-}
-
-/// A session that listens, so the processes under test can connect to it;
-/// a router, so what one of them publishes reaches the other (peers that
-/// only connect to a third peer do not hear each other).
-fn listening_session(port: u16) -> ZenohTransport {
-    ZenohTransport::open(&ZenohSettings {
-        mode: softmesh_transport::ZenohMode::Router,
-        ..ZenohSettings::loopback(vec![endpoint(port)], vec![])
-    })
-    .unwrap()
 }
 
 /// How long the first message of a stream may take: process start-up and
@@ -87,7 +76,7 @@ fn every_frame_of_a_python_can_log_arrives_as_the_right_sample_on_the_right_key(
     let log = python_can_log();
     let site = unique_site("candumpraw");
     let port = free_port();
-    let observer = listening_session(port);
+    let observer = test_router(port);
     let mut raw = observer.subscriber(&keys::raw_all(&site).unwrap()).unwrap();
     let mut edge = Proc::spawn(
         "edge",
@@ -172,7 +161,7 @@ fn a_replayed_joint_trace_gives_the_poses_of_softmesh_model_joint_chords() {
     let log = python_can_log();
     let site = unique_site("candumpfused");
     let port = free_port();
-    let observer = listening_session(port);
+    let observer = test_router(port);
     let mut poses = observer
         .subscriber(&keys::fused(&site, "j1", FusedKind::Pose).unwrap())
         .unwrap();

@@ -16,7 +16,9 @@ use serde_json::Value;
 use softmesh_schema::codec::{decode_any, AnyMessage};
 use softmesh_schema::{keys, FusedKind};
 use softmesh_tests::node::{install_foxglove_clients, run_foxglove_client};
-use softmesh_tests::{bin, endpoint, free_port, spawn_fusion, temp_file, unique_site, Proc};
+use softmesh_tests::{
+    bin, endpoint, free_port, spawn_fusion, temp_file, test_router, unique_site, Proc,
+};
 use softmesh_transport::Query;
 
 fn fusion_config(site: &str, connect: &str) -> String {
@@ -90,11 +92,7 @@ fn a_foxglove_client_decodes_frame_transforms_and_scene_updates_matching_the_fus
     install_foxglove_clients();
     let site = unique_site("foxglove");
     let port = free_port();
-    let observer = softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings {
-        mode: softmesh_transport::ZenohMode::Router,
-        ..softmesh_transport::ZenohSettings::loopback(vec![endpoint(port)], vec![])
-    })
-    .unwrap();
+    let observer = test_router(port);
     let mesh_args = |extra: &[&str]| -> Vec<String> {
         let mut args: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
         args.extend([

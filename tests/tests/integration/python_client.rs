@@ -11,7 +11,7 @@ use softmesh_schema::codec::{decode_any, AnyMessage};
 use softmesh_schema::keys::{self, ParsedKey};
 use softmesh_schema::{KeyExpr, ResistanceSample};
 use softmesh_tests::{
-    bin, endpoint, free_port, python, spawn_fusion, temp_file, unique_site, Proc,
+    endpoint, free_port, python, spawn_fusion, spawn_sim_edge, temp_file, test_router, unique_site,
 };
 use softmesh_transport::{Subscriber, Transport};
 
@@ -131,29 +131,14 @@ fn a_python_zenoh_client_gets_fused_json_within_the_documented_accuracy_of_truth
     let port = free_port();
     // The test's own session is the router every process connects to: the
     // edge runs first (the tare needs its samples), fusion joins later.
-    let observer = softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings {
-        mode: softmesh_transport::ZenohMode::Router,
-        ..softmesh_transport::ZenohSettings::loopback(vec![endpoint(port)], vec![])
-    })
-    .unwrap();
+    let observer = test_router(port);
     let mut raw = observer
         .subscriber(&keys::raw_device_all(&site, "gripper").unwrap())
         .unwrap();
     let mut truth_sub = observer
         .subscriber(&keys::truth_all(&site).unwrap())
         .unwrap();
-    let _edge = Proc::spawn(
-        "edge",
-        &bin("softmesh-edge"),
-        &[
-            "--sim".into(),
-            "demo".into(),
-            "--site".into(),
-            site.clone(),
-            "--zenoh-connect".into(),
-            endpoint(port),
-        ],
-    );
+    let _edge = spawn_sim_edge("demo", &site, port);
     let tared = tare(&mut raw);
     let config = temp_file("fusion.toml", &fusion_config(&site, &endpoint(port)));
     std::fs::write(

@@ -11,7 +11,8 @@ use serde_json::Value;
 use softmesh_schema::keys::ParsedKey;
 use softmesh_schema::KeyExpr;
 use softmesh_tests::{
-    bin, endpoint, free_port, python, run, spawn_fusion, temp_file, unique_site, Proc,
+    bin, endpoint, free_port, python, run, spawn_fusion, spawn_sim_edge, temp_file, test_router,
+    unique_site,
 };
 use softmesh_tools::record::read_recording_file;
 
@@ -42,23 +43,8 @@ fn kinds_in(path: &std::path::Path) -> BTreeSet<String> {
 fn an_exported_bag_reads_in_rosbags_with_the_standard_types_and_matches_the_recording() {
     let site = unique_site("ros2bag");
     let port = free_port();
-    let _router = softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings {
-        mode: softmesh_transport::ZenohMode::Router,
-        ..softmesh_transport::ZenohSettings::loopback(vec![endpoint(port)], vec![])
-    })
-    .unwrap();
-    let _edge = Proc::spawn(
-        "edge",
-        &bin("softmesh-edge"),
-        &[
-            "--sim".into(),
-            "demo".into(),
-            "--site".into(),
-            site.clone(),
-            "--zenoh-connect".into(),
-            endpoint(port),
-        ],
-    );
+    let _router = test_router(port);
+    let _edge = spawn_sim_edge("demo", &site, port);
     let config = temp_file("fusion.toml", &fusion_config(&site, &endpoint(port)));
     let _fusion = spawn_fusion(&config);
     let dir = config.parent().unwrap().to_owned();

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 use softmesh_tests::{
-    bin, endpoint, free_port, python, spawn_fusion, temp_file, unique_site, Proc,
+    endpoint, free_port, python, spawn_fusion, spawn_sim_edge, temp_file, test_router, unique_site,
 };
 
 /// Messages of each type the client checks.
@@ -38,23 +38,8 @@ fn a_ros2_client_of_others_sees_the_topics_and_gets_the_fused_pose_and_wrench() 
     // A ROS domain other than the default, to see it is the one used.
     let domain_id = 1 + port % 232;
     // The test's own session is the router every process connects to.
-    let _router = softmesh_transport::ZenohTransport::open(&softmesh_transport::ZenohSettings {
-        mode: softmesh_transport::ZenohMode::Router,
-        ..softmesh_transport::ZenohSettings::loopback(vec![endpoint(port)], vec![])
-    })
-    .unwrap();
-    let _edge = Proc::spawn(
-        "edge",
-        &bin("softmesh-edge"),
-        &[
-            "--sim".into(),
-            "demo".into(),
-            "--site".into(),
-            site.clone(),
-            "--zenoh-connect".into(),
-            endpoint(port),
-        ],
-    );
+    let _router = test_router(port);
+    let _edge = spawn_sim_edge("demo", &site, port);
     let config = temp_file(
         "fusion.toml",
         &fusion_config(&site, &endpoint(port), domain_id),
