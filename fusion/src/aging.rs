@@ -93,7 +93,8 @@ impl DeviceAging {
         self.reference_ns = Some(self.reference_ns.map_or(t, |r| r.max(t)));
         let kind = message.kind();
         match self.last.iter_mut().find(|m| m.kind() == kind) {
-            Some(slot) => *slot = message.clone(),
+            // In place: a joint's pose and wrench reuse the slot's vectors.
+            Some(slot) => slot.assign(message),
             None => self.last.push(message.clone()),
         }
         self.fresh_since_poll = true;

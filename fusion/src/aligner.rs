@@ -138,11 +138,47 @@ enum Pick {
     Interpolated(usize, usize),
 }
 
+/// Most actuators whose picks stay on the stack (a joint has at most
+/// `JointPose::MAX_ACTUATORS`); an aligner of more finds no set.
+const MAX_PICKS: usize = 16;
+
+/// One pick per actuator, in actuator order, on the stack.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Picks {
+    picks: [Pick; MAX_PICKS],
+    len: usize,
+}
+
+impl Picks {
+    fn new() -> Self {
+        Self {
+            picks: [Pick::Sampled(0); MAX_PICKS],
+            len: 0,
+        }
+    }
+
+    /// Adds a pick; `false` when there is no room.
+    fn push(&mut self, pick: Pick) -> bool {
+        match self.picks.get_mut(self.len) {
+            Some(slot) => {
+                *slot = pick;
+                self.len += 1;
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn as_slice(&self) -> &[Pick] {
+        &self.picks[..self.len]
+    }
+}
+
 /// A set found in the held samples, not yet taken.
 #[derive(Debug, Clone, PartialEq)]
 struct Choice {
     instant_ns: u64,
-    picks: Vec<Pick>,
+    picks: Picks,
 }
 
 /// Whether one actuator can be brought to an instant.
@@ -165,6 +201,8 @@ pub struct ActuatorAligner<T> {
     skew: SkewLimit,
     /// Instant of the last set handed out.
     last_set_ns: Option<u64>,
+    /// Emptied `readings` of sets given back ([`ActuatorAligner::recycle`]).
+    spare: Vec<Vec<Reading<T>>>,
 }
 
 impl<T: Clone> ActuatorAligner<T> {
@@ -176,6 +214,7 @@ impl<T: Clone> ActuatorAligner<T> {
             counts: vec![AlignCounts::default(); actuators],
             skew,
             last_set_ns: None,
+            spare: Vec::new(),
         }
     }
 
@@ -216,20 +255,43 @@ impl<T: Clone> ActuatorAligner<T> {
     /// (usually none or one; an interpolated reading's later sample may
     /// complete two), in instant order.
     pub fn push(&mut self, index: usize, timestamp_ns: u64, sample: T) -> Vec<AlignedSet<T>> {
+        let mut sets = Vec::new();
+        self.push_into(index, timestamp_ns, sample, &mut sets);
+        sets
+    }
+
+    /// [`ActuatorAligner::push`] appending the sets to `sets`: no
+    /// allocation once `sets` has room and the sets handed out before were
+    /// given back ([`ActuatorAligner::recycle`]).
+    pub fn push_into(
+        &mut self,
+        index: usize,
+        timestamp_ns: u64,
+        sample: T,
+        sets: &mut Vec<AlignedSet<T>>,
+    ) {
         let Some(period) = self.periods.get_mut(index) else {
-            return Vec::new();
+            return;
         };
         period.observe(timestamp_ns);
         if self.last_set_ns.is_some_and(|last| timestamp_ns <= last) {
             self.counts[index].late += 1;
-            return Vec::new();
+            return;
         }
         self.hold(index, timestamp_ns, sample);
-        let mut sets = Vec::new();
         while let Some(choice) = self.next_choice(timestamp_ns) {
             sets.push(self.take(choice));
         }
-        sets
+    }
+
+    /// Takes back a set handed out, its `readings` vector to serve the
+    /// next set.
+    pub fn recycle(&mut self, set: AlignedSet<T>) {
+        let mut readings = set.readings;
+        if self.spare.len() < MAX_PICKS && readings.capacity() > 0 {
+            readings.clear();
+            self.spare.push(readings);
+        }
     }
 
     fn hold(&mut self, index: usize, timestamp_ns: u64, sample: T) {
@@ -263,19 +325,19 @@ impl<T: Clone> ActuatorAligner<T> {
         if self.held.is_empty() {
             return None;
         }
-        let picks: Vec<usize> = self
-            .held
-            .iter()
-            .map(|q| self.nearest_after_last_set(q, anchor_ns))
-            .collect::<Option<_>>()?;
-        let stamps = picks
-            .iter()
-            .zip(&self.held)
-            .map(|(&i, q)| q[i].pending.timestamp_ns);
-        let (oldest, newest) = stamps.fold((u64::MAX, 0), |(lo, hi), t| (lo.min(t), hi.max(t)));
-        (newest - oldest <= self.max_skew_ns()).then(|| Choice {
+        let mut picks = Picks::new();
+        let (mut oldest, mut newest) = (u64::MAX, 0);
+        for queue in &self.held {
+            let i = self.nearest_after_last_set(queue, anchor_ns)?;
+            let t = queue[i].pending.timestamp_ns;
+            (oldest, newest) = (oldest.min(t), newest.max(t));
+            if !picks.push(Pick::Sampled(i)) {
+                return None;
+            }
+        }
+        (newest - oldest <= self.max_skew_ns()).then_some(Choice {
             instant_ns: newest,
-            picks: picks.into_iter().map(Pick::Sampled).collect(),
+            picks,
         })
     }
 
@@ -298,16 +360,21 @@ impl<T: Clone> ActuatorAligner<T> {
         let from = self.first_after_last_set(reference);
         for (candidate, held) in reference.iter().enumerate().skip(from) {
             let instant_ns = held.pending.timestamp_ns;
-            let mut picks = vec![Pick::Sampled(candidate)];
+            let mut picks = Picks::new();
+            picks.push(Pick::Sampled(candidate));
             for queue in others {
                 match self.bracket(queue, instant_ns) {
-                    Bracket::Found(pick) => picks.push(pick),
+                    Bracket::Found(pick) => {
+                        if !picks.push(pick) {
+                            return None;
+                        }
+                    }
                     // No actuator gets a later sample for a later instant.
                     Bracket::Waiting => return None,
                     Bracket::Unusable => break,
                 }
             }
-            if picks.len() == self.held.len() {
+            if picks.len == self.held.len() {
                 return Some(Choice { instant_ns, picks });
             }
         }
@@ -355,8 +422,9 @@ impl<T: Clone> ActuatorAligner<T> {
     /// Hands out the chosen set, marks its samples used and lets go of the
     /// samples it leaves behind.
     fn take(&mut self, choice: Choice) -> AlignedSet<T> {
-        let mut readings = Vec::with_capacity(choice.picks.len());
-        for (k, pick) in choice.picks.iter().enumerate() {
+        let mut readings = self.spare.pop().unwrap_or_default();
+        readings.reserve(choice.picks.len);
+        for (k, pick) in choice.picks.as_slice().iter().enumerate() {
             let reading = match *pick {
                 Pick::Sampled(i) => Reading::Sampled(self.use_sample(k, i)),
                 Pick::Interpolated(b, a) => Reading::Interpolated {

@@ -95,14 +95,19 @@ impl PeriodEstimate {
         if self.stamps.len() < 4 {
             return None;
         }
-        let mut intervals: Vec<u64> = self
-            .stamps
-            .iter()
-            .zip(self.stamps.iter().skip(1))
-            .map(|(a, b)| b - a)
-            .collect();
+        // On the stack: asked for on every sample, it allocates nothing.
+        let mut intervals = [0u64; PERIOD_WINDOW];
+        let mut n = 0;
+        for (slot, (a, b)) in intervals
+            .iter_mut()
+            .zip(self.stamps.iter().zip(self.stamps.iter().skip(1)))
+        {
+            *slot = b - a;
+            n += 1;
+        }
+        let intervals = &mut intervals[..n];
         intervals.sort_unstable();
-        Some(intervals[intervals.len() / 4])
+        Some(intervals[n / 4])
     }
 }
 

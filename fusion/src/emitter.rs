@@ -7,6 +7,7 @@ use softmesh_schema::{FusedKind, Quality, SourceId, Stamp};
 
 use crate::history::{History, HistoryError, MAX_HISTORY_ENTRIES};
 use crate::output::{FusedMessage, FusedOutput};
+use crate::recycle::Recycled;
 use crate::stats::FusedCounts;
 
 /// Most outputs queued between two polls; older ones are dropped beyond it.
@@ -16,10 +17,18 @@ pub const MAX_PENDING_OUTPUTS: usize = 65_536;
 const KINDS: usize = FusedKind::ALL.len();
 
 /// The sequence counter and history of each output kind of one device.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct DeviceOutputs {
+    name: String,
     sequences: [u64; KINDS],
     histories: [Option<History>; KINDS],
+}
+
+/// A queued output: its device by index (queueing allocates no name).
+#[derive(Debug)]
+pub(crate) struct Queued {
+    pub device: usize,
+    pub message: FusedMessage,
 }
 
 /// Stamps, records and queues fused messages.
@@ -27,9 +36,12 @@ struct DeviceOutputs {
 pub(crate) struct Emitter {
     source: SourceId,
     history_ns: u64,
-    /// Looked up by `&str`: emitting allocates no key.
-    devices: BTreeMap<String, DeviceOutputs>,
-    pending: VecDeque<FusedOutput>,
+    /// Index into `outputs`, looked up by `&str`: emitting allocates no key.
+    devices: BTreeMap<String, usize>,
+    outputs: Vec<DeviceOutputs>,
+    pending: VecDeque<Queued>,
+    /// The vectors of messages handed out, for the next ones.
+    pub recycled: Recycled,
     pub counts: FusedCounts,
 }
 
@@ -39,7 +51,9 @@ impl Emitter {
             source,
             history_ns,
             devices: BTreeMap::new(),
+            outputs: Vec::new(),
             pending: VecDeque::new(),
+            recycled: Recycled::default(),
             counts: FusedCounts::default(),
         }
     }
@@ -51,34 +65,49 @@ impl Emitter {
 
     /// Gives `message` the next sequence of its (device, kind), records it in
     /// the history, counts it and queues it. Returns the stamped message.
-    pub fn emit(&mut self, device: &str, mut message: FusedMessage) -> FusedMessage {
-        if !self.devices.contains_key(device) {
-            self.devices
-                .insert(device.to_owned(), DeviceOutputs::default());
-        }
+    pub fn emit(&mut self, device: &str, mut message: FusedMessage) -> &FusedMessage {
+        let index = self.device_index(device);
         let kind = message.kind();
         let (window, source) = (self.history_ns, self.source.clone());
-        if let Some(outputs) = self.devices.get_mut(device) {
-            let sequence = &mut outputs.sequences[kind.index()];
-            *sequence += 1;
-            message.stamp_mut().sequence = *sequence;
-            message.stamp_mut().source = source;
-            outputs.histories[kind.index()]
-                .get_or_insert_with(|| {
-                    History::new(device, kind.as_str(), window, MAX_HISTORY_ENTRIES)
-                })
-                .record(&message);
-        }
+        let outputs = &mut self.outputs[index];
+        let sequence = &mut outputs.sequences[kind.index()];
+        *sequence += 1;
+        message.stamp_mut().sequence = *sequence;
+        message.stamp_mut().source = source;
+        outputs.histories[kind.index()]
+            .get_or_insert_with(|| History::new(device, kind.as_str(), window, MAX_HISTORY_ENTRIES))
+            .record(&message);
         self.count(&message);
         if self.pending.len() == MAX_PENDING_OUTPUTS {
-            self.pending.pop_front();
+            if let Some(dropped) = self.pending.pop_front() {
+                self.recycled.recycle(dropped.message);
+            }
             self.counts.dropped += 1;
         }
-        self.pending.push_back(FusedOutput {
-            device: device.to_owned(),
-            message: message.clone(),
+        self.pending.push_back(Queued {
+            device: index,
+            message,
         });
-        message
+        &self.pending.back().expect("just queued").message
+    }
+
+    fn device_index(&mut self, device: &str) -> usize {
+        if let Some(&index) = self.devices.get(device) {
+            return index;
+        }
+        let index = self.outputs.len();
+        self.outputs.push(DeviceOutputs {
+            name: device.to_owned(),
+            sequences: [0; KINDS],
+            histories: Default::default(),
+        });
+        self.devices.insert(device.to_owned(), index);
+        index
+    }
+
+    /// The name of the device of a queued output.
+    pub fn device_name(&self, index: usize) -> &str {
+        self.outputs.get(index).map_or("", |o| o.name.as_str())
     }
 
     fn count(&mut self, message: &FusedMessage) {
@@ -101,12 +130,26 @@ impl Emitter {
     /// Moves every queued output to `out`; returns how many.
     pub fn drain_into(&mut self, out: &mut Vec<FusedOutput>) -> usize {
         let n = self.pending.len();
+        for Queued { device, message } in self.pending.drain(..) {
+            out.push(FusedOutput {
+                device: self.outputs[device].name.clone(),
+                message,
+            });
+        }
+        n
+    }
+
+    /// Moves every queued output to `out` (no allocation once `out` has
+    /// room); returns how many.
+    pub fn move_queued(&mut self, out: &mut VecDeque<Queued>) -> usize {
+        let n = self.pending.len();
         out.extend(self.pending.drain(..));
         n
     }
 
     fn history(&self, device: &str, kind: FusedKind) -> Option<&History> {
-        self.devices.get(device)?.histories[kind.index()].as_ref()
+        let &index = self.devices.get(device)?;
+        self.outputs[index].histories[kind.index()].as_ref()
     }
 
     pub fn latest(&self, device: &str, kind: FusedKind) -> Option<FusedMessage> {

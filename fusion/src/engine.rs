@@ -10,7 +10,7 @@
 //! Degraded (at most every `degraded_repeat`, stamps unchanged), and a joint
 //! never fuses old samples with new ones.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 
 use softmesh_schema::{
     ActuatorSample, CalibrationId, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample,
@@ -24,11 +24,11 @@ use crate::chain_channel::ChainChannel;
 use crate::classify::ShapeClassifier;
 use crate::clock::{SourceClocks, SourceIndex, StampCheck};
 use crate::device::{DeviceKind, InputStreams, GRIPPER_OUTPUTS};
-use crate::emitter::Emitter;
+use crate::emitter::{Emitter, Queued};
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
 use crate::history::HistoryError;
-use crate::joint_channel::{ActuatorInput, JointChannel};
+use crate::joint_channel::{ActuatorInput, JointChannel, ReadySets};
 use crate::model::{ModelCalibration, ModelError};
 use crate::output::{FusedMessage, FusedOutput, Ingest};
 use crate::plausibility::pressure_flagged_alone;
@@ -73,6 +73,8 @@ pub struct FusionEngine {
     /// Stream indices of each joint, in actuator order.
     joint_streams: Vec<Vec<usize>>,
     emitter: Emitter,
+    /// The sets the sample being ingested completed (reused).
+    ready_sets: ReadySets,
     classifier: Option<ShapeClassifier>,
     inputs: u64,
     unknown_stream: u64,
@@ -131,6 +133,7 @@ impl FusionEngine {
             streams: Vec::new(),
             joint_streams: Vec::new(),
             emitter: Emitter::new(config.source.clone(), config.history_ns),
+            ready_sets: ReadySets::default(),
             classifier: None,
             inputs: 0,
             unknown_stream: 0,
@@ -316,11 +319,11 @@ impl FusionEngine {
 
     /// Emits a freshly fused message of the device behind `aging`, marked
     /// with the calibration in force.
-    fn emit_fresh(&mut self, aging: usize, mut message: FusedMessage) -> FusedMessage {
+    fn emit_fresh(&mut self, aging: usize, mut message: FusedMessage) -> &FusedMessage {
         message.set_calibration(self.calibration_id);
         let device = &mut self.agings[aging];
         let emitted = self.emitter.emit(&device.device, message);
-        device.record_fresh(&emitted);
+        device.record_fresh(emitted);
         emitted
     }
 
@@ -445,15 +448,18 @@ impl FusionEngine {
         }
         state.record_good(stamp.timestamp_ns);
         self.saw_input(stream, stamp.timestamp_ns);
-        let set = self.joints[joint].accept(
+        let mut ready = std::mem::take(&mut self.ready_sets);
+        self.joints[joint].accept_into(
             index,
             InputRef::from(stamp),
             (!pressure_flagged).then_some(f64::from(sample.pressure_pa)),
             f64::from(sample.range_m),
+            &mut ready,
         );
-        for set in set {
-            self.fuse_joint(joint, &set);
+        for set in 0..ready.len() {
+            self.fuse_joint(joint, ready.get(set));
         }
+        self.ready_sets = ready;
         Ingest::Accepted
     }
 
@@ -546,7 +552,9 @@ impl FusionEngine {
         let newest = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
         let stamp = self.emitter.stamp(newest);
         let faulted = self.joint_faulted(joint, newest);
-        let update = match self.joints[joint].fuse(set, &self.calibration, stamp, faulted) {
+        let recycled = &mut self.emitter.recycled;
+        let fused = self.joints[joint].fuse_into(set, &self.calibration, stamp, faulted, recycled);
+        let update = match fused {
             Ok(update) => update,
             Err(_) => {
                 self.emitter.counts.model_errors += 1;
@@ -570,14 +578,18 @@ impl FusionEngine {
     /// Emits a joint's fresh pose (and wrench) and offers the pose to its
     /// chains.
     fn emit_joint(&mut self, joint: usize, pose: JointPose, wrench: Option<JointWrench>) {
+        let chained = !self.chains.is_empty();
+        // A copy only for chains to stack (as emitted: sequence and source).
         let pose = match self.emit_fresh(joint, FusedMessage::Pose(pose)) {
-            FusedMessage::Pose(p) => p,
+            FusedMessage::Pose(p) => chained.then(|| p.clone()),
             _ => unreachable!("emit keeps the message kind"),
         };
         if let Some(w) = wrench {
             self.emit_fresh(joint, FusedMessage::Wrench(w));
         }
-        self.offer_to_chains(joint, &pose);
+        if let Some(pose) = pose {
+            self.offer_to_chains(joint, &pose);
+        }
     }
 
     fn offer_to_chains(&mut self, joint: usize, pose: &JointPose) {
@@ -639,6 +651,30 @@ impl FusionEngine {
         self.outputs += self.emitter.drain_into(out) as u64;
     }
 
+    /// [`FusionEngine::take_outputs`] without naming each output's device
+    /// (see [`FusionEngine::output_device`]): no allocation once `out`
+    /// has room.
+    pub(crate) fn take_queued(&mut self, out: &mut VecDeque<Queued>) {
+        self.outputs += self.emitter.move_queued(out) as u64;
+    }
+
+    /// [`FusionEngine::poll_received`] into a queue, as
+    /// [`FusionEngine::take_queued`].
+    pub(crate) fn poll_received_queued(&mut self, now_ns: u64, out: &mut VecDeque<Queued>) {
+        self.age_devices(Now::Host(now_ns));
+        self.take_queued(out);
+    }
+
+    /// The device of a queued output.
+    pub(crate) fn output_device(&self, index: usize) -> &str {
+        self.emitter.device_name(index)
+    }
+
+    /// Gives back a message handed out: its vectors serve the next ones.
+    pub(crate) fn recycle(&mut self, message: FusedMessage) {
+        self.emitter.recycled.recycle(message);
+    }
+
     /// Hands out everything fused since the last poll, after applying the
     /// time `now_ns`: every degraded device (stale, or with a faulted input
     /// stream) re-emits its last outputs as Degraded (at most every
@@ -657,6 +693,12 @@ impl FusionEngine {
     }
 
     fn poll_at(&mut self, now: Now, out: &mut Vec<FusedOutput>) {
+        self.age_devices(now);
+        self.outputs += self.emitter.drain_into(out) as u64;
+    }
+
+    /// The staleness sweep at `now`: every device ages (see `poll`).
+    fn age_devices(&mut self, now: Now) {
         let stale_after = self.config.stale_after_ns;
         for (_, state) in &mut self.streams {
             let now_ns = now.on(&self.clocks, state.source);
@@ -667,7 +709,6 @@ impl FusionEngine {
             let now_ns = now.on(&self.clocks, self.agings[aging].source);
             self.poll_device(aging, now_ns, now);
         }
-        self.outputs += self.emitter.drain_into(out) as u64;
     }
 
     /// "Now" on the time base of `device`'s newest input, for `now_ns` on

@@ -17,10 +17,11 @@ use crate::joint_estimator::{ChordFilter, Estimate, PressureFilter};
 use crate::joint_uncertainty::{propagate, ActuatorSpread};
 use crate::lag::PressureLagCompensator;
 use crate::model::joint::{
-    configuration_from_chords, joint_wrench_of_actuators, plate_position, plate_rotation,
+    configuration_from_chords_into, joint_wrench_of_actuators, plate_position, plate_rotation,
     within_workspace, JointConfiguration,
 };
 use crate::model::{ActuatorCalibration, ActuatorUnit, ModelCalibration, ModelError};
+use crate::recycle::Recycled;
 
 /// One actuator reading ready for fusion.
 #[derive(Debug, Clone, PartialEq)]
@@ -124,6 +125,8 @@ pub(crate) struct JointChannel {
     estimators: Vec<ActuatorEstimator>,
     /// Each actuator's own calibration, in actuator order.
     units: Vec<ActuatorUnit>,
+    /// The sets of the sample being accepted, before they are read out.
+    aligned: Vec<AlignedSet<ActuatorInput>>,
 }
 
 /// A `JointPose` of a configuration (the emitter sets source and sequence).
@@ -170,6 +173,7 @@ impl JointChannel {
                 .collect(),
             units,
             device,
+            aligned: Vec::new(),
         }
     }
 
@@ -203,6 +207,7 @@ impl JointChannel {
     /// Takes a good sample of actuator `index`; returns the sets it
     /// completes (usually none or one), in time order, each with one reading
     /// per actuator stamped at its time or at the set's instant.
+    #[cfg(test)]
     pub fn accept(
         &mut self,
         index: usize,
@@ -210,9 +215,25 @@ impl JointChannel {
         pressure_pa: Option<f64>,
         chord_m: f64,
     ) -> Vec<Vec<Pending<ActuatorInput>>> {
+        let mut ready = ReadySets::default();
+        self.accept_into(index, input, pressure_pa, chord_m, &mut ready);
+        (0..ready.len()).map(|i| ready.get(i).to_vec()).collect()
+    }
+
+    /// [`JointChannel::accept`] with the sets written into `ready`
+    /// (emptied first): no allocation once its vectors have room.
+    pub fn accept_into(
+        &mut self,
+        index: usize,
+        input: InputRef,
+        pressure_pa: Option<f64>,
+        chord_m: f64,
+        ready: &mut ReadySets,
+    ) {
+        ready.clear();
         let t = input.timestamp_ns;
         let Some(estimator) = self.estimators.get_mut(index) else {
-            return Vec::new();
+            return;
         };
         let offset = self.units.get(index).map_or(0.0, |u| u.range_offset_m);
         let chord = estimator.chord(t, chord_m + offset);
@@ -224,8 +245,13 @@ impl JointChannel {
             chord_std_m: chord.std,
             pressure_pa,
         };
-        let sets = self.aligner.push(index, t, reading);
-        sets.into_iter().map(readings_at_instant).collect()
+        let mut aligned = std::mem::take(&mut self.aligned);
+        self.aligner.push_into(index, t, reading, &mut aligned);
+        for set in aligned.drain(..) {
+            readings_at_instant(&set, ready.next());
+            self.aligner.recycle(set);
+        }
+        self.aligned = aligned;
     }
 
     /// What became of actuator `index`'s samples in the alignment.
@@ -242,12 +268,27 @@ impl JointChannel {
     /// of its readings' times), with the standard deviations its readings'
     /// and calibration's uncertainty give them.
     /// `faulted`: some stream of the joint currently has status bits.
+    #[cfg(test)]
     pub fn fuse(
         &mut self,
         set: &[Pending<ActuatorInput>],
         calibration: &ModelCalibration,
         stamp: Stamp,
         faulted: bool,
+    ) -> Result<JointUpdate, ModelError> {
+        self.fuse_into(set, calibration, stamp, faulted, &mut Recycled::default())
+    }
+
+    /// [`JointChannel::fuse`] with the messages' vectors taken from
+    /// `recycled`: no allocation once it holds the vectors of messages
+    /// handed out.
+    pub fn fuse_into(
+        &mut self,
+        set: &[Pending<ActuatorInput>],
+        calibration: &ModelCalibration,
+        stamp: Stamp,
+        faulted: bool,
+        recycled: &mut Recycled,
     ) -> Result<JointUpdate, ModelError> {
         // A joint has at most `JointPose::MAX_ACTUATORS` actuators (the
         // calibration checks it): the readings stay on the stack.
@@ -273,12 +314,15 @@ impl JointChannel {
         }
         let (chords, pressures) = (&chords[..n], &pressures[..n]);
         let (spread, actuators) = (&spread[..n], &actuators[..n]);
-        let inputs: Vec<InputRef> = set
-            .iter()
-            .flat_map(|p| std::iter::once(&p.sample.input).chain(&p.sample.after))
-            .cloned()
-            .collect();
-        let (config, arcs) = configuration_from_chords(chords, &calibration.joint)?;
+        let mut arcs = [0.0; MAX];
+        let config = configuration_from_chords_into(chords, &calibration.joint, &mut arcs)?;
+        let arcs = &arcs[..n];
+        let mut inputs = recycled.inputs();
+        inputs.extend(
+            set.iter()
+                .flat_map(|p| std::iter::once(&p.sample.input).chain(&p.sample.after))
+                .cloned(),
+        );
         let quality = if !within_workspace(&config, &actuators[0], &calibration.workspace) {
             Quality::Invalid
         } else if faulted {
@@ -287,7 +331,7 @@ impl JointChannel {
             Quality::Ok
         };
         let wrench = every_pressure.then(|| {
-            joint_wrench_of_actuators(&config, &arcs, pressures, &calibration.joint, actuators)
+            joint_wrench_of_actuators(&config, arcs, pressures, &calibration.joint, actuators)
         });
         let std = propagate(
             chords,
@@ -297,10 +341,12 @@ impl JointChannel {
             actuators,
         );
         let wrench = wrench.map(|w| {
+            let mut wrench_inputs = recycled.inputs();
+            wrench_inputs.extend_from_slice(&inputs);
             w.map(|w| JointWrench {
                 calibration: softmesh_schema::CalibrationId::NONE,
                 stamp: stamp.clone(),
-                inputs: inputs.clone(),
+                inputs: wrench_inputs,
                 quality,
                 force_z_n: w.force_z_n,
                 torque_x_nm: w.torque_x_nm,
@@ -310,40 +356,85 @@ impl JointChannel {
                 torque_y_std_nm: std.torque_y_nm,
             })
         });
-        let pose = pose_message(&config, arcs, std.position_m, stamp, inputs, quality);
+        let mut arc_lengths_m = recycled.floats();
+        arc_lengths_m.extend_from_slice(arcs);
+        let pose = pose_message(
+            &config,
+            arc_lengths_m,
+            std.position_m,
+            stamp,
+            inputs,
+            quality,
+        );
         Ok(JointUpdate { pose, wrench })
     }
 }
 
 /// The readings of a set, each at its sample's time or, interpolated, at
-/// the set's instant.
-fn readings_at_instant(set: AlignedSet<ActuatorInput>) -> Vec<Pending<ActuatorInput>> {
+/// the set's instant, appended to `out`.
+fn readings_at_instant(set: &AlignedSet<ActuatorInput>, out: &mut Vec<Pending<ActuatorInput>>) {
     let instant_ns = set.instant_ns;
-    set.readings
-        .into_iter()
-        .map(|reading| {
-            let w = reading.after_weight(instant_ns);
-            match reading {
-                Reading::Sampled(p) => p,
-                Reading::Interpolated { before, after } => {
-                    let (b, a) = (before.sample, after.sample);
-                    Pending {
-                        timestamp_ns: instant_ns,
-                        sample: ActuatorInput {
-                            chord_m: b.chord_m + w * (a.chord_m - b.chord_m),
-                            chord_std_m: b.chord_std_m + w * (a.chord_std_m - b.chord_std_m),
-                            pressure_pa: b.pressure_pa.zip(a.pressure_pa).map(|(b, a)| Estimate {
-                                value: b.value + w * (a.value - b.value),
-                                std: b.std + w * (a.std - b.std),
-                            }),
-                            input: b.input,
-                            after: Some(a.input),
-                        },
-                    }
+    out.extend(set.readings.iter().map(|reading| {
+        let w = reading.after_weight(instant_ns);
+        match reading {
+            Reading::Sampled(p) => p.clone(),
+            Reading::Interpolated { before, after } => {
+                let (b, a) = (&before.sample, &after.sample);
+                Pending {
+                    timestamp_ns: instant_ns,
+                    sample: ActuatorInput {
+                        chord_m: b.chord_m + w * (a.chord_m - b.chord_m),
+                        chord_std_m: b.chord_std_m + w * (a.chord_std_m - b.chord_std_m),
+                        pressure_pa: b.pressure_pa.zip(a.pressure_pa).map(|(b, a)| Estimate {
+                            value: b.value + w * (a.value - b.value),
+                            std: b.std + w * (a.std - b.std),
+                        }),
+                        input: b.input.clone(),
+                        after: Some(a.input.clone()),
+                    },
                 }
             }
-        })
-        .collect()
+        }
+    }));
+}
+
+/// The sets one sample completed, each one reading per actuator; reused
+/// from sample to sample (its vectors keep their room).
+#[derive(Debug, Default)]
+pub(crate) struct ReadySets {
+    sets: Vec<Vec<Pending<ActuatorInput>>>,
+    len: usize,
+}
+
+impl ReadySets {
+    /// Sets held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Set `i`'s readings (empty past the end).
+    pub fn get(&self, i: usize) -> &[Pending<ActuatorInput>] {
+        match self.sets.get(i) {
+            Some(set) if i < self.len => set.as_slice(),
+            _ => &[],
+        }
+    }
+
+    fn clear(&mut self) {
+        for set in &mut self.sets[..self.len] {
+            set.clear();
+        }
+        self.len = 0;
+    }
+
+    /// An empty vector for the next set.
+    fn next(&mut self) -> &mut Vec<Pending<ActuatorInput>> {
+        if self.len == self.sets.len() {
+            self.sets.push(Vec::new());
+        }
+        self.len += 1;
+        &mut self.sets[self.len - 1]
+    }
 }
 
 #[cfg(test)]

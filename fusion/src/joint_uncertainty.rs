@@ -4,9 +4,12 @@
 //! errors taken as independent. Pure.
 
 use crate::model::joint::{
-    configuration_from_chords, joint_wrench_of_actuators, plate_position, JointWrench,
+    configuration_from_chords_into, joint_wrench_of_actuators, plate_position, JointWrench,
 };
 use crate::model::{ActuatorCalibration, JointGeometry};
+
+/// Most actuators of a joint: the perturbed copies stay on the stack.
+const MAX: usize = JointGeometry::MAX_ACTUATORS;
 
 /// Chord step of the numerical Jacobian [m] (the chord noise is ~0.5 mm).
 const CHORD_STEP_M: f64 = 1e-6;
@@ -77,10 +80,12 @@ fn evaluate(
     geometry: &JointGeometry,
     actuators: &[ActuatorCalibration],
 ) -> Option<([f64; 3], Option<JointWrench>)> {
-    let (config, arcs) = configuration_from_chords(chords, geometry).ok()?;
+    let mut arcs = [0.0; MAX];
+    let config = configuration_from_chords_into(chords, geometry, &mut arcs).ok()?;
+    let arcs = &arcs[..chords.len()];
     let position: [f64; 3] = plate_position(&config).into();
     let wrench = pressures
-        .and_then(|p| joint_wrench_of_actuators(&config, &arcs, p, geometry, actuators).ok());
+        .and_then(|p| joint_wrench_of_actuators(&config, arcs, p, geometry, actuators).ok());
     Some((position, wrench))
 }
 
@@ -98,10 +103,17 @@ pub fn propagate(
         return JointStd::default();
     };
     let mut var = Variances::default();
-    let mut moved_chords = chords.to_vec();
+    // On the stack: the perturbed copies allocate nothing.
+    let n = chords.len();
+    if n > MAX || actuators.len() > MAX || pressures.is_some_and(|p| p.len() > MAX) {
+        return JointStd::default();
+    }
+    let mut moved = [0.0; MAX];
+    moved[..n].copy_from_slice(chords);
+    let moved_chords = &mut moved[..n];
     for (i, s) in spread.iter().enumerate().take(chords.len()) {
         moved_chords[i] += CHORD_STEP_M;
-        if let Some((p, w)) = evaluate(&moved_chords, pressures, geometry, actuators) {
+        if let Some((p, w)) = evaluate(moved_chords, pressures, geometry, actuators) {
             let scale = s.chord_std_m / CHORD_STEP_M;
             var.add_position(&position, &p, scale);
             if let (Some(base), Some(w)) = (&wrench, &w) {
@@ -113,11 +125,15 @@ pub fn propagate(
     let (Some(base), Some(pressures)) = (wrench, pressures) else {
         return var.std();
     };
-    let mut moved_pressures = pressures.to_vec();
-    let mut moved_actuators = actuators.to_vec();
+    let mut moved = [0.0; MAX];
+    moved[..pressures.len()].copy_from_slice(pressures);
+    let moved_pressures = &mut moved[..pressures.len()];
+    let mut moved_calibrations = [ActuatorCalibration::default(); MAX];
+    moved_calibrations[..actuators.len()].copy_from_slice(actuators);
+    let moved_actuators = &mut moved_calibrations[..actuators.len()];
     for (i, s) in spread.iter().enumerate().take(pressures.len()) {
         moved_pressures[i] += PRESSURE_STEP_PA;
-        if let Some((_, Some(w))) = evaluate(chords, Some(&moved_pressures), geometry, actuators) {
+        if let Some((_, Some(w))) = evaluate(chords, Some(moved_pressures), geometry, actuators) {
             var.add_wrench(&base, &w, s.pressure_std_pa / PRESSURE_STEP_PA);
         }
         moved_pressures[i] = pressures[i];
@@ -126,8 +142,7 @@ pub fn propagate(
             moved_actuators[i].stiffness_n_per_mm = original
                 .stiffness_n_per_mm
                 .map(|c| c * (1.0 + s.stiffness_std_fraction));
-            if let Some((_, Some(w))) =
-                evaluate(chords, Some(pressures), geometry, &moved_actuators)
+            if let Some((_, Some(w))) = evaluate(chords, Some(pressures), geometry, moved_actuators)
             {
                 var.add_wrench(&base, &w, 1.0);
             }

@@ -35,6 +35,7 @@ pub mod copies;
 mod device;
 pub mod discovery;
 mod emitter;
+pub mod encoded;
 pub mod engine;
 pub mod engine_config;
 pub mod grasp_features;
@@ -52,6 +53,7 @@ pub mod node;
 pub mod output;
 pub mod plausibility;
 pub mod query;
+mod recycle;
 pub mod stats;
 
 pub use classify::{

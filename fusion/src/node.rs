@@ -6,7 +6,9 @@
 //!
 //! - [`FusionNode::handle_payload`] for every raw payload received;
 //! - [`FusionNode::handle_timeout`] when [`FusionNode::poll_timeout`] is due;
-//! - [`FusionNode::poll_transmit`] until it is empty, publishing each;
+//! - [`FusionNode::drain_encoded`] after each batch of payloads, publishing
+//!   every encoded message of the batch (or [`FusionNode::poll_transmit`]
+//!   until it is empty, encoding and publishing each);
 //! - [`FusionNode::handle_query`] for every state query.
 //!
 //! The node parses the key, decodes the payload with the schema codec,
@@ -16,8 +18,8 @@
 //! receive time, so that every source's stamps are checked against that
 //! source's own clock ([`crate::clock`]).
 
-use std::borrow::Cow;
 use std::collections::{HashMap, VecDeque};
+use std::sync::Arc;
 
 use softmesh_schema::codec::{self, CodecError, MessageKind};
 use softmesh_schema::keys::{self, ParsedKey};
@@ -28,8 +30,10 @@ use softmesh_schema::{
 
 use crate::calibration_file::CalibrationFileError;
 use crate::calibration_version::VersionedCalibration;
+use crate::emitter::Queued;
+use crate::encoded::EncodedBatch;
 use crate::engine::{EngineError, FusionEngine};
-use crate::output::{FusedMessage, FusedOutput};
+use crate::output::FusedMessage;
 use crate::query::{
     parse_calibration_query, parse_state_query, CalibrationFormat, QueryError, ReplyFormat,
 };
@@ -44,6 +48,10 @@ pub const SWEEP_PERIOD_NS: u64 = 1_000_000;
 pub const CYCLE_GAP_NS: u64 = 2_000_000;
 /// Samples after which a pushed calibration waits for no such gap.
 pub const MAX_STAGED_SAMPLES: u64 = 256;
+
+/// Most received keys remembered parsed (a key beyond them is parsed each
+/// time it comes: keys from outside cannot grow the node without bound).
+pub const MAX_REMEMBERED_KEYS: usize = 4096;
 
 /// The transport a payload came in on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -130,6 +138,9 @@ pub struct NodeCounts {
     pub other_route: u64,
     /// Bus-cycle entries of devices this node does not fuse.
     pub not_ours: u64,
+    /// Fused messages the codec refused to encode (not published; a
+    /// softmesh bug: please report).
+    pub unencodable: u64,
 }
 
 /// A fused message to publish on its key.
@@ -165,8 +176,10 @@ pub struct FusionNode {
     keys: FusedKeys,
     /// Devices whose samples are taken from one transport only.
     routes: HashMap<String, Via>,
-    transmits: VecDeque<FusedOutput>,
-    scratch: Vec<FusedOutput>,
+    /// Keys received before, parsed.
+    parsed_keys: HashMap<String, Arc<ParsedKey>>,
+    /// Fused, not handed out yet.
+    transmits: VecDeque<Queued>,
     next_sweep_ns: u64,
     counts: NodeCounts,
     /// Every calibration put in force, oldest first, each with the host
@@ -195,8 +208,8 @@ impl FusionNode {
             outputs,
             keys,
             routes: HashMap::new(),
+            parsed_keys: HashMap::new(),
             transmits: VecDeque::new(),
-            scratch: Vec::new(),
             next_sweep_ns: 0,
             counts: NodeCounts::default(),
         })
@@ -257,13 +270,12 @@ impl FusionNode {
         if result.is_err() {
             self.counts.undecodable += 1;
         }
-        self.engine.take_outputs(&mut self.scratch);
-        self.transmits.extend(self.scratch.drain(..));
+        self.engine.take_queued(&mut self.transmits);
         result
     }
 
     fn ingest(&mut self, arrival: Arrival<'_>) -> Result<(), PayloadError> {
-        let key = KeyExpr::parse(arrival.key).map_err(PayloadError::Key)?;
+        let key = self.parsed_key(arrival.key)?;
         let kind = codec::peek_kind(arrival.payload).map_err(PayloadError::Codec)?;
         let wrong = |expected| PayloadError::WrongKind {
             kind,
@@ -271,13 +283,13 @@ impl FusionNode {
             expected,
         };
         let (received, via) = (arrival.received_ns, arrival.via);
-        match (key, kind) {
+        match (&*key, kind) {
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ActuatorSample) => {
                 let sample: ActuatorSample = decode(arrival.payload)?;
                 self.cycle_boundary(sample.stamp.timestamp_ns, received);
                 if self.routed_here(&device, via) {
                     self.engine
-                        .ingest_actuator_received(received, &device, &sensor, &sample);
+                        .ingest_actuator_received(received, device, sensor, &sample);
                 }
             }
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ResistanceSample) => {
@@ -285,7 +297,7 @@ impl FusionNode {
                 self.cycle_boundary(sample.stamp.timestamp_ns, received);
                 if self.routed_here(&device, via) {
                     self.engine
-                        .ingest_resistance_received(received, &device, &sensor, &sample);
+                        .ingest_resistance_received(received, device, sensor, &sample);
                 }
             }
             (ParsedKey::RawCycle { device, .. }, MessageKind::ActuatorCycle) => {
@@ -293,8 +305,8 @@ impl FusionNode {
                 if let Some(stamp) = cycle.stamp() {
                     self.cycle_boundary(stamp.timestamp_ns, received);
                 }
-                if self.routed_here(&device, via) {
-                    self.ingest_cycle(received, &device, &cycle);
+                if self.routed_here(device, via) {
+                    self.ingest_cycle(received, device, &cycle);
                 }
             }
             (ParsedKey::BusCycle { .. }, MessageKind::BusCycle) => {
@@ -316,6 +328,19 @@ impl FusionNode {
             (other, _) => return Err(PayloadError::NotRaw(format!("{other:?}"))),
         }
         Ok(())
+    }
+
+    /// `key` parsed: looked up among the keys seen before (no allocation),
+    /// parsed and remembered (up to [`MAX_REMEMBERED_KEYS`]) when new.
+    fn parsed_key(&mut self, key: &str) -> Result<Arc<ParsedKey>, PayloadError> {
+        if let Some(parsed) = self.parsed_keys.get(key) {
+            return Ok(Arc::clone(parsed));
+        }
+        let parsed = Arc::new(KeyExpr::parse(key).map_err(PayloadError::Key)?);
+        if self.parsed_keys.len() < MAX_REMEMBERED_KEYS {
+            self.parsed_keys.insert(key.to_owned(), Arc::clone(&parsed));
+        }
+        Ok(parsed)
     }
 
     /// Whether `device`'s samples that came over `via` are used (counts
@@ -457,23 +482,49 @@ impl FusionNode {
         if now_ns < self.next_sweep_ns {
             return;
         }
-        self.engine.poll_received(now_ns, &mut self.scratch);
-        self.transmits.extend(self.scratch.drain(..));
+        self.engine
+            .poll_received_queued(now_ns, &mut self.transmits);
         self.next_sweep_ns = now_ns.saturating_add(SWEEP_PERIOD_NS);
     }
 
-    /// The next fused message to publish.
+    /// The next fused message to publish (see
+    /// [`FusionNode::drain_encoded`] for all of them, encoded, without an
+    /// allocation per message).
     pub fn poll_transmit(&mut self) -> Option<Transmit> {
-        let FusedOutput { device, message } = self.transmits.pop_front()?;
+        let Queued { device, message } = self.transmits.pop_front()?;
+        let device = self.engine.output_device(device).to_owned();
         match self.keys.key(&device, message.kind()) {
-            Ok(key) => Some(Transmit {
-                key: key.into_owned(),
+            Ok((key, _)) => Some(Transmit {
+                key: KeyExpr::clone(&key),
                 device,
                 message,
             }),
             // A device name that makes no key cannot be configured; skip.
             Err(_) => self.poll_transmit(),
         }
+    }
+
+    /// Appends every fused message not handed out yet to `batch`, each
+    /// encoded once with the schema codec, in the order they were fused:
+    /// the outputs of one bus cycle (of everything ingested since the last
+    /// call) handed to the transports together. Returns how many the codec
+    /// refused (counted `unencodable`, not appended). In steady state this
+    /// allocates nothing once `batch` has grown to a cycle's size: the
+    /// messages' vectors serve the next messages fused.
+    pub fn drain_encoded(&mut self, batch: &mut EncodedBatch) -> usize {
+        let mut refused = 0;
+        while let Some(Queued { device, message }) = self.transmits.pop_front() {
+            let name = self.engine.output_device(device);
+            // A device name that makes no key cannot be configured; skip.
+            if let Ok((key, device)) = self.keys.key(name, message.kind()) {
+                if batch.push(&key, &device, &message).is_err() {
+                    refused += 1;
+                }
+            }
+            self.engine.recycle(message);
+        }
+        self.counts.unencodable += refused as u64;
+        refused
     }
 
     /// Answers a state query at `now_ns` (host clock) for every output
@@ -521,20 +572,31 @@ fn decode<T: codec::WireMessage>(payload: &[u8]) -> Result<T, PayloadError> {
 }
 
 /// The keys of the configured outputs by device and kind: publishing one
-/// allocates no key.
+/// allocates no key (nor device name: both are shared).
 #[derive(Debug)]
 struct FusedKeys {
     mesh: Mesh,
-    by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]>,
+    by_device: HashMap<String, DeviceKeys>,
+}
+
+/// One device's name and keys, by kind.
+#[derive(Debug)]
+struct DeviceKeys {
+    name: Arc<str>,
+    keys: [Option<Arc<KeyExpr>>; FusedKind::ALL.len()],
 }
 
 impl FusedKeys {
     fn new(mesh: &Mesh, outputs: &[Answerable]) -> Self {
-        let mut by_device: HashMap<String, [Option<KeyExpr>; FusedKind::ALL.len()]> =
-            HashMap::new();
+        let mut by_device: HashMap<String, DeviceKeys> = HashMap::new();
         for output in outputs {
-            by_device.entry(output.device.clone()).or_default()[output.kind.index()] =
-                Some(output.key.clone());
+            let slots = by_device
+                .entry(output.device.clone())
+                .or_insert_with(|| DeviceKeys {
+                    name: Arc::from(output.device.as_str()),
+                    keys: Default::default(),
+                });
+            slots.keys[output.kind.index()] = Some(Arc::new(output.key.clone()));
         }
         Self {
             mesh: mesh.clone(),
@@ -542,16 +604,16 @@ impl FusedKeys {
         }
     }
 
-    /// The key of (device, kind): the one built up front, or built now for
-    /// an output no config entry names.
-    fn key(&self, device: &str, kind: FusedKind) -> Result<Cow<'_, KeyExpr>, SchemaError> {
-        match self
-            .by_device
-            .get(device)
-            .and_then(|slots| slots[kind.index()].as_ref())
-        {
-            Some(key) => Ok(Cow::Borrowed(key)),
-            None => keys::fused(&self.mesh, device, kind).map(Cow::Owned),
+    /// The key and shared name of (device, kind): the ones built up front,
+    /// or built now for an output no config entry names.
+    fn key(&self, device: &str, kind: FusedKind) -> Result<(Arc<KeyExpr>, Arc<str>), SchemaError> {
+        let slots = self.by_device.get(device);
+        match slots.and_then(|s| s.keys[kind.index()].as_ref().map(|k| (k, &s.name))) {
+            Some((key, name)) => Ok((Arc::clone(key), Arc::clone(name))),
+            None => {
+                let key = keys::fused(&self.mesh, device, kind)?;
+                Ok((Arc::new(key), Arc::from(device)))
+            }
         }
     }
 }

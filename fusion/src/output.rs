@@ -1,6 +1,7 @@
 //! What the engine hands back: the verdict on each ingested sample and the
 //! fused messages.
 
+use softmesh_schema::codec::{self, CodecError, MessageKind, WireMessage};
 use softmesh_schema::{
     ChainPose, ContactState, FingerShape, FusedKind, GraspState, InputRef, JointPose, JointWrench,
     Quality, Stamp,
@@ -132,6 +133,113 @@ impl FusedMessage {
             Self::Chain(m) => m.quality = quality,
         }
     }
+}
+
+impl FusedMessage {
+    /// Appends its wire encoding (the schema codec's) to `out`, which is
+    /// left unchanged on error; allocates only to grow `out`.
+    pub fn encode_into(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        match self {
+            Self::Pose(m) => codec::encode_into(m, out),
+            Self::Wrench(m) => codec::encode_into(m, out),
+            Self::Shape(m) => codec::encode_into(m, out),
+            Self::Contact(m) => codec::encode_into(m, out),
+            Self::Grasp(m) => codec::encode_into(m, out),
+            Self::Chain(m) => codec::encode_into(m, out),
+        }
+    }
+
+    /// Its kind on the wire.
+    pub fn wire_kind(&self) -> MessageKind {
+        match self {
+            Self::Pose(_) => JointPose::KIND,
+            Self::Wrench(_) => JointWrench::KIND,
+            Self::Shape(_) => FingerShape::KIND,
+            Self::Contact(_) => ContactState::KIND,
+            Self::Grasp(_) => GraspState::KIND,
+            Self::Chain(_) => ChainPose::KIND,
+        }
+    }
+
+    /// Makes it a copy of `from`, reusing its own vectors where the kinds
+    /// match (a joint's pose and wrench: no allocation once their vectors
+    /// are large enough).
+    pub fn assign(&mut self, from: &FusedMessage) {
+        match (self, from) {
+            (Self::Pose(to), Self::Pose(from)) => assign_pose(to, from),
+            (Self::Wrench(to), Self::Wrench(from)) => assign_wrench(to, from),
+            (to, from) => *to = from.clone(),
+        }
+    }
+
+    /// Its vectors, emptied, for messages made later (see
+    /// [`crate::recycle`]).
+    pub(crate) fn into_parts(self) -> (Vec<InputRef>, Option<Vec<f64>>) {
+        match self {
+            Self::Pose(m) => (m.inputs, Some(m.arc_lengths_m)),
+            Self::Wrench(m) => (m.inputs, None),
+            Self::Shape(m) => (m.inputs, None),
+            Self::Contact(m) => (m.inputs, None),
+            Self::Grasp(m) => (m.inputs, None),
+            Self::Chain(m) => (m.inputs, None),
+        }
+    }
+}
+
+/// Every field named, so that a field added to the schema is not forgotten.
+fn assign_pose(to: &mut JointPose, from: &JointPose) {
+    let JointPose {
+        stamp,
+        inputs,
+        quality,
+        length_m,
+        curvature_per_m,
+        bend_rad,
+        direction_rad,
+        position_m,
+        position_std_m,
+        rotation,
+        arc_lengths_m,
+        calibration,
+    } = from;
+    to.stamp.clone_from(stamp);
+    to.inputs.clone_from(inputs);
+    to.quality = *quality;
+    to.length_m = *length_m;
+    to.curvature_per_m = *curvature_per_m;
+    to.bend_rad = *bend_rad;
+    to.direction_rad = *direction_rad;
+    to.position_m = *position_m;
+    to.position_std_m = *position_std_m;
+    to.rotation = *rotation;
+    to.arc_lengths_m.clone_from(arc_lengths_m);
+    to.calibration = *calibration;
+}
+
+/// Every field named, as [`assign_pose`].
+fn assign_wrench(to: &mut JointWrench, from: &JointWrench) {
+    let JointWrench {
+        stamp,
+        inputs,
+        quality,
+        force_z_n,
+        torque_x_nm,
+        torque_y_nm,
+        force_z_std_n,
+        torque_x_std_nm,
+        torque_y_std_nm,
+        calibration,
+    } = from;
+    to.stamp.clone_from(stamp);
+    to.inputs.clone_from(inputs);
+    to.quality = *quality;
+    to.force_z_n = *force_z_n;
+    to.torque_x_nm = *torque_x_nm;
+    to.torque_y_nm = *torque_y_nm;
+    to.force_z_std_n = *force_z_std_n;
+    to.torque_x_std_nm = *torque_x_std_nm;
+    to.torque_y_std_nm = *torque_y_std_nm;
+    to.calibration = *calibration;
 }
 
 /// The schema message inside a fused message, moved out.

@@ -11,6 +11,7 @@
 //! doubling up to 30 s), so a broken transport costs one attempt per
 //! backoff, not one per message.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -211,7 +212,7 @@ impl MeshOutput {
             key: key.as_str().to_owned(),
             source,
         })?;
-        self.publish_owned(key, M::KIND, bytes, fanout)
+        self.publish_owned(key, M::KIND, Cow::Owned(bytes), fanout)
     }
 
     /// Like [`MeshOutput::publish`] for a message whose type is known only
@@ -226,16 +227,30 @@ impl MeshOutput {
             key: key.as_str().to_owned(),
             source,
         })?;
-        self.publish_owned(key, message.kind(), bytes, fanout)
+        self.publish_owned(key, message.kind(), Cow::Owned(bytes), fanout)
     }
 
-    /// Publishes the encoded bytes of a message of `kind`, giving them
-    /// away: Zenoh sends them as they are, without a copy.
+    /// Publishes bytes already encoded with the schema codec (a message of
+    /// `kind`) on `key`, on the transports `fanout` names: one encode
+    /// serves every transport. Shared memory copies them into its sample;
+    /// Zenoh takes a copy of its own.
+    pub fn publish_encoded(
+        &mut self,
+        key: &KeyExpr,
+        kind: MessageKind,
+        bytes: &[u8],
+        fanout: Fanout,
+    ) -> Result<(), MeshError> {
+        self.publish_owned(key, kind, Cow::Borrowed(bytes), fanout)
+    }
+
+    /// Publishes the encoded bytes of a message of `kind`; owned bytes
+    /// are given away: Zenoh sends them as they are, without a copy.
     fn publish_owned(
         &mut self,
         key: &KeyExpr,
         kind: MessageKind,
-        bytes: Vec<u8>,
+        bytes: Cow<'_, [u8]>,
         fanout: Fanout,
     ) -> Result<(), MeshError> {
         let now = Instant::now();
@@ -259,7 +274,7 @@ impl MeshOutput {
             (Some(z), true) => {
                 match ready(&mut publishers.zenoh, z, key, kind, now, retry, stats) {
                     Some(p) => p
-                        .publish_owned(bytes)
+                        .publish_owned(bytes.into_owned())
                         .map_or_else(Leg::Failed, |()| Leg::Sent),
                     None => {
                         stats.zenoh_skipped += 1;

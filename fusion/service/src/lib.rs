@@ -23,9 +23,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use softmesh_fusion::discovery::plan_devices;
+use softmesh_fusion::encoded::{EncodedBatch, EncodedEntry};
 use softmesh_fusion::engine::{DeviceSet, EngineError, FusionEngine};
-use softmesh_fusion::node::{Answerable, Arrival, FusionNode, Transmit};
-use softmesh_schema::{keys, AnyMessage, KeyExpr, Mesh};
+use softmesh_fusion::node::{Answerable, Arrival, FusionNode};
+use softmesh_schema::{codec, keys, Mesh};
 use softmesh_transport::shm::{IceoryxTransport, ShmLimits, SpinBackoff};
 use softmesh_transport::{
     local_host, now_ns, Discovery, Fanout, MeshOutput, TransportError, ZenohTransport,
@@ -125,7 +126,8 @@ pub fn run(
     let health_key = keys::health(&mesh, &config.node)?;
     let mut health = ServiceHealth::new(&config.node, now_ns());
     let mut summary = ServiceSummary::default();
-    let mut fused = Vec::new();
+    // The encoded outputs of one batch of payloads, published together.
+    let mut fused = EncodedBatch::new();
     let (mut next_health, mut next_reconcile) = (
         Instant::now() + config.health_period,
         Instant::now() + RECONCILE_PERIOD,
@@ -175,16 +177,15 @@ pub fn run(
                 }
             }
             node.handle_timeout(now_ns());
-            fused.extend(std::iter::from_fn(|| node.poll_transmit()));
+            let refused = node.drain_encoded(&mut fused);
+            if refused > 0 {
+                health.unpublished += refused as u64;
+                warn!(refused, "fused outputs the codec refused: not published");
+            }
         }
-        for out in fused.drain(..) {
-            let Transmit {
-                key,
-                device,
-                message,
-            } = out;
-            let message: AnyMessage = message.into();
-            match publish(&mut output, &key, &message, config.publish_iceoryx2) {
+        for (entry, bytes) in fused.iter() {
+            let device = &*entry.device;
+            match publish(&mut output, entry, bytes, config.publish_iceoryx2) {
                 Ok(()) => summary.published += 1,
                 Err(e) => {
                     health.unpublished += 1;
@@ -192,12 +193,17 @@ pub fn run(
                 }
             }
             if let Some(ros2) = &mut ros2 {
-                if let Err(e) = ros2.publish(&device, &message) {
+                // ROS 2 takes its own messages, made from the decoded one.
+                let sent = codec::decode_any(bytes)
+                    .map_err(|e| e.to_string())
+                    .and_then(|message| ros2.publish(device, &message).map_err(|e| e.to_string()));
+                if let Err(e) = sent {
                     health.unpublished += 1;
                     warn!(%device, error = %e, "fused output not published on ROS 2");
                 }
             }
         }
+        fused.clear();
         let now = Instant::now();
         if now >= next_health {
             health.ingest_full = router.overflow();
@@ -339,12 +345,12 @@ fn lock(node: &Mutex<FusionNode>) -> std::sync::MutexGuard<'_, FusionNode> {
 
 fn publish(
     output: &mut MeshOutput,
-    key: &KeyExpr,
-    message: &AnyMessage,
+    entry: &EncodedEntry,
+    bytes: &[u8],
     shm: bool,
 ) -> Result<(), softmesh_transport::MeshError> {
     let fanout = Fanout { zenoh: true, shm };
-    output.publish_any(key, message, fanout)
+    output.publish_encoded(&entry.key, entry.kind, bytes, fanout)
 }
 
 /// The raw streams the engine wants, per device (joints also take their

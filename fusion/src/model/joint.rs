@@ -125,12 +125,27 @@ pub fn arcs_from_chords(
     chords_m: &[f64],
     geometry: &JointGeometry,
 ) -> Result<Vec<f64>, ModelError> {
+    let mut arcs = vec![0.0; chords_m.len()];
+    arcs_from_chords_into(chords_m, geometry, &mut arcs)?;
+    Ok(arcs)
+}
+
+/// [`arcs_from_chords`] written into `arcs_m` (its first `chords_m.len()`
+/// values; the rest is left as it is), allocating nothing.
+pub fn arcs_from_chords_into(
+    chords_m: &[f64],
+    geometry: &JointGeometry,
+    arcs_m: &mut [f64],
+) -> Result<(), ModelError> {
     check_lengths("laser chord", chords_m, geometry)?;
     let (_, u, v) = mean_and_bending_vector(chords_m);
     // κ_m · L_m is the chord-space bend β_m.
     let chord_bend = 2.0 / geometry.pitch_diameter_m * u.hypot(v);
     let scale = atan_over_x(chord_bend);
-    Ok(chords_m.iter().map(|&c| c * scale).collect())
+    for (arc, &chord) in arcs_m.iter_mut().zip(chords_m) {
+        *arc = chord * scale;
+    }
+    Ok(())
 }
 
 /// atan(x)/x, smooth through 0 (= β / tan β for β = atan x).
@@ -150,6 +165,26 @@ pub fn configuration_from_chords(
     let arcs = arcs_from_chords(chords_m, geometry)?;
     let config = configuration_from_arcs(&arcs, geometry)?;
     Ok((config, arcs))
+}
+
+/// [`configuration_from_chords`] with the arc lengths written into
+/// `arcs_m` (at least as long as `chords_m`; its first `chords_m.len()`
+/// values are the arcs), allocating nothing.
+pub fn configuration_from_chords_into(
+    chords_m: &[f64],
+    geometry: &JointGeometry,
+    arcs_m: &mut [f64],
+) -> Result<JointConfiguration, ModelError> {
+    let n = chords_m.len();
+    if arcs_m.len() < n {
+        return Err(ModelError::CountMismatch {
+            what: "arc length slot",
+            expected: n,
+            got: arcs_m.len(),
+        });
+    }
+    arcs_from_chords_into(chords_m, geometry, &mut arcs_m[..n])?;
+    configuration_from_arcs(&arcs_m[..n], geometry)
 }
 
 fn check_bend(bend_rad: f64, geometry: &JointGeometry) -> Result<(), ModelError> {
