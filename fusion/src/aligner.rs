@@ -139,8 +139,12 @@ enum Pick {
 }
 
 /// Most actuators whose picks stay on the stack (a joint has at most
-/// `JointPose::MAX_ACTUATORS`); an aligner of more finds no set.
-const MAX_PICKS: usize = 16;
+/// that many); an aligner of more finds no set.
+const MAX_PICKS: usize = softmesh_schema::JointPose::MAX_ACTUATORS;
+
+/// Emptied `readings` vectors kept for the next sets (a sample completes
+/// one set, rarely two).
+const MAX_SPARE_SETS: usize = 4;
 
 /// One pick per actuator, in actuator order, on the stack.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -288,7 +292,7 @@ impl<T: Clone> ActuatorAligner<T> {
     /// next set.
     pub fn recycle(&mut self, set: AlignedSet<T>) {
         let mut readings = set.readings;
-        if self.spare.len() < MAX_PICKS && readings.capacity() > 0 {
+        if self.spare.len() < MAX_SPARE_SETS && readings.capacity() > 0 {
             readings.clear();
             self.spare.push(readings);
         }

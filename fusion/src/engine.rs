@@ -10,7 +10,7 @@
 //! Degraded (at most every `degraded_repeat`, stamps unchanged), and a joint
 //! never fuses old samples with new ones.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 
 use softmesh_schema::{
     ActuatorSample, CalibrationId, FusedKind, InputRef, JointPose, JointWrench, ResistanceSample,
@@ -24,7 +24,7 @@ use crate::chain_channel::ChainChannel;
 use crate::classify::ShapeClassifier;
 use crate::clock::{SourceClocks, SourceIndex, StampCheck};
 use crate::device::{DeviceKind, InputStreams, GRIPPER_OUTPUTS};
-use crate::emitter::{Emitter, Queued};
+use crate::emitter::Emitter;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
 use crate::history::HistoryError;
@@ -38,6 +38,8 @@ use crate::stats::{EngineStats, FusedCounts, StreamState};
 mod calibration;
 #[path = "engine_devices.rs"]
 mod devices;
+#[path = "engine_outputs.rs"]
+mod outputs;
 
 pub use devices::DeviceSet;
 
@@ -649,30 +651,6 @@ impl FusionEngine {
     /// `poll` every millisecond or so.
     pub fn take_outputs(&mut self, out: &mut Vec<FusedOutput>) {
         self.outputs += self.emitter.drain_into(out) as u64;
-    }
-
-    /// [`FusionEngine::take_outputs`] without naming each output's device
-    /// (see [`FusionEngine::output_device`]): no allocation once `out`
-    /// has room.
-    pub(crate) fn take_queued(&mut self, out: &mut VecDeque<Queued>) {
-        self.outputs += self.emitter.move_queued(out) as u64;
-    }
-
-    /// [`FusionEngine::poll_received`] into a queue, as
-    /// [`FusionEngine::take_queued`].
-    pub(crate) fn poll_received_queued(&mut self, now_ns: u64, out: &mut VecDeque<Queued>) {
-        self.age_devices(Now::Host(now_ns));
-        self.take_queued(out);
-    }
-
-    /// The device of a queued output.
-    pub(crate) fn output_device(&self, index: usize) -> &str {
-        self.emitter.device_name(index)
-    }
-
-    /// Gives back a message handed out: its vectors serve the next ones.
-    pub(crate) fn recycle(&mut self, message: FusedMessage) {
-        self.emitter.recycled.recycle(message);
     }
 
     /// Hands out everything fused since the last poll, after applying the

@@ -652,3 +652,7 @@ fn answerable_outputs(engine: &FusionEngine) -> Result<Vec<Answerable>, SchemaEr
 #[cfg(test)]
 #[path = "node_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "node_batch_tests.rs"]
+mod batch_tests;

@@ -280,3 +280,83 @@ pub fn worst_quality(a: Quality, b: Quality) -> Quality {
         a
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use softmesh_schema::{InputRef, SourceId};
+
+    use super::*;
+
+    fn pose(t_ns: u64, inputs: usize, arcs: usize) -> JointPose {
+        let source = SourceId::new("j1.a1").unwrap();
+        JointPose {
+            calibration: softmesh_schema::CalibrationId::NONE,
+            stamp: Stamp::new(source.clone(), t_ns, 7),
+            inputs: vec![InputRef::from(&Stamp::new(source, t_ns, 3)); inputs],
+            quality: Quality::Degraded,
+            length_m: 0.05,
+            curvature_per_m: 1.5,
+            bend_rad: 0.1,
+            direction_rad: -0.4,
+            position_m: [0.001, 0.002, 0.05],
+            position_std_m: [1e-4; 3],
+            rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            arc_lengths_m: (0..arcs).map(|i| 0.05 + i as f64 * 1e-3).collect(),
+        }
+    }
+
+    #[test]
+    fn assigning_a_pose_copies_it_into_the_vectors_already_there() {
+        let mut slot = FusedMessage::Pose(pose(1, 8, 4));
+        let (inputs_at, arcs_at) = match &slot {
+            FusedMessage::Pose(p) => (p.inputs.as_ptr(), p.arc_lengths_m.as_ptr()),
+            _ => unreachable!(),
+        };
+        let newer = FusedMessage::Pose(pose(2, 4, 4));
+        slot.assign(&newer);
+        assert_eq!(slot, newer);
+        let FusedMessage::Pose(p) = &slot else {
+            unreachable!()
+        };
+        assert_eq!(p.inputs.as_ptr(), inputs_at, "the inputs were reused");
+        assert_eq!(p.arc_lengths_m.as_ptr(), arcs_at, "the arcs were reused");
+    }
+
+    #[test]
+    fn assigning_another_kind_replaces_the_message() {
+        let mut slot = FusedMessage::Pose(pose(1, 8, 4));
+        let mut wrench = softmesh_schema::JointWrench {
+            calibration: softmesh_schema::CalibrationId::NONE,
+            stamp: Stamp::new(SourceId::new("x").unwrap(), 5, 1),
+            inputs: Vec::new(),
+            quality: Quality::Ok,
+            force_z_n: 1.0,
+            torque_x_nm: 0.1,
+            torque_y_nm: 0.2,
+            force_z_std_n: 0.01,
+            torque_x_std_nm: 0.001,
+            torque_y_std_nm: 0.002,
+        };
+        slot.assign(&FusedMessage::Wrench(wrench.clone()));
+        assert_eq!(slot, FusedMessage::Wrench(wrench.clone()));
+        wrench.force_z_n = 2.0;
+        slot.assign(&FusedMessage::Wrench(wrench.clone()));
+        assert_eq!(slot, FusedMessage::Wrench(wrench));
+    }
+
+    #[test]
+    fn a_message_encodes_to_what_the_codec_gives_its_schema_message() {
+        let message = FusedMessage::Pose(pose(3, 8, 4));
+        let mut out = vec![0xAA];
+        message.encode_into(&mut out).unwrap();
+        let alone: codec::AnyMessage = message.clone().into();
+        assert_eq!(&out[1..], alone.encode().unwrap().as_slice());
+        assert_eq!(message.wire_kind(), alone.kind());
+        // A message the codec refuses leaves the buffer as it was.
+        let mut bad = pose(3, 8, 4);
+        bad.length_m = f64::NAN;
+        let mut out = vec![0xAA];
+        assert!(FusedMessage::Pose(bad).encode_into(&mut out).is_err());
+        assert_eq!(out, [0xAA]);
+    }
+}

@@ -30,6 +30,9 @@ struct Counting;
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
     static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    /// Encoded bytes handed out on this thread (for the figures).
+    static WIRE_BYTES: Cell<u64> = const { Cell::new(0) };
+    static WIRE_MESSAGES: Cell<u64> = const { Cell::new(0) };
 }
 
 fn note_allocation() {
@@ -176,6 +179,8 @@ fn step(
     for (entry, bytes) in batch.iter() {
         // What a transport would take: the key and the bytes.
         assert!(!entry.key.as_str().is_empty() && !bytes.is_empty());
+        WIRE_BYTES.with(|n| n.set(n.get() + bytes.len() as u64));
+        WIRE_MESSAGES.with(|n| n.set(n.get() + 1));
     }
     batch.len() as u64
 }
@@ -251,9 +256,10 @@ fn report(what: &str, counted: &Counted) -> f64 {
     let updates = COUNTED_CYCLES * JOINTS as u64;
     let per_update = counted.allocations as f64 / updates as f64;
     println!(
-        "{what}: {updates} joint updates, {} fused messages handed out: \
+        "{what}: {updates} joint updates, {} fused messages handed out ({:.1} B each encoded): \
          {} allocations ({per_update:.2} per joint update) beside decoding's {} ({:.2} per joint update)",
         counted.transmits,
+        WIRE_BYTES.with(Cell::get) as f64 / WIRE_MESSAGES.with(Cell::get).max(1) as f64,
         counted.allocations,
         counted.decoding,
         counted.decoding as f64 / updates as f64,

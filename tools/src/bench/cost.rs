@@ -26,6 +26,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use clap::Args;
+use softmesh_fusion::encoded::EncodedBatch;
 use softmesh_fusion::model::ModelCalibration;
 use softmesh_fusion::node::{Arrival, FusionNode, Via};
 use softmesh_fusion::FusionEngine;
@@ -91,6 +92,7 @@ pub fn fuse_samples(samples: usize) -> Result<u64, ToolError> {
         })
         .collect::<Result<_, ToolError>>()?;
     let mut payload = Vec::new();
+    let mut batch = EncodedBatch::new();
     let mut fused = 0u64;
     let cycles = samples / streams.len();
     for cycle in 0..cycles as u64 {
@@ -109,9 +111,10 @@ pub fn fuse_samples(samples: usize) -> Result<u64, ToolError> {
                 via: Via::Zenoh,
             })
             .map_err(|e| usage(e.to_string()))?;
-            while node.poll_transmit().is_some() {
-                fused += 1;
-            }
+            // As the fusion service: every output encoded once, together.
+            batch.clear();
+            node.drain_encoded(&mut batch);
+            fused += batch.len() as u64;
         }
     }
     Ok(fused)
