@@ -287,7 +287,7 @@ impl FusionNode {
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ActuatorSample) => {
                 let sample: ActuatorSample = decode(arrival.payload)?;
                 self.cycle_boundary(sample.stamp.timestamp_ns, received);
-                if self.routed_here(&device, via) {
+                if self.routed_here(device, via) {
                     self.engine
                         .ingest_actuator_received(received, device, sensor, &sample);
                 }
@@ -295,7 +295,7 @@ impl FusionNode {
             (ParsedKey::Raw { device, sensor, .. }, MessageKind::ResistanceSample) => {
                 let sample: ResistanceSample = decode(arrival.payload)?;
                 self.cycle_boundary(sample.stamp.timestamp_ns, received);
-                if self.routed_here(&device, via) {
+                if self.routed_here(device, via) {
                     self.engine
                         .ingest_resistance_received(received, device, sensor, &sample);
                 }
