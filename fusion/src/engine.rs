@@ -28,7 +28,7 @@ use crate::emitter::Emitter;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
 use crate::history::HistoryError;
-use crate::joint_channel::{ActuatorInput, JointChannel};
+use crate::joint_channel::{ActuatorInput, JointChannel, ReadySets};
 use crate::model::{ModelCalibration, ModelError};
 use crate::output::{FusedMessage, FusedOutput, Ingest};
 use crate::plausibility::pressure_flagged_alone;
@@ -38,6 +38,8 @@ use crate::stats::{EngineStats, FusedCounts, StreamState};
 mod calibration;
 #[path = "engine_devices.rs"]
 mod devices;
+#[path = "engine_outputs.rs"]
+mod outputs;
 
 pub use devices::DeviceSet;
 
@@ -73,6 +75,8 @@ pub struct FusionEngine {
     /// Stream indices of each joint, in actuator order.
     joint_streams: Vec<Vec<usize>>,
     emitter: Emitter,
+    /// The sets the sample being ingested completed (reused).
+    ready_sets: ReadySets,
     classifier: Option<ShapeClassifier>,
     inputs: u64,
     unknown_stream: u64,
@@ -131,6 +135,7 @@ impl FusionEngine {
             streams: Vec::new(),
             joint_streams: Vec::new(),
             emitter: Emitter::new(config.source.clone(), config.history_ns),
+            ready_sets: ReadySets::default(),
             classifier: None,
             inputs: 0,
             unknown_stream: 0,
@@ -316,11 +321,11 @@ impl FusionEngine {
 
     /// Emits a freshly fused message of the device behind `aging`, marked
     /// with the calibration in force.
-    fn emit_fresh(&mut self, aging: usize, mut message: FusedMessage) -> FusedMessage {
+    fn emit_fresh(&mut self, aging: usize, mut message: FusedMessage) -> &FusedMessage {
         message.set_calibration(self.calibration_id);
         let device = &mut self.agings[aging];
         let emitted = self.emitter.emit(&device.device, message);
-        device.record_fresh(&emitted);
+        device.record_fresh(emitted);
         emitted
     }
 
@@ -445,15 +450,18 @@ impl FusionEngine {
         }
         state.record_good(stamp.timestamp_ns);
         self.saw_input(stream, stamp.timestamp_ns);
-        let set = self.joints[joint].accept(
+        let mut ready = std::mem::take(&mut self.ready_sets);
+        self.joints[joint].accept_into(
             index,
             InputRef::from(stamp),
             (!pressure_flagged).then_some(f64::from(sample.pressure_pa)),
             f64::from(sample.range_m),
+            &mut ready,
         );
-        for set in set {
-            self.fuse_joint(joint, &set);
+        for set in 0..ready.len() {
+            self.fuse_joint(joint, ready.get(set));
         }
+        self.ready_sets = ready;
         Ingest::Accepted
     }
 
@@ -546,7 +554,9 @@ impl FusionEngine {
         let newest = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
         let stamp = self.emitter.stamp(newest);
         let faulted = self.joint_faulted(joint, newest);
-        let update = match self.joints[joint].fuse(set, &self.calibration, stamp, faulted) {
+        let recycled = &mut self.emitter.recycled;
+        let fused = self.joints[joint].fuse_into(set, &self.calibration, stamp, faulted, recycled);
+        let update = match fused {
             Ok(update) => update,
             Err(_) => {
                 self.emitter.counts.model_errors += 1;
@@ -570,14 +580,18 @@ impl FusionEngine {
     /// Emits a joint's fresh pose (and wrench) and offers the pose to its
     /// chains.
     fn emit_joint(&mut self, joint: usize, pose: JointPose, wrench: Option<JointWrench>) {
+        let chained = !self.chains.is_empty();
+        // A copy only for chains to stack (as emitted: sequence and source).
         let pose = match self.emit_fresh(joint, FusedMessage::Pose(pose)) {
-            FusedMessage::Pose(p) => p,
+            FusedMessage::Pose(p) => chained.then(|| p.clone()),
             _ => unreachable!("emit keeps the message kind"),
         };
         if let Some(w) = wrench {
             self.emit_fresh(joint, FusedMessage::Wrench(w));
         }
-        self.offer_to_chains(joint, &pose);
+        if let Some(pose) = pose {
+            self.offer_to_chains(joint, &pose);
+        }
     }
 
     fn offer_to_chains(&mut self, joint: usize, pose: &JointPose) {
@@ -657,6 +671,12 @@ impl FusionEngine {
     }
 
     fn poll_at(&mut self, now: Now, out: &mut Vec<FusedOutput>) {
+        self.age_devices(now);
+        self.outputs += self.emitter.drain_into(out) as u64;
+    }
+
+    /// The staleness sweep at `now`: every device ages (see `poll`).
+    fn age_devices(&mut self, now: Now) {
         let stale_after = self.config.stale_after_ns;
         for (_, state) in &mut self.streams {
             let now_ns = now.on(&self.clocks, state.source);
@@ -667,7 +687,6 @@ impl FusionEngine {
             let now_ns = now.on(&self.clocks, self.agings[aging].source);
             self.poll_device(aging, now_ns, now);
         }
-        self.outputs += self.emitter.drain_into(out) as u64;
     }
 
     /// "Now" on the time base of `device`'s newest input, for `now_ns` on
