@@ -257,6 +257,38 @@ impl SequenceWindow {
         }
     }
 
+    /// The source says `last` was its newest sequence published, and
+    /// nothing came after the newest seen for a while: the sequences in
+    /// between are lost (the gap a later sample would have revealed).
+    /// The window moves on to `last`, unseen, so that none is counted twice
+    /// and one arriving after all takes itself off the count. Returns how
+    /// many were counted (0 when `last` is not ahead, or ahead by more than
+    /// [`MAX_COUNTED_GAP`]).
+    pub fn published_up_to(&mut self, last: u64) -> u64 {
+        let Some(newest) = self.newest else {
+            return 0;
+        };
+        let shift = match last.checked_sub(newest) {
+            Some(shift) if (1..=MAX_COUNTED_GAP).contains(&shift) => shift,
+            _ => return 0,
+        };
+        let mut lost = shift;
+        for slot in &mut self.arrived_ahead {
+            if slot.is_some_and(|s| s <= last) {
+                lost -= 1;
+                *slot = None;
+            }
+        }
+        self.missing += lost;
+        self.seen = if shift >= SEQUENCE_WINDOW {
+            0
+        } else {
+            self.seen << shift
+        };
+        self.newest = Some(last);
+        lost
+    }
+
     fn fill(&mut self, back: u64) {
         self.seen |= 1 << back;
         self.missing = self.missing.saturating_sub(1);
@@ -311,6 +343,13 @@ impl StreamDedup {
         for (_, window) in &mut self.sources {
             window.rebase();
         }
+    }
+
+    /// [`SequenceWindow::published_up_to`] for the source heard last.
+    pub fn published_up_to(&mut self, last: u64) -> u64 {
+        self.sources
+            .last_mut()
+            .map_or(0, |(_, window)| window.published_up_to(last))
     }
 
     /// Sequences skipped and not seen since, over the sources remembered.
@@ -442,6 +481,25 @@ mod tests {
         assert_eq!(d.missing(), 2, "s0 is forgotten, its two lost are not");
         d.fill_gap(&ids[1], 0);
         assert_eq!(d.missing(), 2);
+    }
+
+    #[test]
+    fn a_lost_tail_is_counted_once_and_a_late_arrival_takes_itself_off() {
+        let mut w = SequenceWindow::default();
+        assert_eq!(w.published_up_to(5), 0, "nothing heard: no source known");
+        for s in 1..=10 {
+            w.observe(s, s);
+        }
+        assert_eq!(w.published_up_to(10), 0, "nothing after the newest");
+        assert_eq!(w.published_up_to(9), 0);
+        assert_eq!(w.published_up_to(13), 3);
+        assert_eq!(w.published_up_to(13), 0, "counted once");
+        assert_eq!(w.missing(), 3);
+        assert_eq!(w.observe(12, 12), SequenceVerdict::OutOfOrder);
+        assert_eq!(w.missing(), 2, "12 came after all");
+        assert_eq!(w.observe(14, 14), SequenceVerdict::Fresh);
+        assert_eq!(w.missing(), 2, "14 follows 13: no new gap");
+        assert_eq!(w.published_up_to(14 + MAX_COUNTED_GAP + 1), 0, "a jump");
     }
 
     #[test]

@@ -1,5 +1,13 @@
 //! One chain of stacked joints inside the engine: a chain pose each time
 //! every joint has a new pose.
+//!
+//! Each joint pose comes with its joint's instant count (fused sets plus
+//! instants left unfused, [`crate::gaps`]). Between two chain poses every
+//! joint's count advanced by at least one; the least advance, less one, is
+//! the rounds the chain missed because a joint had no pose (its joints
+//! sample at one rate). A chain pose whose joints advanced unequally is
+//! built from poses of different cycles (one joint's pose of that cycle was
+//! missing, and another's older or newer one stood in): it is `degraded`.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use softmesh_schema::{ChainPose, InputRef, JointFrame, JointPose, Quality, Stamp};
@@ -13,8 +21,20 @@ pub(crate) struct ChainChannel {
     pub device: ChainDevice,
     /// Index of each joint in the engine's joint list, base to tip.
     joints: Vec<usize>,
-    /// Newest pose of each joint not yet used in a chain pose.
-    pending: Vec<Option<JointPose>>,
+    /// Newest pose of each joint not yet used in a chain pose, with its
+    /// joint's instant count.
+    pending: Vec<Option<(JointPose, u64)>>,
+    /// The instant count of each joint's pose in the last chain pose.
+    used: Vec<Option<u64>>,
+}
+
+/// A chain pose (or the model's refusal) and the rounds missed before it.
+#[derive(Debug)]
+pub(crate) struct ChainOutput {
+    pub pose: Result<ChainPose, ModelError>,
+    /// Chain poses that could not be made since the last one: a joint had
+    /// no pose for them.
+    pub rounds_missed: u64,
 }
 
 /// The pose of a joint as a rigid transform.
@@ -39,6 +59,7 @@ impl ChainChannel {
     pub fn new(device: ChainDevice, joints: Vec<usize>) -> Self {
         Self {
             pending: vec![None; joints.len()],
+            used: vec![None; joints.len()],
             device,
             joints,
         }
@@ -56,17 +77,18 @@ impl ChainChannel {
         &self.joints
     }
 
-    /// Takes a pose of the engine's joint `joint`; returns the chain pose
-    /// once every joint of the chain has a new one, computed with the
-    /// chain's own geometry ([`ChainDevice::geometry`]) or else `geometry`
-    /// (the calibration's).
+    /// Takes a pose of the engine's joint `joint` (`instant`: its joint's
+    /// instant count); returns the chain pose once every joint of the chain
+    /// has a new one, computed with the chain's own geometry
+    /// ([`ChainDevice::geometry`]) or else `geometry` (the calibration's).
     pub fn offer(
         &mut self,
         joint: usize,
         pose: &JointPose,
+        instant: u64,
         geometry: &ChainGeometry,
         stamp: impl FnOnce(u64) -> Stamp,
-    ) -> Option<Result<ChainPose, ModelError>> {
+    ) -> Option<ChainOutput> {
         let mut used = false;
         for (slot, _) in self
             .pending
@@ -74,15 +96,35 @@ impl ChainChannel {
             .zip(&self.joints)
             .filter(|(_, &j)| j == joint)
         {
-            *slot = Some(pose.clone());
+            *slot = Some((pose.clone(), instant));
             used = true;
         }
         if !used || self.pending.iter().any(Option::is_none) {
             return None;
         }
-        let poses: Vec<JointPose> = self.pending.iter_mut().filter_map(Option::take).collect();
+        let mut poses = Vec::with_capacity(self.pending.len());
+        let (mut least, mut most) = (u64::MAX, 0);
+        for (slot, last) in self.pending.iter_mut().zip(&mut self.used) {
+            let Some((pose, instant)) = slot.take() else {
+                continue;
+            };
+            // A joint's count only grows, unless its device was rebuilt.
+            let advance = last.map_or(1, |l| instant.saturating_sub(l).max(1));
+            (least, most) = (least.min(advance), most.max(advance));
+            *last = Some(instant);
+            poses.push(pose);
+        }
         let geometry = self.device.geometry.as_ref().unwrap_or(geometry);
-        Some(chain_message(&poses, geometry, stamp))
+        let mut result = chain_message(&poses, geometry, stamp);
+        if let Ok(chain) = &mut result {
+            if least != most {
+                chain.quality = worst_quality(chain.quality, Quality::Degraded);
+            }
+        }
+        Some(ChainOutput {
+            pose: result,
+            rounds_missed: least.saturating_sub(1),
+        })
     }
 }
 

@@ -81,6 +81,23 @@ impl Emitter {
         message
     }
 
+    /// Advances the sequence of (`device`, `kind`) past `n` outputs that
+    /// could not be made ([`crate::gaps`]): the next one emitted follows a
+    /// gap of `n`, as a subscriber sees it. Nothing is recorded.
+    pub fn skip(&mut self, device: &str, kind: FusedKind, n: u64) {
+        if n == 0 {
+            return;
+        }
+        if !self.devices.contains_key(device) {
+            self.devices
+                .insert(device.to_owned(), DeviceOutputs::default());
+        }
+        if let Some(outputs) = self.devices.get_mut(device) {
+            let sequence = &mut outputs.sequences[kind.index()];
+            *sequence = sequence.saturating_add(n);
+        }
+    }
+
     fn count(&mut self, message: &FusedMessage) {
         let c = &mut self.counts;
         match message.kind() {

@@ -25,6 +25,7 @@ use crate::classify::ShapeClassifier;
 use crate::clock::{SourceClocks, SourceIndex, StampCheck};
 use crate::device::{DeviceKind, InputStreams, GRIPPER_OUTPUTS};
 use crate::emitter::Emitter;
+use crate::gaps::OutputGaps;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
 use crate::history::HistoryError;
@@ -73,6 +74,8 @@ pub struct FusionEngine {
     /// Stream indices of each joint, in actuator order.
     joint_streams: Vec<Vec<usize>>,
     emitter: Emitter,
+    /// Instants each output device left unfused ([`crate::gaps`]).
+    gaps: OutputGaps,
     classifier: Option<ShapeClassifier>,
     inputs: u64,
     unknown_stream: u64,
@@ -131,6 +134,7 @@ impl FusionEngine {
             streams: Vec::new(),
             joint_streams: Vec::new(),
             emitter: Emitter::new(config.source.clone(), config.history_ns),
+            gaps: OutputGaps::default(),
             classifier: None,
             inputs: 0,
             unknown_stream: 0,
@@ -535,6 +539,32 @@ impl FusionEngine {
         Ingest::Accepted
     }
 
+    /// The agent of `<device>/<sensor>` says `last_sequence` was the last
+    /// sample it published on it (its health report). If the stream has
+    /// been silent for `stale_after` at `now_ns` (the fusion host's clock),
+    /// the samples after the newest it took are counted lost: a stream
+    /// that stops for good reveals no gap by a later sample. Returns how
+    /// many were counted.
+    pub fn published_up_to(
+        &mut self,
+        now_ns: u64,
+        device: &str,
+        sensor: &str,
+        last_sequence: u64,
+    ) -> u64 {
+        let Some(&stream) = self.routes.get(device).and_then(|s| s.get(sensor)) else {
+            return 0;
+        };
+        let state = &mut self.streams[stream].1;
+        let source_now = Now::Host(now_ns).on(&self.clocks, state.source);
+        if state.stats.last_good_ns.is_none()
+            || !state.is_silent(source_now, self.config.stale_after_ns)
+        {
+            return 0;
+        }
+        state.published_up_to(last_sequence)
+    }
+
     /// Whether some stream of `joint` was faulted at `instant_ns`.
     fn joint_faulted(&self, joint: usize, instant_ns: u64) -> bool {
         self.joint_streams[joint]
@@ -546,13 +576,24 @@ impl FusionEngine {
         let newest = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
         let stamp = self.emitter.stamp(newest);
         let faulted = self.joint_faulted(joint, newest);
-        let update = match self.joints[joint].fuse(set, &self.calibration, stamp, faulted) {
+        let fused = self.joints[joint].fuse(set, &self.calibration, stamp, faulted);
+        // The first actuator's reading is a sample of the set's own cycle.
+        let Some(reference) = set.first().map(|p| &p.sample.input) else {
+            return;
+        };
+        let device = &self.joints[joint].device.device;
+        let update = match fused {
             Ok(update) => update,
             Err(_) => {
                 self.emitter.counts.model_errors += 1;
+                let missing = self.gaps.refused(device, reference);
+                self.emitter.skip(device, FusedKind::Pose, missing);
+                self.emitter.skip(device, FusedKind::Wrench, missing);
                 return;
             }
         };
+        let missing = self.gaps.output(device, reference);
+        self.emitter.skip(device, FusedKind::Pose, missing);
         let wrench = match update.wrench {
             Some(Ok(wrench)) => Some(wrench),
             Some(Err(_)) => {
@@ -564,6 +605,9 @@ impl FusionEngine {
                 None
             }
         };
+        // A set without a wrench is one wrench missing, too.
+        let no_wrench = u64::from(wrench.is_none());
+        self.emitter.skip(device, FusedKind::Wrench, missing + no_wrench);
         self.emit_joint(joint, update.pose, wrench);
     }
 
@@ -581,19 +625,32 @@ impl FusionEngine {
     }
 
     fn offer_to_chains(&mut self, joint: usize, pose: &JointPose) {
+        let instant = self.gaps.instants(&self.joints[joint].device.device);
         for chain in 0..self.chains.len() {
             let source = self.emitter.stamp(0);
-            let result = self.chains[chain].offer(joint, pose, &self.calibration.chain, |t| {
-                let mut stamp = source;
-                stamp.timestamp_ns = t;
-                stamp
-            });
-            match result {
-                None => {}
-                Some(Ok(message)) => {
+            let offered = self.chains[chain].offer(
+                joint,
+                pose,
+                instant,
+                &self.calibration.chain,
+                |t| {
+                    let mut stamp = source;
+                    stamp.timestamp_ns = t;
+                    stamp
+                },
+            );
+            let Some(offered) = offered else {
+                continue;
+            };
+            let device = &self.chains[chain].device.device;
+            let missing = offered.rounds_missed + u64::from(offered.pose.is_err());
+            self.gaps.add_unfused(device, missing);
+            self.emitter.skip(device, FusedKind::Chain, missing);
+            match offered.pose {
+                Ok(message) => {
                     self.emit_fresh(self.chain_aging(chain), FusedMessage::Chain(message));
                 }
-                Some(Err(_)) => self.emitter.counts.model_errors += 1,
+                Err(_) => self.emitter.counts.model_errors += 1,
             }
         }
     }
@@ -601,13 +658,22 @@ impl FusionEngine {
     fn fuse_finger(&mut self, gripper: usize, side: usize, sample: &ResistanceSample) {
         let stamp = self.emitter.stamp(sample.stamp.timestamp_ns);
         let channel = &mut self.grippers[gripper];
-        let FingerUpdate { shape, contact } = match channel.fuse_finger(side, sample, stamp) {
+        let fused = channel.fuse_finger(side, sample, stamp);
+        let device = &channel.finger_devices[side];
+        let reference = InputRef::from(&sample.stamp);
+        let FingerUpdate { shape, contact } = match fused {
             Ok(update) => update,
             Err(_) => {
                 self.emitter.counts.model_errors += 1;
+                let missing = self.gaps.refused(device, &reference);
+                self.emitter.skip(device, FusedKind::Shape, missing);
+                self.emitter.skip(device, FusedKind::Contact, missing);
                 return;
             }
         };
+        let missing = self.gaps.output(device, &reference);
+        self.emitter.skip(device, FusedKind::Shape, missing);
+        self.emitter.skip(device, FusedKind::Contact, missing);
         let finger = self.gripper_aging(gripper, side);
         self.emit_fresh(finger, FusedMessage::Shape(shape));
         self.emit_fresh(finger, FusedMessage::Contact(contact));
@@ -625,6 +691,12 @@ impl FusionEngine {
         if let Some(update) = grasp {
             if update.classify_error.is_some() {
                 self.emitter.counts.classify_errors += 1;
+            }
+            // Its first finger's reading is a sample of the grasp's row.
+            let device = &self.grippers[gripper].device.device;
+            if let Some(reference) = update.grasp.inputs.first() {
+                let missing = self.gaps.output(device, reference);
+                self.emitter.skip(device, FusedKind::Grasp, missing);
             }
             let aging = self.gripper_aging(gripper, 2);
             self.emit_fresh(aging, FusedMessage::Grasp(update.grasp));
@@ -733,6 +805,11 @@ impl FusionEngine {
                 ..self.emitter.counts.clone()
             },
             stale_devices: self.stale_devices.clone(),
+            unfused: self
+                .gaps
+                .unfused()
+                .map(|(device, n)| (device.to_owned(), n))
+                .collect(),
         }
     }
 

@@ -37,6 +37,7 @@ pub mod discovery;
 mod emitter;
 pub mod engine;
 pub mod engine_config;
+mod gaps;
 pub mod grasp_features;
 mod gripper_channel;
 pub mod history;

@@ -262,6 +262,41 @@ impl FusionNode {
         result
     }
 
+    /// An edge agent's health report (`health/<node>`), received at
+    /// `received_ns`: for each stream it names the last sequence of
+    /// (`last_sequence.<device>/<sensor>`), samples after the newest this
+    /// node took are counted lost once the stream has been silent for
+    /// `stale_after` ([`FusionEngine::published_up_to`]): a stream whose
+    /// last samples were lost shows no later gap. Returns how many were
+    /// counted; a payload that is no health report is an error (and
+    /// counted undecodable).
+    pub fn handle_agent_health(
+        &mut self,
+        received_ns: u64,
+        payload: &[u8],
+    ) -> Result<u64, PayloadError> {
+        let health: softmesh_schema::Health = match decode(payload) {
+            Ok(health) => health,
+            Err(e) => {
+                self.counts.undecodable += 1;
+                return Err(e);
+            }
+        };
+        let mut lost = 0;
+        for entry in &health.streams {
+            let Some(stream) = entry.name.strip_prefix(softmesh_schema::health::LAST_SEQUENCE) else {
+                continue;
+            };
+            let Some((device, sensor)) = stream.rsplit_once('/') else {
+                continue;
+            };
+            lost += self
+                .engine
+                .published_up_to(received_ns, device, sensor, entry.good);
+        }
+        Ok(lost)
+    }
+
     fn ingest(&mut self, arrival: Arrival<'_>) -> Result<(), PayloadError> {
         let key = KeyExpr::parse(arrival.key).map_err(PayloadError::Key)?;
         let kind = codec::peek_kind(arrival.payload).map_err(PayloadError::Codec)?;
@@ -590,3 +625,7 @@ fn answerable_outputs(engine: &FusionEngine) -> Result<Vec<Answerable>, SchemaEr
 #[cfg(test)]
 #[path = "node_tests.rs"]
 mod tests;
+
+#[cfg(test)]
+#[path = "node_gap_tests.rs"]
+mod gap_tests;

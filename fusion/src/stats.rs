@@ -105,6 +105,11 @@ pub struct EngineStats {
     /// Devices (joints, fingers, grasps, chains) stale or faulted as of
     /// the last poll.
     pub stale_devices: Vec<StaleDevice>,
+    /// Output devices that left instants unfused (an input of them lost,
+    /// refused or too late, or the model refused them), with how many so
+    /// far: the fused sequences of the device skip them
+    /// ([`crate::gaps`]). Devices with none are not listed.
+    pub unfused: Vec<(String, u64)>,
 }
 
 /// One configured input stream: its duplicate filter and counters.
@@ -165,6 +170,13 @@ impl StreamState {
     /// arrived: its sequence is not lost.
     pub fn note_refused(&mut self, stamp: &Stamp) {
         self.dedup.fill_gap(&stamp.source, stamp.sequence);
+    }
+
+    /// The stream's agent says `last` was the last sequence it published:
+    /// those after the newest seen are lost if the stream has been silent
+    /// since ([`crate::assembly::SequenceWindow::published_up_to`]).
+    pub fn published_up_to(&mut self, last: u64) -> u64 {
+        self.dedup.published_up_to(last)
     }
 
     /// Samples that never arrived so far ([`StreamStats::lost`]).

@@ -15,6 +15,10 @@ pub const MAX_BUSES: usize = 8;
 pub const MAX_NAME_LEN: usize = 64;
 /// Longest bus interface name (e.g. `can0`), in bytes.
 pub const MAX_INTERFACE_LEN: usize = 32;
+/// Prefix of an edge agent's entry whose `good` is the sequence of the
+/// last sample it handed to the transport on one stream
+/// (`last_sequence.<device>/<sensor>`), for receivers to count a lost tail.
+pub const LAST_SEQUENCE: &str = "last_sequence.";
 
 /// CAN controller error state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]

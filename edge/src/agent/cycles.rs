@@ -213,6 +213,7 @@ pub(super) fn count_entries(
         } else {
             tracker.record_unpublished(&stream);
         }
+        tracker.record_sequence(&stream, entry.sample.stamp.sequence);
     }
 }
 

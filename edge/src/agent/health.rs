@@ -8,6 +8,7 @@
 //! | name                         | counts (in `bad`)                              |
 //! |------------------------------|------------------------------------------------|
 //! | `<device>/<sensor>`          | samples published (`good`, `rate_hz`) or not (`bad`) |
+//! | `last_sequence.<device>/<sensor>` | `good`: the sequence of the stream's last sample handed to the transport (a fusion process counts samples after its newest as lost once the stream has been silent `stale_after`) |
 //! | `fault.<kind>`               | every fault of that kind, whatever its stream  |
 //! | `fault.<origin>.<kind>`      | faults of that kind from one origin            |
 //! | `fault.other_streams`        | faults of origins beyond the cap or the room left |
@@ -27,7 +28,7 @@
 
 use std::collections::BTreeMap;
 
-use softmesh_schema::health::{MAX_NAME_LEN, MAX_STREAMS};
+use softmesh_schema::health::{LAST_SEQUENCE, MAX_NAME_LEN, MAX_STREAMS};
 use softmesh_schema::{BusHealth, BusState, Health, SourceId, Stamp, StreamHealth};
 use softmesh_transport::MeshStats;
 
@@ -44,6 +45,8 @@ struct StreamCounter {
     bad: u64,
     at_last_snapshot: u64,
     rate_hz: f64,
+    /// Sequence of the last sample handed to the transport.
+    last_sequence: Option<u64>,
 }
 
 /// Running counts, turned into a [`Health`] message by [`HealthTracker::snapshot`].
@@ -102,6 +105,23 @@ impl HealthTracker {
                     stream.to_owned(),
                     StreamCounter {
                         good: 1,
+                        ..StreamCounter::default()
+                    },
+                );
+            }
+        }
+    }
+
+    /// The sequence of the sample just handed to the transport on
+    /// `stream` (published or not: either way a receiver may miss it).
+    pub fn record_sequence(&mut self, stream: &str, sequence: u64) {
+        match self.streams.get_mut(stream) {
+            Some(counter) => counter.last_sequence = Some(sequence),
+            None => {
+                self.streams.insert(
+                    stream.to_owned(),
+                    StreamCounter {
+                        last_sequence: Some(sequence),
                         ..StreamCounter::default()
                     },
                 );
@@ -226,10 +246,19 @@ impl HealthTracker {
             good: 0,
             bad: *count,
         });
+        let last_sequences = self.streams.iter().filter_map(|(name, c)| {
+            Some(StreamHealth {
+                name: last_sequence_entry_name(name)?,
+                rate_hz: 0.0,
+                good: c.last_sequence?,
+                bad: 0,
+            })
+        });
         // Transport trouble first, so the 64-line cap never hides it.
         let mut streams: Vec<StreamHealth> = mesh
             .chain(faults)
             .chain(samples)
+            .chain(last_sequences)
             .take(MAX_STREAMS)
             .collect();
         self.append_fault_origins(&mut streams);
@@ -281,6 +310,12 @@ impl HealthTracker {
             streams.push(entry(OTHER_STREAMS.to_owned(), other));
         }
     }
+}
+
+/// `last_sequence.<stream>`, if it fits the schema's name length.
+fn last_sequence_entry_name(stream: &str) -> Option<String> {
+    let name = format!("{LAST_SEQUENCE}{stream}");
+    (name.len() <= MAX_NAME_LEN).then_some(name)
 }
 
 /// `fault.<origin>.<kind>`, within the schema's name length: a long origin

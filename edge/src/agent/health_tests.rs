@@ -235,3 +235,20 @@ fn keys_a_second_mesh_was_seen_on_are_a_health_line_only_when_seen() {
     assert_eq!(bad(&health, "shm.other_mesh"), Some(3));
     assert!(health.validate().is_ok());
 }
+
+#[test]
+fn each_streams_last_sequence_handed_to_the_transport_is_reported() {
+    let mut tracker = HealthTracker::new("edge", 0);
+    tracker.record_sample("j1/a1");
+    tracker.record_sequence("j1/a1", 41);
+    tracker.record_sample("j1/a1");
+    tracker.record_sequence("j1/a1", 42);
+    tracker.record_unpublished("j1/a2");
+    tracker.record_sequence("j1/a2", 7);
+    let health = tracker.snapshot(S);
+    let good = |name: &str| health.stream(name).map(|s| s.good);
+    assert_eq!(good("last_sequence.j1/a1"), Some(42));
+    assert_eq!(good("last_sequence.j1/a2"), Some(7), "published or not");
+    assert_eq!(good("j1/a1"), Some(2), "the sample counts are unchanged");
+    assert!(health.validate().is_ok());
+}

@@ -637,9 +637,8 @@ fn handle_event(
             }
             _ => {
                 let key = keys::raw(output.mesh(), &device, &sensor)?;
-                publish_sample(
-                    output, raw, tracker, summary, &key, &sample, &device, &sensor,
-                );
+                let stream = Stream::new(&device, &sensor, sample.stamp.sequence);
+                publish_sample(output, raw, tracker, summary, &key, &sample, stream);
             }
         },
         SourceEvent::Resistance {
@@ -648,9 +647,8 @@ fn handle_event(
             sample,
         } => {
             let key = keys::raw(output.mesh(), &device, &sensor)?;
-            publish_sample(
-                output, raw, tracker, summary, &key, &sample, &device, &sensor,
-            );
+            let stream = Stream::new(&device, &sensor, sample.stamp.sequence);
+            publish_sample(output, raw, tracker, summary, &key, &sample, stream);
         }
         SourceEvent::Truth(truth) => {
             let key = keys::truth(output.mesh(), &truth.device, truth.message.kind().as_str())?;
@@ -679,7 +677,23 @@ fn handle_event(
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The stream a sample is published on, and its sequence.
+struct Stream<'a> {
+    device: &'a str,
+    sensor: &'a str,
+    sequence: u64,
+}
+
+impl<'a> Stream<'a> {
+    fn new(device: &'a str, sensor: &'a str, sequence: u64) -> Self {
+        Self {
+            device,
+            sensor,
+            sequence,
+        }
+    }
+}
+
 fn publish_sample<M: softmesh_schema::codec::WireMessage>(
     output: &mut MeshOutput,
     fanout: Fanout,
@@ -687,10 +701,9 @@ fn publish_sample<M: softmesh_schema::codec::WireMessage>(
     summary: &mut AgentSummary,
     key: &softmesh_schema::KeyExpr,
     sample: &M,
-    device: &str,
-    sensor: &str,
+    on: Stream<'_>,
 ) {
-    let stream = format!("{device}/{sensor}");
+    let stream = format!("{}/{}", on.device, on.sensor);
     match output.publish(key, sample, fanout) {
         Ok(()) => {
             tracker.record_sample(&stream);
@@ -701,6 +714,7 @@ fn publish_sample<M: softmesh_schema::codec::WireMessage>(
             warn!(%key, error = %e, "sample not published");
         }
     }
+    tracker.record_sequence(&stream, on.sequence);
 }
 
 fn log_fault(fault: &Fault, count: u64) {

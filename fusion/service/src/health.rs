@@ -2,13 +2,56 @@
 //! transport, fused rates, drops, stale joints.
 
 use std::collections::BTreeMap;
+use std::sync::Mutex;
 
-use softmesh_fusion::node::NodeCounts;
+use softmesh_fusion::node::{FusionNode, NodeCounts};
 use softmesh_fusion::stats::EngineStats;
-use softmesh_schema::{Health, SourceId, Stamp, StreamHealth};
+use softmesh_schema::{keys, Health, Mesh, SourceId, Stamp, StreamHealth};
 use softmesh_transport::shm::ShmStats;
+use softmesh_transport::{Subscriber, Transport, TransportError, ZenohTransport};
+use tracing::{debug, info};
 
 use crate::ingest::Route;
+
+/// The subscription to every node's health report, for the agents' last
+/// published sequences: a stream whose last samples were lost is counted
+/// lost once it has been silent `stale_after`
+/// ([`FusionNode::handle_agent_health`]).
+pub struct AgentHealthInbox {
+    subscriber: <ZenohTransport as Transport>::Subscriber,
+}
+
+impl AgentHealthInbox {
+    pub fn open(zenoh: &ZenohTransport, mesh: &Mesh) -> Result<Self, TransportError> {
+        let key = keys::health_all(mesh).map_err(|e| TransportError::Key {
+            transport: "zenoh",
+            key: format!("{mesh}/health/*"),
+            detail: e.to_string(),
+        })?;
+        Ok(Self {
+            subscriber: zenoh.subscriber(&key)?,
+        })
+    }
+
+    /// Hands every health report received since the last call to `node`.
+    pub fn deliver(&mut self, node: &Mutex<FusionNode>) {
+        while let Ok(Some(envelope)) = self.subscriber.try_recv() {
+            let mut node = match node.lock() {
+                Ok(node) => node,
+                Err(poisoned) => poisoned.into_inner(),
+            };
+            match node.handle_agent_health(envelope.received_ns, &envelope.payload) {
+                Ok(0) => {}
+                Ok(lost) => info!(
+                    key = %envelope.key,
+                    lost,
+                    "samples at the end of silent streams counted lost"
+                ),
+                Err(e) => debug!(key = %envelope.key, error = %e, "health report refused"),
+            }
+        }
+    }
+}
 
 /// Counts between two health reports.
 #[derive(Debug)]
@@ -135,6 +178,9 @@ impl ServiceHealth {
         // Never arrived at all: not among the samples that entered.
         let lost = stats.streams.iter().map(|s| s.lost).sum();
         streams.push(self.entry("lost.all".into(), 0, lost, dt_s));
+        // Instants that gave no output, skipped by the fused sequences.
+        let unfused = stats.unfused.iter().map(|(_, n)| n).sum();
+        streams.push(self.entry("unfused.all".into(), 0, unfused, dt_s));
         // `discovered.<device>`: good 1 while its agent is there, bad 1
         // once it is gone (degraded, then dropped).
         for device in self.discovered.clone() {
@@ -190,6 +236,9 @@ impl ServiceHealth {
         for s in stats.streams.iter().filter(|s| s.lost > 0) {
             let name = format!("lost.{}/{}", s.device, s.sensor);
             streams.push(self.entry(name, 0, s.lost, dt_s));
+        }
+        for (device, n) in &stats.unfused {
+            streams.push(self.entry(format!("unfused.{device}"), 0, *n, dt_s));
         }
         for device in &stats.stale_devices {
             streams.push(self.entry(format!("stale.{}", device.device), 0, 1, dt_s));
@@ -259,6 +308,22 @@ mod tests {
             (10, 0),
             "lost is not refused"
         );
+    }
+
+    #[test]
+    fn instants_left_unfused_are_totalled_and_named_per_device() {
+        let mut health = ServiceHealth::new("fusion", 0);
+        let counts = NodeCounts::default();
+        let quiet = health.snapshot(&EngineStats::default(), &counts, 1_000_000_000);
+        assert_eq!(quiet.stream("unfused.all").map(|s| s.bad), Some(0));
+        let stats = EngineStats {
+            unfused: vec![("j1".into(), 4), ("gripper".into(), 1)],
+            ..EngineStats::default()
+        };
+        let report = health.snapshot(&stats, &counts, 2_000_000_000);
+        assert_eq!(report.stream("unfused.all").map(|s| s.bad), Some(5));
+        assert_eq!(report.stream("unfused.j1").map(|s| s.bad), Some(4));
+        assert_eq!(report.stream("unfused.gripper").map(|s| s.bad), Some(1));
     }
 
     #[test]

@@ -37,7 +37,7 @@ pub use ingest::Route;
 
 use calibration::{declare_calibration_queryable, CalibrationInbox};
 use discovery::DeviceWatch;
-use health::ServiceHealth;
+use health::{AgentHealthInbox, ServiceHealth};
 use ingest::{DeviceStreams, Inbound, IngestRouter};
 use ingest_queue::{ingest_queue, IngestReceiver};
 use queryable::declare_state_queryable;
@@ -83,6 +83,7 @@ pub fn run(
     let node = Arc::new(Mutex::new(fusion_node));
     let mut served = Served::declare(&zenoh, &mesh, &host, &config.node, &node)?;
     let mut calibration_inbox = CalibrationInbox::open(&zenoh, &mesh, &config.node)?;
+    let mut agent_health = AgentHealthInbox::open(&zenoh, &mesh)?;
     let outputs = lock(&node).answerable().to_vec();
     let mut ros2 = match &config.ros2 {
         Some(ros2) => Some(Ros2Output::open(&zenoh, ros2, &outputs)?),
@@ -148,6 +149,7 @@ pub fn run(
             break;
         }
         calibration_inbox.deliver(&node);
+        agent_health.deliver(&node);
         if let Some(descriptions) = described.as_mut().and_then(DeviceWatch::changed) {
             let changed = apply_discovery(&node, &mut router, &configured, &descriptions, &config);
             if changed {

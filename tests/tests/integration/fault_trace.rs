@@ -12,7 +12,10 @@
 //! from exactly its four readings and equal to the model of their chords;
 //! no incomplete cycle gave one. Every pose seen on the wire names one
 //! reading per actuator within half a period of its instant, and the
-//! fusion's health accounts for every sample it received.
+//! fusion's health accounts for every sample it received. The poses' fused
+//! sequence skips exactly the instants the lost and refused readings left
+//! unfused, as health counts them (`unfused.j1`): a subscriber that lost
+//! nothing in transport sees no other gap.
 
 use std::time::{Duration, Instant};
 
@@ -110,6 +113,22 @@ fn replay_with_faults(speed: u32) {
     let published = samples_published(&edge.log());
     let on_the_wire = every_pose_names_one_reading_per_actuator_within_half_a_period(&mut poses);
     let report = health_once_everything_is_in(&mut health, &trace, published);
+    let unfused = report.stream("unfused.j1").map_or(0, |s| s.bad);
+    eprintln!(
+        "fault trace at speed {speed}: {} poses seen, their sequence skipped {} \
+         (health: unfused.j1 = {unfused}, lost.all = {})",
+        on_the_wire.sequences,
+        on_the_wire.skipped,
+        report.stream("lost.all").map_or(0, |s| s.bad)
+    );
+    assert!(
+        unfused > 0,
+        "the trace's lost and flagged readings leave instants unfused: {report:#?}"
+    );
+    assert_eq!(
+        on_the_wire.skipped, unfused,
+        "every gap in the fused sequence is an instant health counts unfused"
+    );
     // Once the agent has exited its joint is routed back to Zenoh; the
     // samples show which way they came while it ran.
     let via_shm = report.stream("ingest.iceoryx2").map_or(0, |s| s.good);
@@ -151,24 +170,45 @@ fn replay_with_faults(speed: u32) {
     );
     assert_eq!(result["incomplete_fused"], Value::Array(vec![]), "{result}");
     assert!(out.status.success(), "{result}");
-    assert!(on_the_wire > 0, "no pose marked ok on the wire");
+    assert!(on_the_wire.ok > 0, "no pose marked ok on the wire");
+}
+
+/// What the poses on the wire showed.
+struct OnTheWire {
+    /// Poses marked ok.
+    ok: u64,
+    /// Poses of any quality.
+    sequences: u64,
+    /// Sequence numbers skipped between consecutive poses.
+    skipped: u64,
 }
 
 /// Collects the poses published until none marked ok came for 3 s (a
 /// degraded joint keeps repeating its last pose, so the stream itself never
 /// goes quiet); checks each one marked ok names four readings, of four
-/// actuators, all within half a period (5 ms) of its instant. Returns how
-/// many were ok.
+/// actuators, all within half a period (5 ms) of its instant, and that the
+/// fused sequence strictly increases.
 fn every_pose_names_one_reading_per_actuator_within_half_a_period(
     poses: &mut impl Subscriber,
-) -> u64 {
-    let mut ok = 0;
+) -> OnTheWire {
+    let (mut ok, mut sequences, mut skipped) = (0, 0, 0);
+    let mut previous: Option<u64> = None;
     let mut last_ok = Instant::now();
     while last_ok.elapsed() < Duration::from_secs(3) {
         let Some(e) = poses.recv_timeout(Duration::from_millis(200)).unwrap() else {
             continue;
         };
         let pose: JointPose = codec::decode(&e.payload).unwrap();
+        let sequence = pose.stamp.sequence;
+        if let Some(previous) = previous {
+            assert!(
+                sequence > previous,
+                "the fused sequence never repeats or goes back: {previous} then {sequence}"
+            );
+            skipped += sequence - previous - 1;
+        }
+        previous = Some(sequence);
+        sequences += 1;
         if pose.quality != Quality::Ok {
             continue;
         }
@@ -185,7 +225,11 @@ fn every_pose_names_one_reading_per_actuator_within_half_a_period(
             );
         }
     }
-    ok
+    OnTheWire {
+        ok,
+        sequences,
+        skipped,
+    }
 }
 
 /// How many samples the agent says it published (its last log line).
