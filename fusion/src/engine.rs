@@ -25,8 +25,8 @@ use crate::classify::ShapeClassifier;
 use crate::clock::{SourceClocks, SourceIndex, StampCheck};
 use crate::device::{DeviceKind, InputStreams, GRIPPER_OUTPUTS};
 use crate::emitter::Emitter;
-use crate::gaps::OutputGaps;
 use crate::engine_config::{EngineConfigError, ResolvedEngineConfig};
+use crate::gaps::OutputGaps;
 use crate::gripper_channel::{FingerUpdate, GripperChannel};
 use crate::history::HistoryError;
 use crate::joint_channel::{ActuatorInput, JointChannel};
@@ -607,7 +607,8 @@ impl FusionEngine {
         };
         // A set without a wrench is one wrench missing, too.
         let no_wrench = u64::from(wrench.is_none());
-        self.emitter.skip(device, FusedKind::Wrench, missing + no_wrench);
+        self.emitter
+            .skip(device, FusedKind::Wrench, missing + no_wrench);
         self.emit_joint(joint, update.pose, wrench);
     }
 
@@ -628,17 +629,12 @@ impl FusionEngine {
         let instant = self.gaps.instants(&self.joints[joint].device.device);
         for chain in 0..self.chains.len() {
             let source = self.emitter.stamp(0);
-            let offered = self.chains[chain].offer(
-                joint,
-                pose,
-                instant,
-                &self.calibration.chain,
-                |t| {
+            let offered =
+                self.chains[chain].offer(joint, pose, instant, &self.calibration.chain, |t| {
                     let mut stamp = source;
                     stamp.timestamp_ns = t;
                     stamp
-                },
-            );
+                });
             let Some(offered) = offered else {
                 continue;
             };

@@ -64,7 +64,8 @@ impl OutputGaps {
     /// counts them).
     pub fn output(&mut self, device: &str, reference: &InputRef) -> u64 {
         if !self.devices.contains_key(device) {
-            self.devices.insert(device.to_owned(), DeviceGaps::default());
+            self.devices
+                .insert(device.to_owned(), DeviceGaps::default());
         }
         let Some(gaps) = self.devices.get_mut(device) else {
             return 0;
@@ -94,7 +95,8 @@ impl OutputGaps {
             return;
         }
         if !self.devices.contains_key(device) {
-            self.devices.insert(device.to_owned(), DeviceGaps::default());
+            self.devices
+                .insert(device.to_owned(), DeviceGaps::default());
         }
         if let Some(gaps) = self.devices.get_mut(device) {
             gaps.unfused = gaps.unfused.saturating_add(n);

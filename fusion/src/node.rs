@@ -284,7 +284,10 @@ impl FusionNode {
         };
         let mut lost = 0;
         for entry in &health.streams {
-            let Some(stream) = entry.name.strip_prefix(softmesh_schema::health::LAST_SEQUENCE) else {
+            let Some(stream) = entry
+                .name
+                .strip_prefix(softmesh_schema::health::LAST_SEQUENCE)
+            else {
                 continue;
             };
             let Some((device, sensor)) = stream.rsplit_once('/') else {

@@ -140,7 +140,11 @@ fn a_lost_actuator_sample_makes_the_pose_sequence_skip_exactly_the_unfused_insta
     assert_eq!(seen.gaps("j1", FusedKind::Pose), [1, 2]);
     assert_eq!(seen.gaps("j1", FusedKind::Wrench), [1, 2]);
     let poses = seen.of("j1", FusedKind::Pose);
-    assert_eq!(poses[19] + 2, poses[20], "cycle 21's pose follows a gap of one");
+    assert_eq!(
+        poses[19] + 2,
+        poses[20],
+        "cycle 21's pose follows a gap of one"
+    );
     assert_eq!(unfused(&node).get("j1"), Some(&3), "{:?}", unfused(&node));
     let stats = node.engine().stats();
     let lost: u64 = stats.streams.iter().map(|s| s.lost).sum();
@@ -321,7 +325,11 @@ fn a_lost_tail_is_counted_once_its_stream_is_silent_and_its_agent_names_the_last
     assert_eq!(node.handle_agent_health(silent, &report).unwrap(), 5);
     assert_eq!(lost(&node, "a2"), 5, "exactly the tail");
     assert_eq!(lost(&node, "a1"), 0, "a1's last sample came");
-    assert_eq!(node.handle_agent_health(silent + 500 * MS, &report).unwrap(), 0);
+    assert_eq!(
+        node.handle_agent_health(silent + 500 * MS, &report)
+            .unwrap(),
+        0
+    );
     assert_eq!(lost(&node, "a2"), 5, "counted once");
     assert!(node.handle_agent_health(silent, b"garbage").is_err());
     assert_eq!(node.counts().undecodable, 1);
