@@ -126,6 +126,11 @@ fn replay_with_faults(speed: u32) {
         "the trace's lost and flagged readings leave instants unfused: {report:#?}"
     );
     assert_eq!(
+        on_the_wire.first,
+        Some(1),
+        "the subscriber saw every pose from the first"
+    );
+    assert_eq!(
         on_the_wire.skipped, unfused,
         "every gap in the fused sequence is an instant health counts unfused"
     );
@@ -181,6 +186,8 @@ struct OnTheWire {
     sequences: u64,
     /// Sequence numbers skipped between consecutive poses.
     skipped: u64,
+    /// The first pose's sequence.
+    first: Option<u64>,
 }
 
 /// Collects the poses published until none marked ok came for 3 s (a
@@ -192,7 +199,7 @@ fn every_pose_names_one_reading_per_actuator_within_half_a_period(
     poses: &mut impl Subscriber,
 ) -> OnTheWire {
     let (mut ok, mut sequences, mut skipped) = (0, 0, 0);
-    let mut previous: Option<u64> = None;
+    let (mut previous, mut first): (Option<u64>, Option<u64>) = (None, None);
     let mut last_ok = Instant::now();
     while last_ok.elapsed() < Duration::from_secs(3) {
         let Some(e) = poses.recv_timeout(Duration::from_millis(200)).unwrap() else {
@@ -208,6 +215,7 @@ fn every_pose_names_one_reading_per_actuator_within_half_a_period(
             skipped += sequence - previous - 1;
         }
         previous = Some(sequence);
+        first.get_or_insert(sequence);
         sequences += 1;
         if pose.quality != Quality::Ok {
             continue;
@@ -229,6 +237,7 @@ fn every_pose_names_one_reading_per_actuator_within_half_a_period(
         ok,
         sequences,
         skipped,
+        first,
     }
 }
 
