@@ -26,7 +26,16 @@ enum SequenceStep {
     Advance { sequence: u64, lost: u8 },
     /// The same counter value as the previous frame.
     Duplicate,
+    /// A frame at most [`LATE_FRAMES`] behind the newest (reordered or
+    /// delayed on the way): its own, older sequence; the counter stays.
+    Late { sequence: u64 },
 }
+
+/// A counter value this far behind the newest (mod 256) is a late frame,
+/// not a wrap after 256 − k lost ones: one delayed or reordered frame would
+/// otherwise throw the sequence ~256 ahead, and every receiver would count
+/// those as lost.
+const LATE_FRAMES: u8 = 64;
 
 impl SequenceCounter {
     fn start(raw: u8) -> Self {
@@ -41,6 +50,12 @@ impl SequenceCounter {
         let delta = raw.wrapping_sub(self.last_raw);
         if delta == 0 {
             return SequenceStep::Duplicate;
+        }
+        let behind = self.last_raw.wrapping_sub(raw);
+        if behind <= LATE_FRAMES {
+            return SequenceStep::Late {
+                sequence: self.extended.saturating_sub(u64::from(behind)),
+            };
         }
         self.last_raw = raw;
         self.extended += u64::from(delta);
@@ -205,6 +220,7 @@ impl CanDecoder {
                 out.push(self.fault_from(origin, FaultKind::InvalidValue, line, detail));
                 None
             }
+            SequenceStep::Late { sequence } => Some(sequence),
             SequenceStep::Advance { sequence, lost } => {
                 if lost > 0 {
                     let detail = format!(
@@ -384,6 +400,25 @@ mod tests {
             panic!()
         };
         assert!(f.detail.contains("8 frame(s) lost"), "{}", f.detail);
+    }
+
+    #[test]
+    fn a_late_frame_keeps_its_own_sequence_and_moves_nothing() {
+        let mut d = decoder();
+        // 11 comes after 12 (reordered), 254 half a second late after 0.
+        // 13 -> 200 is 186 lost (69 behind would be too far for a late one).
+        let raw = [10u8, 12, 11, 13, 200, 255, 0, 254, 1];
+        let frames: Vec<_> = raw.iter().map(|&s| frame(1, s, 0)).collect();
+        let out = decode_all(&mut d, &frames);
+        assert_eq!(
+            sequences(&out),
+            vec![10, 12, 11, 13, 200, 255, 256, 254, 257]
+        );
+        let gaps = faults(&out)
+            .into_iter()
+            .filter(|k| *k == FaultKind::SequenceGap)
+            .count();
+        assert_eq!(gaps, 3, "10 -> 12, 13 -> 200 and 200 -> 255 skipped frames");
     }
 
     #[test]
