@@ -113,7 +113,7 @@ fn run_joints(
                 if lost.contains(&(device, i, k)) {
                     continue;
                 }
-                let key = keys::raw("lab", device, &format!("a{}", i + 1)).unwrap();
+                let key = keys::raw("lab", device, format!("a{}", i + 1)).unwrap();
                 send(node, &key, &actuator(device, i, t, k + 1), t);
             }
         }
@@ -164,7 +164,7 @@ fn a_free_running_joints_lost_sample_skips_every_instant_it_leaves_unfused() {
                 continue;
             }
             let t = T0 + k * 10 * MS + i as u64 * 2_500_000;
-            let key = keys::raw("lab", "j1", &format!("a{}", i + 1)).unwrap();
+            let key = keys::raw("lab", "j1", format!("a{}", i + 1)).unwrap();
             send(&mut node, &key, &actuator("j1", i, t, k + 1), t);
         }
         seen.take(&mut node, T0 + k * 10 * MS + 10 * MS);
