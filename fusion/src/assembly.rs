@@ -146,6 +146,10 @@ pub struct SequenceWindow {
     /// Sequences beyond the newest that arrived but were refused before
     /// the window saw them (for their stamps): not lost when skipped.
     arrived_ahead: [Option<u64>; ARRIVED_AHEAD],
+    /// The last sequence its source said it published after the newest
+    /// seen, and how many of those were counted lost for it
+    /// ([`SequenceWindow::published_up_to`]).
+    tail: Option<(u64, u64)>,
 }
 
 /// Refused sequences beyond the newest remembered per source.
@@ -167,6 +171,7 @@ impl SequenceWindow {
         let newest = match self.newest {
             Some(newest) if !(rebased && sequence <= newest) => newest,
             _ => {
+                self.tail = None;
                 self.newest = Some(sequence);
                 self.seen = 1;
                 return SequenceVerdict::Fresh;
@@ -175,9 +180,15 @@ impl SequenceWindow {
         if sequence > newest {
             let shift = sequence - newest;
             if shift > MAX_COUNTED_GAP {
+                self.tail = None;
                 self.newest = Some(sequence);
                 self.seen = 1;
                 return SequenceVerdict::Restarted;
+            }
+            // The stream goes on after a tail counted lost: this sample's
+            // gap counts what is lost instead.
+            if let Some((_, counted)) = self.tail.take() {
+                self.missing = self.missing.saturating_sub(counted);
             }
             self.missing += shift - 1;
             for slot in &mut self.arrived_ahead {
@@ -207,6 +218,7 @@ impl SequenceWindow {
             self.fill(back);
             SequenceVerdict::OutOfOrder
         } else if timestamp_ns > self.newest_timestamp_ns {
+            self.tail = None;
             self.newest = Some(sequence);
             self.seen = 1;
             SequenceVerdict::Restarted
@@ -259,33 +271,30 @@ impl SequenceWindow {
 
     /// The source says `last` was its newest sequence published, and
     /// nothing came after the newest seen for a while: the sequences in
-    /// between are lost (the gap a later sample would have revealed).
-    /// The window moves on to `last`, unseen, so that none is counted twice
-    /// and one arriving after all takes itself off the count. Returns how
-    /// many were counted (0 when `last` is not ahead, or ahead by more than
-    /// [`MAX_COUNTED_GAP`]).
+    /// between are counted lost (the gap a later sample would have
+    /// revealed), once. The window itself stays: should they come after
+    /// all (a backlog, a recovery from a publisher cache), they are taken
+    /// as usual and the count is replaced by the gaps they leave. Returns
+    /// how many more were counted (0 when `last` is not ahead of what was
+    /// counted, or ahead by more than [`MAX_COUNTED_GAP`]).
     pub fn published_up_to(&mut self, last: u64) -> u64 {
         let Some(newest) = self.newest else {
             return 0;
         };
-        let shift = match last.checked_sub(newest) {
+        let (from, before) = self.tail.unwrap_or((newest, 0));
+        let shift = match last.checked_sub(from) {
             Some(shift) if (1..=MAX_COUNTED_GAP).contains(&shift) => shift,
             _ => return 0,
         };
-        let mut lost = shift;
-        for slot in &mut self.arrived_ahead {
-            if slot.is_some_and(|s| s <= last) {
-                lost -= 1;
-                *slot = None;
-            }
-        }
+        let arrived = self
+            .arrived_ahead
+            .iter()
+            .flatten()
+            .filter(|&&s| s > from && s <= last)
+            .count() as u64;
+        let lost = shift.saturating_sub(arrived);
         self.missing += lost;
-        self.seen = if shift >= SEQUENCE_WINDOW {
-            0
-        } else {
-            self.seen << shift
-        };
-        self.newest = Some(last);
+        self.tail = Some((last, before + lost));
         lost
     }
 
@@ -484,7 +493,7 @@ mod tests {
     }
 
     #[test]
-    fn a_lost_tail_is_counted_once_and_a_late_arrival_takes_itself_off() {
+    fn a_lost_tail_is_counted_once_and_samples_arriving_after_all_are_taken() {
         let mut w = SequenceWindow::default();
         assert_eq!(w.published_up_to(5), 0, "nothing heard: no source known");
         for s in 1..=10 {
@@ -495,10 +504,12 @@ mod tests {
         assert_eq!(w.published_up_to(13), 3);
         assert_eq!(w.published_up_to(13), 0, "counted once");
         assert_eq!(w.missing(), 3);
-        assert_eq!(w.observe(12, 12), SequenceVerdict::OutOfOrder);
-        assert_eq!(w.missing(), 2, "12 came after all");
+        assert_eq!(w.observe(12, 12), SequenceVerdict::Fresh, "taken after all");
+        assert_eq!(w.missing(), 1, "11 is still missing");
+        assert_eq!(w.published_up_to(13), 1);
+        assert_eq!(w.missing(), 2, "11 and 13");
         assert_eq!(w.observe(14, 14), SequenceVerdict::Fresh);
-        assert_eq!(w.missing(), 2, "14 follows 13: no new gap");
+        assert_eq!(w.missing(), 2, "still 11 and 13, counted once");
         assert_eq!(w.published_up_to(14 + MAX_COUNTED_GAP + 1), 0, "a jump");
     }
 

@@ -331,6 +331,21 @@ fn a_lost_tail_is_counted_once_its_stream_is_silent_and_its_agent_names_the_last
         0
     );
     assert_eq!(lost(&node, "a2"), 5, "counted once");
+    // They come after all (a backlog): taken as usual, no longer lost.
+    let key = keys::raw("lab", "j1", "a2").unwrap();
+    for k in 25..30u64 {
+        let payload = actuator("j1", 1, T0 + k * 10 * MS, k + 1);
+        let ingested = node.handle_payload(Arrival {
+            key: key.as_str(),
+            payload: &payload,
+            received_ns: silent + 600 * MS,
+            via: Via::Zenoh,
+        });
+        assert!(ingested.is_ok());
+    }
+    assert_eq!(lost(&node, "a2"), 0, "the backlog arrived");
+    let a2 = node.engine().stats().streams[1].clone();
+    assert_eq!((a2.sensor.as_str(), a2.good), ("a2", 30), "{a2:?}");
     assert!(node.handle_agent_health(silent, b"garbage").is_err());
     assert_eq!(node.counts().undecodable, 1);
 }
