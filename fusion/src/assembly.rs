@@ -151,6 +151,10 @@ pub struct SequenceWindow {
     /// Sequences beyond the newest that arrived but were refused before
     /// the window saw them (for their stamps): not lost when skipped.
     arrived_ahead: [Option<u64>; ARRIVED_AHEAD],
+    /// The last sequence its source said it published after the newest
+    /// seen, and how many of those were counted lost for it
+    /// ([`SequenceWindow::published_up_to`]).
+    tail: Option<(u64, u64)>,
 }
 
 /// Refused sequences beyond the newest remembered per source.
@@ -172,6 +176,7 @@ impl SequenceWindow {
         let newest = match self.newest {
             Some(newest) if !(rebased && sequence <= newest) => newest,
             _ => {
+                self.tail = None;
                 self.newest = Some(sequence);
                 self.seen = 1;
                 return SequenceVerdict::Fresh;
@@ -180,9 +185,15 @@ impl SequenceWindow {
         if sequence > newest {
             let shift = sequence - newest;
             if shift > MAX_COUNTED_GAP {
+                self.tail = None;
                 self.newest = Some(sequence);
                 self.seen = 1;
                 return SequenceVerdict::Restarted;
+            }
+            // The stream goes on after a tail counted lost: this sample's
+            // gap counts what is lost instead.
+            if let Some((_, counted)) = self.tail.take() {
+                self.missing = self.missing.saturating_sub(counted);
             }
             self.missing += shift - 1;
             for slot in &mut self.arrived_ahead {
@@ -212,6 +223,7 @@ impl SequenceWindow {
             self.fill(back);
             SequenceVerdict::OutOfOrder
         } else if timestamp_ns > self.newest_timestamp_ns {
+            self.tail = None;
             self.newest = Some(sequence);
             self.seen = 1;
             SequenceVerdict::Restarted
@@ -260,6 +272,35 @@ impl SequenceWindow {
             }
             None => {}
         }
+    }
+
+    /// The source says `last` was its newest sequence published, and
+    /// nothing came after the newest seen for a while: the sequences in
+    /// between are counted lost (the gap a later sample would have
+    /// revealed), once. The window itself stays: should they come after
+    /// all (a backlog, a recovery from a publisher cache), they are taken
+    /// as usual and the count is replaced by the gaps they leave. Returns
+    /// how many more were counted (0 when `last` is not ahead of what was
+    /// counted, or ahead by more than [`MAX_COUNTED_GAP`]).
+    pub fn published_up_to(&mut self, last: u64) -> u64 {
+        let Some(newest) = self.newest else {
+            return 0;
+        };
+        let (from, before) = self.tail.unwrap_or((newest, 0));
+        let shift = match last.checked_sub(from) {
+            Some(shift) if (1..=MAX_COUNTED_GAP).contains(&shift) => shift,
+            _ => return 0,
+        };
+        let arrived = self
+            .arrived_ahead
+            .iter()
+            .flatten()
+            .filter(|&&s| s > from && s <= last)
+            .count() as u64;
+        let lost = shift.saturating_sub(arrived);
+        self.missing += lost;
+        self.tail = Some((last, before + lost));
+        lost
     }
 
     fn fill(&mut self, back: u64) {
@@ -316,6 +357,13 @@ impl StreamDedup {
         for (_, window) in &mut self.sources {
             window.rebase();
         }
+    }
+
+    /// [`SequenceWindow::published_up_to`] for the source heard last.
+    pub fn published_up_to(&mut self, last: u64) -> u64 {
+        self.sources
+            .last_mut()
+            .map_or(0, |(_, window)| window.published_up_to(last))
     }
 
     /// Sequences skipped and not seen since, over the sources remembered.
@@ -447,6 +495,27 @@ mod tests {
         assert_eq!(d.missing(), 2, "s0 is forgotten, its two lost are not");
         d.fill_gap(&ids[1], 0);
         assert_eq!(d.missing(), 2);
+    }
+
+    #[test]
+    fn a_lost_tail_is_counted_once_and_samples_arriving_after_all_are_taken() {
+        let mut w = SequenceWindow::default();
+        assert_eq!(w.published_up_to(5), 0, "nothing heard: no source known");
+        for s in 1..=10 {
+            w.observe(s, s);
+        }
+        assert_eq!(w.published_up_to(10), 0, "nothing after the newest");
+        assert_eq!(w.published_up_to(9), 0);
+        assert_eq!(w.published_up_to(13), 3);
+        assert_eq!(w.published_up_to(13), 0, "counted once");
+        assert_eq!(w.missing(), 3);
+        assert_eq!(w.observe(12, 12), SequenceVerdict::Fresh, "taken after all");
+        assert_eq!(w.missing(), 1, "11 is still missing");
+        assert_eq!(w.published_up_to(13), 1);
+        assert_eq!(w.missing(), 2, "11 and 13");
+        assert_eq!(w.observe(14, 14), SequenceVerdict::Fresh);
+        assert_eq!(w.missing(), 2, "still 11 and 13, counted once");
+        assert_eq!(w.published_up_to(14 + MAX_COUNTED_GAP + 1), 0, "a jump");
     }
 
     #[test]

@@ -110,6 +110,18 @@ impl Emitter {
         self.outputs.get(index).map_or("", |o| o.name.as_str())
     }
 
+    /// Advances the sequence of (`device`, `kind`) past `n` outputs that
+    /// could not be made ([`crate::gaps`]): the next one emitted follows a
+    /// gap of `n`, as a subscriber sees it. Nothing is recorded.
+    pub fn skip(&mut self, device: &str, kind: FusedKind, n: u64) {
+        if n == 0 {
+            return;
+        }
+        let index = self.device_index(device);
+        let sequence = &mut self.outputs[index].sequences[kind.index()];
+        *sequence = sequence.saturating_add(n);
+    }
+
     fn count(&mut self, message: &FusedMessage) {
         let c = &mut self.counts;
         match message.kind() {

@@ -38,6 +38,7 @@ mod emitter;
 pub mod encoded;
 pub mod engine;
 pub mod engine_config;
+mod gaps;
 pub mod grasp_features;
 mod gripper_channel;
 pub mod history;
