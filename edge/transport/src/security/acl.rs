@@ -195,6 +195,7 @@ impl SitePolicy {
                 let mut published = fused.clone();
                 published.push(keys::health(mesh, name)?.into_string());
                 let tokens = vec![keys::alive_all(mesh)?.into_string()];
+                let agents_health = vec![keys::health_all(mesh)?.into_string()];
                 vec![
                     grant(
                         "subscribe",
@@ -239,6 +240,15 @@ impl SitePolicy {
                         recovered.clone(),
                     ),
                     grant("recovered", EGRESS, &["put", "reply"], recovered),
+                    // The agents' health: each stream's last sequence, so
+                    // that a lost tail is counted.
+                    grant(
+                        "agents_health",
+                        INGRESS,
+                        &["declare_subscriber"],
+                        agents_health.clone(),
+                    ),
+                    grant("agents_reported", EGRESS, &["put"], agents_health),
                 ]
             }
             Role::Viewer => {
@@ -444,9 +454,11 @@ mod tests {
                 "softmesh/lab/admin/brain/calibration",
                 "softmesh/lab/bus/*",
                 "softmesh/lab/bus/*/@adv/**",
+                "softmesh/lab/health/*",
                 "softmesh/lab/raw/**",
                 "softmesh/lab/raw/**/@adv/**"
-            ]
+            ],
+            "its inputs, the agents' health (their streams' last sequences) and an admin's calibration"
         );
         for message in ["put", "declare_queryable", "reply", "liveliness_token"] {
             assert!(
