@@ -60,7 +60,11 @@ pub struct RawEstimator {
     pub range_resolution_m: Option<f64>,
     pub pressure_noise_pa: Option<f64>,
     pub chord_acceleration_psd: Option<f64>,
+    pub mean_chord_acceleration_psd: Option<f64>,
+    pub mean_chord_quiet_psd: Option<f64>,
+    pub mean_chord_switch_rate_hz: Option<f64>,
     pub pressure_acceleration_psd: Option<f64>,
+    pub mean_pressure_acceleration_psd: Option<f64>,
     pub pressure_rate_decay_s: Option<f64>,
 }
 
@@ -382,9 +386,19 @@ fn resolve_estimator(raw: RawEstimator) -> EstimatorNoise {
         chord_acceleration_psd: raw
             .chord_acceleration_psd
             .unwrap_or(d.chord_acceleration_psd),
+        mean_chord_acceleration_psd: raw
+            .mean_chord_acceleration_psd
+            .unwrap_or(d.mean_chord_acceleration_psd),
+        mean_chord_quiet_psd: raw.mean_chord_quiet_psd.unwrap_or(d.mean_chord_quiet_psd),
+        mean_chord_switch_rate_hz: raw
+            .mean_chord_switch_rate_hz
+            .unwrap_or(d.mean_chord_switch_rate_hz),
         pressure_acceleration_psd: raw
             .pressure_acceleration_psd
             .unwrap_or(d.pressure_acceleration_psd),
+        mean_pressure_acceleration_psd: raw
+            .mean_pressure_acceleration_psd
+            .unwrap_or(d.mean_pressure_acceleration_psd),
         pressure_rate_decay_s: raw.pressure_rate_decay_s.unwrap_or(d.pressure_rate_decay_s),
     }
 }

@@ -1,7 +1,8 @@
-//! One joint inside the engine: state estimation of its chords and
-//! pressures ([`crate::joint_estimator`], or the derivative lag compensator
-//! of [`crate::lag`]), alignment of its actuator samples, and the pose and
-//! wrench of each complete set with their standard deviations (its ageing is
+//! One joint inside the engine: alignment of its actuator samples, state
+//! estimation of its chords and pressures (the joint-level filters of
+//! [`crate::joint_estimator_modes`] on each complete set, or the
+//! per-sample derivative lag compensator of [`crate::lag`]), and the pose
+//! and wrench of each set with their standard deviations (its ageing is
 //! the engine's, as for every device: [`crate::aging`]).
 //!
 //! A set of free-running boards is fused from each actuator's chord and
@@ -13,8 +14,9 @@ use softmesh_schema::{InputRef, JointPose, JointWrench, Quality, Stamp};
 
 use crate::assembly::{ActuatorAligner, AlignCounts, AlignedSet, Pending, Reading};
 use crate::engine_config::{JointDevice, JointEstimatorKind, ResolvedEngineConfig};
-use crate::joint_estimator::{ChordFilter, Estimate, PressureFilter};
-use crate::joint_uncertainty::{propagate, ActuatorSpread};
+use crate::joint_estimator::Estimate;
+use crate::joint_estimator_modes::{JointEstimate, ModalChordFilter, ModalPressureFilter};
+use crate::joint_uncertainty::{propagate, propagate_covariance, ActuatorSpread};
 use crate::lag::PressureLagCompensator;
 use crate::model::joint::{
     configuration_from_chords, joint_wrench_of_actuators, plate_position, plate_rotation,
@@ -30,23 +32,28 @@ pub(crate) struct ActuatorInput {
     pub input: InputRef,
     /// For a reading brought to a set's instant: the sample after it.
     pub after: Option<InputRef>,
-    /// Estimated laser chord l_m = range + offset [m] (the edge applies the
-    /// offset, the calibration's per-actuator correction is added here).
+    /// Laser chord l_m = range + offset [m] (the edge applies the offset,
+    /// the calibration's per-actuator correction is added here): the
+    /// reading, filtered with the joint's other chords when the set is
+    /// fused.
     pub chord_m: f64,
     /// Its standard deviation [m].
     pub chord_std_m: f64,
-    /// Estimated (lag-compensated) chamber pressure and its standard
-    /// deviation [Pa]; `None` when the board flagged the pressure alone
-    /// (the pose needs only the chord; no wrench then).
+    /// Chamber pressure and its standard deviation [Pa]: the reading
+    /// (filtered when the set is fused), or with the derivative estimator
+    /// the lag-compensated pressure; `None` when the board flagged the
+    /// pressure alone (the pose needs only the chord; no wrench then).
     pub pressure_pa: Option<Estimate>,
 }
 
 /// How one actuator's readings become estimates.
 #[derive(Debug, Clone)]
 enum ActuatorEstimator {
-    Kalman {
-        chord: ChordFilter,
-        pressure: PressureFilter,
+    /// The readings pass to the set as they are: the joint's filters
+    /// ([`JointFilters`]) estimate them together.
+    Joint {
+        chord_std_m: f64,
+        pressure_std_pa: f64,
     },
     Derivative {
         compensator: PressureLagCompensator,
@@ -58,9 +65,9 @@ enum ActuatorEstimator {
 impl ActuatorEstimator {
     fn new(kind: JointEstimatorKind, config: &ResolvedEngineConfig, unit: &ActuatorUnit) -> Self {
         match kind {
-            JointEstimatorKind::Kalman => Self::Kalman {
-                chord: ChordFilter::new(&unit.noise),
-                pressure: PressureFilter::new(config.pressure_lag_s, &unit.noise),
+            JointEstimatorKind::Kalman => Self::Joint {
+                chord_std_m: unit.noise.range_variance_m2().sqrt(),
+                pressure_std_pa: unit.noise.pressure_noise_pa,
             },
             JointEstimatorKind::Derivative => Self::Derivative {
                 compensator: PressureLagCompensator::new(
@@ -73,10 +80,9 @@ impl ActuatorEstimator {
         }
     }
 
-    fn chord(&mut self, t: u64, chord_m: f64) -> Estimate {
+    fn chord(&self, chord_m: f64) -> Estimate {
         match self {
-            Self::Kalman { chord, .. } => chord.update(t, chord_m),
-            Self::Derivative { chord_std_m, .. } => Estimate {
+            Self::Joint { chord_std_m, .. } | Self::Derivative { chord_std_m, .. } => Estimate {
                 value: chord_m,
                 std: *chord_std_m,
             },
@@ -85,7 +91,12 @@ impl ActuatorEstimator {
 
     fn pressure(&mut self, t: u64, pressure_pa: f64) -> Estimate {
         match self {
-            Self::Kalman { pressure, .. } => pressure.update(t, pressure_pa),
+            Self::Joint {
+                pressure_std_pa, ..
+            } => Estimate {
+                value: pressure_pa,
+                std: *pressure_std_pa,
+            },
             Self::Derivative {
                 compensator,
                 pressure_std_pa,
@@ -99,12 +110,36 @@ impl ActuatorEstimator {
 
     fn reset(&mut self) {
         match self {
-            Self::Kalman { chord, pressure } => {
-                chord.reset();
-                pressure.reset();
-            }
+            Self::Joint { .. } => {}
             Self::Derivative { compensator, .. } => compensator.reset(),
         }
+    }
+}
+
+/// The Kalman estimator of a whole joint: its chords' and pressures'
+/// filters, run on each complete set at the set's instant.
+#[derive(Debug, Clone)]
+struct JointFilters {
+    chords: ModalChordFilter,
+    pressures: ModalPressureFilter,
+}
+
+impl JointFilters {
+    fn new(
+        kind: JointEstimatorKind,
+        config: &ResolvedEngineConfig,
+        units: &[ActuatorUnit],
+    ) -> Option<Self> {
+        let noise: Vec<_> = units.iter().map(|u| u.noise).collect();
+        (kind == JointEstimatorKind::Kalman).then(|| Self {
+            chords: ModalChordFilter::for_joint(&noise),
+            pressures: ModalPressureFilter::for_joint(config.pressure_lag_s, &noise),
+        })
+    }
+
+    fn reset(&mut self) {
+        self.chords.reset();
+        self.pressures.reset();
     }
 }
 
@@ -122,6 +157,8 @@ pub(crate) struct JointChannel {
     pub device: JointDevice,
     aligner: ActuatorAligner<ActuatorInput>,
     estimators: Vec<ActuatorEstimator>,
+    /// With the Kalman estimator: the joint's filters.
+    filters: Option<JointFilters>,
     /// Each actuator's own calibration, in actuator order.
     units: Vec<ActuatorUnit>,
 }
@@ -168,6 +205,7 @@ impl JointChannel {
                 .iter()
                 .map(|unit| ActuatorEstimator::new(config.joint_estimator, config, unit))
                 .collect(),
+            filters: JointFilters::new(config.joint_estimator, config, &units),
             units,
             device,
         }
@@ -184,6 +222,7 @@ impl JointChannel {
             .iter()
             .map(|unit| ActuatorEstimator::new(config.joint_estimator, config, unit))
             .collect();
+        self.filters = JointFilters::new(config.joint_estimator, config, &units);
         self.units = units;
         for index in 0..n {
             self.aligner.restart(index);
@@ -197,6 +236,9 @@ impl JointChannel {
         self.aligner.restart(index);
         if let Some(estimator) = self.estimators.get_mut(index) {
             estimator.reset();
+        }
+        if let Some(filters) = self.filters.as_mut() {
+            filters.reset();
         }
     }
 
@@ -215,7 +257,7 @@ impl JointChannel {
             return Vec::new();
         };
         let offset = self.units.get(index).map_or(0.0, |u| u.range_offset_m);
-        let chord = estimator.chord(t, chord_m + offset);
+        let chord = estimator.chord(chord_m + offset);
         let pressure_pa = pressure_pa.map(|p| estimator.pressure(t, p));
         let reading = ActuatorInput {
             input,
@@ -271,8 +313,27 @@ impl JointChannel {
                 None => every_pressure = false,
             }
         }
-        let (chords, pressures) = (&chords[..n], &pressures[..n]);
+        let (mut chords, mut pressures) = (&chords[..n], &pressures[..n]);
         let (spread, actuators) = (&spread[..n], &actuators[..n]);
+        // The joint's filters, at the set's instant.
+        let instant_ns = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
+        let mut filtered: Option<(JointEstimate, Option<JointEstimate>)> = None;
+        if let Some(filters) = self.filters.as_mut() {
+            if let Some(c) = filters.chords.update(instant_ns, chords) {
+                let p = if every_pressure {
+                    filters.pressures.update(instant_ns, pressures)
+                } else {
+                    None
+                };
+                filtered = Some((c, p));
+            }
+        }
+        if let Some((c, p)) = &filtered {
+            chords = &c.values;
+            if let Some(p) = p {
+                pressures = &p.values;
+            }
+        }
         let inputs: Vec<InputRef> = set
             .iter()
             .flat_map(|p| std::iter::once(&p.sample.input).chain(&p.sample.after))
@@ -289,13 +350,26 @@ impl JointChannel {
         let wrench = every_pressure.then(|| {
             joint_wrench_of_actuators(&config, &arcs, pressures, &calibration.joint, actuators)
         });
-        let std = propagate(
-            chords,
-            every_pressure.then_some(pressures),
-            spread,
-            &calibration.joint,
-            actuators,
-        );
+        let std = match &filtered {
+            Some((c, p)) => {
+                let fractions: Vec<f64> = spread.iter().map(|s| s.stiffness_std_fraction).collect();
+                propagate_covariance(
+                    chords,
+                    &c.covariance,
+                    p.as_ref().map(|p| (pressures, p.covariance.as_slice())),
+                    &fractions,
+                    &calibration.joint,
+                    actuators,
+                )
+            }
+            None => propagate(
+                chords,
+                every_pressure.then_some(pressures),
+                spread,
+                &calibration.joint,
+                actuators,
+            ),
+        };
         let wrench = wrench.map(|w| {
             w.map(|w| JointWrench {
                 calibration: softmesh_schema::CalibrationId::NONE,

@@ -34,7 +34,7 @@ pub struct Estimate {
 }
 
 /// Initial rate uncertainty of a chord [m/s].
-const CHORD_RATE_STD_0: f64 = 0.05;
+pub(crate) const CHORD_RATE_STD_0: f64 = 0.05;
 /// Initial uncertainty of the chamber pressure around the first reading
 /// [Pa] (unknown lag state: the pressure may be anywhere near it).
 const PRESSURE_STD_0: f64 = 5_000.0;
@@ -42,13 +42,13 @@ const PRESSURE_STD_0: f64 = 5_000.0;
 const PRESSURE_RATE_STD_0: f64 = 20_000.0;
 
 /// Seconds between two sample times, `None` when `now` is not after `then`.
-fn elapsed_s(then_ns: u64, now_ns: u64) -> Option<f64> {
+pub(crate) fn elapsed_s(then_ns: u64, now_ns: u64) -> Option<f64> {
     (now_ns > then_ns).then(|| (now_ns - then_ns) as f64 * 1e-9)
 }
 
 /// Process noise of a constant-velocity model over `dt` with white
 /// acceleration of spectral density `q`.
-fn constant_velocity_noise(q: f64, dt: f64) -> Matrix2<f64> {
+pub(crate) fn constant_velocity_noise(q: f64, dt: f64) -> Matrix2<f64> {
     let (dt2, dt3) = (dt * dt, dt * dt * dt);
     Matrix2::new(q * dt3 / 3.0, q * dt2 / 2.0, q * dt2 / 2.0, q * dt)
 }

@@ -137,6 +137,120 @@ pub fn propagate(
     var.std()
 }
 
+/// Output change per unit change of one input: position [3] then wrench [3].
+type Sensitivity = [f64; 6];
+
+fn sensitivity(
+    base: &([f64; 3], Option<JointWrench>),
+    moved: Option<([f64; 3], Option<JointWrench>)>,
+    step: f64,
+) -> Sensitivity {
+    let mut s = [0.0; 6];
+    let Some((p, w)) = moved else {
+        return s;
+    };
+    for k in 0..3 {
+        s[k] = (p[k] - base.0[k]) / step;
+    }
+    if let (Some(b), Some(w)) = (&base.1, &w) {
+        s[3] = (w.force_z_n - b.force_z_n) / step;
+        s[4] = (w.torque_x_nm - b.torque_x_nm) / step;
+        s[5] = (w.torque_y_nm - b.torque_y_nm) / step;
+    }
+    s
+}
+
+/// Σᵢⱼ Jᵢ·C[i,j]·Jⱼ per output.
+fn quadratic_form(jacobian: &[Sensitivity], covariance: &[f64], var: &mut [f64; 6]) {
+    let n = jacobian.len();
+    for i in 0..n {
+        for j in 0..n {
+            let c = covariance[i * n + j];
+            if c == 0.0 || !c.is_finite() {
+                continue;
+            }
+            for k in 0..6 {
+                var[k] += jacobian[i][k] * c * jacobian[j][k];
+            }
+        }
+    }
+}
+
+/// [`propagate`] for readings whose errors are correlated across
+/// actuators (a joint-level filter's): `chord_covariance` and
+/// `pressure_covariance` are n × n, row-major; the stiffness errors stay
+/// independent per actuator.
+pub fn propagate_covariance(
+    chords: &[f64],
+    chord_covariance: &[f64],
+    pressures: Option<(&[f64], &[f64])>,
+    stiffness_std_fraction: &[f64],
+    geometry: &JointGeometry,
+    actuators: &[ActuatorCalibration],
+) -> JointStd {
+    let n = chords.len();
+    let p = pressures.map(|(p, _)| p);
+    let Some(base) = evaluate(chords, p, geometry, actuators) else {
+        return JointStd::default();
+    };
+    if chord_covariance.len() != n * n {
+        return JointStd::default();
+    }
+    let mut moved = chords.to_vec();
+    let chord_j: Vec<Sensitivity> = (0..n)
+        .map(|i| {
+            moved[i] += CHORD_STEP_M;
+            let s = sensitivity(&base, evaluate(&moved, p, geometry, actuators), CHORD_STEP_M);
+            moved[i] = chords[i];
+            s
+        })
+        .collect();
+    let mut var = [0.0; 6];
+    quadratic_form(&chord_j, chord_covariance, &mut var);
+    if let (Some(_), Some((pressures, covariance))) = (&base.1, pressures) {
+        if covariance.len() == n * n && pressures.len() == n {
+            let mut moved = pressures.to_vec();
+            let pressure_j: Vec<Sensitivity> = (0..n)
+                .map(|i| {
+                    moved[i] += PRESSURE_STEP_PA;
+                    let s = sensitivity(
+                        &base,
+                        evaluate(chords, Some(&moved), geometry, actuators),
+                        PRESSURE_STEP_PA,
+                    );
+                    moved[i] = pressures[i];
+                    s
+                })
+                .collect();
+            quadratic_form(&pressure_j, covariance, &mut var);
+            let mut moved_actuators = actuators.to_vec();
+            for (i, &fraction) in stiffness_std_fraction.iter().enumerate().take(n) {
+                if fraction > 0.0 {
+                    let original = moved_actuators[i];
+                    moved_actuators[i].stiffness_n_per_mm =
+                        original.stiffness_n_per_mm.map(|c| c * (1.0 + fraction));
+                    let s = sensitivity(
+                        &base,
+                        evaluate(chords, Some(pressures), geometry, &moved_actuators),
+                        1.0,
+                    );
+                    for k in 3..6 {
+                        var[k] += s[k] * s[k];
+                    }
+                    moved_actuators[i] = original;
+                }
+            }
+        }
+    }
+    let root = |v: f64| if v.is_finite() { v.max(0.0).sqrt() } else { 0.0 };
+    JointStd {
+        position_m: [root(var[0]), root(var[1]), root(var[2])],
+        force_z_n: root(var[3]),
+        torque_x_nm: root(var[4]),
+        torque_y_nm: root(var[5]),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

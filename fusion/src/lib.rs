@@ -45,6 +45,7 @@ mod history_ring;
 pub mod interpolate;
 mod joint_channel;
 pub mod joint_estimator;
+pub mod joint_estimator_modes;
 pub mod joint_uncertainty;
 pub mod lag;
 pub mod model;

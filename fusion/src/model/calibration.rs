@@ -248,13 +248,25 @@ pub struct EstimatorNoise {
     pub range_resolution_m: f64,
     /// Pressure reading noise σ [Pa]. Default 150.
     pub pressure_noise_pa: f64,
-    /// Spectral density of the chords' white acceleration [m²/s³]: how fast
-    /// the filter lets a chord change. Default 1e-5 (about 1 Hz of
-    /// bandwidth at the default noise and 100 Hz).
+    /// Spectral density of the white acceleration of a joint's chords in
+    /// its bending modes [m²/s³] (and in the modes no constant-curvature
+    /// motion moves): how fast the filter lets the bend change. Default
+    /// 1e-5 (about 1 Hz of bandwidth at the default noise and 100 Hz).
     pub chord_acceleration_psd: f64,
-    /// Spectral density of the chamber pressures' white acceleration
-    /// [Pa²/s³]. Default 1e7.
+    /// The same for the mean of the chords (length, F_z) while a load comes
+    /// on or off: the mean mode's moving model [m²/s³]. Default 2e-5.
+    pub mean_chord_acceleration_psd: f64,
+    /// The mean mode's quiet model, for a joint whose load and mean
+    /// pressure change slowly [m²/s³]. Default 2e-7.
+    pub mean_chord_quiet_psd: f64,
+    /// How often the mean mode is expected to switch between its quiet and
+    /// moving models [1/s]. Default 0.1.
+    pub mean_chord_switch_rate_hz: f64,
+    /// Spectral density of the chamber pressures' white acceleration in a
+    /// joint's bending modes [Pa²/s³]. Default 1e6.
     pub pressure_acceleration_psd: f64,
+    /// The same for the mean of a joint's pressures [Pa²/s³]. Default 1e5.
+    pub mean_pressure_acceleration_psd: f64,
     /// Correlation time of the pressure rate [s]: how long a rate is
     /// trusted to persist (shorter: less overshoot on a step, more lag on a
     /// ramp). Default 5.
@@ -268,7 +280,11 @@ impl Default for EstimatorNoise {
             range_resolution_m: 0.001,
             pressure_noise_pa: 150.0,
             chord_acceleration_psd: 1e-5,
-            pressure_acceleration_psd: 1e7,
+            mean_chord_acceleration_psd: 2e-5,
+            mean_chord_quiet_psd: 2e-7,
+            mean_chord_switch_rate_hz: 0.1,
+            pressure_acceleration_psd: 1e6,
+            mean_pressure_acceleration_psd: 1e5,
             pressure_rate_decay_s: 5.0,
         }
     }
@@ -293,6 +309,19 @@ impl EstimatorNoise {
         positive(
             "estimator.pressure_acceleration_psd",
             self.pressure_acceleration_psd,
+        )?;
+        positive(
+            "estimator.mean_chord_acceleration_psd",
+            self.mean_chord_acceleration_psd,
+        )?;
+        positive("estimator.mean_chord_quiet_psd", self.mean_chord_quiet_psd)?;
+        positive(
+            "estimator.mean_chord_switch_rate_hz",
+            self.mean_chord_switch_rate_hz,
+        )?;
+        positive(
+            "estimator.mean_pressure_acceleration_psd",
+            self.mean_pressure_acceleration_psd,
         )?;
         positive(
             "estimator.pressure_rate_decay_s",

@@ -14,6 +14,8 @@ mod joint_accuracy;
 mod joint_calibration;
 mod score;
 mod training;
+#[cfg(test)]
+mod estimator_harness;
 mod view;
 
 use std::path::Path;
