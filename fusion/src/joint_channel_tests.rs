@@ -202,27 +202,32 @@ fn constant_readings_converge_to_the_static_models_answer_with_its_deviations() 
 #[test]
 fn the_kalman_estimator_is_the_default_and_filters_the_chords() {
     // One noisy chord sample among constant ones: the derivative estimator
-    // passes it through; the default filter moves a fraction of it.
+    // passes it through to the pose; the default, the joint's filters run
+    // on the set, moves it a fraction of it.
     let chords = [0.050; 4];
     let pressures = [20_000.0; 4];
     let run = |text: &str| {
         let mut j = channel(text);
         feed_constant(&mut j, chords, pressures, 200);
-        let mut out = Vec::new();
+        let mut last = None;
         for k in 0..4 {
             let source = SourceId::new(&format!("j1.a{}", k + 1)).unwrap();
             let input = InputRef::from(&Stamp::new(source, 2_000 * MS, 200));
             let chord = if k == 0 { 0.053 } else { 0.050 };
-            out.extend(j.accept(k, input, Some(20_000.0), chord));
+            for set in j.accept(k, input, Some(20_000.0), chord) {
+                let stamp = Stamp::new(SourceId::new("fusion").unwrap(), set[0].timestamp_ns, 200);
+                let update = j.fuse(&set, &ModelCalibration::default(), stamp, false);
+                last = Some(update.unwrap().pose.arc_lengths_m[0]);
+            }
         }
-        out.last().unwrap()[0].sample.chord_m
+        last.expect("the set was fused")
     };
     let filtered = run("[[joints]]\ndevice = \"j1\"\n");
     let raw = run("joint_estimator = \"derivative\"\n[[joints]]\ndevice = \"j1\"\n");
-    assert_eq!(raw, 0.053);
+    assert!(raw > 0.0525, "the derivative estimator keeps the outlier: {raw}");
     assert!(
         filtered < 0.0505,
-        "a 3 mm outlier moves the filtered chord {filtered}"
+        "a 3 mm outlier moves the filtered arc {filtered}"
     );
 }
 
