@@ -64,7 +64,6 @@ pub struct RawEstimator {
     pub mean_chord_quiet_psd: Option<f64>,
     pub mean_chord_switch_rate_hz: Option<f64>,
     pub pressure_acceleration_psd: Option<f64>,
-    pub mean_pressure_acceleration_psd: Option<f64>,
     pub pressure_rate_decay_s: Option<f64>,
 }
 
@@ -396,9 +395,7 @@ fn resolve_estimator(raw: RawEstimator) -> EstimatorNoise {
         pressure_acceleration_psd: raw
             .pressure_acceleration_psd
             .unwrap_or(d.pressure_acceleration_psd),
-        mean_pressure_acceleration_psd: raw
-            .mean_pressure_acceleration_psd
-            .unwrap_or(d.mean_pressure_acceleration_psd),
+
         pressure_rate_decay_s: raw.pressure_rate_decay_s.unwrap_or(d.pressure_rate_decay_s),
     }
 }

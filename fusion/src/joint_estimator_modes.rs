@@ -275,17 +275,12 @@ impl ModalPressureFilter {
         }
     }
 
-    /// The joint filter the calibration's noise describes: the bending
-    /// and rest modes at `pressure_acceleration_psd`, the mean mode at
-    /// `mean_pressure_acceleration_psd`.
+    /// The joint filter the calibration's noise describes: every mode at
+    /// `pressure_acceleration_psd` (a lower one for the mean did not help:
+    /// measured offline, seeds 1–3), which is the per-actuator filter with
+    /// the modes' covariance.
     pub fn for_joint(lag_s: f64, noise: &[EstimatorNoise]) -> Self {
-        let n = noise.len().max(1) as f64;
-        let mean = |f: fn(&EstimatorNoise) -> f64| noise.iter().map(f).sum::<f64>() / n;
-        let scales = ModeScales {
-            mean: mean(|e| e.mean_pressure_acceleration_psd) / mean(|e| e.pressure_acceleration_psd),
-            ..ModeScales::UNIFORM
-        };
-        Self::new(lag_s, noise, &scales)
+        Self::new(lag_s, noise, &ModeScales::UNIFORM)
     }
 
     /// Feeds one set of pressure readings [Pa]; as [`ModalChordFilter::update`].

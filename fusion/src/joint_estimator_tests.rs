@@ -66,9 +66,15 @@ fn a_constant_pressure_reading_converges_to_that_pressure() {
 #[test]
 fn the_lag_is_undone_on_a_ramp() {
     // True pressure rises 5 kPa/s; the sensor reads τ·5 kPa = 2.25 kPa low
-    // once settled. The estimate follows the truth, not the reading.
+    // once settled. The estimate follows the truth, not the reading (with
+    // a process noise that lets the rate settle in 3 s; the default, tuned
+    // for the joints' slow programmes, leaves ~160 Pa on this ramp).
     let readings = lagged_readings(|t| 10_000.0 + 5_000.0 * t, LAG_S, 600);
-    let mut f = PressureFilter::new(LAG_S, &noise());
+    let fast = EstimatorNoise {
+        pressure_acceleration_psd: 1e7,
+        ..noise()
+    };
+    let mut f = PressureFilter::new(LAG_S, &fast);
     let mut worst = 0.0f64;
     for (k, &(t, y, truth)) in readings.iter().enumerate() {
         let e = f.update(t, y);

@@ -262,11 +262,10 @@ pub struct EstimatorNoise {
     /// How often the mean mode is expected to switch between its quiet and
     /// moving models [1/s]. Default 0.1.
     pub mean_chord_switch_rate_hz: f64,
-    /// Spectral density of the chamber pressures' white acceleration in a
-    /// joint's bending modes [Pa²/s³]. Default 1e6.
+    /// Spectral density of the chamber pressures' white acceleration
+    /// [Pa²/s³]. Default 1e5 (chosen offline on simulated runs, seeds 1–3:
+    /// 1e7 before the joint-level filter).
     pub pressure_acceleration_psd: f64,
-    /// The same for the mean of a joint's pressures [Pa²/s³]. Default 1e5.
-    pub mean_pressure_acceleration_psd: f64,
     /// Correlation time of the pressure rate [s]: how long a rate is
     /// trusted to persist (shorter: less overshoot on a step, more lag on a
     /// ramp). Default 5.
@@ -283,8 +282,7 @@ impl Default for EstimatorNoise {
             mean_chord_acceleration_psd: 2e-5,
             mean_chord_quiet_psd: 2e-7,
             mean_chord_switch_rate_hz: 0.1,
-            pressure_acceleration_psd: 1e6,
-            mean_pressure_acceleration_psd: 1e5,
+            pressure_acceleration_psd: 1e5,
             pressure_rate_decay_s: 5.0,
         }
     }
@@ -319,10 +317,7 @@ impl EstimatorNoise {
             "estimator.mean_chord_switch_rate_hz",
             self.mean_chord_switch_rate_hz,
         )?;
-        positive(
-            "estimator.mean_pressure_acceleration_psd",
-            self.mean_pressure_acceleration_psd,
-        )?;
+
         positive(
             "estimator.pressure_rate_decay_s",
             self.pressure_rate_decay_s,
