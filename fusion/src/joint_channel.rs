@@ -20,7 +20,7 @@ use crate::joint_uncertainty::{propagate, propagate_covariance, ActuatorSpread};
 use crate::lag::PressureLagCompensator;
 use crate::model::joint::{
     configuration_from_chords, joint_wrench_of_actuators, plate_position, plate_rotation,
-    within_workspace, JointConfiguration,
+    pressure_compliance, within_workspace, JointConfiguration,
 };
 use crate::model::{ActuatorCalibration, ActuatorUnit, ModelCalibration, ModelError};
 
@@ -122,6 +122,9 @@ impl ActuatorEstimator {
 struct JointFilters {
     chords: ModalChordFilter,
     pressures: ModalPressureFilter,
+    /// Of the last fused set: mean estimated pressure [Pa], the mean
+    /// compliance of its actuators there [m/Pa].
+    last: Option<(f64, f64)>,
 }
 
 impl JointFilters {
@@ -134,12 +137,37 @@ impl JointFilters {
         (kind == JointEstimatorKind::Kalman).then(|| Self {
             chords: ModalChordFilter::for_joint(&noise),
             pressures: ModalPressureFilter::for_joint(config.pressure_lag_s, &noise),
+            last: None,
         })
     }
 
     fn reset(&mut self) {
         self.chords.reset();
         self.pressures.reset();
+        self.last = None;
+    }
+
+    /// Filters one set at `instant_ns`: the pressures first, then the
+    /// chords with the mean pressure's change since the last set as the
+    /// mean chord's control input (what it moves them by under an
+    /// unchanged load), so the quiet model need not follow pressure-driven
+    /// motion by itself.
+    fn update(
+        &mut self,
+        instant_ns: u64,
+        chords: &[f64],
+        pressures: Option<&[f64]>,
+    ) -> Option<(JointEstimate, Option<JointEstimate>)> {
+        let p = pressures.and_then(|p| self.pressures.update(instant_ns, p));
+        let mean_p = p
+            .as_ref()
+            .map(|p| p.values.iter().sum::<f64>() / p.values.len().max(1) as f64);
+        let motion = match (self.last, mean_p) {
+            (Some((last_p, compliance)), Some(p)) => compliance * (p - last_p),
+            _ => 0.0,
+        };
+        let c = self.chords.update_with_input(instant_ns, chords, motion)?;
+        Some((c, p))
     }
 }
 
@@ -319,14 +347,7 @@ impl JointChannel {
         let instant_ns = set.iter().map(|p| p.timestamp_ns).max().unwrap_or(0);
         let mut filtered: Option<(JointEstimate, Option<JointEstimate>)> = None;
         if let Some(filters) = self.filters.as_mut() {
-            if let Some(c) = filters.chords.update(instant_ns, chords) {
-                let p = if every_pressure {
-                    filters.pressures.update(instant_ns, pressures)
-                } else {
-                    None
-                };
-                filtered = Some((c, p));
-            }
+            filtered = filters.update(instant_ns, chords, every_pressure.then_some(pressures));
         }
         if let Some((c, p)) = &filtered {
             chords = &c.values;
@@ -340,6 +361,16 @@ impl JointChannel {
             .cloned()
             .collect();
         let (config, arcs) = configuration_from_chords(chords, &calibration.joint)?;
+        if let (Some(filters), Some((_, Some(p)))) = (self.filters.as_mut(), &filtered) {
+            let compliance = arcs
+                .iter()
+                .zip(actuators)
+                .map(|(l, a)| pressure_compliance(l - a.rest_length_m, config.bend_rad, a))
+                .sum::<f64>()
+                / n.max(1) as f64;
+            let mean_p = p.values.iter().sum::<f64>() / n.max(1) as f64;
+            filters.last = Some((mean_p, compliance));
+        }
         let quality = if !within_workspace(&config, &actuators[0], &calibration.workspace) {
             Quality::Invalid
         } else if faulted {

@@ -212,6 +212,19 @@ impl ModalChordFilter {
     /// actuator; `None` when their number is not the joint's or one is not
     /// finite (the state is left alone).
     pub fn update(&mut self, timestamp_ns: u64, chords_m: &[f64]) -> Option<JointEstimate> {
+        self.update_with_input(timestamp_ns, chords_m, 0.0)
+    }
+
+    /// [`Self::update`] with the mean chord's known motion since the last
+    /// set [m] (the same change of every chord: what the change of the
+    /// mean pressure moves them by under an unchanged load); only the
+    /// switching mean mode takes it.
+    pub fn update_with_input(
+        &mut self,
+        timestamp_ns: u64,
+        chords_m: &[f64],
+        mean_motion_m: f64,
+    ) -> Option<JointEstimate> {
         if chords_m.len() != self.n || chords_m.iter().any(|c| !c.is_finite()) {
             return None;
         }
@@ -223,7 +236,9 @@ impl ModalChordFilter {
             .map(|(f, &y)| f.update(timestamp_ns, y))
             .collect();
         if let (Some(mean), Some(first)) = (self.mean.as_mut(), estimates.first_mut()) {
-            *first = mean.update(timestamp_ns, y[0]);
+            // Mode 0 is Σ chords / √n: a motion of every chord moves it √n times.
+            let input = mean_motion_m * (self.n as f64).sqrt();
+            *first = mean.update_with_input(timestamp_ns, y[0], input);
         }
         Some(from_modes(&self.basis, &estimates))
     }
@@ -355,6 +370,14 @@ impl SwitchingChordFilter {
     /// Feeds one reading taken at `timestamp_ns`; returns the estimate. A
     /// non-finite reading leaves the state alone.
     pub fn update(&mut self, timestamp_ns: u64, value: f64) -> Estimate {
+        self.update_with_input(timestamp_ns, value, 0.0)
+    }
+
+    /// [`Self::update`] with a known motion since the last reading (a
+    /// control input, added to the predicted value: what the pressures'
+    /// change moves the chords by under an unchanged load).
+    pub fn update_with_input(&mut self, timestamp_ns: u64, value: f64, input: f64) -> Estimate {
+        let input = if input.is_finite() { input } else { 0.0 };
         if !value.is_finite() {
             return self.current().unwrap_or(Estimate {
                 value,
@@ -368,11 +391,11 @@ impl SwitchingChordFilter {
                     (timestamp_ns, m, w)
                 }
                 Some(dt) => {
-                    let (m, w) = self.step(models, weights, dt, value);
+                    let (m, w) = self.step(models, weights, dt, value, input);
                     (timestamp_ns, m, w)
                 }
                 None => {
-                    let (m, w) = self.step(models, weights, 0.0, value);
+                    let (m, w) = self.step(models, weights, 0.0, value, input);
                     (then, m, w)
                 }
             },
@@ -394,6 +417,7 @@ impl SwitchingChordFilter {
         weights: [f64; 2],
         dt: f64,
         value: f64,
+        input: f64,
     ) -> ([CvModel; 2], [f64; 2]) {
         let leave = (self.switch_rate_hz * dt).clamp(0.0, 0.5);
         let pi = [[1.0 - leave, leave], [leave, 1.0 - leave]];
@@ -415,7 +439,7 @@ impl SwitchingChordFilter {
                 p0 += (models[i].p + d * d.transpose()) * mix[i];
             }
             let f = Matrix2::new(1.0, dt, 0.0, 1.0);
-            let x = f * x0;
+            let x = f * x0 + Vector2::new(input, 0.0);
             let p = f * p0 * f.transpose() + constant_velocity_noise(self.psd[j], dt);
             let s = p[(0, 0)] + self.noise_var;
             let innovation = value - x[0];

@@ -153,6 +153,63 @@ fn a_load_coming_on_moves_the_mean_chord_without_lag_once_the_filter_switches() 
     );
 }
 
+#[test]
+fn the_pressures_predicted_motion_lets_the_quiet_mean_follow_pressure_driven_length() {
+    // The mean pressure lengthens the joint by ±1 mm every 4 s under no
+    // load change: with that motion as the control input the mean chord
+    // stays on it; without it the quiet model lags.
+    let noises = [noise(); 4];
+    let mut with_input = ModalChordFilter::for_joint(&noises);
+    let mut without = ModalChordFilter::for_joint(&noises);
+    let mut g = Gauss(0x5851_f42d_4c95_7f2d);
+    let length = |t: f64| 0.052 + 0.001 * (std::f64::consts::TAU * t / 4.0).sin();
+    let (mut err_with, mut err_without, mut count) = (0.0, 0.0, 0.0);
+    for k in 0..2000 {
+        let t = k as f64 * 0.01;
+        let truth = chords_at(t, length(t));
+        let readings: Vec<f64> = truth.iter().map(|&c| reading(c, &mut g)).collect();
+        let motion = if k == 0 { 0.0 } else { length(t) - length(t - 0.01) };
+        let a = with_input
+            .update_with_input(k * 10 * MS, &readings, motion)
+            .unwrap();
+        let b = without.update(k * 10 * MS, &readings).unwrap();
+        if t > 3.0 {
+            err_with += (mean(&a.values) - length(t)).powi(2);
+            err_without += (mean(&b.values) - length(t)).powi(2);
+            count += 1.0;
+        }
+    }
+    let (with_rms, without_rms) = ((err_with / count).sqrt(), (err_without / count).sqrt());
+    assert!(
+        with_rms < 0.7 * without_rms,
+        "mean chord error: with the input {:.4} mm, without {:.4} mm",
+        with_rms * 1e3,
+        without_rms * 1e3
+    );
+}
+
+#[test]
+fn the_compliance_is_the_area_force_over_the_spring_slope() {
+    use crate::model::joint::{effective_area, pressure_compliance};
+    use crate::model::ActuatorCalibration;
+    let a = ActuatorCalibration::default();
+    // At Δl = 0 and β = 0: f(0)·A / c0.
+    let expected = a.attenuation_per_deg[0] * effective_area(&a) / (a.stiffness_n_per_mm[0] * 1e3);
+    assert!((pressure_compliance(0.0, 0.0, &a) - expected).abs() < 1e-15);
+    // A small pressure change moves the force-free length by that much.
+    let force = |p: f64, dl: f64| {
+        crate::model::joint::actuator_load(p, a.rest_length_m + dl, 0.0, &a)
+            .unwrap()
+            .force_n
+    };
+    let dl = 0.002;
+    let p = 20_000.0;
+    let dp = 10.0;
+    let c = pressure_compliance(dl, 0.0, &a);
+    let moved = force(p + dp, dl + c * dp);
+    assert!((moved - force(p, dl)).abs() < 1e-4, "{moved} vs {}", force(p, dl));
+}
+
 proptest! {
     #[test]
     fn with_equal_process_noise_the_joint_filter_is_the_per_actuator_filter(

@@ -256,8 +256,9 @@ pub struct EstimatorNoise {
     /// The same for the mean of the chords (length, F_z) while a load comes
     /// on or off: the mean mode's moving model [m²/s³]. Default 2e-5.
     pub mean_chord_acceleration_psd: f64,
-    /// The mean mode's quiet model, for a joint whose load and mean
-    /// pressure change slowly [m²/s³]. Default 2e-7.
+    /// The mean mode's quiet model, for a joint whose load changes slowly
+    /// (the mean pressure's change moves it as a control input) [m²/s³].
+    /// Default 2e-8.
     pub mean_chord_quiet_psd: f64,
     /// How often the mean mode is expected to switch between its quiet and
     /// moving models [1/s]. Default 0.1.
@@ -280,7 +281,7 @@ impl Default for EstimatorNoise {
             pressure_noise_pa: 150.0,
             chord_acceleration_psd: 1e-5,
             mean_chord_acceleration_psd: 2e-5,
-            mean_chord_quiet_psd: 2e-7,
+            mean_chord_quiet_psd: 2e-8,
             mean_chord_switch_rate_hz: 0.1,
             pressure_acceleration_psd: 1e5,
             pressure_rate_decay_s: 5.0,

@@ -321,6 +321,21 @@ pub fn attenuation(bend_rad: f64, actuator: &ActuatorCalibration) -> f64 {
     f0 + f1 * bend_rad.to_degrees()
 }
 
+/// How far one actuator's length moves per pascal of its pressure under an
+/// unchanged load [m/Pa], at extension `extension_m` and joint bend
+/// `bend_rad`: f(β)·A_eff / (d(k·Δl)/dΔl), from F = f(β)·A_eff·P − k(Δl)·Δl.
+pub fn pressure_compliance(extension_m: f64, bend_rad: f64, actuator: &ActuatorCalibration) -> f64 {
+    let dl_mm = extension_m * 1e3;
+    let [c0, c1, c2] = actuator.stiffness_n_per_mm;
+    // d/dΔl of (c0 + c1·Δl + c2·Δl²)·Δl, in N/mm per mm → N/m.
+    let slope = (c0 + 2.0 * c1 * dl_mm + 3.0 * c2 * dl_mm * dl_mm) * 1e3;
+    if slope.is_finite() && slope > 0.0 {
+        attenuation(bend_rad, actuator) * effective_area(actuator) / slope
+    } else {
+        0.0
+    }
+}
+
 /// Force and torque of one actuator at pressure `pressure_pa`, arc length
 /// `arc_length_m` and joint bend `bend_rad`:
 /// F = f(β)·A_eff·P − k(Δl)·Δl, T = k(Δl)·d_a²·β/8.

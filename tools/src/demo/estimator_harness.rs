@@ -262,6 +262,79 @@ fn joint_defaults(
     modal_filters(rec, units, cal, chords, pressures)
 }
 
+/// Chord per pressure of actuator `a` at extension `dl` and bend `beta`
+/// under an unchanged load [m/Pa]: f(β)·A / (d(k·Δl)/dΔl).
+fn compliance(a: &ActuatorCalibration, dl_m: f64, beta: f64) -> f64 {
+    use softmesh_fusion::model::joint::{attenuation, effective_area};
+    let dl = dl_m * 1e3;
+    let [c0, c1, c2] = a.stiffness_n_per_mm;
+    let k = (c0 + 2.0 * c1 * dl + 3.0 * c2 * dl * dl) * 1e3;
+    attenuation(beta, a) * effective_area(a) / k.max(1.0)
+}
+
+/// The joint defaults with the mean pressure's change as the mean
+/// chord's control input.
+fn joint_input(rec: &JointRecording, units: &[ActuatorUnit], cal: &ModelCalibration) -> Vec<SetEstimate> {
+    let noise: Vec<_> = units.iter().map(|u| u.noise).collect();
+    let mut n0 = noise.clone();
+    let qs = env_f64("HARNESS_QS", 1.0);
+    for e in &mut n0 {
+        e.mean_chord_quiet_psd *= qs;
+    }
+    let mut chords = ModalChordFilter::for_joint(&n0);
+    let mut pressures = ModalPressureFilter::for_joint(DEFAULT_PRESSURE_LAG_S, &noise);
+    let n = units.len();
+    let mut latest: Vec<Option<(f64, f64)>> = vec![None; n];
+    let actuators: Vec<ActuatorCalibration> = units.iter().map(|u| u.actuator).collect();
+    let fractions: Vec<f64> = units.iter().map(|u| u.stiffness_std_fraction).collect();
+    let mut out = Vec::new();
+    let mut last: Option<(f64, f64, f64)> = None; // mean pressure, mean extension, bend
+    for &(t, i, p, c) in &rec.samples {
+        latest[i] = Some((c + units[i].range_offset_m, p));
+        if i != 0 || latest.iter().any(Option::is_none) {
+            continue;
+        }
+        let c: Vec<f64> = latest.iter().map(|l| l.unwrap().0).collect();
+        let p: Vec<f64> = latest.iter().map(|l| l.unwrap().1).collect();
+        let Some(pe) = pressures.update(t, &p) else {
+            continue;
+        };
+        let mean_p = pe.values.iter().sum::<f64>() / n as f64;
+        let motion = last.map_or(0.0, |(lp, dl, beta)| {
+            let g = actuators.iter().map(|a| compliance(a, dl, beta)).sum::<f64>() / n as f64;
+            g * (mean_p - lp)
+        });
+        let Some(ce) = chords.update_with_input(t, &c, motion) else {
+            continue;
+        };
+        let Ok((config, arcs)) = configuration_from_chords(&ce.values, &cal.joint) else {
+            continue;
+        };
+        let dl = arcs.iter().sum::<f64>() / n as f64 - actuators[0].rest_length_m;
+        last = Some((mean_p, dl, config.bend_rad));
+        let Ok(w) = joint_wrench_of_actuators(&config, &arcs, &pe.values, &cal.joint, &actuators)
+        else {
+            continue;
+        };
+        let std = propagate_covariance(
+            &ce.values,
+            &ce.covariance,
+            Some((&pe.values, &pe.covariance)),
+            &fractions,
+            &cal.joint,
+            &actuators,
+        );
+        out.push(SetEstimate {
+            t,
+            wrench: [w.force_z_n, w.torque_x_nm, w.torque_y_nm],
+            wrench_std: [std.force_z_n, std.torque_x_nm, std.torque_y_nm],
+            position: plate_position(&config).into(),
+            position_std: std.position_m,
+        });
+    }
+    out
+}
+
 fn switching_env(r: &JointRecording, u: &[ActuatorUnit], c: &ModelCalibration) -> Vec<SetEstimate> {
     let quiet = QuietMean {
         psd_scale: env_f64("HARNESS_QS", 0.01),
@@ -380,6 +453,7 @@ fn estimator_variants_offline() {
         ("modal env", modal_env),
         ("switching env", switching_env),
         ("joint defaults", joint_defaults),
+        ("joint input", joint_input),
     ];
     for preset in env_list("HARNESS_PRESETS", "demo,paper") {
         let mut totals = vec![Score::default(); variants.len()];
