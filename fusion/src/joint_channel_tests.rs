@@ -224,7 +224,10 @@ fn the_kalman_estimator_is_the_default_and_filters_the_chords() {
     };
     let filtered = run("[[joints]]\ndevice = \"j1\"\n");
     let raw = run("joint_estimator = \"derivative\"\n[[joints]]\ndevice = \"j1\"\n");
-    assert!(raw > 0.0525, "the derivative estimator keeps the outlier: {raw}");
+    assert!(
+        raw > 0.0525,
+        "the derivative estimator keeps the outlier: {raw}"
+    );
     assert!(
         filtered < 0.0505,
         "a 3 mm outlier moves the filtered arc {filtered}"

@@ -264,7 +264,9 @@ impl ModalChordFilter {
 
     /// The weight of the mean mode's moving model (`None` without one).
     pub fn moving_weight(&self) -> Option<f64> {
-        self.mean.as_ref().and_then(SwitchingChordFilter::moving_weight)
+        self.mean
+            .as_ref()
+            .and_then(SwitchingChordFilter::moving_weight)
     }
 
     pub fn reset(&mut self) {
@@ -463,8 +465,8 @@ impl SwitchingChordFilter {
         } else {
             predicted
         };
-        for k in 0..2 {
-            w[k] = w[k].clamp(MIN_MODEL_WEIGHT, 1.0 - MIN_MODEL_WEIGHT);
+        for weight in &mut w {
+            *weight = weight.clamp(MIN_MODEL_WEIGHT, 1.0 - MIN_MODEL_WEIGHT);
         }
         (out, w)
     }

@@ -51,7 +51,10 @@ fn the_modal_basis_is_orthonormal_with_the_mean_and_bending_modes_first() {
             for l in 0..n {
                 let dot: f64 = (0..n).map(|i| b[i * n + k] * b[i * n + l]).sum();
                 let expected = if k == l { 1.0 } else { 0.0 };
-                assert!((dot - expected).abs() < 1e-12, "n {n}: modes {k}·{l} = {dot}");
+                assert!(
+                    (dot - expected).abs() < 1e-12,
+                    "n {n}: modes {k}·{l} = {dot}"
+                );
             }
         }
         let scale = 1.0 / (n as f64).sqrt();
@@ -168,7 +171,11 @@ fn the_pressures_predicted_motion_lets_the_quiet_mean_follow_pressure_driven_len
         let t = k as f64 * 0.01;
         let truth = chords_at(t, length(t));
         let readings: Vec<f64> = truth.iter().map(|&c| reading(c, &mut g)).collect();
-        let motion = if k == 0 { 0.0 } else { length(t) - length(t - 0.01) };
+        let motion = if k == 0 {
+            0.0
+        } else {
+            length(t) - length(t - 0.01)
+        };
         let a = with_input
             .update_with_input(k * 10 * MS, &readings, motion)
             .unwrap();
@@ -207,7 +214,11 @@ fn the_compliance_is_the_area_force_over_the_spring_slope() {
     let dp = 10.0;
     let c = pressure_compliance(dl, 0.0, &a);
     let moved = force(p + dp, dl + c * dp);
-    assert!((moved - force(p, dl)).abs() < 1e-4, "{moved} vs {}", force(p, dl));
+    assert!(
+        (moved - force(p, dl)).abs() < 1e-4,
+        "{moved} vs {}",
+        force(p, dl)
+    );
 }
 
 proptest! {

@@ -200,7 +200,11 @@ pub fn propagate_covariance(
     let chord_j: Vec<Sensitivity> = (0..n)
         .map(|i| {
             moved[i] += CHORD_STEP_M;
-            let s = sensitivity(&base, evaluate(&moved, p, geometry, actuators), CHORD_STEP_M);
+            let s = sensitivity(
+                &base,
+                evaluate(&moved, p, geometry, actuators),
+                CHORD_STEP_M,
+            );
             moved[i] = chords[i];
             s
         })
@@ -242,7 +246,13 @@ pub fn propagate_covariance(
             }
         }
     }
-    let root = |v: f64| if v.is_finite() { v.max(0.0).sqrt() } else { 0.0 };
+    let root = |v: f64| {
+        if v.is_finite() {
+            v.max(0.0).sqrt()
+        } else {
+            0.0
+        }
+    };
     JointStd {
         position_m: [root(var[0]), root(var[1]), root(var[2])],
         force_z_n: root(var[3]),

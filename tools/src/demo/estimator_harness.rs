@@ -274,7 +274,11 @@ fn compliance(a: &ActuatorCalibration, dl_m: f64, beta: f64) -> f64 {
 
 /// The joint defaults with the mean pressure's change as the mean
 /// chord's control input.
-fn joint_input(rec: &JointRecording, units: &[ActuatorUnit], cal: &ModelCalibration) -> Vec<SetEstimate> {
+fn joint_input(
+    rec: &JointRecording,
+    units: &[ActuatorUnit],
+    cal: &ModelCalibration,
+) -> Vec<SetEstimate> {
     let noise: Vec<_> = units.iter().map(|u| u.noise).collect();
     let mut n0 = noise.clone();
     let qs = env_f64("HARNESS_QS", 1.0);
@@ -301,7 +305,11 @@ fn joint_input(rec: &JointRecording, units: &[ActuatorUnit], cal: &ModelCalibrat
         };
         let mean_p = pe.values.iter().sum::<f64>() / n as f64;
         let motion = last.map_or(0.0, |(lp, dl, beta)| {
-            let g = actuators.iter().map(|a| compliance(a, dl, beta)).sum::<f64>() / n as f64;
+            let g = actuators
+                .iter()
+                .map(|a| compliance(a, dl, beta))
+                .sum::<f64>()
+                / n as f64;
             g * (mean_p - lp)
         });
         let Some(ce) = chords.update_with_input(t, &c, motion) else {
@@ -340,7 +348,14 @@ fn switching_env(r: &JointRecording, u: &[ActuatorUnit], c: &ModelCalibration) -
         psd_scale: env_f64("HARNESS_QS", 0.01),
         switch_rate_hz: env_f64("HARNESS_QR", 1.0),
     };
-    modal_with(r, u, c, scales("HARNESS_C"), scales("HARNESS_P"), Some(quiet))
+    modal_with(
+        r,
+        u,
+        c,
+        scales("HARNESS_C"),
+        scales("HARNESS_P"),
+        Some(quiet),
+    )
 }
 
 fn nearest<T: Copy>(series: &[(u64, T)], t: u64) -> Option<T> {
@@ -396,17 +411,17 @@ impl Score {
             self.fz_hi = self.fz_hi.max(w[0]);
             self.t_lo = self.t_lo.min(w[1]).min(w[2]);
             self.t_hi = self.t_hi.max(w[1]).max(w[2]);
-            for k in 1..3 {
-                let d = e.wrench[k] - w[k];
+            for ((est, truth), std) in e.wrench.iter().zip(&w).zip(&e.wrench_std).skip(1) {
+                let d = est - truth;
                 self.t2 += d * d / 2.0;
-                self.t_cov += f64::from(d.abs() <= e.wrench_std[k]) / 2.0;
+                self.t_cov += f64::from(d.abs() <= *std) / 2.0;
             }
             self.fz_cov += f64::from(dfz.abs() <= e.wrench_std[0]);
             let mut d2 = 0.0;
-            for k in 0..3 {
-                let d = e.position[k] - p[k];
+            for ((est, truth), std) in e.position.iter().zip(&p).zip(&e.position_std) {
+                let d = est - truth;
                 d2 += d * d;
-                self.pos_cov += f64::from(d.abs() <= e.position_std[k]) / 3.0;
+                self.pos_cov += f64::from(d.abs() <= *std) / 3.0;
             }
             self.pos2 += d2;
         }

@@ -9,13 +9,13 @@
 //! exchange samples over shared memory, and prints it.
 
 mod accuracy;
+#[cfg(test)]
+mod estimator_harness;
 mod grasp_accuracy;
 mod joint_accuracy;
 mod joint_calibration;
 mod score;
 mod training;
-#[cfg(test)]
-mod estimator_harness;
 mod view;
 
 use std::path::Path;
