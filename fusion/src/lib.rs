@@ -16,9 +16,10 @@
 //!   around the engine: keyed payloads with their receive times, queries
 //!   and time in; keyed fused messages and query answers out.
 //! - [`clock`]: each source's clock, against which every stamp is checked.
-//! - [`joint_estimator`], [`joint_uncertainty`]: the causal Kalman filters
-//!   of each joint actuator's chord and pressure, and the standard deviations
-//!   of pose and wrench they and the calibration give.
+//! - [`joint_estimator_modes`], [`joint_estimator`], [`joint_uncertainty`]:
+//!   the causal Kalman filters of a joint's chords and pressures, in its
+//!   modes (mean, bend), and the standard deviations of pose and wrench they
+//!   and the calibration give.
 //! - [`lag`], [`assembly`], [`classify`], [`history`]: its parts, usable alone
 //!   (pressure lag compensation, duplicate filtering and set alignment, the
 //!   KNN shape classifier and Wilson interval, time-indexed history).
