@@ -9,6 +9,8 @@
 //! exchange samples over shared memory, and prints it.
 
 mod accuracy;
+#[cfg(test)]
+mod estimator_harness;
 mod grasp_accuracy;
 mod joint_accuracy;
 mod joint_calibration;
