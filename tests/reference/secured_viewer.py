@@ -58,13 +58,16 @@ def main():
         f"{prefix}/fused/j1/pose": FORGED,
     }
     replies = 0
-    for reply in session.get(f"{prefix}/fused/j1/pose", timeout=3.0):
-        if reply.ok is not None:
-            replies += 1
     deadline = time.monotonic() + hold_s
     while time.monotonic() < deadline:
         for key, payload in puts.items():
             session.put(key, payload)
+        # Asked again until it answers: on a loaded machine the router may
+        # learn of the fusion process's queryable after the first ask.
+        if replies == 0:
+            for reply in session.get(f"{prefix}/fused/j1/pose", timeout=1.0):
+                if reply.ok is not None:
+                    replies += 1
         time.sleep(0.1)
     token.undeclare()
     queryable.undeclare()
