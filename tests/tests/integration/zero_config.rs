@@ -106,13 +106,30 @@ fn fused(key: &str, payload: &[u8]) -> Option<Fused> {
     })
 }
 
-/// Every fused message of process `source` received so far.
-fn drain(outputs: &mut impl Subscriber, source: &str) -> Vec<Fused> {
+/// How long one look at the outputs reads them: two fusion processes
+/// publish without a pause, so "until none comes" would never end.
+const DRAIN_FOR: Duration = Duration::from_millis(250);
+
+/// The envelopes received so far, or for [`DRAIN_FOR`] at most.
+fn received(outputs: &mut impl Subscriber, wait: Duration) -> Vec<softmesh_transport::Envelope> {
+    let until = Instant::now() + DRAIN_FOR;
     let mut out = Vec::new();
-    while let Some(e) = outputs.recv_timeout(Duration::from_millis(5)).unwrap() {
-        out.extend(fused(&e.key, &e.payload).filter(|f| f.source == source));
+    while Instant::now() < until {
+        match outputs.recv_timeout(wait).unwrap() {
+            Some(e) => out.push(e),
+            None => break,
+        }
     }
     out
+}
+
+/// Every fused message of process `source` received so far (for
+/// [`DRAIN_FOR`] at most).
+fn drain(outputs: &mut impl Subscriber, source: &str) -> Vec<Fused> {
+    received(outputs, Duration::from_millis(5))
+        .iter()
+        .flat_map(|e| fused(&e.key, &e.payload).filter(|f| f.source == source))
+        .collect()
 }
 
 #[test]
@@ -211,7 +228,7 @@ fn fusion_with_no_device_list_fuses_what_the_agents_describe_as_the_explicit_con
     // Start-up of four processes and discovery take seconds here; 120 s
     // runs out only when a kind is never fused by both.
     let paired = eventually(Duration::from_secs(120), || {
-        while let Some(e) = outputs.recv_timeout(Duration::from_millis(20)).unwrap() {
+        for e in received(&mut outputs, Duration::from_millis(20)) {
             if let Some(f) = fused(&e.key, &e.payload) {
                 if f.quality == Quality::Ok {
                     by_source
