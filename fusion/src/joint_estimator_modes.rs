@@ -187,6 +187,24 @@ fn to_modes(basis: &[f64], x: &[f64]) -> Inline<MAX> {
     y
 }
 
+/// Each mode's filter fed its coordinate of `y`: the estimates, on the
+/// stack, and how many there are.
+fn update_modes<F>(
+    modes: &mut [F],
+    y: &[f64],
+    mut update: impl FnMut(&mut F, f64) -> Estimate,
+) -> ([Estimate; MAX], usize) {
+    let mut estimates = [Estimate {
+        value: 0.0,
+        std: 0.0,
+    }; MAX];
+    let n = modes.len().min(y.len()).min(MAX);
+    for ((e, f), &y) in estimates.iter_mut().zip(modes.iter_mut()).zip(y) {
+        *e = update(f, y);
+    }
+    (estimates, n)
+}
+
 /// Mode estimates back to readings: x = B·y, C = B·diag(var)·Bᵀ (the
 /// modes' errors are independent).
 fn from_modes(basis: &[f64], modes: &[Estimate]) -> JointEstimate {
@@ -272,14 +290,8 @@ impl ModalChordFilter {
             return None;
         }
         let y = to_modes(&self.basis, chords_m);
-        let mut estimates = [Estimate {
-            value: 0.0,
-            std: 0.0,
-        }; MAX];
-        let n = self.modes.len().min(MAX);
-        for ((e, f), &y) in estimates.iter_mut().zip(&mut self.modes).zip(y.iter()) {
-            *e = f.update(timestamp_ns, y);
-        }
+        let (mut estimates, n) =
+            update_modes(&mut self.modes, &y, |f, y| f.update(timestamp_ns, y));
         let estimates = &mut estimates[..n];
         if let (Some(mean), Some(first)) = (self.mean.as_mut(), estimates.first_mut()) {
             // Mode 0 is Σ chords / √n: a motion of every chord moves it √n times.
@@ -352,14 +364,7 @@ impl ModalPressureFilter {
             return None;
         }
         let y = to_modes(&self.basis, readings_pa);
-        let mut estimates = [Estimate {
-            value: 0.0,
-            std: 0.0,
-        }; MAX];
-        let n = self.modes.len().min(MAX);
-        for ((e, f), &y) in estimates.iter_mut().zip(&mut self.modes).zip(y.iter()) {
-            *e = f.update(timestamp_ns, y);
-        }
+        let (estimates, n) = update_modes(&mut self.modes, &y, |f, y| f.update(timestamp_ns, y));
         Some(from_modes(&self.basis, &estimates[..n]))
     }
 
