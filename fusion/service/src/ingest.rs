@@ -117,6 +117,11 @@ pub struct IngestRouter {
     bus_nodes: BTreeMap<String, ShmSubscription>,
     /// The Zenoh subscription to `bus/*` while any device is on Zenoh.
     zenoh_bus: Option<ZenohCallbackSubscriber>,
+    /// The `bus/<node>` keys whose Zenoh copies the Zenoh bus subscription
+    /// passes over: every device their agent serves is taken over
+    /// iceoryx2, so a Zenoh copy would only be decoded to be dropped (and
+    /// would take a place in the ingest queue).
+    zenoh_bus_skipped: Arc<RwLock<HashSet<String>>>,
     /// The mesh whose keys are subscribed.
     mesh: Mesh,
     /// This process on the site: its own tokens are not agents.
@@ -190,6 +195,7 @@ impl IngestRouter {
             agents,
             bus_nodes: BTreeMap::new(),
             zenoh_bus: None,
+            zenoh_bus_skipped: Arc::new(RwLock::new(HashSet::new())),
             mesh: mesh.clone(),
             me,
             mode,
@@ -444,6 +450,33 @@ impl IngestRouter {
         self.active.get(device).is_some_and(|a| a.route == route)
     }
 
+    /// Marks the Zenoh bus cycles of `shm_nodes` (those whose bus cycles
+    /// come over iceoryx2) to be passed over, unless a device their agent
+    /// serves is still taken over Zenoh (a route being switched included).
+    fn skip_zenoh_bus_copies(
+        &self,
+        tokens: &[keys::AliveToken],
+        shm_nodes: &BTreeSet<String>,
+    ) -> Result<(), TransportError> {
+        let zenoh_devices = read(&self.zenoh_devices);
+        let mut skipped = HashSet::new();
+        for node in shm_nodes {
+            let serves_a_zenoh_device = tokens
+                .iter()
+                .any(|t| &t.node == node && zenoh_devices.contains(&t.device));
+            if !serves_a_zenoh_device {
+                skipped.insert(
+                    key_of(keys::bus_cycle(&self.mesh, node))?
+                        .as_str()
+                        .to_owned(),
+                );
+            }
+        }
+        drop(zenoh_devices);
+        *write(&self.zenoh_bus_skipped) = skipped;
+        Ok(())
+    }
+
     /// Makes the BusCycle subscriptions match the routes: iceoryx2 from
     /// each agent serving a device routed over iceoryx2, Zenoh `bus/*`
     /// while any device is routed over Zenoh.
@@ -453,17 +486,19 @@ impl IngestRouter {
         if !on_zenoh {
             self.zenoh_bus = None;
         } else if self.zenoh_bus.is_none() {
-            let tx = self.tx.clone();
+            let (tx, skipped) = (self.tx.clone(), self.zenoh_bus_skipped.clone());
             let key = key_of(keys::bus_all(&self.mesh))?;
-            self.zenoh_bus = Some(
-                self.zenoh
-                    .subscribe_with(&key, move |envelope| enqueue_zenoh(&tx, envelope))?,
-            );
+            self.zenoh_bus = Some(self.zenoh.subscribe_with(&key, move |envelope| {
+                if !read(&skipped).contains(&envelope.key) {
+                    enqueue_zenoh(&tx, envelope);
+                }
+            })?);
         }
         let wanted: BTreeSet<String> = shm_bus_nodes(tokens, &self.me, |device| {
             self.takes(device, Route::Iceoryx2)
                 && self.devices.iter().any(|d| d.device == device && d.cycles)
         });
+        self.skip_zenoh_bus_copies(tokens, &wanted)?;
         let gone: Vec<String> = self
             .bus_nodes
             .keys()

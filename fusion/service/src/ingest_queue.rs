@@ -26,8 +26,11 @@
 //!   with thousands queued delays another key's next payload by at most one
 //!   payload of each other key.
 //!
-//! Shared-memory forwarders never drop a shared-memory sample, their own or
-//! another key's: when the victim would be one they wait for room
+//! A shared-memory sample, once queued, is never dropped: a Zenoh payload
+//! makes room only from Zenoh payloads (the victim is chosen among the
+//! keys no shared-memory forwarder fills), and shared-memory forwarders
+//! never drop one, their own or another key's: when the victim would be
+//! one they wait for room
 //! ([`IngestSender::try_push`]), and the samples wait in iceoryx2's
 //! buffers, which count what they overwrite; otherwise they make room as a
 //! Zenoh payload does, so a Zenoh flood that keeps the queue full never
@@ -155,9 +158,19 @@ impl Queues {
     /// most so far (a flood already known), then `arriving`'s own. `None`
     /// when no key may lose one (see the module).
     fn victim(&self, arriving: &str) -> Option<(&str, &KeyFifo)> {
+        self.victim_among(arriving, |_| true)
+    }
+
+    /// [`Queues::victim`] among the keys `may_lose` allows.
+    fn victim_among(
+        &self,
+        arriving: &str,
+        may_lose: impl Fn(&KeyFifo) -> bool,
+    ) -> Option<(&str, &KeyFifo)> {
         self.by_key
             .iter()
             .filter(|(key, fifo)| fifo.payloads.len() > 1 || key.as_str() == arriving)
+            .filter(|(_, fifo)| may_lose(fifo))
             .max_by_key(|(key, fifo)| {
                 let dropped = self.dropped_by_key.get(*key).copied().unwrap_or(0);
                 (
@@ -241,6 +254,8 @@ impl Drop for IngestSender {
 impl IngestSender {
     /// Queues a payload without ever blocking, dropping the oldest payload
     /// of the longest key when the queue is full (the module's policy).
+    /// A waiting sender's payloads are never the ones dropped: once queued,
+    /// a shared-memory sample reaches the fusion loop.
     pub fn offer(&self, inbound: Inbound) -> Offer {
         let mut queues = self.shared.lock();
         if !queues.receiver_alive {
@@ -248,7 +263,9 @@ impl IngestSender {
         }
         let offer = if !queues.is_full() {
             Offer::Queued
-        } else if let Some((victim, _)) = queues.victim(&inbound.envelope.key) {
+        } else if let Some((victim, _)) =
+            queues.victim_among(&inbound.envelope.key, |fifo| !fifo.waiting_sender)
+        {
             let victim = victim.to_owned();
             queues.drop_oldest(&victim);
             Offer::QueuedDroppingOldest
@@ -543,6 +560,40 @@ mod tests {
             ]
         );
         assert_eq!(tx.dropped_by_key(), BTreeMap::from([("flood".into(), 9)]));
+    }
+
+    /// CI run of 2026-12-18: the fusion loop stalled, the co-located
+    /// joint's shared-memory backlog became the key that had taken most,
+    /// and the Zenoh flood's next payload dropped 15 of its samples.
+    #[test]
+    fn a_zenoh_payload_never_makes_room_from_a_shared_memory_backlog() {
+        let (tx, rx) = ingest_queue(8);
+        for n in 0..6 {
+            assert!(tx.try_push(inbound("shm", n)).is_ok());
+        }
+        tx.offer(inbound("flood", 0));
+        tx.offer(inbound("flood", 1));
+        // Full: shm has taken 6, the flood 2; the flood pays.
+        assert_eq!(tx.offer(inbound("flood", 2)), Offer::QueuedDroppingOldest);
+        assert_eq!(
+            tx.offer(inbound("quiet", 0)),
+            Offer::QueuedDroppingOldest,
+            "room from the flood, not from shm"
+        );
+        // Now the flood holds one: nothing but shm could make room, so
+        // the arriving payload is the one dropped.
+        assert_eq!(tx.offer(inbound("other", 0)), Offer::Dropped);
+        let got = drain(&rx);
+        let shm: Vec<u32> = got
+            .iter()
+            .filter(|(k, _)| k == "shm")
+            .map(|(_, n)| *n)
+            .collect();
+        assert_eq!(shm, [0, 1, 2, 3, 4, 5], "every shared-memory sample kept");
+        assert_eq!(
+            tx.dropped_by_key(),
+            BTreeMap::from([("flood".into(), 2), ("other".into(), 1)])
+        );
     }
 
     #[test]

@@ -247,12 +247,13 @@ fn flood_beside_a_running_joint(flood: Flood, ingest_queue: Option<usize>) {
     });
     eprintln!(
         "flood: {} of the flood's samples taken in, {} lost and counted (ingest queue full: {}, \
-         of them the flood's: {}; refused as ahead: {})",
+         of them the flood's: {}; refused as ahead: {}; copies from another route: {})",
         flood_streams(&report, "in"),
         flood_streams(&report, "lost"),
         total(&report, "drop.ingest_full"),
         flood_streams(&report, "ingest_full"),
-        total(&report, "drop.ahead")
+        total(&report, "drop.ahead"),
+        total(&report, "drop.other_route")
     );
     assert_eq!(
         flood_streams(&report, "ingest_full"),
