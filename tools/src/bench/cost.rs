@@ -14,7 +14,8 @@
 //! * **through the fusion process**: the real `softmesh-fusion` under
 //!   callgrind, taking nine joints' samples over Zenoh at their real rate
 //!   (3600 samples/s) from the benchmark: the node's work plus Zenoh's
-//!   receiving and publishing, the ingest queue, the health reports and
+//!   receiving and publishing, the ingest queue, the health reports (at
+//!   the default 1 s) and
 //!   whatever the process does while it waits.
 //!
 //! Each runs for two sample counts, and the figure is the difference in
@@ -33,7 +34,7 @@ use softmesh_fusion::FusionEngine;
 use softmesh_schema::{codec, keys, Mesh, SourceId};
 
 use super::load::{bench_sample, offer, Batch, SetPublisher, ACTUATORS};
-use super::nodes::{free_port, fusion_config, Node, ZenohLink};
+use super::nodes::{free_port, fusion_config, HealthReports, Node, ZenohLink};
 use super::report::CostFigures;
 use super::{progress, Context};
 use crate::ToolError;
@@ -185,6 +186,7 @@ fn process_instructions(ctx: &Context, seconds: f64) -> Result<ProcessRun, ToolE
         ("zenoh", "event"),
         false,
         &ZenohLink::listening_on(port),
+        HealthReports::Default,
     );
     std::fs::write(&config, text).map_err(|e| ToolError::File {
         path: config.clone(),

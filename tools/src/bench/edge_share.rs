@@ -12,7 +12,7 @@ use softmesh_codec::can::protocol::{encode_board_frame, BoardFrame};
 
 use super::latency::REALISTIC_JOINTS;
 use super::load::Batch;
-use super::nodes::{core_share, free_port, Node, ZenohLink};
+use super::nodes::{core_share, free_port, HealthReports, Node, ZenohLink};
 use super::report::EdgeRow;
 use super::{progress, Context};
 use crate::ToolError;
@@ -81,8 +81,13 @@ fn measure(
     let site = ctx.fresh_site();
     let port = free_port()?;
     let link = ZenohLink::listening_on(port);
-    let mut fusion =
-        ctx.start_fusion(&site, REALISTIC_JOINTS, ("auto", fusion_wait), true, &link)?;
+    let mut fusion = ctx.start_fusion(
+        &site,
+        REALISTIC_JOINTS,
+        ("auto", fusion_wait),
+        true,
+        (&link, HealthReports::Default),
+    )?;
     fusion.wait_listening(port)?;
     let mut args: Vec<String> = vec![
         "--replay-candump".into(),

@@ -8,7 +8,7 @@ use softmesh_transport::shm::{IceoryxTransport, ShmLimits};
 use softmesh_transport::ZenohTransport;
 
 use super::load::{offer, sample_bytes, Echo, Probe, SetPublisher, ACTUATORS};
-use super::nodes::{free_port, Node, ZenohLink};
+use super::nodes::{free_port, HealthReports, Node, ZenohLink};
 use super::report::{LatencyRow, Percentiles};
 use super::{progress, Context};
 use crate::ToolError;
@@ -248,7 +248,7 @@ impl Session {
                 joints,
                 (transport, if spin { "spin" } else { "event" }),
                 hops.is_iceoryx2(),
-                &middle_link,
+                (&middle_link, HealthReports::Default),
             )?,
             Middle::Relay { echo_bytes } => {
                 let mut args: Vec<String> = [

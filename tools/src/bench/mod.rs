@@ -116,11 +116,17 @@ impl Context {
         joints: usize,
         (ingest, ingest_wait): (&str, &str),
         publish_iceoryx2: bool,
-        link: &nodes::ZenohLink,
+        (link, health): (&nodes::ZenohLink, nodes::HealthReports),
     ) -> Result<nodes::Node, ToolError> {
         let config = self.dir.join(format!("{site}-fusion.toml"));
-        let text =
-            nodes::fusion_config(site, joints, (ingest, ingest_wait), publish_iceoryx2, link);
+        let text = nodes::fusion_config(
+            site,
+            joints,
+            (ingest, ingest_wait),
+            publish_iceoryx2,
+            link,
+            health,
+        );
         std::fs::write(&config, text).map_err(|e| ToolError::File {
             path: config.clone(),
             detail: e.to_string(),

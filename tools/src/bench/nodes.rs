@@ -361,11 +361,20 @@ impl ZenohLink {
     }
 }
 
-/// Health period of the benchmark's fusion processes [ms]: the
-/// throughput part reads its accepted counts from these reports, so it
-/// bounds how long after a step a backlog may still drain
-/// (see `throughput::SETTLE`).
+/// Health period of the throughput part's fusion processes [ms]: it reads
+/// its accepted counts from these reports, so it bounds how long after a
+/// step a backlog may still drain (see `throughput::SETTLE`).
 pub const HEALTH_PERIOD_MS: u64 = 50;
+
+/// How often a benchmark's fusion process reports its health.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HealthReports {
+    /// The config's default (1 s), as users run it: latency and cost are
+    /// measured so, since every report is work on the fusion loop.
+    Default,
+    /// Every [`HEALTH_PERIOD_MS`], for the throughput part's counts.
+    Frequent,
+}
 
 /// The fusion config of a benchmark: `joints` joints j1.. with actuators a1..a4.
 pub fn fusion_config(
@@ -374,9 +383,14 @@ pub fn fusion_config(
     (ingest, ingest_wait): (&str, &str),
     publish_iceoryx2: bool,
     link: &ZenohLink,
+    health: HealthReports,
 ) -> String {
+    let health_line = match health {
+        HealthReports::Default => String::new(),
+        HealthReports::Frequent => format!("health_period_ms = {HEALTH_PERIOD_MS}\n"),
+    };
     let mut text = format!(
-        "node = \"bench-fusion\"\nhealth_period_ms = {HEALTH_PERIOD_MS}\ningest = {ingest:?}\n\
+        "node = \"bench-fusion\"\n{health_line}ingest = {ingest:?}\n\
          ingest_wait = {ingest_wait:?}\npublish_iceoryx2 = {publish_iceoryx2}\n\n{}\n[engine]\nsite = {site:?}\n",
         link.toml()
     );
@@ -460,7 +474,14 @@ mod tests {
     #[test]
     fn fusion_config_parses_as_the_fusion_process_would() {
         let link = ZenohLink::listening_on(7000);
-        let text = fusion_config("benchsite", 3, ("zenoh", "spin"), false, &link);
+        let text = fusion_config(
+            "benchsite",
+            3,
+            ("zenoh", "spin"),
+            false,
+            &link,
+            HealthReports::Frequent,
+        );
         let raw = softmesh_fusion_service::RawServiceConfig::from_toml_str(
             &text,
             Path::new("bench.toml"),

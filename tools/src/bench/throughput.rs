@@ -20,7 +20,7 @@ use softmesh_schema::{codec, keys, Health};
 use softmesh_transport::{now_ns, Subscriber, Transport, ZenohTransport};
 
 use super::load::{offer, Batch, SetPublisher, ACTUATORS};
-use super::nodes::{core_share, free_port, loopback_bytes, Node, ZenohLink};
+use super::nodes::{core_share, free_port, loopback_bytes, HealthReports, Node, ZenohLink};
 use super::report::{FootprintRow, ThroughputRow, ThroughputStep};
 use super::{progress, Context};
 use crate::ToolError;
@@ -187,7 +187,7 @@ impl FusionUnderLoad {
             joints,
             ("zenoh", "event"),
             false,
-            &ZenohLink::listening_on(port),
+            (&ZenohLink::listening_on(port), HealthReports::Frequent),
         )?;
         fusion.wait_listening(port)?;
         let zenoh = ZenohTransport::open(&ZenohLink::peer_of(port).settings())?;
