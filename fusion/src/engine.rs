@@ -544,6 +544,9 @@ impl FusionEngine {
         for (_, state) in &mut self.streams {
             let now_ns = now.on(&self.clocks, state.source);
             state.stats.stale = state.is_silent(now_ns, stale_after);
+            if state.stats.stale {
+                state.count_announced_tail();
+            }
         }
         self.stale_devices.clear();
         for aging in 0..self.agings.len() {

@@ -193,7 +193,9 @@ impl FusionEngine {
     /// been silent for `stale_after` at `now_ns` (the fusion host's clock),
     /// the samples after the newest it took are counted lost: a stream
     /// that stops for good reveals no gap by a later sample. Returns how
-    /// many were counted.
+    /// many were counted. Said earlier, it is kept and counted by the
+    /// sweep once the stream falls silent (the agent may never report
+    /// again).
     pub fn published_up_to(
         &mut self,
         now_ns: u64,
@@ -206,9 +208,11 @@ impl FusionEngine {
         };
         let state = &mut self.streams[stream].1;
         let source_now = Now::Host(now_ns).on(&self.clocks, state.source);
-        if state.stats.last_good_ns.is_none()
-            || !state.is_silent(source_now, self.config.stale_after_ns)
-        {
+        if state.stats.last_good_ns.is_none() {
+            return 0;
+        }
+        if !state.is_silent(source_now, self.config.stale_after_ns) {
+            state.announce_last(last_sequence);
             return 0;
         }
         state.published_up_to(last_sequence)

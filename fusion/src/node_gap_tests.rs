@@ -349,3 +349,27 @@ fn a_lost_tail_is_counted_once_its_stream_is_silent_and_its_agent_names_the_last
     assert!(node.handle_agent_health(silent, b"garbage").is_err());
     assert_eq!(node.counts().undecodable, 1);
 }
+
+#[test]
+fn a_tail_announced_before_its_stream_fell_silent_is_counted_by_the_sweep() {
+    let mut node = node_of("[[joints]]\ndevice = \"j1\"\n");
+    // a2's last 5 samples never arrive, and the agent's last report (it
+    // stops for good) comes while a2 is not silent yet.
+    let tail: Vec<(&str, usize, u64)> = (25..30).map(|k| ("j1", 1, k)).collect();
+    run_joints(&mut node, &["j1"], 30, &tail);
+    let last_received = T0 + 29 * 10 * MS + 2 * MS;
+    let report = agent_health(&[("j1/a1", 30), ("j1/a2", 30)]);
+    assert_eq!(
+        node.handle_agent_health(last_received + 10 * MS, &report)
+            .unwrap(),
+        0
+    );
+    node.handle_timeout(last_received + 20 * MS);
+    assert_eq!(lost(&node, "a2"), 0, "not silent for stale_after yet");
+    let silent = T0 + 25 * 10 * MS + 2 * MS + 301 * MS;
+    node.handle_timeout(silent);
+    assert_eq!(lost(&node, "a2"), 5, "the sweep counted the announced tail");
+    node.handle_timeout(silent + 500 * MS);
+    assert_eq!(lost(&node, "a2"), 5, "counted once");
+    assert_eq!(lost(&node, "a1"), 0, "a1's last sample came");
+}

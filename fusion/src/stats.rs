@@ -123,6 +123,10 @@ pub(crate) struct StreamState {
     pub faulted_since_ns: Option<u64>,
     /// The source of the newest sample that passed its clock's check.
     pub source: Option<SourceIndex>,
+    /// The last sequence the stream's agent said it published, kept until
+    /// the stream has been silent `stale_after` (then its tail is counted:
+    /// an agent that stops for good sends no later report).
+    announced_last: Option<u64>,
 }
 
 impl StreamState {
@@ -137,6 +141,7 @@ impl StreamState {
             },
             faulted_since_ns: None,
             source: None,
+            announced_last: None,
         }
     }
 
@@ -176,7 +181,23 @@ impl StreamState {
     /// those after the newest seen are lost if the stream has been silent
     /// since ([`crate::assembly::SequenceWindow::published_up_to`]).
     pub fn published_up_to(&mut self, last: u64) -> u64 {
+        self.announced_last = None;
         self.dedup.published_up_to(last)
+    }
+
+    /// Keeps `last`, announced while the stream was not silent yet, for
+    /// [`StreamState::count_announced_tail`].
+    pub fn announce_last(&mut self, last: u64) {
+        self.announced_last = Some(self.announced_last.map_or(last, |kept| kept.max(last)));
+    }
+
+    /// Once the stream is silent: counts the tail after the last sequence
+    /// announced while it was not ([`StreamState::published_up_to`]).
+    pub fn count_announced_tail(&mut self) -> u64 {
+        match self.announced_last {
+            Some(last) => self.published_up_to(last),
+            None => 0,
+        }
     }
 
     /// Samples that never arrived so far ([`StreamStats::lost`]).

@@ -7,6 +7,7 @@ mod fault_trace;
 mod flood;
 mod foxglove_view;
 mod fusion_degraded;
+mod lost_tail;
 mod netns_router;
 mod other_mesh;
 mod packet_loss;
