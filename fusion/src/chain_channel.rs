@@ -3,11 +3,15 @@
 //!
 //! Each joint pose comes with its joint's instant count (fused sets plus
 //! instants left unfused, [`crate::gaps`]). Between two chain poses every
-//! joint's count advanced by at least one; the least advance, less one, is
-//! the rounds the chain missed because a joint had no pose (its joints
-//! sample at one rate). A chain pose whose joints advanced unequally is
-//! built from poses of different cycles (one joint's pose of that cycle was
-//! missing, and another's older or newer one stood in): it is `degraded`.
+//! joint's count advanced by at least one, by the same for all when the
+//! poses are of one cycle (its joints sample at one rate); that advance,
+//! less one, is the rounds the chain missed because a joint had no pose.
+//! When every joint has a new pose but they advanced unequally, the poses
+//! are of different cycles (one joint's pose of a cycle was missing and
+//! its next one met another's of that cycle): the poses that are behind
+//! are let go and the chain waits for those joints' next poses, so it is
+//! never built from two cycles and never stays a cycle off after one
+//! missing pose.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use softmesh_schema::{ChainPose, InputRef, JointFrame, JointPose, Quality, Stamp};
@@ -102,28 +106,37 @@ impl ChainChannel {
         if !used || self.pending.iter().any(Option::is_none) {
             return None;
         }
-        let mut poses = Vec::with_capacity(self.pending.len());
-        let (mut least, mut most) = (u64::MAX, 0);
-        for (slot, last) in self.pending.iter_mut().zip(&mut self.used) {
-            let Some((pose, instant)) = slot.take() else {
-                continue;
-            };
-            // A joint's count only grows, unless its device was rebuilt.
-            let advance = last.map_or(1, |l| instant.saturating_sub(l).max(1));
-            (least, most) = (least.min(advance), most.max(advance));
-            *last = Some(instant);
-            poses.push(pose);
+        let advances: Vec<u64> = self
+            .pending
+            .iter()
+            .zip(&self.used)
+            .map(|(slot, last)| {
+                let instant = slot.as_ref().map_or(0, |(_, instant)| *instant);
+                // A joint's count only grows, unless its device was rebuilt.
+                last.map_or(1, |l| instant.saturating_sub(l).max(1))
+            })
+            .collect();
+        let most = advances.iter().copied().max().unwrap_or(1);
+        if advances.iter().any(|&a| a != most) {
+            // Of different cycles: those behind wait for their next pose.
+            for (slot, &advance) in self.pending.iter_mut().zip(&advances) {
+                if advance < most {
+                    *slot = None;
+                }
+            }
+            return None;
         }
-        let geometry = self.device.geometry.as_ref().unwrap_or(geometry);
-        let mut result = chain_message(&poses, geometry, stamp);
-        if let Ok(chain) = &mut result {
-            if least != most {
-                chain.quality = worst_quality(chain.quality, Quality::Degraded);
+        let mut poses = Vec::with_capacity(self.pending.len());
+        for (slot, last) in self.pending.iter_mut().zip(&mut self.used) {
+            if let Some((pose, instant)) = slot.take() {
+                *last = Some(instant);
+                poses.push(pose);
             }
         }
+        let geometry = self.device.geometry.as_ref().unwrap_or(geometry);
         Some(ChainOutput {
-            pose: result,
-            rounds_missed: least.saturating_sub(1),
+            pose: chain_message(&poses, geometry, stamp),
+            rounds_missed: most.saturating_sub(1),
         })
     }
 }

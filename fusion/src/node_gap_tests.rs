@@ -37,12 +37,18 @@ fn send(node: &mut FusionNode, key: &KeyExpr, payload: &[u8], t_ns: u64) {
 struct Subscriber {
     sequences: BTreeMap<(String, FusedKind), Vec<u64>>,
     qualities: BTreeMap<(String, FusedKind), Vec<Quality>>,
+    /// Each chain pose's inputs' timestamps (its joints' poses' stamps).
+    chain_inputs: Vec<Vec<u64>>,
 }
 
 impl Subscriber {
     fn take(&mut self, node: &mut FusionNode, now_ns: u64) {
         node.handle_timeout(now_ns);
         while let Some(t) = node.poll_transmit() {
+            if let crate::output::FusedMessage::Chain(chain) = &t.message {
+                let times = chain.inputs.iter().map(|i| i.timestamp_ns).collect();
+                self.chain_inputs.push(times);
+            }
             let key = (t.device.clone(), t.message.kind());
             self.sequences
                 .entry(key.clone())
@@ -264,17 +270,39 @@ fn a_chain_skips_the_rounds_a_joint_left_unfused() {
 }
 
 #[test]
-fn a_chain_built_from_poses_of_two_cycles_is_degraded() {
-    // j1's poses come first in each cycle: when j1's pose of cycle 20 is
-    // missing, its pose of cycle 21 meets j2's of cycle 20.
-    let mut node = node_of(CHAIN);
-    let seen = run_joints(&mut node, &["j1", "j2"], 40, &[("j1", 1, 20)]);
-    let qualities = &seen.qualities[&("arm".to_owned(), FusedKind::Chain)];
-    let degraded: Vec<usize> = (0..qualities.len())
-        .filter(|&i| qualities[i] == Quality::Degraded)
-        .collect();
-    assert_eq!(degraded, [20], "{qualities:?}");
-    assert_eq!(seen.gaps("arm", FusedKind::Chain), Vec::<u64>::new());
+fn after_a_missing_joint_pose_every_chain_pose_joins_poses_of_one_cycle() {
+    // Whichever joint comes first in each cycle and whichever loses its
+    // pose of cycle 20: when j1's comes first and is missing, its pose of
+    // cycle 21 meets j2's of cycle 20, which is let go (it was built from
+    // two cycles, then stayed a cycle off for the rest of the run).
+    for order in [["j1", "j2"], ["j2", "j1"]] {
+        for missing in ["j1", "j2"] {
+            let mut node = node_of(CHAIN);
+            let seen = run_joints(&mut node, &order, 40, &[(missing, 1, 20)]);
+            let case = format!("order {order:?}, {missing}'s pose of cycle 20 missing");
+            assert_eq!(seen.of("arm", FusedKind::Chain).len(), 39, "{case}");
+            assert_eq!(seen.gaps("arm", FusedKind::Chain), [1], "{case}");
+            assert_eq!(unfused(&node).get("arm"), Some(&1), "{case}");
+            for inputs in &seen.chain_inputs {
+                assert!(
+                    inputs.iter().all(|&t| t == inputs[0]),
+                    "{case}: a chain pose of one cycle: {inputs:?}"
+                );
+            }
+            let cycles: Vec<u64> = seen
+                .chain_inputs
+                .iter()
+                .map(|inputs| (inputs[0] - T0) / (10 * MS))
+                .collect();
+            let expected: Vec<u64> = (0..40).filter(|&k| k != 20).collect();
+            assert_eq!(cycles, expected, "{case}");
+            let qualities = &seen.qualities[&("arm".to_owned(), FusedKind::Chain)];
+            assert!(
+                qualities.iter().all(|&q| q == Quality::Ok),
+                "{case}: {qualities:?}"
+            );
+        }
+    }
 }
 
 /// An edge agent's health report naming the last sequence of `streams`.
