@@ -401,3 +401,43 @@ fn a_tail_announced_before_its_stream_fell_silent_is_counted_by_the_sweep() {
     assert_eq!(lost(&node, "a2"), 5, "counted once");
     assert_eq!(lost(&node, "a1"), 0, "a1's last sample came");
 }
+
+#[test]
+fn a_joint_whose_poses_come_two_cycles_after_the_others_still_joins_its_own_cycle() {
+    // j2's samples reach the fusion process 20 ms after j1's of the same
+    // cycle (another agent, a slower link): when j2's pose of cycle k
+    // comes, j1's newest is of cycle k + 2.
+    let mut node = node_of(CHAIN);
+    let mut seen = Subscriber::default();
+    for k in 0..42u64 {
+        let now = T0 + k * 10 * MS;
+        for (device, cycle) in [("j1", Some(k)), ("j2", k.checked_sub(2))] {
+            let Some(cycle) = cycle.filter(|&c| c < 40) else {
+                continue;
+            };
+            let t = T0 + cycle * 10 * MS;
+            for i in 0..4 {
+                let key = keys::raw("lab", device, format!("a{}", i + 1)).unwrap();
+                send(&mut node, &key, &actuator(device, i, t, cycle + 1), now);
+            }
+        }
+        seen.take(&mut node, now + 2 * MS);
+    }
+    let cycles: Vec<u64> = seen
+        .chain_inputs
+        .iter()
+        .map(|inputs| {
+            assert!(
+                inputs.iter().all(|&t| t == inputs[0]),
+                "one cycle: {inputs:?}"
+            );
+            (inputs[0] - T0) / (10 * MS)
+        })
+        .collect();
+    // The first chain pose pairs the newest of each (no counts yet): from
+    // then on every cycle once.
+    assert_eq!(cycles.len(), 40, "{cycles:?}");
+    assert_eq!(cycles, (0..40).collect::<Vec<u64>>());
+    let qualities = &seen.qualities[&("arm".to_owned(), FusedKind::Chain)];
+    assert!(qualities.iter().all(|&q| q == Quality::Ok), "{qualities:?}");
+}

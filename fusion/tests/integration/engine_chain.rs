@@ -1,4 +1,4 @@
-//! Chains: a chain pose each time every joint has a new pose.
+//! Chains: a chain pose each time every joint has a pose of one cycle.
 
 use crate::support::*;
 use softmesh_fusion::{FusedMessage, FusionEngine};
