@@ -441,3 +441,45 @@ fn a_joint_whose_poses_come_two_cycles_after_the_others_still_joins_its_own_cycl
     let qualities = &seen.qualities[&("arm".to_owned(), FusedKind::Chain)];
     assert!(qualities.iter().all(|&q| q == Quality::Ok), "{qualities:?}");
 }
+
+#[test]
+fn a_chain_whose_joints_counts_stop_agreeing_starts_them_afresh_within_eight_cycles() {
+    // From cycle 20 on j2's sequences are 100 ahead (its agent skipped
+    // them): j2's count jumps by 100 instants, j1's does not, so no cycle
+    // is common to the two counts any more.
+    let mut node = node_of(CHAIN);
+    let mut seen = Subscriber::default();
+    for k in 0..60u64 {
+        let t = T0 + k * 10 * MS;
+        for device in ["j1", "j2"] {
+            let sequence = if device == "j2" && k >= 20 {
+                k + 101
+            } else {
+                k + 1
+            };
+            for i in 0..4 {
+                let key = keys::raw("lab", device, format!("a{}", i + 1)).unwrap();
+                send(&mut node, &key, &actuator(device, i, t, sequence), t);
+            }
+        }
+        seen.take(&mut node, t + 2 * MS);
+    }
+    let cycles: Vec<u64> = seen
+        .chain_inputs
+        .iter()
+        .map(|inputs| {
+            assert!(
+                inputs.iter().all(|&t| t == inputs[0]),
+                "one cycle: {inputs:?}"
+            );
+            (inputs[0] - T0) / (10 * MS)
+        })
+        .collect();
+    let after: Vec<u64> = cycles.iter().copied().filter(|&k| k >= 20).collect();
+    assert!(
+        after.first().is_some_and(|&k| k <= 28),
+        "chain poses again within 8 cycles: {cycles:?}"
+    );
+    let first = after[0];
+    assert_eq!(after, (first..60).collect::<Vec<u64>>(), "then every cycle");
+}
