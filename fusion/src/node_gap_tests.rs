@@ -67,6 +67,21 @@ impl Subscriber {
             .map_or(&[], Vec::as_slice)
     }
 
+    /// The cycle of each chain pose, once it is checked that all its
+    /// inputs are of that one cycle.
+    fn chain_cycles(&self) -> Vec<u64> {
+        self.chain_inputs
+            .iter()
+            .map(|inputs| {
+                assert!(
+                    inputs.iter().all(|&t| t == inputs[0]),
+                    "a chain pose of one cycle: {inputs:?}"
+                );
+                (inputs[0] - T0) / (10 * MS)
+            })
+            .collect()
+    }
+
     /// Per step between two consecutive messages, the outputs missing
     /// before the later one, where any.
     fn gaps(&self, device: &str, kind: FusedKind) -> Vec<u64> {
@@ -283,17 +298,7 @@ fn after_a_missing_joint_pose_every_chain_pose_joins_poses_of_one_cycle() {
             assert_eq!(seen.of("arm", FusedKind::Chain).len(), 39, "{case}");
             assert_eq!(seen.gaps("arm", FusedKind::Chain), [1], "{case}");
             assert_eq!(unfused(&node).get("arm"), Some(&1), "{case}");
-            for inputs in &seen.chain_inputs {
-                assert!(
-                    inputs.iter().all(|&t| t == inputs[0]),
-                    "{case}: a chain pose of one cycle: {inputs:?}"
-                );
-            }
-            let cycles: Vec<u64> = seen
-                .chain_inputs
-                .iter()
-                .map(|inputs| (inputs[0] - T0) / (10 * MS))
-                .collect();
+            let cycles = seen.chain_cycles();
             let expected: Vec<u64> = (0..40).filter(|&k| k != 20).collect();
             assert_eq!(cycles, expected, "{case}");
             let qualities = &seen.qualities[&("arm".to_owned(), FusedKind::Chain)];
@@ -423,19 +428,9 @@ fn a_joint_whose_poses_come_two_cycles_after_the_others_still_joins_its_own_cycl
         }
         seen.take(&mut node, now + 2 * MS);
     }
-    let cycles: Vec<u64> = seen
-        .chain_inputs
-        .iter()
-        .map(|inputs| {
-            assert!(
-                inputs.iter().all(|&t| t == inputs[0]),
-                "one cycle: {inputs:?}"
-            );
-            (inputs[0] - T0) / (10 * MS)
-        })
-        .collect();
-    // The first chain pose pairs the newest of each (no counts yet): from
-    // then on every cycle once.
+    let cycles = seen.chain_cycles();
+    // The first chain pose pairs j1's pose nearest in time to j2's newest
+    // (no counts yet): from then on every cycle once.
     assert_eq!(cycles.len(), 40, "{cycles:?}");
     assert_eq!(cycles, (0..40).collect::<Vec<u64>>());
     let qualities = &seen.qualities[&("arm".to_owned(), FusedKind::Chain)];
@@ -464,17 +459,7 @@ fn a_chain_whose_joints_counts_stop_agreeing_starts_them_afresh_within_eight_cyc
         }
         seen.take(&mut node, t + 2 * MS);
     }
-    let cycles: Vec<u64> = seen
-        .chain_inputs
-        .iter()
-        .map(|inputs| {
-            assert!(
-                inputs.iter().all(|&t| t == inputs[0]),
-                "one cycle: {inputs:?}"
-            );
-            (inputs[0] - T0) / (10 * MS)
-        })
-        .collect();
+    let cycles = seen.chain_cycles();
     let after: Vec<u64> = cycles.iter().copied().filter(|&k| k >= 20).collect();
     assert!(
         after.first().is_some_and(|&k| k <= 28),

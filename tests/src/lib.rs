@@ -399,3 +399,53 @@ pub fn ip(args: &[&str]) -> Result<(), String> {
         ))
     }
 }
+
+/// A test standing in for a joint's agent: one Zenoh publisher and one
+/// source id per actuator stream (`raw/<device>/a1..a4`, sources
+/// `<prefix>.a1..a4`).
+pub struct ActuatorStreams {
+    pub publishers: Vec<softmesh_transport::zenoh_bus::ZenohPublisher>,
+    pub sources: Vec<softmesh_schema::SourceId>,
+}
+
+impl ActuatorStreams {
+    pub fn new(
+        session: &softmesh_transport::ZenohTransport,
+        site: &str,
+        device: &str,
+        prefix: &str,
+    ) -> Self {
+        use softmesh_transport::Transport;
+        let publishers = (1..=4)
+            .map(|i| {
+                let key = softmesh_schema::keys::raw(site, device, format!("a{i}")).unwrap();
+                session.publisher(&key, "ActuatorSample").unwrap()
+            })
+            .collect();
+        let sources = (1..=4)
+            .map(|i| softmesh_schema::SourceId::new(&format!("{prefix}.a{i}")).unwrap())
+            .collect();
+        Self {
+            publishers,
+            sources,
+        }
+    }
+}
+
+/// Publishes an actuator sample numbered `sequence` of `source`, stamped now.
+pub fn publish_actuator_sample(
+    publisher: &softmesh_transport::zenoh_bus::ZenohPublisher,
+    source: &softmesh_schema::SourceId,
+    sequence: u64,
+) {
+    use softmesh_transport::Publisher;
+    let sample = softmesh_schema::ActuatorSample {
+        stamp: softmesh_schema::Stamp::new(source.clone(), softmesh_transport::now_ns(), sequence),
+        pressure_pa: 10_000.0,
+        range_m: 0.05,
+        status: softmesh_schema::SampleStatus::VALID,
+    };
+    publisher
+        .publish(&softmesh_schema::codec::encode(&sample).unwrap())
+        .unwrap();
+}

@@ -14,15 +14,13 @@
 
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{
-    codec, keys, ActuatorSample, Health, JointPose, Quality, SampleStatus, SourceId, Stamp,
-};
+use softmesh_schema::{codec, Health, JointPose, Quality, SourceId};
 use softmesh_tests::fusion_health::once_counted;
 use softmesh_tests::{
-    bin, endpoint, eventually, free_port, joint_poses_and_health, spawn_fusion, temp_file,
-    test_session, unique_site, Proc,
+    bin, endpoint, eventually, free_port, joint_poses_and_health, publish_actuator_sample,
+    spawn_fusion, temp_file, test_session, unique_site, ActuatorStreams, Proc,
 };
-use softmesh_transport::{Publisher, Subscriber, Transport};
+use softmesh_transport::Subscriber;
 
 const FLOOD: Duration = Duration::from_secs(3);
 /// Sets of four samples a second: 10,000 samples/s, 25 times a joint's
@@ -55,12 +53,6 @@ impl Flood {
     }
 }
 
-fn wall_clock_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 #[test]
 fn a_flood_on_one_joint_never_starves_another_and_every_flood_sample_is_accounted_for() {
     flood_beside_a_running_joint(
@@ -91,21 +83,6 @@ fn an_unpaced_flood_loses_samples_only_where_they_are_counted_lost() {
     flood_beside_a_running_joint(Flood::Unpaced, None);
 }
 
-/// Publishes `sample` numbered `sequence` of `source`, stamped now.
-fn publish_sample(
-    publisher: &softmesh_transport::zenoh_bus::ZenohPublisher,
-    source: &SourceId,
-    sequence: u64,
-) {
-    let sample = ActuatorSample {
-        stamp: Stamp::new(source.clone(), wall_clock_ns(), sequence),
-        pressure_pa: 10_000.0,
-        range_m: 0.05,
-        status: SampleStatus::VALID,
-    };
-    publisher.publish(&codec::encode(&sample).unwrap()).unwrap();
-}
-
 /// Floods the four streams of `publishers` (one source each) for
 /// [`FLOOD`]; the last sequence published on each.
 fn publish_flood(
@@ -120,7 +97,7 @@ fn publish_flood(
             while start.elapsed() < FLOOD {
                 sequence += 1;
                 for (publisher, source) in publishers.iter().zip(sources) {
-                    publish_sample(publisher, source, sequence);
+                    publish_actuator_sample(publisher, source, sequence);
                 }
                 // On schedule: sets_per_s sets a second (sleeping when ahead).
                 let due = start + Duration::from_secs_f64(sequence as f64 / sets_per_s);
@@ -139,7 +116,7 @@ fn publish_flood(
                         let mut sequence = 0u64;
                         while start.elapsed() < FLOOD {
                             sequence += 1;
-                            publish_sample(publisher, source, sequence);
+                            publish_actuator_sample(publisher, source, sequence);
                         }
                         sequence
                     })
@@ -195,15 +172,10 @@ fn flood_beside_a_running_joint(flood: Flood, ingest_queue: Option<usize>) {
     let rss_before = fusion.rss_kib().expect("fusion runs");
     fresh(&mut poses);
 
-    let publishers: Vec<_> = (1..=4)
-        .map(|i| {
-            let key = keys::raw(&site, "j2", format!("a{i}")).unwrap();
-            observer.publisher(&key, "ActuatorSample").unwrap()
-        })
-        .collect();
-    let sources: Vec<SourceId> = (1..=4)
-        .map(|i| SourceId::new(&format!("flood.a{i}")).unwrap())
-        .collect();
+    let ActuatorStreams {
+        publishers,
+        sources,
+    } = ActuatorStreams::new(&observer, &site, "j2", "flood");
     let start = Instant::now();
     let mut last = publish_flood(flood, &publishers, &sources);
     let flood_s = start.elapsed().as_secs_f64();
@@ -219,7 +191,7 @@ fn flood_beside_a_running_joint(flood: Flood, ingest_queue: Option<usize>) {
     for _ in 0..flood.resumed_samples() {
         for ((publisher, source), sequence) in publishers.iter().zip(&sources).zip(&mut last) {
             *sequence += 1;
-            publish_sample(publisher, source, *sequence);
+            publish_actuator_sample(publisher, source, *sequence);
         }
         std::thread::sleep(RESUMED_PERIOD);
     }

@@ -11,24 +11,15 @@
 
 use std::time::{Duration, Instant};
 
-use softmesh_schema::{
-    codec, health::LAST_SEQUENCE, keys, ActuatorSample, Health, SampleStatus, SourceId, Stamp,
-    StreamHealth,
-};
+use softmesh_schema::{codec, health::LAST_SEQUENCE, keys, Health, SourceId, Stamp, StreamHealth};
 use softmesh_tests::{
-    endpoint, eventually, free_port, joint_poses_and_health, spawn_joint_fusion, test_session,
-    unique_site,
+    endpoint, eventually, free_port, joint_poses_and_health, publish_actuator_sample,
+    spawn_joint_fusion, test_session, unique_site, ActuatorStreams,
 };
 use softmesh_transport::{Publisher, Subscriber, Transport};
 
 const SETS: u64 = 100;
 const LOST_TAIL: u64 = 10;
-
-fn wall_clock_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
 
 #[test]
 fn a_tail_lost_before_its_agent_stopped_is_counted_from_the_agents_last_report() {
@@ -37,15 +28,10 @@ fn a_tail_lost_before_its_agent_stopped_is_counted_from_the_agents_last_report()
     let _fusion = spawn_joint_fusion(&site, port, "", "");
     let observer = test_session(&endpoint(port));
     let (_poses, mut health) = joint_poses_and_health(&observer, &site);
-    let publishers: Vec<_> = (1..=4)
-        .map(|i| {
-            let key = keys::raw(&site, "j1", format!("a{i}")).unwrap();
-            observer.publisher(&key, "ActuatorSample").unwrap()
-        })
-        .collect();
-    let sources: Vec<SourceId> = (1..=4)
-        .map(|i| SourceId::new(&format!("tail.a{i}")).unwrap())
-        .collect();
+    let ActuatorStreams {
+        publishers,
+        sources,
+    } = ActuatorStreams::new(&observer, &site, "j1", "tail");
     // Until the fusion process takes them (its subscription is made once
     // the session connects), the first sets may be missed: they would be
     // counted lost too, so wait for a first accepted sample first.
@@ -61,13 +47,7 @@ fn a_tail_lost_before_its_agent_stopped_is_counted_from_the_agents_last_report()
             if skip_a2 && i == 1 {
                 continue;
             }
-            let sample = ActuatorSample {
-                stamp: Stamp::new(source.clone(), wall_clock_ns(), sequence),
-                pressure_pa: 10_000.0,
-                range_m: 0.05,
-                status: SampleStatus::VALID,
-            };
-            publisher.publish(&codec::encode(&sample).unwrap()).unwrap();
+            publish_actuator_sample(publisher, source, sequence);
         }
     };
     eventually(Duration::from_secs(60), || {
@@ -87,7 +67,11 @@ fn a_tail_lost_before_its_agent_stopped_is_counted_from_the_agents_last_report()
     }
     // The agent's last report, at once (a2 is not silent yet), then no more.
     let report = Health {
-        stamp: Stamp::new(SourceId::new("tail-agent").unwrap(), wall_clock_ns(), 1),
+        stamp: Stamp::new(
+            SourceId::new("tail-agent").unwrap(),
+            softmesh_transport::now_ns(),
+            1,
+        ),
         node: "tail-agent".into(),
         uptime_s: start.elapsed().as_secs_f64(),
         streams: (1..=4)

@@ -31,12 +31,6 @@ const DROP_ONE_IN: u32 = 10;
 /// How long the simulated joint runs (the loss is on from its start).
 const RUN_S: f64 = 12.0;
 
-fn wall_clock_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 /// The `q`-quantile of sorted `values`.
 fn quantile(sorted: &[u64], q: f64) -> u64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
@@ -99,7 +93,7 @@ fn ten_percent_packet_loss_between_hosts_loses_only_samples_it_counts() {
             }
             first_fresh.get_or_insert(now);
             last_fresh = Some(now);
-            ages_ns.push(wall_clock_ns().saturating_sub(pose.stamp.timestamp_ns));
+            ages_ns.push(softmesh_transport::now_ns().saturating_sub(pose.stamp.timestamp_ns));
         }
     }
     let status = edge.wait(Duration::from_secs(60)).expect("the agent ends");

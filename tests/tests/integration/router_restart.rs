@@ -52,12 +52,6 @@ enum Expect {
     SomeLost,
 }
 
-fn wall_clock_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 /// How old the fused data behind the pose the fusion process's history
 /// gives for `at_ns` (`?at=`) was then: the time since the newest pose
 /// fused at or before `at_ns` (between two, the history interpolates).
@@ -159,7 +153,7 @@ fn router_outage(outage: Duration, edge_zenoh: &str, expect: Expect) {
     let old = newest_received(&mut poses, before.stamp.sequence);
     // The last moment of the outage: within any cache's reach once the
     // agent is back.
-    let outage_end_ns = wall_clock_ns() - 100_000_000;
+    let outage_end_ns = softmesh_transport::now_ns() - 100_000_000;
     let _router = spawn_router(port);
     let back = Instant::now();
     let fresh = next_pose(&mut poses, old, Duration::from_secs(60))

@@ -34,12 +34,6 @@ fn signal(pid: u32, name: &str) {
     assert!(status.success(), "kill -{name} {pid}");
 }
 
-fn wall_clock_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 #[test]
 fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_for() {
     let site = unique_site("stallededge");
@@ -72,7 +66,7 @@ fn an_edge_agent_stalled_two_seconds_resumes_and_its_samples_are_all_accounted_f
     while poses.try_recv().unwrap().is_some() {}
     signal(pid, "CONT");
     let resumed = Instant::now();
-    let resumed_ns = wall_clock_ns();
+    let resumed_ns = softmesh_transport::now_ns();
     // The agent first publishes what its boards measured before and during
     // the stall (the simulated boards kept their schedule), so the first
     // poses are old; their age is printed.
