@@ -81,7 +81,8 @@ pub struct RawServiceConfig {
     /// the most since its FIFO was last empty is dropped instead, so every stream keeps its newest samples and a
     /// flood drops its own; counted as `drop.ingest_full` and
     /// `ingest_full.<stream>` (and, by their sequence gap, in
-    /// `lost.<stream>`). iceoryx2 samples wait in shared memory instead.
+    /// `lost.<stream>`). iceoryx2 samples wait in shared memory instead,
+    /// and once queued are never dropped to make room for a Zenoh payload.
     /// Default [`DEFAULT_INGEST_QUEUE`]; 1 to [`MAX_INGEST_QUEUE`].
     pub ingest_queue: Option<usize>,
     /// Publish fused outputs on iceoryx2 too. Default true.
