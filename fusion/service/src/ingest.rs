@@ -498,7 +498,6 @@ impl IngestRouter {
             self.takes(device, Route::Iceoryx2)
                 && self.devices.iter().any(|d| d.device == device && d.cycles)
         });
-        self.skip_zenoh_bus_copies(tokens, &wanted)?;
         let gone: Vec<String> = self
             .bus_nodes
             .keys()
@@ -510,10 +509,21 @@ impl IngestRouter {
                 self.release(subscription);
             }
         }
+        self.subscribe_bus_nodes(wanted)?;
+        // Only the nodes actually taken over iceoryx2: one whose
+        // subscription failed still comes over Zenoh.
+        let subscribed: BTreeSet<String> = self.bus_nodes.keys().cloned().collect();
+        self.skip_zenoh_bus_copies(tokens, &subscribed)
+    }
+
+    /// Subscribes over iceoryx2 to the bus cycles of `nodes` not yet
+    /// subscribed; a failure is warned and counted, and tried again at the
+    /// next reconcile.
+    fn subscribe_bus_nodes(&mut self, nodes: BTreeSet<String>) -> Result<(), TransportError> {
         let Some(shm) = self.shm.clone() else {
             return Ok(());
         };
-        for node in wanted {
+        for node in nodes {
             if self.bus_nodes.contains_key(&node) {
                 continue;
             }
