@@ -450,29 +450,27 @@ impl IngestRouter {
         self.active.get(device).is_some_and(|a| a.route == route)
     }
 
-    /// Marks the Zenoh bus cycles of `shm_nodes` (those whose bus cycles
-    /// come over iceoryx2) to be passed over, unless a device their agent
-    /// serves is still taken over Zenoh (a route being switched included).
+    /// Passes over the Zenoh bus cycles of the nodes in `subscribed` (taken
+    /// over iceoryx2) that serve no device taken over Zenoh
+    /// ([`crate::routing::zenoh_bus_copies_unneeded`]).
     fn skip_zenoh_bus_copies(
         &self,
         tokens: &[keys::AliveToken],
-        shm_nodes: &BTreeSet<String>,
+        subscribed: &BTreeSet<String>,
     ) -> Result<(), TransportError> {
         let zenoh_devices = read(&self.zenoh_devices);
-        let mut skipped = HashSet::new();
-        for node in shm_nodes {
-            let serves_a_zenoh_device = tokens
-                .iter()
-                .any(|t| &t.node == node && zenoh_devices.contains(&t.device));
-            if !serves_a_zenoh_device {
-                skipped.insert(
-                    key_of(keys::bus_cycle(&self.mesh, node))?
-                        .as_str()
-                        .to_owned(),
-                );
-            }
-        }
+        let unneeded = crate::routing::zenoh_bus_copies_unneeded(tokens, subscribed, |device| {
+            zenoh_devices.contains(device)
+        });
         drop(zenoh_devices);
+        let skipped = unneeded
+            .iter()
+            .map(|node| {
+                Ok(key_of(keys::bus_cycle(&self.mesh, node))?
+                    .as_str()
+                    .to_owned())
+            })
+            .collect::<Result<HashSet<String>, TransportError>>()?;
         *write(&self.zenoh_bus_skipped) = skipped;
         Ok(())
     }

@@ -74,6 +74,26 @@ pub fn shm_bus_nodes(
         .collect()
 }
 
+/// Of the agent nodes whose bus cycles are taken over iceoryx2
+/// (`subscribed`), those whose Zenoh copies need not be taken in: no device
+/// they serve is taken over Zenoh (`on_zenoh`; a device whose route is being
+/// switched still is). A copy of theirs would only be decoded and dropped.
+pub fn zenoh_bus_copies_unneeded(
+    tokens: &[AliveToken],
+    subscribed: &BTreeSet<String>,
+    on_zenoh: impl Fn(&str) -> bool,
+) -> BTreeSet<String> {
+    subscribed
+        .iter()
+        .filter(|node| {
+            !tokens
+                .iter()
+                .any(|t| &t.node == *node && on_zenoh(&t.device))
+        })
+        .cloned()
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -147,5 +167,20 @@ mod tests {
         ];
         let nodes = shm_bus_nodes(&tokens, &me(), |d| d == "j1");
         assert_eq!(nodes.into_iter().collect::<Vec<_>>(), ["edge-a"]);
+    }
+
+    #[test]
+    fn zenoh_copies_of_bus_cycles_are_unneeded_only_when_no_device_of_the_node_is_on_zenoh() {
+        let tokens = [
+            token("fusion-pc", "edge-a", "j1"),
+            token("fusion-pc", "edge-a", "j2"),
+            token("fusion-pc", "edge-b", "j3"),
+            token("fusion-pc", "edge-c", "j4"),
+        ];
+        let subscribed: BTreeSet<String> = ["edge-a", "edge-b"].map(String::from).into();
+        // j2 is still (or again) taken over Zenoh; edge-c's cycles are not
+        // subscribed over iceoryx2 at all.
+        let unneeded = zenoh_bus_copies_unneeded(&tokens, &subscribed, |d| d == "j2" || d == "j4");
+        assert_eq!(unneeded.into_iter().collect::<Vec<_>>(), ["edge-b"]);
     }
 }
