@@ -211,10 +211,10 @@ impl FusionEngine {
         if state.stats.last_good_ns.is_none() {
             return 0;
         }
+        state.announce_last(last_sequence);
         if !state.is_silent(source_now, self.config.stale_after_ns) {
-            state.announce_last(last_sequence);
             return 0;
         }
-        state.published_up_to(last_sequence)
+        state.count_announced_tail()
     }
 }

@@ -185,14 +185,14 @@ impl StreamState {
         self.dedup.published_up_to(last)
     }
 
-    /// Keeps `last`, announced while the stream was not silent yet, for
+    /// Keeps `last`, the newest report's, for
     /// [`StreamState::count_announced_tail`].
     pub fn announce_last(&mut self, last: u64) {
-        self.announced_last = Some(self.announced_last.map_or(last, |kept| kept.max(last)));
+        self.announced_last = Some(last);
     }
 
     /// Once the stream is silent: counts the tail after the last sequence
-    /// announced while it was not ([`StreamState::published_up_to`]).
+    /// announced ([`StreamState::published_up_to`]), once.
     pub fn count_announced_tail(&mut self) -> u64 {
         match self.announced_last {
             Some(last) => self.published_up_to(last),
